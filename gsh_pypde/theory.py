@@ -68,13 +68,23 @@ _HEX_UNSTABLE = 16.0 / 3.0
 
 
 def _arr(name: str, x, *, lo: float | None = None, lo_open: bool = False) -> np.ndarray:
-    a = np.asarray(x, dtype=float)
+    try:
+        a = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real number or array, got {x!r}") from None
     if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite, got {x!r}")
+        raise ValueError(f"{name} must be finite, got {_show(a)}")
     if lo is not None and np.any(a <= lo if lo_open else a < lo):
         op = "<" if lo_open else "<="
-        raise ValueError(f"{name} = {x!r} is out of range (allowed: {lo:g} {op} {name})")
+        raise ValueError(f"{name} = {_show(a)} is out of range (allowed: {lo:g} {op} {name})")
     return a
+
+
+def _show(a: np.ndarray) -> str:
+    """A short text for a scalar or array in an error message."""
+    if a.ndim == 0:
+        return f"{float(a):g}"
+    return f"array of {a.size} values in [{np.nanmin(a):g}, {np.nanmax(a):g}]"
 
 
 def _out(a: np.ndarray):
@@ -219,12 +229,14 @@ def hexagon_amplitude(sigma_e, Bu_star, *, branch: str = "stable"):
     s = _arr("sigma_e", sigma_e)
     b = _arr("Bu_star", Bu_star, lo=0.0)
     disc = b**2 + 45.0 * s / 4.0
-    if np.any(disc < 0):
+    # the saddle node itself may come out a few ulp negative
+    tol = 1e-12 * (b**2 + 45.0 * np.abs(s) / 4.0)
+    if np.any(disc < -tol):
         raise ValueError(
-            f"sigma_e = {sigma_e!r}: no hexagon solution below the saddle node "
-            f"sigma_e = -4 (B u*)^2 / 45 = {np.min(-4.0 * b**2 / 45.0):.6g}"
+            f"sigma_e = {np.min(s):.6g}: no hexagon solution below the saddle node "
+            f"sigma_e = -4 (B u*)^2 / 45 = {np.max(-4.0 * b**2 / 45.0):.6g}"
         )
-    root = np.sqrt(disc)
+    root = np.sqrt(np.maximum(disc, 0.0))
     if branch == "stable":
         amp = b + root
     elif branch == "unstable":

@@ -1,0 +1,282 @@
+"""Figures: wrinkle maps, 3D sphere views, phase and bifurcation diagrams.
+
+Colours follow the paper: inward displacement (u < 0) red, outward (u > 0) blue, on a
+colour scale symmetric about u = 0 so that white is the undeformed film.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from . import theory
+from .parameters import C1_DEFAULT
+
+__all__ = [
+    "WRINKLE_CMAP",
+    "plot_field",
+    "plot_sphere_map",
+    "plot_sphere_3d",
+    "plot_phase_diagram",
+    "plot_bifurcation",
+]
+
+#: Red for inward (negative), blue for outward (positive) displacement.
+WRINKLE_CMAP = "RdBu"
+
+PHASE_COLOURS = {
+    "flat": "0.6",
+    "hexagonal": "tab:blue",
+    "bistable": "gold",
+    "hybrid": "gold",
+    "labyrinth": "tab:red",
+    "failed": "black",
+}
+
+
+def _symmetric_limit(u: np.ndarray) -> float:
+    vmax = float(np.max(np.abs(u))) if u.size else 0.0
+    return vmax if vmax > 0 else 1.0
+
+
+def _axes(ax=None, **subplot_kw):
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        fig, ax = plt.subplots(subplot_kw=subplot_kw or None)
+    return ax.figure, ax
+
+
+def plot_field(field: Any, *, ax=None, title: str | None = None, colorbar: bool = True):
+    """Image of a planar field (py-pde ScalarField on a 2D CartesianGrid) in h units.
+
+    Returns the matplotlib figure.
+    """
+    data = np.asarray(field.data)
+    if data.ndim != 2:
+        raise ValueError(f"plot_field needs a 2D field, got data of shape {data.shape}")
+    (x0, x1), (y0, y1) = field.grid.axes_bounds
+    fig, ax = _axes(ax)
+    vmax = _symmetric_limit(data)
+    im = ax.imshow(
+        data.T,
+        origin="lower",
+        extent=(x0, x1, y0, y1),
+        cmap=WRINKLE_CMAP,
+        vmin=-vmax,
+        vmax=vmax,
+        interpolation="bilinear",
+    )
+    ax.set_xlabel("x / h")
+    ax.set_ylabel("y / h")
+    ax.set_aspect("equal")
+    if title:
+        ax.set_title(title)
+    if colorbar:
+        fig.colorbar(im, ax=ax, label="u / h  (red inward, blue outward)")
+    return fig
+
+
+def _sphere_arrays(field: Any = None, theta=None, phi=None, data=None, radius=None):
+    if field is not None:
+        grid = field.grid
+        theta, phi = grid.axes_coords
+        data = field.data
+        radius = getattr(grid, "radius", radius)
+    if theta is None or phi is None or data is None:
+        raise ValueError("give a sphere field, or theta, phi and data arrays")
+    data = np.asarray(data, dtype=float)
+    theta = np.asarray(theta, dtype=float)
+    phi = np.asarray(phi, dtype=float)
+    if data.shape != (theta.size, phi.size):
+        raise ValueError(
+            f"data of shape {data.shape} does not match theta ({theta.size}) x phi ({phi.size})"
+        )
+    return theta, phi, data, radius
+
+
+def plot_sphere_map(
+    field: Any = None,
+    *,
+    theta=None,
+    phi=None,
+    data=None,
+    ax=None,
+    title: str | None = None,
+    colorbar: bool = True,
+):
+    """Latitude-longitude map of a field on a sphere (theta = colatitude, phi = longitude)."""
+    theta, phi, data, _ = _sphere_arrays(field, theta, phi, data)
+    fig, ax = _axes(ax)
+    vmax = _symmetric_limit(data)
+    lat = 90.0 - np.degrees(theta)
+    lon = np.degrees(phi)
+    im = ax.pcolormesh(lon, lat, data, cmap=WRINKLE_CMAP, vmin=-vmax, vmax=vmax, shading="nearest")
+    ax.set_xlabel("longitude phi [deg]")
+    ax.set_ylabel("latitude 90 - theta [deg]")
+    ax.set_xlim(0, 360)
+    ax.set_ylim(-90, 90)
+    ax.set_aspect("equal")
+    if title:
+        ax.set_title(title)
+    if colorbar:
+        fig.colorbar(im, ax=ax, shrink=0.7, label="u / h  (red inward, blue outward)")
+    return fig
+
+
+def plot_sphere_3d(
+    field: Any = None,
+    *,
+    theta=None,
+    phi=None,
+    data=None,
+    ax=None,
+    title: str | None = None,
+    colorbar: bool = True,
+    elev: float = 25.0,
+    azim: float = 40.0,
+    exaggerate: float = 0.0,
+):
+    """3D view of the sphere coloured by u; ``exaggerate`` > 0 also displaces the surface
+    radially by ``exaggerate * u`` in units of the radius (0: colour only)."""
+    import matplotlib.pyplot as plt
+    from matplotlib import cm, colors
+
+    theta, phi, data, radius = _sphere_arrays(field, theta, phi, data)
+    # close the surface in phi and at the poles for a seamless picture
+    th = np.concatenate(([0.0], theta, [np.pi]))
+    ph = np.concatenate((phi, [phi[0] + 2 * np.pi]))
+    u = np.concatenate((data, data[:, :1]), axis=1)
+    u = np.concatenate(
+        (np.full((1, u.shape[1]), data[0].mean()), u, np.full((1, u.shape[1]), data[-1].mean()))
+    )
+    r = 1.0 + exaggerate * u / (radius or 1.0)
+    T, P = np.meshgrid(th, ph, indexing="ij")
+    x, y, z = r * np.sin(T) * np.cos(P), r * np.sin(T) * np.sin(P), r * np.cos(T)
+    if ax is None:
+        fig = plt.figure()
+        ax = fig.add_subplot(projection="3d")
+    fig = ax.figure
+    vmax = _symmetric_limit(data)
+    norm = colors.Normalize(-vmax, vmax)
+    cmap = plt.get_cmap(WRINKLE_CMAP)
+    ax.plot_surface(
+        x, y, z, facecolors=cmap(norm(u)), rstride=1, cstride=1, linewidth=0, shade=False
+    )
+    ax.set_box_aspect((1, 1, 1))
+    ax.view_init(elev=elev, azim=azim)
+    ax.set_axis_off()
+    if title:
+        ax.set_title(title)
+    if colorbar:
+        fig.colorbar(
+            cm.ScalarMappable(norm=norm, cmap=cmap),
+            ax=ax,
+            shrink=0.6,
+            label="u / h  (red inward, blue outward)",
+        )
+    return fig
+
+
+def plot_phase_diagram(
+    *,
+    c1: float = C1_DEFAULT,
+    R_over_h: Sequence[float] = (10.0, 1000.0),
+    sigma_max: float = 3.0,
+    points: Sequence[dict[str, Any]] | None = None,
+    ax=None,
+    title: str | None = None,
+):
+    """Phase diagram in the style of Fig. 3: Sigma_e against R/h (log axis).
+
+    Draws the Eq. 3 boundaries kappa^2/c1^2 and 4 kappa^2/c1^2 and the lower hexagon
+    limit -kappa^2/(20 c1^2); ``points`` (dicts with ``R_over_h``, ``sigma_e`` and
+    ``morphology``) are simulation results drawn on top.
+    """
+    fig, ax = _axes(ax)
+    r = np.geomspace(R_over_h[0], R_over_h[1], 400)
+    b = theory.boundaries_eq3(1.0 / r, c1)
+    ax.plot(r, b["hexagon_bistable"], "k-", label=r"$\kappa^2/c_1^2$ (hexagonal | bistable)")
+    ax.plot(r, b["bistable_labyrinth"], "k--", label=r"$4\kappa^2/c_1^2$ (bistable | labyrinth)")
+    ax.plot(r, b["hexagon_onset"], "k:", label=r"$-\kappa^2/(20c_1^2)$ (hysteresis)")
+    ax.axhline(0.0, color="0.5", lw=0.8)
+    if points:
+        for label, colour in PHASE_COLOURS.items():
+            sel = [p for p in points if p.get("morphology") == label]
+            if sel:
+                ax.scatter(
+                    [p["R_over_h"] for p in sel],
+                    [p["sigma_e"] for p in sel],
+                    c=colour,
+                    edgecolors="k",
+                    label=label,
+                    zorder=3,
+                )
+    ax.set_xscale("log")
+    ax.set_xlim(*R_over_h)
+    ax.set_ylim(min(-0.2, float(np.min(b["hexagon_onset"]))), sigma_max)
+    ax.set_xlabel("effective radius R / h")
+    ax.set_ylabel(r"excess stress $\Sigma_e$")
+    ax.legend(fontsize="small", loc="upper left")
+    ax.set_title(title or f"phase diagram (Eq. 3, c1 = {c1:g})")
+    return fig
+
+
+def plot_bifurcation(
+    kappa: float,
+    *,
+    c1: float = C1_DEFAULT,
+    sigma_range: tuple[float, float] | None = None,
+    sweeps: Sequence[dict[str, Any]] | None = None,
+    ax=None,
+    title: str | None = None,
+):
+    """Bifurcation diagram in the style of Fig. 4: amplitude U = max u - min u.
+
+    Analytic curves: U_H (Eq. 4, stable and unstable branches), U_L = 2 sqrt(Sigma_e)
+    and the flat film; dotted verticals at the Eq. 3 thresholds. ``sweeps`` are dicts
+    with ``sigma_e`` and ``amplitude`` lists and an optional ``direction`` ('up' or
+    'down') and ``label``.
+    """
+    fig, ax = _axes(ax)
+    b = theory.boundaries_eq3(kappa, c1)
+    bu = theory.Bu_star_leading(kappa, c1)
+    lo, hi = sigma_range or (2.0 * b["hexagon_onset"], 1.25 * b["bistable_labyrinth"])
+    s0 = theory.hexagon_existence_threshold(bu)
+    # solid: stable (SI Eq. 75), dashed: unstable
+    s_lab = b["bistable_labyrinth"]
+    s_h = np.linspace(max(lo, s0), min(hi, s_lab), 400)
+    ax.plot(s_h, theory.U_hexagon(s_h, bu), "b-", label=r"$U_H$ (Eq. 4)")
+    if hi > s_lab:
+        s_h = np.linspace(s_lab, hi, 100)
+        ax.plot(s_h, theory.U_hexagon(s_h, bu), "b--", lw=1)
+    s_u = np.linspace(max(lo, s0), 0.0, 100)
+    if s_u.size and s_u[0] < 0:
+        ax.plot(s_u, theory.U_hexagon(s_u, bu, branch="unstable"), "b--", lw=1)
+    s_hex = min(b["hexagon_bistable"], hi)
+    s_l = np.linspace(0.0, s_hex, 200)
+    ax.plot(s_l, theory.U_labyrinth(s_l), "r--", lw=1)
+    s_l = np.linspace(s_hex, hi, 400)
+    ax.plot(s_l, theory.U_labyrinth(s_l), "r-", label=r"$U_L = 2\sqrt{\Sigma_e}$")
+    ax.plot([lo, 0.0], [0.0, 0.0], "k-", lw=1)
+    ax.plot([0.0, hi], [0.0, 0.0], "k--", lw=1)
+    for key in ("hexagon_onset", "hexagon_bistable", "bistable_labyrinth"):
+        ax.axvline(b[key], color="0.6", ls=":", lw=1)
+    for sweep in sweeps or ():
+        direction = sweep.get("direction", "up")
+        ax.plot(
+            sweep["sigma_e"],
+            sweep["amplitude"],
+            "o-" if direction == "up" else "s-",
+            color="tab:blue" if direction == "up" else "tab:red",
+            ms=4,
+            label=sweep.get("label", f"simulation ({direction})"),
+        )
+    ax.set_xlim(lo, hi)
+    ax.set_xlabel(r"excess stress $\Sigma_e$")
+    ax.set_ylabel(r"amplitude $U = \max u - \min u$  [h]")
+    ax.legend(fontsize="small", loc="upper left")
+    ax.set_title(title or f"bifurcation diagram, R/h = {1 / kappa:g}")
+    return fig
