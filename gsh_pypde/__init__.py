@@ -4,12 +4,17 @@ The data flow is parameters -> PDE -> grid -> solver -> trackers -> analysis -> 
 
 * :mod:`gsh_pypde.parameters` maps material and geometry to the GSH coefficients;
 * :mod:`gsh_pypde.theory` holds the closed-form predictions (phases, amplitudes,
-  hysteresis).
+  hysteresis);
+* :mod:`gsh_pypde.pde` is the equation for py-pde, :mod:`gsh_pypde.grids` the sphere
+  surface grid, :mod:`gsh_pypde.solvers` the stiff-stable spectral solver (importing
+  the package registers it with py-pde as ``"spectral_etd"``);
+* :mod:`gsh_pypde.trackers`, :mod:`gsh_pypde.morphology`, :mod:`gsh_pypde.plotting`
+  and :mod:`gsh_pypde.workflows` (runs, sweeps, scans) build on them.
 """
 
 from __future__ import annotations
 
-from . import theory
+from . import solvers, theory
 from .parameters import (
     C1_DEFAULT,
     CurvatureExpansionWarning,
@@ -28,6 +33,7 @@ __all__ = [
     "NormalForm",
     "StiffnessRatioWarning",
     "params_from_scene",
+    "solvers",
     "theory",
     "__version__",
 ]

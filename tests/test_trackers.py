@@ -1,0 +1,95 @@
+"""Tests of the energy/amplitude and steady-state trackers."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pde
+import pytest
+
+import gsh_pypde.solvers  # noqa: F401  (registers the "spectral_etd" solver)
+from gsh_pypde.parameters import GSHParameters
+from gsh_pypde.pde import GSHPDE
+from gsh_pypde.trackers import COLUMNS, EnergyTracker, SteadyStateTracker
+
+PARAMS = GSHParameters.from_dimensionless(eta=0.328, nu=0.5, kappa=0.025, sigma_e=1.0)
+
+
+def _state(rng, n=16, n_wave=2):
+    length = n_wave * PARAMS.wavelength
+    grid = pde.CartesianGrid([[0, length]] * 2, [n, n], periodic=True)
+    return pde.ScalarField(grid, 0.05 * rng.standard_normal(grid.shape))
+
+
+def test_energy_tracker_records_and_writes_csv(rng, tmp_path):
+    eq = GSHPDE(PARAMS)
+    tracker = EnergyTracker(eq, interrupts=10.0)
+    res = eq.solve(_state(rng), t_range=100, solver="spectral_etd", tracker=tracker)
+    arr = tracker.to_arrays()
+    np.testing.assert_allclose(arr["t"], np.arange(0, 101, 10.0))
+    last = tracker.data[-1]
+    assert last["u_max"] == pytest.approx(res.data.max())
+    assert last["amplitude"] == pytest.approx(np.ptp(res.data))
+    assert last["rms"] == pytest.approx(np.sqrt(np.mean(res.data**2)))
+    assert last["energy"] == pytest.approx(eq.energy(res, method="spectral", dealias="none"))
+    path = tmp_path / "series.csv"
+    tracker.to_csv(path)
+    with open(path) as fh:
+        rows = list(csv.DictReader(fh))
+    assert tuple(rows[0]) == COLUMNS and len(rows) == len(arr["t"])
+    assert float(rows[-1]["energy"]) == pytest.approx(last["energy"], rel=1e-12)
+
+
+def test_energy_tracker_with_pypde_solver_uses_fd_energy(rng):
+    """Works with any solver; under py-pde's solvers the FD energy is the Lyapunov one."""
+    eq = GSHPDE(PARAMS)
+    grid = pde.CartesianGrid([[0, 8]], [16], periodic=True)  # 1d: dx = 0.5
+    state = pde.ScalarField(grid, 0.5 * rng.standard_normal(grid.shape))
+    tracker = EnergyTracker(eq, interrupts=0.5)
+    # 1d explicit Euler needs dt < dx^4/(4 gamma2) ~ 0.19; dt = 0.01
+    eq.solve(state, t_range=5, dt=0.01, solver="euler", backend="numpy", tracker=tracker)
+    assert tracker._method == "fd"
+    energy = tracker.to_arrays()["energy"]
+    # exact Lyapunov function of the semi-discrete system; Euler below its limit keeps it
+    # decreasing; slack for round-off only
+    assert np.all(np.diff(energy) <= 1e-12 * np.abs(energy[1:]))
+
+
+def test_steady_state_tracker_stops_converged_run(rng):
+    eq = GSHPDE(PARAMS)
+    state = _state(rng)
+    steady = SteadyStateTracker(eq, window=200.0, interrupts=20.0)
+    _, info = eq.solve(state, t_range=1e6, solver="spectral_etd", tracker=steady, ret_info=True)
+    assert steady.steady
+    t_final = info["controller"]["t_final"]
+    assert t_final < 1e6 and steady.t_steady == pytest.approx(t_final)
+    assert "steady state" in info["controller"]["stop_reason"]
+
+
+def test_steady_state_tracker_does_not_stop_early(rng):
+    eq = GSHPDE(PARAMS)
+    steady = SteadyStateTracker(eq, window=50.0, interrupts=5.0)
+    # the pattern is still growing out of noise at t < 300: energy changes by O(1)
+    _, info = eq.solve(
+        _state(rng), t_range=300, solver="spectral_etd", tracker=steady, ret_info=True
+    )
+    assert not steady.steady
+    assert info["controller"]["stop_reason"] == "Reached final time"
+
+
+def test_steady_state_defaults_and_validation():
+    eq = GSHPDE(PARAMS)
+    tr = SteadyStateTracker(eq)
+    assert tr.window == pytest.approx(10 / PARAMS.a_c)
+    assert tr.rtol == 1e-5
+    for kwargs, match in (
+        ({"window": -1.0}, "window"),
+        ({"rtol": 0.0}, "rtol"),
+        ({"atol": -1.0}, "atol"),
+        ({"method": "x"}, "method"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            SteadyStateTracker(eq, **kwargs)
+    with pytest.raises(ValueError, match="GSHPDE"):
+        EnergyTracker(object())
