@@ -190,6 +190,170 @@ register_command(
 )
 
 
+def _add_run_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "scene_file", nargs="?", help="TOML scene file (flags given as well override it)"
+    )
+    add_scene_arguments(p, raw=True)
+    g = p.add_argument_group("simulation")
+    g.add_argument(
+        "--geometry",
+        choices=("planar", "spherical-sym", "sphere"),
+        help="planar periodic patch (default), py-pde SphericalSymGrid (u(r) in a ball), "
+        "or the surface of a sphere",
+    )
+    g.add_argument("--size", type=_float, help="patch side / ball radius in units of h")
+    g.add_argument("--n", type=int, help="points per side (default: 8 per wavelength)")
+    g.add_argument("--lmax", type=int, help="spherical harmonic degree (sphere)")
+    g.add_argument("--t-end", dest="t_end", type=_float, help="simulated time (default 2000)")
+    step = g.add_mutually_exclusive_group()
+    step.add_argument("--tol", type=_float, help="adaptive error tolerance (default 1e-4)")
+    step.add_argument("--dt", type=_float, help="fixed time step instead of --tol")
+    g.add_argument("--seed", type=int, help="seed of the random initial state (default 0)")
+    g.add_argument("--noise", type=_float, help="initial noise std in units of h (default 0.1)")
+    g.add_argument(
+        "--accuracy",
+        choices=("draft", "standard", "high"),
+        help="preset for resolution, tolerance and stepper (default standard); explicit "
+        "flags override it",
+    )
+    g.add_argument("--scheme", choices=("etdrk2", "etdrk4"), help="time stepper")
+    g.add_argument("--dealias", choices=("none", "3/2", "2"), help="dealiasing rule")
+    g.add_argument(
+        "--no-steady", action="store_true", help="run to --t-end even once the energy is steady"
+    )
+    g.add_argument("--out", help="output directory (default: runs/run-<hash of the settings>)")
+    g.add_argument("--json", action="store_true", help="print the summary as JSON")
+    g.add_argument("--quiet", action="store_true", help="no progress bar or messages")
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    import hashlib
+    from pathlib import Path
+
+    from .workflows.run import RunConfig, load_scene_file, run_scene
+
+    settings: dict[str, Any] = {}
+    if args.scene_file:
+        settings = load_scene_file(args.scene_file)
+    scene = dict(settings.pop("scene", {}))
+    scene.update(scene_from_args(args))
+    settings["scene"] = scene
+    for key in ("geometry", "size", "n", "lmax", "t_end", "tol", "dt", "seed", "noise"):
+        if getattr(args, key) is not None:
+            settings[key] = getattr(args, key)
+    for key in ("scheme", "dealias", "accuracy"):
+        if getattr(args, key) is not None:
+            settings[key] = getattr(args, key)
+    if args.dt is not None:
+        settings.pop("tol", None)
+    if args.no_steady:
+        settings["steady_rtol"] = 0.0
+    try:
+        config = RunConfig(**settings)
+    except TypeError as err:  # wrong types from a scene file
+        raise ValueError(str(err)) from None
+    out = args.out
+    if out is None:
+        digest = hashlib.sha1(json.dumps(config.identity(), sort_keys=True).encode()).hexdigest()[
+            :8
+        ]
+        out = str(Path("runs") / f"run-{digest}")
+    log = (lambda msg: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr))
+    show_bar = not args.quiet and not args.json and sys.stderr.isatty()
+    result = run_scene(config, out, progress=show_bar, log=log)
+    s = result.summary
+    if args.json:
+        print(json.dumps(s, indent=2))
+    elif not args.quiet:
+        morph = s.get("morphology", {}).get("label")
+        print(
+            f"{s['status']}: t = {s['t_end']:.6g}, steps = {s['steps']}, "
+            f"wall {s['wall_time_s']:.3g} s, energy = {s['energy']:.6g}, "
+            f"amplitude U = {s['amplitude']:.4g} h (u_min {s['u_min']:.4g}, "
+            f"u_max {s['u_max']:.4g})" + (f", morphology {morph}" if morph else "")
+        )
+        print(f"files in {out}/: summary.json field.h5 timeseries.csv field.png")
+    return 1 if s["status"] == "diverged" else 0
+
+
+register_command(
+    "run",
+    "simulate a scene (planar patch, SphericalSymGrid or sphere surface) and write files",
+    _add_run_arguments,
+    cmd_run,
+)
+
+
+def _add_sweep_arguments(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("scene")
+    g.add_argument("--eta", type=_float, help="moduli ratio 3 E_s / E_f (default 0.328)")
+    g.add_argument("--nu", type=_float, help="Poisson ratio (default 0.5)")
+    g.add_argument("--c1", type=_float, help="cubic stretching constant (default 0.0188)")
+    g.add_argument("--R-over-h", dest="R_over_h", type=_float, help="radius / thickness (40)")
+    g = p.add_argument_group("sweep")
+    g.add_argument("--up", type=_float, nargs="+", metavar="S", help="Sigma_e values going up")
+    g.add_argument("--down", type=_float, nargs="+", metavar="S", help="Sigma_e values going down")
+    g.add_argument("--geometry", choices=("planar", "sphere"), help="default planar")
+    g.add_argument("--size", type=_float, help="planar patch side in units of h")
+    g.add_argument("--lmax", type=int, help="spherical harmonic degree (sphere)")
+    g.add_argument("--t-relax", dest="t_relax", type=_float, help="max relaxation per value")
+    g.add_argument("--t-min", dest="t_min", type=_float, help="min relaxation per value")
+    g.add_argument("--kick", type=_float, help="noise added before each value (h)")
+    g.add_argument(
+        "--down-start",
+        dest="down_start",
+        choices=("labyrinth", "continue"),
+        help="start the down branch from labyrinths (default) or from the up branch",
+    )
+    g.add_argument("--tol", type=_float, help="solver tolerance (default 1e-4)")
+    g.add_argument("--seed", type=int, help="random seed")
+    g.add_argument("--out", help="output directory (default runs/sweep-R<R/h>)")
+    g.add_argument("--json", action="store_true", help="print rows and thresholds as JSON")
+    g.add_argument("--quiet", action="store_true", help="no progress lines")
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from .workflows.sweep import SweepSpec, sweep
+
+    kw: dict[str, Any] = {}
+    for key in ("eta", "nu", "c1", "R_over_h", "geometry", "size", "lmax", "t_relax"):
+        if getattr(args, key) is not None:
+            kw[key] = getattr(args, key)
+    for key in ("t_min", "kick", "down_start", "tol", "seed"):
+        if getattr(args, key) is not None:
+            kw[key] = getattr(args, key)
+    if args.up is not None:
+        kw["sigma_up"] = args.up
+    if args.down is not None:
+        kw["sigma_down"] = args.down
+    spec = SweepSpec(**kw)
+    out = args.out or f"runs/sweep-R{spec.R_over_h:g}"
+    log = (lambda msg: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr))
+    result = sweep(spec, out, progress=not args.quiet, log=log)
+    if args.json:
+        print(json.dumps(result, indent=2, default=float))
+    else:
+        print(f"sweep at R/h = {spec.R_over_h:g}: files in {out}/ (sweep.csv, bifurcation.png)")
+        for key, th in result["thresholds"].items():
+            where = (
+                "not seen"
+                if th["between"] is None
+                else (f"between Sigma_e = {th['between'][0]:.4g} and {th['between'][1]:.4g}")
+            )
+            print(f"  {key:<28} {where:<40} analytic (Eq. 3) {th['analytic']:.4g}")
+    diverged = any(r["status"] == "diverged" for r in result["rows"])
+    return 1 if diverged else 0
+
+
+register_command(
+    "sweep",
+    "quasi-static stress sweep up and down: the hysteresis loops of Fig. 4",
+    _add_sweep_arguments,
+    cmd_sweep,
+)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 

@@ -59,6 +59,7 @@ from typing import Any
 __all__ = [
     "C1_DEFAULT",
     "C1_MAX",
+    "C1_MIN",
     "DEFAULT_SCENE",
     "ETA_MIN",
     "KAPPA_MIN",
@@ -89,7 +90,8 @@ KAPPA_MIN = 1e-12
 #: Largest accepted excess stress (the weakly nonlinear theory is long past its range).
 SIGMA_E_MAX = 1e6
 
-#: Largest accepted fit constant c1 (the paper's fit is 0.0188).
+#: Range of the fit constant c1 (the paper's fit is 0.0188).
+C1_MIN = 1e-6
 C1_MAX = 10.0
 
 #: The theory is an expansion for E_s << E_f. Above eta = 3 E_s/E_f = 1 (E_f < 3 E_s)
@@ -241,7 +243,7 @@ class GSHParameters:
             kappa: curvature :math:`h/R`, 0 (planar) or 1e-12 <= kappa < 1.
             sigma_e: excess stress :math:`\Sigma_e = \sigma/\sigma_c - 1`,
                 -1 <= sigma_e <= 1e6.
-            c1: cubic stretching fit constant, 0 < c1 <= 10.
+            c1: cubic stretching fit constant, 1e-6 <= c1 <= 10.
         """
         eta = _check_range("eta", eta, lo=ETA_MIN, hi=3.0, lo_open=False)
         nu = _check_range("nu", nu, lo=-1.0, hi=0.5, hi_open=False)
@@ -254,7 +256,7 @@ class GSHParameters:
         sigma_e = _check_range(
             "sigma_e", sigma_e, lo=-1.0, hi=SIGMA_E_MAX, lo_open=False, hi_open=False
         )
-        c1 = _check_range("c1", c1, lo=0.0, hi=C1_MAX, hi_open=False)
+        c1 = _check_range("c1", c1, lo=C1_MIN, hi=C1_MAX, lo_open=False, hi_open=False)
         if eta > ETA_WARN:
             warnings.warn(
                 f"eta = 3 E_s/E_f = {eta:.3g} > {ETA_WARN:g}: the substrate is not much "

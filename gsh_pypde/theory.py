@@ -37,7 +37,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .parameters import C1_DEFAULT, _check_range, _check_real
+from .parameters import C1_DEFAULT, C1_MAX, C1_MIN, _check_range, _check_real
 
 if TYPE_CHECKING:
     from .parameters import GSHParameters
@@ -107,7 +107,7 @@ def boundaries_eq3(kappa, c1: float = C1_DEFAULT) -> dict[str, float | np.ndarra
     ``bistable_labyrinth`` :math:`4\kappa^2/c_1^2`; ``flat`` is 0.
     """
     k = _arr("kappa", kappa, lo=0.0)
-    c1 = _check_range("c1", c1, lo=0.0)
+    c1 = _check_range("c1", c1, lo=C1_MIN, hi=C1_MAX, lo_open=False, hi_open=False)
     r = k**2 / c1**2
     return {
         "hexagon_onset": _out(-r / 20.0),
@@ -208,7 +208,7 @@ def boundaries_normal_form(params: GSHParameters) -> dict[str, float]:
 def Bu_star_leading(kappa, c1: float = C1_DEFAULT):
     r"""Leading-order symmetry-breaking strength :math:`Bu_* \simeq 3\kappa/(4c_1)` (SI Eq. 81)."""
     k = _arr("kappa", kappa, lo=0.0)
-    c1 = _check_range("c1", c1, lo=0.0)
+    c1 = _check_range("c1", c1, lo=C1_MIN, hi=C1_MAX, lo_open=False, hi_open=False)
     return _out(0.75 * k / c1)
 
 

@@ -1,0 +1,219 @@
+"""`gsh-pypde run` / run_scene: outputs, resume after interruption, blow-up handling."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pde
+import pytest
+
+from gsh_pypde.cli import main
+from gsh_pypde.workflows.run import (
+    RunConfig,
+    choose_planar_grid,
+    load_scene_file,
+    read_field,
+    run_scene,
+)
+
+# a small, quick planar scene: 4 wavelengths at 8 points per wavelength = 32^2
+SMALL = {"scene": {"eta": 0.328, "R_over_h": 40, "sigma_e": 1.0}, "size": 35.6, "n": 32}
+
+
+def read_csv(path):
+    with open(path, newline="") as fh:
+        return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(fh)]
+
+
+def test_outputs(tmp_path):
+    res = run_scene(RunConfig(**SMALL, t_end=100.0, steady_rtol=0), tmp_path, progress=False)
+    s = json.loads((tmp_path / "summary.json").read_text())
+    for key in ("energy", "amplitude", "u_min", "u_max", "t_end", "steps", "wall_time_s"):
+        assert s[key] is not None, key
+    assert s["status"] == "finished" and s["t_end"] == pytest.approx(100.0)
+    assert s["parameters"]["gamma0"] == pytest.approx(-0.083002, rel=1e-5)
+    assert "curvature-derived" in s["model"]["description"]
+    assert (
+        s["resolution"]["shape"][0] == 32 and "points per wavelength" in s["resolution"]["reason"]
+    )
+    field = pde.ScalarField.from_file(str(tmp_path / "field.h5"))
+    np.testing.assert_array_equal(field.data, res.state.data)
+    assert s["amplitude"] == pytest.approx(np.ptp(field.data))
+    rows = read_csv(tmp_path / "timeseries.csv")
+    assert rows[0]["t"] == 0.0 and rows[-1]["t"] == pytest.approx(100.0)
+    assert set(rows[0]) == {"t", "energy", "amplitude", "u_min", "u_max", "rms"}
+    assert (tmp_path / "field.png").stat().st_size > 1000
+
+
+def test_grid_from_physics():
+    from gsh_pypde import GSHParameters
+
+    p = GSHParameters.from_dimensionless(eta=0.328)
+    (Lx, Ly), (nx, ny), reason = choose_planar_grid(p, None, None)
+    # whole cells of the hexagonal lattice of SI Eq. 71 in both directions
+    cell_x, cell_y = 4 * np.pi / p.k_c, 4 * np.pi / (np.sqrt(3) * p.k_c)
+    assert Lx / cell_x == pytest.approx(round(Lx / cell_x)) and Lx > 0.5 * 12 * p.wavelength
+    assert Ly / cell_y == pytest.approx(round(Ly / cell_y))
+    assert nx * p.wavelength / Lx >= 8 and nx % 2 == 0  # >= 8 points per wavelength, even
+    assert abs(Lx / nx - Ly / ny) < 0.2 * Lx / nx  # nearly square cells
+    assert "8 points per wavelength" in reason
+
+
+def test_resume_matches_straight_run(tmp_path):
+    """Fixed dt: a run stopped at t = 40 and resumed to 80 equals one run to 80."""
+    cfg = {**SMALL, "dt": 0.5, "steady_rtol": 0}
+    straight = run_scene(RunConfig(**cfg, t_end=80.0), tmp_path / "a", progress=False)
+    run_scene(RunConfig(**cfg, t_end=40.0), tmp_path / "b", progress=False)
+    resumed = run_scene(RunConfig(**cfg, t_end=80.0), tmp_path / "b", progress=False)
+    assert resumed.summary["t_start"] == pytest.approx(40.0)
+    # same steps from the same state; only the order of floating point work differs
+    np.testing.assert_allclose(resumed.state.data, straight.state.data, rtol=0, atol=1e-10)
+    t = [r["t"] for r in read_csv(tmp_path / "b" / "timeseries.csv")]
+    assert np.all(np.diff(t) > 0) and t[-1] == pytest.approx(80.0)
+    # a finished run asked again does nothing
+    again = run_scene(RunConfig(**cfg, t_end=80.0), tmp_path / "b", progress=False)
+    assert again.summary["t_start"] == pytest.approx(80.0)
+
+
+def test_other_settings_refused(tmp_path):
+    run_scene(RunConfig(**SMALL, t_end=10.0), tmp_path, progress=False)
+    with pytest.raises(ValueError, match="other settings"):
+        run_scene(RunConfig(**{**SMALL, "seed": 5}, t_end=10.0), tmp_path, progress=False)
+
+
+def test_killed_run_resumes(tmp_path):
+    """A run killed with SIGKILL resumes from its checkpoint and loses nothing."""
+    out = tmp_path / "run"
+    argv = [
+        sys.executable, "-m", "gsh_pypde", "run", "--eta", "0.328", "--R-over-h", "40",
+        "--sigma-e", "1", "--size", "35.6", "--n", "32", "--t-end", "20000", "--dt", "0.5",
+        "--no-steady", "--quiet", "--out", str(out),
+    ]  # fmt: skip
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    ck = out / "checkpoint.h5"
+
+    def checkpoint_time() -> float:
+        try:
+            return read_field(ck)[1]
+        except (OSError, KeyError, ValueError):  # not written yet
+            return 0.0
+
+    deadline = time.time() + 120
+    while checkpoint_time() <= 0 and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.2)
+    assert proc.poll() is None, proc.stderr.read().decode()
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    t_ck = read_field(ck)[1]
+    assert t_ck > 0
+    argv[argv.index("20000")] = str(t_ck + 20)
+    done = subprocess.run(argv + ["--json"], capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    s = json.loads(done.stdout)
+    assert s["t_start"] == pytest.approx(t_ck) and s["t_end"] == pytest.approx(t_ck + 20)
+    t = [r["t"] for r in read_csv(out / "timeseries.csv")]
+    assert t[0] == 0.0 and np.all(np.diff(t) > 0)
+
+
+def test_blow_up_keeps_last_good_state(tmp_path, capsys):
+    """A huge initial amplitude (std 100 h) with a fixed dt = 1 makes the explicit cubic
+    term unstable (dt c u^2 ~ 90 > 2): the run stops with status 'diverged', exit
+    status 1, a message that says what to change, and a finite last good state."""
+    status = main(
+        ["run", "--eta", "0.328", "--size", "20", "--n", "16", "--t-end", "200",
+         "--noise", "100", "--dt", "1", "--quiet", "--no-steady", "--out", str(tmp_path)]
+    )  # fmt: skip
+    assert status == 1
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["status"] == "diverged" and "smaller fixed dt" in s["message"]
+    field, t = read_field(tmp_path / "field.h5")
+    assert np.all(np.isfinite(field.data)) and t == s["t_end"] < 200
+    # adaptive steps cope with the same start
+    status = main(
+        ["run", "--eta", "0.328", "--size", "20", "--n", "16", "--t-end", "50",
+         "--noise", "100", "--quiet", "--no-steady", "--out", str(tmp_path / "adaptive")]
+    )  # fmt: skip
+    assert status == 0
+
+
+def test_scene_file_and_flags(tmp_path, capsys):
+    scene = tmp_path / "scene.toml"
+    scene.write_text(
+        "t_end = 20\nsize = 35.6\nn = 32\n[scene]\neta = 0.328\nR_over_h = 40\nsigma_e = 1.0\n"
+    )
+    data = load_scene_file(scene)
+    assert data["scene"]["R_over_h"] == 40
+    status = main(["run", str(scene), "--sigma-e", "2", "--json", "--out", str(tmp_path / "o")])
+    out, _ = capsys.readouterr()
+    assert status == 0
+    s = json.loads(out)
+    assert s["parameters"]["sigma_e"] == 2.0 and s["t_end"] == pytest.approx(20.0)
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("t_end = 10\ncolour = 1\n", "unknown key"),
+        ("t_end = \n", "not valid TOML"),
+        ("geometry = 'torus'\n", "geometry"),
+        ("t_end = -1\n", "t_end"),
+        ("n = 2\n", "n = 2"),
+        ("[scene]\neta = 7\n", "eta"),
+    ],
+)
+def test_bad_scene_files(tmp_path, capsys, text, match):
+    scene = tmp_path / "bad.toml"
+    scene.write_text(text)
+    status = main(["run", str(scene), "--out", str(tmp_path / "o"), "--quiet"])
+    _, err = capsys.readouterr()
+    assert status == 2 and match in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (["--tol", "0"], "tol"),
+        (["--dt", "-1"], "dt"),
+        (["--tol", "1e-3", "--dt", "1"], "not allowed"),
+        (["--n", "3"], "n = 3"),
+        (["--geometry", "sphere"], "radius"),
+        (["--size", "0"], "size"),
+    ],
+)
+def test_bad_run_flags(tmp_path, capsys, argv, match):
+    extra = ["--eta", "0.3"] if "sphere" in argv else []
+    status = main(["run", *argv, *extra, "--out", str(tmp_path), "--quiet"])
+    _, err = capsys.readouterr()
+    assert status == 2 and match in err and "Traceback" not in err
+
+
+def test_accuracy_presets(tmp_path):
+    cfg = {"scene": SMALL["scene"], "size": 35.6, "t_end": 20.0, "steady_rtol": 0}
+    draft = run_scene(RunConfig(**cfg, accuracy="draft"), tmp_path / "d", progress=False)
+    high = run_scene(RunConfig(**cfg, accuracy="high"), tmp_path / "h", progress=False)
+    assert draft.summary["accuracy"]["tolerance"] == 1e-3
+    assert high.summary["accuracy"]["scheme"] == "etdrk4"
+    ppw = [r.summary["resolution"]["points_per_wavelength"] for r in (draft, high)]
+    assert ppw[0] == pytest.approx(6, rel=0.15) and ppw[1] == pytest.approx(12, rel=0.15)
+    # an explicit setting wins over the preset
+    mixed = RunConfig(**cfg, accuracy="high", tol=1e-3).settings()
+    assert mixed["tol"] == 1e-3 and mixed["scheme"] == "etdrk4"
+    with pytest.raises(ValueError, match="accuracy"):
+        RunConfig(accuracy="sloppy")
+
+
+def test_under_resolution_warns(tmp_path):
+    res = run_scene(
+        RunConfig(**{**SMALL, "n": 12}, t_end=5.0, steady_rtol=0),
+        tmp_path,
+        progress=False,
+        log=lambda m: None,
+    )
+    assert any("under-resolved" in w for w in res.summary["warnings"])
