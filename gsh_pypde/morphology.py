@@ -130,9 +130,10 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
+from pde.trackers.base import TrackerBase
 from scipy import ndimage, spatial
 
-__all__ = ["LABELS", "MorphologyResult", "analyze", "classify"]
+__all__ = ["LABELS", "MorphologyResult", "MorphologyTracker", "analyze", "classify"]
 
 LABELS = ("flat", "hexagonal", "labyrinth", "hybrid")
 
@@ -798,3 +799,38 @@ def classify(
         wavelength=wavelength,
         flat_threshold=flat_threshold,
     ).label
+
+
+class MorphologyTracker(TrackerBase):
+    """py-pde tracker recording the morphology of a run at its interrupts.
+
+    ``history`` collects ``{"t": ..., **MorphologyResult.to_dict()}`` without the
+    per-dimple lists; ``labels`` is the label sequence. Use it to watch hexagons
+    nucleate or labyrinths form during a run, e.g.
+    ``Controller(solver, t_range, tracker=[MorphologyTracker(params.wavelength)])``.
+
+    Args:
+        wavelength: expected wavelength (e.g. ``params.wavelength``); None: measured.
+        interrupts: py-pde interrupt specification (default every 100 time units).
+        flat_threshold: see :func:`analyze`.
+    """
+
+    name = "gsh_morphology"
+
+    def __init__(self, wavelength=None, interrupts=100.0, *, flat_threshold=None):
+        super().__init__(interrupts=interrupts)
+        self.wavelength = wavelength
+        self.flat_threshold = flat_threshold
+        self.history: list[dict] = []
+
+    @property
+    def labels(self) -> list[str]:
+        """The morphology labels in time order."""
+        return [h["label"] for h in self.history]
+
+    def handle(self, field, t: float) -> None:
+        res = analyze(field, wavelength=self.wavelength, flat_threshold=self.flat_threshold)
+        d = res.to_dict()
+        for key in ("dimple_positions", "dimple_depths", "coordination"):
+            d.pop(key, None)
+        self.history.append({"t": float(t), **d})

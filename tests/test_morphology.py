@@ -518,3 +518,25 @@ def test_invalid_input():
         classify(pde.ScalarField(pde.PolarSymGrid(5, 16)))
     with pytest.raises(ValueError, match="2D"):
         classify(pde.ScalarField(pde.CartesianGrid([[0, 1]] * 3, 8, periodic=True)))
+
+
+def test_morphology_tracker_follows_a_run():
+    """Inward hexagons nucleate from noise at R/h = 80, Sigma_e = 1: the tracker's label
+    sequence starts 'flat' (noise below the flat threshold) and ends 'hexagonal'."""
+    import pde
+
+    from gsh_pypde import GSHParameters
+    from gsh_pypde.morphology import MorphologyTracker
+    from gsh_pypde.pde import GSHPDE
+    from gsh_pypde.solvers import SpectralETDSolver
+    from gsh_pypde.workflows.simulate import make_grid, random_state
+
+    p = GSHParameters.from_dimensionless(eta=0.328, nu=0.5, kappa=1 / 80, sigma_e=0.5)
+    grid, _, _ = make_grid(p, "planar", size=40)
+    tracker = MorphologyTracker(
+        wavelength=p.wavelength, interrupts=500.0, flat_threshold=0.05 * p.normal_form.u_star
+    )
+    state = random_state(grid, 1e-3, 0)
+    pde.Controller(SpectralETDSolver(GSHPDE(p)), t_range=6000, tracker=[tracker]).run(state)
+    assert tracker.labels[0] == "flat" and tracker.labels[-1] == "hexagonal"
+    assert tracker.history[-1]["t"] == pytest.approx(6000)
