@@ -354,6 +354,39 @@ register_command(
 )
 
 
+def _add_demo_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", default="gsh-demo", help="output directory (default gsh-demo)")
+    p.add_argument("--quiet", action="store_true", help="no messages")
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    """A sphere R/h = 40 (eta 0.328, Sigma_e 1) from noise to hexagons, with a figure."""
+    from .workflows.run import RunConfig, run_scene
+
+    log = (lambda msg: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr))
+    log("demo: a stiff film on a sphere R/h = 40, eta = 3 E_s/E_f = 0.328, Sigma_e = 1")
+    config = RunConfig(geometry="sphere", t_end=3000.0)
+    result = run_scene(config, args.out, progress=sys.stderr.isatty() and not args.quiet, log=log)
+    s = result.summary
+    morph = s.get("morphology", {})
+    print(
+        f"{s['status']}: t = {s['t_end']:.6g} in {s['wall_time_s']:.3g} s; "
+        f"morphology {morph.get('label')} with {morph.get('n_dimples')} inward dimples "
+        f"(predicted: {s['parameters']['phase']}); U = {s['amplitude']:.3g} h, "
+        f"u_min = {s['u_min']:.3g}, u_max = {s['u_max']:.3g}"
+    )
+    print(f"figure: {args.out}/field.png (red inward, blue outward); data in {args.out}/")
+    return 1 if s["status"] == "diverged" else 0
+
+
+register_command(
+    "demo",
+    "simulate wrinkling on a sphere from noise to hexagons and write a figure",
+    _add_demo_arguments,
+    cmd_demo,
+)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 

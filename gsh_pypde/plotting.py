@@ -79,12 +79,26 @@ def plot_field(field: Any, *, ax=None, title: str | None = None, colorbar: bool 
     return fig
 
 
+#: Sphere fields are drawn on a grid of at least this many rings (spectral resampling).
+SPHERE_PLOT_NLAT = 180
+
+
 def _sphere_arrays(field: Any = None, theta=None, phi=None, data=None, radius=None):
     if field is not None:
         grid = field.grid
         theta, phi = grid.axes_coords
         data = field.data
         radius = getattr(grid, "radius", radius)
+        if hasattr(grid, "resample") and theta.size < SPHERE_PLOT_NLAT:
+            # band-limited field: evaluate it exactly on a finer grid for a smooth image
+            fine = type(grid)(
+                radius=grid.radius,
+                lmax=grid.lmax,
+                nlat=SPHERE_PLOT_NLAT,
+                nphi=2 * SPHERE_PLOT_NLAT,
+            )
+            data = grid.resample(np.ascontiguousarray(data), fine)
+            theta, phi = fine.axes_coords
     if theta is None or phi is None or data is None:
         raise ValueError("give a sphere field, or theta, phi and data arrays")
     data = np.asarray(data, dtype=float)
@@ -163,7 +177,15 @@ def plot_sphere_3d(
     norm = colors.Normalize(-vmax, vmax)
     cmap = plt.get_cmap(WRINKLE_CMAP)
     ax.plot_surface(
-        x, y, z, facecolors=cmap(norm(u)), rstride=1, cstride=1, linewidth=0, shade=False
+        x,
+        y,
+        z,
+        facecolors=cmap(norm(u)),
+        rstride=1,
+        cstride=1,
+        linewidth=0,
+        antialiased=False,
+        shade=False,
     )
     ax.set_box_aspect((1, 1, 1))
     ax.view_init(elev=elev, azim=azim)

@@ -132,3 +132,13 @@ def test_console_script_subprocess():
     )
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and "eta" in proc.stderr
+
+
+def test_demo_main_job(tmp_path, capsys):
+    """The README's main job: a sphere R/h = 40 forms inward hexagons and a figure."""
+    status = main(["demo", "--out", str(tmp_path), "--quiet"])
+    out, _ = capsys.readouterr()
+    assert status == 0 and "morphology hexagonal" in out
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["morphology"]["inward"] and s["u_min"] < -1.5 * s["u_max"]
+    assert (tmp_path / "field.png").stat().st_size > 10_000

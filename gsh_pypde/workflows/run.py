@@ -451,7 +451,7 @@ def _plot(state, path: Path, summary: dict[str, Any]) -> None:
         f", {summary['morphology']['label']}" if "morphology" in summary else ""
     )
     grid = state.grid
-    if getattr(grid, "radius", None) is not None and grid.num_axes == 2 and grid.dim == 3:
+    if list(getattr(grid, "axes", [])) == ["theta", "phi"] and hasattr(grid, "radius"):
         fig = plt.figure(figsize=(11, 4.5))
         ax1 = fig.add_subplot(1, 2, 1)
         ax2 = fig.add_subplot(1, 2, 2, projection="3d")
