@@ -354,6 +354,26 @@ register_command(
 )
 
 
+def _add_scan_arguments(p: argparse.ArgumentParser) -> None:
+    from .workflows.scan import add_scan_arguments
+
+    add_scan_arguments(p)
+
+
+def _cmd_scan(args: argparse.Namespace) -> int:
+    from .workflows.scan import cmd_scan
+
+    return cmd_scan(args)
+
+
+register_command(
+    "scan",
+    "phase-diagram scan (Fig. 3) over R/h and Sigma_e, local processes or Dask, resumable",
+    _add_scan_arguments,
+    _cmd_scan,
+)
+
+
 def _add_demo_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="gsh-demo", help="output directory (default gsh-demo)")
     p.add_argument("--quiet", action="store_true", help="no messages")

@@ -1,0 +1,276 @@
+"""Run independent tasks in parallel, locally or on a Dask cluster, with one interface.
+
+Every executor offers :meth:`Executor.map_unordered`, which calls ``func(item)`` for each
+item and yields ``(item, result)`` pairs as they finish. An exception raised by a task
+is *yielded* in place of its result (never raised), so that the caller can record a
+failed task and carry on with the others. Which executor ran a task does not change its
+result: the tasks run in single-threaded worker processes (no shared state, no
+thread-count dependent reductions), so the arithmetic is the same up to last-bit
+differences of numpy's alignment-dependent SIMD reductions (measured: equal or 1 ulp
+apart).
+
+:class:`LocalExecutor`
+    ``workers`` processes of a :class:`concurrent.futures.ProcessPoolExecutor` started
+    with the ``'spawn'`` method (identical behaviour on Linux, macOS and Windows; no
+    forked copies of the parent's threads or locks). ``workers`` 0 or 1 runs the tasks
+    serially in the calling process, which is what tests and debuggers want.
+:class:`DaskExecutor`
+    tasks on a ``dask.distributed`` cluster, given a ``Client`` or a scheduler address.
+    Needs the optional extra: ``pip install "gsh-pypde[dask]"``.
+
+Threads: the spectral solver is fastest on one thread per process (measured, see
+``DESIGN.md``), and several threaded BLAS/FFT pools per core only oversubscribe it.
+Workers therefore get ``OMP_NUM_THREADS``, ``OPENBLAS_NUM_THREADS``, ``MKL_NUM_THREADS``
+and ``NUMBA_NUM_THREADS`` set to 1 (:data:`SINGLE_THREAD_ENV`): local worker processes
+inherit them at start-up, before numpy is imported; on Dask they are set on every worker
+(``Client.run``) and again before each task, and distributed's nanny already starts
+workers with the first three set to 1 by default.
+
+.. autosummary::
+   :nosignatures:
+
+   Executor
+   LocalExecutor
+   DaskExecutor
+   make_executor
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing
+import os
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any
+
+__all__ = [
+    "SINGLE_THREAD_ENV",
+    "DaskExecutor",
+    "Executor",
+    "LocalExecutor",
+    "make_executor",
+    "set_single_thread_env",
+]
+
+#: Environment of a worker process: one thread for every numerical library.
+SINGLE_THREAD_ENV = {
+    "OMP_NUM_THREADS": "1",
+    "OPENBLAS_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+    "NUMBA_NUM_THREADS": "1",
+}
+
+_DASK_MISSING = (
+    "the Dask executor needs dask.distributed: install gsh-pypde[dask] "
+    '(pip install "gsh-pypde[dask]", or pip install "dask[distributed]")'
+)
+
+
+def set_single_thread_env() -> None:
+    """Set :data:`SINGLE_THREAD_ENV` in this process (libraries loaded later obey it)."""
+    os.environ.update(SINGLE_THREAD_ENV)
+
+
+@contextlib.contextmanager
+def _environment(env: dict[str, str]):
+    """Temporarily set environment variables (inherited by processes started inside)."""
+    old = {k: os.environ.get(k) for k in env}
+    os.environ.update(env)
+    try:
+        yield
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def _single_threaded_call(func: Callable[[Any], Any], item: Any) -> Any:
+    """Run one task with the single-thread environment (a no-op when already set)."""
+    set_single_thread_env()
+    return func(item)
+
+
+class Executor:
+    """Interface: ``map_unordered(func, items)`` yields ``(item, result_or_exception)``.
+
+    ``func`` and the items must be picklable for the parallel executors (a function
+    defined at module level, plain data). Executors are context managers; leaving the
+    ``with`` block releases what they own.
+    """
+
+    #: Short description for logs, e.g. ``"2 local processes"``.
+    description: str = "executor"
+
+    def map_unordered(
+        self, func: Callable[[Any], Any], items: Iterable[Any]
+    ) -> Iterator[tuple[Any, Any]]:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Release resources owned by the executor (nothing by default)."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class LocalExecutor(Executor):
+    """Tasks in local worker processes (``'spawn'`` start method).
+
+    Args:
+        workers: number of processes; None: ``os.cpu_count()``. 0 or 1 runs the tasks
+            serially in the calling process (exceptions are still yielded, not raised;
+            KeyboardInterrupt and SystemExit propagate).
+
+    As with every non-fork start method, a script that uses more than one worker must
+    start the work under ``if __name__ == "__main__":`` (the workers import the main
+    module); otherwise the workers die and every task comes back as
+    ``BrokenProcessPool``. A worker that dies (a crash, out of memory) fails the tasks
+    it and the pool still held, each yielded as ``BrokenProcessPool``.
+    """
+
+    def __init__(self, workers: int | None = None) -> None:
+        if workers is None:
+            workers = os.cpu_count() or 1
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
+            raise ValueError(f"workers = {workers!r} is out of range (allowed: integer >= 0)")
+        self.workers = workers
+        self.description = (
+            "serial, in-process" if workers <= 1 else f"{workers} local processes (spawn)"
+        )
+
+    def map_unordered(self, func, items):
+        items = list(items)
+        if self.workers <= 1:
+            yield from self._serial(func, items)
+        else:
+            yield from self._parallel(func, items)
+
+    @staticmethod
+    def _serial(func, items):
+        for item in items:
+            try:
+                result = func(item)
+            except Exception as err:  # noqa: BLE001 - reported to the caller per task
+                result = err
+            yield item, result
+
+    def _parallel(self, func, items):
+        from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+        if not items:
+            return
+        ctx = multiprocessing.get_context("spawn")
+        pool = ProcessPoolExecutor(
+            max_workers=min(self.workers, len(items)),
+            mp_context=ctx,
+            initializer=set_single_thread_env,
+        )
+        try:
+            # worker processes are started by submit() and inherit this environment
+            with _environment(SINGLE_THREAD_ENV):
+                pending = {pool.submit(_single_threaded_call, func, it): it for it in items}
+            while pending:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    item = pending.pop(fut)
+                    err = fut.exception()
+                    yield item, (err if err is not None else fut.result())
+        except BaseException:
+            # the consumer stopped early (GeneratorExit) or was interrupted: drop the
+            # queued tasks and do not wait for the running ones
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown(wait=True)
+
+
+class DaskExecutor(Executor):
+    """Tasks on a ``dask.distributed`` cluster.
+
+    Args:
+        client_or_address: a ``distributed.Client`` (used, not closed) or a scheduler
+            address such as ``"tcp://10.0.0.5:8786"`` (a client is opened and closed
+            by :meth:`close`).
+
+    Raises:
+        ImportError: dask.distributed is not installed (install ``gsh-pypde[dask]``).
+        ValueError: no scheduler answers at the address (within distributed's connect
+            timeout, ``distributed.comm.timeouts.connect``, 30 s by default).
+    """
+
+    def __init__(self, client_or_address) -> None:
+        try:
+            import distributed
+        except ImportError as err:
+            raise ImportError(_DASK_MISSING) from err
+        if isinstance(client_or_address, str):
+            try:
+                self.client = distributed.Client(client_or_address)
+            except OSError as err:  # includes TimeoutError
+                raise ValueError(
+                    f"dask = {client_or_address!r}: cannot connect to a Dask scheduler there "
+                    f"({type(err).__name__}: {err})"
+                ) from None
+            self._owns_client = True
+        elif isinstance(client_or_address, distributed.Client):
+            self.client = client_or_address
+            self._owns_client = False
+        else:
+            raise ValueError(
+                "dask must be a distributed.Client or a scheduler address string, got "
+                f"{type(client_or_address).__name__}"
+            )
+        self.client.run(set_single_thread_env)
+        nthreads = self.client.nthreads()
+        self.workers = sum(nthreads.values())
+        self.description = (
+            f"Dask cluster at {self.client.scheduler.address} "
+            f"({len(nthreads)} workers, {self.workers} threads)"
+        )
+
+    def map_unordered(self, func, items):
+        from distributed import as_completed
+
+        items = list(items)
+        if not items:
+            return
+        futures = {
+            self.client.submit(_single_threaded_call, func, it, pure=False): i
+            for i, it in enumerate(items)
+        }
+        try:
+            for fut in as_completed(list(futures)):
+                item = items[futures[fut]]
+                if fut.status == "error":
+                    yield item, fut.exception()
+                elif fut.status == "cancelled":
+                    yield item, RuntimeError("the Dask task was cancelled")
+                else:
+                    try:
+                        result = fut.result()
+                    except Exception as err:  # noqa: BLE001 - e.g. a lost worker
+                        result = err
+                    yield item, result
+        finally:
+            self.client.cancel(list(futures))
+
+    def close(self) -> None:
+        if self._owns_client:
+            self.client.close()
+
+
+def make_executor(dask=None, workers: int | None = None) -> Executor:
+    """A :class:`DaskExecutor` if ``dask`` (a Client or an address) is given, else a
+    :class:`LocalExecutor` with ``workers`` processes (None: one per CPU)."""
+    if dask is not None and dask != "":
+        if workers is not None:
+            raise ValueError(
+                "workers and dask exclude each other: the Dask cluster decides how many "
+                "workers run (give one of --workers and --dask)"
+            )
+        return DaskExecutor(dask)
+    return LocalExecutor(workers)
