@@ -1,0 +1,916 @@
+"""Benchmark of the spectral ETD solver on the sphere for the Fig. S1 scene (R/h = 80).
+
+Scene: ``GSHParameters.from_coefficients(gamma0=-0.08, a=0.0151, c=0.0095, radius=80)``
+(b, Gamma1, Gamma2 from Table 1, nu = 0.5) on ``SphereSurfaceGrid(80, lmax)``, random
+initial noise of standard deviation 0.1 (seed 1). Tables:
+
+1. ms per step (fixed dt = 1, ETDRK2) vs lmax for dealias "3/2" and "2";
+2. the transforms one step performs (counted by wrapping the ``analysis``/``synthesis``/
+   ``gradient`` methods of the SHT classes, so the solver's internal transform objects
+   are caught), each timed alone on the same grid, plus the time spent inside them
+   during the steps, and the overhead ratio step time / transform time (project target
+   <= 1.5); then measured what-ifs for the package (cheaper ways to the same N(u));
+3. time to a formed pattern: adaptive tolerance 1e-4 to t = 3000 (hexagons at R/h = 80)
+   at lmax 127 and 111 (= 2 k_c R);
+4. Dedalus v3 comparison (only when ``import dedalus`` works; Dedalus is not a dependency):
+   ms per step of the same GSH problem (``benchmarks/dedalus_gsh_sphere.py``, RK222,
+   dealias 3/2, and 2 = the package's alias-free discretisation) and the wall time at
+   matched accuracy (relative L2 error <= 1e-3 at t_end against a converged ETDRK4
+   reference of this package, same band-limited initial coefficients for both codes).
+
+One thread everywhere. Timings are medians over repeats after a warm-up; both wall-clock
+and CPU (process) time are shown because the machine may be shared: CPU time is less
+sensitive to other jobs on the same cores, ratios are quoted from the same run.
+
+Run (about 5-8 min; Dedalus needs its own venv, see the skip message)::
+
+    python benchmarks/sphere.py                 # all tables
+    python benchmarks/sphere.py --big           # adds lmax 511 to table 1
+    python benchmarks/sphere.py --tables 1 2    # a subset
+    python benchmarks/sphere.py --t-match 200 600
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import math
+import os
+import platform
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+# one thread everywhere; must be set before numpy / OpenMP libraries are loaded
+for _var in ("OMP_NUM_THREADS", "NUMBA_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import numpy as np  # noqa: E402  (after the thread settings above)
+
+SCENE = {"gamma0": -0.08, "a": 0.0151, "c": 0.0095, "radius": 80.0}
+SEED = 1
+NOISE_STD = 0.1
+ERROR_TARGET = 1e-3
+# step sizes dividing 200 and 600 exactly (fixed-step runs end exactly at t_end)
+DT_SCAN = (50.0, 25.0, 10.0, 5.0, 2.5, 1.0, 0.5, 0.25, 0.125)
+TOL_SCAN = (1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 3e-6, 1e-6)
+
+DEDALUS_SKIP = (
+    "skipped: Dedalus is not installed (it is not a dependency); install it in a separate "
+    "venv to compare, e.g. apt-get install -y libopenmpi-dev openmpi-bin libfftw3-dev "
+    "libfftw3-mpi-dev; python3 -m venv /work/dedalus-venv; "
+    ". /work/dedalus-venv/bin/activate; pip install -e /work/main; "
+    "FFTW_PATH=/usr MPI_PATH=/usr/lib/x86_64-linux-gnu/openmpi pip install dedalus"
+)
+
+
+# --------------------------------------------------------------------------- helpers
+def _cpu_name() -> str:
+    try:
+        with open("/proc/cpuinfo", encoding="utf8") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def _package_state() -> str:
+    """Git commit of the package and whether its files have uncommitted changes."""
+    import subprocess
+
+    import gsh_pypde
+
+    root = Path(gsh_pypde.__file__).resolve().parent.parent
+    try:
+        head = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "gsh_pypde"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return str(root)
+    return f"{root} (git {head}{', uncommitted changes in gsh_pypde/' if dirty else ''})"
+
+
+def _dedalus_module():
+    """The Dedalus problem module, or None when Dedalus is not importable."""
+    try:
+        import dedalus  # noqa: F401
+    except Exception:  # ImportError, or a broken MPI/FFTW build raising at import
+        return None
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import dedalus_gsh_sphere
+
+    dedalus_gsh_sphere._quiet_dedalus()  # Dedalus sets the root logger to INFO
+    return dedalus_gsh_sphere
+
+
+def machine_info(dedalus) -> list[str]:
+    import ducc0
+    import pde
+
+    from gsh_pypde.grids.sht import available_backends
+
+    try:
+        load = " ".join(f"{x:.2f}" for x in os.getloadavg())
+    except OSError:
+        load = "n/a"
+    lines = [
+        f"package  : gsh_pypde at {_package_state()}",
+        f"platform : {platform.platform()} (python {platform.python_version()})",
+        f"cpu      : {_cpu_name()}, {os.cpu_count()} cores",
+        f"versions : numpy {np.__version__}, ducc0 {ducc0.__version__}, "
+        f"py-pde {pde.__version__}, SHT backends {available_backends()}",
+        f"dedalus  : {dedalus.dedalus_version() if dedalus else 'not importable'}",
+        f"threads  : 1 (OMP/NUMBA/OPENBLAS/MKL_NUM_THREADS = {os.environ['OMP_NUM_THREADS']}, "
+        "ducc0 nthreads = 1)",
+        f"load avg : {load} at start (1/5/15 min; > 1 means the cores are shared)",
+    ]
+    return lines
+
+
+def _measure(func: Callable[[], object], repeats: int, target_s: float = 0.25):
+    """Median (wall, cpu) seconds per call of `func` after one warm-up call."""
+    t0 = time.perf_counter()
+    func()  # warm-up (caches, lazy set-up)
+    est = max(time.perf_counter() - t0, 1e-7)
+    number = max(1, math.ceil(target_s / est))
+    walls, cpus = [], []
+    for _ in range(repeats):
+        w0, c0 = time.perf_counter(), time.process_time()
+        for _ in range(number):
+            func()
+        walls.append((time.perf_counter() - w0) / number)
+        cpus.append((time.process_time() - c0) / number)
+    return float(np.median(walls)), float(np.median(cpus))
+
+
+def _table(header: list[str], rows: list[list[str]]) -> str:
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
+    fmt = "  ".join(f"{{:>{w}}}" for w in widths)
+    out = [fmt.format(*header), fmt.format(*("-" * w for w in widths))]
+    out += [fmt.format(*r) for r in rows]
+    return "\n".join(out)
+
+
+# --------------------------------------------------------------------------- scene
+def make_scene(lmax: int):
+    """(equation, grid, band-limited initial state) of the Fig. S1 scene."""
+    import pde
+
+    import gsh_pypde.solvers.sphere_basis  # noqa: F401  (registers the sphere basis)
+    from gsh_pypde import GSHParameters
+    from gsh_pypde.grids import SphereSurfaceGrid
+    from gsh_pypde.pde import GSHPDE
+
+    params = GSHParameters.from_coefficients(**SCENE)
+    grid = SphereSurfaceGrid(radius=SCENE["radius"], lmax=lmax)
+    eq = GSHPDE(params)
+    state = pde.ScalarField.random_normal(grid, std=NOISE_STD, rng=np.random.default_rng(SEED))
+    # project onto degrees <= lmax, so that every code starts from the same coefficients
+    state.data[...] = grid.sht.synthesis(grid.sht.analysis(state.data))
+    return eq, grid, state
+
+
+def _solver(eq, **kwargs):
+    from gsh_pypde.solvers.spectral import SpectralETDSolver
+
+    return SpectralETDSolver(eq, **kwargs)
+
+
+def make_fixed_stepper(eq, state, *, dealias: str, scheme: str = "etdrk2", dt: float = 1.0):
+    """A solver and its fixed-step stepper ``stepper(state, t0, t1)`` for `state`."""
+    solver = _solver(eq, adaptive=False, dealias=dealias, scheme=scheme)
+    return solver, solver.make_stepper(state, dt=dt)
+
+
+# --------------------------------------------------------------------------- table 1
+def time_steps(lmax: int, dealias: str, repeats: int, dt: float = 1.0) -> dict:
+    """Median wall/cpu ms per fixed ETDRK2 step (chunks of steps per stepper call)."""
+    eq, grid, state = make_scene(lmax)
+    solver, stepper = make_fixed_stepper(eq, state, dealias=dealias, dt=dt)
+    clock = [0.0]
+    stepper(state, 0.0, 2 * dt)  # warm-up: phi coefficients, fine-grid plans
+    clock[0] = 2 * dt
+    t0 = time.perf_counter()
+    stepper(state, clock[0], clock[0] + dt)
+    clock[0] += dt
+    per_step = time.perf_counter() - t0
+    n = max(2, math.ceil(0.25 / per_step))  # ~0.25 s per sample
+
+    def chunk():
+        clock[0] = stepper(state, clock[0], clock[0] + n * dt)
+
+    wall, cpu = _measure(chunk, repeats, target_s=0.0)
+    return {
+        "lmax": lmax,
+        "dealias": dealias,
+        "grid": grid.shape,
+        "fine": solver.info["fine_shape"],
+        "wall_ms": wall / n * 1e3,
+        "cpu_ms": cpu / n * 1e3,
+        "steps_per_sample": n,
+        "solver": solver,
+        "stepper": stepper,
+        "state": state,
+        "clock": clock,
+        "dt": dt,
+    }
+
+
+def table_steps(lmaxs: list[int], repeats: int) -> dict:
+    print("\n== 1. ms per step: ETDRK2, fixed dt = 1, Fig. S1 scene (R = 80) ==")
+    results = {}
+    rows = []
+    for lmax in lmaxs:
+        for dealias in ("3/2", "2"):
+            r = time_steps(lmax, dealias, repeats)
+            results[(lmax, dealias)] = r
+            rows.append(
+                [
+                    str(lmax),
+                    dealias,
+                    "x".join(map(str, r["grid"])),
+                    "x".join(map(str, r["fine"])),
+                    f"{r['wall_ms']:.2f}",
+                    f"{r['cpu_ms']:.2f}",
+                    str(r["steps_per_sample"]),
+                ]
+            )
+            print(f"   ... lmax {lmax} dealias {dealias}: {r['cpu_ms']:.2f} ms (cpu)", flush=True)
+    header = ["lmax", "dealias", "state grid", "product grid", "wall ms", "cpu ms", "steps/sample"]
+    print(_table(header, rows))
+    print(f"(median of {repeats} samples after warm-up; GL = Gauss-Legendre product grid)")
+    return results
+
+
+# --------------------------------------------------------------------------- table 2
+def _label(sht) -> str:
+    return f"{sht.geometry} {sht.nlat}x{sht.nphi} lmax {sht.lmax}"
+
+
+_KINDS = ("analysis", "synthesis", "gradient")
+
+
+@contextlib.contextmanager
+def _instrumented(hook: Callable):
+    """Route every SHT transform call through ``hook(sht, kind, method, args, kwargs)``.
+
+    Patches the methods on the SHT classes (not on instances), so that the transform
+    objects the solver built internally are caught too; restored on exit.
+    """
+    from gsh_pypde.grids.sht import SHT
+
+    patched = []
+    for cls in {SHT, *SHT._registry.values()}:
+        for kind in _KINDS:
+            if kind not in cls.__dict__:
+                continue
+            method = cls.__dict__[kind]
+
+            def wrapped(self, *args, _kind=kind, _method=method, **kwargs):
+                return hook(self, _kind, _method, (self, *args), kwargs)
+
+            patched.append((cls, kind, method))
+            setattr(cls, kind, wrapped)
+    try:
+        yield
+    finally:
+        for cls, kind, method in patched:
+            setattr(cls, kind, method)
+
+
+def count_transforms(run: dict) -> dict:
+    """Transforms per step, by (SHT label, method), from two chunk lengths."""
+    stepper, state, clock, dt = (run[k] for k in ("stepper", "state", "clock", "dt"))
+    counts: dict[tuple[str, str], int] = {}
+    objects: dict[str, object] = {}
+
+    def count(sht, kind, method, args, kwargs):
+        key = (_label(sht), kind)
+        counts[key] = counts.get(key, 0) + 1
+        objects[key[0]] = sht
+        return method(*args, **kwargs)
+
+    totals = []
+    with _instrumented(count):
+        for n in (2, 6):
+            counts.clear()
+            clock[0] = stepper(state, clock[0], clock[0] + n * dt)
+            totals.append(dict(counts))
+    keys = set(totals[0]) | set(totals[1])
+    per_step = {k: (totals[1].get(k, 0) - totals[0].get(k, 0)) / 4 for k in keys}
+    return {"objects": objects, "per_step": per_step}
+
+
+def time_in_situ(run: dict, repeats: int) -> dict:
+    """Step time and the time spent inside its transform calls, same chunks of steps.
+
+    Returns medians over `repeats` chunks (ms per step) of the step's wall and cpu time,
+    of the time inside the SHT calls, and of the per-chunk ratio step / transforms.
+    """
+    stepper, state, clock, dt = (run[k] for k in ("stepper", "state", "clock", "dt"))
+    n = run["steps_per_sample"]
+    acc = [0.0, 0.0]
+
+    def timed(sht, kind, method, args, kwargs):
+        w0, c0 = time.perf_counter(), time.process_time()
+        result = method(*args, **kwargs)
+        acc[1] += time.process_time() - c0
+        acc[0] += time.perf_counter() - w0
+        return result
+
+    samples = []
+    with _instrumented(timed):
+        clock[0] = stepper(state, clock[0], clock[0] + dt)  # warm-up
+        for _ in range(repeats):
+            acc[:] = [0.0, 0.0]
+            w0, c0 = time.perf_counter(), time.process_time()
+            clock[0] = stepper(state, clock[0], clock[0] + n * dt)
+            w, c = time.perf_counter() - w0, time.process_time() - c0
+            samples.append((w / n, c / n, acc[0] / n, acc[1] / n, w / acc[0], c / acc[1]))
+    med = np.median(np.array(samples), axis=0)
+    keys = ("step_wall", "step_cpu", "sht_wall", "sht_cpu", "ratio_wall", "ratio_cpu")
+    return {
+        k: float(v) * (1e3 if "ratio" not in k else 1.0) for k, v in zip(keys, med, strict=True)
+    }
+
+
+def time_transform(sht, kind: str, repeats: int) -> tuple[float, float]:
+    """Median (wall, cpu) seconds of one call as the solver makes it (no `out`)."""
+    rng = np.random.default_rng(0)
+    alm = rng.standard_normal(sht.nalm) + 1j * rng.standard_normal(sht.nalm)
+    alm[sht.m == 0] = alm[sht.m == 0].real
+    f = sht.synthesis(alm)
+    if kind == "analysis":
+        return _measure(lambda: sht.analysis(f), repeats, target_s=0.1)
+    if kind == "synthesis":
+        return _measure(lambda: sht.synthesis(alm), repeats, target_s=0.1)
+    return _measure(lambda: sht.gradient(alm), repeats, target_s=0.1)
+
+
+def table_transforms(results: dict, repeats: int) -> None:
+    print("\n== 2. transforms per step and overhead ratio (target: step <= 1.5 x transforms) ==")
+    rows, detail, what_if = [], [], []
+    for (lmax, dealias), run in results.items():
+        info = count_transforms(run)
+        t_wall = t_cpu = 0.0
+        for (label, kind), n in sorted(info["per_step"].items()):
+            if n <= 0:
+                continue
+            w, c = time_transform(info["objects"][label], kind, repeats)
+            t_wall += n * w
+            t_cpu += n * c
+            detail.append(
+                [
+                    str(lmax),
+                    dealias,
+                    label,
+                    kind,
+                    f"{n:g}",
+                    f"{w * 1e3:.3f}",
+                    f"{c * 1e3:.3f}",
+                    f"{100 * n * c / (run['cpu_ms'] * 1e-3):.0f}%",
+                ]
+            )
+        situ = time_in_situ(run, repeats)
+        n_tr = sum(n for n in info["per_step"].values() if n > 0)
+        rows.append(
+            [
+                str(lmax),
+                dealias,
+                f"{n_tr:g}",
+                f"{run['cpu_ms']:.2f}",
+                f"{t_cpu * 1e3:.2f}",
+                f"{run['cpu_ms'] / (t_cpu * 1e3):.2f}",
+                f"{run['wall_ms'] / (t_wall * 1e3):.2f}",
+                f"{situ['step_cpu']:.2f}",
+                f"{situ['sht_cpu']:.2f}",
+                f"{situ['ratio_cpu']:.2f}",
+                f"{situ['ratio_wall']:.2f}",
+            ]
+        )
+        for probe in (_what_if_fused, _what_if_low_degree, _what_if_gradient_form):
+            try:
+                result = probe(run, repeats)
+            except Exception as exc:  # the package's internals may have changed
+                result = f"{probe.__name__} skipped: {type(exc).__name__}: {exc}"
+            if isinstance(result, str):
+                what_if.append(result)
+            elif result:
+                what_if.extend(result)
+    header = ["transform", "kind", "calls/step", "wall ms", "cpu ms", "share of step (cpu)"]
+    print(_table(["lmax", "dealias", *header], detail))
+    print(
+        "(calls per step from chunks of 2 and 6 steps; each transform timed alone on the "
+        "same SHT object, called as the solver calls it; share = calls x cpu ms / step cpu ms)"
+    )
+    print()
+    header = [
+        "lmax",
+        "dealias",
+        "SHTs/step",
+        "step cpu",
+        "SHT alone cpu",
+        "ratio cpu",
+        "ratio wall",
+        "step cpu*",
+        "SHT in situ cpu*",
+        "ratio cpu*",
+        "ratio wall*",
+    ]
+    print(_table(header, rows))
+    print(
+        "(ms per step; ratio = step / transforms, target <= 1.5. Left: step of table 1 over "
+        "the sum of calls x time alone. *: same chunks of steps, time spent inside the "
+        "transform calls measured during the steps (cold caches, fresh arrays), median of "
+        "per-chunk ratios)"
+    )
+    print("\nmeasured what-ifs (not in the package; suggestions):")
+    for line in what_if:
+        print("  " + line)
+
+
+def _what_if_fused(run: dict, repeats: int) -> str:
+    """Cost of the nonlinear grid arithmetic as the solver writes it vs fused in place."""
+    solver = run["solver"]
+    basis = solver._basis
+    fine = basis.dealiased(solver.dealias)
+    k = solver.pde.coefficients
+    b, c, G1, G2h = k["b"], k["c"], k["Gamma1"], 0.5 * k["Gamma2"]
+    cf = basis.pad(basis.forward(run["state"].data), fine)
+    lam = fine.eigenvalues
+    u = fine.backward(cf)
+    lap_u = fine.backward(lam * cf)
+    lap_u2 = fine.backward(lam * fine.forward(u * u))
+
+    def as_written():  # the expression of SpectralETDSolver._make_nonlinear
+        u2 = u * u
+        out = (-c) * u2 * u
+        out -= b * u2
+        out += G1 * (0.5 * lap_u2 + u * lap_u)
+        out += G2h * u * lap_u2
+        return out
+
+    def fused():  # u (G1 Lap u + G2/2 Lap u^2 - b u - c u^2) + G1/2 Lap u^2, in place
+        out = G1 * lap_u
+        out += G2h * lap_u2
+        tmp = u * u
+        tmp *= c
+        out -= tmp
+        np.multiply(u, b, out=tmp)
+        out -= tmp
+        out *= u
+        np.multiply(lap_u2, 0.5 * G1, out=tmp)
+        out += tmp
+        return out
+
+    diff = float(np.max(np.abs(as_written() - fused())))
+    t_a = _measure(as_written, repeats, target_s=0.1)[1] * 1e3
+    t_f = _measure(fused, repeats, target_s=0.1)[1] * 1e3
+    saving = 2 * (t_a - t_f)  # two nonlinear evaluations per ETDRK2 step
+    return (
+        f"lmax {run['lmax']} dealias {solver.dealias}: grid arithmetic of one N(u) "
+        f"{t_a:.3f} ms cpu as written, {t_f:.3f} ms fused in place (max diff {diff:.0e}); "
+        f"2 N/step -> {saving:.2f} ms/step saved ({run['cpu_ms']:.2f} -> "
+        f"{run['cpu_ms'] - saving:.2f} ms cpu)"
+    )
+
+
+def _what_if_low_degree(run: dict, repeats: int) -> str | None:
+    """Saving if padded syntheses and the final projection used a degree-L transform.
+
+    Applies when the product grid carries coefficients to a degree above the state's
+    lmax (u^2 expanded to 2L). Coefficients that vanish above L are synthesised with the
+    same values by the degree-L transform of the same grid, and the projection of the
+    products onto degrees <= L is the same with the degree-L analysis (checked here).
+    """
+    from gsh_pypde.grids.sht import make_sht
+
+    solver = run["solver"]
+    basis = solver._basis
+    fine = basis.dealiased(solver.dealias)
+    high = fine.sht
+    L = basis.lmax
+    if high.lmax <= L:
+        return None
+    low = make_sht(L, nlat=high.nlat, nphi=high.nphi, geometry=high.geometry)
+    c = basis.forward(run["state"].data)
+    cf = basis.pad(c, fine)
+    u = high.synthesis(cf)
+    prod = u * u * u + u * high.synthesis(fine.eigenvalues * cf)
+    d_syn = float(np.max(np.abs(low.synthesis(c) - u)) / np.max(np.abs(u)))
+    via_high = basis.truncate(np.array(high.analysis(prod)), fine)
+    d_ana = basis.norm(via_high - low.analysis(prod)) / basis.norm(via_high)
+    s_hi = time_transform(high, "synthesis", repeats)[1] * 1e3
+    s_lo = time_transform(low, "synthesis", repeats)[1] * 1e3
+    a_hi = time_transform(high, "analysis", repeats)[1] * 1e3
+    a_lo = time_transform(low, "analysis", repeats)[1] * 1e3
+    # per N(u): u and Lap u are padded syntheses, the last analysis is the projection
+    saving = 2 * (2 * (s_hi - s_lo) + (a_hi - a_lo))
+    return (
+        f"lmax {L} dealias {solver.dealias}: degree-{L} instead of degree-{high.lmax} "
+        f"transforms on the same {high.nlat}x{high.nphi} grid for the 2 padded syntheses "
+        f"(u, Lap u: {s_hi:.2f} -> {s_lo:.2f} ms, same values to {d_syn:.0e}) and the final "
+        f"projection ({a_hi:.2f} -> {a_lo:.2f} ms, same coefficients to {d_ana:.0e}) of each "
+        f"N(u): {saving:.2f} ms/step saved ({run['cpu_ms']:.2f} -> "
+        f"{run['cpu_ms'] - saving:.2f} ms cpu)"
+    )
+
+
+def _what_if_gradient_form(run: dict, repeats: int) -> list[str]:
+    """N(u) from u, grad u (one spin-1 synthesis) and Lap u at degree L, vs the solver's.
+
+    |grad u|^2 computed pointwise makes Lap(u^2) = 2 |grad u|^2 + 2 u Lap u exact without
+    expanding u^2 to degree 2L, so products only need the classic 3/2 (quadratic exact)
+    or 2x (cubic exact) Gauss-Legendre grid with degree-L transforms: 3 syntheses
+    (one of them spin-1) and 1 analysis per N(u).
+    """
+    from gsh_pypde.grids.sht import make_dealiasing_sht
+
+    solver = run["solver"]
+    basis = solver._basis
+    fine = basis.dealiased(solver.dealias)
+    current = solver._make_nonlinear(basis, fine)
+    k = solver.pde.coefficients
+    b, c3, G1, G2 = k["b"], k["c"], k["Gamma1"], k["Gamma2"]
+    radius = basis.radius
+    c = basis.forward(run["state"].data)
+    ref = current(c)
+    t_cur = _measure(lambda: current(c), repeats, target_s=0.1)[1] * 1e3
+    lines = [f"lmax {basis.lmax} dealias {solver.dealias}: the solver's N(u) {t_cur:.2f} ms cpu"]
+    for order, name in ((2, "3/2"), (3, "2")):
+        sht = make_dealiasing_sht(basis.lmax, order, backend=basis.sht.backend)
+        lam = sht.laplacian_eigenvalues(radius)
+
+        def grad_form(c=c, sht=sht, lam=lam):
+            u = sht.synthesis(c)
+            lap_u = sht.synthesis(lam * c)
+            g = sht.gradient(c)
+            grad2 = g[0] * g[0]
+            grad2 += g[1] * g[1]
+            grad2 *= 1.0 / radius**2
+            # u (2 G1 Lap u - b u - c u^2 + G2 (|grad u|^2 + u Lap u)) + G1 |grad u|^2
+            tmp = u * lap_u
+            tmp += grad2
+            tmp *= G2
+            tmp += (2 * G1) * lap_u
+            tmp -= b * u
+            tmp -= c3 * (u * u)
+            tmp *= u
+            tmp += G1 * grad2
+            return sht.analysis(tmp)
+
+        diff = basis.norm(grad_form() - ref) / basis.norm(ref)
+        t_g = _measure(grad_form, repeats, target_s=0.1)[1] * 1e3
+        saving = 2 * (t_cur - t_g)
+        lines.append(
+            f"    gradient form on the {name} grid {sht.nlat}x{sht.nphi} (degree "
+            f"{sht.lmax}): {t_g:.2f} ms, relative difference to the solver's N(u) "
+            f"{diff:.1e}; {saving:.2f} ms/step saved ({run['cpu_ms']:.2f} -> "
+            f"{run['cpu_ms'] - saving:.2f} ms cpu)"
+        )
+    return lines
+
+
+# --------------------------------------------------------------------------- table 3
+def table_pattern(lmaxs: list[int], t_end: float = 3000.0) -> None:
+    import pde
+
+    print(
+        f"\n== 3. time to a formed pattern: adaptive ETDRK2, tolerance 1e-4, dealias 3/2, "
+        f"noise std {NOISE_STD} -> t = {t_end:g} =="
+    )
+    rows = []
+    for lmax in lmaxs:
+        eq, grid, state = make_scene(lmax)
+        solver = _solver(eq, scheme="etdrk2", tolerance=1e-4, dealias="3/2")
+        ctrl = pde.Controller(solver, t_range=t_end, tracker=None)
+        w0, c0 = time.perf_counter(), time.process_time()
+        out = ctrl.run(state)
+        wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+        d = out.data
+        steps = solver.info["steps"]
+        rows.append(
+            [
+                str(lmax),
+                str(steps),
+                str(solver.info["rejected_steps"]),
+                f"{t_end / steps:.2f}",
+                f"{wall:.1f}",
+                f"{cpu:.1f}",
+                f"{cpu / steps * 1e3:.1f}",
+                f"{d.max() - d.min():.3f}",
+                f"{d.min():.3f}",
+                f"{d.max():.3f}",
+                f"{d.min() / d.max():.2f}",
+            ]
+        )
+    header = [
+        "lmax",
+        "steps",
+        "rejected",
+        "mean dt",
+        "wall s",
+        "cpu s",
+        "cpu ms/step",
+        "max-min",
+        "u_min",
+        "u_max",
+        "u_min/u_max",
+    ]
+    print(_table(header, rows))
+    print(
+        "(lmax 111 = 2 k_c R; inward hexagons have u_min/u_max near -2, a symmetric "
+        "labyrinth near -1)"
+    )
+
+
+# --------------------------------------------------------------------------- table 4
+class _Accuracy:
+    """Reference solution and error measure for the matched-accuracy comparison."""
+
+    def __init__(self, lmax: int, t_end: float):
+        from gsh_pypde.grids.sht import make_sht
+        from gsh_pypde.solvers.sphere_basis import SphereBasis
+
+        self.lmax, self.t_end = lmax, t_end
+        self.eq, self.grid, self.state0 = make_scene(lmax)
+        self.basis = SphereBasis.from_grid(self.grid)
+        self.c0 = self.basis.forward(self.state0.data)
+        # Dedalus' colatitudes are the Gauss-Legendre nodes (ordered from south to north)
+        self.gl = make_sht(lmax, nlat=lmax + 2, nphi=2 * (lmax + 1), geometry="GL", backend="ducc0")
+        w0, c0 = time.perf_counter(), time.process_time()
+        self.ref = self._run_ours(scheme="etdrk4", tolerance=1e-7, dealias="2")[0]
+        self.ref_wall, self.ref_cpu = time.perf_counter() - w0, time.process_time() - c0
+        self.ref_steps = self._last_steps
+        check = self._run_ours(scheme="etdrk4", tolerance=1e-8, dealias="2")[0]
+        self.ref_error = self.error(check)
+
+    def _run_ours(
+        self,
+        *,
+        scheme: str = "etdrk2",
+        dt: float | None = None,
+        tolerance: float = 1e-4,
+        dealias: str = "3/2",
+    ):
+        state = self.state0.copy()
+        kw = {"scheme": scheme, "dealias": dealias}  # explicit: package defaults may change
+        if dt is None:
+            solver = _solver(self.eq, adaptive=True, tolerance=tolerance, **kw)
+            stepper = solver.make_stepper(state)
+        else:
+            solver = _solver(self.eq, adaptive=False, **kw)
+            stepper = solver.make_stepper(state, dt=dt)
+        w0, c0 = time.perf_counter(), time.process_time()
+        stepper(state, 0.0, self.t_end)
+        wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+        self._last_steps = solver.info["steps"]
+        return self.basis.forward(state.data), wall, cpu, solver.info["steps"]
+
+    def error(self, coeffs) -> float:
+        return self.basis.norm(coeffs - self.ref) / self.basis.norm(self.ref)
+
+    # -- Dedalus grid <-> coefficients
+    def _check_dedalus_grid(self, theta, phi) -> None:
+        ok = (
+            theta.size == self.gl.nlat
+            and phi.size == self.gl.nphi
+            and np.allclose(theta[::-1], self.gl.theta, atol=1e-12)
+            and np.allclose(phi, self.gl.phi, atol=1e-12)
+        )
+        if not ok:
+            raise RuntimeError("Dedalus' sphere grid is not the expected Gauss-Legendre grid")
+
+    def dedalus_initial(self, theta, phi):
+        self._check_dedalus_grid(theta, phi)
+        return self.gl.synthesis(self.c0)[::-1]
+
+    def dedalus_coeffs(self, res: dict):
+        self._check_dedalus_grid(res["theta"], res["phi"])
+        return self.gl.analysis(np.ascontiguousarray(res["u"][::-1]))
+
+
+def _scan(run_one: Callable[[object], dict], values, target: float) -> tuple[list, dict | None]:
+    """Run from the cheapest setting down; stop one setting after the first success.
+
+    Also stops when the error stagnates (less than a 1.5x gain twice in a row): a floor
+    set by the spatial discretisation, which a smaller step cannot lower.
+    """
+    rows, best, stalls = [], None, 0
+    for v in values:
+        try:
+            r = run_one(v)
+        except Exception as exc:  # divergence of a too-large step counts as a failure
+            r = {"setting": v, "error": math.inf, "note": type(exc).__name__}
+        if rows and math.isfinite(r["error"]) and r["error"] > rows[-1]["error"] / 1.5:
+            stalls += 1
+        else:
+            stalls = 0
+        rows.append(r)
+        if best is not None or stalls >= 2:
+            break
+        if r["error"] <= target:
+            best = r
+    return rows, best
+
+
+def table_dedalus(
+    dedalus, lmax: int, t_ends: list[float], repeats: int, big: bool, results: dict
+) -> None:
+    from gsh_pypde.grids.sht import make_sht
+
+    print("\n== 4. Dedalus v3 comparison: same GSH, RK222, dealias 3/2 ==")
+    if dedalus is None:
+        print(DEDALUS_SKIP)
+        return
+    print(f"Dedalus {dedalus.dedalus_version()}, problem in benchmarks/dedalus_gsh_sphere.py")
+    # 4a: ms per step
+    rows = []
+    for L in (63, 127, 255) if big else (63, 127):
+        eq, grid, state = make_scene(L)
+        c_init = grid.sht.analysis(state.data)
+        gl = make_sht(L, nlat=L + 2, nphi=2 * (L + 1), geometry="GL", backend="ducc0")
+
+        def initial(theta, phi, gl=gl, c=c_init):
+            return gl.synthesis(c)[::-1]
+
+        res = dedalus.run_dedalus_gsh(
+            eq.coefficients, SCENE["radius"], L, initial, t_end=25.0, dt=1.0, warmup_steps=5
+        )
+        ours = results.get((L, "3/2")) or time_steps(L, "3/2", repeats)
+        rows.append(
+            [
+                str(L),
+                f"{res['ms_per_step']:.2f}",
+                f"{res['setup_s'] + res['first_step_s']:.2f}",
+                f"{ours['wall_ms']:.2f}",
+                f"{ours['cpu_ms']:.2f}",
+                f"{res['ms_per_step'] / ours['wall_ms']:.1f}",
+            ]
+        )
+    header = [
+        "lmax",
+        "Dedalus RK222 ms/step",
+        "Dedalus setup+1st step s",
+        "ours ETDRK2 wall ms",
+        "cpu ms",
+        "ratio (wall)",
+    ]
+    print(_table(header, rows))
+    print(
+        "(Dedalus: median wall ms of 20 steps after 5 warm-up steps, dt = 1; ours: table 1 "
+        "method, dealias 3/2. Both: 2 nonlinear evaluations per step.)"
+    )
+    # 4b: matched accuracy
+    for t_end in t_ends:
+        _matched_accuracy(dedalus, lmax, t_end)
+
+
+def _matched_accuracy(dedalus, lmax: int, t_end: float) -> None:
+    print(
+        f"\n-- 4b. matched accuracy at lmax {lmax}, t_end = {t_end:g}: largest step (or "
+        f"loosest tolerance) with relative L2 error <= {ERROR_TARGET:g} --"
+    )
+    acc = _Accuracy(lmax, t_end)
+    print(
+        f"reference: this package, ETDRK4 adaptive tolerance 1e-7, dealias 2 (alias-free): "
+        f"{acc.ref_steps} steps, {acc.ref_wall:.1f} s; its own error (vs tolerance 1e-8) "
+        f"{acc.ref_error:.1e}; |u|_rms(t_end) = "
+        f"{acc.basis.norm(acc.ref) / math.sqrt(4 * math.pi):.4f}"
+    )
+
+    def ours_fixed(dt):
+        c, wall, cpu, steps = acc._run_ours(dt=dt)
+        return {"setting": dt, "error": acc.error(c), "wall": wall, "cpu": cpu, "steps": steps}
+
+    def ours_adaptive(tol):
+        c, wall, cpu, steps = acc._run_ours(tolerance=tol)
+        return {"setting": tol, "error": acc.error(c), "wall": wall, "cpu": cpu, "steps": steps}
+
+    def ded(dt, dealias=1.5):
+        res = dedalus.run_dedalus_gsh(
+            acc.eq.coefficients,
+            SCENE["radius"],
+            lmax,
+            acc.dedalus_initial,
+            t_end=t_end,
+            dt=dt,
+            dealias=dealias,
+        )
+        return {
+            "setting": dt,
+            "error": acc.error(acc.dedalus_coeffs(res)),
+            "wall": res["steps_wall_s"],
+            "cpu": res["steps_cpu_s"],
+            "steps": res["steps"],
+            "setup": res["setup_s"],
+            "first": res["first_step_s"],
+            "ms": res["ms_per_step"],
+        }
+
+    dts = [dt for dt in DT_SCAN if dt <= t_end / 4]
+    scans = [
+        ("ours ETDRK2 fixed dt", *_scan(ours_fixed, dts, ERROR_TARGET)),
+        ("ours ETDRK2 adaptive tol", *_scan(ours_adaptive, TOL_SCAN, ERROR_TARGET)),
+        ("Dedalus RK222 dealias 3/2", *_scan(ded, dts, ERROR_TARGET)),
+        ("Dedalus RK222 dealias 2", *_scan(lambda dt: ded(dt, 2.0), dts, ERROR_TARGET)),
+    ]
+    rows = []
+    for name, runs, best in scans:
+        for r in runs:
+            if not math.isfinite(r["error"]):
+                rows.append([name, f"{r['setting']:g}", "-", "diverged", "-", "-", "-", ""])
+                continue
+            extra = ""
+            if "setup" in r:
+                extra = f"setup {r['setup']:.1f} s, 1st step {r['first']:.2f} s"
+            rows.append(
+                [
+                    name,
+                    f"{r['setting']:g}",
+                    str(r["steps"]),
+                    f"{r['error']:.1e}",
+                    f"{r['wall']:.2f}",
+                    f"{r['cpu']:.2f}",
+                    f"{r['cpu'] / t_end * 1e3:.2f}",
+                    ("<- best " if r is best else "") + extra,
+                ]
+            )
+    header = ["run", "dt / tol", "steps", "rel L2 err", "wall s", "cpu s", "cpu ms/time", "note"]
+    print(_table(header, rows))
+    bests = {name: best for name, _, best in scans}
+    for ded_name in ("Dedalus RK222 dealias 3/2", "Dedalus RK222 dealias 2"):
+        ded_best = bests[ded_name]
+        for name in ("ours ETDRK2 fixed dt", "ours ETDRK2 adaptive tol"):
+            ours = bests[name]
+            if ours is None or ded_best is None:
+                print(f"{ded_name} vs {name}: no ratio (a scan did not reach {ERROR_TARGET:g})")
+                continue
+            print(
+                f"matched accuracy (err <= {ERROR_TARGET:g}, t_end {t_end:g}): {ded_name} "
+                f"{ded_best['wall']:.2f} s wall / {ded_best['cpu']:.2f} s cpu (dt "
+                f"{ded_best['setting']:g}, {ded_best['steps']} steps incl. the 1st; + "
+                f"{ded_best['setup']:.1f} s setup) vs {name} {ours['wall']:.2f} s / "
+                f"{ours['cpu']:.2f} s ({ours['steps']} steps): ratio "
+                f"{ded_best['wall'] / ours['wall']:.1f}x wall, "
+                f"{ded_best['cpu'] / ours['cpu']:.1f}x cpu; without Dedalus' 1st step "
+                f"(matrix factorisation) {ded_best['wall'] - ded_best['first']:.2f} s: "
+                f"{(ded_best['wall'] - ded_best['first']) / ours['wall']:.1f}x wall"
+            )
+    print(
+        "(errors against the reference in spectral coefficients, Parseval norm; Dedalus "
+        "output analysed on its own Gauss-Legendre grid; wall/cpu of the time stepping "
+        "only, excluding problem set-up)"
+    )
+
+
+# --------------------------------------------------------------------------- main
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--big", action="store_true", help="add lmax 511 to table 1")
+    parser.add_argument("--repeat", type=int, default=5, help="timing samples (median)")
+    parser.add_argument(
+        "--tables", type=int, nargs="+", default=[1, 2, 3, 4], help="tables to run (1-4)"
+    )
+    parser.add_argument(
+        "--t-match",
+        type=float,
+        nargs="+",
+        default=[200.0],
+        help="t_end of the matched-accuracy comparison (growth phase; default 200)",
+    )
+    parser.add_argument("--lmax-match", type=int, default=127, help="lmax of table 4b")
+    args = parser.parse_args(argv)
+
+    dedalus = _dedalus_module() if 4 in args.tables else None
+    print("GSH on a sphere, Fig. S1 scene: " + ", ".join(f"{k}={v}" for k, v in SCENE.items()))
+    print("\n".join(machine_info(dedalus)))
+    t_start = time.perf_counter()
+
+    results = {}
+    if 1 in args.tables or 2 in args.tables:
+        lmaxs = [63, 127, 255] + ([511] if args.big else [])
+        results = table_steps(lmaxs, args.repeat)
+    if 2 in args.tables:
+        table_transforms(results, args.repeat)
+    if 3 in args.tables:
+        table_pattern([127, 111])
+    if 4 in args.tables:
+        table_dedalus(dedalus, args.lmax_match, args.t_match, args.repeat, args.big, results)
+    print(f"\ntotal benchmark time {time.perf_counter() - t_start:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
