@@ -36,8 +36,9 @@ POINTS_PER_WAVELENGTH = 8
 #: Default planar patch size in wavelengths.
 PATCH_WAVELENGTHS = 12
 #: Default sphere resolution: lmax in units of k_c R (the degree of the most unstable
-#: harmonic); 2 resolves the pattern's second harmonics.
-LMAX_PER_KR = 2.0
+#: harmonic). Measured (benchmarks/accuracy_speed.py, R/h = 40, t = 300): 2.0 leaves a
+#: 2 % error in the energy density, 2.5 about 2e-4.
+LMAX_PER_KR = 2.5
 
 
 #: Below this many points per wavelength (planar) or lmax / (k_c R) (sphere, in units
@@ -48,15 +49,15 @@ MIN_LMAX_PER_KR = 1.25
 #: Accuracy presets: resolution, solver tolerance and time stepper. What each costs and
 #: buys is measured by benchmarks/accuracy_speed.py (table in the docs).
 ACCURACY_PRESETS: dict[str, dict[str, Any]] = {
-    "draft": {"ppw": 6.0, "lmax_per_kR": 1.5, "tol": 1e-3, "scheme": "etdrk2", "dealias": "2"},
+    "draft": {"ppw": 6.0, "lmax_per_kR": 2.0, "tol": 1e-3, "scheme": "etdrk4", "dealias": "2"},
     "standard": {
         "ppw": 8.0,
-        "lmax_per_kR": 2.0,
+        "lmax_per_kR": 2.5,
         "tol": 1e-4,
-        "scheme": "etdrk2",
+        "scheme": "etdrk4",
         "dealias": "2",
     },
-    "high": {"ppw": 12.0, "lmax_per_kR": 2.5, "tol": 1e-5, "scheme": "etdrk4", "dealias": "2"},
+    "high": {"ppw": 12.0, "lmax_per_kR": 3.5, "tol": 1e-5, "scheme": "etdrk4", "dealias": "2"},
 }
 
 
@@ -239,7 +240,7 @@ class SolverOptions:
 
     tol: float = 1e-4
     dt: float | None = None
-    scheme: str = "etdrk2"
+    scheme: str = "etdrk4"
     dealias: str = "2"
 
 
