@@ -127,6 +127,13 @@ class SpectralBasis(ABC):
     def truncate(self, coeffs_fine: np.ndarray, fine: SpectralBasis) -> np.ndarray:
         """Project coefficients of ``fine`` onto the modes of this basis."""
 
+    def project(self, values: np.ndarray, fine: SpectralBasis) -> np.ndarray:
+        """Values on the grid of ``fine`` -> coefficients of this basis (projection).
+
+        Default ``truncate(fine.forward(values), fine)``; a basis may do it cheaper.
+        """
+        return self.truncate(fine.forward(values), fine)
+
     def mean(self, values: np.ndarray) -> float:
         """Domain average of grid values."""
         return self.integrate(values) / self.volume

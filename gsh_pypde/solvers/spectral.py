@@ -315,7 +315,7 @@ class SpectralETDSolver(SolverBase):
                     out += G1 * (0.5 * lap_u2 + u * fine.backward(lam * cf))
                 if has_G2:
                     out += G2h * u * lap_u2
-            return basis.truncate(fine.forward(out), fine)
+            return basis.project(out, fine)
 
         return nonlinear
 

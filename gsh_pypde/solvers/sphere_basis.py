@@ -1,19 +1,34 @@
 r"""Spherical-harmonic :class:`~.basis.SpectralBasis` for the sphere-surface grid.
 
 Adapter between :class:`gsh_pypde.grids.sht.SHT` (real fields, complex coefficients
-:math:`a_{lm}` for :math:`0 \le m \le l \le l_{max}`, orthonormal :math:`Y_{lm}`) and the
+:math:`a_{lm}` for :math:`0 \le m \le l \le L`, orthonormal :math:`Y_{lm}`) and the
 stepper's basis interface, registered for
-:class:`~gsh_pypde.grids.sphere.SphereSurfaceGrid`. With it the ETD solver runs the
-curved film unchanged: Laplacian eigenvalues :math:`-l(l+1)/R^2`, quadrature
-:math:`R^2 \sum_j w_j f_j`, Parseval
+:class:`~gsh_pypde.grids.sphere.SphereSurfaceGrid`: Laplacian eigenvalues
+:math:`-l(l+1)/R^2`, quadrature :math:`R^2 \sum_j w_j f_j`, Parseval
 :math:`\langle u^2 \rangle = \sum_{lm} \mu_m |a_{lm}|^2 / 4\pi` with :math:`\mu_0 = 1`,
 :math:`\mu_{m>0} = 2`.
 
-Dealiasing: ``"3/2"`` and ``"2"`` both use a Gauss-Legendre grid on which every
-product of the GSH right-hand side is exact (degree :math:`4 l_{max}`), with
-coefficients to :math:`2 l_{max}` so that :math:`u^2` is expanded completely before its
-Laplacian is taken (no truncation, see DESIGN notes); ``"none"`` evaluates products on
-the simulation grid.
+The state lives on the py-pde grid (uniform cell-centred colatitudes, Fejer's first
+rule, :math:`n_\theta = L + 2`). Products are evaluated on Gauss-Legendre grids, where
+the classic dealiasing rules hold (on the uniform grid a quadratic product would need
+three times as many rings as :math:`L`):
+
+``"none"``
+    products on the state grid itself: aliased, cheapest;
+``"3/2"``
+    :math:`2n_\theta - 1 \ge 3L`, :math:`n_\phi \ge 3L + 1`, coefficients to L: every
+    quadratic term (:math:`b u^2`, the :math:`\Gamma_1` terms) is projected exactly onto
+    :math:`l \le L`; :math:`u^2` is projected onto :math:`l \le L` before its Laplacian
+    is taken (the energy uses the same projection, so the scheme stays a gradient flow);
+``"2"``
+    :math:`n_\theta = 2L + 1`, :math:`n_\phi \ge 4L + 1`, coefficients to 2L: :math:`u^2`
+    is expanded completely before :math:`\Delta(u^2)` and every cubic term is projected
+    exactly onto :math:`l \le L`. Syntheses of padded coefficients (zero above L) and
+    the final projection onto :math:`l \le L` use degree-L transforms on the same grid
+    (same values, about half the cost).
+
+The fine grids pick the fastest installed library (shtns when importable, else
+ducc0): they are Gauss-Legendre grids, which shtns supports, unlike the state grid.
 """
 
 from __future__ import annotations
@@ -34,6 +49,9 @@ class SphereBasis(SpectralBasis):
     Args:
         sht: the transform (:class:`gsh_pypde.grids.sht.SHT`).
         radius: sphere radius R (film thicknesses).
+        low: optional transform of lower degree on the same grid, used to synthesise
+            coefficients that vanish above ``low.lmax`` and to project onto
+            ``l <= low.lmax`` (see the module docstring).
     """
 
     @classmethod
@@ -41,7 +59,7 @@ class SphereBasis(SpectralBasis):
         """Basis of a :class:`~gsh_pypde.grids.sphere.SphereSurfaceGrid`."""
         return cls(grid.sht, grid.radius)
 
-    def __init__(self, sht: Any, radius: float):
+    def __init__(self, sht: Any, radius: float, *, low: Any = None):
         self.sht = sht
         self.radius = float(radius)
         self.lmax = int(sht.lmax)
@@ -50,19 +68,36 @@ class SphereBasis(SpectralBasis):
         self._mult = np.where(np.asarray(sht.m) == 0, 1.0, 2.0)
         # |Y_lm| <= sqrt((2l + 1) / 4 pi): bound of max|u| without a synthesis
         self._ymax = np.sqrt((2.0 * np.asarray(sht.ell) + 1.0) / (4.0 * np.pi))
+        self._w = np.asarray(sht.weights)[:, None] * self.radius**2
+        self._fine: dict[str, SphereBasis] = {}
+        self._low = low
+        if low is not None:
+            from ..grids.sht import _resize_index
+
+            if not sht.same_grid(low) or low.lmax >= sht.lmax:
+                raise ValueError("low must be a lower-degree transform on the same grid")
+            self._high = np.flatnonzero(np.asarray(sht.ell) > low.lmax)
+            self._to_low = _resize_index(sht.lmax, low.lmax)
 
     def __repr__(self) -> str:
-        return f"SphereBasis({self.sht!r}, radius={self.radius:g})"
+        s = self.sht
+        return (
+            f"SphereBasis(lmax={s.lmax}, grid={s.geometry} {s.nlat}x{s.nphi}, "
+            f"backend={s.backend}, radius={self.radius:g})"
+        )
 
+    # -- transforms ---------------------------------------------------------------
     def forward(self, values: np.ndarray) -> np.ndarray:
-        # copies: SHT objects may reuse their output buffers
-        return np.array(self.sht.analysis(np.ascontiguousarray(values, dtype=float)))
+        return self.sht.analysis(np.ascontiguousarray(values, dtype=float))
 
     def backward(self, coeffs: np.ndarray) -> np.ndarray:
-        return np.array(self.sht.synthesis(np.ascontiguousarray(coeffs)))
+        low = self._low
+        if low is not None and not np.any(coeffs[self._high]):
+            return low.synthesis(np.ascontiguousarray(coeffs[self._to_low]))
+        return self.sht.synthesis(np.ascontiguousarray(coeffs))
 
     def integrate(self, values: np.ndarray) -> float:
-        return self.radius**2 * self.sht.integrate(values)
+        return float(np.sum(self._w * values))
 
     @property
     def volume(self) -> float:
@@ -75,32 +110,45 @@ class SphereBasis(SpectralBasis):
     def max_abs_bound(self, coeffs: np.ndarray) -> float:
         return float(np.sum(self._mult * self._ymax * np.abs(coeffs)))
 
+    # -- dealiasing ---------------------------------------------------------------
     def dealiased(self, dealias: str) -> SpectralBasis:
-        if DEALIAS_OPTIONS[parse_dealias(dealias)] == 1:
+        name = parse_dealias(dealias)
+        order = DEALIAS_OPTIONS[name]
+        if order == 1:
             return self
-        from ..grids.sht import make_dealiasing_sht
+        if name not in self._fine:
+            from ..grids.sht import make_dealiasing_sht, make_sht
 
-        # products of up to 3 fields of degree L projected onto degree 2L: exact for
-        # 2 nlat - 1 >= 4L (u^2 complete to 2L; cubic terms exact on degrees <= L)
-        lmax = self.lmax
-        fine = make_dealiasing_sht(
-            lmax, 2, lmax_coefficients=2 * lmax, backend=self.sht.backend, nthreads=1
-        )
-        return SphereBasis(fine, self.radius)
+            L = self.lmax
+            if order == 2:
+                fine = SphereBasis(make_dealiasing_sht(L, 2, nthreads=1), self.radius)
+            else:
+                grid = make_dealiasing_sht(L, 3, nthreads=1)
+                kw = {"nlat": grid.nlat, "nphi": grid.nphi, "geometry": "GL", "nthreads": 1}
+                fine = SphereBasis(make_sht(2 * L, **kw), self.radius, low=make_sht(L, **kw))
+            self._fine[name] = fine
+        return self._fine[name]
 
     def pad(self, coeffs: np.ndarray, fine: SpectralBasis) -> np.ndarray:
-        if fine is self:
+        if fine is self or fine.lmax == self.lmax:  # type: ignore[attr-defined]
             return coeffs
         from ..grids.sht import resize_coefficients
 
         return resize_coefficients(coeffs, self.lmax, fine.lmax)  # type: ignore[attr-defined]
 
     def truncate(self, coeffs_fine: np.ndarray, fine: SpectralBasis) -> np.ndarray:
-        if fine is self:
+        if fine is self or fine.lmax == self.lmax:  # type: ignore[attr-defined]
             return coeffs_fine
         from ..grids.sht import resize_coefficients
 
         return resize_coefficients(coeffs_fine, fine.lmax, self.lmax)  # type: ignore[attr-defined]
+
+    def project(self, values: np.ndarray, fine: SpectralBasis) -> np.ndarray:
+        low = getattr(fine, "_low", None)
+        if low is not None and low.lmax == self.lmax:
+            # the degree-L analysis on the fine grid is the same projection, cheaper
+            return low.analysis(np.ascontiguousarray(values, dtype=float))
+        return self.truncate(fine.forward(values), fine)
 
 
 #: alias
