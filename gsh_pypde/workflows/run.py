@@ -57,6 +57,9 @@ __all__ = [
     "run_scene",
 ]
 
+#: Most fixed steps a run may ask for (beyond, a typo in dt would hang the run).
+MAX_FIXED_STEPS = 1e8
+
 #: Default initial noise (standard deviation, units of h).
 NOISE_DEFAULT = 0.1
 
@@ -109,23 +112,37 @@ class RunConfig:
     accuracy: str | None = None
 
     def __post_init__(self) -> None:
-        if self.accuracy is not None:
-            preset(self.accuracy)  # validates the name
-        if self.geometry not in GEOMETRIES:
-            raise ValueError(
-                f"geometry = {self.geometry!r} is not supported (allowed: {', '.join(GEOMETRIES)})"
-            )
+        def choice(name: str, allowed) -> None:
+            value = getattr(self, name)
+            if value is not None and (not isinstance(value, str) or value not in allowed):
+                raise ValueError(
+                    f"{name} = {value!r} is not supported (allowed: {', '.join(allowed)})"
+                )
+
+        choice("accuracy", ("draft", "standard", "high"))
+        choice("scheme", ("etdrk2", "etdrk4"))
+        choice("dealias", ("none", "3/2", "2"))
+        if self.geometry is None:
+            raise ValueError(f"geometry must be given (allowed: {', '.join(GEOMETRIES)})")
+        choice("geometry", GEOMETRIES)
+        if not isinstance(self.scene, dict):
+            raise ValueError(f"scene must be a table of scene keys, got {self.scene!r}")
         _positive("t_end", self.t_end)
         if self.tol is not None:
             _positive("tol", self.tol)
-            if self.tol >= 1:
-                raise ValueError(f"tol = {self.tol!r} is out of range (allowed: 0 < tol < 1)")
-        if self.scheme is not None and self.scheme not in ("etdrk2", "etdrk4"):
-            raise ValueError(f"scheme = {self.scheme!r} is not supported (allowed: etdrk2, etdrk4)")
-        if self.dealias is not None and self.dealias not in ("none", "3/2", "2"):
-            raise ValueError(f"dealias = {self.dealias!r} is not supported (allowed: none, 3/2, 2)")
+            if not 1e-12 <= self.tol < 1:
+                raise ValueError(
+                    f"tol = {self.tol!r} is out of range (allowed: 1e-12 <= tol < 1; below "
+                    "1e-12 the error control chases round-off)"
+                )
         if self.dt is not None:
             _positive("dt", self.dt)
+            if self.t_end / self.dt > MAX_FIXED_STEPS:
+                raise ValueError(
+                    f"dt = {self.dt!r} needs {self.t_end / self.dt:.3g} steps to reach t_end = "
+                    f"{self.t_end!r} (allowed: t_end / dt <= {MAX_FIXED_STEPS:.0e}; use a larger "
+                    "dt or adaptive steps)"
+                )
         if self.size is not None:
             _positive("size", self.size)
         if self.n is not None and (not _is_int(self.n) or self.n < 4):
@@ -134,10 +151,8 @@ class RunConfig:
             raise ValueError(f"lmax = {self.lmax!r} is out of range (allowed: integer lmax >= 2)")
         if not _is_int(self.seed) or self.seed < 0:
             raise ValueError(f"seed = {self.seed!r} is out of range (allowed: integer >= 0)")
-        if not (math.isfinite(self.noise) and self.noise >= 0):
-            raise ValueError(f"noise = {self.noise!r} is out of range (allowed: noise >= 0)")
-        if not (math.isfinite(self.steady_rtol) and self.steady_rtol >= 0):
-            raise ValueError(f"steady_rtol = {self.steady_rtol!r} is out of range (allowed: >= 0)")
+        _non_negative("noise", self.noise)
+        _non_negative("steady_rtol", self.steady_rtol)
 
     def settings(self) -> dict[str, Any]:
         """Effective numerical settings: explicit fields, else the preset (standard)."""
@@ -169,6 +184,13 @@ def _positive(name: str, value: Any) -> None:
         raise ValueError(f"{name} must be a number (allowed: {name} > 0), got {value!r}")
     if not (math.isfinite(value) and value > 0):
         raise ValueError(f"{name} = {value!r} is out of range (allowed: {name} > 0)")
+
+
+def _non_negative(name: str, value: Any) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{name} must be a number (allowed: {name} >= 0), got {value!r}")
+    if not (math.isfinite(value) and value >= 0):
+        raise ValueError(f"{name} = {value!r} is out of range (allowed: {name} >= 0)")
 
 
 def _is_int(x: Any) -> bool:

@@ -111,20 +111,32 @@ class SweepSpec:
             raise ValueError(
                 f"geometry = {self.geometry!r} is not supported (allowed: planar, sphere)"
             )
-        if self.down_start not in ("labyrinth", "continue"):
+        if not isinstance(self.down_start, str) or self.down_start not in (
+            "labyrinth",
+            "continue",
+        ):
             raise ValueError(
                 f"down_start = {self.down_start!r} is not supported (allowed: labyrinth, continue)"
             )
-        if not (isinstance(self.t_min, (int, float)) and 0 <= self.t_min <= self.t_relax):
-            raise ValueError(f"t_min = {self.t_min!r} is out of range (allowed: 0..t_relax)")
+
+        def number(v) -> bool:
+            return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
         for name in ("t_relax", "tol", "R_over_h"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            if not (number(v) and v > 0):
                 raise ValueError(f"{name} = {v!r} is out of range (allowed: {name} > 0)")
         for name in ("kick", "noise", "steady_rtol"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+            if not (number(v) and v >= 0):
                 raise ValueError(f"{name} = {v!r} is out of range (allowed: {name} >= 0)")
+        if not (number(self.t_min) and 0 <= self.t_min <= self.t_relax):
+            raise ValueError(f"t_min = {self.t_min!r} is out of range (allowed: 0..t_relax)")
+        if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
+            raise ValueError(f"seed = {self.seed!r} is out of range (allowed: integer >= 0)")
+        for name in ("eta", "nu", "c1"):
+            if not number(getattr(self, name)):
+                raise ValueError(f"{name} = {getattr(self, name)!r} must be a finite number")
         if self.R_over_h <= 1:
             raise ValueError(f"R_over_h = {self.R_over_h!r} is out of range (allowed: > 1)")
         up, down = default_sweep_values(1.0 / self.R_over_h, self.c1)
@@ -133,7 +145,11 @@ class SweepSpec:
         if self.sigma_down is None:
             self.sigma_down = down
         for name in ("sigma_up", "sigma_down"):
-            vals = [float(v) for v in getattr(self, name)]
+            raw = getattr(self, name)
+            try:
+                vals = [float(v) for v in raw]
+            except (TypeError, ValueError):
+                raise ValueError(f"{name} must be a list of numbers >= -1, got {raw!r}") from None
             if not vals or not all(math.isfinite(v) and v >= -1 for v in vals):
                 raise ValueError(f"{name} must be a non-empty list of values >= -1")
             setattr(self, name, vals)

@@ -1,0 +1,117 @@
+"""Property-based fuzzing of the workflow APIs and CLIs with bad input: a ValueError (exit
+status 2 on the CLI) naming the problem, never a traceback."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from gsh_pypde.cli import main
+from gsh_pypde.workflows.run import RunConfig
+from gsh_pypde.workflows.scan import ScanSpec
+from gsh_pypde.workflows.sweep import SweepSpec
+
+junk = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.integers(-(10**6), 10**6),
+    st.text(max_size=4),
+    st.none(),
+    st.booleans(),
+)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    key=st.sampled_from(["t_end", "tol", "dt", "size", "n", "lmax", "seed", "noise", "geometry",
+                         "scheme", "dealias", "steady_rtol", "accuracy"]),
+    value=junk,
+)  # fmt: skip
+def test_run_config_fuzz(key, value):
+    try:
+        RunConfig(**{key: value})
+    except ValueError as err:
+        assert key in str(err) or "must be" in str(err)
+    except TypeError as err:  # pragma: no cover - a type slipped through validation
+        pytest.fail(f"TypeError instead of ValueError for {key}={value!r}: {err}")
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    key=st.sampled_from(["eta", "nu", "c1", "R_over_h", "t_relax", "t_min", "kick", "noise",
+                         "tol", "steady_rtol", "geometry", "down_start"]),
+    value=junk,
+)  # fmt: skip
+def test_sweep_spec_fuzz(key, value):
+    try:
+        SweepSpec(**{key: value})
+    except ValueError:
+        pass
+    except TypeError as err:  # pragma: no cover
+        pytest.fail(f"TypeError instead of ValueError for {key}={value!r}: {err}")
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    key=st.sampled_from(["R_over_h", "sigma_e", "eta", "nu", "c1", "t_end", "tol", "seed",
+                         "geometry", "size", "lmax", "noise"]),
+    value=st.one_of(junk, st.lists(junk, max_size=3)),
+)  # fmt: skip
+def test_scan_spec_fuzz(key, value):
+    try:
+        ScanSpec(**{"R_over_h": [40.0], "sigma_e": [1.0], key: value})
+    except ValueError:
+        pass
+    except TypeError as err:  # pragma: no cover
+        pytest.fail(f"TypeError instead of ValueError for {key}={value!r}: {err}")
+
+
+def _cli(argv):
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        status = main(argv)
+    return status, err.getvalue()
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    flag=st.sampled_from(["--tol", "--dt", "--size", "--n", "--lmax", "--seed",
+                          "--noise", "--geometry", "--accuracy", "--dealias", "--sigma-e"]),
+    value=st.one_of(st.floats(allow_nan=True, allow_infinity=True).map(repr),
+                    st.text(alphabet="-0123456789.eanix", max_size=5)),
+)  # fmt: skip
+def test_run_cli_fuzz(tmp_path_factory, flag, value):
+    """Bad values exit 2 with one line; values that happen to be valid run a tiny scene
+    (t_end 1 on an 8-point grid) and exit 0 or 1. (--t-end itself is not fuzzed: a huge
+    valid t_end is a legitimately long run.)"""
+    out = tmp_path_factory.mktemp("fuzz")
+    argv = ["run", "--eta", "0.328", "--t-end", "1", "--n", "8", "--quiet", "--out", str(out)]
+    if flag == "--n":
+        argv[argv.index("--n") + 1] = value
+    else:
+        argv += [flag, value]
+    status, err = _cli(argv)
+    assert "Traceback" not in err
+    if status == 2:
+        assert len(err.strip().splitlines()) == 1, err
+    else:
+        assert status in (0, 1)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    cmd=st.sampled_from(["sweep", "scan"]),
+    flag=st.sampled_from(["--R-over-h", "--eta", "--nu", "--c1", "--tol", "--seed"]),
+    value=st.one_of(st.floats(allow_nan=True, allow_infinity=True).map(repr), st.text(max_size=4)),
+)  # fmt: skip
+def test_sweep_scan_cli_bad_values(tmp_path_factory, cmd, flag, value):
+    """Only the parsing and validation are fuzzed: a deliberately invalid --t-end/--t-relax
+    makes every otherwise valid command stop at validation with exit status 2."""
+    out = tmp_path_factory.mktemp("fuzz")
+    stop = ["--t-relax", "-1"] if cmd == "sweep" else ["--t-end", "-1"]
+    status, err = _cli([cmd, flag, value, *stop, "--quiet", "--out", str(out)])
+    assert status == 2 and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1, err
