@@ -198,10 +198,12 @@ def _add_run_arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("simulation")
     g.add_argument(
         "--geometry",
-        choices=("planar", "spherical-sym", "sphere"),
+        choices=("planar", "spherical-sym", "sphere", "torus"),
         help="planar periodic patch (default), py-pde SphericalSymGrid (u(r) in a ball), "
-        "or the surface of a sphere",
+        "the surface of a sphere, or a torus (--R1, --R2; raw coefficients, Fig. S2)",
     )
+    g.add_argument("--R1", type=_float, help="torus major radius in units of h (default 80)")
+    g.add_argument("--R2", type=_float, help="torus minor radius in units of h (default 16)")
     g.add_argument("--size", type=_float, help="patch side / ball radius in units of h")
     g.add_argument("--n", type=int, help="points per side (default: 8 per wavelength)")
     g.add_argument("--lmax", type=int, help="spherical harmonic degree (sphere)")
@@ -233,6 +235,10 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     from .workflows.run import RunConfig, load_scene_file, run_scene
 
+    if args.geometry == "torus":
+        return _run_torus(args)
+    if args.R1 is not None or args.R2 is not None:
+        raise ValueError("--R1 and --R2 are for --geometry torus")
     settings: dict[str, Any] = {}
     if args.scene_file:
         settings = load_scene_file(args.scene_file)
@@ -275,6 +281,37 @@ def cmd_run(args: argparse.Namespace) -> int:
         )
         print(f"files in {out}/: summary.json field.h5 timeseries.csv field.png")
     return 1 if s["status"] == "diverged" else 0
+
+
+def _run_torus(args: argparse.Namespace) -> int:
+    """``gsh-pypde run --geometry torus``: the general GSH on a torus (Fig. S2)."""
+    from .workflows.torus import run_torus_scene
+
+    material = [k for k in ("eta", "E_film", "E_substrate", "sigma_e", "kappa", "R_over_h")]
+    given = [k for k in material if getattr(args, k, None) is not None]
+    if given or args.scene_file:
+        raise ValueError(
+            "the torus takes raw coefficients (--gamma0 --a --c, default Fig. S2: -0.079, "
+            f"0.017, 0.075) and --R1 --R2, not {', '.join(given) or 'a scene file'}"
+        )
+    kw: dict[str, Any] = {}
+    for key in ("R1", "R2", "gamma0", "a", "c", "nu", "t_end", "dt", "seed"):
+        if getattr(args, key, None) is not None:
+            kw[key] = getattr(args, key)
+    if args.tol is not None:
+        kw["tolerance"] = args.tol
+    out = args.out or "runs/torus"
+    log = (lambda msg: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr))
+    s = run_torus_scene(out, log=log, **kw)
+    if args.json:
+        print(json.dumps(s, indent=2, default=str))
+    elif not args.quiet:
+        print(
+            f"{s['status']}: t = {s['t_end']:.6g}, wall {s['wall_time_s']:.3g} s; "
+            f"{s['model']['description']}"
+        )
+        print(f"files in {out}/: summary.json field.h5 timeseries.csv field.png")
+    return 0
 
 
 register_command(

@@ -68,6 +68,7 @@ def test_tutorials_are_all_tested():
         "03_patterns_on_a_sphere.py",
         "04_hysteresis.py",
         "05_speed_vs_accuracy.py",
+        "06_torus.py",  # executed and checked in tests/test_torus.py
     }
     assert {p.name for p in TUTORIALS.glob("[0-9]*.py")} == tested
 

@@ -4,6 +4,7 @@
    :nosignatures:
 
    ~sphere.SphereSurfaceGrid
+   ~revolution.SurfaceOfRevolutionGrid
    ~sht.make_sht
    ~sht.make_dealiasing_sht
    ~sht.resize_coefficients
@@ -11,6 +12,7 @@
 
 from __future__ import annotations
 
+from .revolution import SurfaceOfRevolutionGrid
 from .sht import (
     SHT,
     Ducc0SHT,
@@ -29,6 +31,7 @@ __all__ = [
     "ShtnsSHT",
     "SphereSurfaceCoordinates",
     "SphereSurfaceGrid",
+    "SurfaceOfRevolutionGrid",
     "available_backends",
     "make_dealiasing_sht",
     "make_sht",

@@ -17,7 +17,8 @@ the name ``"spectral_etd"`` and the Fourier basis for periodic ``CartesianGrid``
 
 from __future__ import annotations
 
-from . import sphere_basis  # noqa: F401, I001  (registers the sphere-surface basis)
+# importing these registers the sphere basis and the "revolution_etd" torus solver
+from . import revolution, sphere_basis  # noqa: F401
 from .basis import (
     DEALIAS_OPTIONS,
     FourierBasis,
