@@ -36,11 +36,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import scipy.fft as sfft
-from pde.backends.numpy import NumpyBackend
 from pde.grids.base import GridBase
 from pde.grids.coordinates import CoordinatesBase
 
 from ..surfaces import SurfaceOfRevolution, laplace_beltrami, surface_from_state
+from ._operators import register_operators
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -323,43 +323,7 @@ OPERATORS: dict[str, tuple[Callable[..., Operator], int, int]] = {
 """dict: operator name -> (factory, rank_in, rank_out), registered with py-pde"""
 
 
-def _numba_wrapper(factory: Callable[..., Operator]) -> Callable[..., Operator]:
-    def numba_factory(grid: SurfaceOfRevolutionGrid, **kwargs) -> Operator:
-        import numba
-
-        op_numpy = factory(grid, **kwargs)
-
-        @numba.njit
-        def op(arr, out):
-            with numba.objmode():
-                op_numpy(arr, out)
-
-        return op
-
-    numba_factory.__doc__ = factory.__doc__
-    return numba_factory
-
-
-def _register_operators() -> None:
-    for name, (factory, rank_in, rank_out) in OPERATORS.items():
-        NumpyBackend.register_operator(
-            SurfaceOfRevolutionGrid, name, factory, rank_in=rank_in, rank_out=rank_out
-        )
-    try:
-        from pde.backends.numba.backend import NumbaBackend
-    except ImportError:  # pragma: no cover - numba is a py-pde dependency
-        return
-    for name, (factory, rank_in, rank_out) in OPERATORS.items():
-        NumbaBackend.register_operator(
-            SurfaceOfRevolutionGrid,
-            name,
-            _numba_wrapper(factory),
-            rank_in=rank_in,
-            rank_out=rank_out,
-        )
-
-
-_register_operators()
+register_operators(SurfaceOfRevolutionGrid, OPERATORS)
 
 
 def grid_for_wavelength(

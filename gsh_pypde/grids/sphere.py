@@ -48,10 +48,10 @@ import numbers
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
-from pde.backends.numpy import NumpyBackend
 from pde.grids.base import DimensionError, GridBase
 from pde.grids.coordinates import CoordinatesBase
 
+from ._operators import register_operators
 from .sht import SHT, make_sht, resize_coefficients
 
 if TYPE_CHECKING:
@@ -574,48 +574,6 @@ OPERATORS: dict[str, tuple[Callable[..., Operator], int, int]] = {
 """dict: operator name -> (factory, rank_in, rank_out), registered with py-pde"""
 
 
-def _numba_wrapper(factory: Callable[..., Operator]) -> Callable[..., Operator]:
-    """Factory for py-pde's numba backend: the numpy operator inside numba objmode.
-
-    The transforms run in ducc0/SHTns either way; the wrapper only lets py-pde's numba
-    backend (its default) compile code that calls them (about 0.5 s of compilation).
-    """
-
-    def numba_factory(grid: SphereSurfaceGrid, **kwargs) -> Operator:
-        import numba
-
-        op_numpy = factory(grid, **kwargs)
-
-        @numba.njit
-        def op(arr, out):
-            with numba.objmode():
-                op_numpy(arr, out)
-
-        return op
-
-    numba_factory.__doc__ = factory.__doc__
-    return numba_factory
-
-
-def _register_operators() -> None:
-    for name, (factory, rank_in, rank_out) in OPERATORS.items():
-        NumpyBackend.register_operator(
-            SphereSurfaceGrid, name, factory, rank_in=rank_in, rank_out=rank_out
-        )
-    try:
-        from pde.backends.numba.backend import NumbaBackend
-    except ImportError:  # pragma: no cover - numba is a py-pde dependency
-        return
-    for name, (factory, rank_in, rank_out) in OPERATORS.items():
-        NumbaBackend.register_operator(
-            SphereSurfaceGrid,
-            name,
-            _numba_wrapper(factory),
-            rank_in=rank_in,
-            rank_out=rank_out,
-        )
-
-
-_register_operators()
+register_operators(SphereSurfaceGrid, OPERATORS)
 
 __all__ = ["OPERATORS", "SphereSurfaceCoordinates", "SphereSurfaceGrid"]
