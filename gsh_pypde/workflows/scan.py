@@ -446,16 +446,17 @@ def run_point(task: dict[str, Any]) -> tuple[dict[str, Any], Any]:
         grid, _, resolution = make_grid(params, task["geometry"], size=size, lmax=task["lmax"])
         eq = GSHPDE(params)
         state = random_state(grid, task["noise"], task["seed"])
+        options = SolverOptions(tol=task["tol"])
         evo = evolve(
             eq,
             state,
             (0.0, task["t_end"]),
-            SolverOptions(tol=task["tol"]),
+            options,
             steady_rtol=task["steady_rtol"],
         )
         final = evo.state
         morph = analyze(final, wavelength=params.wavelength).to_dict()
-        energy = float(spectral_energy(eq, final, dealias="3/2"))
+        energy = float(spectral_energy(eq, final, dealias=options.dealias))
     for k in (
         "amplitude",
         "u_min",
