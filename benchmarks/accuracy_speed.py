@@ -39,7 +39,7 @@ RESULTS = HERE / "results"
 
 PLANAR = {"eta": 0.328, "nu": 0.5, "R_over_h": 40.0, "sigma_e": 1.0}
 SPHERE = {"eta": 0.328, "nu": 0.5, "R_over_h": 40.0, "sigma_e": 1.0}
-REFERENCE = {"ppw": 16.0, "lmax_per_kR": 4.0, "tol": 1e-7, "scheme": "etdrk4", "dealias": "2"}
+REFERENCE = {"ppw": 16.0, "lmax_per_kR": 4.0, "tolerance": 1e-7, "scheme": "etdrk4", "dealias": "2"}
 
 
 def machine() -> str:
@@ -79,7 +79,7 @@ def initial_coefficients(geometry: str, params, seed: int = 7):
 
 def transfer(data0, grid0, grid):
     """Spectral interpolation of grid0 data onto grid (zero padding)."""
-    from gsh_pypde.solvers.basis import basis_for_grid
+    from gsh_pypde.grids import basis_for_grid
 
     if hasattr(grid0, "resample"):
         return grid0.resample(np.ascontiguousarray(data0), grid)
@@ -93,7 +93,6 @@ def run_case(geometry: str, settings: dict, t_end: float) -> dict:
     from gsh_pypde.morphology import analyze
     from gsh_pypde.parameters import params_from_scene
     from gsh_pypde.pde import GSHPDE
-    from gsh_pypde.solvers import spectral_energy
     from gsh_pypde.workflows.simulate import SolverOptions, evolve, make_grid
 
     params = params_from_scene(PLANAR if geometry == "planar" else SPHERE)
@@ -109,7 +108,9 @@ def run_case(geometry: str, settings: dict, t_end: float) -> dict:
     state = pde.ScalarField(grid, transfer(data0, grid0, grid))
     eq = GSHPDE(params)
     opts = SolverOptions(
-        tol=settings["tol"], scheme=settings["scheme"], dealias=settings["dealias"]
+        tolerance=settings["tolerance"],
+        scheme=settings["scheme"],
+        dealias=settings.get("dealias", "auto"),
     )
     t0 = time.perf_counter()
     evo = evolve(eq, state, (0.0, t_end), opts)
@@ -122,7 +123,7 @@ def run_case(geometry: str, settings: dict, t_end: float) -> dict:
         "status": evo.status,
         "steps": evo.solver.get("steps"),
         "wall_s": wall,
-        "energy_density": spectral_energy(eq, u, dealias="2") / grid.volume,
+        "energy_density": eq.energy(u, method="spectral", dealias="2") / grid.volume,
         "label": analyze(u, wavelength=params.wavelength).label,
         "dominant_wavelength": analyze(u).dominant_wavelength,
         "data": u.data.tolist(),
@@ -237,7 +238,7 @@ def main() -> None:
                     "geometry": geometry,
                     "preset": name,
                     "grid": "x".join(map(str, case["shape"])),
-                    "tol": s["tol"],
+                    "tolerance": s["tolerance"],
                     "scheme": s["scheme"],
                     "steps": case["steps"],
                     "wall_s": case["wall_s"],
@@ -253,14 +254,14 @@ def main() -> None:
                 }
             )
     head = (
-        f"{'geometry':<8} {'preset':<9} {'grid':>9} {'tol':>7} {'scheme':>7} {'steps':>6} "
+        f"{'geometry':<8} {'preset':<9} {'grid':>9} {'tolerance':>9} {'scheme':>7} {'steps':>6} "
         f"{'wall s':>7} {'err F':>9} {'err U':>9} {'err lam':>9} {'label (ref)':<24} "
         f"{'RSS MB':>7}"
     )
     print(head)
     for r in rows:
         print(
-            f"{r['geometry']:<8} {r['preset']:<9} {r['grid']:>9} {r['tol']:>7.0e} "
+            f"{r['geometry']:<8} {r['preset']:<9} {r['grid']:>9} {r['tolerance']:>9.0e} "
             f"{r['scheme']:>7} {r['steps']:>6} {r['wall_s']:>7.2f} {r['err_energy']:>9.2e} "
             f"{r['err_amplitude']:>9.2e} {r['err_wavelength']:>9.2e} "
             f"{r['label'] + ' (' + r['label_ref'] + ')':<24} {r['peak_rss_mb']:>7.0f}"

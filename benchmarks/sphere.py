@@ -48,6 +48,8 @@ for _var in ("OMP_NUM_THREADS", "NUMBA_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MK
 
 import numpy as np  # noqa: E402  (after the thread settings above)
 
+from gsh_pypde.grids import basis_for_grid  # noqa: E402
+
 SCENE = {"gamma0": -0.08, "a": 0.0151, "c": 0.0095, "radius": 80.0}
 SEED = 1
 NOISE_STD = 0.1
@@ -168,7 +170,6 @@ def make_scene(lmax: int):
     """(equation, grid, band-limited initial state) of the Fig. S1 scene."""
     import pde
 
-    import gsh_pypde.solvers.sphere_basis  # noqa: F401  (registers the sphere basis)
     from gsh_pypde import GSHParameters
     from gsh_pypde.grids import SphereSurfaceGrid
     from gsh_pypde.pde import GSHPDE
@@ -183,7 +184,7 @@ def make_scene(lmax: int):
 
 
 def _solver(eq, **kwargs):
-    from gsh_pypde.solvers.spectral import SpectralETDSolver
+    from gsh_pypde.solvers import SpectralETDSolver
 
     return SpectralETDSolver(eq, **kwargs)
 
@@ -444,8 +445,8 @@ def table_transforms(results: dict, repeats: int) -> None:
 def _what_if_fused(run: dict, repeats: int) -> str:
     """Cost of the nonlinear grid arithmetic as the solver writes it vs fused in place."""
     solver = run["solver"]
-    basis = solver._basis
-    fine = basis.dealiased(solver.dealias)
+    basis = basis_for_grid(run["state"].grid)
+    fine = basis.dealiased(solver.info["dealias"])
     k = solver.pde.coefficients
     b, c, G1, G2h = k["b"], k["c"], k["Gamma1"], 0.5 * k["Gamma2"]
     cf = basis.pad(basis.forward(run["state"].data), fine)
@@ -454,7 +455,7 @@ def _what_if_fused(run: dict, repeats: int) -> str:
     lap_u = fine.backward(lam * cf)
     lap_u2 = fine.backward(lam * fine.forward(u * u))
 
-    def as_written():  # the expression of SpectralETDSolver._make_nonlinear
+    def as_written():  # the expression of GSHPDE.make_nonlinear (constant curvature)
         u2 = u * u
         out = (-c) * u2 * u
         out -= b * u2
@@ -480,7 +481,7 @@ def _what_if_fused(run: dict, repeats: int) -> str:
     t_f = _measure(fused, repeats, target_s=0.1)[1] * 1e3
     saving = 2 * (t_a - t_f)  # two nonlinear evaluations per ETDRK2 step
     return (
-        f"lmax {run['lmax']} dealias {solver.dealias}: grid arithmetic of one N(u) "
+        f"lmax {run['lmax']} dealias {solver.info['dealias']}: grid arithmetic of one N(u) "
         f"{t_a:.3f} ms cpu as written, {t_f:.3f} ms fused in place (max diff {diff:.0e}); "
         f"2 N/step -> {saving:.2f} ms/step saved ({run['cpu_ms']:.2f} -> "
         f"{run['cpu_ms'] - saving:.2f} ms cpu)"
@@ -498,8 +499,8 @@ def _what_if_low_degree(run: dict, repeats: int) -> str | None:
     from gsh_pypde.grids.sht import make_sht
 
     solver = run["solver"]
-    basis = solver._basis
-    fine = basis.dealiased(solver.dealias)
+    basis = basis_for_grid(run["state"].grid)
+    fine = basis.dealiased(solver.info["dealias"])
     high = fine.sht
     L = basis.lmax
     if high.lmax <= L:
@@ -519,7 +520,7 @@ def _what_if_low_degree(run: dict, repeats: int) -> str | None:
     # per N(u): u and Lap u are padded syntheses, the last analysis is the projection
     saving = 2 * (2 * (s_hi - s_lo) + (a_hi - a_lo))
     return (
-        f"lmax {L} dealias {solver.dealias}: degree-{L} instead of degree-{high.lmax} "
+        f"lmax {L} dealias {solver.info['dealias']}: degree-{L} instead of degree-{high.lmax} "
         f"transforms on the same {high.nlat}x{high.nphi} grid for the 2 padded syntheses "
         f"(u, Lap u: {s_hi:.2f} -> {s_lo:.2f} ms, same values to {d_syn:.0e}) and the final "
         f"projection ({a_hi:.2f} -> {a_lo:.2f} ms, same coefficients to {d_ana:.0e}) of each "
@@ -539,16 +540,17 @@ def _what_if_gradient_form(run: dict, repeats: int) -> list[str]:
     from gsh_pypde.grids.sht import make_dealiasing_sht
 
     solver = run["solver"]
-    basis = solver._basis
-    fine = basis.dealiased(solver.dealias)
-    current = solver._make_nonlinear(basis, fine)
+    basis = basis_for_grid(run["state"].grid)
+    current = solver.pde.make_nonlinear(basis, solver.info["dealias"])
     k = solver.pde.coefficients
     b, c3, G1, G2 = k["b"], k["c"], k["Gamma1"], k["Gamma2"]
     radius = basis.radius
     c = basis.forward(run["state"].data)
     ref = current(c)
     t_cur = _measure(lambda: current(c), repeats, target_s=0.1)[1] * 1e3
-    lines = [f"lmax {basis.lmax} dealias {solver.dealias}: the solver's N(u) {t_cur:.2f} ms cpu"]
+    lines = [
+        f"lmax {basis.lmax} dealias {solver.info['dealias']}: the solver's N(u) {t_cur:.2f} ms cpu"
+    ]
     for order, name in ((2, "3/2"), (3, "2")):
         sht = make_dealiasing_sht(basis.lmax, order, backend=basis.sht.backend)
         lam = sht.laplacian_eigenvalues(radius)
@@ -641,8 +643,9 @@ class _Accuracy:
     """Reference solution and error measure for the matched-accuracy comparison."""
 
     def __init__(self, lmax: int, t_end: float):
-        from gsh_pypde.grids.sht import make_sht
         from gsh_pypde.solvers.sphere_basis import SphereBasis
+
+        from gsh_pypde.grids.sht import make_sht
 
         self.lmax, self.t_end = lmax, t_end
         self.eq, self.grid, self.state0 = make_scene(lmax)

@@ -1,39 +1,140 @@
 """gsh-pypde: generalized Swift-Hohenberg wrinkling of curved bilayers, built on py-pde.
 
-The data flow is parameters -> PDE -> grid -> solver -> trackers -> analysis -> plots:
+The public API is importable from here, as py-pde's is from ``pde``::
 
-* :mod:`gsh_pypde.parameters` maps material and geometry to the GSH coefficients;
-* :mod:`gsh_pypde.theory` holds the closed-form predictions (phases, amplitudes,
-  hysteresis);
-* :mod:`gsh_pypde.pde` is the equation for py-pde, :mod:`gsh_pypde.grids` the sphere
-  surface grid, :mod:`gsh_pypde.solvers` the stiff-stable spectral solver (importing
-  the package registers it with py-pde as ``"spectral_etd"``);
-* :mod:`gsh_pypde.trackers`, :mod:`gsh_pypde.morphology`, :mod:`gsh_pypde.plotting`
-  and :mod:`gsh_pypde.workflows` (runs, sweeps, scans) build on them.
+    from gsh_pypde import GSHParameters, GSHPDE, SphereSurfaceGrid, run_scene
+
+Layers, each knowing only those below it:
+
+* :mod:`~gsh_pypde.tools` (validation, safe file output), :mod:`~gsh_pypde.theory`,
+  :mod:`~gsh_pypde.parameters` (material and geometry to coefficients, closed forms,
+  regimes);
+* :mod:`~gsh_pypde.grids`: py-pde grids (sphere surface, surface of revolution) and the
+  discretisation (spectral basis) of every supported grid;
+* :mod:`~gsh_pypde.pde`: the one GSH model, :class:`GSHPDE`, for every grid;
+* :mod:`~gsh_pypde.solvers`: one exponential stepper and step controller
+  (``"spectral_etd"``) for every basis;
+* :mod:`~gsh_pypde.trackers`, :mod:`~gsh_pypde.morphology`, :mod:`~gsh_pypde.plotting`;
+* :mod:`~gsh_pypde.workflows` (run, sweep, scan) and :mod:`~gsh_pypde.cli`.
+
+The workflows, the morphology analysis and the plots are loaded on first use, so that
+``import gsh_pypde`` stays fast.
 """
 
 from __future__ import annotations
 
-from . import solvers, theory
+import importlib
+from typing import Any
+
+from . import grids, solvers, theory, tools
+from .constants import C1_DEFAULT
+from .grids import (
+    FourierBasis,
+    RevolutionBasis,
+    Sphere,
+    SphereBasis,
+    SphereSurfaceGrid,
+    Spheroid,
+    SurfaceOfRevolutionGrid,
+    Torus,
+    basis_for_grid,
+)
 from .parameters import (
-    C1_DEFAULT,
     CurvatureExpansionWarning,
     GSHParameters,
     NormalForm,
     StiffnessRatioWarning,
     params_from_scene,
 )
+from .pde import GSHPDE
+from .solvers import (
+    SimulationDivergedError,
+    SimulationInterrupted,
+    SpectralETDSolver,
+    StepController,
+)
+from .trackers import EnergyTracker, MorphologyTracker, SteadyStateTracker
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
+
+#: names loaded on first use: name -> module
+_LAZY = {
+    "analyze": "gsh_pypde.morphology",
+    "classify": "gsh_pypde.morphology",
+    "regional_morphology": "gsh_pypde.morphology",
+    "MorphologyResult": "gsh_pypde.morphology",
+    "RegionalMorphology": "gsh_pypde.morphology",
+    "morphology": "gsh_pypde.morphology",
+    "plotting": "gsh_pypde.plotting",
+    "workflows": "gsh_pypde.workflows",
+    "RunConfig": "gsh_pypde.workflows",
+    "RunResult": "gsh_pypde.workflows",
+    "run_scene": "gsh_pypde.workflows",
+    "SweepSpec": "gsh_pypde.workflows",
+    "sweep": "gsh_pypde.workflows",
+    "ScanSpec": "gsh_pypde.workflows",
+    "scan": "gsh_pypde.workflows",
+    "RunMonitor": "gsh_pypde.workflows",
+}
 
 __all__ = [
     "C1_DEFAULT",
+    "GSHPDE",
     "CurvatureExpansionWarning",
+    "EnergyTracker",
+    "FourierBasis",
     "GSHParameters",
+    "MorphologyResult",
+    "MorphologyTracker",
     "NormalForm",
+    "RegionalMorphology",
+    "RevolutionBasis",
+    "RunConfig",
+    "RunMonitor",
+    "RunResult",
+    "ScanSpec",
+    "SimulationDivergedError",
+    "SimulationInterrupted",
+    "SpectralETDSolver",
+    "Sphere",
+    "SphereBasis",
+    "SphereSurfaceGrid",
+    "Spheroid",
+    "SteadyStateTracker",
+    "StepController",
     "StiffnessRatioWarning",
-    "params_from_scene",
-    "solvers",
-    "theory",
+    "SurfaceOfRevolutionGrid",
+    "SweepSpec",
+    "Torus",
     "__version__",
+    "analyze",
+    "basis_for_grid",
+    "classify",
+    "grids",
+    "morphology",
+    "params_from_scene",
+    "plotting",
+    "regional_morphology",
+    "run_scene",
+    "scan",
+    "solvers",
+    "sweep",
+    "theory",
+    "tools",
+    "workflows",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    """Load the workflows, the morphology analysis and the plots on first use."""
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'gsh_pypde' has no attribute {name!r}")
+    mod = importlib.import_module(module)
+    value = mod if module.endswith("." + name) else getattr(mod, name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))

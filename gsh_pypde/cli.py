@@ -1,23 +1,42 @@
-"""Command line interface: ``gsh-pypde params`` and the simulation commands.
+"""Command line interface: ``gsh-pypde params | run | sweep | scan | demo``.
 
-Bad input exits with status 2 and one line naming the problem, never a traceback.
+All argparse code of the package is here. The contract of every command:
+
+* bad input (a value out of range, a flag that does not apply to the geometry or
+  command, an unusable output path): one line on stderr naming the problem, exit 2;
+* a run that blows up: exit 1, its last good state kept and the summary saying what
+  to change;
+* SIGINT / SIGTERM: the run stops at its next step and writes its current state; one
+  line says how to resume; exit 130 / 143;
+* ``--max-wall SECONDS`` passed: the same, with status "time limit", exit 3;
+* otherwise exit 0.
+
+Messages go through :mod:`logging` (the package logs to ``gsh_pypde.*`` loggers); this
+module configures the handler: INFO and above on stderr, WARNING and above with
+``--quiet``.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import logging
 import math
 import sys
 import warnings
 from collections.abc import Callable, Sequence
 from typing import Any, NoReturn
 
-from .parameters import DEFAULT_SCENE, GSHParameters, params_from_scene
+from . import theory
+from .parameters import DEFAULT_SCENE, SCENE_KEYS, GSHParameters, params_from_scene
+from .tools.io import jsonable
 
-__all__ = ["main", "build_parser", "add_scene_arguments", "scene_from_args"]
+__all__ = ["add_scene_arguments", "build_parser", "main", "scene_from_args"]
 
 EXIT_USAGE = 2
+
+_logger = logging.getLogger("gsh_pypde.cli")
 
 
 class UsageError(Exception):
@@ -41,7 +60,43 @@ def _float(text: str) -> float:
     return x
 
 
+def _int(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+
+
+def _configure_logging(quiet: bool) -> None:
+    """Messages of the package on stderr, one line each."""
+    log = logging.getLogger("gsh_pypde")
+    for h in list(log.handlers):
+        if getattr(h, "_gsh_cli", False):
+            log.removeHandler(h)
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("%(message)s"))
+    handler._gsh_cli = True  # type: ignore[attr-defined]
+    log.addHandler(handler)
+    log.setLevel(logging.WARNING if quiet else logging.INFO)
+    log.propagate = False
+
+
 # ---------------------------------------------------------------------- scene flags
+_MATERIAL_FLAGS = {
+    "eta": "--eta",
+    "E_film": "--E-film",
+    "E_substrate": "--E-substrate",
+    "sigma_e": "--sigma-e",
+    "c1": "--c1",
+}
+_CURVATURE_FLAGS = {
+    "kappa": "--kappa",
+    "R_over_h": "--R-over-h",
+    "radius": "--radius",
+    "thickness": "--thickness",
+}
+
+
 def add_scene_arguments(parser: argparse.ArgumentParser, *, raw: bool = False) -> None:
     """Flags that describe a scene; ``raw`` adds the raw coefficients."""
     g = parser.add_argument_group("material (give --eta or --E-film and --E-substrate)")
@@ -68,16 +123,14 @@ def add_scene_arguments(parser: argparse.ArgumentParser, *, raw: bool = False) -
 
 def scene_from_args(args: argparse.Namespace) -> dict[str, Any]:
     """The scene dict given on the command line (empty: the built-in default)."""
-    from .parameters import SCENE_KEYS
-
     return {k: getattr(args, k) for k in SCENE_KEYS if getattr(args, k, None) is not None}
 
 
-def _params(args: argparse.Namespace) -> tuple[GSHParameters, list[str]]:
+def _params(scene: dict[str, Any]) -> tuple[GSHParameters, list[str]]:
     """Parameters and the warnings raised while building them."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        params = params_from_scene(scene_from_args(args))
+        params = params_from_scene(scene)
     return params, [str(w.message) for w in caught]
 
 
@@ -91,20 +144,23 @@ def _fmt(x: Any) -> str:
 
 
 def format_params(params: GSHParameters) -> str:
-    """Human-readable table of a scene's coefficients and predictions."""
-    from . import theory
+    """Human-readable table of a scene's coefficients and predictions.
 
+    Predictions of a scene outside the closed forms' range (:attr:`GSHParameters.regime`)
+    are marked as such, with the reasons.
+    """
     d = params.to_dict()
-    lines = []
+    out_of_range = bool(params.regime)
+    mark = "  [OUTSIDE ITS RANGE, see regime]" if out_of_range else ""
     if params.eta is not None:
         geom = "planar" if not params.kappa else f"sphere R/h = {1 / params.kappa:.6g}"
-        lines.append(
+        lines = [
             f"scene      eta = {_fmt(params.eta)}  nu = {_fmt(params.nu)}  {geom}  "
             f"Sigma_e = {_fmt(params.sigma_e)}  c1 = {_fmt(params.c1)}"
-        )
+        ]
     else:
         geom = "planar" if params.radius is None else f"sphere R/h = {params.radius:.6g}"
-        lines.append(f"scene      raw coefficients, {geom}")
+        lines = [f"scene      raw coefficients, {geom}"]
     lines.append(
         "GSH        "
         + "  ".join(f"{k} = {_fmt(d[k])}" for k in ("gamma0", "gamma2", "a", "b", "c"))
@@ -115,14 +171,13 @@ def format_params(params: GSHParameters) -> str:
         f"  (1 - A = {_fmt(1 - d['A'])})"
     )
     lines.append(f"wavelength lambda = {_fmt(d['wavelength'])} h  (k_c = {_fmt(d['k_c'])})")
-    phase = d["phase"]
     lines.append(
-        f"phase      {phase or '-'} (Eq. 3, leading order)   "
-        f"{d['phase_normal_form']} (normal form, SI Eq. 75)"
+        f"phase      {d['phase']} ({d['phase_method']})   {d['phase_normal_form']} "
+        f"(normal form, SI Eq. 75){mark}"
     )
     nf = params.normal_form
     stable = theory.stable_patterns(nf.A, nf.B)
-    lines.append(f"stable     {', '.join(stable) or '-'}")
+    lines.append(f"stable     {', '.join(stable) or '-'}{mark}")
     if params.kappa and params.c1:
         b = theory.boundaries_eq3(params.kappa, params.c1)
         lines.append(
@@ -141,40 +196,24 @@ def format_params(params: GSHParameters) -> str:
             f"validity   12(1+nu) kappa^2 eta^(-4/3) = {_fmt(d['validity'])} ({ok}; "
             f"onset gamma0 corrected = {_fmt(d['gamma0_onset_corrected'])})"
         )
+    for note in params.regime:
+        lines.append(f"regime     outside the closed forms' range: {note}")
     return "\n".join(lines)
 
 
 def cmd_params(args: argparse.Namespace) -> int:
-    params, warns = _params(args)
+    params, warns = _params(scene_from_args(args))
     if args.json:
         out = params.to_dict()
         out["warnings"] = warns
-        print(json.dumps(out, indent=2))
-    else:
-        if not scene_from_args(args):
-            print("default scene: " + ", ".join(f"{k} = {v:g}" for k, v in DEFAULT_SCENE.items()))
-        print(format_params(params))
-        for w in warns:
-            print(f"warning: {w}", file=sys.stderr)
+        print(json.dumps(jsonable(out), indent=2))
+        return 0
+    if not scene_from_args(args):
+        print("default scene: " + ", ".join(f"{k} = {v:g}" for k, v in DEFAULT_SCENE.items()))
+    print(format_params(params))
+    for w in warns:
+        print(f"warning: {w}", file=sys.stderr)
     return 0
-
-
-# ---------------------------------------------------------------------- parser
-#: Sub-commands: name -> (help, function adding arguments, function running it).
-COMMANDS: dict[
-    str,
-    tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]],
-] = {}
-
-
-def register_command(
-    name: str,
-    help: str,
-    add_arguments: Callable[[argparse.ArgumentParser], None],
-    run: Callable[[argparse.Namespace], int],
-) -> None:
-    """Add a sub-command to ``gsh-pypde``."""
-    COMMANDS[name] = (help, add_arguments, run)
 
 
 def _add_params_arguments(p: argparse.ArgumentParser) -> None:
@@ -182,12 +221,28 @@ def _add_params_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
-register_command(
-    "params",
-    "coefficients, normal form, predicted phase and wavelength of a scene",
-    _add_params_arguments,
-    cmd_params,
-)
+# ---------------------------------------------------------------------- run
+#: flags of ``run`` that set resolution, and the geometries they apply to
+_RESOLUTION_FLAGS = {
+    "size": ("--size", ("planar", "spherical-sym")),
+    "n": ("--n", ("planar", "spherical-sym")),
+    "lmax": ("--lmax", ("sphere",)),
+    "R1": ("--R1", ("torus",)),
+    "R2": ("--R2", ("torus",)),
+}
+
+
+def _add_output_arguments(g: argparse._ArgumentGroup, default: str) -> None:
+    g.add_argument("--out", help=f"output directory (default: {default})")
+    g.add_argument(
+        "--max-wall",
+        dest="max_wall",
+        type=_float,
+        metavar="SECONDS",
+        help="stop cleanly after this much wall time (resumable; exit 3)",
+    )
+    g.add_argument("--json", action="store_true", help="print the result as JSON")
+    g.add_argument("--quiet", action="store_true", help="only warnings and errors")
 
 
 def _add_run_arguments(p: argparse.ArgumentParser) -> None:
@@ -198,20 +253,24 @@ def _add_run_arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("simulation")
     g.add_argument(
         "--geometry",
-        choices=("planar", "spherical-sym", "sphere", "torus"),
-        help="planar periodic patch (default), py-pde SphericalSymGrid (u(r) in a ball), "
-        "the surface of a sphere, or a torus (--R1, --R2; raw coefficients, Fig. S2)",
+        choices=("planar", "sphere", "torus", "spherical-sym"),
+        help="planar periodic patch (default), the surface of a sphere, a torus (--R1, "
+        "--R2; default Fig. S2 coefficients), or py-pde's SphericalSymGrid (u(r) in a ball)",
     )
     g.add_argument("--R1", type=_float, help="torus major radius in units of h (default 80)")
     g.add_argument("--R2", type=_float, help="torus minor radius in units of h (default 16)")
-    g.add_argument("--size", type=_float, help="patch side / ball radius in units of h")
-    g.add_argument("--n", type=int, help="points per side (default: 8 per wavelength)")
-    g.add_argument("--lmax", type=int, help="spherical harmonic degree (sphere)")
-    g.add_argument("--t-end", dest="t_end", type=_float, help="simulated time (default 2000)")
+    g.add_argument("--size", type=_float, help="patch side (planar) / ball radius (spherical-sym)")
+    g.add_argument(
+        "--n", type=_int, help="points per side / radial points (default 8 per wavelength)"
+    )
+    g.add_argument("--lmax", type=_int, help="spherical harmonic degree (sphere)")
+    g.add_argument(
+        "--t-end", dest="t_end", type=_float, help="simulated time (default 2000; torus 20000)"
+    )
     step = g.add_mutually_exclusive_group()
-    step.add_argument("--tol", type=_float, help="adaptive error tolerance (default 1e-4)")
-    step.add_argument("--dt", type=_float, help="fixed time step instead of --tol")
-    g.add_argument("--seed", type=int, help="seed of the random initial state (default 0)")
+    step.add_argument("--tolerance", type=_float, help="adaptive error tolerance (default 1e-4)")
+    step.add_argument("--dt", type=_float, help="fixed time step instead of --tolerance")
+    g.add_argument("--seed", type=_int, help="seed of the random initial state (default 0)")
     g.add_argument("--noise", type=_float, help="initial noise std in units of h (default 0.1)")
     g.add_argument(
         "--accuracy",
@@ -219,109 +278,117 @@ def _add_run_arguments(p: argparse.ArgumentParser) -> None:
         help="preset for resolution, tolerance and stepper (default standard); explicit "
         "flags override it",
     )
-    g.add_argument("--scheme", choices=("etdrk2", "etdrk4"), help="time stepper")
+    g.add_argument("--scheme", choices=("etdrk2", "etdrk4"), help="time stepper (default etdrk4)")
     g.add_argument("--dealias", choices=("none", "3/2", "2"), help="dealiasing rule")
     g.add_argument(
         "--no-steady", action="store_true", help="run to --t-end even once the energy is steady"
     )
-    g.add_argument("--out", help="output directory (default: runs/run-<hash of the settings>)")
-    g.add_argument("--json", action="store_true", help="print the summary as JSON")
-    g.add_argument("--quiet", action="store_true", help="no progress bar or messages")
+    _add_output_arguments(g, "runs/<geometry>-<hash of the settings>")
 
 
-def cmd_run(args: argparse.Namespace) -> int:
-    import hashlib
-    from pathlib import Path
+def _check_resolution_flags(command: str, given: dict[str, Any]) -> None:
+    """--size and --lmax of sweep and scan: each applies to one geometry only."""
+    geometry = given.get("geometry", "planar")
+    for dest, flag, allowed in (("size", "--size", "planar"), ("lmax", "--lmax", "sphere")):
+        if dest in given and geometry != allowed:
+            raise UsageError(
+                f"gsh-pypde {command}: error: {flag} does not apply to --geometry {geometry} "
+                f"(it is for {allowed})"
+            )
 
-    from .workflows.run import RunConfig, load_scene_file, run_scene
 
-    if args.geometry == "torus":
-        return _run_torus(args)
-    if args.R1 is not None or args.R2 is not None:
-        raise ValueError("--R1 and --R2 are for --geometry torus")
-    settings: dict[str, Any] = {}
-    if args.scene_file:
-        settings = load_scene_file(args.scene_file)
+def _check_run_flags(args: argparse.Namespace, geometry: str) -> None:
+    """Flags that do not apply to the geometry are errors (exit 2, one line)."""
+    for dest, (flag, geometries) in _RESOLUTION_FLAGS.items():
+        if getattr(args, dest, None) is not None and geometry not in geometries:
+            raise UsageError(
+                f"gsh-pypde run: error: {flag} does not apply to --geometry {geometry} "
+                f"(it is for {', '.join(geometries)})"
+            )
+    if geometry == "torus":
+        given = [f for d, f in _CURVATURE_FLAGS.items() if getattr(args, d, None) is not None]
+        if given:
+            raise UsageError(
+                f"gsh-pypde run: error: {', '.join(given)} do(es) not apply to --geometry "
+                "torus (its curvature comes from --R1 and --R2)"
+            )
+
+
+def _config_from_args(args: argparse.Namespace):
+    from .workflows.run import RunConfig, load_scene_file
+
+    settings: dict[str, Any] = load_scene_file(args.scene_file) if args.scene_file else {}
     scene = dict(settings.pop("scene", {}))
     scene.update(scene_from_args(args))
     settings["scene"] = scene
-    for key in ("geometry", "size", "n", "lmax", "t_end", "tol", "dt", "seed", "noise"):
-        if getattr(args, key) is not None:
-            settings[key] = getattr(args, key)
-    for key in ("scheme", "dealias", "accuracy"):
-        if getattr(args, key) is not None:
+    keys = (
+        "geometry",
+        "size",
+        "n",
+        "lmax",
+        "R1",
+        "R2",
+        "t_end",
+        "tolerance",
+        "dt",
+        "seed",
+        "noise",
+        "scheme",
+        "dealias",
+        "accuracy",
+        "max_wall",
+    )
+    for key in keys:
+        if getattr(args, key, None) is not None:
             settings[key] = getattr(args, key)
     if args.dt is not None:
-        settings.pop("tol", None)
+        settings.pop("tolerance", None)
     if args.no_steady:
         settings["steady_rtol"] = 0.0
+    _check_run_flags(args, settings.get("geometry", "planar"))
     try:
-        config = RunConfig(**settings)
+        return RunConfig(**settings)
     except TypeError as err:  # wrong types from a scene file
         raise ValueError(str(err)) from None
-    out = args.out
-    if out is None:
-        digest = hashlib.sha1(json.dumps(config.identity(), sort_keys=True).encode()).hexdigest()[
-            :8
-        ]
-        out = str(Path("runs") / f"run-{digest}")
-    log = (lambda msg: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr))
-    show_bar = not args.quiet and not args.json and sys.stderr.isatty()
-    result = run_scene(config, out, progress=show_bar, log=log)
+
+
+def _report_stop(result: Any, what: str) -> None:
+    """One line saying how a stopped run or workflow resumes."""
+    if result.status in ("interrupted", "terminated", "time limit"):
+        print(
+            f"{what} stopped ({result.status}); run the same command again to resume",
+            file=sys.stderr,
+        )
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .workflows.run import default_out, run_scene
+
+    config = _config_from_args(args)
+    out = args.out if args.out is not None else str(default_out(config))
+    if args.out is None:
+        _logger.info("output directory: %s", out)
+    result = run_scene(
+        config, out, progress=not args.quiet and not args.json and sys.stderr.isatty()
+    )
     s = result.summary
     if args.json:
         print(json.dumps(s, indent=2))
     elif not args.quiet:
-        morph = s.get("morphology", {}).get("label")
+        morph = s.get("morphology", {})
+        label = morph.get("description") or morph.get("label")
         print(
-            f"{s['status']}: t = {s['t_end']:.6g}, steps = {s['steps']}, "
+            f"{s['status']}: t = {s['t_end']:.6g} of {s['t_target']:.6g}, steps = {s['steps']}, "
             f"wall {s['wall_time_s']:.3g} s, energy = {s['energy']:.6g}, "
             f"amplitude U = {s['amplitude']:.4g} h (u_min {s['u_min']:.4g}, "
-            f"u_max {s['u_max']:.4g})" + (f", morphology {morph}" if morph else "")
+            f"u_max {s['u_max']:.4g})" + (f", morphology {label}" if label else "")
         )
         print(f"files in {out}/: summary.json field.h5 timeseries.csv field.png")
-    return 1 if s["status"] == "diverged" else 0
+    _report_stop(result, "the run")
+    return result.exit_code
 
 
-def _run_torus(args: argparse.Namespace) -> int:
-    """``gsh-pypde run --geometry torus``: the general GSH on a torus (Fig. S2)."""
-    from .workflows.torus import run_torus_scene
-
-    material = [k for k in ("eta", "E_film", "E_substrate", "sigma_e", "kappa", "R_over_h")]
-    given = [k for k in material if getattr(args, k, None) is not None]
-    if given or args.scene_file:
-        raise ValueError(
-            "the torus takes raw coefficients (--gamma0 --a --c, default Fig. S2: -0.079, "
-            f"0.017, 0.075) and --R1 --R2, not {', '.join(given) or 'a scene file'}"
-        )
-    kw: dict[str, Any] = {}
-    for key in ("R1", "R2", "gamma0", "a", "c", "nu", "t_end", "dt", "seed"):
-        if getattr(args, key, None) is not None:
-            kw[key] = getattr(args, key)
-    if args.tol is not None:
-        kw["tolerance"] = args.tol
-    out = args.out or "runs/torus"
-    log = (lambda msg: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr))
-    s = run_torus_scene(out, log=log, **kw)
-    if args.json:
-        print(json.dumps(s, indent=2, default=str))
-    elif not args.quiet:
-        print(
-            f"{s['status']}: t = {s['t_end']:.6g}, wall {s['wall_time_s']:.3g} s; "
-            f"{s['model']['description']}"
-        )
-        print(f"files in {out}/: summary.json field.h5 timeseries.csv field.png")
-    return 0
-
-
-register_command(
-    "run",
-    "simulate a scene (planar patch, SphericalSymGrid or sphere surface) and write files",
-    _add_run_arguments,
-    cmd_run,
-)
-
-
+# ---------------------------------------------------------------------- sweep
 def _add_sweep_arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("scene")
     g.add_argument("--eta", type=_float, help="moduli ratio 3 E_s / E_f (default 0.328)")
@@ -332,8 +399,8 @@ def _add_sweep_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--up", type=_float, nargs="+", metavar="S", help="Sigma_e values going up")
     g.add_argument("--down", type=_float, nargs="+", metavar="S", help="Sigma_e values going down")
     g.add_argument("--geometry", choices=("planar", "sphere"), help="default planar")
-    g.add_argument("--size", type=_float, help="planar patch side in units of h")
-    g.add_argument("--lmax", type=int, help="spherical harmonic degree (sphere)")
+    g.add_argument("--size", type=_float, help="planar patch side in units of h (planar)")
+    g.add_argument("--lmax", type=_int, help="spherical harmonic degree (sphere)")
     g.add_argument("--t-relax", dest="t_relax", type=_float, help="max relaxation per value")
     g.add_argument("--t-min", dest="t_min", type=_float, help="min relaxation per value")
     g.add_argument("--kick", type=_float, help="noise added before each value (h)")
@@ -343,87 +410,178 @@ def _add_sweep_arguments(p: argparse.ArgumentParser) -> None:
         choices=("labyrinth", "continue"),
         help="start the down branch from labyrinths (default) or from the up branch",
     )
-    g.add_argument("--tol", type=_float, help="solver tolerance (default 1e-4)")
-    g.add_argument("--seed", type=int, help="random seed")
-    g.add_argument("--out", help="output directory (default runs/sweep-R<R/h>)")
-    g.add_argument("--json", action="store_true", help="print rows and thresholds as JSON")
-    g.add_argument("--quiet", action="store_true", help="no progress lines")
+    g.add_argument("--tolerance", type=_float, help="solver tolerance (default 1e-4)")
+    g.add_argument("--seed", type=_int, help="random seed")
+    _add_output_arguments(g, "runs/sweep-R<R/h>")
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from .workflows.sweep import SweepSpec, sweep
+    from .workflows.sweeps import SweepSpec, sweep
 
-    kw: dict[str, Any] = {}
-    for key in ("eta", "nu", "c1", "R_over_h", "geometry", "size", "lmax", "t_relax"):
-        if getattr(args, key) is not None:
-            kw[key] = getattr(args, key)
-    for key in ("t_min", "kick", "down_start", "tol", "seed"):
-        if getattr(args, key) is not None:
-            kw[key] = getattr(args, key)
+    keys = (
+        "eta",
+        "nu",
+        "c1",
+        "R_over_h",
+        "geometry",
+        "size",
+        "lmax",
+        "t_relax",
+        "t_min",
+        "kick",
+        "down_start",
+        "tolerance",
+        "seed",
+    )
+    kw: dict[str, Any] = {k: getattr(args, k) for k in keys if getattr(args, k) is not None}
     if args.up is not None:
         kw["sigma_up"] = args.up
     if args.down is not None:
         kw["sigma_down"] = args.down
+    _check_resolution_flags("sweep", kw)
     spec = SweepSpec(**kw)
     out = args.out or f"runs/sweep-R{spec.R_over_h:g}"
-    log = (lambda msg: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr))
-    result = sweep(spec, out, progress=not args.quiet, log=log)
+    result = sweep(spec, out, progress=not args.quiet, max_wall=args.max_wall)
     if args.json:
-        print(json.dumps(result, indent=2, default=float))
-    else:
-        print(f"sweep at R/h = {spec.R_over_h:g}: files in {out}/ (sweep.csv, bifurcation.png)")
-        for key, th in result["thresholds"].items():
+        print(
+            json.dumps(
+                jsonable(
+                    {"status": result.status, "rows": result.rows, "thresholds": result.thresholds}
+                ),
+                indent=2,
+            )
+        )
+    elif not args.quiet:
+        print(
+            f"sweep at R/h = {spec.R_over_h:g} ({result.status}): files in {out}/ "
+            "(sweep.csv, bifurcation.png, summary.json)"
+        )
+        for key, th in result.thresholds.items():
+            between = th["between"]
             where = (
                 "not seen"
-                if th["between"] is None
-                else (f"between Sigma_e = {th['between'][0]:.4g} and {th['between'][1]:.4g}")
+                if between is None
+                else (f"between Sigma_e = {between[0]:.4g} and {between[1]:.4g}")
             )
             print(f"  {key:<28} {where:<40} analytic (Eq. 3) {th['analytic']:.4g}")
-    diverged = any(r["status"] == "diverged" for r in result["rows"])
-    return 1 if diverged else 0
+    _report_stop(result, "the sweep")
+    return result.exit_code
 
 
-register_command(
-    "sweep",
-    "quasi-static stress sweep up and down: the hysteresis loops of Fig. 4",
-    _add_sweep_arguments,
-    cmd_sweep,
-)
+# ---------------------------------------------------------------------- scan
+def _list(values: Sequence[float]) -> str:
+    return " ".join(f"{x:g}" for x in values)
 
 
 def _add_scan_arguments(p: argparse.ArgumentParser) -> None:
-    from .workflows.scan import add_scan_arguments
+    from .workflows.scans import PATCH_WAVELENGTHS, SCAN_GEOMETRIES, default_spec
 
-    add_scan_arguments(p)
+    d = default_spec()
+    g = p.add_argument_group("points (the product eta x R/h x Sigma_e)")
+    g.add_argument(
+        "--R-over-h",
+        dest="R_over_h",
+        type=_float,
+        nargs="+",
+        metavar="R",
+        help=f"radii over thickness, > 1 (default {_list(d.R_over_h)})",
+    )
+    g.add_argument(
+        "--sigma-e",
+        dest="sigma_e",
+        type=_float,
+        nargs="+",
+        metavar="S",
+        help=f"excess stresses (default {_list(d.sigma_e)})",
+    )
+    g.add_argument(
+        "--eta", type=_float, nargs="+", metavar="ETA", help="moduli ratios (default 0.328)"
+    )
+    g.add_argument("--nu", type=_float, help=f"Poisson ratio (default {d.nu:g})")
+    g.add_argument("--c1", type=_float, help=f"cubic stretching constant (default {d.c1:g})")
+    g = p.add_argument_group("simulation")
+    g.add_argument(
+        "--geometry",
+        choices=SCAN_GEOMETRIES,
+        help="planar patch with curvature-derived coefficients (default) or sphere",
+    )
+    g.add_argument(
+        "--size",
+        type=_float,
+        help=f"planar patch side in h (default {PATCH_WAVELENGTHS:g} wavelengths)",
+    )
+    g.add_argument("--lmax", type=_int, help="sphere degree (default from k_c R)")
+    g.add_argument("--t-end", dest="t_end", type=_float, help=f"default {d.t_end:g}")
+    g.add_argument("--tolerance", type=_float, help=f"solver tolerance (default {d.tolerance:g})")
+    g.add_argument("--seed", type=_int, help="base seed; point i uses seed + i (default 0)")
+    g = p.add_argument_group("execution and output")
+    g.add_argument(
+        "--workers", type=_int, help="local worker processes (default: one per CPU; 0, 1: serial)"
+    )
+    g.add_argument("--dask", metavar="ADDRESS", help="run on the Dask scheduler at ADDRESS instead")
+    _add_output_arguments(g, "runs/scan")
 
 
-def _cmd_scan(args: argparse.Namespace) -> int:
-    from .workflows.scan import cmd_scan
+def cmd_scan(args: argparse.Namespace) -> int:
+    """``gsh-pypde scan``: 0 if every point ran, 1 if some failed (ValueError: bad input)."""
+    from .workflows.executors import make_executor
+    from .workflows.scans import CSV, FIELDS, JOURNAL, PNG, default_spec, format_table, scan
 
-    return cmd_scan(args)
+    keys = (
+        "R_over_h",
+        "sigma_e",
+        "eta",
+        "nu",
+        "c1",
+        "geometry",
+        "size",
+        "lmax",
+        "t_end",
+        "tolerance",
+        "seed",
+    )
+    changes = {k: getattr(args, k) for k in keys if getattr(args, k, None) is not None}
+    _check_resolution_flags("scan", changes)
+    spec = dataclasses.replace(default_spec(), **changes)
+    out = args.out or "runs/scan"
+    try:
+        executor = make_executor(dask=args.dask, workers=args.workers)
+    except ImportError as err:  # --dask without the extra: a usage error, one line
+        raise ValueError(f"--dask: {err}") from None
+    with executor:
+        result = scan(spec, out, executor=executor, progress=not args.quiet, max_wall=args.max_wall)
+    if args.json:
+        print(json.dumps(jsonable([r.to_dict() for r in result.rows]), indent=2))
+    elif not args.quiet:
+        print(format_table(result.rows))
+        print(
+            f"{len(result.rows)} of {result.total} points done, {result.n_failed} failed "
+            f"({result.status}); files in {out}/: {CSV} {JOURNAL} {PNG} {FIELDS}/"
+        )
+    _report_stop(result, "the scan")
+    return result.exit_code
 
 
-register_command(
-    "scan",
-    "phase-diagram scan (Fig. 3) over R/h and Sigma_e, local processes or Dask, resumable",
-    _add_scan_arguments,
-    _cmd_scan,
-)
-
-
+# ---------------------------------------------------------------------- demo
 def _add_demo_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="gsh-demo", help="output directory (default gsh-demo)")
-    p.add_argument("--quiet", action="store_true", help="no messages")
+    p.add_argument(
+        "--max-wall",
+        dest="max_wall",
+        type=_float,
+        metavar="SECONDS",
+        help="stop cleanly after this much wall time (resumable; exit 3)",
+    )
+    p.add_argument("--quiet", action="store_true", help="only warnings and errors")
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
     """A sphere R/h = 40 (eta 0.328, Sigma_e 1) from noise to hexagons, with a figure."""
     from .workflows.run import RunConfig, run_scene
 
-    log = (lambda msg: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr))
-    log("demo: a stiff film on a sphere R/h = 40, eta = 3 E_s/E_f = 0.328, Sigma_e = 1")
-    config = RunConfig(geometry="sphere", t_end=3000.0)
-    result = run_scene(config, args.out, progress=sys.stderr.isatty() and not args.quiet, log=log)
+    _logger.info("demo: a stiff film on a sphere R/h = 40, eta = 3 E_s/E_f = 0.328, Sigma_e = 1")
+    config = RunConfig(geometry="sphere", t_end=3000.0, max_wall=args.max_wall)
+    result = run_scene(config, args.out, progress=sys.stderr.isatty() and not args.quiet)
     s = result.summary
     morph = s.get("morphology", {})
     print(
@@ -433,15 +591,42 @@ def cmd_demo(args: argparse.Namespace) -> int:
         f"u_min = {s['u_min']:.3g}, u_max = {s['u_max']:.3g}"
     )
     print(f"figure: {args.out}/field.png (red inward, blue outward); data in {args.out}/")
-    return 1 if s["status"] == "diverged" else 0
+    _report_stop(result, "the demo")
+    return result.exit_code
 
 
-register_command(
-    "demo",
-    "simulate wrinkling on a sphere from noise to hexagons and write a figure",
-    _add_demo_arguments,
-    cmd_demo,
-)
+# ---------------------------------------------------------------------- parser
+#: Sub-commands: name -> (help, function adding arguments, function running it).
+COMMANDS: dict[
+    str,
+    tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]],
+] = {
+    "params": (
+        "coefficients, normal form, predicted phase and wavelength of a scene",
+        _add_params_arguments,
+        cmd_params,
+    ),
+    "run": (
+        "simulate a scene (planar patch, sphere, torus or SphericalSymGrid) and write files",
+        _add_run_arguments,
+        cmd_run,
+    ),
+    "sweep": (
+        "quasi-static stress sweep up and down: the hysteresis loops of Fig. 4",
+        _add_sweep_arguments,
+        cmd_sweep,
+    ),
+    "scan": (
+        "phase-diagram scan (Fig. 3) over R/h and Sigma_e, local processes or Dask, resumable",
+        _add_scan_arguments,
+        cmd_scan,
+    ),
+    "demo": (
+        "simulate wrinkling on a sphere from noise to hexagons and write a figure",
+        _add_demo_arguments,
+        cmd_demo,
+    ),
+}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -464,11 +649,13 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``gsh-pypde`` console script; returns the exit status."""
     parser = build_parser()
+    args = None
     try:
         args = parser.parse_args(argv)
         if args.command is None:
             parser.print_help()
             return EXIT_USAGE
+        _configure_logging(getattr(args, "quiet", False))
         return int(args._run(args) or 0)
     except UsageError as err:
         print(str(err), file=sys.stderr)
@@ -477,7 +664,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"gsh-pypde {getattr(args, 'command', '')}: error: {err}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
-        print("gsh-pypde: interrupted", file=sys.stderr)
+        print(
+            "gsh-pypde: interrupted (a second Ctrl-C stops at once: nothing saved "
+            "since the last checkpoint)",
+            file=sys.stderr,
+        )
         return 130
     except BrokenPipeError:  # output piped into e.g. `head`
         sys.stderr.close()

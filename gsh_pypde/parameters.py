@@ -56,6 +56,11 @@ import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
+from . import theory
+from .constants import C1_DEFAULT, C1_MAX, C1_MIN
+from .tools.validation import check_range as _check_range
+from .tools.validation import check_real as _check_real
+
 __all__ = [
     "C1_DEFAULT",
     "C1_MAX",
@@ -66,6 +71,7 @@ __all__ = [
     "SIGMA_E_MAX",
     "params_from_scene",
     "VALIDITY_WARN",
+    "EPSILON_WARN",
     "ETA_WARN",
     "PHASES",
     "CurvatureExpansionWarning",
@@ -74,12 +80,13 @@ __all__ = [
     "GSHParameters",
 ]
 
-#: Best-fit value of the cubic stretching constant (paper: c1 = 0.0188 +- 0.0002).
-C1_DEFAULT = 0.0188
-
 #: Above this value of 12 (1 + nu) kappa^2 eta^(-4/3) the curvature correction is no
 #: longer small against the planar term (20 %) and a warning is issued.
 VALIDITY_WARN = 0.2
+
+#: Above this distance from onset, 1 - A, the weakly nonlinear theory (SI Eq. 75, Eq. 3,
+#: Eq. 4) is reported as outside its range (it is an expansion in small 1 - A).
+EPSILON_WARN = 0.5
 
 #: Smallest accepted eta (gamma0 -> 0 and the wavelength diverges as eta -> 0).
 ETA_MIN = 1e-6
@@ -89,10 +96,6 @@ KAPPA_MIN = 1e-12
 
 #: Largest accepted excess stress (the weakly nonlinear theory is long past its range).
 SIGMA_E_MAX = 1e6
-
-#: Range of the fit constant c1 (the paper's fit is 0.0188).
-C1_MIN = 1e-6
-C1_MAX = 10.0
 
 #: The theory is an expansion for E_s << E_f. Above eta = 3 E_s/E_f = 1 (E_f < 3 E_s)
 #: the ratio is not small and a warning is issued.
@@ -108,43 +111,6 @@ class CurvatureExpansionWarning(UserWarning):
 
 class StiffnessRatioWarning(UserWarning):
     """The substrate is not much softer than the film (eta is not small)."""
-
-
-def _check_real(name: str, value: Any, allowed: str) -> float:
-    """Convert to float, rejecting non-numbers and non-finite values."""
-    if isinstance(value, bool):
-        raise ValueError(f"{name} must be a real number ({allowed}), got {value!r}")
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number ({allowed}), got {value!r}") from None
-    if not math.isfinite(x):
-        raise ValueError(f"{name} must be finite ({allowed}), got {value!r}")
-    return x
-
-
-def _check_range(
-    name: str,
-    value: Any,
-    *,
-    lo: float | None = None,
-    hi: float | None = None,
-    lo_open: bool = True,
-    hi_open: bool = True,
-) -> float:
-    """Check ``lo < value < hi`` (or with closed ends) and return the float."""
-    lo_s = "" if lo is None else f"{lo:g} {'<' if lo_open else '<='} "
-    hi_s = "" if hi is None else f" {'<' if hi_open else '<='} {hi:g}"
-    allowed = f"allowed: {lo_s}{name}{hi_s}" if (lo is not None or hi is not None) else "finite"
-    x = _check_real(name, value, allowed)
-    bad = False
-    if lo is not None:
-        bad |= x <= lo if lo_open else x < lo
-    if hi is not None:
-        bad |= x >= hi if hi_open else x > hi
-    if bad:
-        raise ValueError(f"{name} = {value!r} is out of range ({allowed})")
-    return x
 
 
 @dataclass(frozen=True)
@@ -230,9 +196,10 @@ class GSHParameters:
         *,
         eta: float,
         nu: float = 0.5,
-        kappa: float = 0.0,
+        kappa: float | None = None,
         sigma_e: float = 0.0,
         c1: float = C1_DEFAULT,
+        R_over_h: float | None = None,
     ) -> GSHParameters:
         r"""Coefficients of Table 1 from dimensionless material and geometry.
 
@@ -240,14 +207,21 @@ class GSHParameters:
             eta: :math:`\eta = 3E_s/E_f`, 1e-6 <= eta < 3 (E_s < E_f); a warning above
                 :data:`ETA_WARN`.
             nu: Poisson ratio of film and substrate, -1 < nu <= 0.5.
-            kappa: curvature :math:`h/R`, 0 (planar) or 1e-12 <= kappa < 1.
+            kappa: curvature :math:`h/R`, 0 (planar, the default) or 1e-12 <= kappa < 1.
+            R_over_h: the curvature as radius over thickness (> 1), instead of kappa.
             sigma_e: excess stress :math:`\Sigma_e = \sigma/\sigma_c - 1`,
                 -1 <= sigma_e <= 1e6.
             c1: cubic stretching fit constant, 1e-6 <= c1 <= 10.
         """
         eta = _check_range("eta", eta, lo=ETA_MIN, hi=3.0, lo_open=False)
         nu = _check_range("nu", nu, lo=-1.0, hi=0.5, hi_open=False)
-        kappa = _check_range("kappa", kappa, lo=0.0, hi=1.0, lo_open=False)
+        if R_over_h is not None:
+            if kappa is not None:
+                raise ValueError("give the curvature once: kappa or R_over_h, not both")
+            kappa = 1.0 / _check_range("R_over_h", R_over_h, lo=1.0)
+        kappa = _check_range(
+            "kappa", 0.0 if kappa is None else kappa, lo=0.0, hi=1.0, lo_open=False
+        )
         if 0.0 < kappa < KAPPA_MIN:
             raise ValueError(
                 f"kappa = {kappa!r} is out of range (allowed: kappa = 0 for a planar film "
@@ -374,7 +348,7 @@ class GSHParameters:
             Gamma2=0.5 * (1.0 + nu) * kappa**2 if Gamma2 is None else Gamma2,
             gamma2=gamma2,
             radius=radius,
-            nu=nu if radius is not None else None,
+            nu=nu,
         )
 
     def with_sigma_e(self, sigma_e: float) -> GSHParameters:
@@ -472,28 +446,64 @@ class GSHParameters:
         return None if sc is None or self.sigma_e is None else sc * (1.0 + self.sigma_e)
 
     @property
-    def phase(self) -> str | None:
-        """Predicted phase from the leading-order criteria (main-text Eq. 3).
+    def phase(self) -> str:
+        """Predicted phase: 'flat', 'hexagonal', 'bistable' or 'labyrinth'.
 
-        One of 'flat', 'hexagonal', 'bistable', 'labyrinth'; None for directly given
-        coefficients (Eq. 3 needs kappa, Sigma_e and c1). In the subcritical window
+        From the leading-order criteria of main-text Eq. 3 when the scene was built from
+        material constants; for raw coefficients, which carry no Sigma_e or c1 for Eq. 3,
+        from the normal-form criteria (SI Eq. 75) on A and B instead
+        (:attr:`phase_method` says which). In the subcritical window
         -kappa^2/(20 c1^2) < Sigma_e <= 0 the flat film and hexagons are both stable;
         the label is then 'flat', the state reached from a flat start
-        (see :func:`gsh_pypde.theory.stable_patterns`).
+        (see :func:`gsh_pypde.theory.stable_patterns`). Outside the range of the
+        weakly nonlinear theory (:attr:`regime`) the prediction is not reliable.
         """
         if self.sigma_e is None or self.kappa is None or self.c1 is None:
-            return None
-        from .theory import phase_eq3
+            return self.phase_normal_form
+        return theory.phase_eq3(self.sigma_e, self.kappa, self.c1)
 
-        return phase_eq3(self.sigma_e, self.kappa, self.c1)
+    @property
+    def phase_method(self) -> str:
+        """Which criteria :attr:`phase` uses: 'Eq. 3' or 'normal form (SI Eq. 75)'."""
+        if self.sigma_e is None or self.kappa is None or self.c1 is None:
+            return "normal form (SI Eq. 75)"
+        return "Eq. 3"
+
+    @property
+    def regime(self) -> tuple[str, ...]:
+        r"""Why the closed-form predictions do not hold for this scene (empty: they do).
+
+        Three conditions, each a sentence: :math:`a \le 0` (the uniform mode is unstable
+        too, :math:`1 - A \ge 1`: SI Eq. 75, Eq. 3 and Eq. 4 no longer apply);
+        :math:`1 - A >` :data:`EPSILON_WARN` (far from onset: the weakly nonlinear
+        expansion is qualitative at best); :attr:`validity` > :data:`VALIDITY_WARN`
+        (the truncated curvature expansion of Table 1 is unreliable).
+        """
+        notes = []
+        eps = 1.0 - self.normal_form.A
+        if self.a <= 0:
+            notes.append(
+                f"a = {self.a:.3g} <= 0: the uniform mode is unstable too (1 - A = "
+                f"{eps:.3g} >= 1), so SI Eq. 75, Eq. 3 and Eq. 4 do not apply"
+            )
+        elif eps > EPSILON_WARN:
+            notes.append(
+                f"1 - A = {eps:.3g} > {EPSILON_WARN:g}: far from onset, the weakly "
+                "nonlinear predictions are qualitative at best"
+            )
+        v = self.validity
+        if v is not None and v > VALIDITY_WARN:
+            notes.append(
+                f"12(1+nu) kappa^2 eta^(-4/3) = {v:.3g} > {VALIDITY_WARN:g}: the truncated "
+                "curvature expansion of Table 1 is unreliable"
+            )
+        return tuple(notes)
 
     @property
     def phase_normal_form(self) -> str:
         """Predicted phase from the normal-form criteria (SI Eq. 75) on A and B."""
-        from .theory import phase_from_normal_form
-
         nf = self.normal_form
-        return phase_from_normal_form(nf.A, nf.B)
+        return theory.phase_from_normal_form(nf.A, nf.B)
 
     # ------------------------------------------------------------------ output
     def _warn_validity(self, stacklevel: int = 2) -> None:
@@ -534,7 +544,9 @@ class GSHParameters:
             "u_star": nf.u_star,
             "a2_tilde": self.a2_tilde,
             "phase": self.phase,
+            "phase_method": self.phase_method,
             "phase_normal_form": self.phase_normal_form,
+            "regime": list(self.regime),
             "critical_stress": self.critical_stress,
             "gamma0_onset_corrected": self.gamma0_onset_corrected,
             "validity": self.validity,

@@ -1,25 +1,47 @@
-r"""The generalized Swift-Hohenberg (GSH) equation as a py-pde PDE.
+r"""The generalized Swift-Hohenberg (GSH) equation: one model for every surface.
 
-The equation for the normal displacement :math:`u` (lengths in film thickness
-:math:`h`) is
-
-.. math::
-
-    \partial_t u = \gamma_0 \Delta u - \gamma_2 \Delta^2 u - a u - b u^2 - c u^3
-        + \Gamma_1 \left[ |\nabla u|^2 + 2 u \Delta u \right]
-        + \Gamma_2 \left[ u |\nabla u|^2 + u^2 \Delta u \right] ,
-
-the gradient flow :math:`\partial_t u = -\delta F / \delta u` of
+The normal displacement :math:`u` of the film (lengths in film thickness :math:`h`,
+positive outward) follows the gradient flow :math:`\partial_t u = -\delta F/\delta u` of
+the free energy of SI Eq. 33b,
 
 .. math::
 
     F = \int \Big[ \tfrac{\gamma_0}{2} |\nabla u|^2 + \tfrac{\gamma_2}{2} (\Delta u)^2
         + \tfrac{a}{2} u^2 + \tfrac{b}{3} u^3 + \tfrac{c}{4} u^4
-        + \Gamma_1 u |\nabla u|^2 + \tfrac{\Gamma_2}{2} u^2 |\nabla u|^2 \Big]\, dA .
+        - \tfrac{1}{2} u\, B(\nabla u, \nabla u) + \tfrac{1}{4} u^2 Q(\nabla u, \nabla u)
+        \Big]\, dA ,
 
-With the exact identities :math:`|\nabla u|^2 = \tfrac12 \Delta(u^2) - u \Delta u` and
-:math:`u |\nabla u|^2 + u^2 \Delta u = \tfrac12 u \Delta(u^2)` the right-hand side needs
-only the Laplacian :math:`L` of the grid,
+with the symmetric tensors built from the curvature tensor :math:`b_{\alpha\beta}`
+(outward normal), :math:`c_{\alpha\beta} = b_\alpha^{\ \gamma} b_{\gamma\beta}`,
+:math:`\mathcal H = b^\gamma_\gamma/2` and :math:`\mathcal R = b^{\alpha\beta}
+b_{\alpha\beta}`,
+
+.. math::
+    B^{\alpha\beta} = (1-\nu)\, b^{\alpha\beta} + 2\nu \mathcal H a^{\alpha\beta}, \qquad
+    Q^{\alpha\beta} = (1-\nu)\, c^{\alpha\beta} + \nu \mathcal R a^{\alpha\beta}.
+
+:class:`GSHPDE` is this one equation, built from
+:class:`~gsh_pypde.parameters.GSHParameters`. How the curvature enters depends only on
+the grid, through its discretisation (:mod:`gsh_pypde.grids.bases`):
+
+**Constant curvature** (periodic planar patch, sphere surface, py-pde's 1D grids): on a
+sphere of radius R, :math:`b_{\alpha\beta} = -a_{\alpha\beta}/R`, so
+:math:`B = -(1+\nu)a/R`, :math:`Q = (1+\nu)a/R^2`, and the curvature terms become the
+constants :math:`\Gamma_1 = (1+\nu)/(2R)`, :math:`\Gamma_2 = (1+\nu)/(2R^2)` of Table 1
+(SI Eq. 38):
+
+.. math::
+
+    \partial_t u = \gamma_0 \Delta u - \gamma_2 \Delta^2 u - a u - b u^2 - c u^3
+        + \Gamma_1 \left[ |\nabla u|^2 + 2 u \Delta u \right]
+        + \Gamma_2 \left[ u |\nabla u|^2 + u^2 \Delta u \right] .
+
+The fast path uses the coefficients of the parameters as they are (a planar patch with
+curvature-derived coefficients keeps its :math:`b, \Gamma_1, \Gamma_2`: see
+:mod:`gsh_pypde.workflows.simulate` for what that models) and the exact identities
+:math:`|\nabla u|^2 = \tfrac12 \Delta(u^2) - u \Delta u` and
+:math:`u |\nabla u|^2 + u^2 \Delta u = \tfrac12 u \Delta(u^2)`, so that it needs only
+the Laplacian :math:`L` of the grid:
 
 .. math::
 
@@ -27,9 +49,7 @@ only the Laplacian :math:`L` of the grid,
         + \Gamma_1 \left[ \tfrac12 L(u^2) + u L u \right]
         + \tfrac{\Gamma_2}{2} u L(u^2) ,
 
-and so does the energy, after integration by parts
-(:math:`\int |\nabla u|^2 = -\int u L u`, :math:`\int u|\nabla u|^2 = -\tfrac12\int u^2 L u`,
-:math:`\int u^2 |\nabla u|^2 = -\tfrac14 \int u^2 L(u^2)`):
+with the discrete energy, after integration by parts,
 
 .. math::
 
@@ -37,90 +57,109 @@ and so does the energy, after integration by parts
         + \tfrac{a}{2} u^2 + \tfrac{b}{3} u^3 + \tfrac{c}{4} u^4
         - \tfrac{\Gamma_1}{2} u^2 L u - \tfrac{\Gamma_2}{8} u^2 L(u^2) \Big]_i .
 
-If the discrete Laplacian is symmetric in the cell-volume inner product
-(:math:`V L = L^T V`, true for py-pde's stencils on CartesianGrid, PolarSymGrid and the
-conservative SphericalSymGrid stencil with periodic, homogeneous Neumann or homogeneous
-Dirichlet conditions) and the same matrix is used for :math:`u`, :math:`L u` and
-:math:`u^2`, then the discrete rate is *exactly* :math:`-V^{-1} \partial F_h/\partial u`,
-so :math:`dF_h/dt = -\sum_i V_i (\partial_t u_i)^2 \le 0` for the semi-discrete system.
-This is why :meth:`GSHPDE.energy` uses the Laplacian-only form and not py-pde's
-``gradient_squared`` (which is a different discrete operator and lets :math:`F` rise).
+**Varying curvature** (torus and other surfaces of revolution): the general form of SI
+Eq. 34 from the metric and curvature tensors of the grid, with :math:`\nu` of the
+parameters and :math:`b` constant or, with ``local_b=True``, SI Eq. 33c evaluated
+pointwise, :math:`b = -\tfrac32[(1-\nu)\mathcal S + 2\nu\mathcal H\mathcal R]`,
+:math:`\mathcal S = 2\mathcal H(4\mathcal H^2 - 3\mathcal K)`. Written with the energy
+density :math:`f(u, \nabla u)` (everything but the :math:`\gamma_2` term) and its flux
+:math:`F^\alpha = \partial f / \partial(D_\alpha u)`,
 
-Grids and boundary conditions
------------------------------
+.. math::
+    \partial_t u = -\gamma_2 \Delta^2 u - \partial_u f + \nabla_\alpha F^\alpha ,
+
+which is SI Eq. 34 term by term after expanding the divergences; the basis supplies the
+divergence in its discrete calculus (``weak_gradient``). The parameters' constant
+:math:`\Gamma_1, \Gamma_2` are not used there: the geometry supplies the curvature terms
+(a parameter set with non-zero :math:`\Gamma_1` or :math:`\Gamma_2` is refused on such a
+grid, since it would be silently ignored).
+
+Where the discrete energy is an exact Lyapunov function
+-------------------------------------------------------
+The semi-discrete rate is exactly :math:`-V^{-1}\partial F_h/\partial u` (so
+:math:`dF_h/dt = -\sum_i V_i(\partial_t u_i)^2 \le 0`) when the discrete Laplacian is
+symmetric in the quadrature inner product and every product that a Laplacian or a
+projection acts on is represented exactly. That holds, measured by
+``tests/test_pde.py::test_energy_is_exact_lyapunov_function``, for
+
+* the spectral discretisations with the dealiasing they are run with: periodic planar
+  patches with every option (``"none"``, ``"3/2"``, ``"2"``: the uniform grid's
+  trigonometric interpolation is an exact projection), the sphere with ``"3/2"`` and
+  ``"2"`` (Gauss-Legendre product grids), the surface of revolution with ``"none"``
+  (antisymmetric Fourier derivatives, trapezoidal rule);
+* :meth:`GSHPDE.evolution_rate` (py-pde's finite differences) on CartesianGrid,
+  PolarSymGrid and SphericalSymGrid with periodic, homogeneous Neumann or homogeneous
+  Dirichlet conditions and ``bc_lap`` equal to ``bc`` (:meth:`energy` with
+  ``method="fd"``).
+
+It does **not** hold exactly for the sphere with dealias ``"none"`` (products on the
+Fejer grid, whose analysis is not an exact projection of a product: ``dF/dt`` and
+:math:`-\int(\partial_t u)^2` differed by 1e-6 to 1e-5 relative on smooth random
+fields of amplitude 1.5 h, against 3e-9 with ``"3/2"`` or ``"2"``, and by up to 3e-4
+along a run, measured) nor for py-pde's operators on the sphere grid (``method="fd"``,
+same reason: 6e-6 to 7e-5). There the energy
+still decreases in practice, but the solver's energy test (which rejects a step that
+raises the energy) is only approximate; use dealias ``"3/2"`` or ``"2"`` (the default)
+on the sphere when the monotone energy matters.
+
+Grids and boundary conditions (py-pde's finite-difference grids)
+----------------------------------------------------------------
 * :class:`~pde.grids.CartesianGrid`: a planar film patch. Periodic axes are periodic;
   on non-periodic axes the default is homogeneous Neumann for :math:`u` *and* for
   :math:`L u` (``bc="auto_periodic_neumann"``, ``bc_lap=None`` meaning "same as bc"),
   i.e. :math:`\partial_n u = \partial_n \Delta u = 0`: zero slope and zero shear force at
   the edge, which keeps the gradient structure above.
-* :class:`~pde.grids.PolarSymGrid`: :math:`u(r)` on a planar disk, radially symmetric
-  (axisymmetric target patterns of a flat film).
+* :class:`~pde.grids.PolarSymGrid`: :math:`u(r)` on a planar disk, radially symmetric.
 * :class:`~pde.grids.SphericalSymGrid`: :math:`u(r)` radially symmetric in a *solid
-  ball*, with the three-dimensional radial Laplacian
-  :math:`u'' + 2u'/r`. This is **not** the curved film (py-pde has no grid for the
-  surface of a sphere): it is the GSH equation in three space dimensions, useful for
-  radially symmetric localized states and, exactly, for the linear growth of the
-  eigenmodes :math:`\sin(kr)/r` (tested).
+  ball*, with the three-dimensional radial Laplacian :math:`u'' + 2u'/r`. This is
+  **not** the curved film (py-pde has no grid for the surface of a sphere: use
+  :class:`~gsh_pypde.grids.SphereSurfaceGrid`): it is the GSH equation in three space
+  dimensions, useful for radially symmetric localized states and, exactly, for the
+  linear growth of the eigenmodes :math:`\sin(kr)/r` (tested).
 
-Options buying speed: none here; this module only defines the equation. The stiff
-:math:`\Delta^2` term limits explicit py-pde solvers to :math:`dt \lesssim dx^4/(8\gamma_2)`
-on 2D grids; see :mod:`gsh_pypde.solvers` for the exponential spectral solver.
+The stiff :math:`\Delta^2` term limits explicit py-pde solvers to
+:math:`dt \lesssim dx^4/(8\gamma_2)` on 2D grids; :mod:`gsh_pypde.solvers` integrates the
+linear part exactly instead.
 """
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable
+import logging
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from pde.backends import get_backend
 from pde.fields import ScalarField
 from pde.grids.boundaries import set_default_bc
 from pde.pdes.base import SDEBase, expr_prod
 
+from .grids.bases import SpectralBasis, basis_for_grid
 from .parameters import GSHParameters
+from .tools.validation import check_choice, check_nonnegative
 
 if TYPE_CHECKING:
     from pde.backends import BackendBase
+    from pde.grids.base import GridBase
     from pde.grids.boundaries.axes import BoundariesData
 
-__all__ = ["GSHPDE", "energy_density", "nonlinear_rate", "active_terms", "make_laplace"]
+__all__ = [
+    "GSHPDE",
+    "active_terms",
+    "density_and_flux",
+    "energy_density",
+    "make_laplace",
+    "nonlinear_rate",
+    "surface_tensors",
+]
+
+_logger = logging.getLogger(__name__)
+
+Coefficients = dict[str, float]
 
 
-#: operators of :func:`make_laplace`, keyed by backend, grid, repr(bc) and dtype
-_LAPLACE_CACHE: dict[tuple, Callable] = {}
-
-
-def make_laplace(grid: Any, bc: Any, *, backend: Any = "default", dtype: Any = None) -> Callable:
-    """py-pde's ``laplace`` operator with boundary conditions ``bc`` (correctly cached).
-
-    Works around a py-pde 0.59 cache bug: ``grid.make_operator("laplace", bc=...)`` is
-    cached with a key that does not distinguish boundary conditions, so after
-    ``bc={"value": 0}`` a request for ``bc={"derivative": 0}`` on an equal grid returns
-    the Dirichlet operator. (``field.laplace(bc)`` is not affected.) Here the cache key
-    is ``repr(bc)`` of the user's specification.
-    """
-    from pde.backends import get_backend
-
-    be = get_backend(backend)
-    # plain-data specifications have a faithful repr; objects are rebuilt every time
-    plain = isinstance(bc, (str, dict, list, tuple))
-    key = (be.name, grid._cache_hash(), repr(bc), str(dtype)) if plain else None
-    op = _LAPLACE_CACHE.get(key) if plain else None
-    if op is not None:
-        return op
-    make = getattr(type(be).make_operator, "__wrapped__", None)
-    if make is None:  # not cached in this py-pde version
-        return grid.make_operator("laplace", bc=bc, backend=be, dtype=dtype)
-    info = be.get_operator_info(grid, "laplace")
-    bcs = grid.get_boundary_conditions(bc, rank=info.rank_in)
-    op = make(be, grid, info, bcs=bcs, dtype=dtype)
-    if plain:
-        _LAPLACE_CACHE[key] = op
-    return op
-
-
-def active_terms(coefficients: dict[str, float]) -> dict[str, bool]:
+# ------------------------------------------------------------------ constant curvature
+def active_terms(coefficients: Coefficients) -> dict[str, bool]:
     """Which optional terms are present (coefficient exactly non-zero).
 
     Terms whose coefficient vanishes (planar scenes: ``b = Gamma1 = Gamma2 = 0``) are
@@ -136,9 +175,9 @@ def nonlinear_rate(
     u: np.ndarray,
     lap_u: np.ndarray | None,
     lap_u2: np.ndarray | None,
-    coefficients: dict[str, float],
+    coefficients: Coefficients,
 ) -> np.ndarray:
-    r"""Nonlinear part :math:`N(u)` of the rate (everything but :math:`\gamma_0, \gamma_2, a`).
+    r"""Nonlinear part :math:`N(u)` of the constant-curvature rate.
 
     .. math::
         N = -b u^2 - c u^3 + \Gamma_1 [\tfrac12 L(u^2) + u L u] + \tfrac{\Gamma_2}{2} u L(u^2)
@@ -166,7 +205,7 @@ def energy_density(
     u: np.ndarray,
     lap_u: np.ndarray,
     lap_u2: np.ndarray | None,
-    coefficients: dict[str, float],
+    coefficients: Coefficients,
 ) -> np.ndarray:
     r"""Laplacian-only free-energy density whose discrete gradient is the rate.
 
@@ -193,30 +232,146 @@ def energy_density(
     return dens
 
 
-class GSHPDE(SDEBase):
-    r"""Generalized Swift-Hohenberg equation for film wrinkling (see module docstring).
-
-    .. math::
-        \partial_t u = \gamma_0 \Delta u - \gamma_2 \Delta^2 u - a u - b u^2 - c u^3
-            + \Gamma_1 [ |\nabla u|^2 + 2 u \Delta u ]
-            + \Gamma_2 [ u |\nabla u|^2 + u^2 \Delta u ] + \sqrt{\text{noise}}\;\xi
-
-    evaluated in the Laplacian-only form
-    :math:`\gamma_0 L u - \gamma_2 L(Lu) - a u - b u^2 - c u^3
-    + \Gamma_1[\tfrac12 L(u^2) + u L u] + \tfrac{\Gamma_2}{2} u L(u^2)`.
+# ------------------------------------------------------------------ varying curvature
+def surface_tensors(
+    geometry: Any,
+    *,
+    nu: float,
+    b: float,
+    curvature_terms: bool = True,
+    local_b: bool = False,
+) -> dict[str, Any]:
+    r"""Pointwise coefficients of the general form: ``ainv``, ``B``, ``Q``, ``b``.
 
     Args:
-        params: the coefficients (:class:`~gsh_pypde.parameters.GSHParameters`).
-        bc: boundary conditions of :math:`u`, in py-pde's format. Default
-            ``"auto_periodic_neumann"``: periodic on periodic axes, :math:`\partial_n u = 0`
-            otherwise. The same conditions are used for :math:`u^2` in :math:`L(u^2)`
-            (homogeneous Neumann and Dirichlet conditions carry over to :math:`u^2`).
+        geometry: a :class:`~gsh_pypde.grids.surfaces.SurfaceGeometry` (or an object
+            with the same properties) at the quadrature points.
+        nu: Poisson ratio of the tensor terms.
+        b: constant quadratic coefficient (used unless ``local_b``).
+        curvature_terms: False drops :math:`B` and :math:`Q` (plain SH on the surface).
+        local_b: SI Eq. 33c pointwise instead of the constant ``b``.
+    """
+    ai = geometry.inverse_metric
+    H, R = geometry.mean_curvature, geometry.curvature_squared
+    out: dict[str, Any] = {"ainv": ai, "b": b}
+    if curvature_terms:
+        out["B"] = (1 - nu) * geometry.raise_both(geometry.curvature) + 2 * nu * H * ai
+        out["Q"] = (1 - nu) * geometry.raise_both(geometry.third_form) + nu * R * ai
+    if local_b:
+        K = geometry.gaussian_curvature
+        S = 2 * H * (4 * H * H - 3 * K)
+        out["b"] = -1.5 * ((1 - nu) * S + 2 * nu * H * R)
+    return out
+
+
+def _contract(t: np.ndarray, p: Sequence[np.ndarray]) -> list[np.ndarray]:
+    """Components ``t^{ab} p_b`` of a tensor applied to a covector."""
+    n = len(p)
+    return [sum(t[al, be] * p[be] for be in range(n)) for al in range(n)]
+
+
+def density_and_flux(
+    u: np.ndarray,
+    p: Sequence[np.ndarray],
+    tens: dict[str, Any],
+    coefficients: Coefficients,
+    *,
+    linear: bool,
+) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+    r"""General energy density :math:`f` (all but the :math:`\gamma_2` term) and its
+    derivatives :math:`\partial_u f` and :math:`F^\alpha = \partial f/\partial(D_\alpha u)`.
+
+    Works for any number of gradient components ``p`` (two coordinate components on a
+    parametrised surface, three embedding components on a mesh) with tensors of the
+    matching shape. ``linear=False`` leaves out the :math:`\gamma_0` and :math:`a` terms
+    (the stepper integrates them exactly).
+    """
+    ai, b, c = tens["ainv"], tens["b"], coefficients["c"]
+    u2 = u * u
+    f = (b / 3.0) * u2 * u + (c / 4.0) * u2 * u2
+    dfdu = b * u2 + c * u2 * u
+    flux = [np.zeros_like(u) for _ in p]
+    if linear:
+        a, g0 = coefficients["a"], coefficients["gamma0"]
+        f = f + 0.5 * a * u2
+        dfdu = dfdu + a * u
+        if g0 != 0:
+            ap = _contract(ai, p)
+            flux = [flux[al] + g0 * ap[al] for al in range(len(p))]
+            f = f + 0.5 * g0 * sum(ap[al] * p[al] for al in range(len(p)))
+    if "B" in tens:
+        Bp, Qp = _contract(tens["B"], p), _contract(tens["Q"], p)
+        Bpp = sum(Bp[al] * p[al] for al in range(len(p)))
+        Qpp = sum(Qp[al] * p[al] for al in range(len(p)))
+        f = f - 0.5 * u * Bpp + 0.25 * u2 * Qpp
+        dfdu = dfdu - 0.5 * Bpp + 0.5 * u * Qpp
+        flux = [flux[al] - u * Bp[al] + 0.5 * u2 * Qp[al] for al in range(len(p))]
+    return f, dfdu, flux
+
+
+# ------------------------------------------------------------------ py-pde operators
+def make_laplace(grid: GridBase, bc: Any, *, backend: Any = "numba", dtype: Any = None) -> Callable:
+    """py-pde's ``laplace`` with boundary conditions ``bc``, from public py-pde routes.
+
+    Built from ``grid.make_operator_no_bc`` and the conditions' ghost-cell setter, and
+    not from ``grid.make_operator``: in py-pde 0.59 the latter is cached with a key that
+    does not distinguish boundary conditions (after ``bc={"value": 0}`` a request for
+    ``bc={"derivative": 0}`` on an equal grid returns the Dirichlet operator; tested in
+    ``tests/test_pde.py``).
+    """
+    be = get_backend(backend)
+    bcs = grid.get_boundary_conditions(bc, rank=0)
+    raw = grid.make_operator_no_bc("laplace", backend=be, dtype=dtype)
+    set_ghost = be.make_ghost_cell_setter(bcs)
+    shape_full = tuple(n + 2 for n in grid.shape)
+    num_axes = grid.num_axes
+    if num_axes == 1:
+
+        def fill(full: np.ndarray, arr: np.ndarray) -> None:
+            full[1:-1] = arr
+
+    elif num_axes == 2:
+
+        def fill(full: np.ndarray, arr: np.ndarray) -> None:
+            full[1:-1, 1:-1] = arr
+
+    else:
+
+        def fill(full: np.ndarray, arr: np.ndarray) -> None:
+            full[1:-1, 1:-1, 1:-1] = arr
+
+    fill_c = be.compile_function(fill)
+
+    def laplace(arr: np.ndarray) -> np.ndarray:
+        full = np.empty(shape_full, dtype=arr.dtype)
+        fill_c(full, arr)
+        set_ghost(full)
+        out = np.empty_like(arr)
+        raw(full, out)
+        return out
+
+    return be.compile_function(laplace)
+
+
+# ------------------------------------------------------------------ the model
+class GSHPDE(SDEBase):
+    r"""The generalized Swift-Hohenberg equation on any grid (see the module docstring).
+
+    Args:
+        params: the coefficients (:class:`~gsh_pypde.parameters.GSHParameters`, raw
+            coefficients included).
+        bc: boundary conditions of :math:`u` on py-pde's finite-difference grids, in
+            py-pde's format. Default ``"auto_periodic_neumann"``: periodic on periodic
+            axes, :math:`\partial_n u = 0` otherwise. The same conditions are used for
+            :math:`u^2` in :math:`L(u^2)`. Closed surfaces have no boundary.
         bc_lap: boundary conditions of :math:`L u` for the second Laplacian; None (default)
-            uses ``bc``, which keeps the discrete gradient structure (Neumann on
-            :math:`u` and on :math:`\Delta u` for non-periodic axes). Other choices are
-            allowed, but :meth:`energy` is then no longer an exact Lyapunov function.
+            uses ``bc``, which keeps the discrete gradient structure.
         noise: variance of additive Gaussian white noise (py-pde convention), >= 0.
         rng: random generator for the noise.
+        curvature_terms: grids of varying curvature only: False drops the
+            curvature-tensor terms (plain Swift-Hohenberg with ``b`` on the surface).
+        local_b: grids of varying curvature only: ``b`` from SI Eq. 33c pointwise
+            instead of ``params.b``.
     """
 
     explicit_time_dependence = False
@@ -230,25 +385,32 @@ class GSHPDE(SDEBase):
         bc_lap: BoundariesData | None = None,
         noise: float = 0.0,
         rng: np.random.Generator | None = None,
+        curvature_terms: bool = True,
+        local_b: bool = False,
     ):
         if not isinstance(params, GSHParameters):
             raise ValueError(
                 f"params must be a GSHParameters instance, got {type(params).__name__}"
             )
-        noise_f = float(noise)
-        if not (math.isfinite(noise_f) and noise_f >= 0):
-            raise ValueError(f"noise = {noise!r} is out of range (allowed: noise >= 0)")
+        noise_f = check_nonnegative("noise", noise)
         super().__init__(noise=noise_f, rng=rng)
         self.params = params
         self.coefficients = params.coefficients()
         self.terms = active_terms(self.coefficients)
         self.bc = set_default_bc(bc, self.default_bc)
         self.bc_lap = self.bc if bc_lap is None else bc_lap
+        self.curvature_terms = bool(check_choice("curvature_terms", curvature_terms, (True, False)))
+        self.local_b = bool(check_choice("local_b", local_b, (True, False)))
+        self._discrete_cache: dict[tuple, Any] = {}
+
+    def __repr__(self) -> str:
+        c = ", ".join(f"{k}={v:.6g}" for k, v in self.coefficients.items())
+        return f"GSHPDE({c})"
 
     # ------------------------------------------------------------------ description
     @property
     def expression(self) -> str:
-        """str: the right-hand side in the Laplacian-only form (for display)."""
+        """str: the constant-curvature right-hand side, Laplacian-only form (display)."""
         k = self.coefficients
         parts = [
             expr_prod(k["gamma0"], "∇²u"),
@@ -286,44 +448,205 @@ class GSHPDE(SDEBase):
         c = self.coefficients
         return c["gamma0"] * lam - c["gamma2"] * lam * lam - c["a"]
 
-    # ------------------------------------------------------------------ rates
+    # ------------------------------------------------------------------ the general form
+    def tensors(self, geometry: Any) -> dict[str, Any]:
+        """Pointwise tensors of the general form on a geometry (checked parameters)."""
+        p = self.params
+        if p.Gamma1 != 0.0 or p.Gamma2 != 0.0:
+            raise ValueError(
+                f"these parameters carry the constant curvature terms Gamma1 = {p.Gamma1:g}, "
+                f"Gamma2 = {p.Gamma2:g} (of a sphere R/h = {p.radius}), but the grid has "
+                "varying curvature, whose geometry supplies these terms: build the "
+                "parameters without a radius, e.g. GSHParameters.from_coefficients(gamma0=..., "
+                "a=..., c=..., nu=...)"
+            )
+        if self.curvature_terms and p.nu is None:
+            raise ValueError("the curvature-tensor terms need nu: give the parameters a nu")
+        return surface_tensors(
+            geometry,
+            nu=0.5 if p.nu is None else p.nu,
+            b=p.b,
+            curvature_terms=self.curvature_terms,
+            local_b=self.local_b,
+        )
+
+    def general_rate(self, u: np.ndarray, calculus: Any, tens: dict[str, Any]) -> np.ndarray:
+        """Full rate of the general form on grid values, with a grid's discrete calculus
+        (``gradient``, ``weak_gradient``, ``laplace_beltrami``)."""
+        p = calculus.gradient(u)
+        _, dfdu, flux = density_and_flux(u, p, tens, self.coefficients, linear=True)
+        bilap = calculus.laplace_beltrami(calculus.laplace_beltrami(u))
+        return -calculus.weak_gradient(dfdu, flux) - self.coefficients["gamma2"] * bilap
+
+    # ------------------------------------------------------------------ discretisation
+    def linear_rates(self, basis: SpectralBasis) -> np.ndarray:
+        r"""Growth rate :math:`\Lambda` of every coefficient of a basis (its linear part)."""
+        return np.asarray(self.linear_growth_rate(eigenvalue=basis.eigenvalues), dtype=float)
+
+    def make_nonlinear(
+        self, basis: SpectralBasis, dealias: Any = "none"
+    ) -> Callable[[np.ndarray], np.ndarray]:
+        """``N(coeffs) -> coeffs``: the rate minus its linear part, in a basis.
+
+        Products are evaluated on the basis' ``dealias`` grid; zero-coefficient terms are
+        skipped. Constant-curvature bases use the Laplacian-only form, bases with a
+        geometry the general form.
+        """
+        fine = basis.dealiased(basis.check_dealias(dealias))
+        if basis.geometry is None:
+            return self._nonlinear_constant(basis, fine)
+        return self._nonlinear_general(basis, fine)
+
+    def _nonlinear_constant(self, basis: SpectralBasis, fine: SpectralBasis) -> Callable:
+        k = self.coefficients
+        b, c, G1, G2h = k["b"], k["c"], k["Gamma1"], 0.5 * k["Gamma2"]
+        has_b, has_G1, has_G2 = (self.terms[n] for n in ("b", "Gamma1", "Gamma2"))
+        if not self.curvature_terms:
+            has_G1 = has_G2 = False
+        lam = fine.eigenvalues
+
+        def nonlinear(coeffs: np.ndarray) -> np.ndarray:
+            cf = basis.pad(coeffs, fine)
+            u = fine.backward(cf)
+            u2 = u * u
+            out = (-c) * u2 * u
+            if has_b:
+                out -= b * u2
+            if has_G1 or has_G2:
+                # L(u^2) from the full fine-grid u^2 (no truncation before L)
+                lap_u2 = fine.backward(lam * fine.forward(u2))
+                if has_G1:
+                    out += G1 * (0.5 * lap_u2 + u * fine.backward(lam * cf))
+                if has_G2:
+                    out += G2h * u * lap_u2
+            return basis.project(out, fine)
+
+        return nonlinear
+
+    def _nonlinear_general(self, basis: SpectralBasis, fine: SpectralBasis) -> Callable:
+        tens = self.tensors(fine.geometry)
+        coeffs = self.coefficients
+
+        def nonlinear(c: np.ndarray) -> np.ndarray:
+            u = fine.backward(basis.pad(c, fine))
+            p = fine.gradient(u)
+            _, dfdu, flux = density_and_flux(u, p, tens, coeffs, linear=False)
+            return basis.project(-fine.weak_gradient(dfdu, flux), fine)
+
+        return nonlinear
+
+    def make_energy(
+        self, basis: SpectralBasis, dealias: Any = "none"
+    ) -> Callable[[np.ndarray], float]:
+        """``F(coeffs) -> float``: the discrete energy consistent with :meth:`make_nonlinear`.
+
+        Every product and Laplacian is evaluated on the same dealiased grid as the
+        nonlinear term, so that the semi-discrete rate is :math:`-\\partial F_h/\\partial
+        \\hat u` where the module docstring says so.
+        """
+        fine = basis.dealiased(basis.check_dealias(dealias))
+        lam = fine.eigenvalues
+        k = self.coefficients
+        if basis.geometry is not None:
+            tens = self.tensors(fine.geometry)
+            g2h = 0.5 * k["gamma2"]
+
+            def energy_general(c: np.ndarray) -> float:
+                cf = basis.pad(c, fine)
+                u, lap_u = fine.backward(cf), fine.backward(lam * cf)
+                f, _, _ = density_and_flux(u, fine.gradient(u), tens, k, linear=True)
+                return fine.integrate(f + g2h * lap_u * lap_u)
+
+            return energy_general
+        if not self.curvature_terms:
+            k = dict(k, Gamma1=0.0, Gamma2=0.0)
+        need_u2 = k["Gamma2"] != 0.0
+
+        def energy(c: np.ndarray) -> float:
+            cf = basis.pad(c, fine)
+            u = fine.backward(cf)
+            lap_u = fine.backward(lam * cf)
+            lap_u2 = fine.backward(lam * fine.forward(u * u)) if need_u2 else None
+            return fine.integrate(energy_density(u, lap_u, lap_u2, k))
+
+        return energy
+
+    # ------------------------------------------------------------------ py-pde rates
     def _check_state(self, state: Any) -> None:
         if not isinstance(state, ScalarField):
             raise ValueError(f"state must be a ScalarField, got {type(state).__name__}")
 
-    def evolution_rate(self, state: ScalarField, t: float = 0) -> ScalarField:  # type: ignore[override]
-        """Numpy evaluation of the rate with py-pde's ``laplace`` operator.
+    def _general_calculus(self, grid: GridBase) -> Any:
+        """The grid itself if it has a varying curvature (a geometry), else None."""
+        return grid if getattr(grid, "geometry", None) is not None else None
 
-        Uses py-pde's default operator backend for the Laplacian (numba in py-pde 0.59,
-        which has no numpy Laplacian); the assembly is plain numpy.
+    def evolution_rate(self, state: ScalarField, t: float = 0) -> ScalarField:  # type: ignore[override]
+        """Numpy evaluation of the rate.
+
+        Constant curvature: the Laplacian-only form with py-pde's ``laplace`` (numba in
+        py-pde 0.59, which has no numpy Laplacian) and this PDE's boundary conditions.
+        Varying curvature: the general form with the grid's spectral calculus.
         """
         self._check_state(state)
+        grid = state.grid
+        calc = self._general_calculus(grid)
+        if calc is not None:
+            rate = self.general_rate(state.data, calc, self._grid_tensors(grid))
+            return ScalarField(grid, rate, label="evolution rate")
         k = self.coefficients
         lap_u = state.laplace(bc=self.bc)
         lap2_u = lap_u.laplace(bc=self.bc_lap)
         lap_u2 = (state * state).laplace(bc=self.bc).data if self.terms["u2"] else None
         rate = k["gamma0"] * lap_u.data - k["gamma2"] * lap2_u.data - k["a"] * state.data
-        rate += nonlinear_rate(state.data, lap_u.data, lap_u2, k)
+        rate += nonlinear_rate(state.data, lap_u.data, lap_u2, self._active_coefficients())
         return ScalarField(state.grid, rate, label="evolution rate")
+
+    def _active_coefficients(self) -> Coefficients:
+        if self.curvature_terms:
+            return self.coefficients
+        return dict(self.coefficients, Gamma1=0.0, Gamma2=0.0)
+
+    def _grid_tensors(self, grid: GridBase) -> dict[str, Any]:
+        key = ("tensors", type(grid).__qualname__, repr(grid.state))
+        if key not in self._discrete_cache:
+            self._discrete_cache[key] = self.tensors(grid.geometry)
+        return self._discrete_cache[key]
 
     def make_evolution_rate(
         self, state: ScalarField, backend: BackendBase
     ) -> Callable[[np.ndarray, float], np.ndarray]:
         """Rate function for py-pde backends (numba-compiled with the numba backend).
 
-        The same Laplacian-only expression as :meth:`evolution_rate`; terms with zero
-        coefficients are removed at build time (closure constants for numba).
+        The same expression as :meth:`evolution_rate`; terms with zero coefficients are
+        removed at build time (closure constants for numba). Grids of varying curvature
+        run on py-pde's ``numpy`` backend only.
         """
         self._check_state(state)
-        k = self.coefficients
+        grid = state.grid
+        calc = self._general_calculus(grid)
+        if calc is not None:
+            if getattr(backend, "name", backend) != "numpy":
+                raise ValueError(
+                    f"{type(grid).__name__} has varying curvature: py-pde solvers need "
+                    "backend='numpy' for it (or use the spectral solver 'spectral_etd')"
+                )
+            tens = self._grid_tensors(grid)
+
+            def general_rhs(data: np.ndarray, t: float = 0) -> np.ndarray:
+                return self.general_rate(data, calc, tens)
+
+            return general_rhs
+        return self._make_constant_rhs(state, backend)
+
+    def _make_constant_rhs(self, state: ScalarField, backend: BackendBase) -> Callable:
+        k = self._active_coefficients()
         g0, g2, a = k["gamma0"], k["gamma2"], k["a"]
         b, c, G1, G2h = k["b"], k["c"], k["Gamma1"], 0.5 * k["Gamma2"]
-        has_b, has_G1, has_G2 = self.terms["b"], self.terms["Gamma1"], self.terms["Gamma2"]
+        has_b, has_G1, has_G2 = b != 0.0, G1 != 0.0, G2h != 0.0
         args: dict[str, Any] = {"backend": backend, "dtype": state.dtype}
         laplace = make_laplace(state.grid, self.bc, **args)
-        laplace2 = (
-            laplace if self.bc_lap is self.bc else make_laplace(state.grid, self.bc_lap, **args)
-        )
+        same = self.bc_lap is self.bc
+        laplace2 = laplace if same else make_laplace(state.grid, self.bc_lap, **args)
 
         if has_G1 or has_G2:
 
@@ -355,42 +678,53 @@ class GSHPDE(SDEBase):
         return pde_rhs
 
     # ------------------------------------------------------------------ energy
-    def _fd_laplace(self, grid: Any) -> Callable[[np.ndarray], np.ndarray]:
-        """py-pde's laplace with ``self.bc`` (via fields: cached correctly, no recompile)."""
-        bc = self.bc
-
-        def laplace(data: np.ndarray) -> np.ndarray:
-            return ScalarField(grid, data).laplace(bc=bc).data
-
-        return laplace
-
-    def energy(self, state: ScalarField, *, method: str = "fd", dealias: Any = None) -> float:
-        r"""Free energy :math:`F_h` in the Laplacian-only form (module docstring).
+    def energy(self, state: ScalarField, *, method: str = "auto", dealias: Any = None) -> float:
+        r"""Discrete free energy :math:`F_h` of a state (module docstring).
 
         Args:
             state: the field.
-            method: ``"fd"`` (default) uses py-pde's ``laplace`` with this PDE's ``bc`` and
-                the grid's cell volumes: the exact Lyapunov function of
-                :meth:`evolution_rate` and of py-pde's solvers on it. ``"spectral"`` uses
-                the Fourier Laplacian and quadrature of
-                :mod:`gsh_pypde.solvers.basis` (periodic grids only): the Lyapunov
-                function of the spectral solver run with the same ``dealias``.
-            dealias: dealiasing of the spectral energy (``"none"``, ``"3/2"``, ``"2"``);
-                must match the solver's; ignored for ``"fd"``.
+            method: ``"spectral"``: the energy of the grid's spectral discretisation with
+                dealiasing ``dealias`` (default: the most accurate the basis has, the
+                solver's default), the Lyapunov function of the spectral solver run with
+                the same dealiasing; ``"fd"``: py-pde's ``laplace`` with this PDE's ``bc``
+                and the grid's cell volumes, the Lyapunov function of
+                :meth:`evolution_rate` and of py-pde's solvers on constant-curvature
+                grids; ``"auto"`` (default): ``"spectral"`` where the grid has a spectral
+                discretisation, else ``"fd"``.
+            dealias: dealiasing of the spectral energy (``"none"``, ``"3/2"``, ``"2"``).
 
         Returns:
             float: :math:`F_h` (units of :math:`h^2` times the coefficient units).
         """
         self._check_state(state)
-        if method == "spectral":
-            from .solvers.basis import spectral_energy  # lazy: solvers are downstream
-
-            return spectral_energy(self, state, dealias=dealias)
-        if method != "fd":
-            raise ValueError(f"method = {method!r} is not supported (allowed: 'fd', 'spectral')")
-        op = self._fd_laplace(state.grid)
+        method = check_choice("method", method, ("auto", "fd", "spectral"))
+        basis = self._basis_or_none(state.grid) if method != "fd" else None
+        if method == "spectral" and basis is None:
+            basis_for_grid(state.grid)  # raises the error naming the supported grids
+        if basis is not None:
+            dealias = basis.best_dealias() if dealias is None else dealias
+            key = ("energy", id(basis), basis.check_dealias(dealias))
+            if key not in self._discrete_cache:
+                self._discrete_cache[key] = (basis, self.make_energy(basis, dealias))
+            _, func = self._discrete_cache[key]
+            return float(func(basis.forward(state.data)))
+        calc = self._general_calculus(state.grid)
+        if calc is not None:  # varying curvature without a basis (a doubled profile)
+            u = state.data
+            lap_u = calc.laplace_beltrami(u)
+            tens = self._grid_tensors(state.grid)
+            f, _, _ = density_and_flux(u, calc.gradient(u), tens, self.coefficients, linear=True)
+            return float(calc.integrate_data(f + 0.5 * self.coefficients["gamma2"] * lap_u**2))
+        lap = lambda data: ScalarField(state.grid, data).laplace(bc=self.bc).data  # noqa: E731
+        k = self._active_coefficients()
         u = state.data
-        lap_u = op(u)
-        lap_u2 = op(u * u) if self.terms["Gamma2"] else None
-        dens = energy_density(u, lap_u, lap_u2, self.coefficients)
-        return float(state.grid.integrate(dens))
+        lap_u = lap(u)
+        lap_u2 = lap(u * u) if k["Gamma2"] != 0.0 else None
+        return float(state.grid.integrate(energy_density(u, lap_u, lap_u2, k)))
+
+    @staticmethod
+    def _basis_or_none(grid: GridBase) -> SpectralBasis | None:
+        try:
+            return basis_for_grid(grid)
+        except ValueError:
+            return None

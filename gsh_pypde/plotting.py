@@ -1,7 +1,11 @@
-"""Figures: wrinkle maps, 3D sphere views, phase and bifurcation diagrams.
+"""Figures: wrinkle maps, 3D sphere and torus views, phase and bifurcation diagrams.
 
 Colours follow the paper: inward displacement (u < 0) red, outward (u > 0) blue, on a
 colour scale symmetric about u = 0 so that white is the undeformed film.
+
+Every function draws on the ``ax`` it is given, or on a new
+:class:`matplotlib.figure.Figure` (no pyplot, no backend switching), and returns the
+figure; save it with ``fig.savefig(...)``.
 """
 
 from __future__ import annotations
@@ -9,10 +13,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+import matplotlib
 import numpy as np
+from matplotlib import cm, colors
+from matplotlib.figure import Figure
+from matplotlib.ticker import NullFormatter
 
 from . import theory
-from .parameters import C1_DEFAULT
+from .constants import C1_DEFAULT
 
 __all__ = [
     "WRINKLE_CMAP",
@@ -21,6 +29,10 @@ __all__ = [
     "plot_sphere_3d",
     "plot_phase_diagram",
     "plot_bifurcation",
+    "plot_run",
+    "plot_scan",
+    "plot_sweep",
+    "plot_torus_3d",
 ]
 
 #: Red for inward (negative), blue for outward (positive) displacement.
@@ -42,11 +54,14 @@ def _symmetric_limit(u: np.ndarray) -> float:
 
 
 def _axes(ax=None, **subplot_kw):
-    import matplotlib.pyplot as plt
-
     if ax is None:
-        fig, ax = plt.subplots(subplot_kw=subplot_kw or None)
+        fig = Figure()
+        ax = fig.add_subplot(**subplot_kw)
     return ax.figure, ax
+
+
+def _cmap():
+    return matplotlib.colormaps[WRINKLE_CMAP]
 
 
 def plot_field(field: Any, *, ax=None, title: str | None = None, colorbar: bool = True):
@@ -155,9 +170,6 @@ def plot_sphere_3d(
 ):
     """3D view of the sphere coloured by u; ``exaggerate`` > 0 also displaces the surface
     radially by ``exaggerate * u`` in units of the radius (0: colour only)."""
-    import matplotlib.pyplot as plt
-    from matplotlib import cm, colors
-
     theta, phi, data, radius = _sphere_arrays(field, theta, phi, data)
     # close the surface in phi and at the poles for a seamless picture
     th = np.concatenate(([0.0], theta, [np.pi]))
@@ -169,13 +181,10 @@ def plot_sphere_3d(
     r = 1.0 + exaggerate * u / (radius or 1.0)
     T, P = np.meshgrid(th, ph, indexing="ij")
     x, y, z = r * np.sin(T) * np.cos(P), r * np.sin(T) * np.sin(P), r * np.cos(T)
-    if ax is None:
-        fig = plt.figure()
-        ax = fig.add_subplot(projection="3d")
-    fig = ax.figure
+    fig, ax = _axes(ax, projection="3d")
     vmax = _symmetric_limit(data)
     norm = colors.Normalize(-vmax, vmax)
-    cmap = plt.get_cmap(WRINKLE_CMAP)
+    cmap = _cmap()
     ax.plot_surface(
         x,
         y,
@@ -301,4 +310,138 @@ def plot_bifurcation(
     ax.set_ylabel(r"amplitude $U = \max u - \min u$  [h]")
     ax.legend(fontsize="small", loc="upper left")
     ax.set_title(title or f"bifurcation diagram, R/h = {1 / kappa:g}")
+    return fig
+
+
+def plot_torus_3d(
+    field: Any, *, ax=None, title: str | None = None, stride: int = 1, colorbar: bool = True
+):
+    """3D view of a torus field: inward (u < 0) red, outward blue (symmetric scale)."""
+    grid = field.grid
+    x, y, z = grid.cartesian_coordinates()
+    u = field.data
+
+    def closed(arr):
+        arr = np.concatenate([arr, arr[:1]], axis=0)
+        return np.concatenate([arr, arr[:, :1]], axis=1)[::stride, ::stride]
+
+    lim = _symmetric_limit(u)
+    norm = colors.Normalize(-lim, lim)
+    face = _cmap()(norm(closed(u)))
+    fig, ax = _axes(ax, projection="3d")
+    ax.plot_surface(
+        closed(x),
+        closed(y),
+        closed(z),
+        facecolors=face,
+        rstride=1,
+        cstride=1,
+        linewidth=0,
+        antialiased=False,
+        shade=False,
+    )
+    r = float(np.max(np.abs(x)))
+    ax.set_xlim(-r, r)
+    ax.set_ylim(-r, r)
+    ax.set_zlim(-r / 2, r / 2)
+    ax.set_box_aspect((1, 1, 0.5), zoom=1.4)
+    ax.view_init(elev=40, azim=-60)
+    ax.set_axis_off()
+    if title:
+        ax.set_title(title)
+    if colorbar:
+        fig.colorbar(
+            cm.ScalarMappable(norm=norm, cmap=_cmap()),
+            ax=ax,
+            shrink=0.6,
+            label="u / h  (red inward, blue outward)",
+        )
+    return fig
+
+
+def plot_run(state: Any, *, title: str | None = None):
+    """The picture of a run's final field, for any geometry: a map and a 3D view on the
+    sphere, a 3D view on a torus, an image of a planar patch, a profile of a 1D field."""
+    grid = state.grid
+    if list(getattr(grid, "axes", [])) == ["theta", "phi"] and hasattr(grid, "radius"):
+        fig = Figure(figsize=(11, 4.5))
+        ax1 = fig.add_subplot(1, 2, 1)
+        ax2 = fig.add_subplot(1, 2, 2, projection="3d")
+        plot_sphere_map(state, ax=ax1, title=title)
+        plot_sphere_3d(state, ax=ax2, colorbar=False)
+        return fig
+    if hasattr(grid, "surface"):
+        return plot_torus_3d(state, title=title)
+    if grid.num_axes == 2:
+        return plot_field(state, title=title)
+    fig, ax = _axes()
+    ax.plot(grid.axes_coords[0], state.data, "k-")
+    ax.axhline(0, color="0.6", lw=0.8)
+    ax.set_xlabel("r / h")
+    ax.set_ylabel("u / h")
+    if title:
+        ax.set_title(title)
+    return fig
+
+
+def plot_sweep(rows: Sequence[Any], kappa: float, c1: float = C1_DEFAULT, *, ax=None):
+    """Fig. 4-style diagram of a stress sweep (rows with direction, sigma_e, amplitude)
+    with Eq. 4 and U_L overlaid."""
+    get = (lambda r, k: r[k]) if rows and isinstance(rows[0], dict) else getattr
+    sweeps = []
+    for direction in ("up", "down"):
+        branch = [r for r in rows if get(r, "direction") == direction]
+        if branch:
+            sweeps.append(
+                {
+                    "sigma_e": [get(r, "sigma_e") for r in branch],
+                    "amplitude": [get(r, "amplitude") for r in branch],
+                    "direction": direction,
+                    "label": "simulation, Sigma_e "
+                    + ("increasing" if direction == "up" else "decreasing"),
+                }
+            )
+    sig = [get(r, "sigma_e") for r in rows] or [0.0, 1.0]
+    span = max(max(sig) - min(sig), 1.0)
+    return plot_bifurcation(
+        kappa,
+        c1=c1,
+        sigma_range=(min(sig) - 0.05 * span, max(sig) + 0.05 * span),
+        sweeps=sweeps,
+        ax=ax,
+    )
+
+
+def _scan_label(row: dict[str, Any]) -> str:
+    if row.get("status") in ("failed", "diverged") or row.get("morphology") is None:
+        return "failed"
+    return row["morphology"]
+
+
+def plot_scan(rows: Sequence[Any], spec: Any) -> Figure:
+    """Fig. 3 style diagram of a scan (rows and its ScanSpec), one panel per eta."""
+    etas = list(spec.eta)
+    fig = Figure(figsize=(8.8 * len(etas), 4.8), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(etas), squeeze=False)).ravel()
+    lo, hi = min(spec.R_over_h) / 1.5, max(spec.R_over_h) * 1.5
+    smax = max(spec.sigma_e)
+    sigma_max = smax * 1.15 if smax > 0 else 1.0
+    for ax, eta in zip(axes, etas, strict=True):
+        pts = [
+            {"R_over_h": r["R_over_h"], "sigma_e": r["sigma_e"], "morphology": _scan_label(r)}
+            for r in rows
+            if r["eta"] == eta
+        ]
+        plot_phase_diagram(
+            c1=spec.c1,
+            R_over_h=(lo, hi),
+            sigma_max=sigma_max,
+            points=pts,
+            ax=ax,
+            title=f"eta = {eta:g}, {spec.geometry}, t_end = {spec.t_end:g} (c1 = {spec.c1:g})",
+        )
+        # the scan's radii as ticks, and the legend beside the panel, clear of the points
+        ax.set_xticks(list(spec.R_over_h), [f"{R:g}" for R in spec.R_over_h])
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return fig

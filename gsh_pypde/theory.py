@@ -37,7 +37,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .parameters import C1_DEFAULT, C1_MAX, C1_MIN, _check_range, _check_real
+from .constants import C1_DEFAULT, C1_MAX, C1_MIN
+from .tools.validation import check_range as _check_range
+from .tools.validation import check_real as _check_real
 
 if TYPE_CHECKING:
     from .parameters import GSHParameters

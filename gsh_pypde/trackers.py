@@ -1,15 +1,17 @@
-r"""py-pde trackers for GSH runs: energy/amplitude time series and a steady-state stop.
+r"""py-pde trackers for GSH runs: energy and amplitude, a steady-state stop, morphology.
 
-Both trackers work with any py-pde solver. Trackers fire at their *interrupt* times
-(py-pde ``interrupts``: a number = fixed interval of simulated time, or any py-pde
-interrupt specification), not at every step.
+All three work with any py-pde solver and on every grid the model runs on (planar
+patch, sphere, torus). Trackers fire at their *interrupt* times (py-pde ``interrupts``:
+a number = fixed interval of simulated time, or any py-pde interrupt specification),
+not at every step.
 
 The energy is :meth:`gsh_pypde.pde.GSHPDE.energy`. With ``method="auto"`` the tracker
 reads the solver's info at the start of the run: under
 :class:`~gsh_pypde.solvers.spectral.SpectralETDSolver` it uses the spectral energy with
 the solver's dealiasing (the Lyapunov function of that discretisation), otherwise the
-finite-difference energy (the Lyapunov function of ``GSHPDE``'s own rate). Evaluating
-the "wrong" one is fine for resolved fields but is not guaranteed to be monotone.
+finite-difference energy (the Lyapunov function of ``GSHPDE``'s own rate on
+constant-curvature grids). Evaluating the "wrong" one is fine for resolved fields but
+is not guaranteed to be monotone.
 """
 
 from __future__ import annotations
@@ -21,10 +23,46 @@ from typing import Any
 
 import numpy as np
 from pde.trackers.base import FinishedSimulation, InfoDict, TrackerBase
+from pde.trackers.interrupts import InterruptsBase
 
+from .morphology import analyze
 from .pde import GSHPDE
 
-__all__ = ["EnergyTracker", "SteadyStateTracker", "COLUMNS"]
+__all__ = [
+    "COLUMNS",
+    "AnchoredInterrupts",
+    "EnergyTracker",
+    "MorphologyTracker",
+    "SteadyStateTracker",
+]
+
+
+class AnchoredInterrupts(InterruptsBase):
+    """Interrupts at the multiples ``k * dt`` of the time step, whatever the start time.
+
+    A run resumed at time t* fires at the same times as the uninterrupted run (py-pde's
+    :class:`~pde.trackers.interrupts.ConstantInterrupts` count from the start time), so
+    the solver's segments, and with them its steps, are the same. ``include_start``:
+    fire at the start time too when it is a multiple of dt.
+    """
+
+    def __init__(self, dt: float, *, include_start: bool = True):
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt = {dt!r} is out of range (allowed: dt > 0)")
+        self.dt = float(dt)
+        self.include_start = include_start
+
+    def __repr__(self) -> str:
+        return f"{self.__class__.__name__}(dt={self.dt:g})"
+
+    def initialize(self, t: float) -> float:
+        k = math.ceil(t / self.dt - 1e-9)
+        t_next = k * self.dt
+        return t_next if (self.include_start or t_next > t) else t_next + self.dt
+
+    def next(self, t: float) -> float:
+        return (math.floor(t / self.dt + 1e-9) + 1) * self.dt
+
 
 #: Columns recorded by :class:`EnergyTracker`.
 COLUMNS = ("t", "energy", "amplitude", "u_min", "u_max", "rms")
@@ -37,19 +75,21 @@ class _EnergyMixin:
     method: str
     dealias: Any
 
-    def _choose_method(self, info: InfoDict) -> None:
-        self._method, self._dealias = self.method, self.dealias
+    def _choose_method(self, field: Any, info: InfoDict) -> None:
+        self._method = self.method
+        # the solver's info dict: its dealiasing is known once the stepper is built,
+        # which py-pde's Controller does after initialising the trackers
+        self._solver_info = (info or {}).get("solver", {}) or {}
         if self.method == "auto":
-            solver = (info or {}).get("solver", {}) or {}
-            if solver.get("laplacian") == "spectral":
-                self._method = "spectral"
-                if self.dealias is None:
-                    self._dealias = solver.get("dealias")
-            else:
-                self._method = "fd"
+            spectral = self._solver_info.get("laplacian") == "spectral"
+            curved = getattr(field.grid, "geometry", None) is not None
+            self._method = "spectral" if spectral or curved else "fd"
 
     def _energy(self, field: Any) -> float:
-        return self.pde.energy(field, method=self._method, dealias=self._dealias)
+        dealias = self.dealias
+        if dealias is None and self._method == "spectral":
+            dealias = self._solver_info.get("dealias")
+        return self.pde.energy(field, method=self._method, dealias=dealias)
 
 
 def _check_method(method: str) -> str:
@@ -92,7 +132,7 @@ class EnergyTracker(_EnergyMixin, TrackerBase):
         self.data: list[dict[str, float]] = []
 
     def initialize(self, field: Any, info: InfoDict = None) -> float:
-        self._choose_method(info)
+        self._choose_method(field, info)
         return super().initialize(field, info)
 
     def handle(self, field: Any, t: float) -> None:
@@ -140,7 +180,8 @@ class SteadyStateTracker(_EnergyMixin, TrackerBase):
         rtol: relative threshold, default :math:`10^{-5}` (the paper's), > 0.
         atol: absolute threshold, default 0, >= 0 (set it when the steady state is the
             flat film, whose energy tends to 0).
-        interrupts: how often the energy is evaluated; default window/10.
+        interrupts: how often the energy is evaluated; default every window/10 (at the
+            multiples of window/10, so a resumed run checks at the same times).
         method, dealias: energy discretisation, see :class:`EnergyTracker`.
 
     Attributes:
@@ -171,7 +212,9 @@ class SteadyStateTracker(_EnergyMixin, TrackerBase):
             raise ValueError(f"rtol = {rtol!r} is out of range (allowed: rtol > 0)")
         if not (math.isfinite(atol) and atol >= 0):
             raise ValueError(f"atol = {atol!r} is out of range (allowed: atol >= 0)")
-        super().__init__(interrupts=window / 10.0 if interrupts is None else interrupts)
+        if interrupts is None:
+            interrupts = AnchoredInterrupts(window / 10.0)
+        super().__init__(interrupts=interrupts)
         self.pde = pde
         self.window = window
         self.rtol = float(rtol)
@@ -183,7 +226,7 @@ class SteadyStateTracker(_EnergyMixin, TrackerBase):
         self.t_steady: float | None = None
 
     def initialize(self, field: Any, info: InfoDict = None) -> float:
-        self._choose_method(info)
+        self._choose_method(field, info)
         self.history.clear()
         self.steady = False
         self.t_steady = None
@@ -208,3 +251,39 @@ class SteadyStateTracker(_EnergyMixin, TrackerBase):
                 f"steady state: relative energy change {rel:.2g} <= rtol {self.rtol:g} "
                 f"over a window of {self.window:g}"
             )
+
+
+class MorphologyTracker(TrackerBase):
+    """Record the morphology of a run at its interrupts (any grid :func:`analyze` takes).
+
+    ``history`` collects ``{"t": ..., **result.to_dict()}`` without the per-dimple lists;
+    ``labels`` is the label sequence. Use it to watch hexagons nucleate or labyrinths
+    form during a run, e.g.
+    ``Controller(solver, t_range, tracker=[MorphologyTracker(params.wavelength)])``.
+
+    Args:
+        wavelength: expected wavelength (e.g. ``params.wavelength``); None: measured
+            (required on a torus).
+        interrupts: py-pde interrupt specification (default every 100 time units).
+        flat_threshold: see :func:`~gsh_pypde.morphology.analyze`.
+    """
+
+    name = "gsh_morphology"
+
+    def __init__(self, wavelength=None, interrupts=100.0, *, flat_threshold=None):
+        super().__init__(interrupts=interrupts)
+        self.wavelength = wavelength
+        self.flat_threshold = flat_threshold
+        self.history: list[dict] = []
+
+    @property
+    def labels(self) -> list[str]:
+        """The morphology labels in time order."""
+        return [h["label"] for h in self.history]
+
+    def handle(self, field, t: float) -> None:
+        res = analyze(field, wavelength=self.wavelength, flat_threshold=self.flat_threshold)
+        d = res.to_dict()
+        for key in ("dimple_positions", "dimple_depths", "coordination"):
+            d.pop(key, None)
+        self.history.append({"t": float(t), **d})

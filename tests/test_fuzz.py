@@ -12,8 +12,8 @@ from hypothesis import strategies as st
 
 from gsh_pypde.cli import main
 from gsh_pypde.workflows.run import RunConfig
-from gsh_pypde.workflows.scan import ScanSpec
-from gsh_pypde.workflows.sweep import SweepSpec
+from gsh_pypde.workflows.scans import ScanSpec
+from gsh_pypde.workflows.sweeps import SweepSpec
 
 junk = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True),
@@ -26,47 +26,65 @@ junk = st.one_of(
 
 @settings(max_examples=150, deadline=None)
 @given(
-    key=st.sampled_from(["t_end", "tol", "dt", "size", "n", "lmax", "seed", "noise", "geometry",
-                         "scheme", "dealias", "steady_rtol", "accuracy"]),
+    key=st.sampled_from(["t_end", "tolerance", "dt", "size", "n", "seed", "noise", "geometry",
+                         "scheme", "dealias", "steady_rtol", "accuracy", "max_wall"]),
     value=junk,
 )  # fmt: skip
 def test_run_config_fuzz(key, value):
+    """Junk is refused with a message naming the setting; what is accepted is stored."""
     try:
-        RunConfig(**{key: value})
+        config = RunConfig(**{key: value})
     except ValueError as err:
-        assert key in str(err) or "must be" in str(err)
+        assert key in str(err), err
     except TypeError as err:  # pragma: no cover - a type slipped through validation
         pytest.fail(f"TypeError instead of ValueError for {key}={value!r}: {err}")
+    else:
+        assert getattr(config, key) == value
 
 
 @settings(max_examples=150, deadline=None)
 @given(
     key=st.sampled_from(["eta", "nu", "c1", "R_over_h", "t_relax", "t_min", "kick", "noise",
-                         "tol", "steady_rtol", "geometry", "down_start"]),
+                         "tolerance", "steady_rtol", "geometry", "down_start"]),
     value=junk,
 )  # fmt: skip
 def test_sweep_spec_fuzz(key, value):
+    """Junk is refused with a message naming the setting (or, for the material and the
+    curvature, the parameter it feeds); what is accepted is stored."""
     try:
-        SweepSpec(**{key: value})
-    except ValueError:
-        pass
+        spec = SweepSpec(**{key: value})
+    except ValueError as err:
+        names = {key, "kappa"} if key == "R_over_h" else {key}
+        assert any(n in str(err) for n in names), err
     except TypeError as err:  # pragma: no cover
         pytest.fail(f"TypeError instead of ValueError for {key}={value!r}: {err}")
+    else:
+        assert getattr(spec, key) == value
 
 
 @settings(max_examples=100, deadline=None)
 @given(
-    key=st.sampled_from(["R_over_h", "sigma_e", "eta", "nu", "c1", "t_end", "tol", "seed",
+    key=st.sampled_from(["R_over_h", "sigma_e", "eta", "nu", "c1", "t_end", "tolerance", "seed",
                          "geometry", "size", "lmax", "noise"]),
     value=st.one_of(junk, st.lists(junk, max_size=3)),
 )  # fmt: skip
 def test_scan_spec_fuzz(key, value):
+    """Junk is refused with a message naming the setting (or the geometry it does not
+    apply to); what is accepted is stored (sequences as tuples of floats)."""
     try:
-        ScanSpec(**{"R_over_h": [40.0], "sigma_e": [1.0], key: value})
-    except ValueError:
-        pass
+        spec = ScanSpec(**{"R_over_h": [40.0], "sigma_e": [1.0], key: value})
+    except ValueError as err:
+        assert key in str(err) or "geometry" in str(err), err
     except TypeError as err:  # pragma: no cover
         pytest.fail(f"TypeError instead of ValueError for {key}={value!r}: {err}")
+    else:
+        stored = getattr(spec, key)
+        if isinstance(stored, tuple):
+            assert stored == tuple(
+                float(v) for v in (value if isinstance(value, list) else [value])
+            )
+        else:
+            assert stored == value
 
 
 def _cli(argv):
@@ -78,7 +96,7 @@ def _cli(argv):
 
 @settings(max_examples=25, deadline=None)
 @given(
-    flag=st.sampled_from(["--tol", "--dt", "--size", "--n", "--lmax", "--seed",
+    flag=st.sampled_from(["--tolerance", "--dt", "--size", "--n", "--seed",
                           "--noise", "--geometry", "--accuracy", "--dealias", "--sigma-e"]),
     value=st.one_of(st.floats(allow_nan=True, allow_infinity=True).map(repr),
                     st.text(alphabet="-0123456789.eanix", max_size=5)),
@@ -104,7 +122,7 @@ def test_run_cli_fuzz(tmp_path_factory, flag, value):
 @settings(max_examples=40, deadline=None)
 @given(
     cmd=st.sampled_from(["sweep", "scan"]),
-    flag=st.sampled_from(["--R-over-h", "--eta", "--nu", "--c1", "--tol", "--seed"]),
+    flag=st.sampled_from(["--R-over-h", "--eta", "--nu", "--c1", "--tolerance", "--seed"]),
     value=st.one_of(st.floats(allow_nan=True, allow_infinity=True).map(repr), st.text(max_size=4)),
 )  # fmt: skip
 def test_sweep_scan_cli_bad_values(tmp_path_factory, cmd, flag, value):

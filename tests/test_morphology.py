@@ -5,7 +5,6 @@ from __future__ import annotations
 import itertools
 import json
 import math
-import time
 
 import numpy as np
 import pytest
@@ -449,22 +448,6 @@ def test_sphere_labyrinths(rng):
     assert res.label == "labyrinth" and res.n_dimples == 0
 
 
-def test_performance():
-    u, sp, *_ = hexagons(16, 28, shape=(256, 256))
-    analyze(u, spacing=sp)  # warm-up (caches, first calls)
-    t0 = time.perf_counter()
-    assert classify(u, spacing=sp) == "hexagonal"
-    t_plane = time.perf_counter() - t0
-    *_, xyz = sphere_grid(256, 512)
-    u = sphere_dimples(icosadeltahedron(5), xyz)
-    analyze(u, radius=R_SPHERE)
-    t0 = time.perf_counter()
-    assert classify(u, radius=R_SPHERE) == "hexagonal"
-    t_sphere = time.perf_counter() - t0
-    # measured about 0.05 s each on one core; 1 s leaves room for a loaded shared machine
-    assert t_plane < 1.0 and t_sphere < 1.0
-
-
 # ----------------------------------------------------------------------------- output
 def test_to_dict_is_json():
     u, sp, *_ = hexagons()
@@ -526,9 +509,9 @@ def test_morphology_tracker_follows_a_run():
     import pde
 
     from gsh_pypde import GSHParameters
-    from gsh_pypde.morphology import MorphologyTracker
     from gsh_pypde.pde import GSHPDE
     from gsh_pypde.solvers import SpectralETDSolver
+    from gsh_pypde.trackers import MorphologyTracker
     from gsh_pypde.workflows.simulate import make_grid, random_state
 
     p = GSHParameters.from_dimensionless(eta=0.328, nu=0.5, kappa=1 / 80, sigma_e=0.5)

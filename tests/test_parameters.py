@@ -208,8 +208,9 @@ def test_direct_coefficients_and_caption_scenes():
     """The captions quote (gamma0, a, c); direct construction keeps exactly those."""
     p = GSHParameters(gamma0=-0.08, a=0.0151, c=0.0095)
     assert (p.b, p.Gamma1, p.Gamma2, p.gamma2, p.radius) == (0.0, 0.0, 0.0, 1 / 12, None)
-    assert p.phase is None  # Eq. 3 needs kappa, Sigma_e and c1
-    assert p.phase_normal_form == "labyrinth"  # B = 0: no symmetry breaking
+    # Eq. 3 needs kappa, Sigma_e and c1: raw coefficients get the normal-form phase
+    assert p.phase_method == "normal form (SI Eq. 75)"
+    assert p.phase == p.phase_normal_form == "labyrinth"  # B = 0: no symmetry breaking
     s1 = GSHParameters.from_coefficients(gamma0=-0.08, a=0.0151, c=0.0095, radius=80.0)
     assert s1.Gamma1 == pytest.approx(0.75 / 80) and s1.b == pytest.approx(4.5 / 80**3)
     assert "hexagonal" in theory.stable_patterns(s1.normal_form.A, s1.normal_form.B)
@@ -345,3 +346,33 @@ def test_fuzz_dimensionless_never_nan(kw):
         d = p.to_dict()
         for key in ("gamma0", "a", "b", "c", "Gamma1", "Gamma2", "A", "B", "u_star"):
             assert math.isfinite(d[key]), key
+
+
+def test_from_dimensionless_takes_R_over_h():
+    """The CLI's --R-over-h is available in the API too, and equals kappa = 1/R."""
+    a = GSHParameters.from_dimensionless(eta=0.328, R_over_h=40.0, sigma_e=1.0)
+    b = GSHParameters.from_dimensionless(eta=0.328, kappa=1 / 40, sigma_e=1.0)
+    assert a == b
+    with pytest.raises(ValueError, match="curvature once"):
+        GSHParameters.from_dimensionless(eta=0.328, kappa=0.1, R_over_h=40.0)
+    with pytest.raises(ValueError, match="R_over_h"):
+        GSHParameters.from_dimensionless(eta=0.328, R_over_h=0.5)
+
+
+def test_regime_monitor():
+    """The closed forms are reported as outside their range where they are: a <= 0
+    (uniform mode unstable), 1 - A above EPSILON_WARN, validity above VALIDITY_WARN."""
+    from gsh_pypde.parameters import EPSILON_WARN
+
+    inside = GSHParameters.from_dimensionless(eta=0.328, R_over_h=40.0, sigma_e=1.0)
+    assert inside.regime == ()
+    # the hexagon branch of the sweep at Sigma_e = 24 (R/h = 40) has a < 0
+    deep = GSHParameters.from_dimensionless(eta=0.328, R_over_h=40.0, sigma_e=24.0)
+    assert deep.a < 0 and any("a = " in n and "<= 0" in n for n in deep.regime)
+    mid = GSHParameters(gamma0=-0.08, a=0.0192 * 0.4, c=0.0095)  # A = 0.4: 1 - A = 0.6
+    assert 1 - mid.normal_form.A > EPSILON_WARN
+    assert any("far from onset" in n for n in mid.regime)
+    with pytest.warns(CurvatureExpansionWarning):
+        curved = GSHParameters.from_dimensionless(eta=0.3, R_over_h=1.1, sigma_e=1.0)
+    assert any("Table 1" in n for n in curved.regime)
+    assert curved.to_dict()["regime"] == list(curved.regime)

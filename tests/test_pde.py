@@ -9,8 +9,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import special
 
+from gsh_pypde.grids import SphereSurfaceGrid, SurfaceOfRevolutionGrid, Torus, basis_for_grid
 from gsh_pypde.parameters import GSHParameters
-from gsh_pypde.pde import GSHPDE
+from gsh_pypde.pde import GSHPDE, make_laplace
 
 PLANAR = GSHParameters(gamma0=-0.08, a=0.0151, c=0.0095)
 # curvature scene: every term (b, Gamma1, Gamma2) is non-zero
@@ -72,8 +73,8 @@ def test_rate_is_discrete_gradient_of_energy(name, rng):
     state = _state(grid, rng)
     direction = _state(grid, rng, amp=1.0)
     eps = 1e-4
-    e_plus = eq.energy(state + eps * direction)
-    e_minus = eq.energy(state - eps * direction)
+    e_plus = eq.energy(state + eps * direction, method="fd")
+    e_minus = eq.energy(state - eps * direction, method="fd")
     d_num = (e_plus - e_minus) / (2 * eps)
     d_rate = -float(grid.integrate(eq.evolution_rate(state).data * direction.data))
     # central difference: truncation O(eps^2 F''') ~ 1e-8 relative, round-off of F/eps
@@ -87,13 +88,13 @@ def test_energy_falls_along_a_finite_difference_run(name, rng):
     grid, bc = _grids()[name]
     eq = GSHPDE(CURVED, bc=bc)
     state = _state(grid, rng, amp=1.5)
-    energies = [eq.energy(state)]
+    energies = [eq.energy(state, method="fd")]
     # dx = 0.5 (cartesian) / 0.25 (polar): explicit Euler is stable for
     # dt < dx^4/(8 gamma2 dim) ~ 2e-3; dt = 1e-3 is inside, 20 steps between records
     for _ in range(30):
         for _ in range(20):
             state += 1e-3 * eq.evolution_rate(state)
-        energies.append(eq.energy(state))
+        energies.append(eq.energy(state, method="fd"))
     de = np.diff(energies)
     # explicit Euler decreases F_h for dt below the stability limit; slack only for
     # round-off of F_h (size ~1e-14 |F|)
@@ -135,9 +136,9 @@ def _radial_operator_matrix(grid, bc):
 
 
 def test_make_laplace_respects_boundary_conditions():
-    """Regression for py-pde 0.59's make_operator cache, which ignores bc."""
-    from gsh_pypde.pde import make_laplace
-
+    """Regression for py-pde 0.59's make_operator cache, which ignores bc: the package's
+    operator is built from public routes (make_operator_no_bc and the ghost-cell setter)
+    and must give the Neumann Laplacian after a Dirichlet one on an equal grid."""
     grid = pde.CartesianGrid([[0, 1]], [8])
     v = np.cos(grid.axes_coords[0])
     dirichlet = make_laplace(grid, {"value": 0})(v)
@@ -221,3 +222,74 @@ def test_bad_input():
         eq.energy(pde.ScalarField(grid, 0.1), method="bogus")
     with pytest.raises(ValueError, match="ScalarField"):
         eq.evolution_rate(pde.VectorField(grid))
+
+
+# -- where the discrete energy is an exact Lyapunov function -----------------------------
+def _lyapunov_defect(eq, grid, dealias, rng):
+    """Relative difference between dF/dt (central difference along the rate) and
+    -integral(rate^2) for the spectral discretisation with ``dealias``."""
+    basis = basis_for_grid(grid)
+    d = basis.best_dealias() if dealias == "auto" else dealias
+    lam = eq.linear_rates(basis)
+    nonlinear = eq.make_nonlinear(basis, d)
+    energy = eq.make_energy(basis, d)
+    u = pde.ScalarField.random_normal(grid, std=1.0, rng=rng).smooth(2.0)
+    u.data *= 1.5 / np.max(np.abs(u.data))  # amplitudes ~ h: the nonlinear terms matter
+    c = basis.forward(u.data)
+    rate = lam * c + nonlinear(c)
+    eps = 1e-4 / max(basis.norm(rate), 1e-300)
+    dfdt = (energy(c + eps * rate) - energy(c - eps * rate)) / (2 * eps)
+    # Parseval (the coarse quadrature of the sphere's Fejer grid is not exact for rate^2)
+    dissipation = basis.norm(rate) ** 2 * basis.volume
+    return abs(dfdt + dissipation) / dissipation
+
+
+SPHERE_R = 20.0
+
+
+@pytest.mark.parametrize(
+    ("geometry", "dealias"),
+    [
+        ("planar", "none"),
+        ("planar", "3/2"),
+        ("planar", "2"),
+        ("planar", "auto"),
+        ("sphere", "3/2"),
+        ("sphere", "2"),
+        ("sphere", "auto"),
+        ("torus", "none"),
+        ("torus", "auto"),
+    ],
+)
+def test_energy_is_exact_lyapunov_function(geometry, dealias, rng):
+    """dF_h/dt = -integral(rate^2) where the pde module docstring says so, including each
+    basis' default dealiasing ("auto"). Tolerance: the central difference along the rate
+    with a step of 1e-4 (relative) has a truncation error of a few 1e-9 relative
+    (measured 2e-9 to 3e-9 on the sphere); 1e-7 leaves room for round-off."""
+    if geometry == "torus":
+        params = GSHParameters.from_coefficients(gamma0=-0.079, a=0.016, c=0.075, nu=0.5, b=0.01)
+        grid = SurfaceOfRevolutionGrid(Torus(30.0, 10.0), 41, 21)
+    elif geometry == "sphere":
+        params = GSHParameters.from_dimensionless(eta=0.328, kappa=1 / SPHERE_R, sigma_e=1.0)
+        grid = SphereSurfaceGrid(SPHERE_R, 24)
+    else:
+        params = CURVED
+        grid = pde.CartesianGrid([[0, 20], [0, 18]], [20, 18], periodic=True)
+    assert _lyapunov_defect(GSHPDE(params), grid, dealias, rng) < 1e-7
+
+
+def test_energy_is_not_exact_on_the_sphere_fejer_grid(rng):
+    """The documented exceptions: on the Fejer grid of the sphere products are not
+    projected exactly, so with dealias "none" (and with py-pde's operators, method "fd")
+    dF/dt differs from -integral(rate^2) well beyond the finite-difference error of the
+    exact cases (measured 9e-7 to 1.4e-5, and 6e-6 to 7e-5 for "fd", over three fields)."""
+    params = GSHParameters.from_dimensionless(eta=0.328, kappa=1 / SPHERE_R, sigma_e=1.0)
+    eq, grid = GSHPDE(params), SphereSurfaceGrid(SPHERE_R, 24)
+    assert _lyapunov_defect(eq, grid, "none", rng) > 1e-7
+    u = pde.ScalarField.random_normal(grid, std=1.0, rng=rng).smooth(2.0)
+    u.data *= 1.5 / np.max(np.abs(u.data))
+    v = pde.ScalarField.random_normal(grid, std=1.0, rng=rng).smooth(2.0)
+    eps = 1e-4
+    d_num = (eq.energy(u + eps * v, method="fd") - eq.energy(u - eps * v, method="fd")) / (2 * eps)
+    d_rate = -float(grid.integrate(eq.evolution_rate(u).data * v.data))
+    assert abs(d_num - d_rate) > 1e-7 * abs(d_rate)

@@ -34,7 +34,10 @@ def test_sphere_views():
     fig = plotting.plot_sphere_map(theta=th, phi=ph, data=u)
     (mesh,) = fig.axes[0].collections
     assert mesh.norm.vmin == pytest.approx(-np.abs(u).max())  # symmetric about u = 0
-    plotting.plot_sphere_3d(theta=th, phi=ph, data=u, exaggerate=0.1)
+    fig3 = plotting.plot_sphere_3d(theta=th, phi=ph, data=u, exaggerate=0.1)
+    (surface,) = fig3.axes[0].collections
+    # closed surface: (16 + 2 pole rings - 1) x 32 facets, each coloured by u
+    assert len(surface.get_facecolors()) == 17 * 32
     with pytest.raises(ValueError, match="does not match"):
         plotting.plot_sphere_map(theta=th, phi=ph, data=u.T)
 
@@ -53,4 +56,9 @@ def test_theory_diagrams():
     fig = plotting.plot_phase_diagram(points=points)
     assert fig.axes[0].get_xscale() == "log"
     sweeps = [{"sigma_e": [0.0, 1.0], "amplitude": [1.2, 2.6], "direction": "down"}]
-    plotting.plot_bifurcation(1 / 40, sweeps=sweeps)
+    fig = plotting.plot_bifurcation(1 / 40, sweeps=sweeps)
+    ax = fig.axes[0]
+    labels = [line.get_label() for line in ax.get_lines()]
+    assert r"$U_H$ (Eq. 4)" in labels and r"$U_L = 2\sqrt{\Sigma_e}$" in labels
+    (sim,) = [line for line in ax.get_lines() if "simulation" in line.get_label()]
+    np.testing.assert_array_equal(sim.get_ydata(), [1.2, 2.6])

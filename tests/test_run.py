@@ -15,13 +15,9 @@ import pde
 import pytest
 
 from gsh_pypde.cli import main
-from gsh_pypde.workflows.run import (
-    RunConfig,
-    choose_planar_grid,
-    load_scene_file,
-    read_field,
-    run_scene,
-)
+from gsh_pypde.tools.io import read_field
+from gsh_pypde.workflows.run import RunConfig, load_scene_file, run_scene
+from gsh_pypde.workflows.simulate import choose_planar_grid
 
 # a small, quick planar scene: 4 wavelengths at 8 points per wavelength = 32^2
 SMALL = {"scene": {"eta": 0.328, "R_over_h": 40, "sigma_e": 1.0}, "size": 35.6, "n": 32}
@@ -39,7 +35,8 @@ def test_outputs(tmp_path):
         assert s[key] is not None, key
     assert s["status"] == "finished" and s["t_end"] == pytest.approx(100.0)
     assert s["parameters"]["gamma0"] == pytest.approx(-0.083002, rel=1e-5)
-    assert "curvature-derived" in s["model"]["description"]
+    # what the patch models, said plainly: the sphere's coefficients on a flat patch
+    assert "not a piece of the sphere" in s["model"]["description"]
     assert (
         s["resolution"]["shape"][0] == 32 and "points per wavelength" in s["resolution"]["reason"]
     )
@@ -162,7 +159,7 @@ def test_scene_file_and_flags(tmp_path, capsys):
     [
         ("t_end = 10\ncolour = 1\n", "unknown key"),
         ("t_end = \n", "not valid TOML"),
-        ("geometry = 'torus'\n", "geometry"),
+        ("geometry = 'cube'\n", "geometry"),
         ("t_end = -1\n", "t_end"),
         ("n = 2\n", "n = 2"),
         ("[scene]\neta = 7\n", "eta"),
@@ -203,17 +200,14 @@ def test_accuracy_presets(tmp_path):
     ppw = [r.summary["resolution"]["points_per_wavelength"] for r in (draft, high)]
     assert ppw[0] == pytest.approx(6, rel=0.15) and ppw[1] == pytest.approx(12, rel=0.15)
     # an explicit setting wins over the preset
-    mixed = RunConfig(**cfg, accuracy="high", tol=1e-3).settings()
-    assert mixed["tol"] == 1e-3 and mixed["scheme"] == "etdrk4"
+    mixed = RunConfig(**cfg, accuracy="high", tolerance=1e-3).settings()
+    assert mixed["tolerance"] == 1e-3 and mixed["scheme"] == "etdrk4"
     with pytest.raises(ValueError, match="accuracy"):
         RunConfig(accuracy="sloppy")
 
 
 def test_under_resolution_warns(tmp_path):
     res = run_scene(
-        RunConfig(**{**SMALL, "n": 12}, t_end=5.0, steady_rtol=0),
-        tmp_path,
-        progress=False,
-        log=lambda m: None,
+        RunConfig(**{**SMALL, "n": 12}, t_end=5.0, steady_rtol=0), tmp_path, progress=False
     )
     assert any("under-resolved" in w for w in res.summary["warnings"])

@@ -3,7 +3,6 @@ local, the files are complete."""
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import math
@@ -16,24 +15,17 @@ import numpy as np
 import pytest
 
 from gsh_pypde import theory
+from gsh_pypde.cli import main
 from gsh_pypde.parameters import GSHParameters
-from gsh_pypde.workflows import scan as scan_mod
+from gsh_pypde.tools.io import read_field
+from gsh_pypde.workflows import scans as scan_mod
 from gsh_pypde.workflows.executors import (
     SINGLE_THREAD_ENV,
     DaskExecutor,
     LocalExecutor,
     make_executor,
 )
-from gsh_pypde.workflows.run import read_field
-from gsh_pypde.workflows.scan import (
-    COLUMNS,
-    ScanSpec,
-    add_scan_arguments,
-    cmd_scan,
-    default_spec,
-    format_table,
-    scan,
-)
+from gsh_pypde.workflows.scans import COLUMNS, ScanSpec, default_spec, format_table, scan
 from gsh_pypde.workflows.simulate import LMAX_PER_KR
 
 # 2 x 2 points on patches of about 3 wavelengths (32 x 30 grid), t_end 400: about 1 s
@@ -116,7 +108,7 @@ def test_dask_bad_address_is_a_value_error():
         ({"c1": -1.0}, "c1"),
         ({"geometry": "cylinder"}, "geometry"),
         ({"t_end": -1.0}, "t_end"),
-        ({"tol": 2.0}, "tol"),
+        ({"tolerance": 2.0}, "tolerance"),
         ({"seed": -1}, "seed"),
         ({"lmax": 1}, "lmax"),
         ({"size": 0.0}, "size"),
@@ -160,7 +152,7 @@ def test_serial_scan_outputs(serial):
         (320.0, 4.0),
     ]
     for r in rows:
-        assert set(r) == set(COLUMNS)
+        assert set(r.to_dict()) == set(COLUMNS)
         assert r["status"] in ("finished", "steady")
         assert r["error"] == ""
         assert r["morphology"] in ("flat", "hexagonal", "labyrinth", "hybrid")
@@ -263,7 +255,7 @@ def test_failed_point_is_recorded_and_retried(serial, tmp_path, monkeypatch):
 _KILLED_SCAN = textwrap.dedent(
     """
     import json, os, sys
-    from gsh_pypde.workflows import scan as m
+    from gsh_pypde.workflows import scans as m
     from gsh_pypde.workflows.executors import LocalExecutor
 
     real, calls = m.run_point, []
@@ -303,7 +295,7 @@ def test_killed_scan_resumes_without_rerunning(serial, tmp_path, monkeypatch):
     done = {r["key"] for r in before}
     assert sorted(calls) == sorted(p["key"] for p in spec.points() if p["key"] not in done)
     assert len(rows) == 4
-    kept = {r["key"]: r for r in rows if r["key"] in done}
+    kept = {r["key"]: r.to_dict() for r in rows if r["key"] in done}
     assert kept == {r["key"]: r for r in before}  # unchanged, wall_time_s included
     lines = [json.loads(x) for x in journal.read_text().splitlines()]  # all valid again
     assert len(lines) == 4
@@ -338,33 +330,29 @@ def test_sphere_point(tmp_path):
     np.testing.assert_allclose(row["energy"] / row["energy_density"], 4 * math.pi * 400, rtol=1e-12)
 
 
-def _cli(argv):
-    parser = argparse.ArgumentParser()
-    add_scan_arguments(parser)
-    return parser.parse_args(argv)
-
-
 def test_cli(serial, tmp_path, capsys, monkeypatch):
     tiny = ["--R-over-h", "20", "320", "--sigma-e", "0.5", "4", "--size", "30"]
-    args = _cli([*tiny, "--t-end", "400", "--workers", "1", "--out", str(tmp_path), "--json"])
-    assert cmd_scan(args) == 0
+    argv = ["scan", *tiny, "--t-end", "400", "--workers", "1", "--out", str(tmp_path), "--json"]
+    assert main(argv) == 0
     assert_same_rows(json.loads(capsys.readouterr().out), serial[0])
 
     _counting(monkeypatch, fail_key=ScanSpec(**TINY).points()[0]["key"])
-    args = _cli([*tiny, "--t-end", "300", "--workers", "0", "--out", str(tmp_path / "b")])
-    assert cmd_scan(args) == 1  # one point failed
+    argv = ["scan", *tiny, "--t-end", "300", "--workers", "0", "--out", str(tmp_path / "b")]
+    assert main(argv) == 1  # one point failed
     assert "1 failed" in capsys.readouterr().out
 
-    for argv, name in [
+    for bad, name in [
         (["--R-over-h", "0.5"], "R_over_h"),
         (["--eta", "7"], "eta"),
         (["--workers", "-2"], "workers"),
         (["--workers", "2", "--dask", "tcp://127.0.0.1:1"], "dask"),
-        (["--tol", "3"], "tol"),
+        (["--tolerance", "3"], "tolerance"),
+        (["--geometry", "sphere", "--size", "30"], "--size does not apply"),
+        (["--lmax", "30"], "--lmax does not apply"),
     ]:
-        with pytest.raises(ValueError, match=name):
-            cmd_scan(_cli([*argv, "--out", str(tmp_path / "c")]))
-    assert _cli([]).out == os.path.join("runs", "scan")
+        assert main(["scan", *bad, "--out", str(tmp_path / "c"), "--quiet"]) == 2
+        err = capsys.readouterr().err
+        assert name in err and len(err.strip().splitlines()) == 1, err
 
 
 # ---------------------------------------------------------------------- slow
@@ -395,7 +383,7 @@ def test_sigkill_of_a_parallel_scan(tmp_path):
     spec = dataclass_replace(default_spec(), R_over_h=(40.0, 80.0, 160.0), sigma_e=(1.0, 4.0))
     code = (
         "import json, sys\n"
-        "from gsh_pypde.workflows.scan import ScanSpec, scan\n"
+        "from gsh_pypde.workflows.scans import ScanSpec, scan\n"
         "from gsh_pypde.workflows.executors import LocalExecutor\n"
         "if __name__ == '__main__':\n"
         "    scan(ScanSpec(**json.loads(sys.argv[2])), sys.argv[1],\n"
@@ -426,4 +414,4 @@ def test_sigkill_of_a_parallel_scan(tmp_path):
     assert len(rows) == spec.n_points
     for r in rows:
         if r["key"] in before:
-            assert r == json.loads(before[r["key"]])
+            assert r.to_dict() == json.loads(before[r["key"]])

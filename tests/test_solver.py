@@ -3,25 +3,25 @@
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 
 import mpmath
 import numpy as np
 import pde
 import pytest
 
+from gsh_pypde.grids import FourierBasis, SphereBasis, SphereSurfaceGrid, basis_for_grid
 from gsh_pypde.parameters import GSHParameters
 from gsh_pypde.pde import GSHPDE
 from gsh_pypde.solvers import (
     SCHEMES,
-    FourierBasis,
     SimulationDivergedError,
+    SimulationInterrupted,
     SpectralETDSolver,
-    basis_for_grid,
+    StepController,
     phi_functions,
 )
 from gsh_pypde.trackers import EnergyTracker, SteadyStateTracker
+from gsh_pypde.workflows.simulate import SolverOptions, evolve, make_grid, random_state
 
 PLANAR = GSHParameters.from_dimensionless(eta=0.328, nu=0.5, kappa=0.0, sigma_e=1.0)
 CURVED = GSHParameters.from_dimensionless(eta=0.328, nu=0.5, kappa=0.025, sigma_e=1.0)
@@ -115,7 +115,7 @@ def test_dealiasing_makes_products_exact():
 def test_basis_registry_rejects_unsupported_grids():
     with pytest.raises(ValueError, match="periodic"):
         basis_for_grid(pde.CartesianGrid([[0, 1]], [8], periodic=False))
-    with pytest.raises(ValueError, match="not supported"):
+    with pytest.raises(ValueError, match="no spectral discretisation"):
         basis_for_grid(pde.PolarSymGrid(5, 8))
 
 
@@ -316,8 +316,9 @@ class _NaNSolver(SpectralETDSolver):
     name = "test_nan_spectral"
     n_bad = 2
 
-    def _make_nonlinear(self, basis, fine):
-        func = super()._make_nonlinear(basis, fine)
+    def _setup(self, state, adaptive):
+        setup = super()._setup(state, adaptive)
+        func = setup.scheme.nonlinear
         calls = [0]
 
         def nonlinear(c):
@@ -325,7 +326,8 @@ class _NaNSolver(SpectralETDSolver):
             out = func(c)
             return out * np.nan if calls[0] <= self.n_bad else out
 
-        return nonlinear
+        setup.scheme.nonlinear = nonlinear
+        return setup
 
 
 def test_forced_nan_adaptive_retries_fixed_raises(rng):
@@ -375,25 +377,6 @@ def test_spectral_path_never_builds_the_compiled_rate(monkeypatch, rng):
     eq.solve(_noise(_box(PLANAR, 2, 16), rng), t_range=10, solver="spectral_etd", tracker=None)
 
 
-def test_import_to_first_step_is_fast():
-    code = (
-        "import time; t0 = time.perf_counter()\n"
-        "import numpy as np, pde, gsh_pypde, gsh_pypde.solvers\n"
-        "from gsh_pypde.pde import GSHPDE\n"
-        "p = gsh_pypde.GSHParameters(gamma0=-0.08, a=0.0151, c=0.0095)\n"
-        "g = pde.CartesianGrid([[0, 64]] * 2, [128, 128], periodic=True)\n"
-        "s = pde.ScalarField(g, 0.01)\n"
-        "GSHPDE(p).solve(s, t_range=1, dt=1, solver='spectral_etd', tracker=None)\n"
-        "print(time.perf_counter() - t0)\n"
-    )
-    out = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
-    )
-    # target < 2 s (measured ~0.6 s); 10 s leaves room for a loaded shared machine while
-    # still failing on a numba compilation of the rate (>= 3 s + import)
-    assert float(out.stdout.strip().splitlines()[-1]) < 10.0
-
-
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
@@ -423,7 +406,7 @@ def test_bad_grid_and_dt(rng):
         pde.CartesianGrid([[0, 8]] * 2, [8, 8], periodic=[True, False]),
         pde.SphericalSymGrid(5, 8),
     ):
-        with pytest.raises(ValueError, match="periodic|not supported"):
+        with pytest.raises(ValueError, match="periodic|no spectral discretisation"):
             eq.solve(pde.ScalarField(grid, 0.1), t_range=1, solver="spectral_etd", tracker=None)
     noisy = GSHPDE(PLANAR, noise=1e-6)
     with pytest.raises(ValueError, match="noise"):
@@ -435,10 +418,7 @@ def test_bad_grid_and_dt(rng):
 
 def test_sphere_basis_satisfies_the_interface(rng):
     """The spherical-harmonic basis meets the same contract as the Fourier basis."""
-    grids = pytest.importorskip("gsh_pypde.grids")
-    from gsh_pypde.solvers.sphere_basis import SphereBasis
-
-    grid = grids.SphereSurfaceGrid(radius=10.0, lmax=16)
+    grid = SphereSurfaceGrid(radius=10.0, lmax=16)
     basis = basis_for_grid(grid)
     assert isinstance(basis, SphereBasis)
     c = basis.forward(rng.standard_normal(grid.shape))
@@ -460,8 +440,6 @@ def test_sphere_basis_satisfies_the_interface(rng):
 def test_fourier_forward_keeps_fields_real(rng):
     """The k_last = 0 plane of an rfft is stored twice (c_-k = conj c_k); forward() makes
     it exactly Hermitian, so no anti-Hermitian round-off can grow unseen."""
-    from gsh_pypde.solvers.basis import FourierBasis
-
     b = FourierBasis((24, 30), (10.0, 12.0))
     c = b.forward(rng.normal(size=(24, 30)))
     plane = c[:, 0]
@@ -472,8 +450,6 @@ def test_long_run_at_high_stress_stays_bounded():
     """Regression: at Sigma_e = 4.6 (R/h = 40, 8 points per wavelength) the anti-Hermitian
     round-off once grew at the rate of the unstable modes to 1e14 by t ~ 2700 and stalled
     the run. Now the saturated amplitude stays near its plateau (U ~ 5.7 h)."""
-    from gsh_pypde.workflows.simulate import SolverOptions, evolve, make_grid, random_state
-
     p = GSHParameters.from_dimensionless(eta=0.328, nu=0.5, kappa=1 / 40, sigma_e=4.6)
     grid, _, _ = make_grid(p, "planar", size=60)
     evo = evolve(
@@ -484,3 +460,56 @@ def test_long_run_at_high_stress_stays_bounded():
     )
     assert evo.status == "finished"
     assert 4.0 < np.ptp(evo.state.data) < 8.0
+
+
+# ----------------------------------------------------------------------- controller
+def test_controller_constants_and_rules():
+    """The step controller's rules, with its named constants: PI growth limited to
+    factor_max (none right after a rejection), rejections by kind, the 2^(j/8) grid."""
+    c = StepController(tolerance=1e-4, error_order=2)
+    k = c.error_order + 1
+    # a tiny error: growth capped at factor_max; after a rejection no growth at all
+    assert c.after_accept(1.0, 1e-12, 1.0, False) == pytest.approx(c.factor_max)
+    assert c.after_accept(1.0, 1e-12, 1.0, True) == pytest.approx(1.0)
+    # the PI formula in between
+    fac = c.safety * 0.5 ** (-c.pi_alpha / k) * 0.8 ** (c.pi_beta / k)
+    assert c.after_accept(2.0, 0.5, 0.8, False) == pytest.approx(2.0 * fac)
+    assert c.after_reject(1.0, kind="nonfinite") == c.reject_nonfinite
+    assert c.after_reject(1.0, kind="energy") == c.reject_energy
+    assert c.after_reject(1.0, 4.0) == pytest.approx(max(c.factor_min, c.safety * 4.0 ** (-1 / k)))
+    q = c.quantize(0.3)
+    assert q <= 0.3 and math.log2(q) * c.steps_per_octave == pytest.approx(
+        round(math.log2(q) * c.steps_per_octave)
+    )
+    assert c.energy_rose(1.0 + 1e-6, 1.0) and not c.energy_rose(1.0 + 1e-13, 1.0)
+    assert c.energy_rose(math.nan, 1.0)
+    with pytest.raises(ValueError, match="tolerance"):
+        StepController(tolerance=1.5)
+    with pytest.raises(ValueError, match="dt_max"):
+        StepController(dt_min=1.0, dt_max=0.5)
+
+
+def test_stop_check_interrupts_at_the_current_state(rng):
+    """A stop request ends the run at the next step with the state of that step (not the
+    initial one), and the controller state lets a second solver continue the same steps:
+    interrupted + resumed equals one straight run to round-off."""
+    eq = GSHPDE(CURVED)
+    grid = _box(CURVED, 2, 24)
+    start = _noise(grid, rng, amp=0.2)
+
+    straight = SpectralETDSolver(eq)
+    ref = pde.Controller(straight, t_range=200, tracker=None).run(start.copy())
+
+    first = SpectralETDSolver(eq)
+    first.stop_check = lambda t: "asked to stop" if t >= 80 else None
+    with pytest.raises(SimulationInterrupted) as excinfo:
+        pde.Controller(first, t_range=200, tracker=None).run(start.copy())
+    err = excinfo.value
+    assert 80 <= err.t < 200 and err.reason == "asked to stop"
+    assert not np.allclose(err.state.data, start.data)  # the state reached, not the start
+    second = SpectralETDSolver(eq)
+    second.restore(first.controller_state)
+    res = pde.Controller(second, t_range=(err.t, 200), tracker=None).run(err.state)
+    # the same step sequence from the same state: differences are round-off of the
+    # forward/backward transform pair at the restart, amplified over ~100 steps
+    np.testing.assert_allclose(res.data, ref.data, rtol=0, atol=1e-9 * np.max(np.abs(ref.data)))

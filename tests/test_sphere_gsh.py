@@ -9,10 +9,9 @@ import pytest
 from scipy.special import sph_harm_y
 
 from gsh_pypde import GSHParameters
-from gsh_pypde.grids import SphereSurfaceGrid
+from gsh_pypde.grids import SphereSurfaceGrid, basis_for_grid
 from gsh_pypde.pde import GSHPDE
-from gsh_pypde.solvers.basis import basis_for_grid, spectral_energy
-from gsh_pypde.solvers.spectral import SpectralETDSolver
+from gsh_pypde.solvers import SpectralETDSolver
 
 # Fig. S1: gamma0 = -0.08, a = 0.0151, c = 0.0095 on R/h = 80, Table 1 b, Gamma1, Gamma2
 FIG_S1 = GSHParameters.from_coefficients(gamma0=-0.08, a=0.0151, c=0.0095, radius=80.0)
@@ -57,7 +56,7 @@ def test_energy_never_rises_on_the_sphere(rng):
     state = pde.ScalarField.random_normal(grid, std=0.2, rng=rng)
     energies = []
     tracker = pde.trackers.CallbackTracker(
-        lambda f, t: energies.append(spectral_energy(eq, f, dealias="2")), interrupts=5.0
+        lambda f, t: energies.append(eq.energy(f, method="spectral", dealias="2")), interrupts=5.0
     )
     run(eq, state, 400.0, tracker=tracker, tolerance=1e-5, dealias="2")
     e = np.array(energies)
@@ -103,7 +102,10 @@ def test_convergence_in_dt():
     state = ylm_field(grid, 20, 3) * 0.5 + ylm_field(grid, 21, 0) * 0.5
     ref, _ = run(eq, state, 40.0, dt=0.05, scheme="etdrk4", dealias="2")
     dts = np.array([2.0, 1.0, 0.5])
-    err = [np.abs(run(eq, state, 40.0, dt=dt, dealias="2")[0].data - ref.data).max() for dt in dts]
+    err = [
+        np.abs(run(eq, state, 40.0, dt=dt, scheme="etdrk2", dealias="2")[0].data - ref.data).max()
+        for dt in dts
+    ]
     slope = np.polyfit(np.log(dts), np.log(err), 1)[0]
     assert slope == pytest.approx(2.0, abs=0.3)  # asymptotic range reached by dt = 0.5
     assert err[-1] < 1e-3

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from gsh_pypde.cli import main
-from gsh_pypde.workflows.sweep import SweepSpec, default_sweep_values, sweep, thresholds
+from gsh_pypde.workflows.sweeps import SweepSpec, default_sweep_values, sweep, thresholds
 
 # R/h = 80: Eq. 3 thresholds kappa^2/c1^2 = 0.44 and 4 kappa^2/c1^2 = 1.77; a 3 x 4 cell
 # patch (about 27 x 31 h) keeps each value well under a second
@@ -25,14 +25,16 @@ SMALL = {
 @pytest.fixture(scope="module")
 def small_sweep(tmp_path_factory):
     out = tmp_path_factory.mktemp("sweep")
-    return out, sweep(SweepSpec(**SMALL), out, progress=False, log=lambda m: None)
+    return out, sweep(SweepSpec(**SMALL), out, progress=False)
 
 
 def test_branches_and_files(small_sweep):
     out, result = small_sweep
-    rows = result["rows"]
+    rows = result.rows
     assert [r["direction"] for r in rows] == ["up"] * 5 + ["down"] * 5
-    assert all(r["status"] in ("steady", "finished") for r in rows)
+    assert result.status == "finished"
+    # each value relaxed to a steady energy or to t_relax, none diverged or stopped
+    assert {r.status for r in rows} <= {"steady", "finished"}
     up = {r["sigma_e"]: r for r in rows if r["direction"] == "up"}
     # below onset the kicked flat film relaxes back (the kick of std 0.01 has a peak to
     # peak of about 0.08; the decay rate there is only ~3e-4); above it wrinkles
@@ -68,9 +70,9 @@ def test_resume_equals_straight_run(small_sweep, tmp_path):
     for line in lines:
         name = json.loads(line)["state"]
         (cut / "states" / name).write_bytes((out / "states" / name).read_bytes())
-    resumed = sweep(SweepSpec(**SMALL), cut, progress=False, log=lambda m: None)
-    assert len(resumed["rows"]) == 10
-    for a, b in zip(resumed["rows"], result["rows"], strict=True):
+    resumed = sweep(SweepSpec(**SMALL), cut, progress=False)
+    assert len(resumed.rows) == 10
+    for a, b in zip(resumed.rows, result.rows, strict=True):
         assert a["morphology"] == b["morphology"]
         # same arithmetic in the same order: equal to round-off
         assert a["amplitude"] == pytest.approx(b["amplitude"], rel=1e-9, abs=1e-12)
@@ -79,7 +81,7 @@ def test_resume_equals_straight_run(small_sweep, tmp_path):
 def test_spec_mismatch(small_sweep):
     out, _ = small_sweep
     with pytest.raises(ValueError, match="another spec"):
-        sweep(SweepSpec(**{**SMALL, "seed": 9}), out, progress=False, log=lambda m: None)
+        sweep(SweepSpec(**{**SMALL, "seed": 9}), out, progress=False)
 
 
 def test_thresholds_logic():
@@ -127,10 +129,10 @@ def test_cli_bad_input(tmp_path, capsys, argv, match):
 def test_cli_runs(tmp_path, capsys):
     status = main(
         ["sweep", "--R-over-h", "80", "--size", "30", "--up", "0.3", "--down", "0.3",
-         "--t-relax", "600", "--t-min", "300", "--out", str(tmp_path), "--quiet"]
+         "--t-relax", "600", "--t-min", "300", "--out", str(tmp_path)]
     )  # fmt: skip
-    out, _ = capsys.readouterr()
-    assert status == 0 and "analytic" in out
+    out, err = capsys.readouterr()
+    assert status == 0 and "analytic" in out and "[2/2]" in err
     assert np.isfinite(
         json.loads((tmp_path / "thresholds.json").read_text())["up_flat_to_hexagonal"]["analytic"]
     )

@@ -10,22 +10,32 @@ import pde
 import pytest
 
 from gsh_pypde import GSHParameters
-from gsh_pypde.grids.revolution import SurfaceOfRevolutionGrid, grid_for_wavelength
-from gsh_pypde.pde import GSHPDE
-from gsh_pypde.solvers.revolution import RevolutionBasis, RevolutionETDSolver
-from gsh_pypde.solvers.spectral import SimulationDivergedError
-from gsh_pypde.surfaces import (
+from gsh_pypde.grids import (
+    RevolutionBasis,
     Sphere,
     Spheroid,
-    SurfaceGSH,
-    SurfaceGSHPDE,
+    SurfaceOfRevolutionGrid,
     Torus,
+    grid_for_wavelength,
     laplace_beltrami_christoffel,
 )
-from gsh_pypde.workflows.torus import regional_morphology, run_torus
+from gsh_pypde.morphology import regional_morphology
+from gsh_pypde.pde import GSHPDE
+from gsh_pypde.solvers import SimulationDivergedError
+from gsh_pypde.workflows.run import RunConfig, run_scene
 
 R1, R2 = 80.0, 16.0
 FIG_S2 = {"gamma0": -0.079, "c": 0.075, "nu": 0.5}
+
+
+def _eq(a, *, b=0.0, **kwargs):
+    """The GSH with Fig. S2's raw coefficients (no radius: the geometry supplies the
+    curvature terms) and a given a."""
+    return GSHPDE(GSHParameters.from_coefficients(**FIG_S2, a=a, b=b), **kwargs)
+
+
+def _rate(eq, grid, u):
+    return eq.evolution_rate(pde.ScalarField(grid, u)).data
 
 
 def _grid_coords(grid):
@@ -203,16 +213,20 @@ def test_general_gsh_reduces_to_constant_curvature_gsh_on_sphere(rng):
     band = (grid.axes_coords[1] > 0.3) & (grid.axes_coords[1] < np.pi - 0.3)
     scale = np.max(np.abs(ref))
 
-    model = SurfaceGSH(gamma0=-0.08, a=0.0151, c=0.0095, b="local", nu=0.5)
-    rate = model.rate(u, grid.geometry, grid.derivative)
+    # the same model object, built without a radius: the geometry supplies the curvature
+    general = GSHParameters.from_coefficients(gamma0=-0.08, a=0.0151, c=0.0095, nu=0.5)
+    rate = _rate(GSHPDE(general, local_b=True), grid, u)
     assert np.max(np.abs(rate - ref)[:, band]) < 1e-11 * scale
     # the check is sensitive to the curvature-tensor terms: without them it fails
-    plain = SurfaceGSH(gamma0=-0.08, a=0.0151, c=0.0095, b="local", nu=0.5, curvature_terms=False)
-    rate_plain = plain.rate(u, grid.geometry, grid.derivative)
-    assert np.max(np.abs(rate_plain - ref)[:, band]) > 1e-2 * scale
-    # and nu enters the tensor terms individually but not their sphere sum
-    other_nu = SurfaceGSH(gamma0=-0.08, a=0.0151, c=0.0095, b=params.b, nu=0.5)
-    np.testing.assert_allclose(other_nu.rate(u, grid.geometry, grid.derivative), rate, atol=1e-17)
+    plain = _rate(GSHPDE(general, local_b=True, curvature_terms=False), grid, u)
+    assert np.max(np.abs(plain - ref)[:, band]) > 1e-2 * scale
+    # SI Eq. 33c on a sphere is the constant b = 3 (1 + nu) / R^3 of Table 1
+    const_b = GSHParameters.from_coefficients(gamma0=-0.08, a=0.0151, c=0.0095, nu=0.5, b=params.b)
+    np.testing.assert_allclose(_rate(GSHPDE(const_b), grid, u), rate, atol=1e-17)
+    # the sphere's constant-curvature parameters are refused on a grid of varying
+    # curvature (their Gamma1, Gamma2 would be silently ignored there)
+    with pytest.raises(ValueError, match="Gamma1"):
+        GSHPDE(params).evolution_rate(pde.ScalarField(grid, u))
 
 
 def test_rate_is_gradient_of_discrete_energy(rng):
@@ -220,14 +234,13 @@ def test_rate_is_gradient_of_discrete_energy(rng):
     cell area (checked by a directional finite difference; relative 1e-6 is the
     central-difference truncation at step 1e-4)."""
     grid = SurfaceOfRevolutionGrid(Torus(R1, R2), 31, 15)
-    model = SurfaceGSH(**FIG_S2, a=0.016, b=0.01)
+    eq = _eq(0.016, b=0.01)
     u = 0.3 * rng.normal(size=grid.shape)
     v = rng.normal(size=grid.shape)
-    eq = SurfaceGSHPDE(model)
     energy = lambda w: eq.energy(pde.ScalarField(grid, w))  # noqa: E731
     eps = 1e-4
     dfd = (energy(u + eps * v) - energy(u - eps * v)) / (2 * eps)
-    rate = model.rate(u, grid.geometry, grid.derivative)
+    rate = _rate(eq, grid, u)
     assert dfd == pytest.approx(-grid.integrate_data(rate * v), rel=1e-6)
 
 
@@ -256,23 +269,22 @@ def test_linear_growth_of_a_theta1_mode_matches_per_mode_eigenvalue():
     (t = 400 in 4 steps: exact for the linear part; the nonlinear part at amplitude 1e-8
     contributes < 1e-7 relative)."""
     grid = SurfaceOfRevolutionGrid(Torus(R1, R2), 63, 95)
-    model = SurfaceGSH(**FIG_S2, a=0.007)
+    eq = _eq(0.007)
     basis = RevolutionBasis(grid)
     m = 12
     lam = basis.eigenvalues[m]
-    growth = model.linear_growth_rate(lam)
+    growth = eq.linear_growth_rate(eigenvalue=lam)
     k = int(np.argmax(growth))
     # the most unstable mode of m = 12 is near the planar k_c
-    assert abs(math.sqrt(-lam[k]) - model.k_c) < 0.05
+    assert abs(math.sqrt(-lam[k]) - eq.params.k_c) < 0.05
     coef = np.zeros_like(basis.forward(np.zeros(grid.shape)))
     coef[m, k] = 1.0
     u = basis.backward(coef)
     u *= 1e-8 / np.max(np.abs(u))
-    rate = model.rate(u, grid.geometry, grid.derivative)
+    rate = _rate(eq, grid, u)
     np.testing.assert_allclose(rate, growth[k] * u, atol=1e-6 * np.max(np.abs(growth[k] * u)))
     state = pde.ScalarField(grid, u)
-    eq = SurfaceGSHPDE(model)
-    res = eq.solve(state, t_range=400, dt=100, solver=RevolutionETDSolver, tracker=None)
+    res = eq.solve(state, t_range=400, dt=100, solver="spectral_etd", tracker=None)
     ratio = res.data[np.abs(u) > 0.5e-8] / u[np.abs(u) > 0.5e-8]
     np.testing.assert_allclose(ratio, math.exp(400 * growth[k]), rtol=1e-6)
 
@@ -281,13 +293,12 @@ def test_energy_never_rises_along_a_run():
     """Adaptive run from noise into the nonlinear regime; the energy tracked every 100
     time units must not rise (slack: 1e-12 relative, round-off of the sum)."""
     grid = SurfaceOfRevolutionGrid(Torus(R1, R2), 127, 31)
-    model = SurfaceGSH(**FIG_S2, a=0.007)
-    eq = SurfaceGSHPDE(model)
+    eq = _eq(0.007)
     rng = np.random.default_rng(3)
     state = pde.ScalarField(grid, rng.uniform(-0.01, 0.01, grid.shape))
     energies = []
     tracker = pde.CallbackTracker(lambda f, t: energies.append(eq.energy(f)), interrupts=100)
-    res = eq.solve(state, t_range=1500, solver=RevolutionETDSolver, tracker=[tracker])
+    res = eq.solve(state, t_range=1500, solver="spectral_etd", tracker=[tracker])
     assert np.max(np.abs(res.data)) > 0.1  # saturated pattern, not the linear regime
     e = np.array(energies)
     assert np.all(np.diff(e) <= 1e-12 * np.abs(e[1:])), e
@@ -296,19 +307,19 @@ def test_energy_never_rises_along_a_run():
 
 def test_fixed_steps_converge_in_dt_and_blow_up_guard(rng):
     grid = SurfaceOfRevolutionGrid(Torus(R1, R2), 63, 15)
-    model = SurfaceGSH(**FIG_S2, a=0.007)
-    eq = SurfaceGSHPDE(model)
+    eq = _eq(0.007)
     u0 = pde.ScalarField(grid, 0.3 * rng.normal(size=grid.shape))
-    ref = eq.solve(u0, t_range=40, dt=0.125, solver=RevolutionETDSolver, tracker=None)
+    kw = {"solver": "spectral_etd", "scheme": "etdrk2", "tracker": None}
+    ref = eq.solve(u0, t_range=40, dt=0.125, **kw)
     errs = []
     for dt in (2.0, 1.0, 0.5):
-        res = eq.solve(u0, t_range=40, dt=dt, solver=RevolutionETDSolver, tracker=None)
+        res = eq.solve(u0, t_range=40, dt=dt, **kw)
         errs.append(np.max(np.abs(res.data - ref.data)))
     slopes = np.diff(np.log2(errs))
     assert np.all(slopes < -1.7), errs  # ETDRK2: second order
     big = pde.ScalarField(grid, 50 * rng.normal(size=grid.shape))
     with pytest.raises(SimulationDivergedError, match="diverged"):
-        eq.solve(big, t_range=100, dt=20, solver=RevolutionETDSolver, tracker=None)
+        eq.solve(big, t_range=100, dt=20, **kw)
 
 
 def test_convergence_in_resolution():
@@ -316,8 +327,7 @@ def test_convergence_in_resolution():
     torus (R1 = 10, R2 = 5, so that n = 81 resolves the damped harmonics, k up to 3):
     the differences to n = 81 fall monotonically, by more than 100x from n = 21 to 51
     (measured 0.27, 0.071, 0.0049, 0.0018 at max|u| = 0.56)."""
-    model = SurfaceGSH(**FIG_S2, a=0.007)
-    eq = SurfaceGSHPDE(model)
+    eq = _eq(0.007)
 
     def init(t1, t2):
         return 0.3 * np.cos(2 * t1 + t2) + 0.2 * np.cos(3 * t1) * np.sin(2 * t2)
@@ -326,7 +336,9 @@ def test_convergence_in_resolution():
     for n in (21, 31, 41, 51, 81):
         grid = SurfaceOfRevolutionGrid(Torus(10.0, 5.0), n, n)
         state = pde.ScalarField(grid, init(*_grid_coords(grid)))
-        res = eq.solve(state, t_range=100, dt=1.0, solver=RevolutionETDSolver, tracker=None)
+        res = eq.solve(
+            state, t_range=100, dt=1.0, solver="spectral_etd", scheme="etdrk2", tracker=None
+        )
         results.append((grid, res))
     gref, ref = results[-1]
     probe = np.stack(np.meshgrid(np.linspace(0, 6, 7), np.linspace(0.1, 6.1, 7)), -1)
@@ -351,17 +363,26 @@ def test_grid_for_wavelength_and_regional_morphology():
         np.cos(k * (np.cos(a) * x + np.sin(a) * y)) for a in (0, 2 * math.pi / 3, 4 * math.pi / 3)
     )
     mo = regional_morphology(hexa, grid, 9.1)
-    assert mo["inner"]["label"] == "hexagons" and mo["outer"]["label"] == "hexagons"
+    assert mo.regions["inner"]["label"] == mo.regions["outer"]["label"] == "hexagonal"
+    assert mo.label == "hexagonal"
     stripes = np.cos(k * y)
     mo = regional_morphology(stripes, grid, 9.1)
-    assert mo["inner"]["label"] == "labyrinth" and mo["outer"]["label"] == "labyrinth"
-
-
-def test_run_torus_small():
-    res = run_torus(a=0.007, t_end=200, n1=63, n2=21, seed=1)
-    assert res["field"].grid.shape == (63, 21)
-    assert np.isfinite(res["energy"])
-    assert set(res["morphology"]) >= {"inner", "outer"}
+    assert mo.regions["inner"]["label"] == mo.regions["outer"]["label"] == "labyrinth"
+    # stripes along the tube (valleys that cross both regions) are labyrinths in both
+    around = regional_morphology(np.cos(56 * t1), grid, 9.1)
+    assert around.regions["inner"]["label"] == around.regions["outer"]["label"] == "labyrinth"
+    # the second measure: stripes are locally ordered (coherence 1), hexagons are not (an
+    # ideal lattice has an isotropic structure tensor). A lattice commensurate with the
+    # angles (wave numbers (56, 0), (-28, +-10): wavelength 9.0 and 8.8 h) is stretched
+    # by the metric r / R1 in [0.8, 1.2], which leaves a coherence of 0.10 / 0.14
+    # (measured); 0.3 bounds it well below the stripes
+    lattice = -(np.cos(56 * t1) + np.cos(-28 * t1 + 10 * t2) + np.cos(-28 * t1 - 10 * t2))
+    mo_hex = regional_morphology(lattice, grid, 9.1)
+    assert mo_hex.label == "hexagonal"
+    for region in ("inner", "outer"):
+        assert mo.regions[region]["stripe_coherence"] > 0.99
+        assert around.regions[region]["stripe_coherence"] > 0.99
+        assert mo_hex.regions[region]["stripe_coherence"] < 0.3
 
 
 def _rate_si_eq34_as_printed(model, u, grid):
@@ -370,7 +391,7 @@ def _rate_si_eq34_as_printed(model, u, grid):
     jac, ai = geo.jacobian, geo.inverse_metric
     bup, cup = geo.raise_both(geo.curvature), geo.raise_both(geo.third_form)
     H, R = geo.mean_curvature, geo.curvature_squared
-    nu, h = model.nu, model.h
+    nu, h = model.nu, 1.0
     p = (d(u, 0), d(u, 1))
 
     def up(t, q):  # t^{ab} q_b
@@ -410,25 +431,33 @@ def test_rate_matches_si_eq34_as_printed_on_the_torus(rng):
         for m in range(4)
         for n in range(4)
     )
-    model = SurfaceGSH(**FIG_S2, a=0.016)
-    rate = model.rate(u, grid.geometry, grid.derivative)
-    ref = _rate_si_eq34_as_printed(model, u, grid)
+    eq = _eq(0.016)
+    rate = _rate(eq, grid, u)
+    ref = _rate_si_eq34_as_printed(eq.params, u, grid)
     assert np.max(np.abs(rate - ref)) < 1e-12 * np.max(np.abs(ref))
     # the curvature-tensor terms are a visible part of the rate (not a vacuous check)
-    plain = SurfaceGSH(**FIG_S2, a=0.016, curvature_terms=False)
-    diff = np.max(np.abs(plain.rate(u, grid.geometry, grid.derivative) - ref))
+    diff = np.max(np.abs(_rate(_eq(0.016, curvature_terms=False), grid, u) - ref))
     assert diff > 1e-3 * np.max(np.abs(ref))
 
 
 @pytest.mark.slow
 def test_fig_s2_end_members_regional_labels():
-    """Fig. S2 (a) and (c) at 6 points per wavelength (399 x 69), t = 6000 from noise:
-    hexagons in both regions at a = 0.017, labyrinths in both at a = 0.007 (measured
-    dimple area fractions 1.00/1.00 and 0.03/0.03; 45 s on an idle core)."""
-    hexa = run_torus(a=0.017, t_end=6000, points_per_wavelength=6, seed=0)["morphology"]
-    laby = run_torus(a=0.007, t_end=6000, points_per_wavelength=6, seed=0)["morphology"]
-    assert hexa["inner"]["label"] == hexa["outer"]["label"] == "hexagons"
-    assert laby["inner"]["label"] == laby["outer"]["label"] == "labyrinth"
+    """Fig. S2 (a) and (c) at the draft preset (6 points per wavelength, 399 x 69),
+    t = 6000 from noise: hexagons in both regions at a = 0.017, labyrinths in both at
+    a = 0.007 (dimple area fractions measured 1.00/1.00 and 0.03/0.03)."""
+    out = {}
+    for a in (0.017, 0.007):
+        config = RunConfig(
+            geometry="torus",
+            scene={**FIG_S2, "a": a},
+            t_end=6000,
+            accuracy="draft",
+            steady_rtol=0.0,
+        )
+        out[a] = run_scene(config).summary["morphology"]
+    hexa, laby = out[0.017], out[0.007]
+    assert hexa["regions"]["inner"]["label"] == hexa["regions"]["outer"]["label"] == "hexagonal"
+    assert laby["regions"]["inner"]["label"] == laby["regions"]["outer"]["label"] == "labyrinth"
     # hexagons buckle inward: |min u| clearly above max u (SI Eq. 71)
     assert -hexa["u_min"] > 1.5 * hexa["u_max"]
 
@@ -441,19 +470,20 @@ def test_tutorial_06_torus(tmp_path):
     from test_tutorials import run_tutorial
 
     res = run_tutorial("06_torus.py", tmp_path)
-    assert res["labels"] == "hexagons/hexagons,labyrinth/labyrinth"
+    assert res["labels"] == "hexagonal/hexagonal,labyrinth/labyrinth"
     assert (tmp_path / "figures" / "06_torus.png").is_file()
 
 
 def test_etd_stepper_agrees_with_pypde_euler(rng):
-    """py-pde's own Euler solver on SurfaceGSHPDE's numpy rate against the ETD stepper
-    over t = 0.5 from amplitude 0.1 (Euler at dt = 1e-3: O(dt) error, measured 8e-8
-    absolute against a change of 4e-3)."""
+    """py-pde's own Euler solver on GSHPDE's numpy rate (the grid's calculus, no basis)
+    against the spectral ETD stepper (the per-mode eigenbasis) over t = 0.5 from
+    amplitude 0.1 (Euler at dt = 1e-3: O(dt) error, measured 8e-8 absolute against a
+    change of 4e-3)."""
     grid = SurfaceOfRevolutionGrid(Torus(R1, R2), 31, 15)
-    eq = SurfaceGSHPDE(SurfaceGSH(**FIG_S2, a=0.016))
+    eq = _eq(0.016)
     state = pde.ScalarField(grid, 0.1 * rng.normal(size=grid.shape))
     euler = eq.solve(state, t_range=0.5, dt=1e-3, solver="euler", backend="numpy", tracker=None)
-    etd = eq.solve(state, t_range=0.5, dt=0.05, solver="revolution_etd", tracker=None)
+    etd = eq.solve(state, t_range=0.5, dt=0.05, solver="spectral_etd", tracker=None)
     change = np.max(np.abs(etd.data - state.data))
     assert np.max(np.abs(euler.data - etd.data)) < 1e-4 * change
 
@@ -469,11 +499,12 @@ def test_cli_run_torus(tmp_path, capsys):
     )
     assert status == 0
     s = json.loads((tmp_path / "summary.json").read_text())
-    assert s["model"]["geometry"] == "torus" and set(s["morphology"]) >= {"inner", "outer"}
+    assert s["model"]["geometry"] == "torus"
+    assert set(s["morphology"]["regions"]) == {"inner", "outer"}
     for name in ("field.h5", "timeseries.csv", "field.png"):
         assert (tmp_path / name).is_file()
     assert main(["run", "--geometry", "torus", "--R1", "10", "--R2", "20", "--quiet"]) == 2
-    assert main(["run", "--geometry", "torus", "--eta", "0.3", "--quiet"]) == 2
+    assert main(["run", "--geometry", "torus", "--kappa", "0.1", "--quiet"]) == 2
     assert main(["run", "--R1", "80", "--quiet", "--out", str(tmp_path / "x")]) == 2
     err = capsys.readouterr().err
-    assert "Traceback" not in err and "R2" in err
+    assert "Traceback" not in err and "R2" in err and "--kappa" in err and "--R1" in err

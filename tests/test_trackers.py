@@ -32,7 +32,10 @@ def test_energy_tracker_records_and_writes_csv(rng, tmp_path):
     assert last["u_max"] == pytest.approx(res.data.max())
     assert last["amplitude"] == pytest.approx(np.ptp(res.data))
     assert last["rms"] == pytest.approx(np.sqrt(np.mean(res.data**2)))
-    assert last["energy"] == pytest.approx(eq.energy(res, method="spectral", dealias="none"))
+    # the solver ran with its default dealias "2" (the basis' best): the same energy
+    assert last["energy"] == pytest.approx(
+        eq.energy(res, method="spectral", dealias="2"), rel=1e-12
+    )
     path = tmp_path / "series.csv"
     tracker.to_csv(path)
     with open(path) as fh:

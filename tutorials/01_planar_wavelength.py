@@ -98,7 +98,7 @@ for eta in ETAS:
     eq = GSHPDE(params)
     state = random_state(grid, std=0.01, seed=1)
     t_end = RELAX / params.normal_form.a_c
-    evo = evolve(eq, state, (0.0, t_end), SolverOptions(tol=1e-4))
+    evo = evolve(eq, state, (0.0, t_end), SolverOptions(tolerance=1e-4))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # coarse patches warn about the defect statistics
         m = analyze(evo.state, wavelength=params.wavelength)

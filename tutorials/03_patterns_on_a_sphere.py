@@ -38,7 +38,6 @@ from pathlib import Path
 
 import pde as pypde
 
-import gsh_pypde.solvers.sphere_basis  # noqa: F401  (registers the sphere with the solver)
 from gsh_pypde import GSHParameters
 from gsh_pypde.morphology import analyze
 from gsh_pypde.pde import GSHPDE
@@ -110,7 +109,7 @@ for name, p in SCENES.items():
     trackers = []
     if LIVE:
         trackers.append(pypde.PlotTracker(interrupts=LIVE_EVERY, title=name))
-    evo = evolve(eq, state, (0.0, T_END), SolverOptions(tol=1e-3), trackers=trackers)
+    evo = evolve(eq, state, (0.0, T_END), SolverOptions(tolerance=1e-3), trackers=trackers)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # coarse FAST grids warn about the ring test
         m = analyze(evo.state, wavelength=p.wavelength)

@@ -29,7 +29,7 @@
 # $U_H = \tfrac35[Bu_* + \sqrt{(Bu_*)^2 + 45\Sigma_e/4}]$ with $Bu_* \simeq 3\kappa/(4c_1)$,
 # and $U_L = 2\sqrt{\Sigma_e}$.
 #
-# We measure both loops with `gsh_pypde.workflows.sweep`: quasi-static steps in
+# We measure both loops with `gsh_pypde.workflows.sweeps`: quasi-static steps in
 # $\Sigma_e$, each relaxed from the state the previous step left (plus a tiny random
 # kick that stands in for imperfections). For speed the sweep runs on a small periodic
 # **planar patch with the curvature-derived coefficients** of a sphere of $R/h = 80$
@@ -45,7 +45,8 @@ from pathlib import Path
 import numpy as np
 
 from gsh_pypde import GSHParameters, theory
-from gsh_pypde.workflows.sweep import SweepSpec, plot_sweep, sweep
+from gsh_pypde.plotting import plot_sweep
+from gsh_pypde.workflows.sweeps import SweepSpec, sweep
 
 FAST = os.environ.get("GSH_TUTORIAL_FAST") == "1"
 FIGDIR = Path(os.environ.get("GSH_TUTORIAL_FIGDIR", "tutorial_figures"))
@@ -95,9 +96,9 @@ spec = SweepSpec(
     seed=0,
 )
 t0 = time.perf_counter()
-result = sweep(spec, None, progress=False, log=lambda msg: None)
+result = sweep(spec, None, progress=False)
 wall = time.perf_counter() - t0
-rows = result["rows"]
+rows = [r.to_dict() for r in result.rows]
 print(f"{len(rows)} stress values in {wall:.1f} s")
 bad = [r for r in rows if r["status"] == "diverged"]
 if bad:
@@ -151,11 +152,11 @@ print(
 # %% [markdown]
 # ## Thresholds, measured and analytic
 #
-# `result["thresholds"]` brackets each change of morphology between two neighbouring
+# `result.thresholds` brackets each change of morphology between two neighbouring
 # stress values of a branch.
 
 # %%
-for key, th in result["thresholds"].items():
+for key, th in result.thresholds.items():
     seen = (
         "not seen in this sweep"
         if th["between"] is None

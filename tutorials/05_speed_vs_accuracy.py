@@ -16,7 +16,7 @@
 #
 # Three knobs trade accuracy for speed:
 #
-# * `tol`, the local error tolerance of the adaptive ETD time stepper (default 1e-4);
+# * `tolerance`, the local error tolerance of the adaptive ETD time stepper (default 1e-4);
 # * `dealias`, how finely the nonlinear products are evaluated: `"3/2"` makes quadratic
 #   products exact, `"2"` (default) cubic ones. The GSH nonlinearity is cubic
 #   ($cu^3$, $\Gamma_2 u^2\Delta u$, ...), so only `"2"` is free of aliasing;
@@ -44,7 +44,6 @@ import pde as pypde
 
 from gsh_pypde import GSHParameters
 from gsh_pypde.pde import GSHPDE
-from gsh_pypde.solvers import spectral_energy
 from gsh_pypde.workflows.simulate import (
     SolverOptions,
     choose_planar_grid,
@@ -60,8 +59,8 @@ SIGMA_E = 1.0  # the accuracy scene
 SIGMA_E_ALIAS = 3.0  # a larger stress for the dealiasing comparison
 WAVELENGTHS = 6 if not FAST else 4
 T_END = 600.0 if not FAST else 300.0
-DEFAULT = {"tol": 1e-4, "dealias": "2", "ppw": 8}
-REFERENCE = {"tol": 1e-7, "dealias": "2", "ppw": 16, "scheme": "etdrk4"}
+DEFAULT = {"tolerance": 1e-4, "dealias": "2", "ppw": 8}
+REFERENCE = {"tolerance": 1e-7, "dealias": "2", "ppw": 16, "scheme": "etdrk4"}
 
 with warnings.catch_warnings():
     warnings.simplefilter("ignore")
@@ -144,16 +143,18 @@ def fine_amplitude(state, points_per_wavelength=64):
     return float(extrema[0] - extrema[1])
 
 
-def run(p, *, tol, dealias, ppw, scheme="etdrk2"):
+def run(p, *, tolerance, dealias, ppw, scheme="etdrk2"):
     grid = make_patch(p, ppw)
     eq = GSHPDE(p)
     state = initial_state(grid, p)
     cpu0, wall0 = time.process_time(), time.perf_counter()
-    evo = evolve(eq, state, (0.0, T_END), SolverOptions(tol=tol, dealias=dealias, scheme=scheme))
+    evo = evolve(
+        eq, state, (0.0, T_END), SolverOptions(tolerance=tolerance, dealias=dealias, scheme=scheme)
+    )
     cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
     ok = evo.status != "diverged"
     return {
-        "tol": tol,
+        "tolerance": tolerance,
         "dealias": dealias,
         "ppw": ppw,
         "scheme": scheme,
@@ -162,7 +163,9 @@ def run(p, *, tol, dealias, ppw, scheme="etdrk2"):
         "steps": evo.solver.get("steps"),
         "cpu_s": cpu,
         "wall_s": wall,
-        "energy": spectral_energy(eq, evo.state, dealias="2") / grid.volume if ok else np.nan,
+        "energy": eq.energy(evo.state, method="spectral", dealias="2") / grid.volume
+        if ok
+        else np.nan,
         "U": fine_amplitude(evo.state) if ok else np.nan,
     }
 
@@ -179,7 +182,7 @@ print(
 
 settings = []
 for tol in (1e-3, 1e-4, 1e-5):
-    settings.append(("tol", {**DEFAULT, "tol": tol}))
+    settings.append(("tolerance", {**DEFAULT, "tolerance": tol}))
 for ppw in (6, 8, 12):
     settings.append(("points per wavelength", {**DEFAULT, "ppw": ppw}))
 for dealias in ("3/2", "2"):
@@ -221,7 +224,7 @@ for dealias in ("none", "3/2", "2"):
         GSHPDE(p_hi),
         random_state(grid, std=0.01, seed=1),
         (0.0, T_LONG),
-        SolverOptions(tol=DEFAULT["tol"], dealias=dealias),
+        SolverOptions(tolerance=DEFAULT["tolerance"], dealias=dealias),
     )
     r = {
         "dealias": dealias,
@@ -250,7 +253,7 @@ header = (
 print(header)
 for r in rows:
     print(
-        f"{r['knob']:>22} {r['tol']:7.0e} {r['dealias']:>7} {r['ppw']:4d} "
+        f"{r['knob']:>22} {r['tolerance']:7.0e} {r['dealias']:>7} {r['ppw']:4d} "
         f"{str(r['grid']):>10} {r['steps']:6d} {r['cpu_s']:7.2f} {r['err_energy']:11.2e} "
         f"{r['err_U']:9.2e}"
     )
@@ -276,7 +279,7 @@ def plot(path=None):
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharex=True)
-    markers = {"tol": "o-", "points per wavelength": "s-", "dealias": "^-"}
+    markers = {"tolerance": "o-", "points per wavelength": "s-", "dealias": "^-"}
     for knob, style in markers.items():
         sel = [r for r in rows if r["knob"] == knob]
         cpu = [r["cpu_s"] for r in sel]
@@ -284,7 +287,7 @@ def plot(path=None):
             ax.plot(cpu, [max(r[key], 1e-16) for r in sel], style, label=knob)
             for r in sel:
                 txt = {
-                    "tol": f"{r['tol']:.0e}",
+                    "tolerance": f"{r['tolerance']:.0e}",
                     "points per wavelength": str(r["ppw"]),
                     "dealias": r["dealias"],
                 }[knob]
@@ -317,7 +320,7 @@ def write_table(path):
     ]
     for r in rows:
         lines.append(
-            f"| {r['knob']} | {r['tol']:.0e} | {r['dealias']} | {r['ppw']} | "
+            f"| {r['knob']} | {r['tolerance']:.0e} | {r['dealias']} | {r['ppw']} | "
             f"{r['grid'][0]} x {r['grid'][1]} | {r['steps']} | {r['cpu_s']:.2f} | "
             f"{r['err_energy']:.1e} | {r['err_U']:.1e} |"
         )
@@ -339,10 +342,12 @@ if __name__ == "__main__":
 # %% [markdown]
 # ## The key result
 #
-# The relative error of the default settings (tol 1e-4, dealias "2", 8 points per
+# The relative error of the default settings (tolerance 1e-4, dealias "2", 8 points per
 # wavelength) in the energy density.
 
 # %%
-default_row = next(r for r in rows if r["knob"] == "tol" and r["tol"] == DEFAULT["tol"])
+default_row = next(
+    r for r in rows if r["knob"] == "tolerance" and r["tolerance"] == DEFAULT["tolerance"]
+)
 print(f"RESULT: default_energy_error = {default_row['err_energy']:.3e}")
 print(f"RESULT: default_amplitude_error = {default_row['err_U']:.3e}")

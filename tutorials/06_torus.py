@@ -21,11 +21,12 @@
 # predicts that when the excess stress grows, hexagons give way to labyrinths **first
 # in the saddle region**.
 #
-# Here the general equation is written from the surface's metric $a_{\alpha\beta}$ and
-# curvature tensor $b_{\alpha\beta}$ (`gsh_pypde.surfaces.SurfaceGSH`), discretised
-# with Fourier series in both angles (`gsh_pypde.grids.revolution`) and stepped with
-# an exponential integrator that treats the stiff $\Delta^2$ exactly
-# (`gsh_pypde.solvers.revolution`).
+# Here the same model as on the sphere, `gsh_pypde.GSHPDE`, takes its curvature terms
+# from the surface's metric $a_{\alpha\beta}$ and curvature tensor $b_{\alpha\beta}$
+# (`gsh_pypde.grids.surfaces`); the grid is Fourier in both angles
+# (`gsh_pypde.grids.SurfaceOfRevolutionGrid`) and the same exponential stepper as on
+# the sphere treats the stiff $\Delta^2$ exactly. The runs go through the same
+# `run_scene` as every other geometry.
 
 # %%
 from __future__ import annotations
@@ -36,18 +37,21 @@ from pathlib import Path
 
 import numpy as np
 
-from gsh_pypde.grids.revolution import SurfaceOfRevolutionGrid
-from gsh_pypde.surfaces import Torus
-from gsh_pypde.workflows.torus import FIG_S2, run_torus, summary_line
+from gsh_pypde.grids import SurfaceOfRevolutionGrid, Torus
+from gsh_pypde.workflows import RunConfig, run_scene
+from gsh_pypde.workflows.simulate import DEFAULT_TORUS
 
 FAST = os.environ.get("GSH_TUTORIAL_FAST") == "1"
 FIGDIR = Path(os.environ.get("GSH_TUTORIAL_FIGDIR", "tutorial_figures"))
 
-# FAST: 6 points per wavelength, t = 6000 and only the two clear-cut stresses;
-# full: 8 points per wavelength (531 x 91 grid), t = 20000, all three of Fig. S2
-PPW = 6.0 if FAST else 8.0
+# FAST: the draft preset (6 points per wavelength), t = 6000 and only the two clear-cut
+# stresses; full: the standard preset (8 points per wavelength, 531 x 91 grid),
+# t = 20000, all three stresses of Fig. S2
+ACCURACY = "draft" if FAST else "standard"
 T_END = 6000.0 if FAST else 20000.0
-A_VALUES = (0.017, 0.007) if FAST else FIG_S2["a_values"]
+A_VALUES = (0.017, 0.007) if FAST else (0.017, 0.016, 0.007)
+R1, R2 = DEFAULT_TORUS["R1"], DEFAULT_TORUS["R2"]
+FIG_S2 = {"gamma0": -0.079, "c": 0.075, "nu": 0.5}
 
 # %% [markdown]
 # ## The geometry
@@ -57,7 +61,7 @@ A_VALUES = (0.017, 0.007) if FAST else FIG_S2["a_values"]
 # Gaussian curvature integrates to zero (Gauss-Bonnet, Euler characteristic 0).
 
 # %%
-torus = Torus(FIG_S2["R1"], FIG_S2["R2"])
+torus = Torus(R1, R2)
 grid = SurfaceOfRevolutionGrid(torus, 33, 65)
 geo = grid.geometry
 print(f"area / (4 pi^2 R1 R2) = {grid.volume / (4 * np.pi**2 * torus.R1 * torus.R2):.15f}")
@@ -69,16 +73,36 @@ print(f"H outer equator = {geo.mean_curvature[0, 0]:.4f}, inner = {geo.mean_curv
 #
 # The raw coefficients of Fig. S2: $\gamma_0 = -0.079$, $c = 0.075$, $\nu = 0.5$ and
 # $a = 0.017, 0.016, 0.007$ (increasing excess stress). Each run starts from small
-# noise. `regional_morphology` splits the inward set into isolated dimples and
-# elongated valleys and reports, for the inner and the outer half, the fraction of
-# the inward area in dimples (1: hexagons, 0: labyrinth).
+# noise. The morphology of a torus field (`gsh_pypde.morphology.regional_morphology`)
+# reports two measures for the inner and the outer half: the fraction of the inward
+# area in isolated dimples (1: hexagons, 0: labyrinth) and the local stripe order
+# (coherence of the structure tensor of grad u over a wavelength: near 0 for hexagons,
+# near 1 for parallel stripes).
+
 
 # %%
+def summary_line(a, summary):
+    regions = summary["morphology"]["regions"]
+    parts = [
+        f"{name}: {r['label']} (dimple area {r['dimple_area_fraction']:.2f}, "
+        f"coherence {r['stripe_coherence']:.2f})"
+        for name, r in regions.items()
+    ]
+    return f"a = {a:g}; " + "; ".join(parts)
+
+
 results = {}
 for a in A_VALUES:
     tic = time.perf_counter()
-    results[a] = run_torus(a=a, t_end=T_END, points_per_wavelength=PPW, seed=0)
-    print(f"{summary_line(results[a])}  [{time.perf_counter() - tic:.0f} s]")
+    config = RunConfig(
+        geometry="torus",
+        scene={**FIG_S2, "a": a},
+        t_end=T_END,
+        accuracy=ACCURACY,
+        steady_rtol=0.0,
+    )
+    results[a] = run_scene(config)
+    print(f"{summary_line(a, results[a].summary)}  [{time.perf_counter() - tic:.0f} s]")
 
 # %% [markdown]
 # Measured at the full settings (531 x 91 grid, t = 20000, about 25-90 s per run),
@@ -102,17 +126,16 @@ for a in A_VALUES:
 # %%
 def plot_runs(path=None):
     """3D views of the final patterns: inward red, outward blue."""
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
-    from gsh_pypde.workflows.torus import plot_torus_3d
+    from gsh_pypde.plotting import plot_torus_3d
 
     n = len(results)
-    fig = plt.figure(figsize=(6 * n, 5))
+    fig = Figure(figsize=(6 * n, 5))
     for i, (a, r) in enumerate(results.items()):
         ax = fig.add_subplot(1, n, i + 1, projection="3d")
-        mo = r["morphology"]
-        title = f"a = {a}: inner {mo['inner']['label']}, outer {mo['outer']['label']}"
-        plot_torus_3d(r["field"], ax=ax, title=title)
+        title = f"a = {a}: {r.summary['morphology']['description']}"
+        plot_torus_3d(r.state, ax=ax, title=title, colorbar=False)
     if path is not None:
         fig.savefig(path, dpi=90)
     return fig
@@ -129,6 +152,8 @@ if __name__ == "__main__":
 # Inner and outer labels for each stress, lowest stress first.
 
 # %%
-labels = [f"{r['morphology']['inner']['label']}/{r['morphology']['outer']['label']}"
-          for r in results.values()]  # fmt: skip
+labels = []
+for r in results.values():
+    regions = r.summary["morphology"]["regions"]
+    labels.append(f"{regions['inner']['label']}/{regions['outer']['label']}")
 print(f"RESULT: labels = {','.join(labels)}")

@@ -1,18 +1,40 @@
-"""Grids for gsh-pypde: a spectral py-pde grid on the sphere surface and its SHT layer.
+"""Grids and their discretisations.
+
+py-pde grids for curved surfaces (:class:`SphereSurfaceGrid`,
+:class:`SurfaceOfRevolutionGrid` on a :class:`Torus`), the surfaces' geometry
+(:mod:`~gsh_pypde.grids.surfaces`), and one :class:`~bases.SpectralBasis` per grid
+(:class:`FourierBasis` for periodic planar patches, :class:`SphereBasis`,
+:class:`RevolutionBasis`), found with :func:`basis_for_grid`. Importing this package
+registers every basis and the grids' spectral operators with py-pde.
 
 .. autosummary::
    :nosignatures:
 
    ~sphere.SphereSurfaceGrid
    ~revolution.SurfaceOfRevolutionGrid
+   ~surfaces.Torus
+   ~surfaces.SurfaceGeometry
+   ~bases.SpectralBasis
+   ~bases.basis_for_grid
+   ~fourier.FourierBasis
+   ~sphere_basis.SphereBasis
+   ~revolution.RevolutionBasis
    ~sht.make_sht
    ~sht.make_dealiasing_sht
-   ~sht.resize_coefficients
 """
 
 from __future__ import annotations
 
-from .revolution import SurfaceOfRevolutionGrid
+from .bases import (
+    DEALIAS_OPTIONS,
+    SpectralBasis,
+    basis_for_grid,
+    parse_dealias,
+    register_basis,
+    registered_bases,
+)
+from .fourier import FourierBasis, fft_size
+from .revolution import RevolutionBasis, SurfaceOfRevolutionGrid, grid_for_wavelength
 from .sht import (
     SHT,
     Ducc0SHT,
@@ -24,17 +46,49 @@ from .sht import (
     resize_coefficients,
 )
 from .sphere import SphereSurfaceCoordinates, SphereSurfaceGrid
+from .sphere_basis import SphereBasis
+from .surfaces import (
+    SURFACES,
+    Sphere,
+    Spheroid,
+    SurfaceGeometry,
+    SurfaceOfRevolution,
+    Torus,
+    laplace_beltrami,
+    laplace_beltrami_christoffel,
+    surface_from_state,
+)
 
 __all__ = [
+    "DEALIAS_OPTIONS",
     "SHT",
+    "SURFACES",
     "Ducc0SHT",
+    "FourierBasis",
+    "RevolutionBasis",
     "ShtnsSHT",
+    "SpectralBasis",
+    "Sphere",
+    "SphereBasis",
     "SphereSurfaceCoordinates",
     "SphereSurfaceGrid",
+    "Spheroid",
+    "SurfaceGeometry",
+    "SurfaceOfRevolution",
     "SurfaceOfRevolutionGrid",
+    "Torus",
     "available_backends",
+    "basis_for_grid",
+    "fft_size",
+    "grid_for_wavelength",
+    "laplace_beltrami",
+    "laplace_beltrami_christoffel",
     "make_dealiasing_sht",
     "make_sht",
     "num_coefficients",
+    "parse_dealias",
+    "register_basis",
+    "registered_bases",
     "resize_coefficients",
+    "surface_from_state",
 ]

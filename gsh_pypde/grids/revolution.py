@@ -23,7 +23,29 @@ Registered py-pde operators (numpy backend, and the numba backend through an
 Limitations: py-pde's coordinate classes assume as many coordinates as embedding
 dimensions, so Cartesian points (three components) come from
 :meth:`SurfaceOfRevolutionGrid.cartesian_coordinates`; py-pde's ``interpolate`` is
-linear in the parameter plane. Images show the :math:`(\theta_1, \theta_2)` plane
+linear in the parameter plane.
+
+Discretisation: :class:`RevolutionBasis` (registered for this grid). All coefficients
+depend on :math:`\theta_2` only, so a Fourier mode :math:`e^{i m \theta_1}` decouples
+and the discrete Laplace-Beltrami operator becomes, per mode m, the real
+:math:`n_2 \times n_2` matrix
+
+.. math::
+    L_m = -m^2\,\mathrm{diag}(a^{11}) + J^{-1} D_2\, \mathrm{diag}(J a^{22})\, D_2,
+
+with :math:`D_2` the Fourier differentiation matrix (exactly the operator of
+:func:`~gsh_pypde.grids.surfaces.laplace_beltrami`). It is self-adjoint in the
+area-weighted inner product, so :math:`S_m = J^{1/2} L_m J^{-1/2}` is symmetric and
+:math:`S_m = V_m \mathrm{diag}(\lambda_{mk}) V_m^T` (one ``eigh`` per mode when the basis
+is built; 0.7 s for n1 = 531, n2 = 91, measured). The coefficients are
+:math:`c_m = V_m^T J^{1/2} \hat u_m` (:math:`\hat u_m` the real FFT along theta1), in
+which the GSH's linear part is diagonal with eigenvalues :math:`\lambda_{mk}`. The
+curvature varies, so the model uses the general form (``geometry`` is set); products
+are evaluated on the grid itself (dealias ``"none"``): with the antisymmetric Fourier
+derivatives the discrete rate is still the exact gradient of the discrete energy, so
+aliasing costs accuracy, not stability. The basis needs odd n1 and n2 (no Nyquist
+modes) and :math:`J > 0` (not a doubled profile: spheres and spheroids have no basis
+here yet). Images show the :math:`(\theta_1, \theta_2)` plane
 without a map projection. On a doubled profile (sphere, spheroid) every surface point
 appears twice; fields should be functions of the 3D position (see
 :mod:`gsh_pypde.surfaces`).
@@ -39,8 +61,9 @@ import scipy.fft as sfft
 from pde.grids.base import GridBase
 from pde.grids.coordinates import CoordinatesBase
 
-from ..surfaces import SurfaceOfRevolution, laplace_beltrami, surface_from_state
 from ._operators import register_operators
+from .bases import SpectralBasis, register_basis
+from .surfaces import SurfaceOfRevolution, laplace_beltrami, surface_from_state
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -238,6 +261,25 @@ class SurfaceOfRevolutionGrid(GridBase):
         """Laplace-Beltrami operator (divergence form) of scalar grid `data`."""
         return laplace_beltrami(data, self.geometry, self.derivative)
 
+    def gradient(self, data: NDArray[np.float64]) -> list[NDArray[np.float64]]:
+        """Coordinate derivatives ``[D1 u, D2 u]`` of grid `data`."""
+        return [self.derivative(data, 0), self.derivative(data, 1)]
+
+    def weak_gradient(
+        self, dfdu: NDArray[np.float64], flux: list[NDArray[np.float64]]
+    ) -> NDArray[np.float64]:
+        r"""Grid values of the :math:`L^2` gradient of :math:`\int [\partial_u f\, v +
+        F^\alpha D_\alpha v]\, dA`, i.e. :math:`\partial_u f - J^{-1} D_\alpha(J F^\alpha)`.
+
+        Exact for the discrete energy: the Fourier derivatives are antisymmetric
+        (Nyquist modes dropped), so :math:`\sum_i J_i F^\alpha_i (D_\alpha v)_i =
+        -\sum_i D_\alpha(J F^\alpha)_i v_i`. The signed J of a doubled profile keeps the
+        integrand smooth; it cancels in the quotient.
+        """
+        jac = self.geometry.jacobian
+        div = self.derivative(jac * flux[0], 0) + self.derivative(jac * flux[1], 1)
+        return dfdu - div / jac
+
     def integrate_data(self, data: NDArray[np.float64]) -> float:
         """Surface integral of grid `data` (spectrally accurate)."""
         return float(np.einsum("ij,i,j->", data, *self.cell_volume_data))
@@ -326,6 +368,85 @@ OPERATORS: dict[str, tuple[Callable[..., Operator], int, int]] = {
 register_operators(SurfaceOfRevolutionGrid, OPERATORS)
 
 
+class RevolutionBasis(SpectralBasis):
+    """Per-theta1-mode eigenbasis of the discrete Laplace-Beltrami operator (module doc)."""
+
+    supported_dealias = ("none",)
+
+    def __init__(self, grid: SurfaceOfRevolutionGrid):
+        if not isinstance(grid, SurfaceOfRevolutionGrid):
+            raise ValueError(f"need a SurfaceOfRevolutionGrid, got {type(grid).__name__}")
+        if grid.n1 % 2 == 0 or grid.n2 % 2 == 0:
+            raise ValueError(
+                f"the surface-of-revolution basis needs odd n1 and n2 (got {grid.n1}, "
+                f"{grid.n2}): with even n the Nyquist mode has a zero discrete derivative "
+                "and would be a spurious unstable mode"
+            )
+        geo = grid.geometry_1d
+        jac = np.asarray(geo.jacobian, dtype=float)
+        if np.any(jac <= 0):
+            raise ValueError(
+                "the surface-of-revolution basis needs sqrt(det a) > 0: a doubled profile "
+                "(sphere, spheroid) is not supported; use SphereSurfaceGrid for a sphere"
+            )
+        self.grid = grid
+        self.shape = grid.shape
+        self.geometry = grid.geometry
+        n1, n2 = grid.n1, grid.n2
+        ai = geo.inverse_metric
+        a11, a22 = np.asarray(ai[0, 0]), np.asarray(ai[1, 1])
+        d2 = grid.derivative(np.eye(n2)[None], 1)[0].T  # d2[i, j] = d(e_j)/dtheta2 at i
+        d2 = 0.5 * (d2 - d2.T)  # exactly antisymmetric (round-off)
+        sj = np.sqrt(jac)
+        dm = d2 / sj[None, :]
+        core = dm.T @ ((jac * a22)[:, None] * dm)
+        # core = J^-1/2 D2^T diag(J a22) D2 J^-1/2 = -(J^-1/2 D2 diag(J a22) D2 J^-1/2)
+        m = grid.wavenumbers1
+        mats = -(m[:, None, None] ** 2) * np.diag(a11)[None] - core[None]
+        mats = 0.5 * (mats + np.swapaxes(mats, 1, 2))
+        lam, vec = np.linalg.eigh(mats)
+        self.eigenvalues = lam  # shape (n_m, n2), all <= 0
+        self.vectors = vec  # (n_m, n2, n2): columns are eigenvectors
+        self._sqrt_jac = sj
+        self.n1 = n1
+        w = np.full(m.size, 2.0)
+        w[0] = 1.0
+        d1, d2s = grid.discretization
+        self._norm_w = w[:, None] * (d1 * d2s / n1) / grid.volume / grid.surface.cover
+
+    def __repr__(self) -> str:
+        return f"RevolutionBasis({self.grid.surface!r}, n1={self.grid.n1}, n2={self.grid.n2})"
+
+    def forward(self, values: np.ndarray) -> np.ndarray:
+        uh = sfft.rfft(values, axis=0, workers=1) * self._sqrt_jac[None, :]
+        return np.einsum("mjk,mj->mk", self.vectors, uh)
+
+    def backward(self, coeffs: np.ndarray) -> np.ndarray:
+        uh = np.einsum("mjk,mk->mj", self.vectors, coeffs) / self._sqrt_jac[None, :]
+        return sfft.irfft(uh, n=self.n1, axis=0, workers=1)
+
+    def integrate(self, values: np.ndarray) -> float:
+        return self.grid.integrate_data(values)
+
+    @property
+    def volume(self) -> float:
+        return self.grid.volume
+
+    def norm(self, coeffs: np.ndarray) -> float:
+        return math.sqrt(float(np.sum(self._norm_w * (coeffs.real**2 + coeffs.imag**2))))
+
+    def gradient(self, values: np.ndarray) -> list[np.ndarray]:
+        return self.grid.gradient(values)
+
+    def weak_gradient(self, dfdu: np.ndarray, flux: list[np.ndarray]) -> np.ndarray:
+        return self.grid.weak_gradient(dfdu, flux)
+
+
+@register_basis(SurfaceOfRevolutionGrid)
+def _revolution_factory(grid: Any) -> SpectralBasis:
+    return RevolutionBasis(grid)
+
+
 def grid_for_wavelength(
     surface: SurfaceOfRevolution, wavelength: float, *, points_per_wavelength: float = 8.0
 ) -> SurfaceOfRevolutionGrid:
@@ -344,6 +465,7 @@ def grid_for_wavelength(
 
 __all__ = [
     "OPERATORS",
+    "RevolutionBasis",
     "RevolutionCoordinates",
     "SurfaceOfRevolutionGrid",
     "grid_for_wavelength",

@@ -1,45 +1,49 @@
-"""Solvers for :class:`~gsh_pypde.pde.GSHPDE`: exponential spectral steppers.
+"""The time stepper of :class:`~gsh_pypde.pde.GSHPDE`: one solver for every surface.
 
-Importing this package registers :class:`~.spectral.SpectralETDSolver` with py-pde under
-the name ``"spectral_etd"`` and the Fourier basis for periodic ``CartesianGrid``.
+:class:`~.spectral.SpectralETDSolver` (registered with py-pde as ``"spectral_etd"``)
+runs on the spectral discretisation of any supported grid, with the ETD schemes of
+:mod:`~.etd` (registered by name) and the step controller and blow-up guard of
+:mod:`~.control`.
 
 .. autosummary::
    :nosignatures:
 
    ~spectral.SpectralETDSolver
-   ~spectral.SimulationDivergedError
-   ~spectral.phi_functions
-   ~basis.SpectralBasis
-   ~basis.FourierBasis
-   ~basis.register_basis
-   ~basis.basis_for_grid
+   ~control.StepController
+   ~control.SimulationDivergedError
+   ~control.SimulationInterrupted
+   ~etd.SCHEMES
+   ~etd.phi_functions
 """
 
 from __future__ import annotations
 
-# importing these registers the sphere basis and the "revolution_etd" torus solver
-from . import revolution, sphere_basis  # noqa: F401
-from .basis import (
-    DEALIAS_OPTIONS,
-    FourierBasis,
-    SpectralBasis,
-    basis_for_grid,
-    parse_dealias,
-    register_basis,
-    spectral_energy,
+from .control import (
+    BlowUpGuard,
+    SimulationDivergedError,
+    SimulationInterrupted,
+    SimulationStopped,
+    StepController,
+    amplitude_scale,
 )
-from .spectral import SCHEMES, SimulationDivergedError, SpectralETDSolver, phi_functions
+from .etd import DEFAULT_SCHEME, ETDRK2, ETDRK4, SCHEMES, ETDScheme, phi_functions, register_scheme
+from .spectral import DEFAULT_DEALIAS, DEFAULT_TOLERANCE, SpectralETDSolver
 
 __all__ = [
-    "DEALIAS_OPTIONS",
+    "DEFAULT_DEALIAS",
+    "DEFAULT_SCHEME",
+    "DEFAULT_TOLERANCE",
+    "ETDRK2",
+    "ETDRK4",
     "SCHEMES",
-    "FourierBasis",
+    "BlowUpGuard",
+    "ETDScheme",
     "SimulationDivergedError",
-    "SpectralBasis",
+    "SimulationInterrupted",
+    "SimulationStopped",
     "SpectralETDSolver",
-    "basis_for_grid",
-    "parse_dealias",
+    "StepController",
+    "amplitude_scale",
     "phi_functions",
-    "register_basis",
-    "spectral_energy",
+    "register_scheme",
 ]

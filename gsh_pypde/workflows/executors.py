@@ -40,6 +40,7 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
+import signal
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
@@ -69,6 +70,13 @@ _DASK_MISSING = (
 def set_single_thread_env() -> None:
     """Set :data:`SINGLE_THREAD_ENV` in this process (libraries loaded later obey it)."""
     os.environ.update(SINGLE_THREAD_ENV)
+
+
+def _init_local_worker() -> None:
+    """Start of a local worker process: one thread per library, and Ctrl-C ignored (it
+    reaches the whole process group; the parent decides what an interrupt stops)."""
+    set_single_thread_env()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 @contextlib.contextmanager
@@ -168,7 +176,7 @@ class LocalExecutor(Executor):
         pool = ProcessPoolExecutor(
             max_workers=min(self.workers, len(items)),
             mp_context=ctx,
-            initializer=set_single_thread_env,
+            initializer=_init_local_worker,
         )
         try:
             # worker processes are started by submit() and inherit this environment

@@ -1,46 +1,81 @@
-"""One simulation of a scene, from a configuration to files on disk.
+"""One simulation of a scene on any geometry, from a configuration to files on disk.
 
 :func:`run_scene` builds the parameters, the grid and the solver for a
-:class:`RunConfig`, runs it with py-pde (energy/amplitude tracking, a steady-state stop,
-checkpoints) and writes into ``out``:
+:class:`RunConfig` (planar patch, sphere, torus or py-pde's SphericalSymGrid), runs it
+(energy and amplitude tracking, a steady-state stop, checkpoints, the
+:class:`~gsh_pypde.workflows.monitor.RunMonitor`) and writes into ``out``:
 
 ``summary.json``
-    energy, amplitude, u_min, u_max, t_end, steps, wall_time_s, status, the parameters,
-    and which model, resolution and tolerance were chosen and why;
+    status, energy, amplitude, u_min, u_max, the time reached, steps, wall time, the
+    parameters and their regime, the morphology, and which model, resolution and
+    tolerance were chosen and why;
 ``field.h5``
-    the final field (``pde.ScalarField.from_file`` reads it back);
+    the final (or last good) field (``pde.ScalarField.from_file`` reads it back);
 ``timeseries.csv``
     t, energy, amplitude, u_min, u_max, rms;
 ``field.png``
     a picture of the final field;
 ``checkpoint.h5`` and ``config.json``
-    the last stored state; running the same configuration into the same directory
-    again resumes from it (and a longer ``t_end`` extends a finished run).
+    the last stored state (with the step controller's state); running the same
+    configuration into the same directory resumes from it (a longer ``t_end`` extends a
+    finished run); a directory holding a run with other settings is refused.
 
-A run that blows up keeps its last good state in ``field.h5`` and says why in
-``summary.json`` (status ``"diverged"``).
+The run contract, the same for every geometry and for sweeps and scans:
+
+* finished or steady: status ``"finished"`` / ``"steady"``;
+* a blow-up: status ``"diverged"``, the last good state in ``field.h5`` and the message
+  in the summary saying what to change;
+* SIGINT / SIGTERM: the run stops at the next step, writes its current state as the
+  checkpoint and the summary with status ``"interrupted"`` / ``"terminated"`` and the
+  time reached; running it again resumes it and reaches the result of an uninterrupted
+  run (the step controller's state is restored);
+* ``max_wall`` seconds passed: status ``"time limit"``, resumable in the same way.
+
+:data:`~gsh_pypde.workflows.monitor.EXIT_CODES` maps the status to the exit status of
+the command line.
 """
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
-import math
+import logging
 import os
-import sys
 import time
+import tomllib
 import warnings
-from dataclasses import asdict, dataclass, field
+from dataclasses import InitVar, asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pde.trackers.base import TrackerBase
 
-from ..parameters import params_from_scene
+from .. import plotting
+from ..morphology import analyze
+from ..parameters import SCENE_KEYS, GSHParameters, params_from_scene
+from ..pde import GSHPDE
+from ..tools.io import (
+    jsonable,
+    prepare_output_dir,
+    read_field,
+    read_field_attrs,
+    write_csv_atomic,
+    write_field,
+    write_figure,
+    write_json_atomic,
+)
+from ..tools.validation import check_choice, check_int, check_nonnegative, check_positive
+from ..trackers import COLUMNS, AnchoredInterrupts, EnergyTracker
+from .monitor import EXIT_CODES, RunMonitor
 from .simulate import (
+    DEFAULT_T_END,
+    DEFAULT_TORUS,
     GEOMETRIES,
+    GEOMETRY_OPTIONS,
+    Evolution,
     SolverOptions,
-    choose_planar_grid,
     evolve,
     make_grid,
     preset,
@@ -51,21 +86,32 @@ __all__ = [
     "GEOMETRIES",
     "RunConfig",
     "RunResult",
-    "choose_planar_grid",
+    "default_out",
     "load_scene_file",
     "read_field",
     "run_scene",
 ]
 
+_logger = logging.getLogger(__name__)
+
 #: Most fixed steps a run may ask for (beyond, a typo in dt would hang the run).
 MAX_FIXED_STEPS = 1e8
 
-#: Default initial noise (standard deviation, units of h).
-NOISE_DEFAULT = 0.1
+#: Default initial noise (standard deviation, units of h) per geometry; the torus of
+#: Fig. S2 starts from small noise (its patterns need t ~ 2e4 to form anyway).
+NOISE_DEFAULT: dict[str, float] = {"torus": 0.01}
+NOISE_FALLBACK = 0.1
 
 _CONFIG_FILE = "config.json"
 _CHECKPOINT_FILE = "checkpoint.h5"
 _SERIES_FILE = "timeseries.csv"
+_FILES = {
+    "summary": "summary.json",
+    "field": "field.h5",
+    "timeseries": _SERIES_FILE,
+    "figure": "field.png",
+    "checkpoint": _CHECKPOINT_FILE,
+}
 
 
 @dataclass
@@ -73,27 +119,27 @@ class RunConfig:
     """Everything that defines a run.
 
     Args:
-        scene: scene dict for :func:`~gsh_pypde.parameters.params_from_scene`
-            (empty: the built-in default scene).
-        geometry: ``"planar"`` (periodic square patch), ``"spherical-sym"`` (py-pde's
-            SphericalSymGrid: u(r) in a solid ball, see :mod:`gsh_pypde.pde`) or
-            ``"sphere"`` (the surface of a sphere of radius R/h).
-        size: patch side (planar) or ball radius (spherical-sym) in units of h;
-            None: chosen from the wavelength.
-        n: points per side (planar) or radial points; None: from the wavelength.
-        lmax: spherical harmonic degree (sphere); None: from k_c R.
-        t_end: simulated time to reach (units of the GSH time).
-        tol: local error tolerance of the adaptive solver (ignored when ``dt`` is set).
+        scene: scene dict for :func:`~gsh_pypde.parameters.params_from_scene` (empty:
+            the built-in default scene of the geometry). Scene keys may also be given
+            directly, ``RunConfig(eta=0.328, R_over_h=40, sigma_e=1, geometry="sphere")``.
+        geometry: one of :data:`~gsh_pypde.workflows.simulate.GEOMETRIES`.
+        size: patch side (planar) or ball radius (spherical-sym) in units of h.
+        n: points per side (planar) or radial points (spherical-sym).
+        lmax: spherical harmonic degree (sphere).
+        R1, R2: torus radii in units of h (default 80 and 16, Fig. S2).
+        t_end: simulated time to reach (default per geometry, :data:`DEFAULT_T_END`).
+        tolerance: local error tolerance of adaptive steps (ignored when ``dt`` is set).
         dt: fixed time step instead of adaptive steps.
         seed: seed of the random initial state.
         noise: standard deviation of the random initial state (units of h).
-        scheme: time stepper of the spectral solver (``"etdrk2"`` or ``"etdrk4"``).
-        dealias: dealiasing of the spectral solver (``"none"``, ``"3/2"``, ``"2"``).
-        steady_rtol: stop once the energy changed by less than this (relative) over
-            the steady-state window; 0 disables the stop.
+        scheme: time stepper (``"etdrk2"`` or ``"etdrk4"``).
+        dealias: dealiasing (``"none"``, ``"3/2"``, ``"2"``; default: the grid's best).
+        steady_rtol: stop once the energy changed by less than this (relative) over the
+            steady-state window; 0 disables the stop.
         accuracy: preset (``"draft"``, ``"standard"``, ``"high"``) for the resolution,
-            tolerance, scheme and dealiasing not given explicitly (None: ``"standard"``
-            resolution with the fields as given).
+            tolerance and scheme not given explicitly (None: ``"standard"``).
+        max_wall: wall-time limit in seconds (status "time limit", resumable); not part
+            of the settings a resumed run must share.
     """
 
     scene: dict[str, Any] = field(default_factory=dict)
@@ -101,100 +147,163 @@ class RunConfig:
     size: float | None = None
     n: int | None = None
     lmax: int | None = None
-    t_end: float = 2000.0
-    tol: float | None = None
+    R1: float | None = None
+    R2: float | None = None
+    t_end: float | None = None
+    tolerance: float | None = None
     dt: float | None = None
     seed: int = 0
-    noise: float = NOISE_DEFAULT
+    noise: float | None = None
     scheme: str | None = None
     dealias: str | None = None
     steady_rtol: float = 1e-5
     accuracy: str | None = None
+    max_wall: float | None = None
+    eta: InitVar[float | None] = None
+    E_film: InitVar[float | None] = None
+    E_substrate: InitVar[float | None] = None
+    nu: InitVar[float | None] = None
+    kappa: InitVar[float | None] = None
+    R_over_h: InitVar[float | None] = None
+    radius: InitVar[float | None] = None
+    thickness: InitVar[float | None] = None
+    sigma_e: InitVar[float | None] = None
+    c1: InitVar[float | None] = None
+    gamma0: InitVar[float | None] = None
+    gamma2: InitVar[float | None] = None
+    a: InitVar[float | None] = None
+    b: InitVar[float | None] = None
+    c: InitVar[float | None] = None
+    Gamma1: InitVar[float | None] = None
+    Gamma2: InitVar[float | None] = None
 
-    def __post_init__(self) -> None:
-        def choice(name: str, allowed) -> None:
-            value = getattr(self, name)
-            if value is not None and (not isinstance(value, str) or value not in allowed):
-                raise ValueError(
-                    f"{name} = {value!r} is not supported (allowed: {', '.join(allowed)})"
-                )
-
-        choice("accuracy", ("draft", "standard", "high"))
-        choice("scheme", ("etdrk2", "etdrk4"))
-        choice("dealias", ("none", "3/2", "2"))
-        if self.geometry is None:
-            raise ValueError(f"geometry must be given (allowed: {', '.join(GEOMETRIES)})")
-        choice("geometry", GEOMETRIES)
+    def __post_init__(self, *scene_values: Any) -> None:
         if not isinstance(self.scene, dict):
             raise ValueError(f"scene must be a table of scene keys, got {self.scene!r}")
-        _positive("t_end", self.t_end)
-        if self.tol is not None:
-            _positive("tol", self.tol)
-            if not 1e-12 <= self.tol < 1:
+        direct = {k: v for k, v in zip(SCENE_KEYS, scene_values, strict=True) if v is not None}
+        both = sorted(set(direct) & set(self.scene))
+        if both:
+            raise ValueError(f"scene key(s) {', '.join(both)} given twice (scene= and directly)")
+        self.scene = {**self.scene, **direct}
+        check_choice("geometry", self.geometry, GEOMETRIES)
+        for name, allowed in (
+            ("accuracy", ("draft", "standard", "high")),
+            ("scheme", ("etdrk2", "etdrk4")),
+            ("dealias", ("none", "3/2", "2")),
+        ):
+            if getattr(self, name) is not None:
+                check_choice(name, getattr(self, name), allowed)
+        self._check_numbers()
+        self._check_options()
+
+    def _check_numbers(self) -> None:
+        for name in ("t_end", "dt", "size", "R1", "R2", "max_wall"):
+            if getattr(self, name) is not None:
+                check_positive(name, getattr(self, name))
+        if self.tolerance is not None:
+            check_positive("tolerance", self.tolerance)
+            if not 1e-12 <= self.tolerance < 1:
                 raise ValueError(
-                    f"tol = {self.tol!r} is out of range (allowed: 1e-12 <= tol < 1; below "
-                    "1e-12 the error control chases round-off)"
+                    f"tolerance = {self.tolerance!r} is out of range (allowed: 1e-12 <= "
+                    "tolerance < 1; below 1e-12 the error control chases round-off)"
                 )
-        if self.dt is not None:
-            _positive("dt", self.dt)
-            if self.t_end / self.dt > MAX_FIXED_STEPS:
+        if self.dt is not None and self.end_time / self.dt > MAX_FIXED_STEPS:
+            raise ValueError(
+                f"dt = {self.dt!r} needs {self.end_time / self.dt:.3g} steps to reach t_end = "
+                f"{self.end_time!r} (allowed: t_end / dt <= {MAX_FIXED_STEPS:.0e}; use a "
+                "larger dt or adaptive steps)"
+            )
+        if self.n is not None:
+            check_int("n", self.n, minimum=4)
+        if self.lmax is not None:
+            check_int("lmax", self.lmax, minimum=2)
+        check_int("seed", self.seed, minimum=0)
+        if self.noise is not None:
+            check_nonnegative("noise", self.noise)
+        check_nonnegative("steady_rtol", self.steady_rtol)
+
+    def _check_options(self) -> None:
+        allowed = GEOMETRY_OPTIONS[self.geometry]
+        for name in ("size", "n", "lmax", "R1", "R2"):
+            if getattr(self, name) is not None and name not in allowed:
                 raise ValueError(
-                    f"dt = {self.dt!r} needs {self.t_end / self.dt:.3g} steps to reach t_end = "
-                    f"{self.t_end!r} (allowed: t_end / dt <= {MAX_FIXED_STEPS:.0e}; use a larger "
-                    "dt or adaptive steps)"
+                    f"{name} does not apply to geometry {self.geometry!r} (its resolution "
+                    f"settings: {', '.join(allowed)})"
                 )
-        if self.size is not None:
-            _positive("size", self.size)
-        if self.n is not None and (not _is_int(self.n) or self.n < 4):
-            raise ValueError(f"n = {self.n!r} is out of range (allowed: integer n >= 4)")
-        if self.lmax is not None and (not _is_int(self.lmax) or self.lmax < 2):
-            raise ValueError(f"lmax = {self.lmax!r} is out of range (allowed: integer lmax >= 2)")
-        if not _is_int(self.seed) or self.seed < 0:
-            raise ValueError(f"seed = {self.seed!r} is out of range (allowed: integer >= 0)")
-        _non_negative("noise", self.noise)
-        _non_negative("steady_rtol", self.steady_rtol)
+        if self.R1 is not None and self.R2 is not None and self.R2 >= self.R1:
+            raise ValueError(
+                f"R2 = {self.R2!r} must be smaller than R1 = {self.R1!r} (a ring torus)"
+            )
+
+    @property
+    def end_time(self) -> float:
+        """The simulated time to reach (``t_end`` or the geometry's default)."""
+        return float(self.t_end if self.t_end is not None else DEFAULT_T_END[self.geometry])
+
+    @property
+    def initial_noise(self) -> float:
+        """The standard deviation of the initial noise (``noise`` or the default)."""
+        return (
+            NOISE_DEFAULT.get(self.geometry, NOISE_FALLBACK) if self.noise is None else self.noise
+        )
+
+    def effective_scene(self) -> dict[str, Any]:
+        """The scene the run simulates (the geometry's default when none is given)."""
+        if not self.scene and self.geometry == "torus":
+            return dict(DEFAULT_TORUS["scene"])
+        return dict(self.scene)
 
     def settings(self) -> dict[str, Any]:
         """Effective numerical settings: explicit fields, else the preset (standard)."""
         s = preset(self.accuracy or "standard")
-        for key in ("tol", "scheme", "dealias"):
+        for key in ("tolerance", "scheme"):
             if getattr(self, key) is not None:
                 s[key] = getattr(self, key)
+        s["dealias"] = self.dealias or "auto"
         s["accuracy"] = self.accuracy or "standard"
         return s
 
     def identity(self) -> dict[str, Any]:
-        """The settings a resumed run must share (everything but t_end)."""
+        """The settings a resumed run must share (everything but t_end and max_wall)."""
         d = asdict(self)
         d.pop("t_end")
+        d.pop("max_wall")
         return d
 
 
 @dataclass
 class RunResult:
-    """What :func:`run_scene` returns: the summary dict and the final field."""
+    """What :func:`run_scene` returns.
 
-    summary: dict[str, Any]
+    Attributes:
+        status: 'finished', 'steady', 'diverged', 'interrupted', 'terminated' or
+            'time limit'.
+        t: the time reached.
+        state: the final (or last good) field.
+        summary: the content of ``summary.json``.
+        out: the output directory (None for an in-memory run).
+    """
+
+    status: str
+    t: float
     state: Any
+    summary: dict[str, Any]
     out: Path | None
 
+    @property
+    def exit_code(self) -> int:
+        """Exit status of the command line for this run's status."""
+        return EXIT_CODES[self.status]
 
-def _positive(name: str, value: Any) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{name} must be a number (allowed: {name} > 0), got {value!r}")
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{name} = {value!r} is out of range (allowed: {name} > 0)")
-
-
-def _non_negative(name: str, value: Any) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{name} must be a number (allowed: {name} >= 0), got {value!r}")
-    if not (math.isfinite(value) and value >= 0):
-        raise ValueError(f"{name} = {value!r} is out of range (allowed: {name} >= 0)")
+    def __repr__(self) -> str:
+        return f"RunResult(status={self.status!r}, t={self.t:g}, out={self.out!r})"
 
 
-def _is_int(x: Any) -> bool:
-    return isinstance(x, (int, np.integer)) and not isinstance(x, bool)
+def default_out(config: RunConfig, root: str | os.PathLike = "runs") -> Path:
+    """``runs/<geometry>-<hash of the settings>``: one directory per distinct run."""
+    text = json.dumps(jsonable(config.identity()), sort_keys=True)
+    digest = hashlib.sha1(text.encode()).hexdigest()[:8]
+    return Path(root) / f"{config.geometry}-{digest}"
 
 
 def load_scene_file(path: str | os.PathLike) -> dict[str, Any]:
@@ -202,15 +311,13 @@ def load_scene_file(path: str | os.PathLike) -> dict[str, Any]:
 
     Example::
 
-        geometry = "planar"
+        geometry = "sphere"
         t_end = 3000
         [scene]
         eta = 0.328
         R_over_h = 40
         sigma_e = 1.0
     """
-    import tomllib
-
     p = Path(path)
     if not p.is_file():
         raise ValueError(f"scene file {str(p)!r} does not exist")
@@ -219,39 +326,79 @@ def load_scene_file(path: str | os.PathLike) -> dict[str, Any]:
             data = tomllib.load(fh)
     except tomllib.TOMLDecodeError as err:
         raise ValueError(f"scene file {str(p)!r} is not valid TOML: {err}") from None
-    allowed = set(RunConfig.__dataclass_fields__)
+    allowed = {f for f in RunConfig.__dataclass_fields__ if f not in SCENE_KEYS}
     unknown = sorted(set(data) - allowed)
     if unknown:
         raise ValueError(
             f"scene file {str(p)!r}: unknown key(s) {', '.join(unknown)} "
-            f"(allowed: {', '.join(sorted(allowed))})"
+            f"(allowed: {', '.join(sorted(allowed))}; scene keys go into [scene])"
         )
     if "scene" in data and not isinstance(data["scene"], dict):
         raise ValueError(f"scene file {str(p)!r}: 'scene' must be a table")
     return data
 
 
-# ---------------------------------------------------------------------- checkpoints
-def _write_atomic_field(state, path: Path, t: float) -> None:
-    """Write a py-pde field file with the time as HDF5 attribute ``gsh_t``; atomic."""
-    import h5py
+# ---------------------------------------------------------------------- pieces
+class _CheckpointTracker(TrackerBase):
+    """Stores the state, the step controller and the series so far."""
 
-    tmp = path.with_name(path.stem + ".tmp.h5")
-    state.to_file(str(tmp))
-    with h5py.File(tmp, "a") as fh:
-        fh.attrs["gsh_t"] = float(t)
-    os.replace(tmp, path)
+    name = "gsh_checkpoint"
+
+    def __init__(self, out: Path, series: list, solver_state: Any, interrupts: Any):
+        super().__init__(interrupts=interrupts)
+        self.out, self.series, self.solver_state = out, series, solver_state
+
+    def handle(self, field: Any, t: float) -> None:
+        write_field(field, self.out / _CHECKPOINT_FILE, t, self.solver_state())
+        write_csv_atomic(self.out / _SERIES_FILE, self.series(), COLUMNS)
 
 
-def read_field(path: str | os.PathLike):
-    """Read a field written by a run: ``(ScalarField, t)``."""
-    import h5py
-    import pde as pypde
+def _build(config: RunConfig) -> tuple[GSHParameters, Any, dict, dict, list[str]]:
+    """Parameters, grid, model and resolution; every warning logged once and returned."""
+    num = config.settings()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        params = params_from_scene(config.effective_scene())
+        grid, model, resolution = make_grid(
+            params,
+            config.geometry,
+            ppw=num["ppw"],
+            lmax_per_kR=num["lmax_per_kR"],
+            **{k: getattr(config, k) for k in GEOMETRY_OPTIONS[config.geometry]},
+        )
+    warns = list(dict.fromkeys(str(w.message) for w in caught))
+    for w in warns:
+        _logger.warning("warning: %s", w)
+    for note in params.regime:
+        _logger.warning("outside the closed forms' range: %s", note)
+    _logger.info("model: %s", model["description"])
+    _logger.info("resolution: %s", resolution["reason"])
+    return params, grid, model, resolution, warns
 
-    state = pypde.ScalarField.from_file(str(path))
-    with h5py.File(path, "r") as fh:
-        t = float(fh.attrs.get("gsh_t", 0.0))
-    return state, t
+
+def _resume(config: RunConfig, out: Path | None, grid: Any):
+    """``(state, t_start, previous rows, controller state)`` from a checkpoint, if any."""
+    if out is None:
+        return None, 0.0, [], None
+    cfg_path = out / _CONFIG_FILE
+    state, t_start, rows, ctrl = None, 0.0, [], None
+    if cfg_path.is_file():
+        old = json.loads(cfg_path.read_text())
+        if old.get("identity") != jsonable(config.identity()):
+            raise ValueError(
+                f"{str(out)!r} holds a run with other settings; choose another output "
+                "directory (or delete it) to start afresh"
+            )
+        ck = out / _CHECKPOINT_FILE
+        if ck.is_file():
+            state, t_start = read_field(ck)
+            ctrl = read_field_attrs(ck) or None
+            rows = [r for r in _read_series(out / _SERIES_FILE) if r["t"] < t_start]
+            _logger.info("resuming from t = %g (%s)", t_start, ck)
+            if state.grid != grid:
+                raise ValueError(f"the checkpoint in {str(out)!r} does not match the grid")
+    write_json_atomic(cfg_path, {"identity": config.identity(), "t_end": config.end_time})
+    return state, t_start, rows, ctrl
 
 
 def _read_series(path: Path) -> list[dict[str, float]]:
@@ -261,29 +408,27 @@ def _read_series(path: Path) -> list[dict[str, float]]:
         return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(fh)]
 
 
-def _write_series(rows: list[dict[str, float]], path: Path) -> None:
-    from ..trackers import COLUMNS
+def _morphology(state: Any, params: GSHParameters) -> dict[str, Any]:
+    """The morphology of a 2D or torus field; a radial summary of a 1D field."""
+    if state.grid.num_axes == 1:
+        u = state.data
+        return {
+            "label": "radial profile",
+            "note": "u(r) in a solid ball: no 2D pattern to classify",
+            "u_center": float(u[0]),
+            "sign_changes": int(np.sum(np.diff(np.sign(u)) != 0)),
+        }
+    with warnings.catch_warnings(record=True):
+        warnings.simplefilter("always")
+        return analyze(state, wavelength=params.wavelength).to_dict()
 
-    tmp = path.with_suffix(".tmp")
-    with tmp.open("w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(COLUMNS))
-        writer.writeheader()
-        writer.writerows(rows)
-    os.replace(tmp, path)
 
-
-def _checkpoint_tracker(out: Path, energy_tracker, previous_rows, interrupts):
-    """A py-pde tracker that stores the state and the series so far."""
-    from pde.trackers.base import TrackerBase
-
-    class CheckpointTracker(TrackerBase):
-        name = "gsh_checkpoint"
-
-        def handle(self, field, t: float) -> None:
-            _write_atomic_field(field, out / _CHECKPOINT_FILE, t)
-            _write_series(previous_rows + energy_tracker.data, out / _SERIES_FILE)
-
-    return CheckpointTracker(interrupts=interrupts)
+def _title(summary: dict[str, Any]) -> str:
+    morph = summary.get("morphology", {})
+    label = morph.get("description") or morph.get("label")
+    return f"t = {summary['t_end']:.4g}, U = max u - min u = {summary['amplitude']:.3g} h" + (
+        f", {label}" if label else ""
+    )
 
 
 # ---------------------------------------------------------------------- running
@@ -291,222 +436,130 @@ def run_scene(
     config: RunConfig | None = None,
     out: str | os.PathLike | None = None,
     *,
-    progress: bool = True,
-    log=None,
+    progress: bool = False,
+    monitor: RunMonitor | None = None,
 ) -> RunResult:
     """Run one scene; write its files to ``out`` (None: keep everything in memory).
 
-    Resumes from ``out/checkpoint.h5`` when ``out/config.json`` holds the same
-    settings. Raises ValueError for bad settings; a blow-up does not raise but returns
-    status ``"diverged"`` with the last good state.
+    Resumes from ``out/checkpoint.h5`` when ``out/config.json`` holds the same settings.
+    Raises ValueError for bad settings or an unusable ``out``; a blow-up, a signal or
+    the time limit do not raise but end with their status (module docstring).
+    ``monitor`` may be given to control the run from outside (e.g. a test asking it to
+    stop); otherwise one is made with ``config.max_wall`` and ``progress``.
     """
-    import pde as pypde
-
-    from ..pde import GSHPDE
-    from ..trackers import EnergyTracker
-
     config = config or RunConfig()
-    log = log or (lambda msg: print(msg, file=sys.stderr))
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        params = params_from_scene(config.scene)
-    warns = [str(w.message) for w in caught]
-    for w in warns:
-        log(f"warning: {w}")
-
-    num = config.settings()
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        grid, model, resolution = make_grid(
-            params,
-            config.geometry,
-            size=config.size,
-            n=config.n,
-            lmax=config.lmax,
-            ppw=num["ppw"],
-            lmax_per_kR=num["lmax_per_kR"],
-        )
-    for w in caught:
-        warns.append(str(w.message))
-        log(f"warning: {w.message}")
+    out_dir = prepare_output_dir(out, create_parents=True) if out is not None else None
+    params, grid, model, resolution, warns = _build(config)
     eq = GSHPDE(params)
-    log(f"model: {model['description']}")
-    log(f"resolution: {resolution['reason']}")
-
-    # ---- resume?
-    out_dir = Path(out) if out is not None else None
-    t_start = 0.0
-    previous_rows: list[dict[str, float]] = []
-    state = None
-    if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        cfg_path = out_dir / _CONFIG_FILE
-        if cfg_path.is_file():
-            old = json.loads(cfg_path.read_text())
-            if old.get("identity") != json.loads(json.dumps(config.identity())):
-                raise ValueError(
-                    f"{str(out_dir)!r} holds a run with other settings; choose another "
-                    "output directory (or delete it) to start afresh"
-                )
-            ck = out_dir / _CHECKPOINT_FILE
-            if ck.is_file():
-                state, t_start = read_field(ck)
-                previous_rows = [
-                    r for r in _read_series(out_dir / _SERIES_FILE) if r["t"] < t_start
-                ]
-                log(f"resuming from t = {t_start:g} ({ck})")
-        cfg_path.write_text(
-            json.dumps({"identity": config.identity(), "t_end": config.t_end}, indent=2)
-        )
+    state, t_start, previous, ctrl = _resume(config, out_dir, grid)
     if state is None:
-        state = random_state(grid, config.noise, config.seed)
-    if state.grid != grid:
-        raise ValueError(f"the checkpoint in {str(out_dir)!r} does not match the grid")
-
+        state = random_state(grid, config.initial_noise, config.seed)
+    num = config.settings()
     options = SolverOptions(
-        tol=num["tol"], dt=config.dt, scheme=num["scheme"], dealias=num["dealias"]
+        tolerance=num["tolerance"], dt=config.dt, scheme=num["scheme"], dealias=num["dealias"]
     )
-    interval = config.t_end / 200.0
-    energy = EnergyTracker(eq, interrupts=interval)
+    t_end = config.end_time
+    energy = EnergyTracker(eq, interrupts=AnchoredInterrupts(t_end / 200))
     trackers: list[Any] = [energy]
+    holder: dict[str, Any] = {}
     if out_dir is not None:
         trackers.append(
-            _checkpoint_tracker(out_dir, energy, previous_rows, max(config.t_end / 50.0, interval))
+            _CheckpointTracker(
+                out_dir,
+                lambda: previous + energy.data,
+                lambda: holder["solver"].controller_state if "solver" in holder else {},
+                AnchoredInterrupts(t_end / 50, include_start=False),
+            )
         )
-    if progress:
-        trackers.append(
-            pypde.trackers.ProgressTracker(interrupts=config.t_end / 100.0, leave=False)
+    if monitor is None:
+        monitor = RunMonitor(
+            t_start,
+            t_end,
+            max_wall=config.max_wall,
+            progress=progress,
+            what_to_change="max_wall (--max-wall SECONDS, resumable), a smaller t_end, "
+            "accuracy 'draft', or a larger R/h",
         )
-
-    status, message = "finished", ""
-    solver_info: dict[str, Any] = {}
     wall0 = time.perf_counter()
-    t_final, final_state = t_start, state
-    if t_start < config.t_end:
-        evo = evolve(
-            eq,
-            state,
-            (t_start, config.t_end),
-            options,
-            trackers=trackers,
-            steady_rtol=config.steady_rtol,
-        )
-        status, message, final_state, t_final = evo.status, evo.message, evo.state, evo.t
-        solver_info = evo.solver
-        if status == "diverged":
-            log(f"error: {message}")
+    if t_start < t_end:
+        with monitor:
+            evo = evolve(
+                eq,
+                state,
+                (t_start, t_end),
+                options,
+                trackers=trackers,
+                steady_rtol=config.steady_rtol,
+                monitor=monitor,
+                resume=ctrl,
+            )
     else:
-        log(f"already at t = {t_start:g} >= t_end = {config.t_end:g}: nothing to do")
-    wall = time.perf_counter() - wall0
+        _logger.info("already at t = %g >= t_end = %g: nothing to do", t_start, t_end)
+        evo = _nothing_to_do(state, t_start)
+    summary = _summary(config, params, eq, evo, model, resolution, warns, t_start, wall0, num)
+    rows = previous + energy.data
+    if out_dir is not None:
+        _write_outputs(out_dir, evo, summary, rows)
+    if evo.status not in ("finished", "steady"):
+        _logger.error("%s: %s", evo.status, evo.message)
+    return RunResult(status=evo.status, t=evo.t, state=evo.state, summary=summary, out=out_dir)
 
-    rows = previous_rows + energy.data
-    u = final_state.data
+
+def _nothing_to_do(state: Any, t: float) -> Evolution:
+    return Evolution(state=state, t=t, status="finished", message="already at t_end")
+
+
+def _summary(config, params, eq, evo, model, resolution, warns, t_start, wall0, num) -> dict:
+    u = evo.state.data
+    solver = dict(evo.solver)
+    ctrl = solver.pop("controller_state", None)
+    dealias = solver.get("dealias")
+    energy = eq.energy(evo.state, method="spectral" if dealias else "fd", dealias=dealias)
     summary: dict[str, Any] = {
-        "status": status,
-        "message": message,
+        "status": evo.status,
+        "message": evo.message,
         "t_start": t_start,
-        "t_end": t_final,
-        "steps": solver_info.get("steps"),
-        "wall_time_s": wall,
-        "energy": _energy(eq, final_state, config),
+        "t_end": evo.t,
+        "t_target": config.end_time,
+        "steps": solver.get("steps"),
+        "wall_time_s": time.perf_counter() - wall0,
+        "energy": float(energy),
+        "energy_dealias": dealias,
         "amplitude": float(np.max(u) - np.min(u)),
         "u_min": float(np.min(u)),
         "u_max": float(np.max(u)),
         "parameters": params.to_dict(),
+        "regime": {"in_range": not params.regime, "notes": list(params.regime)},
         "model": model,
         "resolution": resolution,
-        "solver": _jsonable(solver_info),
+        "solver": solver,
         "accuracy": {
             "preset": num["accuracy"],
-            "tolerance": None if config.dt is not None else num["tol"],
+            "tolerance": None if config.dt is not None else num["tolerance"],
             "dt": config.dt,
             "scheme": num["scheme"],
-            "dealias": num["dealias"],
+            "dealias": dealias,
             "why": "explicit settings override the preset; the preset's cost and error are "
             "measured in benchmarks/accuracy_speed.py",
         },
         "seed": config.seed,
-        "noise": config.noise,
+        "noise": config.initial_noise,
         "warnings": warns,
+        "morphology": _morphology(evo.state, params),
+        "resume": None,
     }
-    try:  # optional until the morphology module lands
-        from ..morphology import analyze
-
-        summary["morphology"] = analyze(final_state, wavelength=params.wavelength).to_dict()
-    except ImportError:
-        pass
-    if out_dir is not None:
-        _write_atomic_field(final_state, out_dir / "field.h5", t_final)
-        if status != "diverged":
-            _write_atomic_field(final_state, out_dir / _CHECKPOINT_FILE, t_final)
-        _write_series(rows, out_dir / _SERIES_FILE)
-        _plot(final_state, out_dir / "field.png", summary)
-        summary["files"] = {
-            "summary": "summary.json",
-            "field": "field.h5",
-            "timeseries": _SERIES_FILE,
-            "figure": "field.png",
-            "checkpoint": _CHECKPOINT_FILE,
-        }
-        (out_dir / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2))
-    return RunResult(summary=_jsonable(summary), state=final_state, out=out_dir)
+    if evo.status in ("interrupted", "terminated", "time limit"):
+        summary["resume"] = "run the same command again to continue from the checkpoint"
+        summary["controller_state"] = ctrl
+    return jsonable(summary)
 
 
-def _energy(eq, state, config: RunConfig) -> float:
-    """Energy consistent with the solver's discretisation."""
-    if config.geometry == "spherical-sym":
-        return float(eq.energy(state))
-    from ..solvers import spectral_energy
-
-    return float(spectral_energy(eq, state, dealias=config.dealias))
-
-
-def _plot(state, path: Path, summary: dict[str, Any]) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    from .. import plotting
-
-    title = f"t = {summary['t_end']:.4g}, U = {summary['amplitude']:.3g} h" + (
-        f", {summary['morphology']['label']}" if "morphology" in summary else ""
-    )
-    grid = state.grid
-    if list(getattr(grid, "axes", [])) == ["theta", "phi"] and hasattr(grid, "radius"):
-        fig = plt.figure(figsize=(11, 4.5))
-        ax1 = fig.add_subplot(1, 2, 1)
-        ax2 = fig.add_subplot(1, 2, 2, projection="3d")
-        plotting.plot_sphere_map(state, ax=ax1, title=title)
-        plotting.plot_sphere_3d(state, ax=ax2, colorbar=False)
-    elif grid.num_axes == 2:
-        fig = plotting.plot_field(state, title=title)
-    else:
-        fig, ax = plt.subplots()
-        r = grid.axes_coords[0]
-        ax.plot(r, state.data, "k-")
-        ax.axhline(0, color="0.6", lw=0.8)
-        ax.set_xlabel("r / h")
-        ax.set_ylabel("u / h")
-        ax.set_title(title)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
-
-
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        x = float(obj)
-        return x if math.isfinite(x) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if obj is None or isinstance(obj, (str, bool, int)):
-        return obj
-    if hasattr(obj, "to_dict"):
-        return _jsonable(obj.to_dict())
-    return str(obj)
+def _write_outputs(out: Path, evo: Any, summary: dict[str, Any], rows: list) -> None:
+    write_field(evo.state, out / "field.h5", evo.t)
+    if evo.status != "diverged":
+        ctrl = evo.solver.get("controller_state") or {}
+        write_field(evo.state, out / _CHECKPOINT_FILE, evo.t, ctrl)
+    write_csv_atomic(out / _SERIES_FILE, rows, COLUMNS)
+    write_figure(plotting.plot_run(evo.state, title=_title(summary)), out / "field.png")
+    summary["files"] = dict(_FILES)
+    write_json_atomic(out / "summary.json", summary)

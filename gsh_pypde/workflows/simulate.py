@@ -1,63 +1,140 @@
-"""Building blocks shared by runs, sweeps and scans: grids from the physics, solvers,
-and one call that evolves a state with the guard, the steady-state stop and trackers.
+r"""Building blocks of every run: grids from the physics, the solver, and one call that
+evolves a state under the guard, the steady-state stop, the monitor and trackers.
+
+Geometries (:data:`GEOMETRIES`) and what they model:
+
+``"planar"``
+    a periodic planar patch with a flat metric and the scene's constant coefficients.
+    For a flat film that is the film. With a curvature (R/h given), the coefficients are
+    those of a sphere of that radius (Table 1: :math:`b, \Gamma_1, \Gamma_2` and the
+    :math:`\kappa^2` parts of :math:`\gamma_0` and :math:`a`), but the metric stays
+    flat and the patch periodic: it is a model of the curvature's effect on the local
+    pattern selection, not a piece of the sphere. It drops the curvature of the
+    Laplacian (the sphere's spectrum :math:`l(l+1)/R^2` against :math:`k^2`) and the
+    topology (a closed sphere forces twelve five-fold defects), and the default patch
+    of about :data:`PATCH_WAVELENGTHS` wavelengths is not small against R (at R/h = 40,
+    eta 0.328 it is 2.7 R wide). Measured against the sphere: labels and amplitudes
+    agree to 1-4 % for R/h >= 40, while at R/h = 20 the patch overestimates the
+    hexagon amplitude by 25 % (see :mod:`gsh_pypde.workflows.scans`).
+``"sphere"``
+    the surface of a sphere of radius R/h (spherical harmonics).
+``"torus"``
+    a torus with radii R1, R2 (the general GSH of SI Eq. 34; curvature terms from the
+    geometry; raw coefficients, by default those of SI Fig. S2).
+``"spherical-sym"``
+    py-pde's SphericalSymGrid: a radially symmetric :math:`u(r)` in a *solid ball* of
+    radius ``size``, with the three-dimensional radial Laplacian. It is not the curved
+    film (py-pde has no grid for a sphere surface): it is the GSH equation in three
+    space dimensions for radially symmetric states, run with py-pde's explicit solver.
 """
 
 from __future__ import annotations
 
+import logging
 import math
+import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import pde as pypde
 
+from ..grids import SphereSurfaceGrid, Torus, fft_size, grid_for_wavelength
+from ..grids.bases import basis_for_grid
 from ..parameters import GSHParameters
+from ..pde import GSHPDE
+from ..solvers import (
+    DEFAULT_SCHEME,
+    DEFAULT_TOLERANCE,
+    SimulationDivergedError,
+    SimulationInterrupted,
+    SpectralETDSolver,
+)
+from ..tools.validation import check_choice
+from ..trackers import SteadyStateTracker
+from .monitor import RunMonitor
 
 __all__ = [
     "ACCURACY_PRESETS",
-    "MIN_POINTS_PER_WAVELENGTH",
-    "UnderResolvedWarning",
-    "GEOMETRIES",
-    "POINTS_PER_WAVELENGTH",
-    "PATCH_WAVELENGTHS",
-    "SolverOptions",
+    "DEFAULT_T_END",
+    "DEFAULT_TORUS",
     "Evolution",
+    "GEOMETRIES",
+    "GEOMETRY_OPTIONS",
+    "LMAX_PER_KR",
+    "MIN_POINTS_PER_WAVELENGTH",
+    "PATCH_WAVELENGTHS",
+    "POINTS_PER_WAVELENGTH",
+    "SolverOptions",
+    "UnderResolvedWarning",
     "choose_planar_grid",
+    "evolve",
     "make_grid",
     "make_solver",
-    "evolve",
+    "preset",
+    "random_state",
 ]
 
-#: Geometries a simulation can use.
-GEOMETRIES = ("planar", "spherical-sym", "sphere")
+_logger = logging.getLogger(__name__)
+
+#: Geometries a simulation can use (module docstring).
+GEOMETRIES = ("planar", "sphere", "torus", "spherical-sym")
+
+#: Resolution settings that apply to each geometry (any other is an error).
+GEOMETRY_OPTIONS: dict[str, tuple[str, ...]] = {
+    "planar": ("size", "n"),
+    "sphere": ("lmax",),
+    "torus": ("R1", "R2"),
+    "spherical-sym": ("size", "n"),
+}
+
+#: The torus of SI Fig. S2(a): radii and raw coefficients (b = 0 as in the paper).
+DEFAULT_TORUS: dict[str, Any] = {
+    "R1": 80.0,
+    "R2": 16.0,
+    "scene": {"gamma0": -0.079, "a": 0.017, "c": 0.075, "nu": 0.5},
+}
+
+#: Default simulated time per geometry: the torus patterns of Fig. S2 need t ~ 2e4
+#: (at t = 6000 the inner stripes have not formed yet, measured).
+DEFAULT_T_END: dict[str, float] = {
+    "planar": 2000.0,
+    "sphere": 2000.0,
+    "torus": 20000.0,
+    "spherical-sym": 2000.0,
+}
 
 #: Default resolution: points per planar wavelength (spectral accuracy makes 8 enough
 #: for energies and amplitudes to about 1e-3; see benchmarks/accuracy_speed.py).
 POINTS_PER_WAVELENGTH = 8
 #: Default planar patch size in wavelengths.
 PATCH_WAVELENGTHS = 12
+#: Default ball radius of the spherical-sym geometry, in wavelengths.
+BALL_WAVELENGTHS = 6
 #: Default sphere resolution: lmax in units of k_c R (the degree of the most unstable
 #: harmonic). Measured (benchmarks/accuracy_speed.py, R/h = 40, t = 300): 2.0 leaves a
 #: 2 % error in the energy density, 2.5 about 2e-4.
 LMAX_PER_KR = 2.5
 
-
-#: Below this many points per wavelength (planar) or lmax / (k_c R) (sphere, in units
-#: of 4: lmax >= k_c R is the bare minimum) the pattern is under-resolved: a warning.
+#: Below this many points per wavelength (planar, torus) or lmax / (k_c R) (sphere)
+#: the pattern is under-resolved: a warning.
 MIN_POINTS_PER_WAVELENGTH = 5.0
 MIN_LMAX_PER_KR = 1.25
 
 #: Accuracy presets: resolution, solver tolerance and time stepper. What each costs and
-#: buys is measured by benchmarks/accuracy_speed.py (table in the docs).
+#: buys is measured by benchmarks/accuracy_speed.py (table in the docs). The dealiasing
+#: is the most accurate the grid's basis has ("2" on patches and spheres, "none" on the
+#: torus, whose basis evaluates products on its grid).
 ACCURACY_PRESETS: dict[str, dict[str, Any]] = {
-    "draft": {"ppw": 6.0, "lmax_per_kR": 2.0, "tol": 1e-3, "scheme": "etdrk4", "dealias": "2"},
+    "draft": {"ppw": 6.0, "lmax_per_kR": 2.0, "tolerance": 1e-3, "scheme": DEFAULT_SCHEME},
     "standard": {
         "ppw": 8.0,
-        "lmax_per_kR": 2.5,
-        "tol": 1e-4,
-        "scheme": "etdrk4",
-        "dealias": "2",
+        "lmax_per_kR": LMAX_PER_KR,
+        "tolerance": DEFAULT_TOLERANCE,
+        "scheme": DEFAULT_SCHEME,
     },
-    "high": {"ppw": 12.0, "lmax_per_kR": 3.5, "tol": 1e-5, "scheme": "etdrk4", "dealias": "2"},
+    "high": {"ppw": 12.0, "lmax_per_kR": 3.5, "tolerance": 1e-5, "scheme": DEFAULT_SCHEME},
 }
 
 
@@ -67,26 +144,11 @@ class UnderResolvedWarning(UserWarning):
 
 def preset(name: str) -> dict[str, Any]:
     """Settings of an accuracy preset (ValueError naming the allowed ones)."""
-    if name not in ACCURACY_PRESETS:
-        raise ValueError(
-            f"accuracy = {name!r} is not supported (allowed: {', '.join(ACCURACY_PRESETS)})"
-        )
+    check_choice("accuracy", name, list(ACCURACY_PRESETS))
     return dict(ACCURACY_PRESETS[name])
 
 
-def fft_size(n: int) -> int:
-    """Smallest even n' >= n whose prime factors are 2, 3 and 5."""
-    m = max(4, n + (n % 2))
-    while True:
-        k = m
-        for p in (2, 3, 5):
-            while k % p == 0:
-                k //= p
-        if k == 1:
-            return m
-        m += 2
-
-
+# ---------------------------------------------------------------------- grids
 def choose_planar_grid(
     params: GSHParameters,
     size: float | None,
@@ -129,219 +191,298 @@ def choose_planar_grid(
     return (Lx, Ly), (nx, ny), reason
 
 
+def _planar_grid(params: GSHParameters, opts: dict[str, Any], num: dict[str, Any]):
+    (Lx, Ly), (nx, ny), reason = choose_planar_grid(
+        params, opts.get("size"), opts.get("n"), ppw=num["ppw"]
+    )
+    grid = pypde.CartesianGrid([[0, Lx], [0, Ly]], [nx, ny], periodic=True)
+    if params.radius is not None:
+        description = (
+            f"periodic planar patch {Lx:.4g} x {Ly:.4g} h with the constant coefficients "
+            f"of a sphere R/h = {params.radius:.4g} on a flat metric: a model of the "
+            "curvature's effect on the local pattern, not a piece of the sphere (the "
+            f"patch is {Lx / params.radius:.2g} R wide; no metric curvature, no "
+            "topological defects; use geometry 'sphere' for the shell)"
+        )
+    else:
+        description = f"periodic planar patch {Lx:.4g} x {Ly:.4g} h of a flat film"
+    resolution = {
+        "lengths": [Lx, Ly],
+        "shape": [nx, ny],
+        "dx": Lx / nx,
+        "points_per_wavelength": nx * params.wavelength / Lx,
+        "reason": reason,
+    }
+    return grid, description, resolution
+
+
+def _ball_grid(params: GSHParameters, opts: dict[str, Any], num: dict[str, Any]):
+    lam = params.wavelength
+    size = opts.get("size")
+    radius = BALL_WAVELENGTHS * lam if size is None else float(size)
+    n = opts.get("n")
+    n = max(8, math.ceil(num["ppw"] * radius / lam)) if n is None else int(n)
+    grid = pypde.SphericalSymGrid(radius=radius, shape=n)
+    description = (
+        "py-pde SphericalSymGrid: u(r) radially symmetric in a solid ball of radius "
+        f"{radius:.4g} h, with the 3D radial Laplacian -- not the curved film"
+    )
+    why = "given" if size is not None else f"{BALL_WAVELENGTHS} wavelengths"
+    resolution = {
+        "radius": radius,
+        "shape": [n],
+        "dr": radius / n,
+        "points_per_wavelength": n * lam / radius,
+        "reason": f"ball radius {radius:.4g} h ({why}), {n} radial points",
+    }
+    return grid, description, resolution
+
+
+def _sphere_grid(params: GSHParameters, opts: dict[str, Any], num: dict[str, Any]):
+    if params.radius is None:
+        raise ValueError(
+            "geometry 'sphere' needs a radius: give R/h (--R-over-h, or --kappa, or "
+            "--radius with --thickness)"
+        )
+    R = params.radius
+    kR = params.k_c * R
+    lmax = opts.get("lmax")
+    if lmax is None:
+        lmax = max(8, math.ceil(num["lmax_per_kR"] * kR))
+        reason = (
+            f"lmax = {lmax} = {num['lmax_per_kR']:g} k_c R (k_c R = {kR:.4g} is the degree "
+            "of the most unstable harmonic)"
+        )
+    else:
+        lmax = int(lmax)
+        reason = f"lmax = {lmax} given ({lmax / kR:.3g} k_c R)"
+    grid = SphereSurfaceGrid(radius=R, lmax=lmax)
+    if lmax < MIN_LMAX_PER_KR * kR:
+        warnings.warn(
+            f"lmax = {lmax} is below {MIN_LMAX_PER_KR:g} k_c R = "
+            f"{MIN_LMAX_PER_KR * kR:.3g}: the wrinkles are under-resolved (raise lmax)",
+            UnderResolvedWarning,
+            stacklevel=3,
+        )
+    resolution = {"lmax": lmax, "k_c_R": kR, "shape": list(grid.shape), "reason": reason}
+    return grid, f"surface of a sphere of radius R/h = {R:.4g}", resolution
+
+
+def _torus_grid(params: GSHParameters, opts: dict[str, Any], num: dict[str, Any]):
+    if params.radius is not None:
+        raise ValueError(
+            "the torus takes its curvature from --R1 and --R2: give no --kappa, --R-over-h "
+            "or --radius"
+        )
+    R1 = opts.get("R1") or DEFAULT_TORUS["R1"]
+    R2 = opts.get("R2") or DEFAULT_TORUS["R2"]
+    surface = Torus(R1, R2)
+    grid = grid_for_wavelength(surface, params.wavelength, points_per_wavelength=num["ppw"])
+    description = (
+        f"torus R1 = {R1:g} h, R2 = {R2:g} h: the general GSH (SI Eq. 34) with the "
+        "curvature terms from the metric and curvature tensors"
+    )
+    resolution = {
+        "shape": list(grid.shape),
+        "points_per_wavelength": num["ppw"],
+        "reason": f"{num['ppw']:g} points per wavelength on the longest circles, odd counts",
+    }
+    return grid, description, resolution
+
+
+_GRID_BUILDERS: dict[str, Callable] = {
+    "planar": _planar_grid,
+    "sphere": _sphere_grid,
+    "torus": _torus_grid,
+    "spherical-sym": _ball_grid,
+}
+
+
 def make_grid(
     params: GSHParameters,
     geometry: str,
     *,
-    size: float | None = None,
-    n: int | None = None,
-    lmax: int | None = None,
     ppw: float = POINTS_PER_WAVELENGTH,
     lmax_per_kR: float = LMAX_PER_KR,
-):
-    """py-pde grid for a geometry, with a description of the model and resolution.
+    **options: Any,
+) -> tuple[Any, dict[str, Any], dict[str, Any]]:
+    """py-pde grid for a geometry, with a description of the model and the resolution.
 
-    ``ppw`` (points per wavelength) and ``lmax_per_kR`` set the default resolution; an
-    :class:`UnderResolvedWarning` is issued below :data:`MIN_POINTS_PER_WAVELENGTH` or
-    lmax < :data:`MIN_LMAX_PER_KR` k_c R.
+    Args:
+        params: the scene.
+        geometry: one of :data:`GEOMETRIES`.
+        ppw: points per wavelength (planar, torus, spherical-sym) by default.
+        lmax_per_kR: sphere degree in units of k_c R by default.
+        options: the resolution settings of :data:`GEOMETRY_OPTIONS` for this geometry
+            (``size``, ``n``, ``lmax``, ``R1``, ``R2``); None values mean "default".
+            Settings of another geometry raise ValueError.
+
+    Returns:
+        ``(grid, model, resolution)``: model is ``{"geometry", "description",
+        "terms"}``, resolution says what was chosen and why. An
+        :class:`UnderResolvedWarning` is issued below :data:`MIN_POINTS_PER_WAVELENGTH`
+        or lmax < :data:`MIN_LMAX_PER_KR` k_c R.
     """
-    import warnings
-
-    import pde as pypde
-
-    if geometry not in GEOMETRIES:
+    check_choice("geometry", geometry, GEOMETRIES)
+    given = {k: v for k, v in options.items() if v is not None}
+    wrong = sorted(set(given) - set(GEOMETRY_OPTIONS[geometry]))
+    if wrong:
         raise ValueError(
-            f"geometry = {geometry!r} is not supported (allowed: {', '.join(GEOMETRIES)})"
+            f"{', '.join(wrong)} do(es) not apply to geometry {geometry!r} (allowed: "
+            f"{', '.join(GEOMETRY_OPTIONS[geometry]) or 'none'})"
         )
-    model: dict[str, Any] = {"geometry": geometry}
-    if geometry == "planar":
-        (Lx, Ly), (nx, ny), reason = choose_planar_grid(params, size, n, ppw=ppw)
-        grid = pypde.CartesianGrid([[0, Lx], [0, Ly]], [nx, ny], periodic=True)
-        curved = params.radius is not None
-        model["description"] = "periodic planar patch" + (
-            f" with the curvature-derived coefficients of a sphere R/h = {params.radius:.4g}"
-            " (flat metric: the curvature enters through b, Gamma1, Gamma2, gamma0 and a "
-            "only; a fine approximation when the patch is small against R)"
-            if curved
-            else ""
-        )
-        model["terms"] = _active_terms(params)
-        resolution = {
-            "lengths": [Lx, Ly],
-            "shape": [nx, ny],
-            "dx": Lx / nx,
-            "points_per_wavelength": nx * params.wavelength / Lx,
-            "reason": reason,
-        }
-    elif geometry == "spherical-sym":
-        (Lx, _), (nx, _), reason = choose_planar_grid(params, size, n, ppw=ppw)
-        radius = Lx / 2
-        grid = pypde.SphericalSymGrid(radius=radius, shape=nx)
-        model["description"] = (
-            "py-pde SphericalSymGrid: u(r) radially symmetric in a solid ball of radius "
-            f"{radius:.4g} h -- not the curved film; the Laplacian is the 3D radial one"
-        )
-        model["terms"] = _active_terms(params)
-        resolution = {
-            "radius": radius,
-            "shape": [nx],
-            "dr": radius / nx,
-            "points_per_wavelength": nx * params.wavelength / (2 * radius),
-            "reason": reason,
-        }
-    else:
-        from ..grids import SphereSurfaceGrid
-
-        if params.radius is None:
-            raise ValueError(
-                "geometry 'sphere' needs a radius: give R/h (--R-over-h, or --kappa, or "
-                "--radius with --thickness)"
-            )
-        R = params.radius
-        kR = params.k_c * R
-        if lmax is None:
-            lmax = max(8, math.ceil(lmax_per_kR * kR))
-            reason = (
-                f"lmax = {lmax} = {lmax_per_kR:g} k_c R (k_c R = {kR:.4g} is the degree "
-                "of the most unstable harmonic)"
-            )
-        else:
-            lmax = int(lmax)
-            reason = f"lmax = {lmax} given ({lmax / kR:.3g} k_c R)"
-        grid = SphereSurfaceGrid(radius=R, lmax=lmax)
-        model["description"] = f"surface of a sphere of radius R/h = {R:.4g}"
-        model["terms"] = _active_terms(params)
-        resolution = {"lmax": lmax, "k_c_R": kR, "shape": list(grid.shape), "reason": reason}
-        if lmax < MIN_LMAX_PER_KR * kR:
-            warnings.warn(
-                f"lmax = {lmax} is below {MIN_LMAX_PER_KR:g} k_c R = "
-                f"{MIN_LMAX_PER_KR * kR:.3g}: the wrinkles are under-resolved (raise lmax)",
-                UnderResolvedWarning,
-                stacklevel=2,
-            )
-    if geometry != "sphere" and resolution["points_per_wavelength"] < MIN_POINTS_PER_WAVELENGTH:
+    num = {"ppw": ppw, "lmax_per_kR": lmax_per_kR}
+    grid, description, resolution = _GRID_BUILDERS[geometry](params, given, num)
+    ppw_res = resolution.get("points_per_wavelength")
+    if ppw_res is not None and ppw_res < MIN_POINTS_PER_WAVELENGTH:
         warnings.warn(
-            f"{resolution['points_per_wavelength']:.3g} points per wavelength is below "
-            f"{MIN_POINTS_PER_WAVELENGTH:g}: the wrinkles are under-resolved (raise n)",
+            f"{ppw_res:.3g} points per wavelength is below {MIN_POINTS_PER_WAVELENGTH:g}: "
+            "the wrinkles are under-resolved (raise n)",
             UnderResolvedWarning,
             stacklevel=2,
         )
+    names = ("gamma0", "gamma2", "a", "b", "c", "Gamma1", "Gamma2")
+    terms = [k for k in names if getattr(params, k)]
+    if geometry == "torus":
+        terms = [t for t in terms if not t.startswith("Gamma")] + ["curvature tensors"]
+    model = {"geometry": geometry, "description": description, "terms": terms}
     return grid, model, resolution
 
 
-def _active_terms(params: GSHParameters) -> list[str]:
-    names = ["gamma0", "gamma2", "a", "b", "c", "Gamma1", "Gamma2"]
-    return [k for k in names if getattr(params, k) != 0.0]
-
-
+# ---------------------------------------------------------------------- solving
 @dataclass(frozen=True)
 class SolverOptions:
-    """Time stepping: adaptive under ``tol`` unless ``dt`` is given."""
+    """Time stepping: adaptive under ``tolerance`` unless ``dt`` is given.
 
-    tol: float = 1e-4
+    ``dealias`` "auto" is the most accurate option of the grid's basis.
+    """
+
+    tolerance: float = DEFAULT_TOLERANCE
     dt: float | None = None
-    scheme: str = "etdrk4"
-    dealias: str = "2"
+    scheme: str = DEFAULT_SCHEME
+    dealias: str = "auto"
 
 
-def make_solver(eq, grid, options: SolverOptions):
-    """The spectral ETD solver where a spectral basis exists, else py-pde's RK."""
-    import pde as pypde
-
-    if isinstance(grid, pypde.SphericalSymGrid):
+def make_solver(eq: GSHPDE, grid: Any, options: SolverOptions) -> tuple[Any, dict[str, Any]]:
+    """The spectral ETD solver where the grid has a spectral basis, else py-pde's RK."""
+    try:
+        basis = basis_for_grid(grid)
+    except ValueError:
+        basis = None
+    if basis is None:
         solver = pypde.ExplicitSolver(
-            eq, scheme="runge-kutta", adaptive=options.dt is None, tolerance=options.tol
+            eq, scheme="runge-kutta", adaptive=options.dt is None, tolerance=options.tolerance
         )
         info = {
             "name": "py-pde explicit Runge-Kutta" + (" (adaptive)" if options.dt is None else ""),
-            "why": "the spectral solver needs a periodic or spherical-harmonic basis",
-            "tolerance": None if options.dt is not None else options.tol,
+            "why": f"{type(grid).__name__} has no spectral basis",
+            "tolerance": None if options.dt is not None else options.tolerance,
             "dt": options.dt,
         }
         return solver, info
-    from ..solvers import SpectralETDSolver
-
+    dealias = basis.best_dealias() if options.dealias == "auto" else options.dealias
     solver = SpectralETDSolver(
         eq,
         scheme=options.scheme,
         adaptive=options.dt is None,
-        tolerance=options.tol,
-        dealias=options.dealias,
+        tolerance=options.tolerance,
+        dealias=dealias,
     )
     info = {
         "name": f"spectral ETD ({options.scheme})",
         "why": "linear part integrated exactly: steps are not limited by the biharmonic term",
-        "tolerance": None if options.dt is not None else options.tol,
+        "tolerance": None if options.dt is not None else options.tolerance,
         "dt": options.dt,
-        "dealias": options.dealias,
+        "dealias": dealias,
     }
     return solver, info
 
 
 @dataclass
 class Evolution:
-    """Outcome of :func:`evolve`."""
+    """Outcome of :func:`evolve`.
+
+    ``status`` is 'finished', 'steady', 'diverged', 'interrupted', 'terminated' or
+    'time limit'; ``state`` is the last good state at time ``t``.
+    """
 
     state: Any
     t: float
-    status: str  # 'finished' | 'steady' | 'diverged'
+    status: str
     message: str
     solver: dict[str, Any] = field(default_factory=dict)
 
 
 def evolve(
-    eq,
-    state,
+    eq: GSHPDE,
+    state: Any,
     t_range: tuple[float, float],
     options: SolverOptions = SolverOptions(),  # noqa: B008  (frozen, immutable)
     *,
     trackers: list | None = None,
     steady_rtol: float = 0.0,
     steady_window: float | None = None,
+    monitor: RunMonitor | None = None,
+    resume: dict[str, float] | None = None,
 ) -> Evolution:
-    """Evolve ``state`` over ``t_range``; never raises on a blow-up.
+    """Evolve ``state`` over ``t_range``; never raises on a blow-up or a stop request.
 
     Stops early when the energy is steady (relative change below ``steady_rtol`` over
-    ``steady_window``, default ten linear relaxation times) and reports a blow-up as
-    status ``'diverged'`` with the last good state.
+    ``steady_window``, default ten linear relaxation times), reports a blow-up as status
+    ``'diverged'`` and a stop asked by the ``monitor`` (signal, time limit) with the
+    monitor's status, each with the last good state. ``resume`` restores the step
+    controller of an interrupted run (:attr:`SpectralETDSolver.controller_state`).
     """
-    import pde as pypde
-
-    from ..solvers import SimulationDivergedError
-    from ..trackers import SteadyStateTracker
-
     solver, info = make_solver(eq, state.grid, options)
     trackers = list(trackers or [])
     steady = None
     if steady_rtol > 0:
         steady = SteadyStateTracker(eq, rtol=steady_rtol, atol=1e-12, window=steady_window)
         trackers.append(steady)
+    dt = options.dt
+    if isinstance(solver, SpectralETDSolver):
+        if monitor is not None:
+            solver.stop_check = monitor.check
+        if resume and dt is None:  # adaptive steps continue where they stopped
+            solver.restore(resume)
+    elif monitor is not None:
+        trackers.append(monitor.tracker())
     controller = pypde.Controller(solver, t_range=t_range, tracker=trackers)
     status, message = "finished", ""
     try:
-        final = controller.run(state, dt=options.dt)
+        final = controller.run(state, dt=dt)
         t = float(controller.info.get("t_final", t_range[1]))
-        if steady is not None and steady.steady:
+        if monitor is not None and monitor.status is not None:
+            status, message = monitor.status, f"stopped at t = {t:g}: {monitor.reason}"
+        elif steady is not None and steady.steady:
             status = "steady"
             message = f"energy steady (rtol {steady_rtol:g}) at t = {t:g}"
     except SimulationDivergedError as err:
         status, message, final, t = "diverged", str(err), err.state, float(err.t)
+    except SimulationInterrupted as err:
+        status = monitor.status if monitor is not None and monitor.status else "interrupted"
+        message, final, t = str(err), err.state, float(err.t)
+    return Evolution(state=final, t=t, status=status, message=message, solver=_info(solver, info))
+
+
+def _info(solver: Any, info: dict[str, Any]) -> dict[str, Any]:
     sinfo = getattr(solver, "info", {})
     info["steps"] = sinfo.get("steps")
     info["rejected_steps"] = sinfo.get("rejected_steps")
+    info["energy_rejections"] = sinfo.get("energy_rejections")
     stats = sinfo.get("dt_statistics")  # py-pde's Controller turns it into a dict
     if hasattr(stats, "to_dict"):
         stats = stats.to_dict()
     if isinstance(stats, dict) and stats.get("count"):
         info.update(dt_mean=stats["mean"], dt_min=stats["min"], dt_max=stats["max"])
-    info["stop_reason"] = controller.info.get("stop_reason")
-    return Evolution(state=final, t=t, status=status, message=message, solver=info)
+    if isinstance(solver, SpectralETDSolver):
+        info["controller_state"] = solver.controller_state
+        info["basis"] = sinfo.get("basis")
+    return info
 
 
-def random_state(grid, std: float, seed: int):
+def random_state(grid: Any, std: float, seed: int) -> pypde.ScalarField:
     """Seeded Gaussian noise of standard deviation ``std`` (units of h)."""
-    import pde as pypde
-
     state = pypde.ScalarField.random_normal(grid, std=std, rng=np.random.default_rng(seed))
     state.label = "u"
     return state

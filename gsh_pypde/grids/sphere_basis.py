@@ -1,4 +1,4 @@
-r"""Spherical-harmonic :class:`~.basis.SpectralBasis` for the sphere-surface grid.
+r"""Spherical-harmonic :class:`~gsh_pypde.grids.bases.SpectralBasis` of the sphere-surface grid.
 
 Adapter between :class:`gsh_pypde.grids.sht.SHT` (real fields, complex coefficients
 :math:`a_{lm}` for :math:`0 \le m \le l \le L`, orthonormal :math:`Y_{lm}`) and the
@@ -38,9 +38,11 @@ from typing import Any
 
 import numpy as np
 
-from .basis import DEALIAS_OPTIONS, SpectralBasis, parse_dealias, register_basis
+from .bases import DEALIAS_OPTIONS, SpectralBasis, parse_dealias, register_basis
+from .sht import _resize_index, make_dealiasing_sht, make_sht, resize_coefficients
+from .sphere import SphereSurfaceGrid
 
-__all__ = ["SphereBasis", "SHTBasis"]
+__all__ = ["SphereBasis"]
 
 
 class SphereBasis(SpectralBasis):
@@ -72,8 +74,6 @@ class SphereBasis(SpectralBasis):
         self._fine: dict[str, SphereBasis] = {}
         self._low = low
         if low is not None:
-            from ..grids.sht import _resize_index
-
             if not sht.same_grid(low) or low.lmax >= sht.lmax:
                 raise ValueError("low must be a lower-degree transform on the same grid")
             self._high = np.flatnonzero(np.asarray(sht.ell) > low.lmax)
@@ -117,8 +117,6 @@ class SphereBasis(SpectralBasis):
         if order == 1:
             return self
         if name not in self._fine:
-            from ..grids.sht import make_dealiasing_sht, make_sht
-
             L = self.lmax
             if order == 2:
                 fine = SphereBasis(make_dealiasing_sht(L, 2, nthreads=1), self.radius)
@@ -132,15 +130,11 @@ class SphereBasis(SpectralBasis):
     def pad(self, coeffs: np.ndarray, fine: SpectralBasis) -> np.ndarray:
         if fine is self or fine.lmax == self.lmax:  # type: ignore[attr-defined]
             return coeffs
-        from ..grids.sht import resize_coefficients
-
         return resize_coefficients(coeffs, self.lmax, fine.lmax)  # type: ignore[attr-defined]
 
     def truncate(self, coeffs_fine: np.ndarray, fine: SpectralBasis) -> np.ndarray:
         if fine is self or fine.lmax == self.lmax:  # type: ignore[attr-defined]
             return coeffs_fine
-        from ..grids.sht import resize_coefficients
-
         return resize_coefficients(coeffs_fine, fine.lmax, self.lmax)  # type: ignore[attr-defined]
 
     def project(self, values: np.ndarray, fine: SpectralBasis) -> np.ndarray:
@@ -151,19 +145,6 @@ class SphereBasis(SpectralBasis):
         return self.truncate(fine.forward(values), fine)
 
 
-#: alias
-SHTBasis = SphereBasis
-
-
-def _register() -> None:
-    try:
-        from ..grids.sphere import SphereSurfaceGrid
-    except ImportError:  # sphere support not installed (ducc0 missing)
-        return
-
-    @register_basis(SphereSurfaceGrid)
-    def _sphere_factory(grid: Any) -> SpectralBasis:
-        return SphereBasis.from_grid(grid)
-
-
-_register()
+@register_basis(SphereSurfaceGrid)
+def _sphere_factory(grid: Any) -> SpectralBasis:
+    return SphereBasis.from_grid(grid)

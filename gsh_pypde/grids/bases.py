@@ -1,0 +1,245 @@
+r"""Discretisations of grids: the one interface between a grid and the GSH model and stepper.
+
+A :class:`SpectralBasis` is a discretisation of a py-pde grid. The model
+(:mod:`gsh_pypde.pde`) builds its rate and energy from a basis' primitives and the time
+stepper (:mod:`gsh_pypde.solvers`) integrates in its coefficients; neither touches a
+grid or a transform directly, so a new surface adds a grid and a basis, nothing else.
+
+Every basis provides
+
+* ``forward(values) -> coeffs`` and ``backward(coeffs) -> values``: real field values on
+  the grid (``basis.shape``) to coefficients and back. ``forward`` also *projects* onto
+  the retained modes, so ``forward(backward(c)) == c``, and ``forward`` applied to a
+  product is the Galerkin projection in the basis' inner product.
+* ``eigenvalues``: the Laplace-Beltrami eigenvalue :math:`\lambda \le 0` of every
+  coefficient, shaped like the coefficients. The GSH's linear part
+  :math:`\gamma_0\Delta - \gamma_2\Delta^2 - a` is then diagonal,
+  :math:`\Lambda = \gamma_0\lambda - \gamma_2\lambda^2 - a`, and the stepper integrates
+  it exactly. (Fourier modes: :math:`-|k|^2`; spherical harmonics: :math:`-l(l+1)/R^2`;
+  a surface of revolution: the eigenvalues of the discrete operator per azimuthal mode.)
+* ``integrate(values)``, ``volume`` and ``norm(coeffs)`` (root mean square over the
+  domain, from the coefficients) for energies and error control;
+* ``dealiased(dealias) -> SpectralBasis``: a basis on a finer quadrature grid on which
+  products of two (``"3/2"``) or three (``"2"``) retained fields are exact, or ``self``
+  for ``"none"``; with ``pad(coeffs, fine)``, ``truncate(coeffs_fine, fine)`` and
+  ``project(values_fine, fine)``. ``supported_dealias`` lists the options a basis has.
+
+The curvature enters in one of two ways, and ``geometry`` says which:
+
+* ``geometry is None`` (planar patch, sphere): constant curvature. The model uses the
+  Laplacian-only form of the GSH with the constant coefficients
+  :math:`b, \Gamma_1, \Gamma_2` (the fast path; needs only ``eigenvalues`` and products).
+* ``geometry`` a :class:`~gsh_pypde.grids.surfaces.SurfaceGeometry` at the basis'
+  quadrature points (torus, spheroid, ...): varying curvature. The model evaluates the
+  general form of SI Eq. 33-34 from the metric and curvature tensors and needs
+  ``gradient(values)`` (components :math:`D_\alpha u` at the quadrature points) and
+  ``weak_gradient(dfdu, flux)``: the grid values of the :math:`L^2` gradient of
+  :math:`\int [\partial_u f\, v + F^\alpha D_\alpha v]`, i.e.
+  :math:`\partial_u f - \nabla_\alpha F^\alpha` in the basis' discrete calculus. With it
+  the discrete rate is the exact gradient of the discrete energy.
+
+A basis is found from a grid through :func:`register_basis` / :func:`basis_for_grid`;
+grid modules register their bases when they are imported.
+"""
+
+from __future__ import annotations
+
+import json
+from abc import ABC, abstractmethod
+from collections import OrderedDict
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from pde.grids.base import GridBase
+
+__all__ = [
+    "DEALIAS_OPTIONS",
+    "SpectralBasis",
+    "basis_for_grid",
+    "parse_dealias",
+    "register_basis",
+    "registered_bases",
+]
+
+#: Dealiasing options: name -> highest product order computed exactly.
+#: "none": products on the simulation grid (aliasing errors of the nonlinear terms;
+#: cheapest); "3/2": quadratic products exact (u^2, u Lap u, Lap(u^2)); "2": cubic
+#: products exact (u^3, u Lap(u^2)) - the GSH nonlinearity is cubic, so only "2" is
+#: alias-free.
+DEALIAS_OPTIONS: dict[str, int] = {"none": 1, "3/2": 2, "2": 3}
+
+_DEALIAS_ALIASES: dict[Any, str] = {
+    None: "none",
+    "none": "none",
+    1: "none",
+    "1": "none",
+    "3/2": "3/2",
+    1.5: "3/2",
+    "1.5": "3/2",
+    2: "2",
+    "2": "2",
+    "2x": "2",
+}
+
+
+def parse_dealias(dealias: Any) -> str:
+    """Normalise a dealiasing option to ``"none"``, ``"3/2"`` or ``"2"``.
+
+    Accepts None/"none"/1 (no padding), "3/2"/1.5 and "2"/"2x"/2.
+    """
+    try:
+        return _DEALIAS_ALIASES[dealias]
+    except (KeyError, TypeError):
+        raise ValueError(
+            f"dealias = {dealias!r} is not supported (allowed: 'none', '3/2', '2')"
+        ) from None
+
+
+class SpectralBasis(ABC):
+    """Interface a discretisation of a grid implements (see the module docstring)."""
+
+    #: shape of the real field values on the grid
+    shape: tuple[int, ...]
+    #: Laplacian eigenvalue of each coefficient (real, <= 0, coefficient-shaped)
+    eigenvalues: np.ndarray
+    #: geometry at the quadrature points for the general (varying-curvature) form,
+    #: or None for the constant-curvature fast path
+    geometry: Any = None
+    #: dealiasing options this basis implements
+    supported_dealias: ClassVar[tuple[str, ...]] = ("none", "3/2", "2")
+
+    @abstractmethod
+    def forward(self, values: np.ndarray) -> np.ndarray:
+        """Grid values -> retained coefficients (analysis + projection)."""
+
+    @abstractmethod
+    def backward(self, coeffs: np.ndarray) -> np.ndarray:
+        """Coefficients -> real grid values (synthesis)."""
+
+    @abstractmethod
+    def integrate(self, values: np.ndarray) -> float:
+        """Quadrature of grid values over the domain."""
+
+    @property
+    @abstractmethod
+    def volume(self) -> float:
+        """Measure (area) of the domain."""
+
+    @abstractmethod
+    def norm(self, coeffs: np.ndarray) -> float:
+        """Root-mean-square over the domain of the field with these coefficients."""
+
+    def dealiased(self, dealias: str) -> SpectralBasis:
+        """Basis on a finer quadrature grid for the dealiasing option (or self).
+
+        The default supports ``"none"`` only and names the supported options otherwise.
+        """
+        name = self.check_dealias(dealias)
+        if name != "none":  # pragma: no cover - bases listing more options override this
+            raise NotImplementedError(f"{type(self).__name__} has no {name!r} grid")
+        return self
+
+    def check_dealias(self, dealias: Any) -> str:
+        """The normalised option, or ValueError if this basis does not implement it."""
+        name = parse_dealias(dealias)
+        if name not in self.supported_dealias:
+            raise ValueError(
+                f"dealias = {dealias!r} is not supported on {type(self).__name__} "
+                f"(allowed: {', '.join(repr(d) for d in self.supported_dealias)})"
+            )
+        return name
+
+    def best_dealias(self) -> str:
+        """The most accurate dealiasing option this basis implements."""
+        return max(self.supported_dealias, key=DEALIAS_OPTIONS.__getitem__)
+
+    def pad(self, coeffs: np.ndarray, fine: SpectralBasis) -> np.ndarray:
+        """Embed coefficients of this basis into ``fine`` (zero extra modes)."""
+        if fine is not self:  # pragma: no cover - bases with finer grids override this
+            raise NotImplementedError
+        return coeffs
+
+    def truncate(self, coeffs_fine: np.ndarray, fine: SpectralBasis) -> np.ndarray:
+        """Project coefficients of ``fine`` onto the modes of this basis."""
+        if fine is not self:  # pragma: no cover - bases with finer grids override this
+            raise NotImplementedError
+        return coeffs_fine
+
+    def project(self, values: np.ndarray, fine: SpectralBasis) -> np.ndarray:
+        """Values on the grid of ``fine`` -> coefficients of this basis (projection).
+
+        Default ``truncate(fine.forward(values), fine)``; a basis may do it cheaper.
+        """
+        return self.truncate(fine.forward(values), fine)
+
+    def mean(self, values: np.ndarray) -> float:
+        """Domain average of grid values."""
+        return self.integrate(values) / self.volume
+
+    def max_abs_bound(self, coeffs: np.ndarray) -> float:
+        """Cheap upper bound of ``max |u|`` from the coefficients (default: exact)."""
+        return float(np.max(np.abs(self.backward(coeffs))))
+
+    # -- general (varying-curvature) form: only bases with a geometry ---------------
+    def gradient(self, values: np.ndarray) -> list[np.ndarray]:
+        """Coordinate components :math:`D_\\alpha u` of grid values (general form)."""
+        raise NotImplementedError(f"{type(self).__name__} has constant curvature")
+
+    def weak_gradient(self, dfdu: np.ndarray, flux: list[np.ndarray]) -> np.ndarray:
+        """Grid values of the L2 gradient of ``int dfdu v + flux . D v`` (general form)."""
+        raise NotImplementedError(f"{type(self).__name__} has constant curvature")
+
+
+_REGISTRY: dict[type, Callable[[Any], SpectralBasis]] = {}
+
+
+def register_basis(grid_class: type) -> Callable:
+    """Decorator registering ``factory(grid) -> SpectralBasis`` for a grid class.
+
+    The factory raises ValueError for grids of that class it cannot handle (e.g. a
+    non-periodic CartesianGrid).
+    """
+
+    def decorator(factory: Callable[[Any], SpectralBasis]) -> Callable:
+        _REGISTRY[grid_class] = factory
+        return factory
+
+    return decorator
+
+
+def registered_bases() -> dict[type, Callable[[Any], SpectralBasis]]:
+    """Grid classes with a registered basis, and their factories."""
+    return dict(_REGISTRY)
+
+
+#: bases built recently, keyed by grid class and state (building one can take a second:
+#: the surface-of-revolution basis diagonalises one matrix per azimuthal mode)
+_CACHE: OrderedDict[tuple[str, str], SpectralBasis] = OrderedDict()
+_CACHE_SIZE = 8
+
+
+def basis_for_grid(grid: GridBase) -> SpectralBasis:
+    """The registered spectral basis for ``grid`` (searched along the class MRO).
+
+    Bases are cached by the grid's class and :attr:`~pde.grids.base.GridBase.state`, so
+    equal grids share one basis (and its transforms and fine grids).
+    """
+    key = (type(grid).__qualname__, json.dumps(grid.state, sort_keys=True, default=str))
+    if key in _CACHE:
+        _CACHE.move_to_end(key)
+        return _CACHE[key]
+    for cls in type(grid).__mro__:
+        if cls in _REGISTRY:
+            basis = _REGISTRY[cls](grid)
+            _CACHE[key] = basis
+            if len(_CACHE) > _CACHE_SIZE:
+                _CACHE.popitem(last=False)
+            return basis
+    names = ", ".join(sorted(c.__name__ for c in _REGISTRY))
+    raise ValueError(
+        f"grid {type(grid).__name__} has no spectral discretisation (allowed: {names}; "
+        "use a py-pde solver on GSHPDE for other grids)"
+    )

@@ -1,0 +1,209 @@
+r"""Real Fourier basis of a periodic :class:`~pde.grids.CartesianGrid` (planar patches).
+
+:class:`FourierBasis` implements :class:`~gsh_pypde.grids.bases.SpectralBasis` with real
+FFTs (``scipy.fft.rfftn``/``irfftn``, ``norm="forward"`` so coefficients are
+grid-independent amplitudes, one worker thread; scipy caches the FFT plans). The Nyquist
+modes of even-sized axes are not retained: they are not real sinusoid pairs and would
+make padding ambiguous. Importing this module registers the basis for periodic
+CartesianGrids.
+
+:func:`fft_size` is the package's one rule for FFT-friendly sizes (used for the
+dealiasing grids here and for the planar grids of the workflows).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import scipy.fft as sfft
+from pde.grids import CartesianGrid
+
+from .bases import DEALIAS_OPTIONS, SpectralBasis, parse_dealias, register_basis
+
+__all__ = ["FourierBasis", "fft_size"]
+
+
+def fft_size(n: int) -> int:
+    """Smallest even n' >= max(n, 4) whose prime factors are 2, 3 and 5."""
+    m = max(4, int(n) + (int(n) % 2))
+    while True:
+        k = m
+        for p in (2, 3, 5):
+            while k % p == 0:
+                k //= p
+        if k == 1:
+            return m
+        m += 2
+
+
+def _retained(n: int) -> tuple[int, int]:
+    """Numbers of retained non-negative (p) and negative (q) wavenumbers, |m| < n/2."""
+    q = (n - 1) // 2
+    return q + 1, q
+
+
+class FourierBasis(SpectralBasis):
+    r"""Real Fourier basis of a periodic box :math:`[0, L_1) \times \dots`.
+
+    Coefficients are those of ``scipy.fft.rfftn(u, norm="forward")`` (complex, last axis
+    halved), with the Nyquist modes of even axes set to zero. Laplacian eigenvalues
+    :math:`\lambda = -|{\bf k}|^2`, :math:`k_i = 2\pi m_i/L_i`.
+
+    Args:
+        shape: number of grid points per axis.
+        lengths: box lengths per axis.
+    """
+
+    def __init__(self, shape: tuple[int, ...], lengths: tuple[float, ...]):
+        self.shape = tuple(int(n) for n in shape)
+        self.lengths = tuple(float(x) for x in lengths)
+        if len(self.shape) != len(self.lengths) or min(self.shape) < 2:
+            raise ValueError(f"shape = {shape!r} must have >= 2 points per axis")
+        ks = []
+        for i, (n, length) in enumerate(zip(self.shape, self.lengths, strict=True)):
+            if i == len(self.shape) - 1:
+                m = np.arange(n // 2 + 1, dtype=float)
+            else:
+                m = np.fft.fftfreq(n, 1.0 / n)
+            ks.append(2 * np.pi * m / length)
+        grids = np.meshgrid(*ks, indexing="ij")
+        self.eigenvalues = -sum(k * k for k in grids)
+        self.coeff_shape = self.eigenvalues.shape
+        # retained-mode mask (zero for Nyquist modes of even axes)
+        mask = np.ones(self.coeff_shape, dtype=bool)
+        for i, n in enumerate(self.shape):
+            if n % 2 == 0:
+                idx = [slice(None)] * len(self.shape)
+                idx[i] = n // 2
+                mask[tuple(idx)] = False
+        self._mask = mask
+        self._has_nyquist = not mask.all()
+        # Parseval multiplicity: rfft half-axis modes 1.. count twice
+        mult = np.full(self.coeff_shape, 2.0)
+        mult[..., 0] = 1.0
+        if self.shape[-1] % 2 == 0:
+            mult[..., -1] = 1.0
+        self._mult = np.where(mask, mult, 0.0)
+        self._pad_index: dict[tuple[int, ...], tuple[Any, Any]] = {}
+        # index of -k along every axis but the last (the Hermitian-redundant plane)
+        self._neg_index = np.ix_(*[(-np.arange(n)) % n for n in self.shape[:-1]])
+
+    def __repr__(self) -> str:
+        return f"FourierBasis(shape={self.shape}, lengths={self.lengths})"
+
+    @classmethod
+    def from_grid(cls, grid: Any) -> FourierBasis:
+        """Basis of a py-pde CartesianGrid that is periodic along every axis."""
+        periodic = list(getattr(grid, "periodic", []))
+        if not periodic or not all(periodic):
+            raise ValueError(
+                f"the spectral solver needs a CartesianGrid periodic along every axis "
+                f"(periodic=True), got periodic={periodic}; for non-periodic patches use "
+                "a py-pde solver on GSHPDE with its documented boundary conditions"
+            )
+        lengths = tuple(hi - lo for lo, hi in grid.axes_bounds)
+        return cls(grid.shape, lengths)
+
+    # -- transforms ---------------------------------------------------------------
+    def forward(self, values: np.ndarray) -> np.ndarray:
+        coeffs = sfft.rfftn(values, s=self.shape, norm="forward", workers=1)
+        if self._has_nyquist:
+            coeffs *= self._mask
+        self._hermitize(coeffs)
+        return coeffs
+
+    def _hermitize(self, coeffs: np.ndarray) -> None:
+        r"""Make the plane :math:`k_{last} = 0` exactly Hermitian, in place.
+
+        Those coefficients are stored twice over (:math:`c_{-k} = \bar c_k`); the FFT's
+        round-off breaks the symmetry by ~1e-17, and the anti-Hermitian part, which
+        the inverse transform ignores, then grows at the linear rate of unstable modes
+        until it swamps the coefficients (measured: 1e14 after t = 2700 at
+        Sigma_e = 4.6). Real fields must stay real through every transform.
+        """
+        if len(self.shape) == 1:
+            coeffs[..., 0] = coeffs[..., 0].real
+            return
+        plane = coeffs[..., 0]
+        mirrored = np.conj(plane[self._neg_index])
+        plane += mirrored
+        plane *= 0.5
+
+    def backward(self, coeffs: np.ndarray) -> np.ndarray:
+        return sfft.irfftn(coeffs, s=self.shape, norm="forward", workers=1)
+
+    def integrate(self, values: np.ndarray) -> float:
+        # the uniform (cell-centred) rule is exact for trigonometric polynomials
+        return float(np.mean(values)) * self.volume
+
+    @property
+    def volume(self) -> float:
+        return float(math.prod(self.lengths))
+
+    def norm(self, coeffs: np.ndarray) -> float:
+        a = np.abs(coeffs)
+        return float(np.sqrt(np.sum(self._mult * a * a)))
+
+    def max_abs_bound(self, coeffs: np.ndarray) -> float:
+        # |u(x)| <= sum_k |c_k| (with the rfft multiplicity): no transform needed
+        return float(np.sum(self._mult * np.abs(coeffs)))
+
+    # -- dealiasing ---------------------------------------------------------------
+    def dealiased(self, dealias: str) -> FourierBasis:
+        order = DEALIAS_OPTIONS[parse_dealias(dealias)]
+        if order == 1:
+            return self
+        shape = []
+        for n in self.shape:
+            kmax = (n - 1) // 2
+            # products of `order` fields reach order*kmax; no alias may land on a
+            # retained mode |m| <= kmax:  M - order*kmax > kmax
+            shape.append(fft_size(max(n, (order + 1) * kmax + 1)))
+        return FourierBasis(tuple(shape), self.lengths)
+
+    def _index(self, fine: FourierBasis) -> tuple[Any, Any]:
+        key = fine.shape
+        if key not in self._pad_index:
+            if fine.lengths != self.lengths or len(fine.shape) != len(self.shape):
+                raise ValueError("fine basis must describe the same box")
+            src, dst = [], []
+            last = len(self.shape) - 1
+            for i, (n, m) in enumerate(zip(self.shape, fine.shape, strict=True)):
+                p, q = _retained(n)
+                if m < n:
+                    raise ValueError("fine basis must not be coarser")
+                if i == last:
+                    src.append(np.arange(p))
+                    dst.append(np.arange(p))
+                else:
+                    src.append(np.concatenate([np.arange(p), np.arange(n - q, n)]))
+                    dst.append(np.concatenate([np.arange(p), np.arange(m - q, m)]))
+            self._pad_index[key] = (np.ix_(*src), np.ix_(*dst))
+        return self._pad_index[key]
+
+    def pad(self, coeffs: np.ndarray, fine: SpectralBasis) -> np.ndarray:
+        if fine is self:
+            return coeffs
+        assert isinstance(fine, FourierBasis)
+        src, dst = self._index(fine)
+        out = np.zeros(fine.coeff_shape, dtype=coeffs.dtype)
+        out[dst] = coeffs[src]
+        return out
+
+    def truncate(self, coeffs_fine: np.ndarray, fine: SpectralBasis) -> np.ndarray:
+        if fine is self:
+            return coeffs_fine
+        assert isinstance(fine, FourierBasis)
+        src, dst = self._index(fine)
+        out = np.zeros(self.coeff_shape, dtype=coeffs_fine.dtype)
+        out[src] = coeffs_fine[dst]
+        return out
+
+
+def _cartesian_factory(grid: Any) -> SpectralBasis:
+    return FourierBasis.from_grid(grid)
+
+
+register_basis(CartesianGrid)(_cartesian_factory)

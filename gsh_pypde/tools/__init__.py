@@ -1,0 +1,61 @@
+"""Low-level helpers shared by the whole package: input validation and safe file output.
+
+Nothing here knows about the physics; every other module may import from here.
+
+.. autosummary::
+   :nosignatures:
+
+   ~validation.check_real
+   ~validation.check_range
+   ~validation.check_int
+   ~validation.check_choice
+   ~io.jsonable
+   ~io.write_text_atomic
+   ~io.write_field
+   ~io.read_field
+   ~io.Journal
+"""
+
+from __future__ import annotations
+
+from .io import (
+    Journal,
+    jsonable,
+    prepare_output_dir,
+    read_field,
+    read_field_attrs,
+    write_csv_atomic,
+    write_field,
+    write_figure,
+    write_json_atomic,
+    write_text_atomic,
+)
+from .validation import (
+    check_choice,
+    check_int,
+    check_nonnegative,
+    check_positive,
+    check_range,
+    check_real,
+    is_number,
+)
+
+__all__ = [
+    "Journal",
+    "check_choice",
+    "check_int",
+    "check_nonnegative",
+    "check_positive",
+    "check_range",
+    "check_real",
+    "is_number",
+    "jsonable",
+    "prepare_output_dir",
+    "read_field",
+    "read_field_attrs",
+    "write_csv_atomic",
+    "write_field",
+    "write_figure",
+    "write_json_atomic",
+    "write_text_atomic",
+]

@@ -1,0 +1,106 @@
+"""Input validation: one place for the checks and the wording of their error messages.
+
+Every check raises :class:`ValueError` with one line that names the parameter, the value
+and the allowed range, e.g. ``"tolerance = 2.0 is out of range (allowed: 0 < tolerance <
+1)"``. The command line prints that line and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+import operator
+from collections.abc import Iterable
+from typing import Any
+
+__all__ = [
+    "check_choice",
+    "check_int",
+    "check_nonnegative",
+    "check_positive",
+    "check_range",
+    "check_real",
+    "is_number",
+]
+
+
+def is_number(value: Any) -> bool:
+    """Whether ``value`` is a finite real number (bools are not numbers here)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        return False
+    return math.isfinite(float(value))
+
+
+def check_real(name: str, value: Any, allowed: str = "finite") -> float:
+    """``value`` as a finite float; ``allowed`` describes the range in the message."""
+    if isinstance(value, bool):
+        raise ValueError(f"{name} must be a real number ({allowed}), got {value!r}")
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real number ({allowed}), got {value!r}") from None
+    if not math.isfinite(x):
+        raise ValueError(f"{name} must be finite ({allowed}), got {value!r}")
+    return x
+
+
+def check_range(
+    name: str,
+    value: Any,
+    *,
+    lo: float | None = None,
+    hi: float | None = None,
+    lo_open: bool = True,
+    hi_open: bool = True,
+) -> float:
+    """Check ``lo < value < hi`` (``<=`` for closed ends) and return the float."""
+    lo_s = "" if lo is None else f"{lo:g} {'<' if lo_open else '<='} "
+    hi_s = "" if hi is None else f" {'<' if hi_open else '<='} {hi:g}"
+    allowed = f"allowed: {lo_s}{name}{hi_s}" if (lo is not None or hi is not None) else "finite"
+    x = check_real(name, value, allowed)
+    bad = False
+    if lo is not None:
+        bad |= x <= lo if lo_open else x < lo
+    if hi is not None:
+        bad |= x >= hi if hi_open else x > hi
+    if bad:
+        raise ValueError(f"{name} = {value!r} is out of range ({allowed})")
+    return x
+
+
+def check_positive(name: str, value: Any) -> float:
+    """A finite number > 0."""
+    return check_range(name, value, lo=0.0)
+
+
+def check_nonnegative(name: str, value: Any) -> float:
+    """A finite number >= 0."""
+    return check_range(name, value, lo=0.0, lo_open=False)
+
+
+def check_int(
+    name: str, value: Any, *, minimum: int | None = None, maximum: int | None = None
+) -> int:
+    """An integer (not a bool, not a float) within ``[minimum, maximum]``."""
+    lo = "" if minimum is None else f"{minimum} <= "
+    hi = "" if maximum is None else f" <= {maximum}"
+    allowed = f"allowed: integer {lo}{name}{hi}".replace("integer  ", "integer ")
+    if isinstance(value, bool):
+        raise ValueError(f"{name} must be an integer ({allowed}), got {value!r}")
+    try:
+        n = operator.index(value)
+    except TypeError:
+        raise ValueError(f"{name} must be an integer ({allowed}), got {value!r}") from None
+    if (minimum is not None and n < minimum) or (maximum is not None and n > maximum):
+        raise ValueError(f"{name} = {value!r} is out of range ({allowed})")
+    return int(n)
+
+
+def check_choice(name: str, value: Any, allowed: Iterable[Any]) -> Any:
+    """``value`` if it is one of ``allowed`` (compared with ==, strings only as strings)."""
+    options = list(allowed)
+    for option in options:
+        if type(value) is type(option) and value == option:
+            return value
+    shown = ", ".join(repr(o) if not isinstance(o, str) else o for o in options)
+    raise ValueError(f"{name} = {value!r} is not supported (allowed: {shown})")

@@ -1,0 +1,228 @@
+"""Watching a run from outside: signals, a wall-time limit, progress and a cost estimate.
+
+:class:`RunMonitor` is polled after every step of the spectral solver (its
+``stop_check``) and, for py-pde's own solvers, by a tracker at fixed simulated times.
+It never changes how the solver steps (no extra tracker interrupts for the spectral
+solver), so a monitored run takes the same steps as an unmonitored one.
+
+* **Signals**: inside ``with monitor:`` SIGINT and SIGTERM do not raise; they ask the run
+  to stop at the next step, which then ends with status ``"interrupted"`` and its
+  current state (the run path writes it as a checkpoint). A second SIGINT stops at once
+  (KeyboardInterrupt), for a run that does not reach its next step.
+* **Wall-time limit** (``max_wall`` seconds): the run stops with status
+  ``"time limit"``, resumable like an interrupted one.
+* **Progress**: a tqdm bar of simulated time with an ETA in readable units (on a
+  terminal), or nothing.
+* **Cost estimate**: once the run has taken :data:`PROBE_SECONDS` of wall time, its pace
+  gives the time to ``t_end``; above :data:`ABSURD_SECONDS` a warning says so and what
+  to change.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import signal
+import threading
+import time
+from typing import Any
+
+from pde.trackers.base import FinishedSimulation, TrackerBase
+from pde.trackers.interrupts import FixedInterrupts
+
+from ..tools.validation import check_positive
+
+__all__ = [
+    "ABSURD_SECONDS",
+    "EXIT_CODES",
+    "PROBE_SECONDS",
+    "RunMonitor",
+    "format_duration",
+]
+
+_logger = logging.getLogger(__name__)
+
+#: wall time after which the pace of a run is used to estimate its cost
+PROBE_SECONDS = 5.0
+#: an estimated cost above this is reported up front (one hour)
+ABSURD_SECONDS = 3600.0
+
+#: exit status of the commands by run status (2 is bad input, see the CLI)
+EXIT_CODES = {
+    "finished": 0,
+    "steady": 0,
+    "diverged": 1,
+    "time limit": 3,
+    "interrupted": 130,
+    "terminated": 143,
+}
+
+
+def format_duration(seconds: float) -> str:
+    """A duration in readable units: '45 s', '3 min 20 s', '2 h 12 min', '3.1 days'."""
+    if not math.isfinite(seconds):
+        return "unknown"
+    s = max(0.0, seconds)
+    if s < 60:
+        return f"{s:.0f} s"
+    if s < 3600:
+        return f"{int(s // 60)} min {int(s % 60)} s"
+    if s < 86400:
+        return f"{int(s // 3600)} h {int(s % 3600 // 60)} min"
+    return f"{s / 86400:.1f} days"
+
+
+class _StopRequested(FinishedSimulation):
+    """Raised by the monitor's tracker to end a py-pde solver's run."""
+
+
+class RunMonitor:
+    """Signals, wall-time limit, progress bar and cost warning of one run (module doc).
+
+    Args:
+        t_start, t_end: the simulated time span of the run.
+        max_wall: wall-time limit in seconds (None: no limit).
+        progress: show a tqdm progress bar.
+        what_to_change: the advice of the cost warning (which settings shorten the run).
+    """
+
+    #: monitors entered in this process, innermost last (see :meth:`active`)
+    _stack: list[RunMonitor] = []
+
+    def __init__(
+        self,
+        t_start: float,
+        t_end: float,
+        *,
+        max_wall: float | None = None,
+        progress: bool = False,
+        cost_warning: bool = True,
+        what_to_change: str = "a smaller t_end, the draft accuracy preset, or a time limit",
+    ):
+        self.t_start, self.t_end = float(t_start), float(t_end)
+        self.max_wall = None if max_wall is None else check_positive("max_wall", max_wall)
+        self.progress = bool(progress)
+        self.cost_warning = bool(cost_warning)
+        self.what_to_change = what_to_change
+        self.signal: int | None = None
+        self.reason: str | None = None
+        self.status: str | None = None
+        self.estimate_s: float | None = None
+        self._wall0 = time.monotonic()
+        self._warned = False
+        self._bar: Any = None
+        self._last_draw = -math.inf
+        self._previous: dict[int, Any] = {}
+
+    @classmethod
+    def active(cls) -> RunMonitor | None:
+        """The innermost monitor entered in this process (None outside any): code that
+        runs inside a monitored workflow, such as a scan point run in-process, polls it."""
+        return cls._stack[-1] if cls._stack else None
+
+    # -- signals ----------------------------------------------------------------------
+    def __enter__(self) -> RunMonitor:
+        self._wall0 = time.monotonic()
+        RunMonitor._stack.append(self)
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._previous[sig] = signal.signal(sig, self._handle)
+        if self.progress:
+            from tqdm.auto import tqdm
+
+            self._bar = tqdm(
+                total=self.t_end,
+                initial=self.t_start,
+                leave=False,
+                bar_format="{l_bar}{bar}| {postfix}",
+            )
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        if self in RunMonitor._stack:
+            RunMonitor._stack.remove(self)
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        self._previous.clear()
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        if self.signal == signal.SIGINT and signum == signal.SIGINT:
+            raise KeyboardInterrupt  # the second Ctrl-C stops at once
+        self.signal = signum
+
+    def request_stop(self, signum: int = signal.SIGINT) -> None:
+        """Ask the run to stop at its next step, as a signal would."""
+        self.signal = signum
+
+    # -- polling ------------------------------------------------------------------------
+    @property
+    def elapsed(self) -> float:
+        """Wall time since the monitor started, in seconds."""
+        return time.monotonic() - self._wall0
+
+    def check(self, t: float) -> str | None:
+        """Why the run must stop now (and set :attr:`status`), or None; updates progress."""
+        if self.signal is not None:
+            name = signal.Signals(self.signal).name
+            self.status = "interrupted" if self.signal == signal.SIGINT else "terminated"
+            self.reason = f"{name} received"
+            return self.reason
+        elapsed = self.elapsed
+        if self.max_wall is not None and elapsed >= self.max_wall:
+            self.status = "time limit"
+            self.reason = f"the wall-time limit of {format_duration(self.max_wall)} was reached"
+            return self.reason
+        self._estimate(t, elapsed)
+        self._draw(t, elapsed)
+        return None
+
+    def _estimate(self, t: float, elapsed: float) -> None:
+        done = t - self.t_start
+        if not self.cost_warning or elapsed < PROBE_SECONDS or done <= 0:
+            return
+        self.estimate_s = elapsed * (self.t_end - t) / done
+        if not self._warned and self.estimate_s > ABSURD_SECONDS:
+            self._warned = True
+            _logger.warning(
+                "at its current pace this run needs about %s more to reach t = %g (now at "
+                "t = %.4g after %s): to bound it, use %s",
+                format_duration(self.estimate_s),
+                self.t_end,
+                t,
+                format_duration(elapsed),
+                self.what_to_change,
+            )
+
+    def _draw(self, t: float, elapsed: float) -> None:
+        if self._bar is None or elapsed - self._last_draw < 0.2:
+            return
+        self._last_draw = elapsed
+        self._bar.n = min(t, self.t_end)
+        eta = format_duration(self.estimate_s) if self.estimate_s is not None else "..."
+        self._bar.set_postfix_str(f"t = {t:.5g} of {self.t_end:g}, ETA {eta}", refresh=False)
+        self._bar.refresh()
+
+    # -- py-pde solvers ---------------------------------------------------------------
+    def tracker(self, n_checks: int = 200) -> TrackerBase:
+        """A tracker polling :meth:`check` at ``n_checks`` fixed simulated times (for
+        solvers without a ``stop_check``)."""
+        times = [
+            self.t_start + (self.t_end - self.t_start) * (i + 1) / n_checks for i in range(n_checks)
+        ]
+        return _MonitorTracker(self, FixedInterrupts(times))
+
+
+class _MonitorTracker(TrackerBase):
+    name = "gsh_run_monitor"
+
+    def __init__(self, monitor: RunMonitor, interrupts: Any):
+        super().__init__(interrupts=interrupts)
+        self.monitor = monitor
+
+    def handle(self, field: Any, t: float) -> None:
+        why = self.monitor.check(t)
+        if why:
+            raise _StopRequested(why)

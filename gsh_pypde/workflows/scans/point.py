@@ -1,0 +1,143 @@
+"""One point of a scan: :func:`run_point` and its row, :class:`ScanRow`."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+import warnings
+from typing import Any
+
+from ...morphology import analyze
+from ...parameters import GSHParameters
+from ...pde import GSHPDE
+from ...tools.io import jsonable
+from ..monitor import RunMonitor
+from ..simulate import SolverOptions, evolve, make_grid, random_state
+from .spec import COLUMNS, PATCH_WAVELENGTHS
+
+__all__ = ["ScanRow", "run_point"]
+
+#: statuses of a point that stopped because the scan was asked to stop: not done
+STOPPED = ("interrupted", "terminated", "time limit")
+
+ScanRow = dataclasses.make_dataclass(
+    "ScanRow",
+    [(name, Any, dataclasses.field(default=None)) for name in COLUMNS],
+    namespace={
+        "__doc__": "One point of a scan: the columns of :data:`COLUMNS` (``points.csv``).",
+        "__module__": __name__,
+        "to_dict": lambda self: jsonable(dataclasses.asdict(self)),
+        "from_dict": classmethod(
+            lambda cls, d: cls(**{k: v for k, v in d.items() if k in COLUMNS})
+        ),
+        "__getitem__": lambda self, key: getattr(self, key),
+        "get": lambda self, key, default=None: getattr(self, key, default),
+    },
+)
+
+
+def _params(task: dict[str, Any]) -> GSHParameters:
+    return GSHParameters.from_dimensionless(
+        eta=task["eta"],
+        nu=task["nu"],
+        kappa=task["kappa"],
+        sigma_e=task["sigma_e"],
+        c1=task["c1"],
+    )
+
+
+def base_row(task: dict[str, Any]) -> ScanRow:
+    """The columns known before the point runs (also those of a failed point)."""
+    row = ScanRow(**{k: task[k] for k in ("key", "index", "eta", "nu", "c1", "R_over_h")})
+    row.kappa, row.sigma_e, row.geometry, row.seed = (
+        task["kappa"],
+        task["sigma_e"],
+        task["geometry"],
+        task["seed"],
+    )
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # recorded when the point runs
+            p = _params(task)
+        row.phase_eq3 = p.phase
+        row.phase_normal_form = p.phase_normal_form
+        row.wavelength = p.wavelength
+    except ValueError:
+        pass
+    return row
+
+
+def failed_row(task: dict[str, Any], err: BaseException) -> ScanRow:
+    """The row of a point that raised: status 'failed' with the error's first line."""
+    row = base_row(task)
+    text = str(err).strip().splitlines()
+    error = f"{type(err).__name__}: {text[0] if text else ''}".rstrip(": ")
+    if type(err).__name__ in ("BrokenProcessPool", "KilledWorker"):
+        error += (
+            " (a worker process died: out of memory, a crash, or, with local processes, "
+            "a script that starts the scan without an `if __name__ == '__main__':` guard)"
+        )
+    row.status, row.error, row.message = "failed", error, ""
+    return row
+
+
+_MORPHOLOGY_COLUMNS = (
+    "amplitude",
+    "u_min",
+    "u_max",
+    "n_dimples",
+    "n_bumps",
+    "n_5fold",
+    "n_7fold",
+    "area_fraction_hexagonal",
+    "area_fraction_labyrinth",
+    "area_fraction_flat",
+    "hexagonal_share",
+    "asymmetry",
+    "dominant_wavelength",
+)
+
+
+def run_point(task: dict[str, Any]) -> tuple[ScanRow, Any]:
+    """Simulate one point of a scan: ``(row, final_field)``.
+
+    ``task`` is one of :meth:`ScanSpec.points`. A blow-up is not an exception: the row
+    then has status ``'diverged'`` and the field is the last good state. A stop asked by
+    the process's active :class:`~gsh_pypde.workflows.monitor.RunMonitor` (a signal in
+    a serial scan) gives the row status ``'interrupted'`` (not done). Other errors
+    raise (the scan records them as status ``'failed'``). Warnings of the scene are
+    recorded in the row's ``warnings``.
+    """
+    wall0 = time.perf_counter()
+    row = base_row(task)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        params = _params(task)
+        opts = {"lmax": task["lmax"]} if task["geometry"] == "sphere" else {}
+        if task["geometry"] == "planar":
+            opts["size"] = task["size"] or PATCH_WAVELENGTHS * params.wavelength
+        grid, _, resolution = make_grid(params, task["geometry"], **opts)
+        eq = GSHPDE(params)
+        state = random_state(grid, task["noise"], task["seed"])
+        evo = evolve(
+            eq,
+            state,
+            (0.0, task["t_end"]),
+            SolverOptions(tolerance=task["tolerance"]),
+            steady_rtol=task["steady_rtol"],
+            monitor=RunMonitor.active(),
+        )
+        morph = analyze(evo.state, wavelength=params.wavelength).to_dict()
+        energy = eq.energy(evo.state, method="spectral", dealias=evo.solver.get("dealias"))
+    for k in _MORPHOLOGY_COLUMNS:
+        setattr(row, k, morph[k])
+    shape = "x".join(str(n) for n in grid.shape)
+    notes = [str(w.message) for w in caught] + list(params.regime)
+    row.morphology, row.energy = morph["label"], float(energy)
+    row.energy_density = float(energy) / float(grid.volume)
+    row.status, row.error, row.message = evo.status, "", evo.message
+    row.t_end, row.steps = float(evo.t), evo.solver.get("steps")
+    row.grid = f"lmax {resolution['lmax']} ({shape})" if "lmax" in resolution else shape
+    row.warnings = "; ".join(dict.fromkeys(notes))
+    row.wall_time_s = time.perf_counter() - wall0
+    return row, evo.state

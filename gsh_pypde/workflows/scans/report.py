@@ -1,0 +1,107 @@
+"""Reading a scan: the label table, and planar patches against the sphere."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from .point import ScanRow, run_point
+from .spec import SCAN_GEOMETRIES, ScanSpec
+
+__all__ = ["compare_geometries", "format_table"]
+
+_ABBREV = {
+    "flat": "flat",
+    "hexagonal": "hex",
+    "bistable": "bist",
+    "hybrid": "hyb",
+    "labyrinth": "lab",
+    "failed": "FAIL",
+    None: "-",
+}
+
+
+def format_table(rows: Sequence[ScanRow]) -> str:
+    """Label grid R/h x Sigma_e with the simulated label and the prediction per cell.
+
+    One block per eta, each cell ``simulated / Eq. 3``: hex = hexagonal, hyb = hybrid
+    (hexagonal and labyrinth domains), lab = labyrinth, bist = bistable (Eq. 3),
+    div = diverged, FAIL = the point raised.
+    """
+    lines = []
+    for eta in sorted({r["eta"] for r in rows}):
+        sel = [r for r in rows if r["eta"] == eta]
+        Rs = sorted({r["R_over_h"] for r in sel})
+        ss = sorted({r["sigma_e"] for r in sel})
+        cell = {(r["R_over_h"], r["sigma_e"]): r for r in sel}
+        lines.append(f"eta = {eta:g}: simulated / Eq. 3")
+        lines.append("R/h \\ Sigma_e".ljust(14) + "".join(f"{s:>12g}" for s in ss))
+        for R in Rs:
+            parts = []
+            for s in ss:
+                r = cell.get((R, s))
+                if r is None:
+                    parts.append(f"{'':>12}")
+                    continue
+                sim = (
+                    "div"
+                    if r["status"] == "diverged"
+                    else _ABBREV.get("failed" if r["status"] == "failed" else r["morphology"], "?")
+                )
+                parts.append(f"{sim + ' / ' + _ABBREV.get(r['phase_eq3'], '?'):>12}")
+            lines.append(f"{R:<14g}" + "".join(parts))
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------- planar vs sphere
+def compare_geometries(
+    points: Sequence[tuple[float, float]],
+    *,
+    eta: float = 0.328,
+    t_end: float = 3000.0,
+    seed: int = 0,
+    size: float | None = None,
+    lmax: int | None = None,
+) -> list[dict[str, Any]]:
+    """Run the same points (``(R_over_h, sigma_e)`` pairs) on a planar patch and on the
+    sphere, serially in this process: rows with labels, amplitudes and costs of both.
+
+    This is how the numbers of the module docstring were measured.
+    """
+    out = []
+    for i, (R, s) in enumerate(points):
+        res = {}
+        for geometry in SCAN_GEOMETRIES:
+            spec = ScanSpec(
+                R_over_h=(R,),
+                sigma_e=(s,),
+                eta=(eta,),
+                geometry=geometry,
+                size=size,
+                lmax=lmax,
+                t_end=t_end,
+                seed=seed + i,
+            )
+            row, _ = run_point(spec.points()[0])
+            res[geometry] = row.to_dict()
+        p, q = res["planar"], res["sphere"]
+        out.append(
+            {
+                "R_over_h": R,
+                "sigma_e": s,
+                "phase_eq3": p["phase_eq3"],
+                "planar": p["morphology"],
+                "sphere": q["morphology"],
+                "amplitude_planar": p["amplitude"],
+                "amplitude_sphere": q["amplitude"],
+                "energy_density_planar": p["energy_density"],
+                "energy_density_sphere": q["energy_density"],
+                "n_5fold_sphere": q["n_5fold"],
+                "n_7fold_sphere": q["n_7fold"],
+                "wall_planar_s": p["wall_time_s"],
+                "wall_sphere_s": q["wall_time_s"],
+                "grid_planar": p["grid"],
+                "grid_sphere": q["grid"],
+            }
+        )
+    return out

@@ -1,0 +1,260 @@
+"""What a phase-diagram scan computes: :class:`ScanSpec` and the columns of its rows."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import warnings
+from collections.abc import Iterable
+from typing import Any
+
+import numpy as np
+
+from ...constants import C1_DEFAULT
+from ...parameters import KAPPA_MIN, GSHParameters
+from ...tools.validation import check_choice, check_range, is_number
+
+__all__ = ["COLUMNS", "PATCH_WAVELENGTHS", "SCAN_GEOMETRIES", "ScanSpec", "default_spec"]
+
+#: Default side of a scan's planar patch, in wavelengths (run.py uses 12: the scan
+#: trades some statistics of the morphology for a factor ~2 in cost).
+PATCH_WAVELENGTHS = 8.0
+
+#: Geometries a scan can use.
+SCAN_GEOMETRIES = ("planar", "sphere")
+
+#: Columns of points.csv, in order. ``t_end`` is the time reached (earlier than the
+#: spec's t_end when the energy became steady or the run diverged); ``field`` the field
+#: file relative to out_dir.
+COLUMNS = (
+    "key",
+    "index",
+    "eta",
+    "nu",
+    "c1",
+    "R_over_h",
+    "kappa",
+    "sigma_e",
+    "geometry",
+    "phase_eq3",
+    "phase_normal_form",
+    "morphology",
+    "amplitude",
+    "u_min",
+    "u_max",
+    "energy",
+    "energy_density",
+    "n_dimples",
+    "n_bumps",
+    "n_5fold",
+    "n_7fold",
+    "area_fraction_hexagonal",
+    "area_fraction_labyrinth",
+    "area_fraction_flat",
+    "hexagonal_share",
+    "asymmetry",
+    "wavelength",
+    "dominant_wavelength",
+    "status",
+    "error",
+    "message",
+    "t_end",
+    "steps",
+    "wall_time_s",
+    "seed",
+    "grid",
+    "field",
+    "warnings",
+)
+
+
+def _values(name: str, value: Any) -> tuple[float, ...]:
+    """A non-empty tuple of distinct finite numbers (a single number is accepted)."""
+    if isinstance(value, str | bytes):
+        raise ValueError(f"{name} must be numbers, got {value!r}")
+    seq = list(value) if isinstance(value, Iterable) else [value]
+    if not seq:
+        raise ValueError(f"{name} needs at least one value")
+    out = []
+    for v in seq:
+        if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating):
+            raise ValueError(f"{name} must be numbers, got {v!r}")
+        x = float(v)
+        if not math.isfinite(x):
+            raise ValueError(f"{name} must be finite, got {v!r}")
+        out.append(x)
+    dup = sorted({x for x in out if out.count(x) > 1})
+    if dup:
+        raise ValueError(f"{name} has repeated values: {', '.join(f'{x:g}' for x in dup)}")
+    return tuple(out)
+
+
+def _number(name: str, value: Any, *, lo: float, lo_open: bool = True) -> float:
+    ok = not isinstance(value, bool) and isinstance(value, int | float | np.integer | np.floating)
+    x = float(value) if ok else math.nan
+    if not (math.isfinite(x) and (x > lo if lo_open else x >= lo)):
+        rel = ">" if lo_open else ">="
+        raise ValueError(f"{name} = {value!r} is out of range (allowed: {name} {rel} {lo:g})")
+    return x
+
+
+def _key(eta: float, R: float, s: float) -> str:
+    return f"eta{eta:.12g}_Rh{R:.12g}_se{s:.12g}"
+
+
+@dataclasses.dataclass(frozen=True)
+class ScanSpec:
+    """What a scan computes: the product ``eta x R_over_h x sigma_e`` and the settings.
+
+    Args:
+        R_over_h: radii over film thickness (> 1); kappa = 1 / (R/h).
+        sigma_e: excess stresses Sigma_e (-1 <= Sigma_e).
+        eta: moduli ratios 3 E_s / E_f (default the paper's 0.328).
+        nu: Poisson ratio.
+        c1: cubic stretching constant.
+        geometry: ``'planar'`` (periodic patch with the curvature-derived coefficients;
+            fast, see the module docstring for what it costs) or ``'sphere'``.
+        size: planar patch side in units of h, rounded to whole hexagon cells; None:
+            :data:`PATCH_WAVELENGTHS` wavelengths of each point; planar only.
+        lmax: spherical-harmonic degree on the sphere; None: the preset's k_c R
+            multiple; sphere only.
+        t_end: simulated time (long enough for patterns to form and coarsen: about
+            1000 for the pattern to saturate at Sigma_e ~ 1).
+        tolerance: error tolerance of the adaptive stepper.
+        seed: base seed; point ``i`` (in the order eta, R/h, Sigma_e of the spec)
+            starts from noise with seed ``seed + i``.
+        noise: standard deviation of the initial noise (units of h).
+        steady_rtol: stop a point once its energy changes by less than this (relative)
+            over ten linear relaxation times; 0 disables the stop.
+
+    Raises:
+        ValueError: naming the parameter that is out of range.
+    """
+
+    R_over_h: tuple[float, ...]
+    sigma_e: tuple[float, ...]
+    eta: tuple[float, ...] = (0.328,)
+    nu: float = 0.5
+    c1: float = C1_DEFAULT
+    geometry: str = "planar"
+    size: float | None = None
+    lmax: int | None = None
+    t_end: float = 3000.0
+    tolerance: float = 1e-4
+    seed: int = 0
+    noise: float = 0.1
+    steady_rtol: float = 1e-5
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        for name in ("R_over_h", "sigma_e", "eta"):
+            set_(self, name, _values(name, getattr(self, name)))
+        for R in self.R_over_h:
+            check_range("R_over_h", R, lo=1.0, hi=1.0 / KAPPA_MIN, hi_open=False)
+        check_choice("geometry", self.geometry, SCAN_GEOMETRIES)
+        if self.geometry == "sphere" and self.size is not None:
+            raise ValueError("size does not apply to geometry 'sphere' (use lmax)")
+        if self.geometry == "planar" and self.lmax is not None:
+            raise ValueError("lmax does not apply to geometry 'planar' (use size)")
+        if self.size is not None:
+            set_(self, "size", _number("size", self.size, lo=0.0))
+        if self.lmax is not None:
+            if isinstance(self.lmax, bool) or not isinstance(self.lmax, int | np.integer):
+                raise ValueError(f"lmax = {self.lmax!r} must be an integer >= 2")
+            if self.lmax < 2:
+                raise ValueError(f"lmax = {self.lmax!r} is out of range (allowed: lmax >= 2)")
+            set_(self, "lmax", int(self.lmax))
+        set_(self, "t_end", _number("t_end", self.t_end, lo=0.0))
+        set_(self, "tolerance", check_range("tolerance", self.tolerance, lo=0.0, hi=1.0))
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int | np.integer):
+            raise ValueError(f"seed = {self.seed!r} must be an integer >= 0")
+        if self.seed < 0:
+            raise ValueError(f"seed = {self.seed!r} is out of range (allowed: seed >= 0)")
+        set_(self, "seed", int(self.seed))
+        set_(self, "noise", _number("noise", self.noise, lo=0.0, lo_open=False))
+        set_(self, "steady_rtol", _number("steady_rtol", self.steady_rtol, lo=0.0, lo_open=False))
+        set_(self, "nu", float(self.nu) if _isnum(self.nu) else self.nu)
+        set_(self, "c1", float(self.c1) if _isnum(self.c1) else self.c1)
+        # every point must make valid parameters (the messages name the parameter);
+        # warnings are reported when the points run
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            for eta in self.eta:
+                for R in self.R_over_h:
+                    for s in self.sigma_e:
+                        GSHParameters.from_dimensionless(
+                            eta=eta, nu=self.nu, kappa=1.0 / R, sigma_e=s, c1=self.c1
+                        )
+        keys = [p["key"] for p in self.points()]
+        if len(set(keys)) != len(keys):
+            raise ValueError("R_over_h, sigma_e or eta values agree to 12 digits")
+
+    @property
+    def n_points(self) -> int:
+        return len(self.eta) * len(self.R_over_h) * len(self.sigma_e)
+
+    def points(self) -> list[dict[str, Any]]:
+        """The tasks of the scan: one plain dict per point (picklable, JSON-ready)."""
+        out = []
+        i = 0
+        for eta in self.eta:
+            for R in self.R_over_h:
+                for s in self.sigma_e:
+                    out.append(
+                        {
+                            "index": i,
+                            "key": _key(eta, R, s),
+                            "eta": eta,
+                            "R_over_h": R,
+                            "kappa": 1.0 / R,
+                            "sigma_e": s,
+                            "nu": self.nu,
+                            "c1": self.c1,
+                            "geometry": self.geometry,
+                            "size": self.size,
+                            "lmax": self.lmax,
+                            "t_end": self.t_end,
+                            "tolerance": self.tolerance,
+                            "seed": self.seed + i,
+                            "noise": self.noise,
+                            "steady_rtol": self.steady_rtol,
+                        }
+                    )
+                    i += 1
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        for name in ("R_over_h", "sigma_e", "eta"):
+            d[name] = list(d[name])
+        return d
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> ScanSpec:
+        allowed = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - allowed)
+        if unknown:
+            raise ValueError(f"unknown scan setting(s): {', '.join(unknown)}")
+        return cls(**data)
+
+
+def _isnum(x: Any) -> bool:
+    return is_number(x) or (isinstance(x, np.floating) and np.isfinite(x))
+
+
+def default_spec() -> ScanSpec:
+    """A small phase-diagram scan: 5 radii x 6 stresses on planar 8-wavelength patches.
+
+    With c1 = 0.0188 the Eq. 3 boundaries kappa^2/c1^2 | 4 kappa^2/c1^2 are 7.07 | 28.3
+    at R/h = 20, 1.77 | 7.07 at 40, 0.44 | 1.77 at 80, 0.11 | 0.44 at 160 and
+    0.028 | 0.11 at 320, so Sigma_e in {0.25, 0.5, 1, 2, 4, 8} crosses from hexagons
+    through the bistable band to labyrinths along Sigma_e at R/h = 40 and 80, and along
+    R/h at every Sigma_e up to 4. Measured: 88 s and 126 s (two runs, bit-identical
+    rows) with two worker processes on a 2-core machine shared with other jobs, 1-18 s
+    per point (the R/h = 20 row is the slowest:
+    its large hexagon amplitudes need about 3500 adaptive steps to t = 3000).
+    """
+    return ScanSpec(
+        R_over_h=(20.0, 40.0, 80.0, 160.0, 320.0),
+        sigma_e=(0.25, 0.5, 1.0, 2.0, 4.0, 8.0),
+    )

@@ -1,0 +1,481 @@
+r"""Quasi-static stress sweeps: the hysteresis loops of Fig. 4.
+
+The excess stress :math:`\Sigma_e` is stepped up through a list of values and then down
+through another; at each value the state left by the previous one is relaxed until its
+energy is steady (or ``t_relax`` has passed). Before each relaxation a small random
+``kick`` (standard deviation in units of h) is added: it stands in for the imperfections
+of a real film, without which an unstable state that is an exact equilibrium (the flat
+film past onset, a perfect hexagon lattice past its stability limit) could sit there
+for ever.
+
+Recorded per value: amplitude :math:`U = \max u - \min u`, u_min, u_max, energy per area,
+morphology (:func:`gsh_pypde.morphology.analyze`), relaxation time and status. The
+thresholds where the morphology changes are compared with the leading-order analytic
+ones (:func:`gsh_pypde.theory.hysteresis_loops`): going up, flat -> hexagons at 0 and
+hexagons -> labyrinths at :math:`4\kappa^2/c_1^2`; going down, labyrinths -> hexagons
+at :math:`\kappa^2/c_1^2` and hexagons -> flat at :math:`-\kappa^2/(20c_1^2)`.
+
+Nothing is lost: every finished value is appended to ``sweep.jsonl`` with its state in
+``states/``; the same sweep resumed in the same directory continues after the last
+finished value (a journal line cut short by a kill is repaired). A signal (SIGINT,
+SIGTERM) or ``max_wall`` stops the sweep at the next step; the value that was running
+is recorded as not done (it reruns from the previous state on resume) and the sweep
+reports status ``"interrupted"``, ``"terminated"`` or ``"time limit"``.
+
+Warnings about a scene (the curvature expansion, the weakly nonlinear range) are logged
+once per distinct message and recorded per value in ``warnings``.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import time
+import warnings
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import plotting, theory
+from ..constants import C1_DEFAULT
+from ..morphology import analyze
+from ..parameters import KAPPA_MIN, GSHParameters
+from ..pde import GSHPDE
+from ..tools.io import (
+    Journal,
+    jsonable,
+    prepare_output_dir,
+    read_field,
+    write_csv_atomic,
+    write_field,
+    write_figure,
+    write_json_atomic,
+)
+from ..tools.validation import check_choice, check_int, check_range, is_number
+from .monitor import EXIT_CODES, RunMonitor
+from .simulate import SolverOptions, evolve, make_grid, random_state
+
+__all__ = [
+    "SweepResult",
+    "SweepRow",
+    "SweepSpec",
+    "default_sweep_values",
+    "sweep",
+    "thresholds",
+]
+
+_logger = logging.getLogger(__name__)
+
+
+def default_sweep_values(kappa: float, c1: float = C1_DEFAULT) -> tuple[list[float], list[float]]:
+    """Stress values that straddle both loops for a curvature: (up, down).
+
+    Up from three times below the subcritical window to 2.5 times the Eq. 3
+    hexagon -> labyrinth line (the full GSH keeps hexagons longer than the normal form
+    predicts, see :mod:`gsh_pypde.theory`); down the same values in reverse. Steps are
+    finer near the lower loop.
+    """
+    b = theory.boundaries_eq3(kappa, c1)
+    lo, s_hb, s_bl = (
+        float(b["hexagon_onset"]),
+        float(b["hexagon_bistable"]),
+        float(b["bistable_labyrinth"]),
+    )
+    # around the subcritical window (Sigma_e >= -1: no tension beyond the critical one)
+    low = list(np.linspace(max(3 * lo, -1.0), -lo, 5))
+    mid = list(np.geomspace(0.25 * s_hb, 2.5 * s_bl, 12))
+    up = sorted({round(float(x), 6) for x in low + mid})
+    return up, up[::-1]
+
+
+@dataclass
+class SweepSpec:
+    """A quasi-static sweep.
+
+    Args:
+        eta, nu, c1: material (see :meth:`GSHParameters.from_dimensionless`).
+        R_over_h: sphere radius over thickness (the curvature).
+        sigma_up, sigma_down: stress values of the two branches; None: from
+            :func:`default_sweep_values`.
+        geometry: ``"planar"`` (patch with the curvature-derived coefficients; fast) or
+            ``"sphere"``.
+        size, n, lmax: resolution (None: from the physics; size and n planar only, lmax
+            sphere only).
+        t_relax: largest relaxation time per value.
+        t_min: relaxation time before the steady-state stop may end a value (an
+            unstable state can look steady while its instability grows from the kick).
+        down_start: ``"labyrinth"`` (default) starts the down branch from noise relaxed
+            at its first value, as the paper's simulations that start in the labyrinth
+            phase; ``"continue"`` from the end of the up branch.
+        steady_rtol: relative energy change that counts as steady.
+        kick: noise added before each relaxation (units of h).
+        noise: initial noise of the first value.
+        tolerance: solver tolerance. seed: random seed.
+    """
+
+    eta: float = 0.328
+    nu: float = 0.5
+    c1: float = C1_DEFAULT
+    R_over_h: float = 40.0
+    sigma_up: list[float] | None = None
+    sigma_down: list[float] | None = None
+    geometry: str = "planar"
+    size: float | None = None
+    n: int | None = None
+    lmax: int | None = None
+    t_relax: float = 20000.0
+    t_min: float = 3000.0
+    down_start: str = "labyrinth"
+    steady_rtol: float = 1e-5
+    kick: float = 1e-2
+    noise: float = 1e-2
+    tolerance: float = 1e-4
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        check_choice("geometry", self.geometry, ("planar", "sphere"))
+        check_choice("down_start", self.down_start, ("labyrinth", "continue"))
+        for name in ("t_relax", "tolerance"):
+            check_range(name, getattr(self, name), lo=0.0)
+        check_range("R_over_h", self.R_over_h, lo=1.0, hi=1.0 / KAPPA_MIN, hi_open=False)
+        for name in ("kick", "noise", "steady_rtol"):
+            check_range(name, getattr(self, name), lo=0.0, lo_open=False)
+        check_range("t_min", self.t_min, lo=0.0, lo_open=False)
+        if self.t_min > self.t_relax:
+            raise ValueError(
+                f"t_min = {self.t_min!r} must not exceed t_relax = {self.t_relax!r} (the "
+                "shortest relaxation cannot be longer than the longest)"
+            )
+        check_int("seed", self.seed, minimum=0)
+        for name in ("eta", "nu", "c1"):
+            if not is_number(getattr(self, name)):
+                raise ValueError(f"{name} = {getattr(self, name)!r} must be a finite number")
+        if self.geometry == "planar" and self.lmax is not None:
+            raise ValueError("lmax does not apply to geometry 'planar' (use size, n)")
+        if self.geometry == "sphere" and (self.size is not None or self.n is not None):
+            raise ValueError("size and n do not apply to geometry 'sphere' (use lmax)")
+        up, down = default_sweep_values(1.0 / self.R_over_h, self.c1)
+        self.sigma_up = up if self.sigma_up is None else self.sigma_up
+        self.sigma_down = down if self.sigma_down is None else self.sigma_down
+        for name in ("sigma_up", "sigma_down"):
+            raw = getattr(self, name)
+            try:
+                vals = [float(v) for v in raw]
+            except (TypeError, ValueError):
+                raise ValueError(f"{name} must be a list of numbers >= -1, got {raw!r}") from None
+            if not vals or not all(math.isfinite(v) and v >= -1 for v in vals):
+                raise ValueError(f"{name} must be a non-empty list of values >= -1")
+            setattr(self, name, vals)
+        self.params(self.sigma_up[0])  # validates eta, nu, c1 with clear messages
+
+    def params(self, sigma_e: float) -> GSHParameters:
+        """The scene at one stress value (warnings propagate to the caller)."""
+        return GSHParameters.from_dimensionless(
+            eta=self.eta, nu=self.nu, kappa=1.0 / self.R_over_h, sigma_e=sigma_e, c1=self.c1
+        )
+
+    @property
+    def kappa(self) -> float:
+        return 1.0 / self.R_over_h
+
+    def plan(self) -> list[tuple[str, float]]:
+        """The (direction, Sigma_e) of every value, in order."""
+        return [("up", s) for s in self.sigma_up] + [("down", s) for s in self.sigma_down]
+
+
+@dataclass
+class SweepRow:
+    """One relaxed value of a sweep (a line of ``sweep.jsonl``)."""
+
+    index: int
+    direction: str
+    sigma_e: float
+    amplitude: float
+    u_min: float
+    u_max: float
+    energy_density: float
+    morphology: str
+    hexagonal_share: float
+    n_dimples: int
+    t_relaxed: float
+    status: str
+    message: str
+    steps: int | None
+    wall_time_s: float
+    state: str
+    warnings: list[str] = field(default_factory=list)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> SweepRow:
+        names = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in d.items() if k in names})
+
+    def to_dict(self) -> dict[str, Any]:
+        return jsonable(asdict(self))
+
+    def __getitem__(self, key: str) -> Any:  # rows read like the journal's dicts
+        return getattr(self, key)
+
+
+@dataclass
+class SweepResult:
+    """What :func:`sweep` returns: the rows, the thresholds and how the sweep ended."""
+
+    rows: list[SweepRow]
+    thresholds: dict[str, Any]
+    status: str = "finished"
+    out: Path | None = None
+
+    @property
+    def exit_code(self) -> int:
+        if self.status == "finished" and any(r.status == "diverged" for r in self.rows):
+            return EXIT_CODES["diverged"]
+        return EXIT_CODES.get(self.status, 0)
+
+
+def _check_spec(spec: SweepSpec, out: Path) -> None:
+    spec_path = out / "spec.json"
+    spec_dict = jsonable(asdict(spec))
+    if spec_path.is_file() and json.loads(spec_path.read_text()) != spec_dict:
+        raise ValueError(
+            f"{str(out)!r} holds a sweep with another spec; choose another output "
+            "directory (or delete it) to start afresh"
+        )
+    write_json_atomic(spec_path, spec_dict)
+
+
+def _relax(spec: SweepSpec, eq: GSHPDE, state: Any, options: SolverOptions, monitor):
+    """Relax one value: at least t_min, then up to t_relax or until steady."""
+    evo = evolve(eq, state, (0.0, spec.t_min), options, monitor=monitor)
+    if evo.status == "finished" and spec.t_min < spec.t_relax:
+        evo = evolve(
+            eq,
+            evo.state,
+            (evo.t, spec.t_relax),
+            options,
+            steady_rtol=spec.steady_rtol,
+            monitor=monitor,
+        )
+    return evo
+
+
+def _row(i: int, direction: str, sigma: float, params, eq, evo, warns, wall0) -> SweepRow:
+    # flat: below 5 % of the normal-form amplitude scale u* (a decaying remnant of the
+    # kick is not a pattern)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # resolution warnings of analyze: in the log
+        res = analyze(
+            evo.state,
+            wavelength=params.wavelength,
+            flat_threshold=0.05 * params.normal_form.u_star,
+        )
+    u = evo.state.data
+    dealias = evo.solver.get("dealias")
+    energy = eq.energy(evo.state, method="spectral", dealias=dealias)
+    return SweepRow(
+        index=i,
+        direction=direction,
+        sigma_e=sigma,
+        amplitude=float(np.max(u) - np.min(u)),
+        u_min=float(np.min(u)),
+        u_max=float(np.max(u)),
+        energy_density=energy / float(evo.state.grid.volume),
+        morphology=res.label,
+        hexagonal_share=res.hexagonal_share,
+        n_dimples=res.n_dimples,
+        t_relaxed=evo.t,
+        status=evo.status,
+        message=evo.message,
+        steps=evo.solver.get("steps"),
+        wall_time_s=time.perf_counter() - wall0,
+        state=f"{i:03d}_{direction}.h5",
+        warnings=warns,
+    )
+
+
+def _scene(spec: SweepSpec, sigma: float, seen: set[str]) -> tuple[GSHParameters, list[str]]:
+    """Parameters at one value; new warnings and regime notes are logged once."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        params = spec.params(sigma)
+    warns = list(dict.fromkeys([str(w.message) for w in caught] + list(params.regime)))
+    for w in warns:
+        if w not in seen:
+            seen.add(w)
+            _logger.warning("Sigma_e = %g: %s", sigma, w)
+    return params, warns
+
+
+def sweep(
+    spec: SweepSpec | None = None,
+    out: str | os.PathLike | None = None,
+    *,
+    progress: bool = True,
+    max_wall: float | None = None,
+    monitor: RunMonitor | None = None,
+) -> SweepResult:
+    """Run (or resume) a sweep; see the module docstring.
+
+    With ``out`` the journal, states, ``sweep.csv`` and ``bifurcation.png`` are written
+    there and an interrupted sweep resumes. ``progress`` logs one line per value.
+    """
+    spec = spec or SweepSpec()
+    out_dir = prepare_output_dir(out, create_parents=True) if out is not None else None
+    journal = None
+    done: list[SweepRow] = []
+    if out_dir is not None:
+        (out_dir / "states").mkdir(exist_ok=True)
+        _check_spec(spec, out_dir)
+        journal = Journal(out_dir / "sweep.jsonl")
+        done = [SweepRow.from_dict(r) for r in journal.rows()]
+    opts = {"lmax": spec.lmax} if spec.geometry == "sphere" else {"size": spec.size, "n": spec.n}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # reported per value below
+        grid, model, resolution = make_grid(spec.params(spec.sigma_up[0]), spec.geometry, **opts)
+    _logger.info("sweep at R/h = %g: %s", spec.R_over_h, model["description"])
+    _logger.info("resolution: %s", resolution["reason"])
+    monitor = monitor or RunMonitor(0.0, 1.0, max_wall=max_wall, cost_warning=False)
+    with monitor:
+        rows, status = _run_plan(spec, grid, done, out_dir, journal, monitor, progress)
+    result = SweepResult(rows, thresholds(rows, spec.kappa, spec.c1), status, out_dir)
+    if out_dir is not None:
+        _write_outputs(result, spec, out_dir)
+    return result
+
+
+def _run_plan(spec, grid, done, out_dir, journal, monitor, progress):
+    plan = spec.plan()
+    rng = np.random.default_rng(spec.seed + 1)
+    if done:
+        state, _ = read_field(out_dir / "states" / done[-1].state)
+        _logger.info("resuming after %d finished values", len(done))
+        # replay the kicks already drawn, so that a resumed sweep equals a straight one
+        for _ in done:
+            rng.normal(size=grid.shape)
+    else:
+        state = random_state(grid, spec.noise, spec.seed)
+    rows, seen = list(done), set()
+    options = SolverOptions(tolerance=spec.tolerance)
+    for i in range(len(done), len(plan)):
+        direction, sigma = plan[i]
+        params, warns = _scene(spec, sigma, seen)
+        eq = GSHPDE(params)
+        kick = rng.normal(size=grid.shape)
+        if direction == "down" and spec.down_start == "labyrinth" and plan[i - 1][0] == "up":
+            state = random_state(grid, max(spec.noise, 0.1), spec.seed + 2)
+        state = state.copy()
+        state.data += spec.kick * kick
+        wall0 = time.perf_counter()
+        evo = _relax(spec, eq, state, options, monitor)
+        if evo.status in ("interrupted", "terminated", "time limit"):
+            _logger.error(
+                "sweep stopped during %s Sigma_e = %g (%s): that value is not done; run "
+                "the same command again to resume",
+                direction,
+                sigma,
+                monitor.reason,
+            )
+            return rows, evo.status
+        state = evo.state
+        row = _row(i, direction, sigma, params, eq, evo, warns, wall0)
+        rows.append(row)
+        if out_dir is not None:
+            write_field(state, out_dir / "states" / row.state, evo.t)
+            journal.append(row.to_dict())
+        if progress:
+            _logger.info(
+                "[%d/%d] %s Sigma_e = %.4g: %s, U = %.3g h",
+                i + 1,
+                len(plan),
+                direction,
+                sigma,
+                row.morphology,
+                row.amplitude,
+            )
+        if evo.status == "diverged":
+            _logger.error("diverged at Sigma_e = %g: %s", sigma, evo.message)
+            break
+    return rows, "finished"
+
+
+_CSV_COLUMNS = [f.name for f in fields(SweepRow) if f.name not in ("message", "warnings")] + [
+    "message"
+]
+
+
+def _write_outputs(result: SweepResult, spec: SweepSpec, out: Path) -> None:
+    write_csv_atomic(out / "sweep.csv", [r.to_dict() for r in result.rows], _CSV_COLUMNS)
+    write_json_atomic(out / "thresholds.json", result.thresholds)
+    summary = {
+        "status": result.status,
+        "values_done": len(result.rows),
+        "values_planned": len(spec.plan()),
+        "warnings": sorted({w for r in result.rows for w in r.warnings}),
+        "thresholds": result.thresholds,
+    }
+    write_json_atomic(out / "summary.json", summary)
+    if result.rows:
+        fig = plotting.plot_sweep(result.rows, spec.kappa, spec.c1)
+        write_figure(fig, out / "bifurcation.png")
+
+
+def thresholds(rows: Sequence[dict[str, Any]], kappa: float, c1: float) -> dict[str, Any]:
+    """Where the morphology changed on each branch, against the analytic thresholds.
+
+    Each measured transition is the interval ``[before, after]`` of the two stress
+    values between which the label changed ('hybrid' counts as the start of a change).
+    """
+    loops = theory.hysteresis_loops(kappa, c1)
+    analytic = {
+        "up_flat_to_hexagonal": loops["onset"]["up"],
+        "up_hexagonal_to_labyrinth": loops["bistable"]["up"],
+        "down_labyrinth_to_hexagonal": loops["bistable"]["down"],
+        "down_hexagonal_to_flat": loops["onset"]["down"],
+    }
+    out: dict[str, Any] = {}
+    for direction in ("up", "down"):
+        branch = [r for r in rows if r["direction"] == direction]
+        for prev, cur in zip(branch, branch[1:], strict=False):
+            a, b = prev["morphology"], cur["morphology"]
+            if a == b:
+                continue
+            if direction == "up" and a == "flat" and b != "flat":
+                key = "up_flat_to_hexagonal"
+            elif (
+                direction == "up"
+                and a in ("hexagonal", "hybrid")
+                and b
+                in (
+                    "labyrinth",
+                    "hybrid",
+                )
+            ):
+                key = "up_hexagonal_to_labyrinth"
+            elif (
+                direction == "down"
+                and a in ("labyrinth", "hybrid")
+                and b
+                in (
+                    "hexagonal",
+                    "hybrid",
+                )
+            ):
+                key = "down_labyrinth_to_hexagonal"
+            elif direction == "down" and a != "flat" and b == "flat":
+                key = "down_hexagonal_to_flat"
+            else:
+                continue
+            if key not in out:
+                out[key] = {
+                    "between": [prev["sigma_e"], cur["sigma_e"]],
+                    "labels": [a, b],
+                    "analytic": analytic[key],
+                }
+    for key, value in analytic.items():
+        out.setdefault(key, {"between": None, "labels": None, "analytic": value})
+    return out
