@@ -7,6 +7,11 @@ operator, Lap Y_lm = -l (l + 1) / R^2 Y_lm, and their gradients are known analyt
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -18,6 +23,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.special import sph_harm_y
 
+import gsh_pypde
 from gsh_pypde.grids import (
     SphereSurfaceGrid,
     available_backends,
@@ -232,6 +238,47 @@ def test_grid_on_shtns():
     np.testing.assert_allclose(lap.data, -56 / 4 * field.data, rtol=0, atol=RTOL_SPECTRAL * scale)
     with pytest.raises(ValueError, match="nlat > 2 lmax"):
         SphereSurfaceGrid(2.0, 20, nlat=32, backend="shtns")
+
+
+@needs_shtns
+@pytest.mark.parametrize("order", [2, 3])
+def test_shtns_on_the_dealiasing_grids(order, rng):
+    # the solver's fine grids: auto choice is shtns, deterministic with one thread, and
+    # equal to ducc0 to round-off for the degree-L and the degree-2L transforms
+    L = 24
+    fine = make_dealiasing_sht(L, order)
+    assert fine.backend == "shtns"
+    kw = {"nlat": fine.nlat, "nphi": fine.nphi, "geometry": "GL"}
+    for lmax in (L,) if order == 2 else (L, 2 * L):  # the 2x grid also serves degree 2L
+        a, b = make_sht(lmax, backend="ducc0", **kw), make_sht(lmax, **kw)
+        assert b.backend == "shtns" and b.nthreads == 1
+        alm = random_alm(a, rng)
+        fb = b.synthesis(alm)
+        np.testing.assert_array_equal(b.synthesis(alm), fb)  # bitwise repeatable
+        np.testing.assert_array_equal(b.analysis(fb), b.analysis(fb))
+        # different summation orders: round-off is ~1e-14 of the largest value here
+        # (measured); 1e-12 leaves two decades
+        fa = a.synthesis(alm)
+        np.testing.assert_allclose(fb, fa, rtol=0, atol=1e-12 * np.abs(fa).max())
+        np.testing.assert_allclose(b.analysis(fa), alm, rtol=0, atol=1e-12 * np.abs(alm).max())
+
+
+@needs_shtns
+def test_shtns_import_keeps_stdout_clean():
+    # SHTns prints a build banner on import; it must not reach stdout, where it would
+    # corrupt machine-readable output such as `gsh-pypde run --json`
+    code = (
+        "import sys; from gsh_pypde.grids import make_sht; "
+        "sys.stderr.write(make_sht(30, nlat=64, nphi=80).backend)"
+    )
+    env = dict(os.environ)
+    root = str(Path(gsh_pypde.__file__).resolve().parents[1])
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [root, env.get("PYTHONPATH")]))
+    res = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
+    )
+    assert res.stderr.strip().endswith("shtns")  # shtns really was imported and used
+    assert res.stdout == ""
 
 
 # -- the py-pde grid ------------------------------------------------------------------------

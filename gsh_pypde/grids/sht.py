@@ -50,7 +50,10 @@ F1 grid is *not* a projection: error 1e-2 for a random degree-40 map, lmax 20).
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import io
+import logging
 import math
 import operator
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -59,6 +62,8 @@ import numpy as np
 
 if TYPE_CHECKING:
     from numpy.typing import NDArray
+
+_logger = logging.getLogger(__name__)
 
 GEOMETRIES = ("F1", "GL")
 """tuple: latitude sets supported by :class:`SHT`"""
@@ -164,11 +169,19 @@ def colatitudes(geometry: str, nlat: int) -> NDArray[np.float64]:
 
 @functools.cache
 def _import_shtns():
-    """Return the shtns module or None when it cannot be imported."""
+    """Return the shtns module or None when it cannot be imported.
+
+    SHTns prints its build banner to ``sys.stdout`` when imported; it goes to the
+    debug log instead, so that output such as ``gsh-pypde run --json`` stays clean.
+    """
+    banner = io.StringIO()
     try:
-        import shtns
+        with contextlib.redirect_stdout(banner):
+            import shtns
     except ImportError:
         return None
+    if banner.getvalue().strip():
+        _logger.debug("shtns: %s", banner.getvalue().strip())
     return shtns
 
 
