@@ -19,6 +19,8 @@ which backend :func:`make_sht` / :func:`make_dealiasing_sht` pick on their own (
 and checks the shtns transforms against ducc0's: the largest difference of a synthesis
 (relative to the largest grid value), of an analysis of that grid function (relative to
 the largest coefficient), and whether two shtns runs on the same input are bitwise equal.
+A last table times SHTns on the dealiasing grids (all have an odd nlat) against the same
+grids with one ring more.
 
 It also times py-pde's registered ``laplace`` operator on SphereSurfaceGrid (numpy
 backend, including the ghost-cell copy) to show the overhead over the bare transforms.
@@ -29,8 +31,11 @@ Run: ``python benchmarks/sht_transforms.py [--lmax 63 127 255 511] [--repeat 5]`
 from __future__ import annotations
 
 import argparse
+import contextlib
+import math
 import os
 import platform
+import sys
 import timeit
 
 # one thread everywhere; must be set before numpy / OpenMP libraries are loaded
@@ -165,6 +170,20 @@ def _pair_table(args, backends, rng) -> None:
     )
 
 
+@contextlib.contextmanager
+def _quiet_fd(fd: int):
+    """Silence the C-level output of file descriptor `fd` (SHTns prints warnings there)."""
+    sys.stdout.flush()
+    saved = os.dup(fd)
+    with open(os.devnull, "wb") as null:
+        os.dup2(null.fileno(), fd)
+    try:
+        yield
+    finally:
+        os.dup2(saved, fd)
+        os.close(saved)
+
+
 def _f1_synthesis_table(args, rng) -> None:
     """Synthesis alone on the F1 state grid: ducc0 against raw SHTns (no analysis)."""
     import shtns
@@ -178,12 +197,13 @@ def _f1_synthesis_table(args, rng) -> None:
     for L in args.lmax:
         ref = make_sht(L, backend="ducc0")
         sh = shtns.sht(L, L, norm=shtns.sht_orthonormal, nthreads=1)
-        sh.set_grid(
-            nlat=ref.nlat,
-            nphi=ref.nphi,
-            flags=shtns.sht_reg_fast | shtns.SHT_PHI_CONTIGUOUS,
-            polar_opt=0.0,
-        )
+        with _quiet_fd(1), _quiet_fd(2):  # its warning that analysis needs nlat > 2 L
+            sh.set_grid(
+                nlat=ref.nlat,
+                nphi=ref.nphi,
+                flags=shtns.sht_reg_fast | shtns.SHT_PHI_CONTIGUOUS,
+                polar_opt=0.0,
+            )
         alm = random_alm(ref, rng)
         f_ref, f_sh = ref.synthesis(alm), np.empty(ref.shape)
         sh.SH_to_spat(alm, f_sh)
@@ -191,6 +211,29 @@ def _f1_synthesis_table(args, rng) -> None:
         t_d = _time_ms(lambda ref=ref, alm=alm, f=f_ref: ref.synthesis(alm, out=f), args.repeat)
         t_s = _time_ms(lambda sh=sh, alm=alm, f=f_sh: sh.SH_to_spat(alm, f), args.repeat)
         print(f"{L:4d} {t_d:8.3f} {t_s:8.3f} {t_d / t_s:6.2f} {d_syn:8.1e}")
+
+
+def _parity_table(args, rng) -> None:
+    """SHTns on the dealiasing grids (odd nlat) against one ring more (even nlat).
+
+    SHTns runs a slower kernel ("odd") when nlat is odd, which every grid of
+    :func:`make_dealiasing_sht` is; an extra ring keeps the quadrature exact.
+    """
+    from gsh_pypde.grids import make_dealiasing_sht, make_sht
+
+    print("\nshtns, dealiasing grid (odd nlat) against nlat + 1 (ms, best of interleaved runs):")
+    header = f"{'grid':8s} {'lmax':>4s} {'nlat':>5s} {'shtns':>8s} {'nlat+1':>8s} {'gain':>6s}"
+    print(header)
+    print("-" * len(header))
+    for name, order in (("GL 3/2", 2), ("GL 2x", 3)):
+        for L in args.lmax:
+            g = make_dealiasing_sht(L, order, backend="shtns")
+            even = make_sht(L, nlat=g.nlat + 1, nphi=g.nphi, geometry="GL", backend="shtns")
+            t_odd = t_even = math.inf
+            for _ in range(3):  # interleaved, so that both see the same load
+                t_odd = min(t_odd, time_transform_pair(g, args.repeat, rng))
+                t_even = min(t_even, time_transform_pair(even, args.repeat, rng))
+            print(f"{name:8s} {L:4d} {g.nlat:5d} {t_odd:8.3f} {t_even:8.3f} {t_odd / t_even:6.2f}")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -218,6 +261,7 @@ def main(argv: list[str] | None = None) -> None:
     _pair_table(args, backends, rng)
     if "shtns" in backends:
         _f1_synthesis_table(args, rng)
+        _parity_table(args, rng)
     cells = [f"{time_laplace_operator(L, args.repeat, rng):.3f}" for L in args.lmax]
     print(f"\npy-pde laplace operator on F1 (ms; lmax {args.lmax}): " + ", ".join(cells))
 
