@@ -1,0 +1,53 @@
+"""The parts of gsh-pypde the explorer builds on, imported in one place.
+
+The explorer uses only public routes of the package: parameters and theory for the
+read-out, the plotting conventions, the grid and run helpers of the workflows, the
+equation and the morphology analysis. Should any of them move, only this module changes.
+"""
+
+from __future__ import annotations
+
+from .. import theory
+from ..morphology import analyze as analyze_morphology
+from ..parameters import (
+    C1_DEFAULT,
+    DEFAULT_SCENE,
+    ETA_WARN,
+    VALIDITY_WARN,
+    CurvatureExpansionWarning,
+    GSHParameters,
+    StiffnessRatioWarning,
+)
+from ..pde import GSHPDE
+from ..plotting import PHASE_COLOURS, WRINKLE_CMAP, plot_bifurcation, plot_phase_diagram
+from ..workflows.simulate import (
+    ACCURACY_PRESETS,
+    SolverOptions,
+    UnderResolvedWarning,
+    evolve,
+    make_grid,
+    random_state,
+)
+
+__all__ = [
+    "ACCURACY_PRESETS",
+    "C1_DEFAULT",
+    "DEFAULT_SCENE",
+    "ETA_WARN",
+    "GSHPDE",
+    "PHASE_COLOURS",
+    "VALIDITY_WARN",
+    "WRINKLE_CMAP",
+    "CurvatureExpansionWarning",
+    "GSHParameters",
+    "SolverOptions",
+    "StiffnessRatioWarning",
+    "UnderResolvedWarning",
+    "analyze_morphology",
+    "evolve",
+    "make_grid",
+    "plot_bifurcation",
+    "plot_phase_diagram",
+    "random_state",
+    "theory",
+]

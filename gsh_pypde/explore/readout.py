@@ -1,0 +1,331 @@
+r"""Theory read-out of a scene: pure functions behind the explorer's sliders.
+
+A :class:`Scene` is what the sliders set: the material (:math:`\eta = 3E_s/E_f`,
+:math:`\nu`), the curvature (:math:`R/h`, or a planar film), the excess stress
+:math:`\Sigma_e` and the fit constant :math:`c_1`. :func:`compute_readout` turns it into
+a :class:`Readout`: the GSH coefficients (Table 1), the wavelength, the normal form
+:math:`(A, B, u_*)`, the predicted phase by main-text Eq. 3 and by the normal-form
+criteria (SI Eq. 75), the Eq. 4 amplitudes, where the scene sits on the Fig. 3 diagram
+and the regime warnings:
+
+* ``curvature_expansion``: :math:`12(1+\nu)\kappa^2\eta^{-4/3}` above
+  :data:`~gsh_pypde.parameters.VALIDITY_WARN`; the truncated coefficients are unreliable;
+* ``uniform_unstable``: :math:`a \le 0`, i.e. :math:`1 - A \ge 1`: the uniform mode grows
+  too, the film takes a mean offset and Eq. 3 / Eq. 4 (weakly nonlinear) no longer apply;
+* ``stiffness_ratio``: :math:`\eta` above :data:`~gsh_pypde.parameters.ETA_WARN`, the
+  substrate is not much softer than the film.
+
+Nothing here imports a widget library: the explorer's callbacks call these functions,
+and tests call them directly.
+"""
+
+from __future__ import annotations
+
+import html
+import logging
+import math
+import warnings
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+from ._core import (
+    C1_DEFAULT,
+    DEFAULT_SCENE,
+    ETA_WARN,
+    VALIDITY_WARN,
+    GSHParameters,
+    theory,
+)
+
+__all__ = [
+    "DIAGRAM_R_RANGE",
+    "Readout",
+    "RegimeWarning",
+    "Scene",
+    "compute_readout",
+    "diagram_region",
+    "readout_html",
+    "readout_text",
+]
+
+_logger = logging.getLogger(__name__)
+
+#: R/h range of the Fig. 3 diagram drawn by the explorer.
+DIAGRAM_R_RANGE = (10.0, 1000.0)
+
+
+@dataclass(frozen=True)
+class Scene:
+    r"""What the explorer's sliders set.
+
+    Args:
+        eta: :math:`\eta = 3E_s/E_f`, 1e-6 <= eta < 3.
+        nu: Poisson ratio, -1 < nu <= 0.5.
+        R_over_h: sphere radius over film thickness, > 1 (ignored when ``planar``).
+        planar: a planar film (:math:`\kappa = 0`).
+        sigma_e: excess stress :math:`\Sigma_e`, >= -1.
+        c1: cubic stretching fit constant (paper: 0.0188).
+    """
+
+    eta: float = DEFAULT_SCENE["eta"]
+    nu: float = DEFAULT_SCENE["nu"]
+    R_over_h: float = DEFAULT_SCENE["R_over_h"]
+    planar: bool = False
+    sigma_e: float = DEFAULT_SCENE["sigma_e"]
+    c1: float = C1_DEFAULT
+
+    def __post_init__(self) -> None:
+        r = self.R_over_h
+        if isinstance(r, bool) or not isinstance(r, int | float) or not math.isfinite(r) or r <= 1:
+            raise ValueError(f"R_over_h = {r!r} is out of range (allowed: 1 < R_over_h)")
+
+    @property
+    def kappa(self) -> float:
+        """Curvature h/R (0 for a planar film)."""
+        return 0.0 if self.planar else 1.0 / float(self.R_over_h)
+
+    def with_(self, **changes: Any) -> Scene:
+        """A copy with some fields changed (validated again)."""
+        return replace(self, **changes)
+
+    def params(self) -> tuple[GSHParameters, list[str]]:
+        """GSH parameters of the scene and the texts of the warnings raised building them.
+
+        Raises ValueError (naming the parameter and its range) for inputs outside the
+        theory's domain.
+        """
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            params = GSHParameters.from_dimensionless(
+                eta=self.eta, nu=self.nu, kappa=self.kappa, sigma_e=self.sigma_e, c1=self.c1
+            )
+        return params, [str(w.message) for w in caught]
+
+
+@dataclass(frozen=True)
+class RegimeWarning:
+    """One regime warning of the read-out: a stable key and a sentence."""
+
+    key: str
+    message: str
+
+
+@dataclass(frozen=True)
+class Readout:
+    """Everything the explorer shows about a scene (see the module docstring).
+
+    Attributes:
+        scene, params: the input and its GSH parameters.
+        phase: Eq. 3 label ('flat', 'hexagonal', 'bistable', 'labyrinth').
+        phase_normal_form: SI Eq. 75 label with the full coefficients.
+        stable_patterns: the patterns that are linearly stable by SI Eq. 75.
+        boundaries: Eq. 3 thresholds in Sigma_e at this curvature.
+        U_hexagon: Eq. 4 peak-to-peak hexagon amplitude (None where no hexagon exists).
+        U_labyrinth: SI Eq. 80 stripe amplitude 2 sqrt(Sigma_e) (None for Sigma_e < 0).
+        region: where the scene sits on the Fig. 3 diagram, a sentence.
+        warnings: the regime warnings (empty when the theory applies).
+    """
+
+    scene: Scene
+    params: GSHParameters
+    phase: str
+    phase_normal_form: str
+    stable_patterns: tuple[str, ...]
+    boundaries: dict[str, float]
+    U_hexagon: float | None
+    U_labyrinth: float | None
+    region: str
+    warnings: tuple[RegimeWarning, ...] = field(default_factory=tuple)
+
+    @property
+    def warning_keys(self) -> tuple[str, ...]:
+        """The keys of :attr:`warnings`."""
+        return tuple(w.key for w in self.warnings)
+
+    @property
+    def values(self) -> dict[str, float | None]:
+        """Coefficients and derived numbers (units of h), by name."""
+        p = self.params
+        nf = p.normal_form
+        return {
+            "gamma0": p.gamma0,
+            "gamma2": p.gamma2,
+            "a": p.a,
+            "b": p.b,
+            "c": p.c,
+            "Gamma1": p.Gamma1,
+            "Gamma2": p.Gamma2,
+            "k_c": p.k_c,
+            "wavelength": p.wavelength,
+            "k_c_R": None if p.radius is None else p.k_c * p.radius,
+            "A": nf.A,
+            "B": nf.B,
+            "u_star": nf.u_star,
+            "epsilon": nf.epsilon,
+            "validity": p.validity,
+            "U_hexagon": self.U_hexagon,
+            "U_labyrinth": self.U_labyrinth,
+        }
+
+
+def diagram_region(scene: Scene) -> str:
+    """Where the scene sits on the Fig. 3 diagram (Sigma_e against R/h), a sentence."""
+    s = scene.sigma_e
+    if scene.planar:
+        return (
+            "planar film (R/h -> infinity, beyond the diagram's right edge): all "
+            "boundaries close on Sigma_e = 0; "
+            + ("labyrinths (stripes) for Sigma_e > 0" if s > 0 else "flat for Sigma_e <= 0")
+        )
+    b = theory.boundaries_eq3(scene.kappa, scene.c1)
+    lo, hb, bl = b["hexagon_onset"], b["hexagon_bistable"], b["bistable_labyrinth"]
+    if s < lo:
+        where = f"below the hysteresis line -kappa^2/(20 c1^2) = {lo:.3g}: flat only"
+    elif s <= 0:
+        where = (
+            f"between -kappa^2/(20 c1^2) = {lo:.3g} and 0: flat, or hexagons if they "
+            "formed at higher stress (hysteresis)"
+        )
+    elif s < hb:
+        where = f"between 0 and kappa^2/c1^2 = {hb:.3g}: hexagonal region"
+    elif s < bl:
+        where = f"between kappa^2/c1^2 = {hb:.3g} and 4 kappa^2/c1^2 = {bl:.3g}: bistable region"
+    else:
+        where = f"above 4 kappa^2/c1^2 = {bl:.3g}: labyrinth region"
+    r0, r1 = DIAGRAM_R_RANGE
+    inside = r0 <= scene.R_over_h <= r1
+    at = f"R/h = {scene.R_over_h:.4g}, Sigma_e = {s:.3g}"
+    return f"{at}{'' if inside else ' (outside the plotted R/h range)'}: {where}"
+
+
+def _regime_warnings(scene: Scene, params: GSHParameters) -> list[RegimeWarning]:
+    out = []
+    v = params.validity
+    if v is not None and v > VALIDITY_WARN:
+        out.append(
+            RegimeWarning(
+                "curvature_expansion",
+                f"curvature correction 12(1+nu) kappa^2 eta^(-4/3) = {v:.3g} > "
+                f"{VALIDITY_WARN:g}: the Table 1 coefficients (an expansion in kappa) are "
+                "unreliable here; take a larger R/h or a stiffer substrate",
+            )
+        )
+    if params.a <= 0:
+        nf = params.normal_form
+        out.append(
+            RegimeWarning(
+                "uniform_unstable",
+                f"a = {params.a:.3g} <= 0 (1 - A = {nf.epsilon:.3g} >= 1): the uniform mode "
+                "is unstable too, the film takes a mean offset, and the weakly nonlinear "
+                "predictions (Eq. 3, Eq. 4) no longer apply",
+            )
+        )
+    if scene.eta > ETA_WARN:
+        out.append(
+            RegimeWarning(
+                "stiffness_ratio",
+                f"eta = 3 E_s/E_f = {scene.eta:.3g} > {ETA_WARN:g}: the substrate is not much "
+                "softer than the film; the stiff-film expansion is unreliable",
+            )
+        )
+    return out
+
+
+def compute_readout(scene: Scene) -> Readout:
+    """The theory read-out of a scene (see the module docstring)."""
+    params, _ = scene.params()
+    kappa, c1, s = scene.kappa, scene.c1, scene.sigma_e
+    b = {k: float(v) for k, v in theory.boundaries_eq3(kappa, c1).items()}
+    bu = float(theory.Bu_star_leading(kappa, c1))
+    u_h = (
+        float(theory.U_hexagon(s, bu))
+        if kappa > 0 and s >= float(theory.hexagon_existence_threshold(bu))
+        else None
+    )
+    u_l = float(theory.U_labyrinth(s)) if s >= 0 else None
+    nf = params.normal_form
+    readout = Readout(
+        scene=scene,
+        params=params,
+        phase=params.phase,
+        phase_normal_form=params.phase_normal_form,
+        stable_patterns=theory.stable_patterns(nf.A, nf.B),
+        boundaries=b,
+        U_hexagon=u_h,
+        U_labyrinth=u_l,
+        region=diagram_region(scene),
+        warnings=tuple(_regime_warnings(scene, params)),
+    )
+    _logger.debug("read-out: %s, phase %s", scene, readout.phase)
+    return readout
+
+
+def _fmt(x: float | None, digits: int = 4) -> str:
+    if x is None:
+        return "-"
+    return f"{x:.{digits}g}"
+
+
+def _rows(r: Readout) -> list[tuple[str, str]]:
+    v = r.values
+    p = r.params
+    curv = "planar (kappa = 0)" if r.scene.planar else f"R/h = {r.scene.R_over_h:.4g}"
+    rows = [
+        (
+            "scene",
+            f"eta = {r.scene.eta:.3g}, nu = {r.scene.nu:.3g}, {curv}, "
+            f"Sigma_e = {r.scene.sigma_e:.3g}",
+        ),
+        (
+            "coefficients",
+            f"gamma0 = {_fmt(p.gamma0)}, a = {_fmt(p.a)}, b = {_fmt(p.b)}, "
+            f"c = {_fmt(p.c)}, Gamma1 = {_fmt(p.Gamma1)}, "
+            f"Gamma2 = {_fmt(p.Gamma2)}",
+        ),
+        (
+            "wavelength",
+            f"lambda = {_fmt(v['wavelength'])} h (k_c = {_fmt(v['k_c'])}"
+            + ("" if v["k_c_R"] is None else f", k_c R = {_fmt(v['k_c_R'])}")
+            + ")",
+        ),
+        (
+            "normal form",
+            f"A = {_fmt(v['A'])}, B = {_fmt(v['B'])}, u* = {_fmt(v['u_star'])} h, "
+            f"1 - A = {_fmt(v['epsilon'])}",
+        ),
+        (
+            "predicted phase",
+            f"{r.phase} (Eq. 3); {r.phase_normal_form} (SI Eq. 75, full "
+            f"coefficients; stable: {', '.join(r.stable_patterns) or 'none'})",
+        ),
+        (
+            "amplitude",
+            f"U_H = {_fmt(r.U_hexagon, 3)} h (Eq. 4), "
+            f"U_L = {_fmt(r.U_labyrinth, 3)} h (2 sqrt(Sigma_e))",
+        ),
+        ("Fig. 3", r.region),
+    ]
+    return rows
+
+
+def readout_text(r: Readout) -> str:
+    """The read-out as plain text, one ``name: value`` line each, then the warnings."""
+    lines = [f"{k}: {val}" for k, val in _rows(r)]
+    lines += [f"WARNING ({w.key}): {w.message}" for w in r.warnings]
+    return "\n".join(lines)
+
+
+def readout_html(r: Readout) -> str:
+    """The read-out as an HTML table with the warnings below it (for an HTML widget)."""
+    cells = "".join(
+        f"<tr><th style='text-align:left;padding-right:1em'>{html.escape(k)}</th>"
+        f"<td>{html.escape(val)}</td></tr>"
+        for k, val in _rows(r)
+    )
+    warn = "".join(
+        f"<div class='gsh-warning' data-key='{w.key}' style='color:#b00000'>"
+        f"&#9888; {html.escape(w.message)}</div>"
+        for w in r.warnings
+    )
+    ok = "" if r.warnings else "<div style='color:#006000'>theory applies (no regime warning)</div>"
+    return f"<div class='gsh-phase' data-phase='{r.phase}'><table>{cells}</table>{warn}{ok}</div>"

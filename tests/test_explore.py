@@ -1,0 +1,454 @@
+"""The explorer: read-out, slider callbacks, live runs, stress ramp, web app, browser.
+
+The read-out is checked against the closed forms of the theory written out here
+(Eq. 3 thresholds kappa^2/c1^2 and 4 kappa^2/c1^2, the SI Eq. 58 validity measure,
+the sign of a), through the same slider callbacks a user triggers. The browser test
+starts the web app on 127.0.0.1 and drives Debian's headless Chromium; it skips with a
+message when Chromium, its driver, Selenium or Voila is missing.
+"""
+
+from __future__ import annotations
+
+import http.client
+import importlib.util
+import io
+import json
+import math
+import os
+import shutil
+import tempfile
+import time
+import urllib.parse
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gsh_pypde.explore import (
+    LiveRun,
+    RampSettings,
+    RunSettings,
+    Scene,
+    StressRamp,
+    compute_readout,
+    notebook_path,
+    readout_text,
+    serve,
+    start,
+)
+from gsh_pypde.explore.frames import FrameRenderer, GlobeProjection
+from gsh_pypde.explore.live import build_simulation
+from gsh_pypde.grids import SphereSurfaceGrid
+from gsh_pypde.morphology import analyze
+from gsh_pypde.workflows.simulate import make_grid
+
+C1 = 0.0188  # the paper's fit constant, the default of the explorer
+
+
+def _thresholds(kappa: float, c1: float = C1) -> tuple[float, float]:
+    """Eq. 3: hexagonal | bistable at kappa^2/c1^2, bistable | labyrinth at 4 kappa^2/c1^2."""
+    return kappa**2 / c1**2, 4 * kappa**2 / c1**2
+
+
+# ---------------------------------------------------------------------- read-out
+@pytest.mark.parametrize("R_over_h", [25.0, 40.0, 100.0])
+def test_readout_phase_switches_at_eq3_thresholds(R_over_h):
+    hb, bl = _thresholds(1 / R_over_h)
+    below = 1 - 1e-6  # just inside a region: the labels switch at the thresholds
+    above = 1 + 1e-6
+    expect = [
+        (0.5 * hb, "hexagonal"),
+        (hb * below, "hexagonal"),
+        (hb * above, "bistable"),
+        (bl * below, "bistable"),
+        (bl * above, "labyrinth"),
+        (-0.01, "flat"),
+    ]
+    for sigma, phase in expect:
+        if sigma > 10:
+            continue  # beyond the explorer's slider, still fine for the read-out
+        r = compute_readout(Scene(R_over_h=R_over_h, sigma_e=sigma))
+        assert r.phase == phase, (R_over_h, sigma)
+        assert f"{phase} (Eq. 3)" in readout_text(r)
+
+
+def test_readout_reports_the_scene_coefficients_and_wavelength():
+    r = compute_readout(Scene(eta=0.5, nu=0.3, planar=True, sigma_e=0.2))
+    # planar limit: lambda = 2 pi eta^(-1/3), onset A = 1 at Sigma_e = 0 (Table 1)
+    assert r.values["wavelength"] == pytest.approx(2 * math.pi * 0.5 ** (-1 / 3), rel=1e-12)
+    assert r.values["b"] == 0 and r.values["Gamma1"] == 0 and r.values["Gamma2"] == 0
+    assert compute_readout(Scene(eta=0.5, planar=True, sigma_e=0.0)).values["A"] == (
+        pytest.approx(1.0, rel=1e-12)  # exact at the planar onset, up to round-off
+    )
+    # planar film: B = 0, Eq. 3 goes straight from flat to labyrinths
+    assert r.phase == "labyrinth" and r.values["B"] == 0
+    assert "planar film" in r.region
+    assert r.U_labyrinth == pytest.approx(2 * math.sqrt(0.2), rel=1e-12)
+    assert r.U_hexagon is None  # no hexagon branch without curvature
+
+
+def test_validity_warning_follows_si_eq58():
+    for R_over_h, eta in [(10.0, 0.328), (40.0, 0.328), (15.0, 0.2), (200.0, 0.05)]:
+        kappa = 1 / R_over_h
+        measure = 12 * 1.5 * kappa**2 * eta ** (-4 / 3)  # 12 (1 + nu) kappa^2 eta^-4/3
+        r = compute_readout(Scene(R_over_h=R_over_h, eta=eta))
+        assert ("curvature_expansion" in r.warning_keys) == (measure > 0.2), (R_over_h, eta)
+        assert r.values["validity"] == pytest.approx(measure, rel=1e-12)
+    assert "curvature_expansion" in compute_readout(Scene(R_over_h=10.0)).warning_keys
+
+
+def test_uniform_mode_warning_where_a_changes_sign():
+    # a is linear in Sigma_e; find where it crosses zero from two scenes, then check
+    # that the warning flips there and nowhere else
+    a0 = compute_readout(Scene(sigma_e=0.0)).params.a
+    a1 = compute_readout(Scene(sigma_e=1.0)).params.a
+    sigma_star = -a0 / (a1 - a0)
+    assert -1 < sigma_star < 10  # the crossing is inside the slider range
+    for sigma in np.linspace(-1, 10, 45):
+        r = compute_readout(Scene(sigma_e=float(sigma)))
+        assert ("uniform_unstable" in r.warning_keys) == (sigma >= sigma_star), sigma
+        assert (r.values["epsilon"] >= 1) == (r.values["a"] <= 0)  # 1 - A >= 1 <=> a <= 0
+
+
+def test_invalid_scenes_name_the_parameter():
+    with pytest.raises(ValueError, match="R_over_h"):
+        Scene(R_over_h=0.5)
+    with pytest.raises(ValueError, match="eta"):
+        compute_readout(Scene(eta=5.0))
+    with pytest.raises(ValueError, match="sigma_e"):
+        compute_readout(Scene(sigma_e=-2.0))
+    with pytest.raises(ValueError, match="geometry"):
+        RunSettings(geometry="torus")
+    with pytest.raises(ValueError, match="sigma_min"):
+        RampSettings(sigma_min=1.0, sigma_max=0.5)
+
+
+# ---------------------------------------------------------------------- the widgets
+def _has_module(name: str) -> bool:
+    return importlib.util.find_spec(name) is not None
+
+
+@pytest.fixture
+def widgets():
+    """The widget layer (skips without the notebook extra)."""
+    return pytest.importorskip(
+        "gsh_pypde.explore.widgets", reason='needs the notebook extra (pip install ".[notebook]")'
+    )
+
+
+def test_slider_callbacks_update_readout_and_diagram(widgets):
+    ex = widgets.Explorer()
+    assert ex.readout.phase == "hexagonal"  # the default scene, Sigma_e = 1 at R/h = 40
+    html0, png0 = ex.readout_html.value, ex.diagram_image.value
+    hb, bl = _thresholds(1 / 40)
+    ex.sliders["sigma_e"].value = round(bl + 0.05, 2)  # as if dragged past 4 kappa^2/c1^2
+    assert ex.readout.phase == "labyrinth"
+    assert "data-phase='labyrinth'" in ex.readout_html.value
+    assert ex.readout_html.value != html0
+    assert ex.diagram_image.value != png0  # the marker moved
+    ex.sliders["sigma_e"].value = round(0.5 * (hb + bl), 2)
+    assert ex.readout.phase == "bistable"
+    # a smaller sphere moves the thresholds up: the same stress is hexagonal again
+    ex.sliders["R_over_h"].value = 20.0
+    assert ex.readout.scene.R_over_h == pytest.approx(20.0, rel=1e-9)
+    hb20, _ = _thresholds(1 / 20)
+    assert ex.readout.scene.sigma_e < hb20 and ex.readout.phase == "hexagonal"
+    ex.planar.value = True
+    assert ex.sliders["R_over_h"].disabled and ex.readout.scene.kappa == 0
+    assert ex.readout.phase == "labyrinth"
+    ex.set_scene(planar=False, sigma_e=1.0, eta=0.328)
+    assert ex.readout.phase == "hexagonal"
+    with pytest.raises(ValueError, match="sigma_e"):
+        ex.set_scene(sigma_e=20.0)
+    with pytest.raises(ValueError, match="allowed"):
+        ex.set_scene(E_film=1.0)
+
+
+def test_explorer_run_shows_frames_and_stops(widgets):
+    ex = widgets.Explorer(settings=RunSettings(frames=8))
+    placeholder = ex.frame_image.value
+    ex.t_end.value = 200.0
+    worker = ex.run()
+    assert ex.wait(timeout=60), "the live run did not finish"
+    assert worker.status == "finished", worker.message
+    assert ex.frame_image.value != placeholder and ex.frame_image.value[:4] == b"\x89PNG"
+    assert ex.timings["first_frame"] is not None
+    assert ex.status.value.startswith("finished")
+    # Stop ends a long run at its next frame
+    ex.t_end.value = 1e5
+    worker = ex.run()
+    deadline = time.monotonic() + 30
+    while not worker.frames and time.monotonic() < deadline:
+        time.sleep(0.05)
+    ex.stop()
+    assert ex.wait(timeout=30)
+    assert worker.status == "stopped" and worker.frames[-1].t < 1e5
+
+
+def test_explorer_ramp_draws_points(widgets):
+    ex = widgets.Explorer(ramp=RampSettings(sigma_min=-0.2, sigma_max=0.2, step=0.2, t_relax=50))
+    worker = ex.ramp()
+    assert ex.wait(timeout=60) and worker.status == "finished", worker.message
+    assert [p.direction for p in worker.points] == ["up"] * 3 + ["down"] * 2
+    assert ex.ramp_image.value[:4] == b"\x89PNG" and ex.ramp_image.layout.display is None
+
+
+# ---------------------------------------------------------------------- simulations
+def test_default_sphere_forms_inward_hexagons_with_falling_energy():
+    params, _ = Scene().params()  # R/h = 40, eta = 0.328, Sigma_e = 1
+    run = LiveRun(params, RunSettings(t_end=900.0, frames=18))
+    run.run()
+    assert run.status == "finished", run.message
+    assert run.simulation.geometry == "sphere"
+    assert [f.t for f in run.frames] == pytest.approx(np.linspace(0, 900, 19))
+    energy = np.array([f.energy for f in run.frames])
+    assert np.all(np.diff(energy) < 0)  # gradient flow: dF/dt = -int (du/dt)^2 <= 0
+    m = analyze(run.final_state, wavelength=params.wavelength)
+    assert m.label == "hexagonal" and m.inward
+    assert m.hexagonal_share > 0.9  # a formed pattern, not a few hexagonal patches
+    assert m.asymmetry > 1.5  # inward dimples: |min v| about twice max v (SI Eq. 71)
+
+
+def test_sphere_too_fine_for_live_use_falls_back_to_a_planar_patch():
+    params, _ = Scene(R_over_h=500.0).params()
+    sim = build_simulation(params, RunSettings())
+    assert sim.geometry == "planar" and "lmax" in sim.notes[0]
+    sim = build_simulation(params, RunSettings(geometry="planar"))
+    assert sim.geometry == "planar" and not sim.notes
+
+
+def test_stress_ramp_shows_the_onset_hysteresis():
+    params, _ = Scene().params()
+    ramp = RampSettings(sigma_min=-0.4, sigma_max=1.0, step=0.35, t_relax=500.0)
+    worker = StressRamp(params, RunSettings(), ramp)
+    worker.run()
+    assert worker.status == "finished", worker.message
+    up = {round(p.sigma_e, 6): p.amplitude for p in worker.points if p.direction == "up"}
+    down = {round(p.sigma_e, 6): p.amplitude for p in worker.points if p.direction == "down"}
+    assert up[-0.4] < 0.05  # the flat film (a 0.01 h kick decays below threshold)
+    assert up[1.0] > 2.0  # hexagons have formed at the top of the ramp
+    # on the way down the hexagons survive where the film was flat on the way up
+    for sigma in (-0.05, 0.3):
+        assert down[round(sigma, 6)] > 10 * up[round(sigma, 6)], sigma
+
+
+# ---------------------------------------------------------------------- pictures
+def test_globe_projection_is_exact_for_degree_one_fields():
+    grid = SphereSurfaceGrid(radius=40.0, lmax=16)
+    theta, phi = np.meshgrid(*grid.axes_coords, indexing="ij")
+    x_c, y_c, z_c = np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)
+    npix = 40
+    s = (np.arange(npix) + 0.5) / npix * 2 - 1
+    px, py = np.meshgrid(s, s[::-1])  # picture coordinates, y up
+    inside = px**2 + py**2 < 1
+    height = np.sqrt(np.clip(1 - px**2 - py**2, 0, None))
+    tol = 1e-9  # spectral interpolation of a band-limited field (ducc0 epsilon 1e-13)
+    # seen from the +x axis at the equator: right is +y, up is +z, the viewer sees +x
+    side = GlobeProjection(grid, npix=npix, elev=0.0, azim=0.0)
+    np.testing.assert_allclose(side.image(x_c)[inside], height[inside], atol=tol)
+    np.testing.assert_allclose(side.image(y_c)[inside], px[inside], atol=tol)
+    np.testing.assert_allclose(side.image(z_c)[inside], py[inside], atol=tol)
+    # seen from above the north pole, the visible height is z
+    top = GlobeProjection(grid, npix=npix, elev=90.0, azim=0.0)
+    np.testing.assert_allclose(top.image(z_c)[inside], height[inside], atol=tol)
+    assert np.all(np.isnan(side.image(z_c)[~inside]))
+
+
+def test_frames_use_the_paper_colours():
+    params, _ = Scene().params()
+    grid, _, _ = make_grid(params, "planar")
+    x = grid.cell_coords[..., 0]
+    u = np.where(x < x.mean(), -2.0, 1.0)
+    fr = FrameRenderer(grid)
+    png = fr.render(u, t=0.0, energy=0.0, amplitude=3.0)
+    assert png[:4] == b"\x89PNG"
+    assert fr.im.get_cmap().name == "RdBu"
+    assert fr.im.get_clim() == (-2.0, 2.0)  # symmetric about u = 0: white is flat
+    rgba = fr.im.to_rgba(np.array([-2.0, 1.0]))
+    assert rgba[0, 0] > rgba[0, 2] and rgba[1, 2] > rgba[1, 0]  # inward red, outward blue
+
+
+def test_blitted_frames_equal_fully_drawn_ones(rng):
+    from matplotlib.image import imread
+
+    params, _ = Scene().params()
+    grid, _, _ = make_grid(params, "planar")
+    fast = FrameRenderer(grid, t_span=100.0)
+    full = FrameRenderer(grid, t_span=100.0, blit=False)
+    history = []
+    for i in range(6):
+        # max |u| < 1.9 in every frame: the colour limit (rounded up) stays at 2
+        u = 1.8 * np.sin(grid.cell_coords[..., 0]) + rng.normal(scale=0.02, size=grid.shape)
+        energy = -1.0 - 0.01 * i
+        history.append((20.0 * i, float(np.ptp(u)), energy))
+        kw = {"t": 20.0 * i, "energy": energy, "amplitude": float(np.ptp(u))}
+        a = imread(io.BytesIO(fast.render(u, history=history, **kw)))
+        b = imread(io.BytesIO(full.render(u, history=history, **kw)))
+        np.testing.assert_array_equal(a, b)  # same artists in the same order: same pixels
+    assert fast.full_draws <= 3 and full.full_draws == 6  # the fast one did blit
+
+
+# ---------------------------------------------------------------------- web app
+def test_notebook_is_shipped_and_displays_the_explorer():
+    nb = json.loads(notebook_path().read_text())
+    code = "".join("".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "code")
+    assert "from gsh_pypde.explore import explorer" in code and "explorer()" in code
+    assert nb["metadata"]["kernelspec"]["name"] == "python3"
+
+
+def test_server_arguments_are_checked():
+    with pytest.raises(ValueError, match="port"):
+        start(port=0)
+    with pytest.raises(ValueError, match="timeout"):
+        start(timeout=0)
+
+
+needs_voila = pytest.mark.skipif(
+    not _has_module("voila"),
+    reason='the web app needs the notebook extra (pip install ".[notebook]")',
+)
+
+
+def _answers(url: str) -> bool:
+    """Whether an HTTP server answers at ``url`` (any status; no kernel is started)."""
+    parts = urllib.parse.urlsplit(url)
+    conn = http.client.HTTPConnection(parts.hostname, parts.port, timeout=5)
+    try:
+        conn.request("GET", "/voila/static/")
+        return conn.getresponse().status < 500
+    except OSError:
+        return False
+    finally:
+        conn.close()
+
+
+@needs_voila
+def test_serve_reports_the_address_and_stops_on_interrupt():
+    seen = []
+
+    def ready(url):
+        seen.append(url)
+        assert _answers(url)  # the server is up at the reported address
+        raise KeyboardInterrupt  # what Ctrl-C does in the terminal
+
+    url = serve(on_ready=ready, timeout=60)
+    assert seen == [url] and url.startswith("http://127.0.0.1:")
+    assert not _answers(url)  # and gone after the interrupt
+
+
+# ---------------------------------------------------------------------- browser
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+CHROMEDRIVER = shutil.which("chromedriver")
+
+
+def _browser_or_skip():
+    if CHROMIUM is None or CHROMEDRIVER is None:
+        pytest.skip("no headless browser: install Debian's chromium and chromium-driver")
+    if not _has_module("selenium"):
+        pytest.skip('the browser test needs Selenium (pip install ".[browser-test]")')
+    if not _has_module("voila"):
+        pytest.skip('the web app needs the notebook extra (pip install ".[notebook]")')
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    options = webdriver.ChromeOptions()
+    options.binary_location = CHROMIUM
+    profile = tempfile.mkdtemp(prefix="gsh-chromium-")
+    for arg in (
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--window-size=1300,1150",
+        f"--user-data-dir={profile}",
+    ):
+        options.add_argument(arg)
+    return webdriver.Chrome(service=Service(executable_path=CHROMEDRIVER), options=options)
+
+
+def _crop(driver, element) -> np.ndarray:
+    """RGB pixels of an element in a fresh screenshot."""
+    from matplotlib.image import imread
+
+    shot = imread(io.BytesIO(driver.get_screenshot_as_png()), format="png")[..., :3]
+    ratio = driver.execute_script("return window.devicePixelRatio") or 1
+    r = element.rect
+    x0, y0 = int(r["x"] * ratio), int(r["y"] * ratio)
+    x1, y1 = int((r["x"] + r["width"]) * ratio), int((r["y"] + r["height"]) * ratio)
+    return shot[y0:y1, x0:x1]
+
+
+def _assert_drawn(pixels: np.ndarray) -> None:
+    assert pixels.size > 0, "the element is not on the screenshot"
+    ink = np.any(pixels < 0.9, axis=-1).mean()  # share of pixels that are not white
+    # a drawn diagram has axes, labels, curves and tinted regions, but is not all ink
+    assert 0.05 < ink < 0.98, f"share of non-white pixels {ink:.3f}"
+    colours = np.unique((pixels * 15).round().reshape(-1, 3), axis=0)
+    assert len(colours) > 20, f"only {len(colours)} colours: a blank or flat image"
+
+
+def _save(driver, name: str) -> None:
+    folder = os.environ.get("GSH_SCREENSHOT_DIR")
+    if folder:
+        Path(folder).mkdir(parents=True, exist_ok=True)
+        driver.save_screenshot(str(Path(folder) / name))
+
+
+def test_browser_explorer_draws_and_follows_the_slider():
+    driver = _browser_or_skip()
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    server = start("127.0.0.1", timeout=60)
+    try:
+        driver.set_page_load_timeout(120)
+        driver.get(server.url)
+        wait = WebDriverWait(driver, 90)
+
+        def readout_text(d) -> str:  # the table is redrawn on each change: find it anew
+            return d.find_element(By.CSS_SELECTOR, ".gsh-readout").text
+
+        wait.until(lambda d: "predicted phase" in readout_text(d))
+        diagram = driver.find_element(By.CSS_SELECTOR, ".gsh-diagram")
+        wait.until(lambda d: d.execute_script("return arguments[0].naturalWidth > 0", diagram))
+        _save(driver, "explore_browser_loaded.png")
+        before = _crop(driver, diagram)
+        _assert_drawn(before)
+        text0 = readout_text(driver)
+        assert "hexagonal (Eq. 3)" in text0, text0  # the default scene, as set
+        assert "eta = 0.328, nu = 0.5, R/h = 40, Sigma_e = 1" in text0, text0
+
+        # a live run of the default sphere draws the film in red (inward) and blue (outward)
+        driver.find_element(By.CSS_SELECTOR, ".gsh-run").click()
+
+        def status(d) -> str:
+            return d.find_element(By.CSS_SELECTOR, ".gsh-status").text
+
+        wait.until(lambda d: "t = " in status(d))
+        frame = driver.find_element(By.CSS_SELECTOR, ".gsh-frame")
+        wait.until(lambda d: "(frame 4)" in status(d) or "finished" in status(d))
+        px = _crop(driver, frame)
+        px = px[:, : int(0.43 * px.shape[1])]  # the field only, not its colour bar
+        red = px[..., 0] - px[..., 2] > 0.2  # RdBu: red for u < 0, blue for u > 0
+        blue = px[..., 2] - px[..., 0] > 0.2
+        assert red.mean() > 0.005 and blue.mean() > 0.005, (red.mean(), blue.mean())
+        _save(driver, "explore_browser_run.png")
+        driver.find_element(By.CSS_SELECTOR, ".gsh-stop").click()
+        wait.until(lambda d: status(d).startswith(("stopped", "finished")))
+
+        # drag the Sigma_e slider to its right end (10 > 4 kappa^2/c1^2 = 7.07)
+        handle = driver.find_element(By.CSS_SELECTOR, ".gsh-sigma .noUi-handle")
+        ActionChains(driver).click_and_hold(handle).move_by_offset(600, 0).release().perform()
+        wait.until(lambda d: "labyrinth (Eq. 3)" in readout_text(d))
+        assert "Sigma_e = 10" in readout_text(driver)  # the slider's right end
+        wait.until(lambda d: np.abs(_crop(d, diagram) - before).max() > 0.2)  # marker moved
+        _assert_drawn(_crop(driver, diagram))
+        _save(driver, "explore_browser_slider.png")
+    finally:
+        driver.quit()
+        server.stop()
