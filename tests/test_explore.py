@@ -15,6 +15,7 @@ import io
 import json
 import math
 import os
+import re
 import shutil
 import tempfile
 import time
@@ -431,7 +432,12 @@ def test_browser_explorer_draws_and_follows_the_slider():
 
         wait.until(lambda d: "t = " in status(d))
         frame = driver.find_element(By.CSS_SELECTOR, ".gsh-frame")
-        wait.until(lambda d: "(frame 4)" in status(d) or "finished" in status(d))
+
+        def frames_shown(d) -> int:
+            m = re.search(r"\(frame (\d+)\)", status(d))
+            return int(m.group(1)) if m else (10**9 if "finished" in status(d) else 0)
+
+        wait.until(lambda d: frames_shown(d) >= 4)
         px = _crop(driver, frame)
         px = px[:, : int(0.43 * px.shape[1])]  # the field only, not its colour bar
         red = px[..., 0] - px[..., 2] > 0.2  # RdBu: red for u < 0, blue for u > 0
@@ -440,6 +446,7 @@ def test_browser_explorer_draws_and_follows_the_slider():
         _save(driver, "explore_browser_run.png")
         driver.find_element(By.CSS_SELECTOR, ".gsh-stop").click()
         wait.until(lambda d: status(d).startswith(("stopped", "finished")))
+        assert status(driver).startswith("stopped"), status(driver)  # Stop ended the run
 
         # drag the Sigma_e slider to its right end (10 > 4 kappa^2/c1^2 = 7.07)
         handle = driver.find_element(By.CSS_SELECTOR, ".gsh-sigma .noUi-handle")

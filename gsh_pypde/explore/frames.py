@@ -63,7 +63,7 @@ def placeholder_png(text: str, *, dpi: float = 80.0) -> bytes:
 
 
 class GlobeProjection:
-    """Orthographic view of a field on a sphere surface grid.
+    r"""Orthographic view of a field on a sphere surface grid.
 
     Args:
         grid: a sphere surface grid with ``interpolate_spectral(data, points)``
@@ -72,9 +72,9 @@ class GlobeProjection:
         elev, azim: viewing direction in degrees (elevation above the equator,
             azimuth from the x axis), as in matplotlib's 3D axes.
 
-    The pixel at picture coordinates :math:`(x, y) \\in [-1, 1]^2` (x to the right, y up)
+    The pixel at picture coordinates :math:`(x, y) \in [-1, 1]^2` (x to the right, y up)
     with :math:`x^2 + y^2 < 1` shows the sphere point
-    :math:`p = x\\,e_r + y\\,e_u + \\sqrt{1 - x^2 - y^2}\\, d`, with :math:`d` the unit
+    :math:`p = x\,e_r + y\,e_u + \sqrt{1 - x^2 - y^2}\, d`, with :math:`d` the unit
     vector towards the viewer and :math:`e_r, e_u` the screen's right and up.
     """
 
@@ -132,7 +132,7 @@ def _nice_range(lo: float, hi: float) -> tuple[float, float]:
 
 
 class FrameRenderer:
-    """Live frame: the field in the paper's colours, and U(t), F(t) beside it.
+    r"""Live frame: the field in the paper's colours, and U(t), F(t) beside it.
 
     Args:
         grid: the simulation grid (sphere surface grid or 2D CartesianGrid).
@@ -141,11 +141,12 @@ class FrameRenderer:
         npix: pixels of the globe view on a sphere.
         blit: redraw only what changed when the limits stay (False: whole figure).
 
-    The colour scale is symmetric about u = 0 with the limit max |u| rounded up to the
-    E10 series 1, 1.25, 1.6, 2, 2.5, ... (at most 26 % above max |u|), so that it changes
-    only now and then while a pattern grows. While no limit changes, a frame restores the
-    saved background (axes, ticks, colour bar) and draws only the field, the two curves
-    and the title (blitting), several times faster than drawing the whole figure.
+    The colour scale is symmetric about u = 0 with the limit :math:`\max|u|` rounded up
+    to the E10 series 1, 1.25, 1.6, 2, 2.5, ... (at most 26 % above :math:`\max|u|`), so
+    that it changes only now and then while a pattern grows. While no limit changes, a
+    frame restores the saved background (axes, ticks, colour bar) and draws only the
+    field, the two curves and the title (blitting), several times faster than drawing
+    the whole figure.
     """
 
     def __init__(

@@ -344,9 +344,9 @@ class LiveRun(_Worker):
         if result.status == "diverged":
             self.status, self.message = "diverged", result.message
         elif self._stop.is_set():
-            self.status, self.message = "stopped", f"stopped at t = {result.t:.0f}"
+            self.status, self.message = "stopped", f"at t = {result.t:.0f}"
         else:
-            self.status, self.message = "finished", f"finished at t = {result.t:.0f}"
+            self.status, self.message = "finished", f"reached t = {result.t:.0f}"
         _logger.info("explorer run %s: %s", self.status, self.message)
 
 
@@ -456,11 +456,11 @@ class StressRamp(_Worker):
                 self.status, self.message = "diverged", result.message
                 return
             if self._stop.is_set():
-                self.status, self.message = "stopped", f"stopped at Sigma_e = {sigma:.3g}"
+                self.status, self.message = "stopped", f"at Sigma_e = {sigma:.3g}"
                 return
             frame = self._frame(len(self.points), state, t, eq, sim.options.dealias)
             point = RampPoint(direction, sigma, frame.amplitude, frame.u_min, frame.u_max, t)
             self.points.append(point)
             if self.on_point is not None:
                 self.on_point(point, frame)
-        self.status, self.message = "finished", f"ramp finished ({len(self.points)} steps)"
+        self.status, self.message = "finished", f"stress ramp of {len(self.points)} steps"
