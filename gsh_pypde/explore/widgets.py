@@ -127,6 +127,7 @@ class Explorer:
         self._diagram = DiagramRenderer(c1=scene.c1)
         self._c1 = scene.c1
         self._build_controls(scene)
+        self._build_run_controls()
         self._build_outputs()
         self.widget = self._layout()
         self.update()
@@ -170,6 +171,8 @@ class Explorer:
         self.planar = w.Checkbox(value=scene.planar, description="planar film (kappa = 0)")
         for widget in (*self.sliders.values(), self.planar):
             widget.observe(self.update, names="value")
+
+    def _build_run_controls(self) -> None:
         self.geometry = w.ToggleButtons(
             options=[("sphere", "sphere"), ("planar patch", "planar")],
             value=self.settings.geometry,
