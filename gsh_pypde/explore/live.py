@@ -167,7 +167,9 @@ def build_simulation(params: GSHParameters, settings: RunSettings) -> Simulation
             where = f"planar patch {Lx:.0f} x {Ly:.0f} h, {res['shape'][0]} x {res['shape'][1]}"
     notes += [str(w.message) for w in caught]
     options = SolverOptions(tolerance=pre["tolerance"], scheme=pre["scheme"], dealias="2")
-    desc = f"{where}, {settings.accuracy} accuracy ({options.scheme}, tol {options.tol:g})"
+    desc = (
+        f"{where}, {settings.accuracy} accuracy ({options.scheme}, tolerance {options.tolerance:g})"
+    )
     _logger.info("explorer simulation: %s", desc)
     return Simulation(params, grid, GSHPDE(params), options, geometry, desc, notes)
 
