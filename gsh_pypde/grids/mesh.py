@@ -1,0 +1,696 @@
+r"""A py-pde grid on a closed triangulated surface: P1 finite elements, one value per vertex.
+
+:class:`MeshGrid` holds a closed, oriented, manifold triangle mesh (checked by
+:func:`~.mesh_geometry.validate_mesh`) and everything the GSH energy needs that does not
+depend on the field: face areas and outward normals, the face gradient of the hat
+functions (sparse, embedding components), the stiffness matrix K, the consistent mass M,
+lumped vertex weights m (mixed Voronoi areas by default, see ``lumping``), the Laplacian
+:math:`L = -\mathrm{diag}(m)^{-1} K`,
+and the curvature tensor :math:`\mathsf b = -\nabla_s n` (outward normal, so
+:math:`\mathsf b = -P/R` on a sphere) with :math:`\mathcal H, \mathcal K, \mathcal R`.
+
+Field data are the values at the vertices (``data.shape == (N,)``); the cell volumes are
+the vertex weights m, so ``field.integrate()`` is the lumped (nodal) quadrature.
+
+Curvature lives at the vertices (``curvature``, ``(N, 3, 3)``): that is where an analytic
+surface gives it exactly and where the estimator for a mesh from a file returns it
+(:func:`~.mesh_geometry.estimate_curvature`, Rusinkiewicz 2004). The energy's gradient
+terms are constant on each face, so :attr:`MeshGrid.face_curvature` rotates the three vertex
+tensors into the face plane and averages them (exactly :math:`-P_f/R` on a sphere).
+
+Shapes: :func:`icosphere`, :func:`ellipsoid` (spheroid when two axes agree),
+:func:`torus`, :func:`capsule` with analytic curvature, and :func:`from_file` for OBJ,
+STL, PLY and the other formats meshio reads, with estimated curvature. Resolution:
+:meth:`MeshGrid.vertices_per_wavelength` is the wavelength over the mean edge length;
+:meth:`MeshGrid.check_resolution` rejects meshes below
+:data:`MIN_VERTICES_PER_WAVELENGTH` (measured from the Laplacian eigenvalue error: see
+the constant).
+
+Storage: py-pde writes ``grid.state`` as one JSON attribute of every stored field, and
+also prints it in ``repr`` and compares it when it caches compiled right-hand sides, so
+the state never holds the vertex arrays of a large mesh. It holds
+
+* analytic shapes: the shape's parameters (the mesh is regenerated bit for bit);
+* file meshes: absolute path, scale and the file's SHA-256 (checked on reload);
+* meshes from arrays: the arrays themselves, zlib-compressed and base64-encoded, if that
+  takes at most :data:`INLINE_STATE_BYTES` (about 2,000 vertices), so that the HDF5
+  attribute stays below the 64 KiB that files in HDF5's original format allow; larger
+  ones only by checksum, found again within the same process (write them with
+  :meth:`MeshGrid.write_mesh` to store them for good).
+
+Each state also carries the number of vertices and a checksum of the faces, compared on
+reload. Field files thus depend on the mesh file staying where it is.
+"""
+
+from __future__ import annotations
+
+import base64
+import hashlib
+import logging
+import math
+import weakref
+import zlib
+from functools import cached_property
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import scipy.sparse as sp
+from pde.grids.base import GridBase
+from pde.grids.coordinates import CoordinatesBase
+
+from . import mesh_geometry as geo
+from . import mesh_io
+from ._operators import register_operators
+from .mesh_shapes import Capsule, Ellipsoid, Icosphere, Shape, Torus, shape_from_state
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from numpy.typing import NDArray
+
+_logger = logging.getLogger(__name__)
+
+#: Fewest vertices per wavelength (wavelength / mean edge length) accepted by
+#: :meth:`MeshGrid.check_resolution`. Measured on icospheres with Voronoi weights
+#: (``python benchmarks/mesh_ops.py --resolution``): the Laplacian eigenvalue at
+#: wavenumber k is too small by 0.06 (k h)^2 = 2.4 / vpw^2 relative (h the mean edge,
+#: vpw = 2 pi / (k h)): 9.4 % at 5, 6.7 % at 6, 3.8 % at 8, 2.4 % at 10 vertices per
+#: wavelength. A relative eigenvalue error e makes the selected wavelength e/2 too
+#: short, so 6 vertices per wavelength give wavelengths 3.4 % short (8: 1.9 %).
+MIN_VERTICES_PER_WAVELENGTH = 6.0
+
+#: Largest compressed size of vertex arrays kept inside ``MeshGrid.state`` (bytes).
+INLINE_STATE_BYTES = 48_000
+
+_ARRAY_MESHES: weakref.WeakValueDictionary[str, MeshGrid] = weakref.WeakValueDictionary()
+
+
+class MeshCoordinates(CoordinatesBase):
+    """The vertex index of a mesh (one axis). Cartesian positions are ``grid.vertices``."""
+
+    dim = 1
+    axes = ["vertex"]
+
+    def __init__(self, num_vertices: int):
+        self.num_vertices = int(num_vertices)
+        self.coordinate_limits = [(0.0, float(num_vertices))]
+
+    def __repr__(self) -> str:
+        return f"{self.__class__.__name__}({self.num_vertices})"
+
+    def __eq__(self, other) -> bool:
+        return self.__class__ is other.__class__ and self.num_vertices == other.num_vertices
+
+    def __hash__(self) -> int:
+        return hash((self.__class__.__name__, self.num_vertices))
+
+    def _pos_to_cart(self, points):
+        raise NotImplementedError("vertex positions are MeshGrid.vertices")
+
+    def _pos_from_cart(self, points):
+        raise NotImplementedError("a point in space has no vertex index")
+
+    def _scale_factors(self, points):
+        return np.ones((1, *np.shape(points)[:-1]))
+
+    def _volume_factor(self, points):
+        return np.ones(np.shape(points)[:-1])
+
+
+def _encode(arr: NDArray) -> str:
+    return base64.b64encode(zlib.compress(np.ascontiguousarray(arr).tobytes(), 6)).decode()
+
+
+def _decode(text: str, dtype, shape) -> NDArray:
+    return np.frombuffer(zlib.decompress(base64.b64decode(text)), dtype=dtype).reshape(shape)
+
+
+def _sha(*arrays: NDArray) -> str:
+    digest = hashlib.sha256()
+    for arr in arrays:
+        digest.update(np.ascontiguousarray(arr).tobytes())
+    return digest.hexdigest()
+
+
+class MeshGrid(GridBase):
+    r"""P1 finite elements on a closed triangle mesh (module docstring).
+
+    Build it with :func:`icosphere`, :func:`ellipsoid`, :func:`torus`, :func:`capsule`,
+    :func:`from_file` or :meth:`from_arrays`.
+
+    Args:
+        vertices: positions ``(N, 3)`` (units of the film thickness h)
+        faces: vertex ids ``(F, 3)``, counter-clockwise seen from outside (a mesh oriented
+            inward throughout is flipped)
+        surface: the analytic shape the vertices lie on (gives exact normals and curvature)
+        source: how to rebuild the mesh (set by the constructors; None for arrays)
+        curvature: ``"analytic"`` (needs `surface`) or ``"estimated"`` (Rusinkiewicz);
+            default analytic when a surface is given
+        lumping: vertex weights (lumped mass, cell volumes): ``"voronoi"`` (mixed Voronoi
+            areas, default) or ``"barycentric"`` (A_f/3 per corner, the row sums of the
+            consistent mass). Measured on icospheres (Y_43): with Voronoi weights
+            :math:`L Y_{lm}` converges at every vertex (max error 2.8, 0.76, 0.27,
+            0.14 % of l(l+1)/R^2 at 642 ... 40,962 vertices), with barycentric ones it
+            does not (max 13-15 % near the icosahedron's edges at any resolution, RMS
+            falling at first order only); eigenvalues converge at second order either way.
+
+    Raises:
+        ValueError: for an open, non-manifold, inconsistently oriented or degenerate mesh
+    """
+
+    axes_symmetric: list[str] = []
+    boundary_names: dict[str, tuple[int, bool]] = {}
+
+    def __init__(
+        self,
+        vertices,
+        faces,
+        *,
+        surface: Shape | None = None,
+        source: dict[str, Any] | None = None,
+        curvature: str | None = None,
+        lumping: str = "voronoi",
+    ):
+        verts, tri = geo.validate_mesh(vertices, faces)
+        if surface is not None and not isinstance(surface, Shape):
+            raise ValueError(f"`surface` must be a mesh_shapes.Shape, got {surface!r}")
+        if curvature is None:
+            curvature = "analytic" if surface is not None else "estimated"
+        if curvature not in ("analytic", "estimated"):
+            raise ValueError(f"`curvature` must be 'analytic' or 'estimated', got {curvature!r}")
+        if curvature == "analytic" and surface is None:
+            raise ValueError("curvature='analytic' needs the analytic `surface`")
+        verts.flags.writeable = tri.flags.writeable = False
+        self.vertices, self.faces = verts, tri
+        self.surface, self.curvature_method = surface, curvature
+        self.source = dict(source) if source is not None else {"kind": "arrays"}
+        self.face_areas, self.face_normals, self.face_gradients = geo.hat_gradients(verts, tri)
+        self.lumping = lumping
+        self.corner_areas = geo.corner_areas(verts, tri, lumping)
+        self.vertex_weights = geo.lumped_mass(tri, self.corner_areas, len(verts))
+        n = len(verts)
+        self.c = MeshCoordinates(n)
+        self._shape = (n,)
+        self._periodic = [True]
+        self._axes_coords = (np.arange(n, dtype=float),)
+        self._axes_bounds = ((-0.5, n - 0.5),)
+        self._discretization = np.array([1.0])
+        self.cell_volume_data = (self.vertex_weights,)
+        super().__init__()
+        if self.source["kind"] == "arrays":
+            _ARRAY_MESHES[self._arrays_sha] = self
+
+    # -- constructors -------------------------------------------------------------------
+
+    @classmethod
+    def from_shape(
+        cls, surface: Shape, *, curvature: str = "analytic", lumping: str = "voronoi"
+    ) -> MeshGrid:
+        """Mesh of an analytic :class:`~.mesh_shapes.Shape`."""
+        verts, faces = surface.mesh()
+        return cls(
+            verts,
+            faces,
+            surface=surface,
+            source={"kind": "shape"},
+            curvature=curvature,
+            lumping=lumping,
+        )
+
+    @classmethod
+    def from_arrays(cls, vertices, faces, *, lumping: str = "voronoi") -> MeshGrid:
+        """Mesh from arrays, curvature estimated."""
+        return cls(vertices, faces, lumping=lumping)
+
+    @classmethod
+    def from_file(
+        cls, path: str | Path, scale: float = 1.0, *, lumping: str = "voronoi"
+    ) -> MeshGrid:
+        """Mesh from a file meshio reads (OBJ, STL, PLY, OFF, VTU, ...), times `scale`.
+
+        Lengths in the file times `scale` must be in units of the film thickness.
+        Curvature is estimated (Rusinkiewicz 2004).
+        """
+        scale_f = float(scale)
+        if not (math.isfinite(scale_f) and scale_f > 0):
+            raise ValueError(f"`scale` must be a finite number > 0, got {scale!r}")
+        path = Path(path).resolve()
+        verts, faces = mesh_io.read_mesh(path)
+        source = {
+            "kind": "file",
+            "path": str(path),
+            "scale": scale_f,
+            "sha256": mesh_io.file_checksum(path),
+        }
+        return cls(verts * scale_f, faces, source=source, lumping=lumping)
+
+    # -- identity and storage -----------------------------------------------------------
+
+    @cached_property
+    def _arrays_sha(self) -> str:
+        return _sha(self.vertices, self.faces)
+
+    @cached_property
+    def _faces_sha(self) -> str:
+        return _sha(self.faces)[:16]
+
+    @property
+    def state(self) -> dict[str, Any]:
+        """dict: how to rebuild the grid (module docstring), without large arrays"""
+        state: dict[str, Any] = {"curvature": self.curvature_method, "lumping": self.lumping}
+        kind = self.source["kind"]
+        if kind == "shape":
+            state["shape"] = self.surface.state
+        elif kind == "file":
+            state["file"] = {k: self.source[k] for k in ("path", "scale", "sha256")}
+        else:
+            state["arrays"] = self._inline_arrays()
+        state["num_vertices"] = self.num_vertices
+        state["faces_sha256"] = self._faces_sha
+        return state
+
+    def _inline_arrays(self) -> dict[str, Any]:
+        verts, faces = _encode(self.vertices), _encode(self.faces.astype(np.int32))
+        if len(verts) + len(faces) <= INLINE_STATE_BYTES:
+            return {"vertices": verts, "faces": faces, "num_faces": self.num_faces}
+        return {"sha256": self._arrays_sha}
+
+    @classmethod
+    def from_state(cls, state: dict[str, Any]) -> MeshGrid:  # type: ignore[override]
+        """Rebuild a grid from :attr:`state`; checks vertex count and face checksum."""
+        state = dict(state)
+        state.pop("class", None)
+        curv, lump = state.pop("curvature", None), state.pop("lumping", "voronoi")
+        num, faces_sha = state.pop("num_vertices", None), state.pop("faces_sha256", None)
+        if "shape" in state:
+            shape = shape_from_state(state.pop("shape"))
+            grid = cls.from_shape(shape, curvature=curv, lumping=lump)
+        elif "file" in state:
+            grid = _grid_from_file_state(state.pop("file"), lump)
+        elif "arrays" in state:
+            grid = _grid_from_arrays_state(state.pop("arrays"), lump)
+        else:
+            raise ValueError(
+                f"a MeshGrid state needs 'shape', 'file' or 'arrays', got {list(state)}"
+            )
+        if state:
+            raise ValueError(f"State items {list(state)} were not used")
+        if grid.num_vertices != num or grid._faces_sha != faces_sha:
+            raise ValueError(
+                f"the rebuilt mesh differs from the stored one ({grid.num_vertices} vertices, "
+                f"faces {grid._faces_sha}; stored: {num}, {faces_sha})"
+            )
+        return grid
+
+    def __reduce__(self):
+        args = (np.array(self.vertices), np.array(self.faces))
+        kw = {
+            "surface": self.surface,
+            "source": self.source,
+            "curvature": self.curvature_method,
+            "lumping": self.lumping,
+        }
+        return (_rebuild, (args, kw))
+
+    def __repr__(self) -> str:
+        what = repr(self.surface) if self.surface is not None else self.source["kind"]
+        return (
+            f"{self.__class__.__name__}({what}, vertices={self.num_vertices}, "
+            f"faces={self.num_faces}, curvature={self.curvature_method!r})"
+        )
+
+    def _key(self) -> tuple:
+        return (self._arrays_sha, self.curvature_method, self.lumping)
+
+    def __eq__(self, other) -> bool:
+        if not isinstance(other, self.__class__):
+            return NotImplemented
+        return self._key() == other._key()
+
+    def _cache_hash(self) -> int:
+        return hash((self.__class__.__name__, *self._key()))
+
+    def compatible_with(self, other: GridBase) -> bool:
+        """Whether `other` is a mesh grid with the same vertices and faces."""
+        return isinstance(other, self.__class__) and self._arrays_sha == other._arrays_sha
+
+    def write_mesh(self, path: str | Path) -> MeshGrid:
+        """Write the mesh (meshio format from the suffix; PLY keeps float64 exactly) and
+        return the equal grid read back from it, whose state names the file."""
+        mesh_io.write_mesh(path, self.vertices, self.faces)
+        grid = MeshGrid.from_file(path, lumping=self.lumping)
+        if grid._arrays_sha != self._arrays_sha:
+            raise ValueError(
+                f"format of {str(path)!r} does not keep the vertices exactly: use .ply"
+            )
+        return grid
+
+    def write(self, path: str | Path, fields) -> None:
+        """Write fields (ScalarField, list, or dict name -> vertex values) for ParaView:
+        ``.vtu`` (or any meshio format with point data, e.g. ``.ply``)."""
+        mesh_io.write_fields(path, self, fields)
+
+    # -- sizes and geometry -------------------------------------------------------------
+
+    @property
+    def num_vertices(self) -> int:
+        """int: number of vertices N"""
+        return len(self.vertices)
+
+    @property
+    def num_faces(self) -> int:
+        """int: number of faces F"""
+        return len(self.faces)
+
+    @property
+    def volume(self) -> float:
+        """float: area of the mesh (sum of the face areas = sum of the vertex weights)"""
+        return float(self.face_areas.sum())
+
+    @cached_property
+    def edges(self) -> NDArray[np.int64]:
+        """ndarray: undirected edges ``(E, 2)``"""
+        return geo.unique_edges(self.faces)
+
+    @cached_property
+    def edge_lengths(self) -> NDArray[np.float64]:
+        """ndarray: length of every edge"""
+        e = self.edges
+        return np.linalg.norm(self.vertices[e[:, 1]] - self.vertices[e[:, 0]], axis=1)
+
+    @property
+    def mean_edge_length(self) -> float:
+        """float: mean edge length h"""
+        return float(self.edge_lengths.mean())
+
+    @property
+    def typical_discretization(self) -> float:
+        """float: mean edge length"""
+        return self.mean_edge_length
+
+    @cached_property
+    def vertex_normals(self) -> NDArray[np.float64]:
+        """ndarray: outward unit normals at the vertices (analytic, or Max's weights)"""
+        if self.curvature_method == "analytic":
+            return self.surface.normal(self.vertices)
+        return geo.vertex_normals_max(self.vertices, self.faces)
+
+    def cartesian_coordinates(self) -> tuple[NDArray, NDArray, NDArray]:
+        """x, y, z of the vertices."""
+        return self.vertices[:, 0], self.vertices[:, 1], self.vertices[:, 2]
+
+    def vertices_per_wavelength(self, wavelength: float) -> float:
+        """`wavelength` over the mean edge length."""
+        return float(wavelength) / self.mean_edge_length
+
+    def check_resolution(
+        self, wavelength: float, minimum: float = MIN_VERTICES_PER_WAVELENGTH
+    ) -> None:
+        """Raise ValueError if the mesh has fewer than `minimum` vertices per `wavelength`."""
+        vpw = self.vertices_per_wavelength(wavelength)
+        if not vpw >= minimum:
+            raise ValueError(
+                f"mesh too coarse: {vpw:.2f} vertices per wavelength {float(wavelength):.4g} "
+                f"(mean edge {self.mean_edge_length:.4g}); need >= {minimum} "
+                f"(edge_length <= {float(wavelength) / minimum:.4g})"
+            )
+
+    # -- operators ----------------------------------------------------------------------
+
+    @cached_property
+    def gradient_operator(self) -> sp.csr_matrix:
+        """sparse ``(3F, N)``: row ``c F + f`` gives component c of the gradient on face f"""
+        return geo.gradient_matrix(self.faces, self.face_gradients, self.num_vertices)
+
+    @cached_property
+    def stiffness(self) -> sp.csr_matrix:
+        r"""sparse ``(N, N)``: :math:`K_{ij} = \int\nabla\phi_i\cdot\nabla\phi_j`"""
+        return geo.stiffness_matrix(
+            self.faces, self.face_areas, self.face_gradients, self.num_vertices
+        )
+
+    @cached_property
+    def mass(self) -> sp.csr_matrix:
+        r"""sparse ``(N, N)``: consistent mass :math:`\int\phi_i\phi_j`"""
+        return geo.mass_matrix(self.faces, self.face_areas, self.num_vertices)
+
+    @property
+    def mass_lumped(self) -> NDArray[np.float64]:
+        """ndarray: lumped mass (the vertex weights; with ``lumping="barycentric"`` the row
+        sums of :attr:`mass`)"""
+        return self.vertex_weights
+
+    @cached_property
+    def laplacian(self) -> sp.csr_matrix:
+        """sparse ``(N, N)``: :math:`L = -m^{-1} K` (lumped mass)"""
+        return sp.csr_matrix(sp.diags(-1.0 / self.vertex_weights) @ self.stiffness)
+
+    def gradient(self, data: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Gradient of the P1 field with vertex values `data` on every face, ``(F, 3)``."""
+        return (self.gradient_operator @ np.asarray(data)).reshape(3, -1).T
+
+    def laplace(self, data: NDArray[np.float64]) -> NDArray[np.float64]:
+        """:math:`L u` at the vertices."""
+        return self.laplacian @ np.asarray(data)
+
+    # -- curvature ----------------------------------------------------------------------
+
+    @cached_property
+    def curvature(self) -> NDArray[np.float64]:
+        r"""ndarray ``(N, 3, 3)``: :math:`\mathsf b = -\nabla_s n` at the vertices"""
+        if self.curvature_method == "analytic":
+            curv = self.surface.curvature(self.vertices)[1]
+        else:
+            curv = geo.estimate_curvature(
+                self.vertices, self.faces, self.face_areas, self.face_normals, self.vertex_normals
+            )
+        curv.flags.writeable = False
+        return curv
+
+    @cached_property
+    def face_curvature(self) -> NDArray[np.float64]:
+        """ndarray ``(F, 3, 3)``: vertex tensors rotated into the face plane, averaged"""
+        return geo.face_curvature(
+            self.faces, self.face_normals, self.vertex_normals, self.curvature
+        )
+
+    def curvature_invariants(self, where: str = "vertices") -> dict[str, NDArray[np.float64]]:
+        """Mean H, Gaussian K, R = tr b^2, S = tr b^3 at ``"vertices"`` or ``"faces"``."""
+        if where not in ("vertices", "faces"):
+            raise ValueError(f"`where` must be 'vertices' or 'faces', got {where!r}")
+        return geo.curvature_invariants(
+            self.curvature if where == "vertices" else self.face_curvature
+        )
+
+    # -- py-pde interface ---------------------------------------------------------------
+
+    def integrate_data(self, data: NDArray[np.float64]) -> float:
+        """Lumped quadrature of vertex values: ``sum(m * data)``."""
+        return float(np.dot(self.vertex_weights, data))
+
+    def get_boundary_conditions(self, bc="auto_periodic_neumann", rank: int = 0):
+        """A closed surface has no boundary: only py-pde's defaults are accepted."""
+        from pde.grids.boundaries.axes import BoundariesBase
+
+        if isinstance(bc, BoundariesBase) and bc.grid == self:
+            return bc
+        if bc is None or bc in (
+            "auto",
+            "auto_periodic_neumann",
+            "auto_periodic_dirichlet",
+            "periodic",
+            "natural",
+        ):
+            return super().get_boundary_conditions("periodic", rank=rank)
+        raise ValueError(f"A closed surface has no boundary: bc={bc!r} is not accepted")
+
+    def slice(self, indices):
+        raise NotImplementedError("MeshGrid cannot be sliced")
+
+    def get_random_point(self, *, boundary_distance: float = 0, coords="cartesian", rng=None):
+        """A point uniformly distributed (by area) on the mesh, Cartesian (3 components)."""
+        if coords != "cartesian":
+            raise NotImplementedError("only coords='cartesian' is supported")
+        rng = np.random.default_rng() if rng is None else rng
+        f = rng.choice(self.num_faces, p=self.face_areas / self.face_areas.sum())
+        s, t = rng.uniform(size=2)
+        if s + t > 1:
+            s, t = 1 - s, 1 - t
+        p = self.vertices[self.faces[f]]
+        return p[0] + s * (p[1] - p[0]) + t * (p[2] - p[0])
+
+    def get_line_data(self, data: NDArray, extract: str = "auto") -> dict[str, Any]:
+        """Vertex values against their z coordinate (``"auto"`` or ``"z"``), sorted by z."""
+        if extract not in ("auto", "z"):
+            raise ValueError(f"Unknown extraction {extract!r}; use 'z'")
+        order = np.argsort(self.vertices[:, 2], kind="stable")
+        z = self.vertices[order, 2]
+        return {
+            "data_x": z,
+            "data_y": np.asarray(data)[..., order],
+            "extent_x": (float(z[0]), float(z[-1])),
+            "label_x": "z",
+            "label_y": "value",
+        }
+
+    def get_image_data(self, data: NDArray, **kwargs) -> dict[str, Any]:
+        raise NotImplementedError("a mesh has no image: write a VTU file (MeshGrid.write)")
+
+
+def _rebuild(args, kwargs) -> MeshGrid:
+    return MeshGrid(*args, **kwargs)
+
+
+def _grid_from_file_state(spec: dict[str, Any], lumping: str) -> MeshGrid:
+    path = Path(spec["path"])
+    if not path.is_file():
+        raise ValueError(f"the mesh file {str(path)!r} of this grid no longer exists")
+    if mesh_io.file_checksum(path) != spec["sha256"]:
+        raise ValueError(f"the mesh file {str(path)!r} has changed since the field was stored")
+    return MeshGrid.from_file(path, scale=spec["scale"], lumping=lumping)
+
+
+def _grid_from_arrays_state(spec: dict[str, Any], lumping: str) -> MeshGrid:
+    if "sha256" in spec:
+        grid = _ARRAY_MESHES.get(spec["sha256"])
+        if grid is None:
+            raise ValueError(
+                "this mesh was built from arrays too large for the stored state and is not "
+                "in memory: store meshes with MeshGrid.write_mesh(path) and from_file(path)"
+            )
+        return MeshGrid(grid.vertices, grid.faces, lumping=lumping)
+    nf = spec["num_faces"]
+    faces = _decode(spec["faces"], np.int32, (nf, 3)).astype(np.int64)
+    verts = _decode(spec["vertices"], np.float64, (-1, 3))
+    return MeshGrid(verts, faces, lumping=lumping)
+
+
+# -- shapes ---------------------------------------------------------------------------------
+
+
+def _edge_from(edge_length, wavelength, vertices_per_wavelength) -> float | None:
+    if wavelength is None:
+        if vertices_per_wavelength is not None:
+            raise ValueError("`vertices_per_wavelength` needs `wavelength`")
+        return edge_length
+    if edge_length is not None:
+        raise ValueError("give either `edge_length` or `wavelength`, not both")
+    vpw = (
+        MIN_VERTICES_PER_WAVELENGTH if vertices_per_wavelength is None else vertices_per_wavelength
+    )
+    if not (isinstance(vpw, (int, float)) and vpw >= MIN_VERTICES_PER_WAVELENGTH):
+        raise ValueError(
+            f"`vertices_per_wavelength` must be >= {MIN_VERTICES_PER_WAVELENGTH}, got {vpw!r}"
+        )
+    return float(wavelength) / vpw
+
+
+def icosphere(
+    radius: float,
+    subdivisions: int | None = None,
+    *,
+    frequency: int | None = None,
+    edge_length: float | None = None,
+    wavelength: float | None = None,
+    vertices_per_wavelength: float | None = None,
+    curvature: str = "analytic",
+    lumping: str = "voronoi",
+) -> MeshGrid:
+    """Geodesic icosphere of `radius`: give `subdivisions` (frequency 2**s, ``10 4^s + 2``
+    vertices), `frequency` n (``10 n^2 + 2`` vertices), a mean `edge_length`, or a
+    `wavelength` with `vertices_per_wavelength` (default the minimum)."""
+    edge = _edge_from(edge_length, wavelength, vertices_per_wavelength)
+    shape = Icosphere.build(radius, subdivisions, frequency=frequency, edge_length=edge)
+    return MeshGrid.from_shape(shape, curvature=curvature, lumping=lumping)
+
+
+def ellipsoid(
+    A: float,
+    B: float,
+    C: float,
+    *,
+    frequency: int | None = None,
+    edge_length: float | None = None,
+    wavelength: float | None = None,
+    vertices_per_wavelength: float | None = None,
+    curvature: str = "analytic",
+    lumping: str = "voronoi",
+) -> MeshGrid:
+    """Ellipsoid with semi-axes A, B, C (a spheroid if two are equal): the scaled
+    icosphere, its mean edge sized on the longest axis."""
+    edge = _edge_from(edge_length, wavelength, vertices_per_wavelength)
+    shape = Ellipsoid.build(A, B, C, frequency=frequency, edge_length=edge)
+    return MeshGrid.from_shape(shape, curvature=curvature, lumping=lumping)
+
+
+def torus(
+    R1: float,
+    R2: float,
+    *,
+    edge_length: float | None = None,
+    wavelength: float | None = None,
+    vertices_per_wavelength: float | None = None,
+    curvature: str = "analytic",
+    lumping: str = "voronoi",
+) -> MeshGrid:
+    """Ring torus with major radius R1 and tube radius R2 and about `edge_length` spacing."""
+    edge = _edge_from(edge_length, wavelength, vertices_per_wavelength)
+    if edge is None:
+        raise ValueError("give `edge_length` or `wavelength`")
+    return MeshGrid.from_shape(Torus(R1, R2, edge), curvature=curvature, lumping=lumping)
+
+
+def capsule(
+    radius: float,
+    length: float,
+    *,
+    edge_length: float | None = None,
+    wavelength: float | None = None,
+    vertices_per_wavelength: float | None = None,
+    curvature: str = "analytic",
+    lumping: str = "voronoi",
+) -> MeshGrid:
+    """Cylinder of `radius` and `length` along z closed by hemispherical caps."""
+    edge = _edge_from(edge_length, wavelength, vertices_per_wavelength)
+    if edge is None:
+        raise ValueError("give `edge_length` or `wavelength`")
+    return MeshGrid.from_shape(Capsule(radius, length, edge), curvature=curvature, lumping=lumping)
+
+
+def from_file(path: str | Path, scale: float = 1.0, *, lumping: str = "voronoi") -> MeshGrid:
+    """:meth:`MeshGrid.from_file`."""
+    return MeshGrid.from_file(path, scale=scale, lumping=lumping)
+
+
+# -- py-pde operators -----------------------------------------------------------------------
+
+
+def make_laplace(grid: MeshGrid, **kwargs) -> Callable:
+    """:math:`L u` (lumped-mass P1 Laplacian) for py-pde; data carry one ghost cell each side."""
+    lap = grid.laplacian
+
+    def apply(arr: NDArray[np.float64], out: NDArray[np.float64]) -> None:
+        out[...] = lap @ arr[1:-1]
+
+    return apply
+
+
+OPERATORS: dict[str, tuple[Callable[..., Callable], int, int]] = {"laplace": (make_laplace, 0, 0)}
+"""dict: operator name -> (factory, rank_in, rank_out), registered with py-pde"""
+
+register_operators(MeshGrid, OPERATORS)
+
+
+__all__ = [
+    "INLINE_STATE_BYTES",
+    "MIN_VERTICES_PER_WAVELENGTH",
+    "MeshCoordinates",
+    "MeshGrid",
+    "OPERATORS",
+    "capsule",
+    "ellipsoid",
+    "from_file",
+    "icosphere",
+    "torus",
+]

@@ -1,0 +1,419 @@
+r"""Topology checks and P1 finite-element geometry of closed triangle meshes.
+
+Everything here is a function of the vertex positions ``(N, 3)`` and the faces ``(F, 3)``
+(vertex ids, counter-clockwise seen from outside), vectorised over faces.
+
+Checks (:func:`validate_mesh`, each failure a one-line ValueError naming the first
+offending face, edge or vertex): finite coordinates, indices in range, no face repeating
+a vertex, every vertex used, no zero-area face (area <= ``1e-12`` of the mean), every
+edge shared by exactly two faces (one: the mesh is open; more: a non-manifold edge),
+neighbouring faces traversing their common edge in opposite directions (consistent
+orientation), and the faces around each vertex forming a single fan (else the vertex is
+non-manifold, e.g. two spheres touching at a point). A consistently oriented mesh with
+negative enclosed volume is flipped (inward to outward) and the flip is logged.
+
+P1 geometry (hat functions :math:`\phi_i`, piecewise linear): on face f with unit normal
+:math:`n_f` and area :math:`A_f`, :math:`\nabla\phi_i = n_f \times e_i / (2A_f)` where
+:math:`e_i` is the edge opposite vertex i, oriented counter-clockwise. Stiffness
+:math:`K_{ij} = \int \nabla\phi_i\cdot\nabla\phi_j` (the cotangent formula), consistent
+mass :math:`M_{ij} = \int\phi_i\phi_j`, and lumped vertex weights :math:`m_i`, sums of
+corner areas (:func:`corner_areas`): mixed Voronoi areas (default) or the barycentric
+:math:`A_f/3` (the row sums of M).
+
+Curvature: the tensor :math:`\mathsf b = -\nabla_s n` in embedding coordinates (see
+:mod:`.mesh_shapes`) at the vertices, either analytic or estimated by
+:func:`estimate_curvature` (Rusinkiewicz 2004: per-face least-squares fit of the change of
+the vertex normals along the three edges, rotated into each vertex's tangent plane and
+averaged with the face areas). Vertex normals for the estimate use Max's (1999) weights,
+exact when the vertices lie on a sphere.
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import TYPE_CHECKING
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+if TYPE_CHECKING:
+    from numpy.typing import NDArray
+
+_logger = logging.getLogger(__name__)
+
+#: faces with area below this fraction of the mean face area count as degenerate
+DEGENERATE_AREA = 1e-12
+
+
+# -- topology -------------------------------------------------------------------------------
+
+
+def _as_arrays(vertices, faces) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    verts = np.asarray(vertices, dtype=float)
+    if verts.ndim != 2 or verts.shape[1] != 3 or len(verts) < 4:
+        raise ValueError(f"`vertices` must have shape (N >= 4, 3), got {verts.shape}")
+    if not np.all(np.isfinite(verts)):
+        bad = int(np.flatnonzero(~np.isfinite(verts).all(axis=1))[0])
+        raise ValueError(f"`vertices` must be finite: vertex {bad} is {verts[bad].tolist()}")
+    tri = np.asarray(faces)
+    if tri.ndim != 2 or tri.shape[1] != 3 or len(tri) < 4:
+        raise ValueError(f"`faces` must have shape (F >= 4, 3), got {tri.shape}")
+    if not np.issubdtype(tri.dtype, np.integer):
+        raise ValueError(f"`faces` must hold integer vertex ids, got dtype {tri.dtype}")
+    tri = tri.astype(np.int64)
+    if tri.min() < 0 or tri.max() >= len(verts):
+        bad = int(np.flatnonzero((tri < 0).any(axis=1) | (tri >= len(verts)).any(axis=1))[0])
+        raise ValueError(
+            f"face {bad} = {tri[bad].tolist()} has vertex ids outside [0, {len(verts)})"
+        )
+    return verts, tri
+
+
+def _check_faces(verts: NDArray[np.float64], tri: NDArray[np.int64]) -> None:
+    rep = (tri[:, 0] == tri[:, 1]) | (tri[:, 1] == tri[:, 2]) | (tri[:, 2] == tri[:, 0])
+    if rep.any():
+        bad = int(np.flatnonzero(rep)[0])
+        raise ValueError(f"degenerate face {bad} = {tri[bad].tolist()} repeats a vertex")
+    unused = np.setdiff1d(np.arange(len(verts)), tri)
+    if unused.size:
+        raise ValueError(f"vertex {int(unused[0])} belongs to no face ({unused.size} unused)")
+    areas = face_areas(verts, tri)
+    small = areas <= DEGENERATE_AREA * areas.mean()
+    if small.any():
+        bad = int(np.flatnonzero(small)[0])
+        raise ValueError(
+            f"degenerate face {bad} = {tri[bad].tolist()} has zero area ({areas[bad]:.3g})"
+        )
+
+
+def half_edges(tri: NDArray[np.int64], n_vertices: int):
+    """Directed edges ``(from, to)`` of every face corner (``3F``, face-major) and the index
+    of each one's opposite half-edge (``-1`` where there is none)."""
+    src = tri.reshape(-1)
+    dst = tri[:, [1, 2, 0]].reshape(-1)
+    key = src * n_vertices + dst
+    order = np.argsort(key, kind="stable")
+    skey = key[order]
+    twin_key = dst * n_vertices + src
+    pos = np.searchsorted(skey, twin_key)
+    pos = np.minimum(pos, len(skey) - 1)
+    twin = np.where(skey[pos] == twin_key, order[pos], -1)
+    return src, dst, skey, twin
+
+
+def _check_edges(tri: NDArray[np.int64], n_vertices: int) -> NDArray[np.int64]:
+    src, dst, skey, twin = half_edges(tri, n_vertices)
+    dup = np.flatnonzero(skey[1:] == skey[:-1])
+    und = np.sort(np.stack([src, dst], axis=1), axis=1)
+    ukey = und[:, 0] * n_vertices + und[:, 1]
+    uniq, counts = np.unique(ukey, return_counts=True)
+    if (counts == 1).any():
+        k = int(uniq[np.flatnonzero(counts == 1)[0]])
+        n_open = int((counts == 1).sum())
+        raise ValueError(
+            f"the mesh is open: edge ({k // n_vertices}, {k % n_vertices}) belongs to one face "
+            f"only ({n_open} boundary edges); a closed surface is required"
+        )
+    if (counts > 2).any():
+        k = int(uniq[np.flatnonzero(counts > 2)[0]])
+        raise ValueError(
+            f"non-manifold edge ({k // n_vertices}, {k % n_vertices}) is shared by "
+            f"{int(counts[counts > 2][0])} faces"
+        )
+    if dup.size:
+        k = int(skey[dup[0]])
+        raise ValueError(
+            f"inconsistent orientation: two faces traverse edge ({k // n_vertices}, "
+            f"{k % n_vertices}) in the same direction"
+        )
+    return twin
+
+
+def _check_vertex_fans(tri: NDArray[np.int64], twin: NDArray[np.int64], n_vertices: int) -> None:
+    """Corners at one vertex, linked across shared edges, must form one connected fan."""
+    n_faces = len(tri)
+    corner = np.arange(3 * n_faces)
+    face, pos = corner // 3, corner % 3
+    # half-edge (a -> b) at corner (f, k) starts at vertex a; its twin (b -> a) in face f'
+    # at position k' ends at a, so the corner of f' at a is (f', k' + 1)
+    tw = twin[corner]
+    other = 3 * (tw // 3) + (tw % 3 + 1) % 3
+    graph = sp.coo_matrix((np.ones(corner.size), (corner, other)), shape=(corner.size,) * 2)
+    _, labels = connected_components(graph, directed=False)
+    vert = tri[face, pos]
+    pairs = np.unique(np.stack([vert, labels], axis=1), axis=0)
+    fans = np.bincount(pairs[:, 0], minlength=n_vertices)
+    if (fans > 1).any():
+        bad = int(np.flatnonzero(fans > 1)[0])
+        raise ValueError(
+            f"non-manifold vertex {bad}: its faces form {int(fans[bad])} separate fans"
+        )
+
+
+def signed_volume(verts: NDArray[np.float64], tri: NDArray[np.int64]) -> float:
+    """Enclosed volume (positive for outward orientation)."""
+    p = verts[tri]
+    return float(np.einsum("ij,ij->", p[:, 0], np.cross(p[:, 1], p[:, 2])) / 6.0)
+
+
+def validate_mesh(vertices, faces) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """Checked ``(vertices, faces)`` of a closed, oriented, manifold triangle mesh.
+
+    Raises:
+        ValueError: one line naming the first problem (module docstring)
+    """
+    verts, tri = _as_arrays(vertices, faces)
+    _check_faces(verts, tri)
+    twin = _check_edges(tri, len(verts))
+    _check_vertex_fans(tri, twin, len(verts))
+    if signed_volume(verts, tri) < 0:
+        _logger.info("faces were oriented inward: flipped to outward normals")
+        tri = tri[:, ::-1].copy()
+    return verts, tri
+
+
+def unique_edges(tri: NDArray[np.int64]) -> NDArray[np.int64]:
+    """Undirected edges ``(E, 2)`` with the smaller vertex id first."""
+    e = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
+    e = np.sort(e, axis=1)
+    return np.unique(e, axis=0)
+
+
+# -- P1 geometry ----------------------------------------------------------------------------
+
+
+def face_cross(verts: NDArray[np.float64], tri: NDArray[np.int64]) -> NDArray[np.float64]:
+    """:math:`(x_1 - x_0) \\times (x_2 - x_0)` per face (twice the area times the normal)."""
+    p = verts[tri]
+    return np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+
+
+def face_areas(verts: NDArray[np.float64], tri: NDArray[np.int64]) -> NDArray[np.float64]:
+    """Face areas ``(F,)``."""
+    return 0.5 * np.linalg.norm(face_cross(verts, tri), axis=1)
+
+
+def hat_gradients(
+    verts: NDArray[np.float64], tri: NDArray[np.int64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    r"""Face areas ``(F,)``, unit normals ``(F, 3)`` and :math:`\nabla\phi_k` ``(F, 3, 3)``
+    (face, corner k, embedding component)."""
+    p = verts[tri]
+    cross = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    dbl = np.linalg.norm(cross, axis=1)
+    normal = cross / dbl[:, None]
+    opp = p[:, [2, 0, 1]] - p[:, [1, 2, 0]]  # e_k = x_{k+2} - x_{k+1}
+    grads = np.cross(normal[:, None, :], opp) / dbl[:, None, None]
+    return 0.5 * dbl, normal, grads
+
+
+def gradient_matrix(tri: NDArray[np.int64], grads: NDArray[np.float64], n_vertices: int):
+    """Sparse ``(3F, N)`` face gradient; row ``c F + f`` is component c on face f."""
+    n_faces = len(tri)
+    rows = np.arange(3)[:, None, None] * n_faces + np.arange(n_faces)[None, :, None]
+    rows = np.broadcast_to(rows, (3, n_faces, 3))
+    cols = np.broadcast_to(tri[None], (3, n_faces, 3))
+    vals = np.moveaxis(grads, 2, 0)  # (component, face, corner)
+    return sp.csr_matrix(
+        (vals.reshape(-1), (rows.reshape(-1), cols.reshape(-1))), shape=(3 * n_faces, n_vertices)
+    )
+
+
+def stiffness_matrix(tri, areas, grads, n_vertices: int) -> sp.csr_matrix:
+    r""":math:`K_{ij} = \sum_f A_f \nabla\phi_i\cdot\nabla\phi_j` (symmetric, rows sum to 0)."""
+    local = areas[:, None, None] * np.einsum("fic,fjc->fij", grads, grads)
+    return _assemble(tri, local, n_vertices)
+
+
+def mass_matrix(tri, areas, n_vertices: int) -> sp.csr_matrix:
+    r"""Consistent P1 mass :math:`M_{ij} = \int \phi_i\phi_j` (A/12 times [2 1 1; 1 2 1; 1 1 2])."""
+    local = (areas / 12.0)[:, None, None] * (np.ones((3, 3)) + np.eye(3))
+    return _assemble(tri, local, n_vertices)
+
+
+def corner_areas(
+    verts: NDArray[np.float64], tri: NDArray[np.int64], lumping: str = "voronoi"
+) -> NDArray[np.float64]:
+    r"""Share of each face's area given to each of its corners, ``(F, 3)``, rows summing to
+    the face area.
+
+    ``"barycentric"``: :math:`A_f/3` (the row sums of the consistent mass).
+    ``"voronoi"``: the mixed Voronoi areas of Meyer et al. (2003): the part of the face
+    nearer to the corner than to the other two,
+    :math:`(|e_{ij}|^2\cot\gamma_k + |e_{ik}|^2\cot\gamma_j)/8`, for a non-obtuse face; for
+    an obtuse face :math:`A_f/2` to the obtuse corner and :math:`A_f/4` to the others.
+    """
+    p = verts[tri]
+    cross = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    area = 0.5 * np.linalg.norm(cross, axis=1)
+    if lumping == "barycentric":
+        return np.repeat(area[:, None] / 3.0, 3, axis=1)
+    if lumping != "voronoi":
+        raise ValueError(f"`lumping` must be 'voronoi' or 'barycentric', got {lumping!r}")
+    cot = np.empty((len(tri), 3))
+    sq = np.empty((len(tri), 3))  # squared length of the edge opposite each corner
+    for k in range(3):
+        a = p[:, (k + 1) % 3] - p[:, k]
+        b = p[:, (k + 2) % 3] - p[:, k]
+        cot[:, k] = np.einsum("ij,ij->i", a, b) / (2 * area)
+        d = p[:, (k + 2) % 3] - p[:, (k + 1) % 3]
+        sq[:, k] = np.einsum("ij,ij->i", d, d)
+    out = np.empty((len(tri), 3))
+    for k in range(3):
+        j, m = (k + 1) % 3, (k + 2) % 3
+        out[:, k] = (sq[:, m] * cot[:, m] + sq[:, j] * cot[:, j]) / 8.0
+    obtuse = cot < 0
+    any_obt = obtuse.any(axis=1)
+    out[any_obt] = np.where(obtuse[any_obt], 0.5, 0.25) * area[any_obt, None]
+    return out
+
+
+def lumped_mass(tri, corner: NDArray[np.float64], n_vertices: int) -> NDArray[np.float64]:
+    """Vertex weights: the sums of the corner areas (:func:`corner_areas`) of each vertex."""
+    return np.bincount(tri.reshape(-1), corner.reshape(-1), minlength=n_vertices)
+
+
+def _assemble(tri, local, n_vertices: int) -> sp.csr_matrix:
+    rows = np.repeat(tri[:, :, None], 3, axis=2)
+    cols = np.repeat(tri[:, None, :], 3, axis=1)
+    mat = sp.csr_matrix(
+        (local.reshape(-1), (rows.reshape(-1), cols.reshape(-1))), shape=(n_vertices, n_vertices)
+    )
+    mat.sum_duplicates()
+    return mat
+
+
+# -- normals and curvature ------------------------------------------------------------------
+
+
+def vertex_normals_max(verts: NDArray[np.float64], tri: NDArray[np.int64]) -> NDArray[np.float64]:
+    r"""Vertex normals with Max's weights, :math:`\sum (e_1\times e_2)/(|e_1|^2|e_2|^2)`
+    over the corners of each vertex (exact for vertices on a sphere)."""
+    p = verts[tri]
+    out = np.zeros_like(verts)
+    for k in range(3):
+        e1 = p[:, (k + 1) % 3] - p[:, k]
+        e2 = p[:, (k + 2) % 3] - p[:, k]
+        w = (
+            np.cross(e1, e2)
+            / (np.einsum("ij,ij->i", e1, e1) * np.einsum("ij,ij->i", e2, e2))[:, None]
+        )
+        for c in range(3):
+            out[:, c] += np.bincount(tri[:, k], w[:, c], minlength=len(verts))
+    return out / np.linalg.norm(out, axis=1)[:, None]
+
+
+def rotation_between(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    r"""Rotations ``(n, 3, 3)`` taking unit vectors `a` to `b` about :math:`a\times b`
+    (Rodrigues; `a` and `b` must not be opposite)."""
+    v = np.cross(a, b)
+    c = np.einsum("ij,ij->i", a, b)
+    vx = np.zeros((len(a), 3, 3))
+    vx[:, 0, 1], vx[:, 0, 2], vx[:, 1, 2] = -v[:, 2], v[:, 1], -v[:, 0]
+    vx -= np.swapaxes(vx, 1, 2)
+    return np.eye(3) + vx + np.einsum("nij,njk->nik", vx, vx) / (1.0 + c)[:, None, None]
+
+
+def rotate_tensors(rot: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:math:`R T R^T` for stacks of 3x3 matrices."""
+    return np.einsum("nij,njk,nlk->nil", rot, t, rot)
+
+
+def face_curvature(
+    tri: NDArray[np.int64], face_normals, vertex_normals, vertex_curv
+) -> NDArray[np.float64]:
+    """Per-face tensors: the three vertex tensors rotated into the face plane, averaged."""
+    out = np.zeros((len(tri), 3, 3))
+    for k in range(3):
+        rot = rotation_between(vertex_normals[tri[:, k]], face_normals)
+        out += rotate_tensors(rot, vertex_curv[tri[:, k]])
+    return _symmetric_tangent(out / 3.0, face_normals)
+
+
+def _symmetric_tangent(t: NDArray[np.float64], normals: NDArray[np.float64]) -> NDArray[np.float64]:
+    proj = np.eye(3) - normals[:, :, None] * normals[:, None, :]
+    t = np.einsum("nij,njk,nkl->nil", proj, t, proj)
+    return 0.5 * (t + np.swapaxes(t, 1, 2))
+
+
+def estimate_curvature(
+    verts: NDArray[np.float64],
+    tri: NDArray[np.int64],
+    areas: NDArray[np.float64],
+    face_normals: NDArray[np.float64],
+    vertex_normals: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    r"""Curvature tensors :math:`\mathsf b = -\nabla_s n` at the vertices, ``(N, 3, 3)``.
+
+    Rusinkiewicz (2004), "Estimating curvatures and their derivatives on triangle
+    meshes": on each face, in the frame :math:`t_1 = e/|e|`, :math:`t_2 = n_f\times t_1`,
+    the symmetric 2x2 tensor W with :math:`W (e\cdot t_1, e\cdot t_2) = (\Delta n\cdot t_1,
+    \Delta n\cdot t_2)` for the three edges e (:math:`\Delta n` the change of the vertex
+    normal along e) is fitted by least squares; each face tensor is rotated into the
+    tangent plane of its vertices and averaged with weights :math:`A_f/3`.
+    """
+    p = verts[tri]
+    nrm = vertex_normals[tri]
+    t1 = p[:, 1] - p[:, 0]
+    t1 /= np.linalg.norm(t1, axis=1)[:, None]
+    t2 = np.cross(face_normals, t1)
+    ata = np.zeros((len(tri), 3, 3))
+    atb = np.zeros((len(tri), 3))
+    for k in range(3):
+        e = p[:, (k + 1) % 3] - p[:, k]
+        dn = nrm[:, (k + 1) % 3] - nrm[:, k]
+        u, v = np.einsum("ij,ij->i", e, t1), np.einsum("ij,ij->i", e, t2)
+        du, dv = np.einsum("ij,ij->i", dn, t1), np.einsum("ij,ij->i", dn, t2)
+        # rows (u, v, 0) . (L, M, N) = du and (0, u, v) . (L, M, N) = dv
+        r1 = np.stack([u, v, np.zeros_like(u)], axis=1)
+        r2 = np.stack([np.zeros_like(u), u, v], axis=1)
+        ata += r1[:, :, None] * r1[:, None, :] + r2[:, :, None] * r2[:, None, :]
+        atb += r1 * du[:, None] + r2 * dv[:, None]
+    lmn = np.linalg.solve(ata, atb[:, :, None])[:, :, 0]
+    w_face = (
+        lmn[:, 0, None, None] * t1[:, :, None] * t1[:, None, :]
+        + lmn[:, 1, None, None]
+        * (t1[:, :, None] * t2[:, None, :] + t2[:, :, None] * t1[:, None, :])
+        + lmn[:, 2, None, None] * t2[:, :, None] * t2[:, None, :]
+    )
+    acc = np.zeros((len(verts), 9))
+    weight = np.bincount(tri.reshape(-1), np.repeat(areas, 3), minlength=len(verts))
+    for k in range(3):
+        rot = rotation_between(face_normals, vertex_normals[tri[:, k]])
+        wk = rotate_tensors(rot, w_face).reshape(-1, 9) * areas[:, None]
+        for c in range(9):
+            acc[:, c] += np.bincount(tri[:, k], wk[:, c], minlength=len(verts))
+    grad_n = acc.reshape(-1, 3, 3) / weight[:, None, None]
+    return -_symmetric_tangent(grad_n, vertex_normals)
+
+
+def curvature_invariants(curv: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
+    r"""H, K, R, S of tangent tensors ``(n, 3, 3)``: :math:`\mathcal H = \mathrm{tr}\,\mathsf b/2`,
+    :math:`\mathcal R = \mathrm{tr}\,\mathsf b^2`, :math:`\mathcal K = 2\mathcal H^2 - \mathcal R/2`
+    (the product of the two tangent eigenvalues), :math:`\mathcal S = \mathrm{tr}\,\mathsf b^3`."""
+    H = 0.5 * np.einsum("nii->n", curv)
+    b2 = np.einsum("nij,njk->nik", curv, curv)
+    R = np.einsum("nii->n", b2)
+    S = np.einsum("nij,nji->n", b2, curv)
+    return {"H": H, "K": 2 * H * H - 0.5 * R, "R": R, "S": S}
+
+
+__all__ = [
+    "DEGENERATE_AREA",
+    "curvature_invariants",
+    "estimate_curvature",
+    "face_areas",
+    "face_curvature",
+    "gradient_matrix",
+    "hat_gradients",
+    "corner_areas",
+    "lumped_mass",
+    "mass_matrix",
+    "rotation_between",
+    "signed_volume",
+    "stiffness_matrix",
+    "unique_edges",
+    "validate_mesh",
+    "vertex_normals_max",
+]
