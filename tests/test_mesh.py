@@ -17,7 +17,7 @@ from gsh_pypde import GSHParameters
 from gsh_pypde.density import gradient_density
 from gsh_pypde.grids import SphereSurfaceGrid, SurfaceOfRevolutionGrid
 from gsh_pypde.grids import mesh as gm
-from gsh_pypde.grids.mesh_gsh import MeshGSH
+from gsh_pypde.grids.mesh_gsh import MeshGSH, face_frames
 from gsh_pypde.pde import GSHPDE
 from gsh_pypde.surfaces import SurfaceGSH
 from gsh_pypde.surfaces import Torus as RevolutionTorus
@@ -247,6 +247,36 @@ def test_shared_density_reproduces_the_surface_of_revolution_form():
         dfdu + 2 * u * dfdu2 + b * u**2 + model.c * u**3, dfdu0, rtol=1e-12, atol=1e-16
     )
     np.testing.assert_allclose(flux, np.array(flux0), rtol=1e-12, atol=1e-16)
+
+
+def test_shared_density_in_embedding_components_matches_the_face_frame():
+    """The same density with three embedding components (ainv = tangent projector P_f,
+    B and Q pushed forward to 3x3) gives the face-frame (two-component) values and the
+    flux's frame components on every face, to round-off."""
+    grid = gm.torus(20, 8, edge_length=2.0)
+    model = MeshGSH(grid, **COEF, nu=0.4, backend="numpy", min_vertices_per_wavelength=0)
+    u = np.cos(grid.vertices[:, 0] / 4) + grid.vertices[:, 2] / 8
+    ubar = u[grid.faces].mean(axis=1)
+    frames = face_frames(grid)
+    p3 = grid.gradient(u).T
+    p2 = np.einsum("fca,cf->af", frames, p3)
+    bf = grid.face_curvature
+    proj = np.eye(3) - np.einsum("fi,fj->fij", grid.face_normals, grid.face_normals)
+    inv = grid.curvature_invariants("faces")
+    nu = 0.4
+    b3 = (1 - nu) * bf + 2 * nu * inv["H"][:, None, None] * proj
+    q3 = (1 - nu) * bf @ bf + nu * inv["R"][:, None, None] * proj
+    tens3 = {k: np.moveaxis(t, 0, 2) for k, t in (("ainv", proj), ("B", b3), ("Q", q3))}
+    out3 = gradient_density(ubar, ubar**2, p3, tens3, gamma0=-0.08)
+    tens2 = dict(
+        model.tensors, ainv=np.broadcast_to(np.eye(2)[:, :, None], model.tensors["B"].shape)
+    )
+    out2 = gradient_density(ubar, ubar**2, p2, tens2, gamma0=-0.08)
+    for x3, x2 in zip(out3[:3], out2[:3], strict=True):
+        np.testing.assert_allclose(x3, x2, rtol=1e-11, atol=1e-14 * np.abs(x2).max())
+    flux_frame = np.einsum("fca,cf->af", frames, out3[3])
+    np.testing.assert_allclose(flux_frame, out2[3], rtol=1e-11, atol=1e-14 * np.abs(out2[3]).max())
+    np.testing.assert_allclose(np.einsum("fc,cf->f", grid.face_normals, out3[3]), 0, atol=1e-14)
 
 
 def weak_error(grid, err, ref, tests):

@@ -266,6 +266,8 @@ class MeshGSH:
     def wavelength(self) -> float:
         r"""float: planar wavelength :math:`2\pi/k_c`,
         :math:`k_c = \sqrt{|\gamma_0|/(2\gamma_2)}`."""
+        if self.gamma0 == 0:
+            return math.inf
         return 2 * math.pi / math.sqrt(abs(self.gamma0) / (2 * self.gamma2))
 
 
