@@ -46,10 +46,11 @@ def sphere_angles(grid):
 
 
 def test_area_and_gauss_bonnet_converge_on_a_spheroid_and_a_torus():
-    """Mesh area and sum_i K_i m_i (analytic K, and the Rusinkiewicz estimate) converge to
+    """Mesh area and sum_i K_i m_i (analytic K, and the quadric estimate) converge to
     the exact area and to 4 pi (spheroid) / 0 (torus) at second order: the mesh is an
     O(h^2) chordal approximation and the nodal quadrature is second order. Measured
-    slopes 2.00 (area), 2.00 and 1.99 (Gauss-Bonnet); margin 0.15 for the coarsest level."""
+    slopes 2.00 (area), 2.00 (analytic), 2.02 and 2.07 (estimated: errors 3.2e-2 and
+    3.7e-2 at the finest level, against 3.0e-3 and 5.6e-3 with the exact K); margin 0.15."""
     for build, levels, total in (
         (lambda n: gm.ellipsoid(5, 5, 3, frequency=n), (8, 16, 32), 4 * np.pi),
         (lambda e: gm.torus(10, 4, edge_length=e), (1.0, 0.5, 0.25), 0.0),
@@ -81,26 +82,29 @@ def test_capsule_curvature_and_area():
 
 
 def test_estimated_curvature_exact_on_a_sphere_and_converging_on_an_ellipsoid():
-    """On vertices on a sphere, Max's normals are exact and the normal changes are
-    exactly edge / R, so the estimate equals -P/R to round-off. On the ellipsoid
-    (6, 4, 3) the RMS error of H and K falls at first order (measured slopes 1.14 and
-    1.44 over n = 8..64; 0.09 % and 0.07 % of max |H|, |K| at 40,962 vertices). The
-    maximum error stays at 2.2 % near the 12 valence-5 vertices (measured; the
-    estimator's known weakness on irregular vertices)."""
+    """Rusinkiewicz on vertices on a sphere: Max's normals are exact and the normal changes
+    are exactly edge / R, so the estimate equals -P/R to round-off. On the ellipsoid
+    (6, 4, 3) the quadric estimate (the default) converges at every vertex: max error of
+    H 3.0, 0.82, 0.21 % of max|H| at n = 8, 16, 32 (0.070 % at 64), of K 4.8, 1.2, 0.31 %
+    (0.079 % at 64), measured. (Rusinkiewicz's max error stays at 2.2 % there, next to the
+    12 valence-5 vertices, with RMS 0.09 % at n = 64.)"""
     sph = gm.icosphere(7.0, frequency=6)
-    est = gm.MeshGrid(sph.vertices, sph.faces)
+    est = gm.MeshGrid(sph.vertices, sph.faces, curvature="rusinkiewicz")
     np.testing.assert_allclose(est.curvature, sph.curvature, atol=1e-13)  # round-off
     h, err_h, err_k = [], [], []
-    for n in (8, 16, 32, 64):
+    for n in (8, 16, 32):
         grid = gm.ellipsoid(6, 4, 3, frequency=n)
         exact = grid.curvature_invariants()
-        fit = gm.MeshGrid(grid.vertices, grid.faces).curvature_invariants()
+        fitted = gm.MeshGrid(grid.vertices, grid.faces)
+        fit = fitted.curvature_invariants()
         h.append(grid.mean_edge_length)
-        err_h.append(np.sqrt(np.mean((fit["H"] - exact["H"]) ** 2)) / np.abs(exact["H"]).max())
-        err_k.append(np.sqrt(np.mean((fit["K"] - exact["K"]) ** 2)) / np.abs(exact["K"]).max())
-    assert slope(h, err_h) > 0.9  # measured 1.14
-    assert slope(h, err_k) > 1.2  # measured 1.44
-    assert err_h[-1] < 1.2e-3 and err_k[-1] < 1e-3  # measured 8.5e-4, 6.5e-4
+        err_h.append(np.abs(fit["H"] - exact["H"]).max() / np.abs(exact["H"]).max())
+        err_k.append(np.abs(fit["K"] - exact["K"]).max() / np.abs(exact["K"]).max())
+    assert slope(h, err_h) > 1.7  # measured 1.92
+    assert slope(h, err_k) > 1.8  # measured 1.97
+    assert err_h[-1] < 3e-3 and err_k[-1] < 4e-3  # measured 2.1e-3, 3.1e-3
+    # the fitted normals: measured max deviation 2.1e-3 at n = 32 (5.2e-4 at 64)
+    assert np.abs(fitted.vertex_normals - grid.vertex_normals).max() < 3e-3
 
 
 def test_face_tensors_on_a_sphere_are_the_constant_gamma_coefficients():
@@ -185,8 +189,9 @@ def test_voronoi_weights_make_the_laplacian_pointwise_consistent():
 
 def model_cases():
     ell = gm.ellipsoid(12, 10, 8, edge_length=1.0)
-    tor = gm.torus(20, 8, edge_length=1.0, curvature="estimated")
-    return [(ell, "local", "numba"), (tor, 0.01, "numba"), (tor, "local", "numpy")]
+    tor = gm.torus(20, 8, edge_length=1.0, curvature="quadric")
+    ell_r = gm.MeshGrid(ell.vertices, ell.faces, curvature="rusinkiewicz")
+    return [(ell, "local", "numba"), (tor, 0.01, "numba"), (ell_r, "local", "numpy")]
 
 
 @pytest.mark.parametrize("case", range(3))

@@ -14,7 +14,8 @@ the vertex weights m, so ``field.integrate()`` is the lumped (nodal) quadrature.
 
 Curvature lives at the vertices (``curvature``, ``(N, 3, 3)``): that is where an analytic
 surface gives it exactly and where the estimator for a mesh from a file returns it
-(:func:`~.mesh_geometry.estimate_curvature`, Rusinkiewicz 2004). The energy's gradient
+(:func:`~.mesh_geometry.estimate_curvature_quadric`, quadric fits to 2-rings, or
+Rusinkiewicz 2004). The energy's gradient
 terms are constant on each face, so :attr:`MeshGrid.face_curvature` rotates the three vertex
 tensors into the face plane and averages them (exactly :math:`-P_f/R` on a sphere).
 
@@ -83,6 +84,9 @@ MIN_VERTICES_PER_WAVELENGTH = 6.0
 #: Largest compressed size of vertex arrays kept inside ``MeshGrid.state`` (bytes).
 INLINE_STATE_BYTES = 48_000
 
+#: Ways to obtain the curvature tensor (``MeshGrid(curvature=...)``).
+CURVATURE_METHODS = ("analytic", "quadric", "rusinkiewicz")
+
 _ARRAY_MESHES: weakref.WeakValueDictionary[str, MeshGrid] = weakref.WeakValueDictionary()
 
 
@@ -145,8 +149,12 @@ class MeshGrid(GridBase):
             inward throughout is flipped)
         surface: the analytic shape the vertices lie on (gives exact normals and curvature)
         source: how to rebuild the mesh (set by the constructors; None for arrays)
-        curvature: ``"analytic"`` (needs `surface`) or ``"estimated"`` (Rusinkiewicz);
-            default analytic when a surface is given
+        curvature: ``"analytic"`` (needs `surface`), ``"quadric"`` (alias ``"estimated"``,
+            the default without a surface: quadric fits to 2-rings,
+            :func:`~.mesh_geometry.estimate_curvature_quadric`) or ``"rusinkiewicz"``
+            (:func:`~.mesh_geometry.estimate_curvature`). Measured on the ellipsoid
+            (6, 4, 3), frequency 8 ... 64: the quadric estimate's max error of H falls from
+            3.0 % to 0.07 % of max|H|, Rusinkiewicz's stays at 2.2 % (RMS 0.09 %).
         lumping: vertex weights (lumped mass, cell volumes): ``"voronoi"`` (mixed Voronoi
             areas, default) or ``"barycentric"`` (A_f/3 per corner, the row sums of the
             consistent mass). Measured on icospheres (Y_43): with Voronoi weights
@@ -176,9 +184,12 @@ class MeshGrid(GridBase):
         if surface is not None and not isinstance(surface, Shape):
             raise ValueError(f"`surface` must be a mesh_shapes.Shape, got {surface!r}")
         if curvature is None:
-            curvature = "analytic" if surface is not None else "estimated"
-        if curvature not in ("analytic", "estimated"):
-            raise ValueError(f"`curvature` must be 'analytic' or 'estimated', got {curvature!r}")
+            curvature = "analytic" if surface is not None else "quadric"
+        curvature = "quadric" if curvature == "estimated" else curvature
+        if curvature not in CURVATURE_METHODS:
+            raise ValueError(
+                f"`curvature` must be one of {CURVATURE_METHODS} or 'estimated', got {curvature!r}"
+            )
         if curvature == "analytic" and surface is None:
             raise ValueError("curvature='analytic' needs the analytic `surface`")
         verts.flags.writeable = tri.flags.writeable = False
@@ -220,7 +231,7 @@ class MeshGrid(GridBase):
 
     @classmethod
     def from_arrays(cls, vertices, faces, *, lumping: str = "voronoi") -> MeshGrid:
-        """Mesh from arrays, curvature estimated."""
+        """Mesh from arrays, curvature estimated by quadric fits."""
         return cls(vertices, faces, lumping=lumping)
 
     @classmethod
@@ -230,7 +241,7 @@ class MeshGrid(GridBase):
         """Mesh from a file meshio reads (OBJ, STL, PLY, OFF, VTU, ...), times `scale`.
 
         Lengths in the file times `scale` must be in units of the film thickness.
-        Curvature is estimated (Rusinkiewicz 2004).
+        Curvature is estimated by quadric fits (``curvature="quadric"``).
         """
         scale_f = float(scale)
         if not (math.isfinite(scale_f) and scale_f > 0):
@@ -391,10 +402,18 @@ class MeshGrid(GridBase):
 
     @cached_property
     def vertex_normals(self) -> NDArray[np.float64]:
-        """ndarray: outward unit normals at the vertices (analytic, or Max's weights)"""
+        """ndarray: outward unit normals at the vertices (analytic; the quadric fits';
+        Max's weights for ``curvature="rusinkiewicz"``)"""
         if self.curvature_method == "analytic":
             return self.surface.normal(self.vertices)
+        if self.curvature_method == "quadric":
+            return self._quadric[1]
         return geo.vertex_normals_max(self.vertices, self.faces)
+
+    @cached_property
+    def _quadric(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        start = geo.vertex_normals_max(self.vertices, self.faces)
+        return geo.estimate_curvature_quadric(self.vertices, self.faces, start)
 
     def cartesian_coordinates(self) -> tuple[NDArray, NDArray, NDArray]:
         """x, y, z of the vertices."""
@@ -461,6 +480,8 @@ class MeshGrid(GridBase):
         r"""ndarray ``(N, 3, 3)``: :math:`\mathsf b = -\nabla_s n` at the vertices"""
         if self.curvature_method == "analytic":
             curv = self.surface.curvature(self.vertices)[1]
+        elif self.curvature_method == "quadric":
+            curv = self._quadric[0]
         else:
             curv = geo.estimate_curvature(
                 self.vertices, self.faces, self.face_areas, self.face_normals, self.vertex_normals
@@ -683,6 +704,7 @@ register_operators(MeshGrid, OPERATORS)
 
 
 __all__ = [
+    "CURVATURE_METHODS",
     "INLINE_STATE_BYTES",
     "MIN_VERTICES_PER_WAVELENGTH",
     "MeshCoordinates",

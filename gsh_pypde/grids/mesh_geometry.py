@@ -21,11 +21,12 @@ corner areas (:func:`corner_areas`): mixed Voronoi areas (default) or the baryce
 :math:`A_f/3` (the row sums of M).
 
 Curvature: the tensor :math:`\mathsf b = -\nabla_s n` in embedding coordinates (see
-:mod:`.mesh_shapes`) at the vertices, either analytic or estimated by
-:func:`estimate_curvature` (Rusinkiewicz 2004: per-face least-squares fit of the change of
-the vertex normals along the three edges, rotated into each vertex's tangent plane and
-averaged with the face areas). Vertex normals for the estimate use Max's (1999) weights,
-exact when the vertices lie on a sphere.
+:mod:`.mesh_shapes`) at the vertices, analytic or estimated, by
+:func:`estimate_curvature_quadric` (a quadric height function fitted to each vertex's
+2-ring, which also refines the normal) or :func:`estimate_curvature` (Rusinkiewicz 2004:
+per-face least-squares fit of the change of the vertex normals along the three edges,
+rotated into each vertex's tangent plane and averaged with the face areas). Initial
+vertex normals use Max's (1999) weights, exact when the vertices lie on a sphere.
 """
 
 from __future__ import annotations
@@ -388,6 +389,96 @@ def estimate_curvature(
     return -_symmetric_tangent(grad_n, vertex_normals)
 
 
+def ring_pairs(tri: NDArray[np.int64], n_vertices: int, rings: int = 2):
+    """``(i, j)``: every vertex i with each vertex j != i within `rings` edges of it."""
+    e = unique_edges(tri)
+    adj = sp.coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n_vertices,) * 2)
+    adj = (adj + adj.T).tocsr()
+    reach = adj.copy()
+    for _ in range(rings - 1):
+        reach = reach + reach @ adj
+    reach = reach.tocoo()
+    keep = reach.row != reach.col
+    return reach.row[keep], reach.col[keep]
+
+
+def _tangent_frames(normals: NDArray[np.float64]):
+    ref = np.zeros_like(normals)
+    use_x = np.abs(normals[:, 0]) < 0.9
+    ref[use_x, 0], ref[~use_x, 1] = 1.0, 1.0
+    t1 = np.cross(normals, ref)
+    t1 /= np.linalg.norm(t1, axis=1)[:, None]
+    return t1, np.cross(normals, t1)
+
+
+def _fit_height(verts, pairs, normals):
+    """Least-squares ``z = c0 x^2 + c1 x y + c2 y^2 + c3 x + c4 y`` of the ring points in
+    each vertex's frame ``(t1, t2, n)``; returns the frames and the coefficients ``(N, 5)``."""
+    i, j = pairs
+    n = len(verts)
+    t1, t2 = _tangent_frames(normals)
+    d = verts[j] - verts[i]
+    x = np.einsum("ij,ij->i", d, t1[i])
+    y = np.einsum("ij,ij->i", d, t2[i])
+    z = np.einsum("ij,ij->i", d, normals[i])
+    phi = np.stack([x * x, x * y, y * y, x, y], axis=1)
+    ata = np.empty((n, 5, 5))
+    atb = np.empty((n, 5))
+    for p in range(5):
+        atb[:, p] = np.bincount(i, phi[:, p] * z, minlength=n)
+        for q in range(p, 5):
+            ata[:, p, q] = ata[:, q, p] = np.bincount(i, phi[:, p] * phi[:, q], minlength=n)
+    sc = np.sqrt(np.einsum("nii->ni", ata))  # column scaling: x^2 and x differ by h
+    coef = np.linalg.solve(ata / sc[:, :, None] / sc[:, None, :], (atb / sc)[:, :, None])
+    return (t1, t2), coef[:, :, 0] / sc
+
+
+def estimate_curvature_quadric(
+    verts: NDArray[np.float64],
+    tri: NDArray[np.int64],
+    normals: NDArray[np.float64],
+    *,
+    iterations: int = 2,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    r"""Curvature tensors ``(N, 3, 3)`` and normals ``(N, 3)`` from local quadric fits.
+
+        Around each vertex, the points of its 2-ring are fitted in the frame
+        :math:`(t_1, t_2, n)` of the current normal by the height function
+        :math:`f = c_0 x^2 + c_1 xy + c_2 y^2 + c_3 x + c_4 y` (least squares; the linear
+        terms correct the normal); the fit is repeated `iterations` times in the frame of
+        the fitted normal :math:`(-c_3, -c_4, 1)/W`. Of the graph :math:`(x, y, f)`:
+        :math:`a = I +
+    abla f
+    abla f^T`, :math:`b_{lphaeta} = \partial_lpha\partial_eta f/W`
+        (:math:`W = \sqrt{1 + |
+    abla f|^2}`; the paper's sign: negative where the surface
+        bends away from the outward normal) and
+        :math:`\mathsf b = b^{lphaeta}\,\partial_lpha X\otimes\partial_eta X`. The
+        method of jet fitting (Cazals and Pouget 2005) and of libigl's
+        ``principal_curvature`` (Panozzo et al. 2010), here with one fit per vertex.
+    """
+    pairs = ring_pairs(tri, len(verts))
+    nrm = normals
+    for _ in range(iterations):
+        (t1, t2), c = _fit_height(verts, pairs, nrm)
+        n0 = np.cross(t1, t2)
+        w = np.sqrt(1 + c[:, 3] ** 2 + c[:, 4] ** 2)
+        fitted = (n0 - c[:, 3, None] * t1 - c[:, 4, None] * t2) / w[:, None]
+        frame_normal, nrm = n0, fitted
+    dx, dy = c[:, 3], c[:, 4]
+    metric = np.stack(
+        [np.stack([1 + dx * dx, dx * dy], -1), np.stack([dx * dy, 1 + dy * dy], -1)], -2
+    )
+    second = np.stack(
+        [np.stack([2 * c[:, 0], c[:, 1]], -1), np.stack([c[:, 1], 2 * c[:, 2]], -1)], -2
+    )
+    ainv = np.linalg.inv(metric)
+    b_up = ainv @ (second / w[:, None, None]) @ ainv
+    tangents = np.stack([t1 + dx[:, None] * frame_normal, t2 + dy[:, None] * frame_normal], axis=2)
+    curv = np.einsum("nia,nab,njb->nij", tangents, b_up, tangents)
+    return _symmetric_tangent(curv, nrm), nrm
+
+
 def curvature_invariants(curv: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
     r"""H, K, R, S of tangent tensors ``(n, 3, 3)``: :math:`\mathcal H = \mathrm{tr}\,\mathsf b/2`,
     :math:`\mathcal R = \mathrm{tr}\,\mathsf b^2`, :math:`\mathcal K = 2\mathcal H^2 - \mathcal R/2`
@@ -403,6 +494,8 @@ __all__ = [
     "DEGENERATE_AREA",
     "curvature_invariants",
     "estimate_curvature",
+    "estimate_curvature_quadric",
+    "ring_pairs",
     "face_areas",
     "face_curvature",
     "gradient_matrix",
