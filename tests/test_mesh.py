@@ -114,7 +114,7 @@ def test_face_tensors_on_a_sphere_are_the_constant_gamma_coefficients():
     R, nu = 12.0, 0.3
     grid = gm.icosphere(R, 3)
     params = GSHParameters.from_coefficients(**COEF, radius=R, nu=nu)
-    model = MeshGSH(grid, **COEF, b="local", nu=nu, min_vertices_per_wavelength=0)
+    model = MeshGSH.from_parameters(grid, params, min_vertices_per_wavelength=0)
     eye = np.broadcast_to(np.eye(2)[:, :, None], model.tensors["B"].shape)
     np.testing.assert_allclose(model.tensors["B"], -2 * params.Gamma1 * eye, atol=1e-15)
     np.testing.assert_allclose(model.tensors["Q"], 2 * params.Gamma2 * eye, atol=1e-16)

@@ -29,15 +29,16 @@ the constant).
 
 Storage: py-pde writes ``grid.state`` as one JSON attribute of every stored field, and
 also prints it in ``repr`` and compares it when it caches compiled right-hand sides, so
-the state never holds the vertex arrays of a large mesh. It holds
+the state never holds the vertex arrays of a large mesh. (HDF5 1.x keeps attributes in
+the object header and refuses those above 64 KiB, "object header message is too large";
+h5py 3.16 with HDF5 2.0, as installed here, wrote a 5 MB attribute.) The state holds
 
 * analytic shapes: the shape's parameters (the mesh is regenerated bit for bit);
 * file meshes: absolute path, scale and the file's SHA-256 (checked on reload);
 * meshes from arrays: the arrays themselves, zlib-compressed and base64-encoded, if that
-  takes at most :data:`INLINE_STATE_BYTES` (about 2,000 vertices), so that the HDF5
-  attribute stays below the 64 KiB that files in HDF5's original format allow; larger
-  ones only by checksum, found again within the same process (write them with
-  :meth:`MeshGrid.write_mesh` to store them for good).
+  takes at most :data:`INLINE_STATE_BYTES` (1,000 to 2,500 vertices, measured, as the
+  coordinates compress); larger ones only by checksum, found again within the same
+  process (write them with :meth:`MeshGrid.write_mesh` to store them for good).
 
 Each state also carries the number of vertices and a checksum of the faces, compared on
 reload. Field files thus depend on the mesh file staying where it is.

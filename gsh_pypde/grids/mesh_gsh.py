@@ -135,6 +135,23 @@ class MeshGSH:
             grid.check_resolution(self.wavelength, min_vertices_per_wavelength)
         self._setup()
 
+    @classmethod
+    def from_parameters(cls, grid: MeshGrid, params, *, b: float | str = "local", **kwargs):
+        """From :class:`~gsh_pypde.parameters.GSHParameters`: its gamma0, gamma2, a, c and nu
+        (0.5 for a planar scene); the curvature terms come from the mesh, and b is SI
+        Eq. 33c at every vertex unless given (``params.b`` is its sphere value)."""
+        nu = 0.5 if params.nu is None else params.nu
+        return cls(
+            grid,
+            gamma0=params.gamma0,
+            gamma2=params.gamma2,
+            a=params.a,
+            c=params.c,
+            b=b,
+            nu=nu,
+            **kwargs,
+        )
+
     def _setup(self) -> None:
         grid = self.grid
         nv, nf = grid.num_vertices, grid.num_faces
