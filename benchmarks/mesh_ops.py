@@ -14,7 +14,9 @@ Tables:
 3. the implicit-step matrix ``S = m + dt (g2 K m^-1 K + g0 K + a m)`` (dt = 1, lumped m):
    factorisation and one solve with scipy's ``splu`` for several ``permc_spec`` (SuperLU
    with symmetric mode and no pivoting where marked ``sym``) and with CHOLMOD
-   (scikit-sparse 0.4.16, if importable), and the factor's non-zeros;
+   (scikit-sparse 0.4.16, if importable), and the factor's non-zeros; and conjugate
+   gradients preconditioned by the lumped mass (no factorisation; relative residual
+   1e-10 from a zero start);
 4. memory per vertex: bytes of the arrays the grid and the GSH model keep, and of the
    factors;
 5. (``--resolution``) the Laplacian eigenvalue error against vertices per wavelength,
@@ -44,7 +46,7 @@ for _var in ("OMP_NUM_THREADS", "NUMBA_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MK
 import numpy as np  # noqa: E402
 import scipy  # noqa: E402
 import scipy.sparse as sp  # noqa: E402
-from scipy.sparse.linalg import splu  # noqa: E402
+from scipy.sparse.linalg import LinearOperator, cg, splu  # noqa: E402
 
 from gsh_pypde.grids import mesh as gm  # noqa: E402
 from gsh_pypde.grids.mesh_gsh import MeshGSH  # noqa: E402
@@ -180,6 +182,20 @@ def cholmod():
     return cholesky
 
 
+def cg_solve(S, weights, rhs, rtol: float = 1e-10) -> tuple[float, int, float]:
+    """Conjugate gradients with the lumped mass as preconditioner: (s, iterations, residual)."""
+    count = [0]
+
+    def callback(_):
+        count[0] += 1
+
+    prec = LinearOperator(S.shape, matvec=lambda x: x / weights)
+    t0 = time.perf_counter()
+    x, _ = cg(S, rhs, rtol=rtol, M=prec, callback=callback)
+    elapsed = time.perf_counter() - t0
+    return elapsed, count[0], float(np.linalg.norm(S @ x - rhs) / np.linalg.norm(rhs))
+
+
 def table_solvers(rows: list[dict], kind: str, slow: bool) -> dict:
     print(f"\n3. S = m + dt (g2 K m^-1 K + g0 K + a m), dt = {DT}, {kind}")
     print(
@@ -203,6 +219,11 @@ def table_solvers(rows: list[dict], kind: str, slow: bool) -> dict:
                 f"{grid.num_vertices:7d} {S.nnz:9d} {name:>24} {t_fac:9.2f} {1e3 * t_sol:9.1f} "
                 f"{nnz:12d} {res:9.1e}"
             )
+        t_cg, its, res = cg_solve(S, grid.vertex_weights, rhs)
+        print(
+            f"{grid.num_vertices:7d} {S.nnz:9d} {'CG, m-preconditioned':>24} {'-':>9} "
+            f"{1e3 * t_cg:9.1f} {its:>8d} its {res:9.1e}"
+        )
         if chol is None:
             print(
                 f"{grid.num_vertices:7d} {'':9} {'CHOLMOD':>24}   not installed "

@@ -108,8 +108,10 @@ def _icosahedron() -> Mesh:
             pts += [(0, s1, s2), (s1, s2, 0), (s2, 0, s1)]
     verts = np.array(pts, dtype=float)
     verts /= np.linalg.norm(verts, axis=1)[:, None]
-    faces = ConvexHull(verts).simplices.astype(np.int64)
-    return verts, orient_outward(verts, faces, lambda x: x)
+    faces = orient_outward(verts, ConvexHull(verts).simplices.astype(np.int64), lambda x: x)
+    # canonical order (independent of qhull's): each face from its smallest id, rows sorted
+    faces = np.array([np.roll(f, -int(np.argmin(f))) for f in faces])
+    return verts, faces[np.lexsort(faces.T[::-1])]
 
 
 def _edge_table(faces: NDArray[np.int64]) -> dict[tuple[int, int], int]:
