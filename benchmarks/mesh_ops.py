@@ -20,7 +20,9 @@ Tables:
 4. memory per vertex: bytes of the arrays the grid and the GSH model keep, and of the
    factors;
 5. (``--resolution``) the Laplacian eigenvalue error against vertices per wavelength,
-   behind ``gsh_pypde.grids.mesh.MIN_VERTICES_PER_WAVELENGTH``.
+   behind ``gsh_pypde.grids.mesh.MIN_VERTICES_PER_WAVELENGTH``;
+6. (``--steps N``) N semi-implicit Euler steps on the 50,412-vertex icosphere (CHOLMOD,
+   else SuperLU): ms per step and whether the energy ever rose.
 
 One thread. Medians of repeats after a warm-up, wall clock; the machine may be shared,
 so compare within one run.
@@ -321,16 +323,50 @@ def table_resolution() -> None:
             )
 
 
+def table_steps(n_steps: int) -> None:
+    """Semi-implicit Euler, S u' = m (u + dt N(u)), on the 50,412-vertex icosphere."""
+    grid = build("icosphere", 71)
+    model = MeshGSH(grid, **COEF, b="local")
+    S = model.implicit_matrix(DT)
+    chol = cholmod()
+    if chol is not None:
+        solve, name = chol(S, mode="simplicial"), "CHOLMOD simplicial"
+    else:
+        lu = splu(
+            S, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True}
+        )
+        solve, name = lu.solve, "splu MMD_AT_PLUS_A sym"
+    m = grid.vertex_weights
+    u = np.random.default_rng(3).normal(scale=0.1, size=grid.num_vertices)
+    energies = [model.energy(u)]
+    t0 = time.perf_counter()
+    for _ in range(n_steps):
+        u = solve(m * (u + DT * model.nonlinear_rate(u)))
+        energies.append(model.energy(u))
+    per_step = (time.perf_counter() - t0) / n_steps
+    rises = int(np.sum(np.diff(energies) > 0))
+    print(f"\n6. semi-implicit Euler on {grid.num_vertices} vertices, dt = {DT}, {name}:")
+    print(
+        f"   {1e3 * per_step:.1f} ms per step (rate + solve + energy), {n_steps} steps; "
+        f"energy {energies[0]:.4g} -> {energies[-1]:.4g}, rose in {rises} steps; "
+        f"max |u| {np.abs(u).max():.3g}"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--resolution", action="store_true", help="only table 5")
     parser.add_argument("--slow-orderings", action="store_true", help="add MMD orderings")
     parser.add_argument("--kinds", nargs="+", default=["icosphere", "ellipsoid"])
+    parser.add_argument("--steps", type=int, default=0, help="only table 6 with this many steps")
     args = parser.parse_args()
     print(machine())
     print(f"coefficients {COEF}, b local (SI Eq. 33c), nu 0.5; R = 80 / axes (80, 70, 60)")
     if args.resolution:
         table_resolution()
+        return
+    if args.steps:
+        table_steps(args.steps)
         return
     for kind in args.kinds:
         rows = table_assembly(kind)
