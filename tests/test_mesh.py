@@ -505,3 +505,33 @@ def test_pypde_field_operations():
         lap = field.laplace(bc=None, backend=backend)
         np.testing.assert_allclose(lap.data, grid.laplace(field.data), rtol=1e-14, atol=1e-15)
     assert field.copy().grid == grid
+
+
+@pytest.mark.slow
+def test_semi_implicit_run_forms_inward_hexagons_with_falling_energy():
+    """Fig. S1 coefficients on a sphere R = 40 (Table 1 b, nu 0.5; 10,242 vertices, 6 per
+    wavelength): 3000 semi-implicit Euler steps S u' = m (u + dt N(u)), dt = 1, from
+    noise of 0.1 (seed 3). The energy, sampled every 50 steps, never rises; the pattern buckles
+    inward: measured min u = -1.92, max u = 0.82 (ideal hexagons: |min| = 2 max, SI Eq.
+    71/79). About 25 s."""
+    from scipy.sparse.linalg import splu
+
+    R = 40.0
+    params = GSHParameters.from_coefficients(gamma0=-0.08, a=0.0151, c=0.0095, radius=R)
+    grid = gm.icosphere(R, wavelength=2 * np.pi / params.k_c, vertices_per_wavelength=6.0)
+    model = MeshGSH.from_parameters(grid, params)
+    lu = splu(
+        model.implicit_matrix(1.0),
+        permc_spec="MMD_AT_PLUS_A",
+        diag_pivot_thresh=0.0,
+        options={"SymmetricMode": True},
+    )
+    w = grid.vertex_weights
+    u = np.random.default_rng(3).normal(scale=0.1, size=grid.num_vertices)
+    energies = [model.energy(u)]
+    for step in range(3000):
+        u = lu.solve(w * (u + model.nonlinear_rate(u)))
+        if step % 50 == 49:
+            energies.append(model.energy(u))
+    assert np.all(np.diff(energies) < 0)
+    assert u.min() < -1.5 * u.max() and u.max() > 0.5  # inward dimples of order 1
