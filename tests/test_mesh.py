@@ -10,7 +10,7 @@ import numpy as np
 import pde
 import pytest
 import scipy.sparse as sp
-from scipy.sparse.linalg import eigsh
+from scipy.sparse.linalg import eigsh, splu
 from scipy.special import sph_harm_y
 
 from gsh_pypde import GSHParameters
@@ -514,8 +514,6 @@ def test_semi_implicit_run_forms_inward_hexagons_with_falling_energy():
     noise of 0.1 (seed 3). The energy, sampled every 50 steps, never rises; the pattern buckles
     inward: measured min u = -1.92, max u = 0.82 (ideal hexagons: |min| = 2 max, SI Eq.
     71/79). About 25 s."""
-    from scipy.sparse.linalg import splu
-
     R = 40.0
     params = GSHParameters.from_coefficients(gamma0=-0.08, a=0.0151, c=0.0095, radius=R)
     grid = gm.icosphere(R, wavelength=2 * np.pi / params.k_c, vertices_per_wavelength=6.0)
