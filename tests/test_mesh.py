@@ -153,7 +153,7 @@ def test_laplacian_eigenvalues_converge_on_icospheres(mass):
     h, err = [], []
     for n in (4, 8, 16):
         grid = gm.icosphere(R, frequency=n)
-        M = grid.mass if mass == "consistent" else pde_diag(grid.vertex_weights)
+        M = grid.mass if mass == "consistent" else diag_matrix(grid.vertex_weights)
         w = np.sort(eigsh(grid.stiffness, k=exact.size, M=M, sigma=-0.1, return_eigenvectors=False))
         h.append(grid.mean_edge_length)
         err.append(np.max(np.abs(w[1:] - exact[1:]) / exact[1:]))
@@ -163,7 +163,7 @@ def test_laplacian_eigenvalues_converge_on_icospheres(mass):
     assert err[-1] < 0.01  # measured 7.3e-3 (Voronoi), 7.9e-3 (consistent)
 
 
-def pde_diag(values):
+def diag_matrix(values):
     return sp.diags(values).tocsc()
 
 
@@ -231,7 +231,7 @@ def test_numba_and_numpy_rates_agree_and_the_split_is_exact():
     dt = 0.7
     S = fast.implicit_matrix(dt)
     assert abs(S - S.T).max() < 1e-12 * abs(S).max()
-    lhs = pde_diag(grid.vertex_weights) @ (u - dt * (A @ u))
+    lhs = diag_matrix(grid.vertex_weights) @ (u - dt * (A @ u))
     assert np.abs(S @ u - lhs).max() < 1e-12 * np.abs(lhs).max()
 
 
