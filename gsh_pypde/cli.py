@@ -1,4 +1,4 @@
-"""Command line interface: ``gsh-pypde params | run | sweep | scan | demo``.
+"""Command line interface: ``gsh-pypde params | run | sweep | scan | demo | explore``.
 
 All argparse code of the package is here. The contract of every command:
 
@@ -595,6 +595,30 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return result.exit_code
 
 
+# ---------------------------------------------------------------------- explore
+def _add_explore_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
+    p.add_argument("--port", type=_int, help="port (default: a free one)")
+    p.add_argument("--open", action="store_true", help="open the page in the default browser")
+    p.add_argument("--quiet", action="store_true", help="only warnings and errors")
+
+
+def cmd_explore(args: argparse.Namespace) -> int:
+    """The explorer as a local web app (Voila), until Ctrl-C."""
+    import importlib.util
+
+    missing = [m for m in ("ipywidgets", "voila") if importlib.util.find_spec(m) is None]
+    if missing:
+        raise ValueError(
+            f"the explorer needs {', '.join(missing)}: install the notebook extra "
+            '(pip install ".[notebook]")'
+        )
+    from .explore.server import serve
+
+    serve(args.host, args.port, open_browser=args.open)  # logs the address
+    return 0
+
+
 # ---------------------------------------------------------------------- parser
 #: Sub-commands: name -> (help, function adding arguments, function running it).
 COMMANDS: dict[
@@ -625,6 +649,11 @@ COMMANDS: dict[
         "simulate wrinkling on a sphere from noise to hexagons and write a figure",
         _add_demo_arguments,
         cmd_demo,
+    ),
+    "explore": (
+        "the interactive explorer (sliders, live runs, stress ramps) as a local web app",
+        _add_explore_arguments,
+        cmd_explore,
     ),
 }
 

@@ -210,7 +210,7 @@ def start(
             tail = server.log_tail()
             raise RuntimeError(f"the explorer server {why}; its log ends with:\n{tail}")
         time.sleep(0.2)
-    _logger.info("explorer server up at %s (log: %s)", url, log_path)
+    _logger.debug("explorer server up at %s (log: %s)", url, log_path)
     return server
 
 
