@@ -7,9 +7,9 @@ gamma0 = -0.08, gamma2 = 1/12, a = 0.015, c = 0.0095, b from SI Eq. 33c (local),
 Tables:
 
 1. assembly: mesh generation and checks (``MeshGrid``), stiffness + Laplacian, curvature
-   (analytic; Rusinkiewicz estimate), the GSH set-up (``MeshGSH``), the sparse linear
-   operator;
-2. one evaluation of the nonlinear rate (compiled face loop and the numpy reference), the
+   (analytic; Rusinkiewicz estimate), the GSH set-up (the model on a ``MeshBasis``), the
+   sparse linear operator;
+2. one evaluation of the nonlinear rate (the model's numpy path on the mesh), the
    full rate and the energy;
 3. the implicit-step matrix ``S = m + dt (g2 K m^-1 K + g0 K + a m)`` (dt = 1, lumped m):
    factorisation and one solve with scipy's ``splu`` for several ``permc_spec`` (SuperLU
@@ -50,8 +50,42 @@ import scipy  # noqa: E402
 import scipy.sparse as sp  # noqa: E402
 from scipy.sparse.linalg import LinearOperator, cg, splu  # noqa: E402
 
+from gsh_pypde import GSHParameters  # noqa: E402
+from gsh_pypde.grids import MeshBasis  # noqa: E402
 from gsh_pypde.grids import mesh as gm  # noqa: E402
-from gsh_pypde.grids.mesh_gsh import MeshGSH  # noqa: E402
+from gsh_pypde.pde import GSHPDE  # noqa: E402
+
+
+class MeshModel:
+    """The package's one model on a mesh, with the pieces this benchmark times."""
+
+    def __init__(self, grid, **coef):
+        self.grid = grid
+        params = GSHParameters.from_coefficients(**coef, nu=0.5)
+        self.eq = GSHPDE(params, local_b=True)
+        self.basis = MeshBasis(grid)
+        self.wavelength = params.wavelength
+        self.nonlinear_rate = self.eq.make_nonlinear(self.basis)
+        self.energy = self.eq.make_energy(self.basis)
+        self._lin = None
+
+    def linear_operator(self):
+        self._lin = self.eq.linear_rates(self.basis)
+        return self._lin
+
+    def linear_rate(self, u):
+        return (self._lin if self._lin is not None else self.linear_operator()) @ u
+
+    def rate(self, u):
+        return self.linear_rate(u) + self.nonlinear_rate(u)
+
+    def implicit_matrix(self, dt):
+        """M (I - dt A): the matrix of an implicit Euler step (symmetric)."""
+        m = sp.diags(self.grid.vertex_weights)
+        A = self.linear_operator()
+        S = m @ (sp.identity(A.shape[0]) - dt * A)
+        return sp.csc_matrix(0.5 * (S + S.T))
+
 
 COEF = {"gamma0": -0.08, "a": 0.015, "c": 0.0095, "gamma2": 1.0 / 12.0}
 FREQS = (32, 64, 71)
@@ -104,9 +138,7 @@ def table_assembly(kind: str) -> list[dict]:
         t_curv, _ = once(lambda g=grid: g.face_curvature)
         est = gm.MeshGrid(grid.vertices, grid.faces)
         t_est, _ = once(lambda g=est: g.curvature)
-        t_gsh, model = once(
-            lambda g=grid: MeshGSH(g, **COEF, b="local", min_vertices_per_wavelength=0)
-        )
+        t_gsh, model = once(lambda g=grid: MeshModel(g, **COEF))
         t_lin, _ = once(model.linear_operator)
         rows.append(
             {
@@ -123,7 +155,7 @@ def table_assembly(kind: str) -> list[dict]:
     print(f"\n1. assembly, {kind} (s, one call each)")
     print(
         f"{'N':>7} {'vpw':>5} {'mesh+checks':>12} {'K, L':>7} {'curv':>7} {'estimate':>9} "
-        f"{'MeshGSH':>8} {'A=lin.op':>9}"
+        f"{'model':>8} {'A=lin.op':>9}"
     )
     for r in rows:
         vpw = r["grid"].vertices_per_wavelength(r["model"].wavelength)
@@ -136,29 +168,16 @@ def table_assembly(kind: str) -> list[dict]:
 
 def table_rates(rows: list[dict], kind: str) -> None:
     print(f"\n2. one evaluation, {kind} (ms, median of 20)")
-    print(
-        f"{'N':>7} {'nonlin (numba)':>15} {'nonlin (numpy)':>15} {'rate':>7} {'linear':>7} "
-        f"{'energy':>7}"
-    )
+    print(f"{'N':>7} {'nonlinear':>10} {'rate':>7} {'linear':>7} {'energy':>7}")
     rng = np.random.default_rng(1)
     for r in rows:
         grid, model = r["grid"], r["model"]
-        ref = MeshGSH(grid, **COEF, b="local", backend="numpy", min_vertices_per_wavelength=0)
         u = rng.normal(scale=0.5, size=grid.num_vertices)
         ms = [
             1e3 * median_time(lambda f=f, u=u: f(u), repeat=20)
-            for f in (
-                model.nonlinear_rate,
-                ref.nonlinear_rate,
-                model.rate,
-                model.linear_rate,
-                model.energy,
-            )
+            for f in (model.nonlinear_rate, model.rate, model.linear_rate, model.energy)
         ]
-        print(
-            f"{grid.num_vertices:7d} {ms[0]:15.2f} {ms[1]:15.2f} {ms[2]:7.2f} {ms[3]:7.2f} "
-            f"{ms[4]:7.2f}"
-        )
+        print(f"{grid.num_vertices:7d} {ms[0]:10.2f} {ms[1]:7.2f} {ms[2]:7.2f} {ms[3]:7.2f}")
 
 
 def splu_variants(slow: bool) -> list[tuple[str, dict]]:
@@ -260,9 +279,7 @@ def nbytes(obj) -> int:
 
 def table_memory(rows: list[dict], factor_bytes: dict, kind: str) -> None:
     print(f"\n4. memory, {kind} (bytes per vertex)")
-    print(
-        f"{'N':>7} {'grid':>8} {'MeshGSH':>8} {'A (lin.op)':>11}  factors (12 bytes per non-zero)"
-    )
+    print(f"{'N':>7} {'grid':>8} {'model':>8} {'A (lin.op)':>11}  factors (12 bytes per non-zero)")
     for r in rows:
         grid, model = r["grid"], r["model"]
         n = grid.num_vertices
@@ -282,16 +299,7 @@ def table_memory(rows: list[dict], factor_bytes: dict, kind: str) -> None:
                 "face_curvature",
             )
         )
-        m_bytes = nbytes(
-            [
-                model._face_op,
-                model._face_op_t,
-                model._corner,
-                model._corner_t,
-                model.tensors,
-                list(model._kernel_args),
-            ]
-        )
+        m_bytes = nbytes([list(grid._face_operators), model.eq.tensors(grid)])
         a_bytes = nbytes(model.linear_operator())
         facs = ", ".join(
             f"{name}: {b / n:.0f}" for (nv, name), b in factor_bytes.items() if nv == n
@@ -326,7 +334,7 @@ def table_resolution() -> None:
 def table_steps(n_steps: int) -> None:
     """Semi-implicit Euler, S u' = m (u + dt N(u)), on the 50,412-vertex icosphere."""
     grid = build("icosphere", 71)
-    model = MeshGSH(grid, **COEF, b="local")
+    model = MeshModel(grid, **COEF)
     S = model.implicit_matrix(DT)
     chol = cholmod()
     if chol is not None:

@@ -125,15 +125,18 @@ linear part exactly instead.
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable, Sequence
+import warnings
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import scipy.sparse as sp
 from pde.backends import get_backend
 from pde.fields import ScalarField
 from pde.grids.boundaries import set_default_bc
 from pde.pdes.base import SDEBase, expr_prod
 
+from . import density
 from .grids.bases import SpectralBasis, basis_for_grid
 from .parameters import GSHParameters
 from .tools.validation import check_choice, check_nonnegative
@@ -146,7 +149,6 @@ if TYPE_CHECKING:
 __all__ = [
     "GSHPDE",
     "active_terms",
-    "density_and_flux",
     "energy_density",
     "make_laplace",
     "nonlinear_rate",
@@ -234,79 +236,40 @@ def energy_density(
 
 # ------------------------------------------------------------------ varying curvature
 def surface_tensors(
-    geometry: Any,
+    calculus: Any,
     *,
     nu: float,
     b: float,
     curvature_terms: bool = True,
     local_b: bool = False,
 ) -> dict[str, Any]:
-    r"""Pointwise coefficients of the general form: ``ainv``, ``B``, ``Q``, ``b``.
+    r"""Pointwise coefficients of the general form on a grid's calculus.
 
-    Args:
-        geometry: a :class:`~gsh_pypde.grids.surfaces.SurfaceGeometry` (or an object
-            with the same properties) at the quadrature points.
-        nu: Poisson ratio of the tensor terms.
-        b: constant quadratic coefficient (used unless ``local_b``).
-        curvature_terms: False drops :math:`B` and :math:`Q` (plain SH on the surface).
-        local_b: SI Eq. 33c pointwise instead of the constant ``b``.
+    ``B`` and ``Q`` (SI Eq. 33b) at the calculus' gradient-term quadrature points, from
+    its :meth:`curvature_fields` (``b_up``, ``c_up``, ``H``, ``R``, ``ainv``), and ``b``:
+    the constant, or SI Eq. 33c at the grid points (:meth:`point_invariants`) when
+    ``local_b``. ``curvature_terms=False`` drops B and Q (plain SH on the surface).
     """
-    ai = geometry.inverse_metric
-    H, R = geometry.mean_curvature, geometry.curvature_squared
-    out: dict[str, Any] = {"ainv": ai, "b": b}
+    out: dict[str, Any] = {"b": b}
     if curvature_terms:
-        out["B"] = (1 - nu) * geometry.raise_both(geometry.curvature) + 2 * nu * H * ai
-        out["Q"] = (1 - nu) * geometry.raise_both(geometry.third_form) + nu * R * ai
+        cf = calculus.curvature_fields()
+        out["B"], out["Q"] = density.curvature_tensors(
+            cf["b_up"], cf["c_up"], cf["H"], cf["R"], cf["ainv"], nu
+        )
     if local_b:
-        K = geometry.gaussian_curvature
-        S = 2 * H * (4 * H * H - 3 * K)
-        out["b"] = -1.5 * ((1 - nu) * S + 2 * nu * H * R)
+        inv = calculus.point_invariants()
+        out["b"] = density.local_b(inv["H"], inv["K"], inv["R"], nu)
     return out
 
 
-def _contract(t: np.ndarray, p: Sequence[np.ndarray]) -> list[np.ndarray]:
-    """Components ``t^{ab} p_b`` of a tensor applied to a covector."""
-    n = len(p)
-    return [sum(t[al, be] * p[be] for be in range(n)) for al in range(n)]
-
-
-def density_and_flux(
-    u: np.ndarray,
-    p: Sequence[np.ndarray],
-    tens: dict[str, Any],
-    coefficients: Coefficients,
-    *,
-    linear: bool,
-) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
-    r"""General energy density :math:`f` (all but the :math:`\gamma_2` term) and its
-    derivatives :math:`\partial_u f` and :math:`F^\alpha = \partial f/\partial(D_\alpha u)`.
-
-    Works for any number of gradient components ``p`` (two coordinate components on a
-    parametrised surface, three embedding components on a mesh) with tensors of the
-    matching shape. ``linear=False`` leaves out the :math:`\gamma_0` and :math:`a` terms
-    (the stepper integrates them exactly).
-    """
-    ai, b, c = tens["ainv"], tens["b"], coefficients["c"]
-    u2 = u * u
-    f = (b / 3.0) * u2 * u + (c / 4.0) * u2 * u2
-    dfdu = b * u2 + c * u2 * u
-    flux = [np.zeros_like(u) for _ in p]
-    if linear:
-        a, g0 = coefficients["a"], coefficients["gamma0"]
-        f = f + 0.5 * a * u2
-        dfdu = dfdu + a * u
-        if g0 != 0:
-            ap = _contract(ai, p)
-            flux = [flux[al] + g0 * ap[al] for al in range(len(p))]
-            f = f + 0.5 * g0 * sum(ap[al] * p[al] for al in range(len(p)))
-    if "B" in tens:
-        Bp, Qp = _contract(tens["B"], p), _contract(tens["Q"], p)
-        Bpp = sum(Bp[al] * p[al] for al in range(len(p)))
-        Qpp = sum(Qp[al] * p[al] for al in range(len(p)))
-        f = f - 0.5 * u * Bpp + 0.25 * u2 * Qpp
-        dfdu = dfdu - 0.5 * Bpp + 0.5 * u * Qpp
-        flux = [flux[al] - u * Bp[al] + 0.5 * u2 * Qp[al] for al in range(len(p))]
-    return f, dfdu, flux
+def _gradient_terms(u: np.ndarray, calculus: Any, tens: dict[str, Any]) -> tuple:
+    """Energy density of the curvature terms at the quadrature points and the grid
+    values of its L2 gradient (``(f, grad)``; zeros without curvature terms)."""
+    if "B" not in tens:
+        return 0.0, 0.0
+    U, U2, p = calculus.gradient_terms(u)
+    f, dfdu, dfdu2, flux = density.gradient_density(U, U2, p, tens)
+    return f, calculus.gradient_terms_adjoint(u, dfdu, dfdu2, flux)
 
 
 # ------------------------------------------------------------------ py-pde operators
@@ -449,8 +412,8 @@ class GSHPDE(SDEBase):
         return c["gamma0"] * lam - c["gamma2"] * lam * lam - c["a"]
 
     # ------------------------------------------------------------------ the general form
-    def tensors(self, geometry: Any) -> dict[str, Any]:
-        """Pointwise tensors of the general form on a geometry (checked parameters)."""
+    def tensors(self, calculus: Any) -> dict[str, Any]:
+        """Pointwise tensors of the general form on a grid's calculus (checked parameters)."""
         p = self.params
         if p.Gamma1 != 0.0 or p.Gamma2 != 0.0:
             raise ValueError(
@@ -462,26 +425,61 @@ class GSHPDE(SDEBase):
             )
         if self.curvature_terms and p.nu is None:
             raise ValueError("the curvature-tensor terms need nu: give the parameters a nu")
+        if hasattr(calculus, "check_resolution"):  # meshes: enough vertices per wavelength
+            try:
+                calculus.check_resolution(p.wavelength)
+            except ValueError as err:
+                warnings.warn(f"{err}: the wrinkles are under-resolved", stacklevel=3)
         return surface_tensors(
-            geometry,
+            calculus,
             nu=0.5 if p.nu is None else p.nu,
             b=p.b,
             curvature_terms=self.curvature_terms,
             local_b=self.local_b,
         )
 
+    def general_nonlinear(self, u: np.ndarray, calculus: Any, tens: dict[str, Any]) -> np.ndarray:
+        r"""Grid values of the general form's nonlinear part,
+        :math:`-b u^2 - c u^3 - m^{-1}\partial F_{B,Q}/\partial u`."""
+        u2 = u * u
+        _, grad = _gradient_terms(u, calculus, tens)
+        return -(tens["b"] * u2 + self.coefficients["c"] * u2 * u) - grad
+
     def general_rate(self, u: np.ndarray, calculus: Any, tens: dict[str, Any]) -> np.ndarray:
-        """Full rate of the general form on grid values, with a grid's discrete calculus
-        (``gradient``, ``weak_gradient``, ``laplace_beltrami``)."""
-        p = calculus.gradient(u)
-        _, dfdu, flux = density_and_flux(u, p, tens, self.coefficients, linear=True)
-        bilap = calculus.laplace_beltrami(calculus.laplace_beltrami(u))
-        return -calculus.weak_gradient(dfdu, flux) - self.coefficients["gamma2"] * bilap
+        """Full rate of the general form on grid values, with a grid's calculus
+        (``laplace_beltrami``, ``gradient_terms``, ``gradient_terms_adjoint``)."""
+        k = self.coefficients
+        lap = calculus.laplace_beltrami(u)
+        linear = k["gamma0"] * lap - k["gamma2"] * calculus.laplace_beltrami(lap) - k["a"] * u
+        return linear + self.general_nonlinear(u, calculus, tens)
+
+    def general_energy(self, u: np.ndarray, calculus: Any, tens: dict[str, Any]) -> float:
+        r"""Discrete energy of the general form on grid values:
+        :math:`-\tfrac12\langle u, A u\rangle` for the linear part A plus the local and
+        the curvature terms."""
+        k = self.coefficients
+        lap = calculus.laplace_beltrami(u)
+        u2 = u * u
+        local = (0.5 * k["a"]) * u2 - (0.5 * k["gamma0"]) * u * lap + (0.5 * k["gamma2"]) * lap**2
+        local += (tens["b"] / 3.0) * u2 * u + (0.25 * k["c"]) * u2 * u2
+        f, _ = _gradient_terms(u, calculus, tens)
+        grad_part = calculus.integrate_gradient_terms(f) if "B" in tens else 0.0
+        return float(calculus.integrate_data(local)) + float(grad_part)
 
     # ------------------------------------------------------------------ discretisation
-    def linear_rates(self, basis: SpectralBasis) -> np.ndarray:
-        r"""Growth rate :math:`\Lambda` of every coefficient of a basis (its linear part)."""
-        return np.asarray(self.linear_growth_rate(eigenvalue=basis.eigenvalues), dtype=float)
+    def linear_rates(self, basis: SpectralBasis) -> Any:
+        r"""The linear part :math:`\gamma_0\Delta - \gamma_2\Delta^2 - a` in a basis.
+
+        A diagonal basis: the growth rate :math:`\Lambda` of every coefficient (an array).
+        A basis with a sparse Laplacian L (a mesh): the sparse matrix
+        :math:`\gamma_0 L - \gamma_2 L L - a I`.
+        """
+        if basis.eigenvalues is not None:
+            return np.asarray(self.linear_growth_rate(eigenvalue=basis.eigenvalues), dtype=float)
+        k = self.coefficients
+        lap = basis.laplacian
+        eye = sp.identity(lap.shape[0], format="csr")
+        return sp.csr_matrix(k["gamma0"] * lap - k["gamma2"] * (lap @ lap) - k["a"] * eye)
 
     def make_nonlinear(
         self, basis: SpectralBasis, dealias: Any = "none"
@@ -493,7 +491,7 @@ class GSHPDE(SDEBase):
         geometry the general form.
         """
         fine = basis.dealiased(basis.check_dealias(dealias))
-        if basis.geometry is None:
+        if basis.calculus is None:
             return self._nonlinear_constant(basis, fine)
         return self._nonlinear_general(basis, fine)
 
@@ -524,14 +522,12 @@ class GSHPDE(SDEBase):
         return nonlinear
 
     def _nonlinear_general(self, basis: SpectralBasis, fine: SpectralBasis) -> Callable:
-        tens = self.tensors(fine.geometry)
-        coeffs = self.coefficients
+        calc = fine.calculus
+        tens = self.tensors(calc)
 
         def nonlinear(c: np.ndarray) -> np.ndarray:
             u = fine.backward(basis.pad(c, fine))
-            p = fine.gradient(u)
-            _, dfdu, flux = density_and_flux(u, p, tens, coeffs, linear=False)
-            return basis.project(-fine.weak_gradient(dfdu, flux), fine)
+            return basis.project(self.general_nonlinear(u, calc, tens), fine)
 
         return nonlinear
 
@@ -547,15 +543,12 @@ class GSHPDE(SDEBase):
         fine = basis.dealiased(basis.check_dealias(dealias))
         lam = fine.eigenvalues
         k = self.coefficients
-        if basis.geometry is not None:
-            tens = self.tensors(fine.geometry)
-            g2h = 0.5 * k["gamma2"]
+        if basis.calculus is not None:
+            calc = fine.calculus
+            tens = self.tensors(calc)
 
             def energy_general(c: np.ndarray) -> float:
-                cf = basis.pad(c, fine)
-                u, lap_u = fine.backward(cf), fine.backward(lam * cf)
-                f, _, _ = density_and_flux(u, fine.gradient(u), tens, k, linear=True)
-                return fine.integrate(f + g2h * lap_u * lap_u)
+                return self.general_energy(fine.backward(basis.pad(c, fine)), calc, tens)
 
             return energy_general
         if not self.curvature_terms:
@@ -577,8 +570,9 @@ class GSHPDE(SDEBase):
             raise ValueError(f"state must be a ScalarField, got {type(state).__name__}")
 
     def _general_calculus(self, grid: GridBase) -> Any:
-        """The grid itself if it has a varying curvature (a geometry), else None."""
-        return grid if getattr(grid, "geometry", None) is not None else None
+        """The grid itself if it has a varying curvature (it provides the general form's
+        calculus), else None."""
+        return grid if hasattr(grid, "gradient_terms_adjoint") else None
 
     def evolution_rate(self, state: ScalarField, t: float = 0) -> ScalarField:  # type: ignore[override]
         """Numpy evaluation of the rate.
@@ -609,7 +603,7 @@ class GSHPDE(SDEBase):
     def _grid_tensors(self, grid: GridBase) -> dict[str, Any]:
         key = ("tensors", type(grid).__qualname__, repr(grid.state))
         if key not in self._discrete_cache:
-            self._discrete_cache[key] = self.tensors(grid.geometry)
+            self._discrete_cache[key] = self.tensors(grid)
         return self._discrete_cache[key]
 
     def make_evolution_rate(
@@ -710,11 +704,7 @@ class GSHPDE(SDEBase):
             return float(func(basis.forward(state.data)))
         calc = self._general_calculus(state.grid)
         if calc is not None:  # varying curvature without a basis (a doubled profile)
-            u = state.data
-            lap_u = calc.laplace_beltrami(u)
-            tens = self._grid_tensors(state.grid)
-            f, _, _ = density_and_flux(u, calc.gradient(u), tens, self.coefficients, linear=True)
-            return float(calc.integrate_data(f + 0.5 * self.coefficients["gamma2"] * lap_u**2))
+            return self.general_energy(state.data, calc, self._grid_tensors(state.grid))
         lap = lambda data: ScalarField(state.grid, data).laplace(bc=self.bc).data  # noqa: E731
         k = self._active_coefficients()
         u = state.data

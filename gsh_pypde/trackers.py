@@ -82,7 +82,7 @@ class _EnergyMixin:
         self._solver_info = (info or {}).get("solver", {}) or {}
         if self.method == "auto":
             spectral = self._solver_info.get("laplacian") == "spectral"
-            curved = getattr(field.grid, "geometry", None) is not None
+            curved = hasattr(field.grid, "gradient_terms_adjoint")
             self._method = "spectral" if spectral or curved else "fd"
 
     def _energy(self, field: Any) -> float:

@@ -10,19 +10,33 @@ import numpy as np
 import pde
 import pytest
 import scipy.sparse as sp
-from scipy.sparse.linalg import eigsh, splu
+from scipy.sparse.linalg import eigsh
 from scipy.special import sph_harm_y
 
 from gsh_pypde import GSHParameters
 from gsh_pypde.density import gradient_density
-from gsh_pypde.grids import SphereSurfaceGrid, SurfaceOfRevolutionGrid
+from gsh_pypde.grids import MeshBasis, SphereSurfaceGrid, SurfaceOfRevolutionGrid
+from gsh_pypde.grids import Torus as RevolutionTorus
 from gsh_pypde.grids import mesh as gm
-from gsh_pypde.grids.mesh_gsh import MeshGSH, face_frames
 from gsh_pypde.pde import GSHPDE
-from gsh_pypde.surfaces import SurfaceGSH
-from gsh_pypde.surfaces import Torus as RevolutionTorus
 
 COEF = {"gamma0": -0.08, "a": 0.015, "c": 0.0095}
+
+
+def mesh_eq(*, b=0.0, nu=0.5, **kwargs):
+    """The one model with raw coefficients and no radius (the mesh supplies the
+    curvature); ``b="local"`` means SI Eq. 33c at every vertex."""
+    local = b == "local"
+    params = GSHParameters.from_coefficients(**COEF, nu=nu, b=0.0 if local else b)
+    return GSHPDE(params, local_b=local, **kwargs)
+
+
+def rate_of(eq, grid, u):
+    return eq.evolution_rate(pde.ScalarField(grid, u)).data
+
+
+def energy_of(eq, grid, u):
+    return eq.energy(pde.ScalarField(grid, u))
 
 
 def slope(h, err) -> float:
@@ -114,11 +128,11 @@ def test_face_tensors_on_a_sphere_are_the_constant_gamma_coefficients():
     R, nu = 12.0, 0.3
     grid = gm.icosphere(R, 3)
     params = GSHParameters.from_coefficients(**COEF, radius=R, nu=nu)
-    model = MeshGSH.from_parameters(grid, params, min_vertices_per_wavelength=0)
-    eye = np.broadcast_to(np.eye(2)[:, :, None], model.tensors["B"].shape)
-    np.testing.assert_allclose(model.tensors["B"], -2 * params.Gamma1 * eye, atol=1e-15)
-    np.testing.assert_allclose(model.tensors["Q"], 2 * params.Gamma2 * eye, atol=1e-16)
-    np.testing.assert_allclose(model.b, params.b, rtol=1e-12)
+    tens = mesh_eq(b="local", nu=nu).tensors(grid)
+    eye = np.broadcast_to(np.eye(2)[:, :, None], tens["B"].shape)
+    np.testing.assert_allclose(tens["B"], -2 * params.Gamma1 * eye, atol=1e-15)
+    np.testing.assert_allclose(tens["Q"], 2 * params.Gamma2 * eye, atol=1e-16)
+    np.testing.assert_allclose(tens["b"], params.b, rtol=1e-12)
     inv = grid.curvature_invariants("faces")
     np.testing.assert_allclose(inv["H"], -1 / R, rtol=1e-12)
 
@@ -191,7 +205,7 @@ def model_cases():
     ell = gm.ellipsoid(12, 10, 8, edge_length=1.0)
     tor = gm.torus(20, 8, edge_length=1.0, curvature="quadric")
     ell_r = gm.MeshGrid(ell.vertices, ell.faces, curvature="rusinkiewicz")
-    return [(ell, "local", "numba"), (tor, 0.01, "numba"), (ell_r, "local", "numpy")]
+    return [(ell, "local"), (tor, 0.01), (ell_r, "local")]
 
 
 @pytest.mark.parametrize("case", range(3))
@@ -200,69 +214,49 @@ def test_rate_is_the_exact_gradient_of_the_energy(case, rng):
     central differences is its exact directional derivative: it equals -(rate, m v) to
     round-off (measured relative differences 2e-13 .. 3e-12; bound 1e-10 for eps = 1e-2).
     With v = rate this is dF/dt = -rate^T m rate."""
-    grid, b, backend = model_cases()[case]
-    model = MeshGSH(grid, **COEF, b=b, backend=backend, min_vertices_per_wavelength=0)
+    grid, b = model_cases()[case]
+    eq = mesh_eq(b=b)
     x, y, z = grid.cartesian_coordinates()
     u = np.sin(x / 3) + np.cos(y / 2) * z / 5
-    rate = model.rate(u)
+    rate = rate_of(eq, grid, u)
     for v in (rng.normal(size=grid.num_vertices), rate):
         eps = 1e-2
-        d1 = (model.energy(u + eps * v) - model.energy(u - eps * v)) / (2 * eps)
-        d2 = (model.energy(u + 2 * eps * v) - model.energy(u - 2 * eps * v)) / (4 * eps)
+        d1 = (energy_of(eq, grid, u + eps * v) - energy_of(eq, grid, u - eps * v)) / (2 * eps)
+        d2 = (energy_of(eq, grid, u + 2 * eps * v) - energy_of(eq, grid, u - 2 * eps * v)) / (
+            4 * eps
+        )
         deriv = (4 * d1 - d2) / 3
         expect = -np.dot(grid.vertex_weights * rate, v)
         assert deriv == pytest.approx(expect, rel=1e-10)
 
 
-def test_numba_and_numpy_rates_agree_and_the_split_is_exact():
-    """The compiled face loop and the numpy path (shared density) agree to round-off;
-    linear_operator reproduces linear_rate; rate = linear + nonlinear; the implicit
-    matrix is symmetric and equals diag(m) (I - dt A) (round-off)."""
+def test_the_linear_part_and_the_split_are_exact():
+    """The model's sparse linear part reproduces gamma0 L u - gamma2 L L u - a u; the
+    stepper's split (linear part + nonlinear part in the basis) gives the py-pde rate;
+    the basis' energy is the grid energy. All to round-off."""
     grid = gm.torus(20, 8, edge_length=1.5)
     u = np.cos(grid.vertices[:, 0] / 4) + grid.vertices[:, 2] / 8
-    fast = MeshGSH(grid, **COEF, b="local", min_vertices_per_wavelength=0)
-    ref = MeshGSH(grid, **COEF, b="local", backend="numpy", min_vertices_per_wavelength=0)
-    scale = np.abs(ref.rate(u)).max()
-    assert np.abs(fast.rate(u) - ref.rate(u)).max() < 1e-13 * scale
-    assert fast.energy(u) == pytest.approx(ref.energy(u), rel=1e-13)
-    A = fast.linear_operator()
-    assert np.abs(A @ u - fast.linear_rate(u)).max() < 1e-13 * scale
-    assert np.abs(fast.linear_rate(u) + fast.nonlinear_rate(u) - fast.rate(u)).max() < 1e-15
-    dt = 0.7
-    S = fast.implicit_matrix(dt)
-    assert abs(S - S.T).max() < 1e-12 * abs(S).max()
-    lhs = diag_matrix(grid.vertex_weights) @ (u - dt * (A @ u))
-    assert np.abs(S @ u - lhs).max() < 1e-12 * np.abs(lhs).max()
-
-
-def test_shared_density_reproduces_the_surface_of_revolution_form():
-    """gsh_pypde.density.gradient_density with two coordinate components and the torus's
-    contravariant tensors gives SurfaceGSH's density, u-derivative and flux to round-off."""
-    model = SurfaceGSH(**COEF, b="local", nu=0.4)
-    grid = SurfaceOfRevolutionGrid(RevolutionTorus(20.0, 8.0), 17, 15)
-    tens = model.tensors(grid.geometry)
-    t1, t2 = np.meshgrid(*grid.axes_coords, indexing="ij")
-    u = np.cos(2 * t1) * np.sin(t2) + 0.3
-    p = np.array([grid.derivative(u, 0), grid.derivative(u, 1)])
-    f0, dfdu0, flux0 = model._density_and_flux(u, p, tens, linear=False)
-    f, dfdu, dfdu2, flux = gradient_density(u, u * u, p, tens, h=model.h)
-    b = tens["b"]
-    np.testing.assert_allclose(f + b / 3 * u**3 + model.c / 4 * u**4, f0, rtol=1e-13, atol=1e-16)
-    np.testing.assert_allclose(
-        dfdu + 2 * u * dfdu2 + b * u**2 + model.c * u**3, dfdu0, rtol=1e-12, atol=1e-16
-    )
-    np.testing.assert_allclose(flux, np.array(flux0), rtol=1e-12, atol=1e-16)
+    eq = mesh_eq(b="local")
+    basis = MeshBasis(grid)
+    A = eq.linear_rates(basis)
+    lap = grid.laplace(u)
+    linear = COEF["gamma0"] * lap - (1 / 12) * grid.laplace(lap) - COEF["a"] * u
+    scale = np.abs(linear).max()
+    assert np.abs(A @ u - linear).max() < 1e-13 * scale
+    split = A @ u + eq.make_nonlinear(basis)(u)
+    assert np.abs(split - rate_of(eq, grid, u)).max() < 1e-13 * scale
+    assert eq.make_energy(basis)(u) == pytest.approx(energy_of(eq, grid, u), rel=1e-14)
 
 
 def test_shared_density_in_embedding_components_matches_the_face_frame():
-    """The same density with three embedding components (ainv = tangent projector P_f,
-    B and Q pushed forward to 3x3) gives the face-frame (two-component) values and the
-    flux's frame components on every face, to round-off."""
+    """The density with three embedding components (ainv = tangent projector P_f, B and
+    Q pushed forward to 3x3) gives the face-frame (two-component) values and the flux's
+    frame components on every face, to round-off."""
     grid = gm.torus(20, 8, edge_length=2.0)
-    model = MeshGSH(grid, **COEF, nu=0.4, backend="numpy", min_vertices_per_wavelength=0)
+    tens = mesh_eq(nu=0.4).tensors(grid)
     u = np.cos(grid.vertices[:, 0] / 4) + grid.vertices[:, 2] / 8
     ubar = u[grid.faces].mean(axis=1)
-    frames = face_frames(grid)
+    frames = grid.face_frames
     p3 = grid.gradient(u).T
     p2 = np.einsum("fca,cf->af", frames, p3)
     bf = grid.face_curvature
@@ -273,9 +267,7 @@ def test_shared_density_in_embedding_components_matches_the_face_frame():
     q3 = (1 - nu) * bf @ bf + nu * inv["R"][:, None, None] * proj
     tens3 = {k: np.moveaxis(t, 0, 2) for k, t in (("ainv", proj), ("B", b3), ("Q", q3))}
     out3 = gradient_density(ubar, ubar**2, p3, tens3, gamma0=-0.08)
-    tens2 = dict(
-        model.tensors, ainv=np.broadcast_to(np.eye(2)[:, :, None], model.tensors["B"].shape)
-    )
+    tens2 = dict(tens, ainv=np.broadcast_to(np.eye(2)[:, :, None], tens["B"].shape))
     out2 = gradient_density(ubar, ubar**2, p2, tens2, gamma0=-0.08)
     for x3, x2 in zip(out3[:3], out2[:3], strict=True):
         np.testing.assert_allclose(x3, x2, rtol=1e-11, atol=1e-14 * np.abs(x2).max())
@@ -311,8 +303,7 @@ def test_sphere_rate_converges_to_the_spectral_rate():
     for n in (8, 16, 32):
         grid = gm.icosphere(R, frequency=n)
         thv, phv = sphere_angles(grid)
-        model = MeshGSH(grid, **COEF, b="local", min_vertices_per_wavelength=0)
-        rate = model.rate(field(thv, phv))
+        rate = rate_of(mesh_eq(b="local"), grid, field(thv, phv))
         ref = sgrid.interpolate_spectral(rate_s, np.stack([thv, phv], -1))
         tests = np.array([real_ylm(l, m, thv, phv) for l in range(9) for m in range(-l, l + 1)])
         h.append(grid.mean_edge_length)
@@ -325,7 +316,7 @@ def test_sphere_rate_converges_to_the_spectral_rate():
 
 def test_torus_rate_converges_to_the_surface_of_revolution_rate():
     """Full GSH rate (b local, nu 0.5) of a smooth u on torus meshes (R1 20, R2 8) against
-    SurfaceGSH on the spectral SurfaceOfRevolutionGrid (65 x 65, spectrally converged),
+    the same model on the spectral SurfaceOfRevolutionGrid (65 x 65, spectrally converged),
     interpolated to the vertices. Projected on Fourier modes |m|, |n| <= 4 the error
     converges at second order (measured 3.9e-3, 1.0e-3, 2.5e-4 at edge 2, 1, 0.5:
     slopes 1.94, 2.00); the pointwise error stays at 2.5-2.7 %."""
@@ -339,16 +330,15 @@ def test_torus_rate_converges_to_the_surface_of_revolution_rate():
             + 0.3 * np.cos(t1 - t2)
         )
 
-    model_r = SurfaceGSH(**COEF, b="local", nu=0.5)
+    eq = mesh_eq(b="local", nu=0.5)
     rgrid = SurfaceOfRevolutionGrid(RevolutionTorus(R1, R2), 65, 65)
     t1, t2 = np.meshgrid(*rgrid.axes_coords, indexing="ij")
-    rate_r = model_r.rate(field(t1, t2), rgrid.geometry, rgrid.derivative)
+    rate_r = rate_of(eq, rgrid, field(t1, t2))
     h, weak = [], []
     for edge in (2.0, 1.0, 0.5):
         grid = gm.torus(R1, R2, edge_length=edge)
         a1, a2 = grid.surface.angles(grid.vertices)
-        model = MeshGSH(grid, **COEF, b="local", nu=0.5, min_vertices_per_wavelength=0)
-        rate = model.rate(field(a1, a2))
+        rate = rate_of(eq, grid, field(a1, a2))
         ref = rgrid.interpolate_spectral(rate_r, np.stack([a1, a2], -1))
         tests = np.array(
             [
@@ -363,6 +353,26 @@ def test_torus_rate_converges_to_the_surface_of_revolution_rate():
         weak.append(weak_error(grid, rate - ref, ref, tests))
     assert slope(h, weak) == pytest.approx(2.0, abs=0.12)
     assert weak[-1] < 4e-4
+
+
+def test_imex_stepper_is_second_order_and_etd_is_refused(rng):
+    """The default scheme on a mesh is IMEX ARS(2,2,2): fixed steps of 0.5, 0.25, 0.125
+    over t = 20 from a nonlinear state (amplitude 0.5 growing to ~3 on this small, strongly
+    curved sphere) converge to a dt = 1/64 reference at second order (measured successive
+    error ratios 3.3, 3.6, 3.8 against an independent RK4 run: slope 1.8-1.9; margin 0.3
+    for the pre-asymptotic range). An exponential scheme needs a diagonal linear part and
+    is refused with a message naming the fix."""
+    grid = gm.icosphere(10.0, wavelength=9.07, vertices_per_wavelength=8.0)
+    eq = mesh_eq(b="local")
+    x, y, z = grid.cartesian_coordinates()
+    u0 = pde.ScalarField(grid, 0.5 * np.cos(x / 2) * np.sin(y / 3) + 0.2 * z / 10)
+    kw = {"solver": "spectral_etd", "tracker": None}
+    ref = eq.solve(u0, t_range=20, dt=1 / 64, **kw)
+    dts = np.array([0.5, 0.25, 0.125])
+    errs = [np.abs(eq.solve(u0, t_range=20, dt=dt, **kw).data - ref.data).max() for dt in dts]
+    assert slope(dts, errs) == pytest.approx(2.0, abs=0.3), errs
+    with pytest.raises(ValueError, match="imex-ars222"):
+        eq.solve(u0, t_range=1, dt=0.5, solver="spectral_etd", scheme="etdrk4", tracker=None)
 
 
 # -- bad input ------------------------------------------------------------------------------
@@ -412,13 +422,16 @@ def test_bad_meshes_are_rejected_with_one_line_messages():
 
 def test_too_coarse_mesh_is_rejected():
     """A mesh with fewer than MIN_VERTICES_PER_WAVELENGTH vertices per planar wavelength
-    (2 pi / k_c = 9.07 for gamma0 = -0.08) is rejected by MeshGSH; a fine one passes."""
+    (2 pi / k_c = 9.07 for gamma0 = -0.08) is rejected by check_resolution, and the model
+    warns when it is used on one; a fine one passes."""
     coarse = gm.icosphere(20.0, 3)  # mean edge 3.0: 3 vertices per wavelength
     with pytest.raises(ValueError, match="mesh too coarse"):
-        MeshGSH(coarse, **COEF)
+        coarse.check_resolution(2 * np.pi / np.sqrt(0.48))
+    with pytest.warns(UserWarning, match="mesh too coarse"):
+        mesh_eq().evolution_rate(pde.ScalarField(coarse, 0.1))
     fine = gm.icosphere(20.0, wavelength=2 * np.pi / np.sqrt(0.48), vertices_per_wavelength=6.0)
     assert fine.vertices_per_wavelength(2 * np.pi / np.sqrt(0.48)) >= 6.0
-    MeshGSH(fine, **COEF)
+    mesh_eq().evolution_rate(pde.ScalarField(fine, 0.1))
     with pytest.raises(ValueError, match="vertices_per_wavelength"):
         gm.icosphere(20.0, wavelength=9.0, vertices_per_wavelength=3.0)
     for bad in (dict(R1=5.0, R2=6.0, edge_length=1.0), dict(R1=5.0, R2=2.0, edge_length=-1)):
@@ -508,28 +521,18 @@ def test_pypde_field_operations():
 
 
 @pytest.mark.slow
-def test_semi_implicit_run_forms_inward_hexagons_with_falling_energy():
-    """Fig. S1 coefficients on a sphere R = 40 (Table 1 b, nu 0.5; 10,242 vertices, 6 per
-    wavelength): 3000 semi-implicit Euler steps S u' = m (u + dt N(u)), dt = 1, from
-    noise of 0.1 (seed 3). The energy, sampled every 50 steps, never rises; the pattern buckles
-    inward: measured min u = -1.92, max u = 0.82 (ideal hexagons: |min| = 2 max, SI Eq.
-    71/79). About 25 s."""
+def test_mesh_run_forms_inward_hexagons_with_falling_energy():
+    """Fig. S1 coefficients on a sphere R = 40 (SI Eq. 33c b, nu 0.5; 10,242 vertices, 6
+    per wavelength) from noise of 0.1 (seed 3) to t = 3000 with the package's solver (the
+    IMEX scheme on the mesh's sparse linear part, adaptive steps): the energy, sampled
+    every 50 time units, never rises; the pattern buckles inward (min u < -1.5 max u)."""
     R = 40.0
-    params = GSHParameters.from_coefficients(gamma0=-0.08, a=0.0151, c=0.0095, radius=R)
-    grid = gm.icosphere(R, wavelength=2 * np.pi / params.k_c, vertices_per_wavelength=6.0)
-    model = MeshGSH.from_parameters(grid, params)
-    lu = splu(
-        model.implicit_matrix(1.0),
-        permc_spec="MMD_AT_PLUS_A",
-        diag_pivot_thresh=0.0,
-        options={"SymmetricMode": True},
-    )
-    w = grid.vertex_weights
-    u = np.random.default_rng(3).normal(scale=0.1, size=grid.num_vertices)
-    energies = [model.energy(u)]
-    for step in range(3000):
-        u = lu.solve(w * (u + model.nonlinear_rate(u)))
-        if step % 50 == 49:
-            energies.append(model.energy(u))
-    assert np.all(np.diff(energies) < 0)
+    params = GSHParameters.from_coefficients(gamma0=-0.08, a=0.0151, c=0.0095, nu=0.5)
+    grid = gm.icosphere(R, wavelength=params.wavelength, vertices_per_wavelength=6.0)
+    eq = GSHPDE(params, local_b=True)
+    u0 = pde.ScalarField(grid, np.random.default_rng(3).normal(scale=0.1, size=grid.num_vertices))
+    energies = []
+    tracker = pde.CallbackTracker(lambda f, t: energies.append(eq.energy(f)), interrupts=50)
+    u = eq.solve(u0, t_range=3000, solver="spectral_etd", tracker=tracker).data
+    assert np.all(np.diff(energies) <= 1e-12 * np.abs(energies[1:]))
     assert u.min() < -1.5 * u.max() and u.max() > 0.5  # inward dimples of order 1

@@ -120,7 +120,10 @@ def test_basis_registry_rejects_unsupported_grids():
 
 
 # ----------------------------------------------------------------------- solver: linear
-@pytest.mark.parametrize("scheme", list(SCHEMES))
+DIAGONAL_SCHEMES = [n for n, c in SCHEMES.items() if getattr(c, "linear_part", "") != "sparse"]
+
+
+@pytest.mark.parametrize("scheme", DIAGONAL_SCHEMES)
 def test_fourier_mode_growth_is_exact(scheme):
     """A small-amplitude Fourier mode grows by exp(sigma dt) in one step, to round-off."""
     eq = GSHPDE(PLANAR)
@@ -391,6 +394,7 @@ def test_spectral_path_never_builds_the_compiled_rate(monkeypatch, rng):
     ],
 )
 def test_bad_solver_options(kwargs, match):
+    """Bad options name themselves (an IMEX scheme on a Fourier basis: at the first step)."""
     with pytest.raises(ValueError, match=match):
         SpectralETDSolver(GSHPDE(PLANAR), **kwargs)
 

@@ -1,10 +1,11 @@
 """Grids and their discretisations.
 
 py-pde grids for curved surfaces (:class:`SphereSurfaceGrid`,
-:class:`SurfaceOfRevolutionGrid` on a :class:`Torus`), the surfaces' geometry
-(:mod:`~gsh_pypde.grids.surfaces`), and one :class:`~bases.SpectralBasis` per grid
-(:class:`FourierBasis` for periodic planar patches, :class:`SphereBasis`,
-:class:`RevolutionBasis`), found with :func:`basis_for_grid`. Importing this package
+:class:`SurfaceOfRevolutionGrid` on a :class:`Torus`, :class:`MeshGrid` on any closed
+triangulated surface), the surfaces' geometry (:mod:`~gsh_pypde.grids.surfaces`), and
+one discretisation (:class:`~bases.SpectralBasis`) per grid (:class:`FourierBasis` for
+periodic planar patches, :class:`SphereBasis`, :class:`RevolutionBasis`,
+:class:`MeshBasis`), found with :func:`basis_for_grid`. Importing this package
 registers every basis and the grids' spectral operators with py-pde.
 
 .. autosummary::
@@ -34,6 +35,9 @@ from .bases import (
     registered_bases,
 )
 from .fourier import FourierBasis, fft_size
+from .mesh import MeshBasis, MeshGrid, capsule, ellipsoid, icosphere
+from .mesh import from_file as mesh_from_file
+from .mesh import torus as torus_mesh
 from .revolution import RevolutionBasis, SurfaceOfRevolutionGrid, grid_for_wavelength
 from .sht import (
     SHT,
@@ -65,6 +69,8 @@ __all__ = [
     "SURFACES",
     "Ducc0SHT",
     "FourierBasis",
+    "MeshBasis",
+    "MeshGrid",
     "RevolutionBasis",
     "ShtnsSHT",
     "SpectralBasis",
@@ -79,16 +85,21 @@ __all__ = [
     "Torus",
     "available_backends",
     "basis_for_grid",
+    "capsule",
+    "ellipsoid",
     "fft_size",
     "grid_for_wavelength",
+    "icosphere",
     "laplace_beltrami",
     "laplace_beltrami_christoffel",
     "make_dealiasing_sht",
     "make_sht",
+    "mesh_from_file",
     "num_coefficients",
     "parse_dealias",
     "register_basis",
     "registered_bases",
     "resize_coefficients",
     "surface_from_state",
+    "torus_mesh",
 ]

@@ -11,32 +11,39 @@ Every basis provides
   the grid (``basis.shape``) to coefficients and back. ``forward`` also *projects* onto
   the retained modes, so ``forward(backward(c)) == c``, and ``forward`` applied to a
   product is the Galerkin projection in the basis' inner product.
-* ``eigenvalues``: the Laplace-Beltrami eigenvalue :math:`\lambda \le 0` of every
-  coefficient, shaped like the coefficients. The GSH's linear part
-  :math:`\gamma_0\Delta - \gamma_2\Delta^2 - a` is then diagonal,
-  :math:`\Lambda = \gamma_0\lambda - \gamma_2\lambda^2 - a`, and the stepper integrates
-  it exactly. (Fourier modes: :math:`-|k|^2`; spherical harmonics: :math:`-l(l+1)/R^2`;
-  a surface of revolution: the eigenvalues of the discrete operator per azimuthal mode.)
-* ``integrate(values)``, ``volume`` and ``norm(coeffs)`` (root mean square over the
-  domain, from the coefficients) for energies and error control;
+* the Laplacian, in one of two forms:
+
+  - ``eigenvalues``: the Laplace-Beltrami eigenvalue :math:`\lambda \le 0` of every
+    coefficient, shaped like the coefficients. The GSH's linear part
+    :math:`\gamma_0\Delta - \gamma_2\Delta^2 - a` is then diagonal,
+    :math:`\Lambda = \gamma_0\lambda - \gamma_2\lambda^2 - a`, and exponential schemes
+    integrate it exactly. (Fourier modes: :math:`-|k|^2`; spherical harmonics:
+    :math:`-l(l+1)/R^2`; a surface of revolution: the eigenvalues of the discrete operator
+    per azimuthal mode.)
+  - ``eigenvalues is None`` and ``laplacian``: a sparse matrix acting on the values
+    (a triangulated surface: :math:`-m^{-1}K` with the lumped mass m and stiffness K),
+    with ``mass`` (the quadrature weights); implicit-explicit schemes solve with it.
+* ``integrate(values)``, ``volume``, ``norm(coeffs)`` (root mean square over the domain,
+  from the coefficients) and ``inner(c1, c2)`` (the :math:`L^2` product) for energies and
+  error control;
 * ``dealiased(dealias) -> SpectralBasis``: a basis on a finer quadrature grid on which
   products of two (``"3/2"``) or three (``"2"``) retained fields are exact, or ``self``
   for ``"none"``; with ``pad(coeffs, fine)``, ``truncate(coeffs_fine, fine)`` and
   ``project(values_fine, fine)``. ``supported_dealias`` lists the options a basis has.
 
-The curvature enters in one of two ways, and ``geometry`` says which:
+The curvature enters in one of two ways, and ``calculus`` says which:
 
-* ``geometry is None`` (planar patch, sphere): constant curvature. The model uses the
+* ``calculus is None`` (planar patch, sphere): constant curvature. The model uses the
   Laplacian-only form of the GSH with the constant coefficients
-  :math:`b, \Gamma_1, \Gamma_2` (the fast path; needs only ``eigenvalues`` and products).
-* ``geometry`` a :class:`~gsh_pypde.grids.surfaces.SurfaceGeometry` at the basis'
-  quadrature points (torus, spheroid, ...): varying curvature. The model evaluates the
-  general form of SI Eq. 33-34 from the metric and curvature tensors and needs
-  ``gradient(values)`` (components :math:`D_\alpha u` at the quadrature points) and
-  ``weak_gradient(dfdu, flux)``: the grid values of the :math:`L^2` gradient of
-  :math:`\int [\partial_u f\, v + F^\alpha D_\alpha v]`, i.e.
-  :math:`\partial_u f - \nabla_\alpha F^\alpha` in the basis' discrete calculus. With it
-  the discrete rate is the exact gradient of the discrete energy.
+  :math:`b, \Gamma_1, \Gamma_2` (the fast path; needs only the Laplacian and products).
+* ``calculus`` an object (the grid) that provides the discrete calculus of the general
+  form of SI Eq. 33-34 (torus, meshes): ``curvature_fields()`` (the contravariant
+  curvature tensors at its quadrature points), ``point_invariants()`` (H, K, R at the
+  grid points), ``gradient_terms(u) -> (U, U2, p)`` (u, u^2 and the gradient components
+  at the quadrature points), ``gradient_terms_adjoint(u, dfdU, dfdU2, flux)`` (the grid
+  values of the :math:`L^2` gradient of :math:`\int f(U, U_2, p)`),
+  ``integrate_gradient_terms(f)``, ``laplace_beltrami(u)`` and ``integrate_data(u)``.
+  With it the discrete rate is the exact gradient of the discrete energy.
 
 A basis is found from a grid through :func:`register_basis` / :func:`basis_for_grid`;
 grid modules register their bases when they are imported.
@@ -103,11 +110,16 @@ class SpectralBasis(ABC):
 
     #: shape of the real field values on the grid
     shape: tuple[int, ...]
-    #: Laplacian eigenvalue of each coefficient (real, <= 0, coefficient-shaped)
-    eigenvalues: np.ndarray
-    #: geometry at the quadrature points for the general (varying-curvature) form,
-    #: or None for the constant-curvature fast path
-    geometry: Any = None
+    #: Laplacian eigenvalue of each coefficient (real, <= 0, coefficient-shaped), or None
+    #: for a basis whose Laplacian is the sparse matrix ``laplacian``
+    eigenvalues: np.ndarray | None = None
+    #: sparse Laplacian acting on the values (bases without eigenvalues) and the
+    #: quadrature weights it is symmetric in
+    laplacian: Any = None
+    mass: np.ndarray | None = None
+    #: the calculus of the general (varying-curvature) form, or None for the
+    #: constant-curvature fast path (module docstring)
+    calculus: Any = None
     #: dealiasing options this basis implements
     supported_dealias: ClassVar[tuple[str, ...]] = ("none", "3/2", "2")
 
@@ -175,6 +187,11 @@ class SpectralBasis(ABC):
         """
         return self.truncate(fine.forward(values), fine)
 
+    def inner(self, c1: np.ndarray, c2: np.ndarray) -> float:
+        """:math:`L^2` product of the fields with these coefficients (polarisation of
+        :meth:`norm`; a basis may do it directly)."""
+        return 0.25 * self.volume * (self.norm(c1 + c2) ** 2 - self.norm(c1 - c2) ** 2)
+
     def mean(self, values: np.ndarray) -> float:
         """Domain average of grid values."""
         return self.integrate(values) / self.volume
@@ -182,15 +199,6 @@ class SpectralBasis(ABC):
     def max_abs_bound(self, coeffs: np.ndarray) -> float:
         """Cheap upper bound of ``max |u|`` from the coefficients (default: exact)."""
         return float(np.max(np.abs(self.backward(coeffs))))
-
-    # -- general (varying-curvature) form: only bases with a geometry ---------------
-    def gradient(self, values: np.ndarray) -> list[np.ndarray]:
-        """Coordinate components :math:`D_\\alpha u` of grid values (general form)."""
-        raise NotImplementedError(f"{type(self).__name__} has constant curvature")
-
-    def weak_gradient(self, dfdu: np.ndarray, flux: list[np.ndarray]) -> np.ndarray:
-        """Grid values of the L2 gradient of ``int dfdu v + flux . D v`` (general form)."""
-        raise NotImplementedError(f"{type(self).__name__} has constant curvature")
 
 
 _REGISTRY: dict[type, Callable[[Any], SpectralBasis]] = {}

@@ -64,6 +64,7 @@ from pde.grids.coordinates import CoordinatesBase
 from . import mesh_geometry as geo
 from . import mesh_io
 from ._operators import register_operators
+from .bases import SpectralBasis, register_basis
 from .mesh_shapes import Capsule, Ellipsoid, Icosphere, Shape, Torus, shape_from_state
 
 if TYPE_CHECKING:
@@ -505,6 +506,78 @@ class MeshGrid(GridBase):
             self.curvature if where == "vertices" else self.face_curvature
         )
 
+    # -- the calculus of the general GSH (SI Eq. 33-34; see gsh_pypde.pde) ------------
+
+    @cached_property
+    def face_frames(self) -> NDArray[np.float64]:
+        """ndarray ``(F, 3, 2)``: orthonormal tangent frame of each face (first edge, n x it)"""
+        p = self.vertices[self.faces]
+        t1 = p[:, 1] - p[:, 0]
+        t1 /= np.linalg.norm(t1, axis=1)[:, None]
+        return np.stack([t1, np.cross(self.face_normals, t1)], axis=2)
+
+    @cached_property
+    def _face_operators(self) -> tuple[sp.csr_matrix, sp.csr_matrix, sp.csr_matrix]:
+        """Frame gradient ``(2F, N)``, corner means ``(F, N)`` and their transposes."""
+        nf, nv = self.num_faces, self.num_vertices
+        g2 = np.einsum("fkc,fca->afk", self.face_gradients, self.face_frames)  # (2, F, 3)
+        rows = np.arange(2 * nf).reshape(2, nf, 1).repeat(3, axis=2)
+        cols = np.broadcast_to(self.faces[None], (2, nf, 3))
+        grad = sp.csr_matrix((g2.ravel(), (rows.ravel(), cols.ravel())), shape=(2 * nf, nv))
+        # corner quadrature: U_f = sum_k w_fk u_k / A_f (w_fk the corner areas)
+        mean = sp.csr_matrix(
+            (
+                (self.corner_areas / self.face_areas[:, None]).ravel(),
+                (np.arange(nf).repeat(3), self.faces.ravel()),
+            ),
+            shape=(nf, nv),
+        )
+        return grad, mean, sp.csr_matrix(sp.vstack([grad, mean]).T)
+
+    def curvature_fields(self) -> dict[str, NDArray[np.float64]]:
+        r"""Face curvature tensors in the face frames: :math:`b^{\alpha\beta}`,
+        :math:`c^{\alpha\beta}` ``(2, 2, F)``, :math:`\mathcal H, \mathcal R` ``(F,)`` and
+        the frame metric (the identity)."""
+        fr = self.face_frames
+        bf = np.einsum("fca,fcd,fdb->abf", fr, self.face_curvature, fr)
+        cf = np.einsum("agf,gbf->abf", bf, bf)
+        return {
+            "ainv": np.eye(2)[:, :, None],
+            "b_up": bf,
+            "c_up": cf,
+            "H": 0.5 * (bf[0, 0] + bf[1, 1]),
+            "R": cf[0, 0] + cf[1, 1],
+        }
+
+    def point_invariants(self) -> dict[str, NDArray[np.float64]]:
+        r""":math:`\mathcal H, \mathcal K, \mathcal R` at the vertices."""
+        return self.curvature_invariants("vertices")
+
+    def gradient_terms(self, data: NDArray[np.float64]):
+        """``(U, U2, p)`` per face: corner means of u and u^2 (the corner quadrature of the
+        vertex weights) and the gradient in the face frame ``(2, F)``."""
+        grad, mean, _ = self._face_operators
+        return mean @ data, mean @ (data * data), (grad @ data).reshape(2, -1)
+
+    def gradient_terms_adjoint(self, u, dfdu, dfdu2, flux) -> NDArray[np.float64]:
+        r"""Vertex values of the lumped :math:`L^2` gradient of
+        :math:`\sum_f A_f f(U_f, U_{2,f}, p_f)`: exact (the chain rule through the linear
+        maps of :meth:`gradient_terms`, divided by the vertex weights)."""
+        a = self.face_areas
+        grad, mean, both_t = self._face_operators
+        du2 = mean.T @ (a * dfdu2)
+        out = both_t @ np.concatenate([(a * flux).ravel(), a * dfdu])
+        out += 2.0 * u * du2
+        return out / self.vertex_weights
+
+    def integrate_gradient_terms(self, f: NDArray[np.float64]) -> float:
+        """Integral of a face density: ``sum(A_f f_f)``."""
+        return float(np.dot(self.face_areas, f))
+
+    def laplace_beltrami(self, data: NDArray[np.float64]) -> NDArray[np.float64]:
+        """:math:`L u` at the vertices (the calculus' name for :meth:`laplace`)."""
+        return self.laplace(data)
+
     # -- py-pde interface ---------------------------------------------------------------
 
     def integrate_data(self, data: NDArray[np.float64]) -> float:
@@ -705,6 +778,7 @@ register_operators(MeshGrid, OPERATORS)
 
 
 __all__ = [
+    "MeshBasis",
     "CURVATURE_METHODS",
     "INLINE_STATE_BYTES",
     "MIN_VERTICES_PER_WAVELENGTH",
@@ -717,3 +791,57 @@ __all__ = [
     "icosphere",
     "torus",
 ]
+
+
+class MeshBasis(SpectralBasis):
+    """The discretisation of a :class:`MeshGrid`: nodal values, a sparse Laplacian.
+
+    Coefficients are the vertex values (``forward`` and ``backward`` are copies); the
+    Laplacian is the sparse :math:`L = -m^{-1}K` with the lumped weights m, symmetric in
+    the m-weighted product, so the stepper treats the linear part implicitly
+    (``eigenvalues`` is None); the general form's calculus is the grid's. Products are
+    evaluated at the vertices and the faces' corner quadrature (dealias ``"none"``): the
+    rate is the exact gradient of the discrete energy.
+    """
+
+    supported_dealias = ("none",)
+
+    def __init__(self, grid: MeshGrid):
+        if not isinstance(grid, MeshGrid):
+            raise ValueError(f"need a MeshGrid, got {type(grid).__name__}")
+        self.grid = grid
+        self.shape = grid.shape
+        self.laplacian = grid.laplacian
+        self.mass = grid.vertex_weights
+        self.calculus = grid
+        self._volume = float(np.sum(self.mass))
+
+    def __repr__(self) -> str:
+        return f"MeshBasis({self.grid.num_vertices} vertices, {self.grid.num_faces} faces)"
+
+    def forward(self, values: np.ndarray) -> np.ndarray:
+        return np.array(values, dtype=float)
+
+    def backward(self, coeffs: np.ndarray) -> np.ndarray:
+        return np.array(coeffs, dtype=float)
+
+    def integrate(self, values: np.ndarray) -> float:
+        return float(np.dot(self.mass, values))
+
+    @property
+    def volume(self) -> float:
+        return self._volume
+
+    def norm(self, coeffs: np.ndarray) -> float:
+        return math.sqrt(float(np.dot(self.mass, coeffs * coeffs)) / self._volume)
+
+    def inner(self, c1: np.ndarray, c2: np.ndarray) -> float:
+        return float(np.dot(self.mass, c1 * c2))
+
+    def max_abs_bound(self, coeffs: np.ndarray) -> float:
+        return float(np.max(np.abs(coeffs)))
+
+
+@register_basis(MeshGrid)
+def _mesh_factory(grid: Any) -> SpectralBasis:
+    return MeshBasis(grid)

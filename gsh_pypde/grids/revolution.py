@@ -40,7 +40,7 @@ area-weighted inner product, so :math:`S_m = J^{1/2} L_m J^{-1/2}` is symmetric 
 is built; 0.7 s for n1 = 531, n2 = 91, measured). The coefficients are
 :math:`c_m = V_m^T J^{1/2} \hat u_m` (:math:`\hat u_m` the real FFT along theta1), in
 which the GSH's linear part is diagonal with eigenvalues :math:`\lambda_{mk}`. The
-curvature varies, so the model uses the general form (``geometry`` is set); products
+curvature varies, so the model uses the general form (``calculus`` is the grid); products
 are evaluated on the grid itself (dealias ``"none"``): with the antisymmetric Fourier
 derivatives the discrete rate is still the exact gradient of the discrete energy, so
 aliasing costs accuracy, not stability. The basis needs odd n1 and n2 (no Nyquist
@@ -261,15 +261,38 @@ class SurfaceOfRevolutionGrid(GridBase):
         """Laplace-Beltrami operator (divergence form) of scalar grid `data`."""
         return laplace_beltrami(data, self.geometry, self.derivative)
 
-    def gradient(self, data: NDArray[np.float64]) -> list[NDArray[np.float64]]:
-        """Coordinate derivatives ``[D1 u, D2 u]`` of grid `data`."""
-        return [self.derivative(data, 0), self.derivative(data, 1)]
+    # -- the calculus of the general GSH (SI Eq. 33-34; see gsh_pypde.pde) ------------
 
-    def weak_gradient(
-        self, dfdu: NDArray[np.float64], flux: list[NDArray[np.float64]]
-    ) -> NDArray[np.float64]:
-        r"""Grid values of the :math:`L^2` gradient of :math:`\int [\partial_u f\, v +
-        F^\alpha D_\alpha v]\, dA`, i.e. :math:`\partial_u f - J^{-1} D_\alpha(J F^\alpha)`.
+    def curvature_fields(self) -> dict[str, NDArray[np.float64]]:
+        r"""Contravariant :math:`b^{\alpha\beta}`, :math:`c^{\alpha\beta}`,
+        :math:`a^{\alpha\beta}` and :math:`\mathcal H, \mathcal R` at the grid points."""
+        geo = self.geometry
+        return {
+            "ainv": geo.inverse_metric,
+            "b_up": geo.raise_both(geo.curvature),
+            "c_up": geo.raise_both(geo.third_form),
+            "H": geo.mean_curvature,
+            "R": geo.curvature_squared,
+        }
+
+    def point_invariants(self) -> dict[str, NDArray[np.float64]]:
+        r""":math:`\mathcal H, \mathcal K, \mathcal R` at the grid points."""
+        geo = self.geometry
+        return {
+            "H": geo.mean_curvature,
+            "K": geo.gaussian_curvature,
+            "R": geo.curvature_squared,
+        }
+
+    def gradient_terms(self, data: NDArray[np.float64]):
+        """``(u, u^2, [D1 u, D2 u])`` at the grid points (collocated quadrature)."""
+        return data, data * data, np.stack([self.derivative(data, 0), self.derivative(data, 1)])
+
+    def gradient_terms_adjoint(self, u, dfdu, dfdu2, flux) -> NDArray[np.float64]:
+        r"""Grid values of the :math:`L^2` gradient of
+        :math:`\int [\partial_u f\, v + \partial_{u^2} f\, 2uv + F^\alpha D_\alpha v]\,dA`
+        of the field u, i.e.
+        :math:`\partial_u f + 2u\,\partial_{u^2} f - J^{-1} D_\alpha(J F^\alpha)`.
 
         Exact for the discrete energy: the Fourier derivatives are antisymmetric
         (Nyquist modes dropped), so :math:`\sum_i J_i F^\alpha_i (D_\alpha v)_i =
@@ -278,7 +301,11 @@ class SurfaceOfRevolutionGrid(GridBase):
         """
         jac = self.geometry.jacobian
         div = self.derivative(jac * flux[0], 0) + self.derivative(jac * flux[1], 1)
-        return dfdu - div / jac
+        return dfdu + 2.0 * u * dfdu2 - div / jac
+
+    def integrate_gradient_terms(self, f: NDArray[np.float64]) -> float:
+        """Integral of a density given at the gradient-term points (the grid points)."""
+        return self.integrate_data(f)
 
     def integrate_data(self, data: NDArray[np.float64]) -> float:
         """Surface integral of grid `data` (spectrally accurate)."""
@@ -391,7 +418,7 @@ class RevolutionBasis(SpectralBasis):
             )
         self.grid = grid
         self.shape = grid.shape
-        self.geometry = grid.geometry
+        self.calculus = grid
         n1, n2 = grid.n1, grid.n2
         ai = geo.inverse_metric
         a11, a22 = np.asarray(ai[0, 0]), np.asarray(ai[1, 1])
@@ -435,11 +462,6 @@ class RevolutionBasis(SpectralBasis):
     def norm(self, coeffs: np.ndarray) -> float:
         return math.sqrt(float(np.sum(self._norm_w * (coeffs.real**2 + coeffs.imag**2))))
 
-    def gradient(self, values: np.ndarray) -> list[np.ndarray]:
-        return self.grid.gradient(values)
-
-    def weak_gradient(self, dfdu: np.ndarray, flux: list[np.ndarray]) -> np.ndarray:
-        return self.grid.weak_gradient(dfdu, flux)
 
 
 @register_basis(SurfaceOfRevolutionGrid)

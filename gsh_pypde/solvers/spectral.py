@@ -38,6 +38,7 @@ selection (which would compile the finite-difference rate) and uses numpy/scipy 
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 from collections.abc import Callable
@@ -53,6 +54,7 @@ from pde.tools.math import OnlineStatistics
 from ..grids.bases import SpectralBasis, basis_for_grid, parse_dealias
 from ..pde import GSHPDE
 from ..tools.validation import check_choice, check_positive, check_range
+from . import imex  # noqa: F401  (registers the IMEX schemes)
 from .control import (
     BlowUpGuard,
     SimulationDivergedError,
@@ -61,6 +63,9 @@ from .control import (
     amplitude_scale,
 )
 from .etd import DEFAULT_SCHEME, SCHEMES, ETDScheme
+
+#: The default scheme on bases with a sparse linear part (meshes).
+SPARSE_DEFAULT_SCHEME = "imex-ars222"
 
 __all__ = ["DEFAULT_DEALIAS", "DEFAULT_TOLERANCE", "SpectralETDSolver"]
 
@@ -95,7 +100,9 @@ class SpectralETDSolver(SolverBase):
 
     Args:
         pde: the equation.
-        scheme: a name in :data:`~gsh_pypde.solvers.etd.SCHEMES` (default ``"etdrk4"``).
+        scheme: a name in :data:`~gsh_pypde.solvers.etd.SCHEMES`; None (default):
+            ``"etdrk4"`` on bases with a diagonal linear part, ``"imex-ars222"`` on bases
+            with a sparse one (meshes).
         adaptive: error-controlled steps; None (default) = adaptive unless ``solve`` is
             given a ``dt``. With ``adaptive=True`` a given ``dt`` is the initial step.
         tolerance: local error tolerance per step (RMS, mixed abs/rel), 0 < tolerance < 1.
@@ -122,7 +129,7 @@ class SpectralETDSolver(SolverBase):
         self,
         pde: GSHPDE,
         *,
-        scheme: str = DEFAULT_SCHEME,
+        scheme: str | None = None,
         adaptive: bool | None = None,
         tolerance: float = DEFAULT_TOLERANCE,
         dealias: Any = DEFAULT_DEALIAS,
@@ -140,12 +147,12 @@ class SpectralETDSolver(SolverBase):
                 "spectral solver runs on numpy/scipy transforms"
             )
         super().__init__(pde, backend="numpy")
-        self.scheme = check_choice("scheme", scheme, list(SCHEMES))
+        self.scheme = None if scheme is None else check_choice("scheme", scheme, list(SCHEMES))
         self.adaptive = adaptive
         tol = check_range("tolerance", tolerance, lo=0.0, hi=1.0)
         self.controller = StepController(
             tolerance=tol,
-            error_order=SCHEMES[self.scheme].error_order,
+            error_order=SCHEMES[self.scheme or DEFAULT_SCHEME].error_order,
             dt_min=check_positive("dt_min", dt_min),
             dt_max=check_positive("dt_max", dt_max),
         )
@@ -156,7 +163,7 @@ class SpectralETDSolver(SolverBase):
         self.stop_check: Callable[[float], str | None] | None = None
         self._err_prev = 1.0
         self._restored: dict[str, float] | None = None
-        self.info.update(scheme=self.scheme, laplacian="spectral", tolerance=tol)
+        self.info.update(scheme=self.scheme or "auto", laplacian="spectral", tolerance=tol)
         if self.dealias != "auto":
             self.info["dealias"] = self.dealias
 
@@ -168,7 +175,7 @@ class SpectralETDSolver(SolverBase):
         dealias = basis.check_dealias(dealias)
         self.info["dealias"] = dealias
         nonlinear = self.pde.make_nonlinear(basis, dealias)
-        scheme = SCHEMES[self.scheme](self.pde.linear_rates(basis), nonlinear)
+        scheme = self._make_scheme(basis, nonlinear)
         u_scale = amplitude_scale(self.pde.params)
         guard = BlowUpGuard(basis, self.guard_factor, u_scale)
         energy = self.pde.make_energy(basis, dealias) if adaptive and self.energy_check else None
@@ -180,9 +187,35 @@ class SpectralETDSolver(SolverBase):
             basis=repr(basis),
             fine_shape=getattr(fine, "shape", None),
             amplitude_scale=u_scale,
-            max_growth_rate=float(np.max(scheme.lin)),
         )
         return _Setup(grid, basis, scheme, guard, energy, noise_amp)
+
+    def _make_scheme(self, basis: SpectralBasis, nonlinear: Callable) -> ETDScheme:
+        """The scheme for the basis' kind of linear part, and the controller for it."""
+        sparse = basis.eigenvalues is None
+        name = self.scheme or (SPARSE_DEFAULT_SCHEME if sparse else DEFAULT_SCHEME)
+        cls = SCHEMES[name]
+        if (getattr(cls, "linear_part", "diagonal") == "sparse") != sparse:
+            kind = "a sparse (mesh)" if sparse else "a diagonal (spectral)"
+            raise ValueError(
+                f"scheme = {name!r} does not fit {type(basis).__name__}, whose linear part is "
+                f"{kind} one (use {SPARSE_DEFAULT_SCHEME if sparse else DEFAULT_SCHEME!r})"
+            )
+        lin = self.pde.linear_rates(basis)
+        if sparse:
+            p = self.pde.params
+            sigma_max = p.gamma0**2 / (4.0 * p.gamma2) - p.a  # max of the dispersion
+            scheme = cls(lin, nonlinear, mass=basis.mass, sigma_max=sigma_max)
+            self.info["max_growth_rate"] = sigma_max
+        else:
+            scheme = cls(lin, nonlinear)
+            self.info["max_growth_rate"] = float(np.max(lin))
+        dt_max = min(self.controller.dt_max, getattr(scheme, "dt_limit", math.inf))
+        self.controller = dataclasses.replace(
+            self.controller, error_order=cls.error_order, dt_max=dt_max
+        )
+        self.info["scheme"] = name
+        return scheme
 
     def _diverged(
         self, s: _Setup, reason: str, t: float, c_good: np.ndarray, h: float, adaptive: bool
