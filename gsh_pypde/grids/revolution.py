@@ -463,7 +463,6 @@ class RevolutionBasis(SpectralBasis):
         return math.sqrt(float(np.sum(self._norm_w * (coeffs.real**2 + coeffs.imag**2))))
 
 
-
 @register_basis(SurfaceOfRevolutionGrid)
 def _revolution_factory(grid: Any) -> SpectralBasis:
     return RevolutionBasis(grid)
