@@ -18,6 +18,7 @@ import numpy as np
 from matplotlib import cm, colors
 from matplotlib.figure import Figure
 from matplotlib.ticker import NullFormatter
+from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from . import theory
 from .constants import C1_DEFAULT
@@ -25,6 +26,7 @@ from .constants import C1_DEFAULT
 __all__ = [
     "WRINKLE_CMAP",
     "plot_field",
+    "plot_mesh_3d",
     "plot_sphere_map",
     "plot_sphere_3d",
     "plot_phase_diagram",
@@ -363,6 +365,8 @@ def plot_run(state: Any, *, title: str | None = None):
     """The picture of a run's final field, for any geometry: a map and a 3D view on the
     sphere, a 3D view on a torus, an image of a planar patch, a profile of a 1D field."""
     grid = state.grid
+    if hasattr(grid, "faces"):  # a triangle mesh: two opposite 3D views
+        return plot_mesh_3d(state, title=title, views=2)
     if list(getattr(grid, "axes", [])) == ["theta", "phi"] and hasattr(grid, "radius"):
         fig = Figure(figsize=(11, 4.5))
         ax1 = fig.add_subplot(1, 2, 1)
@@ -444,4 +448,56 @@ def plot_scan(rows: Sequence[Any], spec: Any) -> Figure:
         ax.set_xticks(list(spec.R_over_h), [f"{R:g}" for R in spec.R_over_h])
         ax.xaxis.set_minor_formatter(NullFormatter())
         ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    return fig
+
+
+def plot_mesh_3d(
+    field: Any,
+    *,
+    ax=None,
+    title: str | None = None,
+    colorbar: bool = True,
+    elev: float = 20.0,
+    azim: float = -60.0,
+    views: int = 1,
+):
+    """3D view of a field on a triangle mesh (:class:`~gsh_pypde.grids.MeshGrid`) in the
+    paper's colours: inward (u < 0) red, outward blue, on a scale symmetric about 0.
+
+    Each face is coloured by the mean of its three vertex values. ``views=2`` draws the
+    surface from two opposite sides (``azim`` and ``azim + 180``) on a new figure, so
+    that all of a closed surface is seen; with an ``ax`` only one view is drawn.
+    """
+    if views not in (1, 2):
+        raise ValueError(f"views must be 1 or 2, got {views!r}")
+    if ax is not None and views != 1:
+        raise ValueError("views=2 draws its own figure: give no ax")
+    grid = field.grid
+    u = np.asarray(field.data, dtype=float)
+    tris = grid.vertices[grid.faces]
+    lim = _symmetric_limit(u)
+    norm = colors.Normalize(-lim, lim)
+    face = _cmap()(norm(u[grid.faces].mean(axis=1)))
+    lo, hi = grid.vertices.min(axis=0), grid.vertices.max(axis=0)
+    if ax is None:
+        fig = Figure(figsize=(5.5 * views, 5))
+        axes = [fig.add_subplot(1, views, i + 1, projection="3d") for i in range(views)]
+    else:
+        fig, axes = ax.figure, [ax]
+    for i, a in enumerate(axes):
+        a.add_collection3d(Poly3DCollection(tris, facecolors=face, linewidths=0))
+        for setter, lo_c, hi_c in zip((a.set_xlim, a.set_ylim, a.set_zlim), lo, hi, strict=True):
+            setter(lo_c, hi_c)
+        a.set_box_aspect(tuple(np.maximum(hi - lo, 1e-3 * np.max(hi - lo))))
+        a.view_init(elev=elev, azim=azim + 180.0 * i)
+        a.set_axis_off()
+    if title:
+        axes[0].set_title(title)
+    if colorbar:
+        fig.colorbar(
+            cm.ScalarMappable(norm=norm, cmap=_cmap()),
+            ax=axes,
+            shrink=0.6,
+            label="u / h  (red inward, blue outward)",
+        )
     return fig

@@ -65,7 +65,15 @@ from . import mesh_geometry as geo
 from . import mesh_io
 from ._operators import register_operators
 from .bases import SpectralBasis, register_basis
-from .mesh_shapes import Capsule, Ellipsoid, Icosphere, Shape, Torus, shape_from_state
+from .mesh_shapes import (
+    Capsule,
+    Ellipsoid,
+    Icosphere,
+    RingSpheroid,
+    Shape,
+    Torus,
+    shape_from_state,
+)
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -712,11 +720,34 @@ def ellipsoid(
     curvature: str = "analytic",
     lumping: str = "voronoi",
 ) -> MeshGrid:
-    """Ellipsoid with semi-axes A, B, C (a spheroid if two are equal): the scaled
-    icosphere, its mean edge sized on the longest axis."""
+    """Ellipsoid with semi-axes A, B, C: the scaled icosphere, its mean edge sized on the
+    longest axis (`frequency` or `edge_length`/`wavelength`). A spheroid about z
+    (A == B != C) sized by an edge length or a wavelength is meshed by rings instead
+    (:class:`~.mesh_shapes.RingSpheroid`: edges of about the same length everywhere,
+    the mean edge at most the requested one)."""
     edge = _edge_from(edge_length, wavelength, vertices_per_wavelength)
-    shape = Ellipsoid.build(A, B, C, frequency=frequency, edge_length=edge)
+    if frequency is None and edge is not None and A == B and A != C:
+        shape = _fit_rings(lambda e: RingSpheroid(A, C, e), edge)
+    else:
+        shape = Ellipsoid.build(A, B, C, frequency=frequency, edge_length=edge)
     return MeshGrid.from_shape(shape, curvature=curvature, lumping=lumping)
+
+
+def _fit_rings(make: Callable[[float], Shape], edge: float) -> Shape:
+    """The ring-meshed shape ``make(spacing)`` whose mean edge is at most `edge`: rings
+    zipped by angle have diagonals, so the mean edge is about 9 % above the spacing
+    (measured on tori and capsules); the spacing is reduced until it fits. (On a closed
+    mesh every edge belongs to two faces: the mean over the faces' sides is the mean
+    edge.)"""
+    shape = make(edge)
+    for _ in range(6):
+        verts, faces = shape.mesh()
+        p = verts[faces]
+        mean = float(np.linalg.norm(p - np.roll(p, 1, axis=1), axis=2).mean())
+        if mean <= edge:
+            return shape
+        shape = make(shape.edge_length * 0.999 * edge / mean)
+    return shape
 
 
 def torus(
@@ -729,11 +760,16 @@ def torus(
     curvature: str = "analytic",
     lumping: str = "voronoi",
 ) -> MeshGrid:
-    """Ring torus with major radius R1 and tube radius R2 and about `edge_length` spacing."""
+    """Ring torus with major radius R1 and tube radius R2: rings about `edge_length`
+    apart, or, given a `wavelength`, a mean edge of at most ``wavelength /
+    vertices_per_wavelength``."""
     edge = _edge_from(edge_length, wavelength, vertices_per_wavelength)
     if edge is None:
         raise ValueError("give `edge_length` or `wavelength`")
-    return MeshGrid.from_shape(Torus(R1, R2, edge), curvature=curvature, lumping=lumping)
+    shape = (
+        Torus(R1, R2, edge) if wavelength is None else _fit_rings(lambda e: Torus(R1, R2, e), edge)
+    )
+    return MeshGrid.from_shape(shape, curvature=curvature, lumping=lumping)
 
 
 def capsule(
@@ -746,11 +782,17 @@ def capsule(
     curvature: str = "analytic",
     lumping: str = "voronoi",
 ) -> MeshGrid:
-    """Cylinder of `radius` and `length` along z closed by hemispherical caps."""
+    """Cylinder of `radius` and `length` along z closed by hemispherical caps: rings about
+    `edge_length` apart, or, given a `wavelength`, a mean edge of at most ``wavelength /
+    vertices_per_wavelength``."""
     edge = _edge_from(edge_length, wavelength, vertices_per_wavelength)
     if edge is None:
         raise ValueError("give `edge_length` or `wavelength`")
-    return MeshGrid.from_shape(Capsule(radius, length, edge), curvature=curvature, lumping=lumping)
+    if wavelength is None:
+        shape = Capsule(radius, length, edge)
+    else:
+        shape = _fit_rings(lambda e: Capsule(radius, length, e), edge)
+    return MeshGrid.from_shape(shape, curvature=curvature, lumping=lumping)
 
 
 def from_file(path: str | Path, scale: float = 1.0, *, lumping: str = "voronoi") -> MeshGrid:

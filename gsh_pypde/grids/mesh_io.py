@@ -13,6 +13,7 @@ point data (PLY keeps vertex data too).
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import logging
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -33,6 +34,11 @@ def _meshio():
             "reading and writing mesh files needs meshio: pip install meshio"
         ) from err
     return meshio
+
+
+def meshio_available() -> bool:
+    """Whether meshio can be imported (reading mesh files and writing VTU/PLY need it)."""
+    return importlib.util.find_spec("meshio") is not None
 
 
 def file_checksum(path: str | Path) -> str:
@@ -119,4 +125,4 @@ def write_fields(path: str | Path, grid, fields) -> None:
     write_mesh(path, grid.vertices, grid.faces, data)
 
 
-__all__ = ["file_checksum", "read_mesh", "write_fields", "write_mesh"]
+__all__ = ["file_checksum", "meshio_available", "read_mesh", "write_fields", "write_mesh"]

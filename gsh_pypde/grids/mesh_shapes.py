@@ -18,7 +18,12 @@ Shapes (lengths in film thickness h):
 * :class:`Icosphere`: sphere of radius R; geodesic (class I) subdivision of the
   icosahedron with frequency n, ``10 n^2 + 2`` vertices, projected radially.
 * :class:`Ellipsoid`: :math:`x^2/A^2 + y^2/B^2 + z^2/C^2 = 1` (spheroid if two axes are
-  equal): the icosphere of the same frequency scaled by (A, B, C).
+  equal): the icosphere of the same frequency scaled by (A, B, C). Its triangles are
+  stretched by the axis ratios (2:1 at the equator of a 2:1 spheroid).
+* :class:`RingSpheroid`: the spheroid (A, A, C) meshed like the torus: rings at equal arc
+  length along the profile, one vertex at each pole, so that edges are about the same
+  length everywhere (the scaled icosphere of a 2:1 spheroid needs 2.3 times as many
+  vertices for the same longest edges).
 * :class:`Torus`: :math:`(\sqrt{x^2+y^2} - R_1)^2 + z^2 = R_2^2`, rings of vertices along
   the tube, each ring with about :math:`2\pi r / \ell` vertices (r its distance from the
   axis, :math:`\ell` the edge length), neighbouring rings zipped by angle.
@@ -315,6 +320,37 @@ class Ellipsoid(Shape):
         }
 
 
+class RingSpheroid(Ellipsoid):
+    """Spheroid (A, A, C) about z, rings at equal arc length along the profile (about
+    `edge_length` apart), one vertex at each pole (module docstring)."""
+
+    def __init__(self, A: float, C: float, edge_length: float):
+        self.A = self.B = _positive("A", A)
+        self.C = _positive("C", C)
+        self.frequency = None
+        self.edge_length = _positive("edge_length", edge_length)
+        if self.edge_length > 0.5 * min(self.A, self.C):
+            raise ValueError(
+                f"`edge_length` must be <= {0.5 * min(self.A, self.C):g} (half the smaller "
+                f"semi-axis), got {edge_length!r}"
+            )
+
+    def mesh(self) -> Mesh:
+        t = np.linspace(0.0, math.pi, 20001)
+        r, z = self.A * np.sin(t), -self.C * np.cos(t)
+        s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(r), np.diff(z)))])
+        m = max(4, round(s[-1] / self.edge_length))
+        tj = np.interp(s[-1] * np.arange(m + 1) / m, s, t)
+        rj, zj = self.A * np.sin(tj), -self.C * np.cos(tj)
+        rj[0] = rj[-1] = 0.0
+        verts, faces = revolution_mesh(rj, zj, self.edge_length, periodic=False)
+        return verts, orient_outward(verts, faces, self.normal)
+
+    @property
+    def state(self) -> dict[str, Any]:
+        return {"class": "RingSpheroid", "A": self.A, "C": self.C, "edge_length": self.edge_length}
+
+
 def _ellipsoid_area(A: float, B: float, C: float) -> float:
     """Exact area (Legendre's formula with Carlson's symmetric integrals)."""
     from scipy.special import elliprd, elliprf
@@ -503,6 +539,7 @@ class Capsule(Shape):
 SHAPES: dict[str, type[Shape]] = {
     "Icosphere": Icosphere,
     "Ellipsoid": Ellipsoid,
+    "RingSpheroid": RingSpheroid,
     "Torus": Torus,
     "Capsule": Capsule,
 }
@@ -523,6 +560,7 @@ __all__ = [
     "Capsule",
     "Ellipsoid",
     "Icosphere",
+    "RingSpheroid",
     "Shape",
     "Torus",
     "frequency_for_edge",

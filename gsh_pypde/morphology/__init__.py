@@ -116,11 +116,14 @@ the wavelength is resolved by fewer than 4 grid points.
 Surfaces of varying curvature (a field on a
 :class:`~gsh_pypde.grids.SurfaceOfRevolutionGrid`, e.g. the torus) are analysed by region
 instead: :func:`analyze` returns a :class:`~.regional.RegionalMorphology` (see
-:mod:`gsh_pypde.morphology.regional`).
+:mod:`gsh_pypde.morphology.regional`). A field on a triangle mesh
+(:class:`~gsh_pypde.grids.MeshGrid`) gets the ring test on the surface, geodesic
+Delaunay neighbours and regions by curvature: a :class:`~.mesh.MeshMorphology` (see
+:mod:`gsh_pypde.morphology.mesh`).
 
 The package is split along its seams: :mod:`~.result` (the result and the thresholds),
 :mod:`~.geometry` (the planar and sphere adapters), :mod:`~.detection` (the criteria),
-:mod:`~.regional` (regions of a torus).
+:mod:`~.regional` (regions of a torus), :mod:`~.mesh` (triangle meshes).
 
 .. autosummary::
    :nosignatures:
@@ -130,20 +133,26 @@ The package is split along its seams: :mod:`~.result` (the result and the thresh
    MorphologyResult
    regional_morphology
    RegionalMorphology
+   mesh_morphology
+   MeshMorphology
 """
 
 from __future__ import annotations
 
 from .detection import analyze, classify
+from .mesh import MeshMorphology, mesh_morphology, mesh_stripe_coherence
 from .regional import RegionalMorphology, regional_morphology, stripe_coherence
 from .result import LABELS, MorphologyResult
 
 __all__ = [
     "LABELS",
+    "MeshMorphology",
     "MorphologyResult",
     "RegionalMorphology",
     "analyze",
     "classify",
+    "mesh_morphology",
+    "mesh_stripe_coherence",
     "regional_morphology",
     "stripe_coherence",
 ]

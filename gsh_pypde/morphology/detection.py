@@ -12,6 +12,7 @@ import numpy as np
 
 from ..tools.validation import check_positive
 from .geometry import prepare
+from .mesh import MeshMorphology, mesh_morphology
 from .regional import RegionalMorphology, regional_morphology
 from .result import (
     DEPTH_MIN,
@@ -189,12 +190,13 @@ def analyze(
     radius=None,
     wavelength: float | None = None,
     flat_threshold: float | None = None,
-) -> MorphologyResult | RegionalMorphology:
+) -> MorphologyResult | RegionalMorphology | MeshMorphology:
     """Analyse the morphology of a wrinkling field u (positive outward).
 
     Args:
         field_or_array: a py-pde ScalarField (periodic 2D CartesianGrid, sphere surface
-            grid, or surface of revolution such as the torus) or a 2D array.
+            grid, surface of revolution such as the torus, or triangle mesh) or a 2D
+            array.
         grid: grid of a plain array (instead of spacing/radius).
         spacing: dx or (dx, dy) of a periodic planar patch given as an array.
         radius: sphere radius R of an array on the (theta, phi) grid.
@@ -205,13 +207,16 @@ def analyze(
 
     Returns:
         MorphologyResult (a :class:`~.regional.RegionalMorphology` on a surface of
-        revolution); see the module docstring for the criteria and thresholds.
+        revolution, a :class:`~.mesh.MeshMorphology` on a mesh); see the module
+        docstrings for the criteria and thresholds.
 
     Raises:
         ValueError: unsupported or invalid input (not 2D, non-finite, non-periodic
             Cartesian grid, neither spacing nor radius for an array, ...).
     """
     g = getattr(field_or_array, "grid", grid)
+    if hasattr(g, "faces") and hasattr(g, "vertex_weights"):  # a triangle mesh
+        return mesh_morphology(field_or_array, grid, wavelength, flat_threshold=flat_threshold)
     if hasattr(g, "surface") and hasattr(g, "geometry_1d"):  # varying curvature
         if wavelength is None:
             raise ValueError("a field on a surface of revolution needs wavelength= to analyse")

@@ -15,6 +15,9 @@
     t, energy, amplitude, u_min, u_max, rms;
 ``field.png``
     a picture of the final field;
+``field.vtu``
+    on a mesh, when meshio is installed: the mesh with u and the mean and Gaussian
+    curvature H, K as vertex data, for ParaView;
 ``checkpoint.h5`` and ``config.json``
     the last stored state (with the step controller's state); running the same
     configuration into the same directory resumes from it (a longer ``t_end`` extends a
@@ -53,9 +56,12 @@ import numpy as np
 from pde.trackers.base import TrackerBase
 
 from .. import plotting
+from ..grids import MeshGrid, mesh_io
+from ..grids.mesh import MIN_VERTICES_PER_WAVELENGTH
 from ..morphology import analyze
 from ..parameters import SCENE_KEYS, GSHParameters, params_from_scene
 from ..pde import GSHPDE
+from ..solvers.spectral import SPARSE_DEFAULT_SCHEME
 from ..tools.io import (
     jsonable,
     prepare_output_dir,
@@ -70,10 +76,13 @@ from ..tools.validation import check_choice, check_int, check_nonnegative, check
 from ..trackers import COLUMNS, AnchoredInterrupts, EnergyTracker
 from .monitor import EXIT_CODES, RunMonitor
 from .simulate import (
+    DEFAULT_MESH_SCENE,
     DEFAULT_T_END,
     DEFAULT_TORUS,
     GEOMETRIES,
     GEOMETRY_OPTIONS,
+    MESH_GEOMETRIES,
+    SURFACE_GEOMETRIES,
     Evolution,
     SolverOptions,
     evolve,
@@ -99,8 +108,23 @@ MAX_FIXED_STEPS = 1e8
 
 #: Default initial noise (standard deviation, units of h) per geometry; the torus of
 #: Fig. S2 starts from small noise (its patterns need t ~ 2e4 to form anyway).
-NOISE_DEFAULT: dict[str, float] = {"torus": 0.01}
+NOISE_DEFAULT: dict[str, float] = {"torus": 0.01, "torus-mesh": 0.01}
 NOISE_FALLBACK = 0.1
+
+#: the resolution settings of :data:`~.simulate.GEOMETRY_OPTIONS` (each applies to some
+#: geometries only)
+_RESOLUTION_OPTIONS = tuple(dict.fromkeys(k for opts in GEOMETRY_OPTIONS.values() for k in opts))
+
+#: settings of the mesh geometries and their defaults (left out of the identity when unset)
+_SURFACE_FIELDS: dict[str, Any] = {
+    "axes": None,
+    "capsule_radius": None,
+    "capsule_length": None,
+    "vertices_per_wavelength": None,
+    "mesh": None,
+    "scale": None,
+    "local_b": False,
+}
 
 _CONFIG_FILE = "config.json"
 _CHECKPOINT_FILE = "checkpoint.h5"
@@ -126,14 +150,28 @@ class RunConfig:
         size: patch side (planar) or ball radius (spherical-sym) in units of h.
         n: points per side (planar) or radial points (spherical-sym).
         lmax: spherical harmonic degree (sphere).
-        R1, R2: torus radii in units of h (default 80 and 16, Fig. S2).
+        R1, R2: torus radii in units of h (default 80 and 16, Fig. S2; torus and
+            torus-mesh).
+        axes: semi-axes (A, B, C) of the ellipsoid in units of h (default 24, 24, 48).
+        capsule_radius, capsule_length: capsule radius and cylinder length in units of h
+            (default 20 and 60).
+        vertices_per_wavelength: mesh resolution of the shapes (default from the
+            preset: 6 draft, 8 standard, 12 high; at least
+            :data:`~gsh_pypde.grids.mesh.MIN_VERTICES_PER_WAVELENGTH`).
+        mesh: a closed triangle mesh file (geometry "mesh": OBJ, STL, PLY, OFF, VTU, ...).
+        scale: factor from the file's length unit to the film thickness h (default 1).
+        local_b: b from SI Eq. 33c at every point (the surface's curvature) instead of
+            the scene's constant b (torus and meshes; default False, b = 0 for raw
+            coefficients as in SI Fig. S2).
         t_end: simulated time to reach (default per geometry, :data:`DEFAULT_T_END`).
         tolerance: local error tolerance of adaptive steps (ignored when ``dt`` is set).
         dt: fixed time step instead of adaptive steps.
         seed: seed of the random initial state.
         noise: standard deviation of the random initial state (units of h).
-        scheme: time stepper (``"etdrk2"`` or ``"etdrk4"``).
-        dealias: dealiasing (``"none"``, ``"3/2"``, ``"2"``; default: the grid's best).
+        scheme: time stepper (``"etdrk2"`` or ``"etdrk4"``; ``"imex-ars222"`` on meshes,
+            the only one there).
+        dealias: dealiasing (``"none"``, ``"3/2"``, ``"2"``; default: the grid's best;
+            meshes have ``"none"`` only).
         steady_rtol: stop once the energy changed by less than this (relative) over the
             steady-state window; 0 disables the stop.
         accuracy: preset (``"draft"``, ``"standard"``, ``"high"``) for the resolution,
@@ -149,6 +187,13 @@ class RunConfig:
     lmax: int | None = None
     R1: float | None = None
     R2: float | None = None
+    axes: tuple[float, float, float] | None = None
+    capsule_radius: float | None = None
+    capsule_length: float | None = None
+    vertices_per_wavelength: float | None = None
+    mesh: str | None = None
+    scale: float | None = None
+    local_b: bool = False
     t_end: float | None = None
     tolerance: float | None = None
     dt: float | None = None
@@ -188,7 +233,7 @@ class RunConfig:
         check_choice("geometry", self.geometry, GEOMETRIES)
         for name, allowed in (
             ("accuracy", ("draft", "standard", "high")),
-            ("scheme", ("etdrk2", "etdrk4")),
+            ("scheme", ("etdrk2", "etdrk4", SPARSE_DEFAULT_SCHEME)),
             ("dealias", ("none", "3/2", "2")),
         ):
             if getattr(self, name) is not None:
@@ -197,9 +242,20 @@ class RunConfig:
         self._check_options()
 
     def _check_numbers(self) -> None:
-        for name in ("t_end", "dt", "size", "R1", "R2", "max_wall"):
+        for name in (
+            "t_end",
+            "dt",
+            "size",
+            "R1",
+            "R2",
+            "capsule_radius",
+            "capsule_length",
+            "scale",
+            "max_wall",
+        ):
             if getattr(self, name) is not None:
                 check_positive(name, getattr(self, name))
+        self._check_mesh_numbers()
         if self.tolerance is not None:
             check_positive("tolerance", self.tolerance)
             if not 1e-12 <= self.tolerance < 1:
@@ -222,9 +278,30 @@ class RunConfig:
             check_nonnegative("noise", self.noise)
         check_nonnegative("steady_rtol", self.steady_rtol)
 
+    def _check_mesh_numbers(self) -> None:
+        if self.axes is not None:
+            axes = tuple(self.axes) if isinstance(self.axes, (list, tuple)) else (self.axes,)
+            if len(axes) != 3:
+                raise ValueError(f"axes must be three semi-axes A B C, got {self.axes!r}")
+            self.axes = tuple(check_positive("axes", x) for x in axes)
+        if self.vertices_per_wavelength is not None:
+            vpw = check_positive("vertices_per_wavelength", self.vertices_per_wavelength)
+            if vpw < MIN_VERTICES_PER_WAVELENGTH:
+                raise ValueError(
+                    f"vertices_per_wavelength = {vpw!r} is out of range (allowed: >= "
+                    f"{MIN_VERTICES_PER_WAVELENGTH:g}; below, the Laplacian misses the "
+                    "wavelength by more than 3 %)"
+                )
+        if self.mesh is not None:
+            if not isinstance(self.mesh, (str, os.PathLike)):
+                raise ValueError(f"mesh must be the path of a mesh file, got {self.mesh!r}")
+            self.mesh = os.fspath(self.mesh)
+        if not isinstance(self.local_b, bool):
+            raise ValueError(f"local_b must be True or False, got {self.local_b!r}")
+
     def _check_options(self) -> None:
         allowed = GEOMETRY_OPTIONS[self.geometry]
-        for name in ("size", "n", "lmax", "R1", "R2"):
+        for name in _RESOLUTION_OPTIONS:
             if getattr(self, name) is not None and name not in allowed:
                 raise ValueError(
                     f"{name} does not apply to geometry {self.geometry!r} (its resolution "
@@ -233,6 +310,23 @@ class RunConfig:
         if self.R1 is not None and self.R2 is not None and self.R2 >= self.R1:
             raise ValueError(
                 f"R2 = {self.R2!r} must be smaller than R1 = {self.R1!r} (a ring torus)"
+            )
+        if self.local_b and self.geometry not in SURFACE_GEOMETRIES:
+            raise ValueError(
+                f"local_b does not apply to geometry {self.geometry!r}: its b comes from the "
+                f"scene (allowed with: {', '.join(SURFACE_GEOMETRIES)})"
+            )
+        mesh = self.geometry in MESH_GEOMETRIES
+        if self.scheme is not None and (self.scheme == SPARSE_DEFAULT_SCHEME) != mesh:
+            fits = SPARSE_DEFAULT_SCHEME if mesh else "etdrk2, etdrk4"
+            raise ValueError(
+                f"scheme {self.scheme!r} does not apply to geometry {self.geometry!r} "
+                f"(allowed: {fits})"
+            )
+        if mesh and self.dealias not in (None, "none"):
+            raise ValueError(
+                f"dealias {self.dealias!r} does not apply to a mesh (products are evaluated "
+                "at the vertices and face corners; allowed: none)"
             )
 
     @property
@@ -249,13 +343,17 @@ class RunConfig:
 
     def effective_scene(self) -> dict[str, Any]:
         """The scene the run simulates (the geometry's default when none is given)."""
-        if not self.scene and self.geometry == "torus":
+        if not self.scene and self.geometry in ("torus", "torus-mesh"):
             return dict(DEFAULT_TORUS["scene"])
+        if not self.scene and self.geometry in MESH_GEOMETRIES:
+            return dict(DEFAULT_MESH_SCENE)
         return dict(self.scene)
 
     def settings(self) -> dict[str, Any]:
         """Effective numerical settings: explicit fields, else the preset (standard)."""
         s = preset(self.accuracy or "standard")
+        if self.geometry in MESH_GEOMETRIES:
+            s["scheme"] = SPARSE_DEFAULT_SCHEME
         for key in ("tolerance", "scheme"):
             if getattr(self, key) is not None:
                 s[key] = getattr(self, key)
@@ -264,10 +362,17 @@ class RunConfig:
         return s
 
     def identity(self) -> dict[str, Any]:
-        """The settings a resumed run must share (everything but t_end and max_wall)."""
+        """The settings a resumed run must share (everything but t_end and max_wall).
+
+        The settings only surfaces have (:data:`_SURFACE_FIELDS`) are left out while at
+        their defaults, so the identity of a planar, sphere or torus run is the same as
+        before they existed."""
         d = asdict(self)
         d.pop("t_end")
         d.pop("max_wall")
+        for key, default in _SURFACE_FIELDS.items():
+            if d[key] == default:
+                d.pop(key)
         return d
 
 
@@ -364,6 +469,7 @@ def _build(config: RunConfig) -> tuple[GSHParameters, Any, dict, dict, list[str]
             config.geometry,
             ppw=num["ppw"],
             lmax_per_kR=num["lmax_per_kR"],
+            vpw=num["vpw"],
             **{k: getattr(config, k) for k in GEOMETRY_OPTIONS[config.geometry]},
         )
     warns = list(dict.fromkeys(str(w.message) for w in caught))
@@ -409,8 +515,8 @@ def _read_series(path: Path) -> list[dict[str, float]]:
 
 
 def _morphology(state: Any, params: GSHParameters) -> dict[str, Any]:
-    """The morphology of a 2D or torus field; a radial summary of a 1D field."""
-    if state.grid.num_axes == 1:
+    """The morphology of a 2D, torus or mesh field; a radial summary of a 1D field."""
+    if state.grid.num_axes == 1 and not isinstance(state.grid, MeshGrid):
         u = state.data
         return {
             "label": "radial profile",
@@ -450,7 +556,9 @@ def run_scene(
     config = config or RunConfig()
     out_dir = prepare_output_dir(out, create_parents=True) if out is not None else None
     params, grid, model, resolution, warns = _build(config)
-    eq = GSHPDE(params)
+    eq = GSHPDE(params, local_b=config.local_b)
+    if config.local_b:
+        model["terms"] = [t for t in model["terms"] if t != "b"] + ["b local (SI Eq. 33c)"]
     state, t_start, previous, ctrl = _resume(config, out_dir, grid)
     if state is None:
         state = random_state(grid, config.initial_noise, config.seed)
@@ -554,6 +662,18 @@ def _summary(config, params, eq, evo, model, resolution, warns, t_start, wall0, 
     return jsonable(summary)
 
 
+def _write_vtu(state: Any, path: Path) -> bool:
+    """The field on a mesh as VTU for ParaView (with H and K), if meshio is installed."""
+    if not mesh_io.meshio_available():
+        _logger.info("%s not written: it needs meshio (pip install 'gsh-pypde[mesh]')", path.name)
+        return False
+    inv = state.grid.curvature_invariants()
+    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
+    state.grid.write(tmp, {"u": state.data, "H": inv["H"], "K": inv["K"]})
+    os.replace(tmp, path)
+    return True
+
+
 def _write_outputs(out: Path, evo: Any, summary: dict[str, Any], rows: list) -> None:
     write_field(evo.state, out / "field.h5", evo.t)
     if evo.status != "diverged":
@@ -562,4 +682,6 @@ def _write_outputs(out: Path, evo: Any, summary: dict[str, Any], rows: list) -> 
     write_csv_atomic(out / _SERIES_FILE, rows, COLUMNS)
     write_figure(plotting.plot_run(evo.state, title=_title(summary)), out / "field.png")
     summary["files"] = dict(_FILES)
+    if isinstance(evo.state.grid, MeshGrid) and _write_vtu(evo.state, out / "field.vtu"):
+        summary["files"]["vtu"] = "field.vtu"
     write_json_atomic(out / "summary.json", summary)

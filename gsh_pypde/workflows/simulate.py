@@ -21,6 +21,23 @@ Geometries (:data:`GEOMETRIES`) and what they model:
 ``"torus"``
     a torus with radii R1, R2 (the general GSH of SI Eq. 34; curvature terms from the
     geometry; raw coefficients, by default those of SI Fig. S2).
+``"ellipsoid"``, ``"capsule"``, ``"torus-mesh"``, ``"mesh"``
+    closed triangulated surfaces (:class:`~gsh_pypde.grids.MeshGrid`, P1 finite elements,
+    one value per vertex): an ellipsoid or spheroid with semi-axes ``axes`` (a sphere when
+    they are equal), a capsule (cylinder of ``capsule_radius`` and ``capsule_length``
+    closed by hemispheres), the torus of R1, R2 as a mesh, or any closed mesh from a file
+    (``mesh``, lengths times ``scale`` in units of h). The general GSH of SI Eq. 33-34 with
+    the curvature tensor of the shape (analytic for the built-in shapes, estimated by
+    quadric fits for a file), raw coefficients (default those of SI Fig. S1 for the
+    shapes, of Fig. S2 on the torus mesh) and ``b`` constant or SI Eq. 33c at every
+    vertex (``local_b``). Resolution: the shapes are meshed with
+    ``vertices_per_wavelength`` vertices per wavelength (wavelength over the mean edge;
+    default from the accuracy preset, 8 for "standard"); a file mesh must have at least
+    :data:`~gsh_pypde.grids.mesh.MIN_VERTICES_PER_WAVELENGTH` (6: the Laplacian
+    eigenvalue at the wavenumber is then 6.7 % low and the selected wavelength 3.4 %
+    short, measured), else it is refused. Time steps: IMEX ARS(2,2,2) with the sparse
+    linear part implicit (:mod:`gsh_pypde.solvers.imex`), in the same solver and step
+    controller as every other surface.
 ``"spherical-sym"``
     py-pde's SphericalSymGrid: a radially symmetric :math:`u(r)` in a *solid ball* of
     radius ``size``, with the three-dimensional radial Laplacian. It is not the curved
@@ -41,6 +58,7 @@ import numpy as np
 import pde as pypde
 
 from ..grids import SphereSurfaceGrid, Torus, fft_size, grid_for_wavelength
+from ..grids import mesh as mesh_grids
 from ..grids.bases import basis_for_grid
 from ..parameters import GSHParameters
 from ..pde import GSHPDE
@@ -51,21 +69,28 @@ from ..solvers import (
     SimulationInterrupted,
     SpectralETDSolver,
 )
+from ..solvers.spectral import SPARSE_DEFAULT_SCHEME
 from ..tools.validation import check_choice
 from ..trackers import SteadyStateTracker
 from .monitor import RunMonitor
 
 __all__ = [
     "ACCURACY_PRESETS",
+    "DEFAULT_CAPSULE",
+    "DEFAULT_ELLIPSOID_AXES",
+    "DEFAULT_MESH_SCENE",
     "DEFAULT_T_END",
     "DEFAULT_TORUS",
     "Evolution",
     "GEOMETRIES",
     "GEOMETRY_OPTIONS",
     "LMAX_PER_KR",
+    "MESH_GEOMETRIES",
     "MIN_POINTS_PER_WAVELENGTH",
     "PATCH_WAVELENGTHS",
     "POINTS_PER_WAVELENGTH",
+    "SURFACE_GEOMETRIES",
+    "VERTICES_PER_WAVELENGTH",
     "SolverOptions",
     "UnderResolvedWarning",
     "choose_planar_grid",
@@ -79,7 +104,23 @@ __all__ = [
 _logger = logging.getLogger(__name__)
 
 #: Geometries a simulation can use (module docstring).
-GEOMETRIES = ("planar", "sphere", "torus", "spherical-sym")
+GEOMETRIES = (
+    "planar",
+    "sphere",
+    "torus",
+    "spherical-sym",
+    "ellipsoid",
+    "capsule",
+    "torus-mesh",
+    "mesh",
+)
+
+#: Geometries discretised by a triangle mesh (:class:`~gsh_pypde.grids.MeshGrid`).
+MESH_GEOMETRIES = ("ellipsoid", "capsule", "torus-mesh", "mesh")
+
+#: Geometries whose curvature comes from the surface (the general form of SI Eq. 34):
+#: raw coefficients without a radius, ``b`` constant or local (SI Eq. 33c).
+SURFACE_GEOMETRIES = ("torus", *MESH_GEOMETRIES)
 
 #: Resolution settings that apply to each geometry (any other is an error).
 GEOMETRY_OPTIONS: dict[str, tuple[str, ...]] = {
@@ -87,7 +128,22 @@ GEOMETRY_OPTIONS: dict[str, tuple[str, ...]] = {
     "sphere": ("lmax",),
     "torus": ("R1", "R2"),
     "spherical-sym": ("size", "n"),
+    "ellipsoid": ("axes", "vertices_per_wavelength"),
+    "capsule": ("capsule_radius", "capsule_length", "vertices_per_wavelength"),
+    "torus-mesh": ("R1", "R2", "vertices_per_wavelength"),
+    "mesh": ("mesh", "scale"),
 }
+
+#: Default shapes: a prolate spheroid (2:1) and a capsule (units of h). Both have a
+#: strongly and a weakly curved region (spheroid: |H| 0.083 at the poles, 0.026 at the
+#: equator; capsule: 1/r on the caps, 1/(2r) on the cylinder), in the range of the
+#: torus of Fig. S2 (0.023 inner, 0.036 outer equator).
+DEFAULT_ELLIPSOID_AXES = (24.0, 24.0, 48.0)
+DEFAULT_CAPSULE = {"radius": 20.0, "length": 60.0}
+
+#: Default scene of the mesh shapes: the raw coefficients of SI Fig. S1 (a sphere R/h =
+#: 80 there: inward hexagons); b = 0 unless given, or SI Eq. 33c with ``local_b``.
+DEFAULT_MESH_SCENE: dict[str, Any] = {"gamma0": -0.08, "a": 0.0151, "c": 0.0095, "nu": 0.5}
 
 #: The torus of SI Fig. S2(a): radii and raw coefficients (b = 0 as in the paper).
 DEFAULT_TORUS: dict[str, Any] = {
@@ -103,6 +159,10 @@ DEFAULT_T_END: dict[str, float] = {
     "sphere": 2000.0,
     "torus": 20000.0,
     "spherical-sym": 2000.0,
+    "ellipsoid": 2000.0,
+    "capsule": 2000.0,
+    "torus-mesh": 20000.0,
+    "mesh": 2000.0,
 }
 
 #: Default resolution: points per planar wavelength (spectral accuracy makes 8 enough
@@ -117,6 +177,12 @@ BALL_WAVELENGTHS = 6
 #: 2 % error in the energy density, 2.5 about 2e-4.
 LMAX_PER_KR = 2.5
 
+#: Default mesh resolution: vertices per wavelength (wavelength over the mean edge).
+#: Measured on icospheres (benchmarks/mesh_ops.py --resolution): the Laplacian
+#: eigenvalue at the pattern's wavenumber is 3.8 % low at 8 (6.7 % at 6, 2.4 % at 10;
+#: about 2.4 / vpw^2), so the selected wavelength is 1.9 % short (3.4 %, 1.2 %).
+VERTICES_PER_WAVELENGTH = 8.0
+
 #: Below this many points per wavelength (planar, torus) or lmax / (k_c R) (sphere)
 #: the pattern is under-resolved: a warning.
 MIN_POINTS_PER_WAVELENGTH = 5.0
@@ -127,14 +193,27 @@ MIN_LMAX_PER_KR = 1.25
 #: is the most accurate the grid's basis has ("2" on patches and spheres, "none" on the
 #: torus, whose basis evaluates products on its grid).
 ACCURACY_PRESETS: dict[str, dict[str, Any]] = {
-    "draft": {"ppw": 6.0, "lmax_per_kR": 2.0, "tolerance": 1e-3, "scheme": DEFAULT_SCHEME},
+    "draft": {
+        "ppw": 6.0,
+        "lmax_per_kR": 2.0,
+        "vpw": mesh_grids.MIN_VERTICES_PER_WAVELENGTH,
+        "tolerance": 1e-3,
+        "scheme": DEFAULT_SCHEME,
+    },
     "standard": {
         "ppw": 8.0,
         "lmax_per_kR": LMAX_PER_KR,
+        "vpw": VERTICES_PER_WAVELENGTH,
         "tolerance": DEFAULT_TOLERANCE,
         "scheme": DEFAULT_SCHEME,
     },
-    "high": {"ppw": 12.0, "lmax_per_kR": 3.5, "tolerance": 1e-5, "scheme": DEFAULT_SCHEME},
+    "high": {
+        "ppw": 12.0,
+        "lmax_per_kR": 3.5,
+        "vpw": 12.0,
+        "tolerance": 1e-5,
+        "scheme": DEFAULT_SCHEME,
+    },
 }
 
 
@@ -290,11 +369,108 @@ def _torus_grid(params: GSHParameters, opts: dict[str, Any], num: dict[str, Any]
     return grid, description, resolution
 
 
+def _no_radius(params: GSHParameters, geometry: str) -> None:
+    if params.radius is not None:
+        raise ValueError(
+            f"geometry {geometry!r} takes its curvature from the shape: give no --kappa, "
+            "--R-over-h or --radius"
+        )
+
+
+def _mesh_description(grid: Any, what: str) -> str:
+    curv = {"analytic": "analytic curvature", "quadric": "curvature from quadric fits"}.get(
+        grid.curvature_method, f"curvature: {grid.curvature_method}"
+    )
+    return (
+        f"{what} as a triangle mesh ({grid.num_vertices} vertices, P1 finite elements, "
+        f"{curv}): the general GSH (SI Eq. 33-34) with the curvature tensor of the surface"
+    )
+
+
+def _mesh_resolution(grid: Any, params: GSHParameters, why: str) -> dict[str, Any]:
+    grid.check_resolution(params.wavelength)
+    vpw = grid.vertices_per_wavelength(params.wavelength)
+    return {
+        "num_vertices": grid.num_vertices,
+        "num_faces": grid.num_faces,
+        "mean_edge": grid.mean_edge_length,
+        "vertices_per_wavelength": vpw,
+        "reason": f"{why}: {grid.num_vertices} vertices, mean edge "
+        f"{grid.mean_edge_length:.3g} h, {vpw:.3g} vertices per wavelength "
+        f"lambda = {params.wavelength:.4g} h",
+    }
+
+
+def _vpw(opts: dict[str, Any], num: dict[str, Any]) -> tuple[float, str]:
+    vpw = opts.get("vertices_per_wavelength")
+    if vpw is None:
+        return float(num["vpw"]), f"{num['vpw']:g} vertices per wavelength (preset)"
+    return float(vpw), f"{vpw:g} vertices per wavelength (given)"
+
+
+def _ellipsoid_grid(params: GSHParameters, opts: dict[str, Any], num: dict[str, Any]):
+    _no_radius(params, "ellipsoid")
+    A, B, C = opts.get("axes") or DEFAULT_ELLIPSOID_AXES
+    vpw, why = _vpw(opts, num)
+    grid = mesh_grids.ellipsoid(A, B, C, wavelength=params.wavelength, vertices_per_wavelength=vpw)
+    what = f"sphere R = {A:g} h" if A == B == C else f"ellipsoid A, B, C = {A:g}, {B:g}, {C:g} h"
+    return grid, _mesh_description(grid, what), _mesh_resolution(grid, params, why)
+
+
+def _capsule_grid(params: GSHParameters, opts: dict[str, Any], num: dict[str, Any]):
+    _no_radius(params, "capsule")
+    r = opts.get("capsule_radius") or DEFAULT_CAPSULE["radius"]
+    length = opts.get("capsule_length") or DEFAULT_CAPSULE["length"]
+    vpw, why = _vpw(opts, num)
+    grid = mesh_grids.capsule(r, length, wavelength=params.wavelength, vertices_per_wavelength=vpw)
+    what = f"capsule (cylinder r = {r:g} h, length {length:g} h, hemispherical caps)"
+    return grid, _mesh_description(grid, what), _mesh_resolution(grid, params, why)
+
+
+def _torus_mesh_grid(params: GSHParameters, opts: dict[str, Any], num: dict[str, Any]):
+    _no_radius(params, "torus-mesh")
+    R1 = opts.get("R1") or DEFAULT_TORUS["R1"]
+    R2 = opts.get("R2") or DEFAULT_TORUS["R2"]
+    vpw, why = _vpw(opts, num)
+    grid = mesh_grids.torus(R1, R2, wavelength=params.wavelength, vertices_per_wavelength=vpw)
+    what = f"torus R1 = {R1:g} h, R2 = {R2:g} h"
+    return grid, _mesh_description(grid, what), _mesh_resolution(grid, params, why)
+
+
+def _file_mesh_grid(params: GSHParameters, opts: dict[str, Any], num: dict[str, Any]):
+    _no_radius(params, "mesh")
+    path = opts.get("mesh")
+    if path is None:
+        raise ValueError(
+            "geometry 'mesh' needs a closed triangle mesh file: --mesh FILE (OBJ, STL, PLY, "
+            "OFF, VTU or another format meshio reads)"
+        )
+    scale = 1.0 if opts.get("scale") is None else float(opts["scale"])
+    try:
+        grid = mesh_grids.from_file(path, scale=scale)
+    except ImportError as err:
+        raise ValueError(f"{err} (the [mesh] extra: pip install 'gsh-pypde[mesh]')") from None
+    try:
+        grid.check_resolution(params.wavelength)
+    except ValueError as err:
+        raise ValueError(
+            f"{path}: {err}; refine the mesh, or give a smaller --scale if its lengths are "
+            "not in units of the film thickness"
+        ) from None
+    what = f"the mesh {str(path)!r} (lengths x {scale:g})"
+    why = f"the file's mesh, scaled by {scale:g}"
+    return grid, _mesh_description(grid, what), _mesh_resolution(grid, params, why)
+
+
 _GRID_BUILDERS: dict[str, Callable] = {
     "planar": _planar_grid,
     "sphere": _sphere_grid,
     "torus": _torus_grid,
     "spherical-sym": _ball_grid,
+    "ellipsoid": _ellipsoid_grid,
+    "capsule": _capsule_grid,
+    "torus-mesh": _torus_mesh_grid,
+    "mesh": _file_mesh_grid,
 }
 
 
@@ -304,6 +480,7 @@ def make_grid(
     *,
     ppw: float = POINTS_PER_WAVELENGTH,
     lmax_per_kR: float = LMAX_PER_KR,
+    vpw: float = VERTICES_PER_WAVELENGTH,
     **options: Any,
 ) -> tuple[Any, dict[str, Any], dict[str, Any]]:
     """py-pde grid for a geometry, with a description of the model and the resolution.
@@ -313,9 +490,12 @@ def make_grid(
         geometry: one of :data:`GEOMETRIES`.
         ppw: points per wavelength (planar, torus, spherical-sym) by default.
         lmax_per_kR: sphere degree in units of k_c R by default.
+        vpw: vertices per wavelength of the mesh shapes by default.
         options: the resolution settings of :data:`GEOMETRY_OPTIONS` for this geometry
-            (``size``, ``n``, ``lmax``, ``R1``, ``R2``); None values mean "default".
-            Settings of another geometry raise ValueError.
+            (``size``, ``n``, ``lmax``, ``R1``, ``R2``, ``axes``, ``capsule_radius``,
+            ``capsule_length``, ``vertices_per_wavelength``, ``mesh``, ``scale``); None
+            values mean "default". Settings of another geometry raise ValueError, and
+            so does a mesh too coarse for the wavelength.
 
     Returns:
         ``(grid, model, resolution)``: model is ``{"geometry", "description",
@@ -331,7 +511,7 @@ def make_grid(
             f"{', '.join(wrong)} do(es) not apply to geometry {geometry!r} (allowed: "
             f"{', '.join(GEOMETRY_OPTIONS[geometry]) or 'none'})"
         )
-    num = {"ppw": ppw, "lmax_per_kR": lmax_per_kR}
+    num = {"ppw": ppw, "lmax_per_kR": lmax_per_kR, "vpw": vpw}
     grid, description, resolution = _GRID_BUILDERS[geometry](params, given, num)
     ppw_res = resolution.get("points_per_wavelength")
     if ppw_res is not None and ppw_res < MIN_POINTS_PER_WAVELENGTH:
@@ -343,7 +523,7 @@ def make_grid(
         )
     names = ("gamma0", "gamma2", "a", "b", "c", "Gamma1", "Gamma2")
     terms = [k for k in names if getattr(params, k)]
-    if geometry == "torus":
+    if geometry in SURFACE_GEOMETRIES:
         terms = [t for t in terms if not t.startswith("Gamma")] + ["curvature tensors"]
     model = {"geometry": geometry, "description": description, "terms": terms}
     return grid, model, resolution
@@ -354,12 +534,14 @@ def make_grid(
 class SolverOptions:
     """Time stepping: adaptive under ``tolerance`` unless ``dt`` is given.
 
-    ``dealias`` "auto" is the most accurate option of the grid's basis.
+    ``scheme`` None is the basis' default (``"etdrk4"`` on spectral bases,
+    ``"imex-ars222"`` on meshes); ``dealias`` "auto" is the most accurate option of the
+    grid's basis.
     """
 
     tolerance: float = DEFAULT_TOLERANCE
     dt: float | None = None
-    scheme: str = DEFAULT_SCHEME
+    scheme: str | None = None
     dealias: str = "auto"
 
 
@@ -381,16 +563,27 @@ def make_solver(eq: GSHPDE, grid: Any, options: SolverOptions) -> tuple[Any, dic
         }
         return solver, info
     dealias = basis.best_dealias() if options.dealias == "auto" else options.dealias
+    sparse = basis.eigenvalues is None
+    scheme = options.scheme or (SPARSE_DEFAULT_SCHEME if sparse else DEFAULT_SCHEME)
     solver = SpectralETDSolver(
         eq,
-        scheme=options.scheme,
+        scheme=scheme,
         adaptive=options.dt is None,
         tolerance=options.tolerance,
         dealias=dealias,
     )
+    if sparse:
+        name = f"implicit-explicit ({scheme}) on the mesh's sparse linear part"
+        why = (
+            "linear part implicit (one sparse factorisation per step size, reused): steps "
+            "are not limited by the biharmonic term"
+        )
+    else:
+        name = f"spectral ETD ({scheme})"
+        why = "linear part integrated exactly: steps are not limited by the biharmonic term"
     info = {
-        "name": f"spectral ETD ({options.scheme})",
-        "why": "linear part integrated exactly: steps are not limited by the biharmonic term",
+        "name": name,
+        "why": why,
         "tolerance": None if options.dt is not None else options.tolerance,
         "dt": options.dt,
         "dealias": dealias,
