@@ -227,9 +227,21 @@ _RESOLUTION_FLAGS = {
     "size": ("--size", ("planar", "spherical-sym")),
     "n": ("--n", ("planar", "spherical-sym")),
     "lmax": ("--lmax", ("sphere",)),
-    "R1": ("--R1", ("torus",)),
-    "R2": ("--R2", ("torus",)),
+    "R1": ("--R1", ("torus", "torus-mesh")),
+    "R2": ("--R2", ("torus", "torus-mesh")),
+    "axes": ("--axes", ("ellipsoid",)),
+    "capsule_radius": ("--capsule-radius", ("capsule",)),
+    "capsule_length": ("--capsule-length", ("capsule",)),
+    "vertices_per_wavelength": (
+        "--vertices-per-wavelength",
+        ("ellipsoid", "capsule", "torus-mesh"),
+    ),
+    "mesh": ("--mesh", ("mesh",)),
+    "scale": ("--scale", ("mesh",)),
 }
+
+#: geometries whose curvature comes from the surface (no --kappa, --R-over-h, --radius)
+_SURFACE_GEOMETRIES = ("torus", "ellipsoid", "capsule", "torus-mesh", "mesh")
 
 
 def _add_output_arguments(g: argparse._ArgumentGroup, default: str) -> None:
@@ -253,12 +265,45 @@ def _add_run_arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("simulation")
     g.add_argument(
         "--geometry",
-        choices=("planar", "sphere", "torus", "spherical-sym"),
+        choices=("planar", "sphere", "torus", "spherical-sym", *_SURFACE_GEOMETRIES[1:]),
         help="planar periodic patch (default), the surface of a sphere, a torus (--R1, "
-        "--R2; default Fig. S2 coefficients), or py-pde's SphericalSymGrid (u(r) in a ball)",
+        "--R2; default Fig. S2 coefficients), py-pde's SphericalSymGrid (u(r) in a ball), "
+        "or a triangle mesh: an ellipsoid (--axes), a capsule (--capsule-radius, "
+        "--capsule-length), the torus as a mesh, or a closed mesh from a file (--mesh)",
     )
     g.add_argument("--R1", type=_float, help="torus major radius in units of h (default 80)")
     g.add_argument("--R2", type=_float, help="torus minor radius in units of h (default 16)")
+    g.add_argument(
+        "--axes",
+        type=_float,
+        nargs=3,
+        metavar=("A", "B", "C"),
+        help="ellipsoid semi-axes along x, y, z in units of h (default 24 24 48)",
+    )
+    g.add_argument(
+        "--capsule-radius", dest="capsule_radius", type=_float, help="capsule radius (20 h)"
+    )
+    g.add_argument(
+        "--capsule-length",
+        dest="capsule_length",
+        type=_float,
+        help="capsule cylinder length (60 h)",
+    )
+    g.add_argument(
+        "--vertices-per-wavelength",
+        dest="vertices_per_wavelength",
+        type=_float,
+        metavar="V",
+        help="mesh resolution of the shapes, >= 6 (default 8; draft 6, high 12)",
+    )
+    g.add_argument("--mesh", metavar="FILE", help="closed triangle mesh (OBJ, STL, PLY, ...)")
+    g.add_argument("--scale", type=_float, help="mesh length unit in units of h (default 1)")
+    g.add_argument(
+        "--local-b",
+        dest="local_b",
+        action="store_true",
+        help="torus and meshes: b from SI Eq. 33c at every point (default: the scene's b)",
+    )
     g.add_argument("--size", type=_float, help="patch side (planar) / ball radius (spherical-sym)")
     g.add_argument(
         "--n", type=_int, help="points per side / radial points (default 8 per wavelength)"
@@ -278,7 +323,11 @@ def _add_run_arguments(p: argparse.ArgumentParser) -> None:
         help="preset for resolution, tolerance and stepper (default standard); explicit "
         "flags override it",
     )
-    g.add_argument("--scheme", choices=("etdrk2", "etdrk4"), help="time stepper (default etdrk4)")
+    g.add_argument(
+        "--scheme",
+        choices=("etdrk2", "etdrk4", "imex-ars222"),
+        help="time stepper (default etdrk4; imex-ars222 on meshes)",
+    )
     g.add_argument("--dealias", choices=("none", "3/2", "2"), help="dealiasing rule")
     g.add_argument(
         "--no-steady", action="store_true", help="run to --t-end even once the energy is steady"
@@ -305,13 +354,19 @@ def _check_run_flags(args: argparse.Namespace, geometry: str) -> None:
                 f"gsh-pypde run: error: {flag} does not apply to --geometry {geometry} "
                 f"(it is for {', '.join(geometries)})"
             )
-    if geometry == "torus":
+    if geometry in _SURFACE_GEOMETRIES:
         given = [f for d, f in _CURVATURE_FLAGS.items() if getattr(args, d, None) is not None]
         if given:
+            where = "--R1 and --R2" if geometry in ("torus", "torus-mesh") else "the shape"
             raise UsageError(
                 f"gsh-pypde run: error: {', '.join(given)} do(es) not apply to --geometry "
-                "torus (its curvature comes from --R1 and --R2)"
+                f"{geometry} (its curvature comes from {where})"
             )
+    elif getattr(args, "local_b", False):
+        raise UsageError(
+            f"gsh-pypde run: error: --local-b does not apply to --geometry {geometry} (it is "
+            f"for {', '.join(_SURFACE_GEOMETRIES)})"
+        )
 
 
 def _config_from_args(args: argparse.Namespace):
@@ -328,6 +383,8 @@ def _config_from_args(args: argparse.Namespace):
         "lmax",
         "R1",
         "R2",
+        *("axes", "capsule_radius", "capsule_length", "vertices_per_wavelength"),
+        *("mesh", "scale"),
         "t_end",
         "tolerance",
         "dt",
@@ -345,6 +402,8 @@ def _config_from_args(args: argparse.Namespace):
         settings.pop("tolerance", None)
     if args.no_steady:
         settings["steady_rtol"] = 0.0
+    if args.local_b:
+        settings["local_b"] = True
     _check_run_flags(args, settings.get("geometry", "planar"))
     try:
         return RunConfig(**settings)
@@ -383,7 +442,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             f"amplitude U = {s['amplitude']:.4g} h (u_min {s['u_min']:.4g}, "
             f"u_max {s['u_max']:.4g})" + (f", morphology {label}" if label else "")
         )
-        print(f"files in {out}/: summary.json field.h5 timeseries.csv field.png")
+        files = s.get("files") or {}
+        print(f"files in {out}/: " + " ".join(v for k, v in files.items() if k != "checkpoint"))
     _report_stop(result, "the run")
     return result.exit_code
 
@@ -631,7 +691,7 @@ COMMANDS: dict[
         cmd_params,
     ),
     "run": (
-        "simulate a scene (planar patch, sphere, torus or SphericalSymGrid) and write files",
+        "simulate a scene (planar patch, sphere, torus, mesh or SphericalSymGrid) and write files",
         _add_run_arguments,
         cmd_run,
     ),

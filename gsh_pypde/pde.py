@@ -267,6 +267,10 @@ def _gradient_terms(u: np.ndarray, calculus: Any, tens: dict[str, Any]) -> tuple
     values of its L2 gradient (``(f, grad)``; zeros without curvature terms)."""
     if "B" not in tens:
         return 0.0, 0.0
+    fused = getattr(calculus, "fused_gradient_terms", None)
+    out = fused(u, tens) if fused is not None else None
+    if out is not None:  # the same terms in one compiled pass (meshes)
+        return out
     U, U2, p = calculus.gradient_terms(u)
     f, dfdu, dfdu2, flux = density.gradient_density(U, U2, p, tens)
     return f, calculus.gradient_terms_adjoint(u, dfdu, dfdu2, flux)

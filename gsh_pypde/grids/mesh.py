@@ -62,7 +62,7 @@ from pde.grids.base import GridBase
 from pde.grids.coordinates import CoordinatesBase
 
 from . import mesh_geometry as geo
-from . import mesh_io
+from . import mesh_io, mesh_kernels
 from ._operators import register_operators
 from .bases import SpectralBasis, register_basis
 from .mesh_shapes import (
@@ -577,6 +577,44 @@ class MeshGrid(GridBase):
         out = both_t @ np.concatenate([(a * flux).ravel(), a * dfdu])
         out += 2.0 * u * du2
         return out / self.vertex_weights
+
+    #: evaluate the gradient terms with the compiled face loop
+    #: (:mod:`~.mesh_kernels`); False: the sparse-matrix numpy path
+    compiled_kernels: bool = True
+
+    @cached_property
+    def _kernel_arrays(self) -> tuple[NDArray, NDArray, NDArray]:
+        """Corner weights ``(F, 3)``, frame gradients ``(F, 3, 2)``, face areas."""
+        grads = np.ascontiguousarray(
+            np.einsum("fkc,fca->fka", self.face_gradients, self.face_frames)
+        )
+        weights = np.ascontiguousarray(self.corner_areas / self.face_areas[:, None])
+        return weights, grads, np.ascontiguousarray(self.face_areas)
+
+    def fused_gradient_terms(self, u: NDArray[np.float64], tens: dict[str, Any]):
+        """``(f, gradient)`` of the curvature-tensor terms in one compiled face loop: the
+        face density and the vertex values of :meth:`gradient_terms_adjoint` applied to
+        the density's derivatives (:mod:`~.mesh_kernels`); None when
+        :attr:`compiled_kernels` is False or a tensor is missing."""
+        if not self.compiled_kernels or tens.get("B") is None or tens.get("Q") is None:
+            return None
+        key = (id(tens["B"]), id(tens["Q"]))
+        cached = getattr(self, "_kernel_tensors", None)
+        if cached is None or cached[0] != key:
+            nf = self.num_faces
+            shape = (2, 2, nf)
+            B = mesh_kernels.face_tensor(np.broadcast_to(tens["B"], shape))
+            Q = mesh_kernels.face_tensor(np.broadcast_to(tens["Q"], shape))
+            cached = (key, B, Q, tens["B"], tens["Q"])  # the tensors keep their ids alive
+            self._kernel_tensors = cached
+        weights, grads, areas = self._kernel_arrays
+        out = np.empty(self.num_vertices)
+        dens = np.empty(self.num_faces)
+        data = np.ascontiguousarray(u, dtype=float)
+        mesh_kernels.gradient_terms_kernel(
+            data, self.faces, weights, grads, areas, cached[1], cached[2], out, dens
+        )
+        return dens, out / self.vertex_weights
 
     def integrate_gradient_terms(self, f: NDArray[np.float64]) -> float:
         """Integral of a face density: ``sum(A_f f_f)``."""

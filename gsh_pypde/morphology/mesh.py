@@ -12,10 +12,10 @@ otherwise, reported as ``dominant_wavelength``).
 
 Dimples (the planar ring test on the surface)
 ---------------------------------------------
-A candidate is a vertex whose value is below the values of all its edge neighbours (a
-local minimum over the 1-ring) with :math:`v < 0`. Around it, :math:`v` is sampled on a
-geodesic circle of radius :math:`\lambda/2`: the vertices at chord distance
-:math:`\lambda/2 \pm w/2` (annulus width :math:`w = \max(0.2\lambda, 1.5\,\bar h)`,
+A candidate is a vertex whose value is at most the values of all its edge neighbours (a
+local minimum over the 1-ring; ties are merged below) with :math:`v < 0`. Around it,
+:math:`v` is sampled on a geodesic circle of radius :math:`\lambda/2`: the vertices at
+chord distance :math:`\lambda/2 \pm w/2` (annulus width :math:`w = \max(0.2\lambda, 1.5\,\bar h)`,
 :math:`\bar h` the mean edge, so that every sector holds a vertex at the coarsest
 accepted mesh) whose normals are within 60 degrees of the candidate's (this keeps out
 the far side of a thin part), binned into 16 sectors by their angle in the tangent
@@ -205,10 +205,11 @@ def _edge_graph(grid: Any) -> sp.csr_matrix:
 
 
 def _ring_minima(grid: Any, graph: sp.csr_matrix, w: np.ndarray) -> np.ndarray:
-    """Vertices whose value is below all their edge neighbours' and below 0."""
+    """Vertices whose value is at most all their edge neighbours' and below 0 (a tie of
+    two vertices keeps both: the merge step makes them one dimple)."""
     indptr, nbr = graph.indptr, graph.indices
     neigh_min = np.minimum.reduceat(w[nbr], indptr[:-1])
-    return np.flatnonzero((w < neigh_min) & (w < 0))
+    return np.flatnonzero((w <= neigh_min) & (w < 0))
 
 
 def _ring_values(grid: Any, tree: Any, w: np.ndarray, cand: np.ndarray, lam: float):
@@ -219,19 +220,22 @@ def _ring_values(grid: Any, tree: Any, w: np.ndarray, cand: np.ndarray, lam: flo
     half = 0.5 * max(RING_WIDTH * lam, RING_EDGES * grid.mean_edge_length)
     out = np.full((len(cand), 3), np.nan)
     lists = tree.query_ball_point(x[cand], radius + half)
+    n = normals[cand]
+    ref = np.zeros_like(n)
+    ref[np.abs(n[:, 2]) < 0.9, 2] = 1.0
+    ref[np.abs(n[:, 2]) >= 0.9, 0] = 1.0
+    e1 = np.cross(n, ref)
+    e1 /= np.linalg.norm(e1, axis=1)[:, None]
+    e2 = np.cross(n, e1)
     for k, (i, idx) in enumerate(zip(cand, lists, strict=True)):
         idx = np.asarray(idx)
         d = x[idx] - x[i]
-        dist = np.linalg.norm(d, axis=1)
-        sel = (np.abs(dist - radius) <= half) & (normals[idx] @ normals[i] > RING_NORMAL_COS)
+        dist = np.sqrt(np.einsum("ij,ij->i", d, d))
+        sel = (np.abs(dist - radius) <= half) & (normals[idx] @ n[k] > RING_NORMAL_COS)
         if not np.any(sel):
             out[k, 2] = 0
             continue
-        n = normals[i]
-        e1 = np.cross(n, (0.0, 0.0, 1.0) if abs(n[2]) < 0.9 else (1.0, 0.0, 0.0))
-        e1 /= np.linalg.norm(e1)
-        e2 = np.cross(n, e1)
-        ang = np.arctan2(d[sel] @ e2, d[sel] @ e1)
+        ang = np.arctan2(d[sel] @ e2[k], d[sel] @ e1[k])
         sector = np.floor((ang + np.pi) / (2 * np.pi) * RING_POINTS).astype(int) % RING_POINTS
         counts = np.bincount(sector, minlength=RING_POINTS)
         sums = np.bincount(sector, weights=w[idx[sel]], minlength=RING_POINTS)
@@ -298,7 +302,13 @@ def heat_smoother(grid: Any, sigma: float) -> Callable[[np.ndarray], np.ndarray]
     steps of total time sigma^2 / 2 (module docstring); values ``(N,)`` or ``(N, k)``."""
     tau = 0.5 * sigma**2 / SMOOTH_STEPS
     m = grid.vertex_weights
-    solve = spla.splu(sp.csc_matrix(sp.diags(m) + tau * grid.stiffness)).solve
+    # symmetric positive definite: SuperLU's symmetric mode (as the IMEX stepper's)
+    solve = spla.splu(
+        sp.csc_matrix(sp.diags(m) + tau * grid.stiffness),
+        permc_spec="MMD_AT_PLUS_A",
+        diag_pivot_thresh=0.0,
+        options={"SymmetricMode": True},
+    ).solve
 
     def smooth(values: np.ndarray) -> np.ndarray:
         out = np.asarray(values, dtype=float)

@@ -13,10 +13,21 @@ implicitly and the nonlinear part explicitly.
     (I - \gamma h A) u_{n+1} = u_n + h[(1-\gamma) A Y + \delta N(u_n) + (1-\delta) N(Y)],
 
 second order, one matrix :math:`I - \gamma h A` for both solves, and L-stable (the
-stiffest modes are damped, not reflected, which keeps the energy test meaningful). The
-embedded first-order value replaces :math:`\delta N(u_n) + (1-\delta) N(Y)` by
-:math:`N(u_n)`; its difference to :math:`u_{n+1}` is the error estimate, solved together
-with :math:`u_{n+1}` (one factorisation, two right-hand sides).
+stiffest modes are damped, not reflected, which keeps the energy test meaningful).
+
+Error estimate (order 2, like ETDRK4's): the explicit quadrature
+:math:`h[\delta N(u_n) + (1-\delta) N(Y)]` against the trapezoidal
+:math:`\tfrac h2 [N(u_n) + N(u_{n+1})]`, both second order; their difference, passed
+through the same solve, is :math:`e = (I - \gamma h A)^{-1} h[\delta N(u_n) + (1-\delta)
+N(Y) - \tfrac12 N(u_n) - \tfrac12 N(u_{n+1})]`. For a smooth :math:`N(t)` it is
+:math:`(\gamma - 1) h^3 \ddot N / 4 = -0.18\, h^3 \ddot N`, 1.9 times the scheme's own
+quadrature error :math:`(\gamma/4 - 1/6) h^3 \ddot N`. :math:`N(u_{n+1})` is the first
+stage of the next step (first same as last), so an accepted step still costs two
+evaluations of N; the estimate costs one more solve. (A first-order embedded value,
+:math:`N(u_n)` in place of the combination, gave an error estimate of order 1 and
+steps 5-6 times shorter than ETDRK4's on the same scene at the same tolerance,
+measured on a sphere R = 20: 2057 against 462 steps to t = 2000.) Fixed steps skip the
+estimate (:attr:`IMEXARS222.error_estimate`).
 
 The matrix :math:`M(I - \gamma h A)` (M the lumped mass, in which the Laplacian is
 symmetric) is symmetric, and positive definite while :math:`\gamma h \sigma_{max} < 1`
@@ -31,6 +42,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections import OrderedDict
 from collections.abc import Callable
 from typing import Any
 
@@ -82,8 +94,10 @@ class IMEXARS222(ETDScheme):
 
     name = "imex-ars222"
     order = 2
-    error_order = 1
+    error_order = 2
     stages = 2
+    #: factorisations kept (one per step size; they are large)
+    cache_size = 4
     linear_part = "sparse"
 
     GAMMA = 1.0 - 1.0 / math.sqrt(2.0)
@@ -105,8 +119,12 @@ class IMEXARS222(ETDScheme):
         self.nonlinear = nonlinear
         self.mass = np.asarray(mass, dtype=float)
         self.sigma_max = max(float(sigma_max), 0.0)
-        self._cache: dict[float, Callable] = {}
-        self._order: list[float] = []
+        self._cache: OrderedDict[float, Callable] = OrderedDict()
+        #: compute the error estimate (False for fixed steps: it is not used)
+        self.error_estimate = True
+        #: number of factorisations done (one per new step size)
+        self.factorizations = 0
+        self._fsal: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def dt_limit(self) -> float:
@@ -126,6 +144,7 @@ class IMEXARS222(ETDScheme):
         mat = m @ (sp.identity(n, format="csr") - (self.GAMMA * h) * self.lin)
         mat = 0.5 * (mat + mat.T)  # symmetric up to round-off: make it exactly so
         solve = factorize(mat)
+        self.factorizations += 1
         mass = self.mass
 
         def apply(rhs: np.ndarray) -> np.ndarray:
@@ -135,24 +154,33 @@ class IMEXARS222(ETDScheme):
         return apply
 
     def coefficients(self, h: float) -> Callable[[np.ndarray], np.ndarray]:
-        """The solver of ``(I - gamma h A) x = rhs`` for step h (a few kept)."""
+        """The solver of ``(I - gamma h A) x = rhs`` for step h (the last few kept)."""
         solve = self._cache.get(h)
         if solve is None:
             solve = self._make_coefficients(h)
             self._cache[h] = solve
-            self._order.append(h)
-            if len(self._order) > 4:  # factors are large: keep four step sizes
-                self._cache.pop(self._order.pop(0), None)
+            if len(self._cache) > self.cache_size:
+                self._cache.popitem(last=False)
+        else:
+            self._cache.move_to_end(h)
         return solve
 
-    def step(self, c: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    def _first_stage(self, c: np.ndarray) -> np.ndarray:
+        """N(c), reused when c is the last step's result (the arrays are not modified)."""
+        if self._fsal is not None and self._fsal[0] is c:
+            return self._fsal[1]
+        return self.nonlinear(c)
+
+    def step(self, c: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray | None]:
         solve = self.coefficients(h)
         g, d = self.GAMMA, self.DELTA
-        f1 = self.nonlinear(c)
+        f1 = self._first_stage(c)
         y = solve(c + (g * h) * f1)
         f2 = self.nonlinear(y)
-        base = c + ((1.0 - g) * h) * (self.lin @ y)
-        rhs = np.stack([base + h * (d * f1 + (1.0 - d) * f2), base + h * f1], axis=1)
-        both = solve(rhs)
-        new = both[:, 0]
-        return new, new - both[:, 1]
+        quad = d * f1 + (1.0 - d) * f2
+        new = solve(c + ((1.0 - g) * h) * (self.lin @ y) + h * quad)
+        if not self.error_estimate:
+            return new, None
+        f3 = self.nonlinear(new)
+        self._fsal = (new, f3)
+        return new, solve(h * (quad - 0.5 * (f1 + f3)))

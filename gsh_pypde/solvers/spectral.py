@@ -32,8 +32,10 @@ tolerance 1e-9 with 2x dealiasing; one thread):
 * Trackers: py-pde's controller fires trackers up to dt/2 before their interrupt time;
   with large adaptive steps give trackers commensurate intervals.
 
-No numba compilation happens on this path: the solver overrides py-pde's backend
-selection (which would compile the finite-difference rate) and uses numpy/scipy only.
+No numba compilation happens on this path, except for the mesh's fused face loop
+(:mod:`gsh_pypde.grids.mesh_kernels`, compiled once and cached on disk): the solver
+overrides py-pde's backend selection (which would compile the finite-difference rate)
+and uses numpy/scipy otherwise.
 """
 
 from __future__ import annotations
@@ -66,6 +68,13 @@ from .etd import DEFAULT_SCHEME, SCHEMES, ETDScheme
 
 #: The default scheme on bases with a sparse linear part (meshes).
 SPARSE_DEFAULT_SCHEME = "imex-ars222"
+
+#: Step-size grid of sparse schemes (2**(j/3)): each new step size costs a sparse
+#: factorisation. Measured on a capsule (r 20, L 60, 6,600 vertices, t = 2000 from
+#: noise, tolerance 1e-4, four factorisations kept): 8 sizes per octave took 910 steps
+#: and 251 factorisations (38 s), 4 per octave 892 and 81 (19 s), 3 per octave 858 and
+#: 28 (12.5 s), 2 per octave 1567 and 48 (21 s).
+SPARSE_STEPS_PER_OCTAVE = 3
 
 __all__ = ["DEFAULT_DEALIAS", "DEFAULT_TOLERANCE", "SpectralETDSolver"]
 
@@ -211,10 +220,12 @@ class SpectralETDSolver(SolverBase):
             scheme = cls(lin, nonlinear)
             self.info["max_growth_rate"] = float(np.max(lin))
         dt_max = min(self.controller.dt_max, getattr(scheme, "dt_limit", math.inf))
+        octave = SPARSE_STEPS_PER_OCTAVE if sparse else StepController.steps_per_octave
         self.controller = dataclasses.replace(
-            self.controller, error_order=cls.error_order, dt_max=dt_max
+            self.controller, error_order=cls.error_order, dt_max=dt_max, steps_per_octave=octave
         )
         self.info["scheme"] = name
+        self.scheme_object = scheme
         return scheme
 
     def _diverged(
@@ -269,6 +280,8 @@ class SpectralETDSolver(SolverBase):
                 reason = guard.check(c_new, bound)
                 if reason is not None:
                     return c_new, math.inf, reason
+                if err_vec is None:  # fixed steps of a scheme that skips the estimate
+                    return c_new, 0.0, None
                 err = ctrl.error_ratio(basis.norm(err_vec), basis.norm(c_new))
             if not math.isfinite(err):
                 return c_new, math.inf, "the error estimate became non-finite"
@@ -319,6 +332,8 @@ class SpectralETDSolver(SolverBase):
     # ------------------------------------------------------------------ inner loops
     def _make_fixed_stepper(self, s: _Setup, h: float) -> Callable:
         basis = s.basis
+        if hasattr(s.scheme, "error_estimate"):  # fixed steps do not use the estimate
+            s.scheme.error_estimate = False
         step = self._make_single_step_error_estimate(s)
         rng = self.pde.rng
 

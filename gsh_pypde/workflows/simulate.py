@@ -671,6 +671,9 @@ def _info(solver: Any, info: dict[str, Any]) -> dict[str, Any]:
     if isinstance(solver, SpectralETDSolver):
         info["controller_state"] = solver.controller_state
         info["basis"] = sinfo.get("basis")
+        factorizations = getattr(getattr(solver, "scheme_object", None), "factorizations", None)
+        if factorizations is not None:  # sparse schemes: one per step size used
+            info["factorizations"] = factorizations
     return info
 
 

@@ -1,0 +1,363 @@
+"""Meshes in the run path: `gsh-pypde run --geometry ellipsoid|capsule|torus-mesh|mesh`,
+outputs, reload in a fresh process, resume after SIGKILL, trackers, monotone energy, bad
+input on the command line, the mesh morphology and the mesh figure."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import matplotlib
+import numpy as np
+import pde
+import pytest
+
+import gsh_pypde.solvers  # noqa: F401  (registers the "spectral_etd" solver)
+from gsh_pypde import GSHParameters, plotting
+from gsh_pypde.cli import main
+from gsh_pypde.grids import Torus as RevolutionTorus
+from gsh_pypde.grids import grid_for_wavelength
+from gsh_pypde.grids import mesh as gm
+from gsh_pypde.grids.mesh_shapes import geodesic_sphere
+from gsh_pypde.morphology import analyze, mesh_morphology, regional_morphology
+from gsh_pypde.pde import GSHPDE
+from gsh_pypde.tools.io import read_field
+from gsh_pypde.trackers import EnergyTracker, MorphologyTracker, SteadyStateTracker
+from gsh_pypde.workflows.run import RunConfig, run_scene
+
+#: a small capsule (1,400 vertices at the minimum 6 vertices per wavelength)
+CAPSULE = {
+    "geometry": "capsule",
+    "capsule_radius": 10.0,
+    "capsule_length": 20.0,
+    "vertices_per_wavelength": 6.0,
+}
+CAPSULE_FLAGS = [
+    "--geometry", "capsule", "--capsule-radius", "10", "--capsule-length", "20",
+    "--vertices-per-wavelength", "6",
+]  # fmt: skip
+LAM = 2 * math.pi / math.sqrt(0.48)  # wavelength of gamma0 = -0.08 (Fig. S1), 9.07 h
+
+
+def read_csv(path):
+    with open(path, newline="") as fh:
+        return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(fh)]
+
+
+# -- the run path ---------------------------------------------------------------------------
+
+
+def test_cli_run_capsule_outputs_and_fresh_process_reload(tmp_path, capsys):
+    """The usual files plus field.vtu (u, H, K as vertex data); the field reloads in a
+    fresh process (the grid is rebuilt from its state: the shape's parameters); the
+    energy series never rises (adaptive steps with the energy test)."""
+    meshio = pytest.importorskip("meshio", reason="field.vtu needs the [mesh] extra")
+    out = tmp_path / "run"
+    status = main(["run", *CAPSULE_FLAGS, "--t-end", "60", "--out", str(out), "--json"])
+    s = json.loads(capsys.readouterr().out)
+    assert status == 0 and s["status"] == "finished"
+    assert s["model"]["geometry"] == "capsule" and "curvature tensors" in s["model"]["terms"]
+    assert s["resolution"]["vertices_per_wavelength"] >= 6.0
+    assert s["accuracy"]["scheme"] == "imex-ars222" and "implicit" in s["solver"]["name"]
+    assert set(s["morphology"]["regions"]) == {"low |H|", "high |H|"}  # cylinder and caps
+    for name in ("field.h5", "timeseries.csv", "field.png", "field.vtu", "summary.json"):
+        assert (out / name).is_file(), name
+    code = (
+        "import sys, pde, gsh_pypde, numpy as np; "
+        f"f = pde.ScalarField.from_file({str(out / 'field.h5')!r}); "
+        "print(type(f.grid).__name__, f.grid.num_vertices, repr(float(f.data.sum())))"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    field, _ = read_field(out / "field.h5")
+    name, num, total = proc.stdout.split()
+    assert name == "MeshGrid" and int(num) == field.grid.num_vertices
+    assert float(total) == float(field.data.sum())  # the same values, bit for bit
+    vtu = meshio.read(out / "field.vtu")
+    np.testing.assert_array_equal(vtu.point_data["u"], field.data)
+    np.testing.assert_allclose(vtu.point_data["H"], field.grid.curvature_invariants()["H"])
+    energy = [r["energy"] for r in read_csv(out / "timeseries.csv")]
+    # the solver rejects every step that raises the discrete energy (an exact gradient
+    # flow: tests/test_mesh.py); slack for the round-off of the sum only
+    assert np.all(np.diff(energy) <= 1e-12 * np.abs(energy[1:])), energy
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (["--geometry", "capsule", "--axes", "1", "2", "3"], "--axes does not apply"),
+        (["--geometry", "ellipsoid", "--R-over-h", "40"], "--R-over-h"),
+        (["--geometry", "ellipsoid", "--vertices-per-wavelength", "4"], "vertices_per_wave"),
+        (["--geometry", "mesh"], "--mesh FILE"),
+        (["--geometry", "mesh", "--mesh", "nowhere.obj"], "does not exist"),
+        (["--geometry", "torus-mesh", "--R1", "10", "--R2", "20"], "R2"),
+        (["--geometry", "capsule", "--scheme", "etdrk4"], "imex-ars222"),
+        (["--geometry", "capsule", "--dealias", "2"], "dealias"),
+        (["--local-b"], "--local-b does not apply"),
+        (["--geometry", "ellipsoid", "--axes", "20", "20", "0"], "axes"),
+    ],
+)
+def test_bad_mesh_flags_exit_2_with_one_line(tmp_path, capsys, argv, match):
+    status = main(["run", *argv, "--out", str(tmp_path / "o"), "--quiet"])
+    err = capsys.readouterr().err
+    assert status == 2 and match in err and len(err.strip().splitlines()) == 1, err
+    assert "Traceback" not in err
+
+
+def test_bad_mesh_files_exit_2_with_one_line(tmp_path, capsys):
+    """Open, too coarse and unreadable mesh files on the command line: one line naming
+    the problem (and the fix for a coarse mesh), exit 2, never a traceback."""
+    meshio = pytest.importorskip("meshio", reason="mesh files need the [mesh] extra")
+    sphere = gm.icosphere(20.0, frequency=8)  # mean edge 3.0: 3 vertices per wavelength
+    cases = {
+        "open.obj": (sphere.faces[1:], "open"),
+        "coarse.ply": (sphere.faces, "smaller --scale"),
+    }
+    for name, (faces, _) in cases.items():
+        meshio.write(tmp_path / name, meshio.Mesh(sphere.vertices, [("triangle", faces)]))
+    (tmp_path / "junk.stl").write_text("solid nothing\nnot a facet\n")
+    cases["junk.stl"] = (None, "cannot read")
+    capsys.readouterr()  # meshio's own notes while writing the files
+    for name, (_, match) in cases.items():
+        argv = ["run", "--geometry", "mesh", "--mesh", str(tmp_path / name), "--quiet"]
+        status = main([*argv, "--out", str(tmp_path / "o")])
+        err = capsys.readouterr().err
+        assert status == 2 and match in err and len(err.strip().splitlines()) == 1, err
+        assert "Traceback" not in err
+
+
+def test_mesh_file_run_with_scale(tmp_path):
+    """A closed mesh in other units (a unit-radius sphere file) with --scale: the grid
+    is rebuilt from the file (path, scale, SHA-256) and the run reaches t_end."""
+    meshio = pytest.importorskip("meshio", reason="mesh files need the [mesh] extra")
+    sphere = gm.icosphere(1.0, frequency=16)
+    meshio.write(tmp_path / "unit.obj", meshio.Mesh(sphere.vertices, [("triangle", sphere.faces)]))
+    config = RunConfig(geometry="mesh", mesh=str(tmp_path / "unit.obj"), scale=12.0, t_end=10.0)
+    res = run_scene(config, tmp_path / "run")
+    assert res.status == "finished"
+    assert res.state.grid.volume == pytest.approx(4 * math.pi * 144, rel=2e-3)  # chordal
+    assert "curvature from quadric fits" in res.summary["model"]["description"]
+    back, _ = read_field(tmp_path / "run" / "field.h5")
+    assert back.grid == res.state.grid
+
+
+def test_killed_mesh_run_resumes(tmp_path):
+    """A mesh run killed with SIGKILL resumes from its checkpoint: the resumed run starts
+    at the checkpoint time, and its series continues the killed one's."""
+    out = tmp_path / "run"
+    argv = [
+        sys.executable, "-m", "gsh_pypde", "run", *CAPSULE_FLAGS, "--t-end", "40000",
+        "--dt", "0.5", "--no-steady", "--quiet", "--out", str(out),
+    ]  # fmt: skip
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    ck = out / "checkpoint.h5"
+
+    def checkpoint_time() -> float:
+        try:
+            return read_field(ck)[1]
+        except (OSError, KeyError, ValueError):  # not written yet
+            return 0.0
+
+    deadline = time.time() + 180
+    while checkpoint_time() <= 0 and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.2)
+    assert proc.poll() is None, proc.stderr.read().decode()
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    t_ck = read_field(ck)[1]
+    assert t_ck > 0
+    argv[argv.index("40000")] = str(t_ck + 10)
+    done = subprocess.run(argv + ["--json"], capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    s = json.loads(done.stdout)
+    assert s["t_start"] == pytest.approx(t_ck) and s["t_end"] == pytest.approx(t_ck + 10)
+    t = [r["t"] for r in read_csv(out / "timeseries.csv")]
+    assert t[0] == 0.0 and np.all(np.diff(t) > 0)
+
+
+def test_resumed_mesh_run_matches_a_straight_run(tmp_path):
+    """Fixed dt on an ellipsoid: stopped at t = 20 and resumed to 40 equals one run to
+    40 (same steps from the same state; round-off only)."""
+    cfg = {
+        "geometry": "ellipsoid",
+        "axes": (12.0, 12.0, 18.0),
+        "vertices_per_wavelength": 6.0,
+        "dt": 0.5,
+        "steady_rtol": 0.0,
+    }
+    straight = run_scene(RunConfig(**cfg, t_end=40.0), tmp_path / "a")
+    run_scene(RunConfig(**cfg, t_end=20.0), tmp_path / "b")
+    resumed = run_scene(RunConfig(**cfg, t_end=40.0), tmp_path / "b")
+    assert resumed.summary["t_start"] == pytest.approx(20.0)
+    np.testing.assert_allclose(resumed.state.data, straight.state.data, rtol=0, atol=1e-10)
+    with pytest.raises(ValueError, match="other settings"):
+        run_scene(RunConfig(**{**cfg, "axes": (12.0, 12.0, 19.0)}, t_end=40.0), tmp_path / "b")
+
+
+def test_energy_never_rises_on_the_torus_mesh_and_the_spheroid(tmp_path):
+    """Adaptive runs from noise into the nonlinear regime: the energy recorded by the run
+    never rises, on a torus mesh (K of both signs) and a prolate spheroid with b from SI
+    Eq. 33c; the pattern has grown to order one."""
+    for i, config in enumerate((
+        RunConfig(
+            geometry="torus-mesh", R1=20.0, R2=8.0, vertices_per_wavelength=6.0,
+            scene={"gamma0": -0.079, "a": 0.007, "c": 0.075, "nu": 0.5},
+            noise=0.1, t_end=400.0, steady_rtol=0.0,
+        ),
+        RunConfig(
+            geometry="ellipsoid", axes=(10.0, 10.0, 16.0), vertices_per_wavelength=6.0,
+            local_b=True, t_end=800.0, steady_rtol=0.0,
+        ),
+    )):  # fmt: skip
+        res = run_scene(config, tmp_path / str(i))
+        e = np.array([r["energy"] for r in read_csv(tmp_path / str(i) / "timeseries.csv")])
+        # slack for the round-off of the sum only
+        assert np.all(np.diff(e) <= 1e-12 * np.abs(e[1:])), (config.geometry, e)
+        assert e[-1] < e[0] and res.summary["amplitude"] > 0.5, res.summary["amplitude"]
+
+
+def test_trackers_on_a_mesh(rng):
+    """EnergyTracker, MorphologyTracker and SteadyStateTracker run on a mesh under the
+    package's solver; the steady-state stop fires once the relative energy change over
+    its window is below rtol (a loose 1e-2 here, reached at t ~ 600 measured)."""
+    grid = gm.capsule(10.0, 20.0, wavelength=LAM, vertices_per_wavelength=6.0)
+    params = GSHParameters.from_coefficients(gamma0=-0.08, a=0.0151, c=0.0095, nu=0.5)
+    eq = GSHPDE(params)
+    state = pde.ScalarField(grid, rng.normal(scale=0.1, size=grid.num_vertices))
+    energy = EnergyTracker(eq, interrupts=50)
+    morph = MorphologyTracker(params.wavelength, interrupts=500)
+    steady = SteadyStateTracker(eq, window=200.0, rtol=1e-2)
+    eq.solve(state, t_range=5000, solver="spectral_etd", tracker=[energy, morph, steady])
+    assert steady.steady and steady.t_steady < 5000
+    assert energy._method == "spectral"  # the mesh basis' energy, the solver's Lyapunov one
+    e = energy.to_arrays()["energy"]
+    assert np.all(np.diff(e) <= 1e-12 * np.abs(e[1:]))
+    assert morph.labels[0] == "flat" and morph.history[-1]["n_dimples"] > 0
+
+
+# -- morphology -----------------------------------------------------------------------------
+
+
+def lattice_on_torus(t1, t2):
+    """Inward hexagons commensurate with the torus angles (56 dimples round the tube axis,
+    10 round the tube): wave numbers (56, 0), (-28, +-10)."""
+    return -(np.cos(56 * t1) + np.cos(-28 * t1 + 10 * t2) + np.cos(-28 * t1 - 10 * t2))
+
+
+def test_mesh_morphology_of_synthetic_torus_patterns():
+    """On a torus mesh (R1 80, R2 16, 6 vertices per wavelength, 26,600 vertices): the
+    commensurate lattice has 560 dimples, all 6-fold, charge 0 = 6 chi; stripes have
+    none. Both torus measures agree with the spectral torus (regional_morphology) region
+    by region: the dimple area fractions exactly (1 and 0), the lattice's stripe
+    coherence to 0.015 (measured 0.108 / 0.134 inner / outer on this mesh, 0.105 / 0.143
+    at 10 vertices per wavelength, against 0.103 / 0.143 spectral and 0.106 / 0.150 for
+    the exact structure tensor of the lattice: the P1 gradients' error), the stripes' to
+    0.005 (both above 0.99)."""
+    lam = 9.1
+    grid = gm.torus(80.0, 16.0, wavelength=lam, vertices_per_wavelength=6.0)
+    t1, t2 = grid.surface.angles(grid.vertices)
+    spectral = grid_for_wavelength(RevolutionTorus(80.0, 16.0), lam, points_per_wavelength=8)
+    s1, s2 = np.meshgrid(*spectral.axes_coords, indexing="ij")
+    names = {"K < 0": "inner", "K > 0": "outer"}
+    k = 2 * np.pi / lam
+
+    def stripes(a1, a2):  # rings round the tube, 16 a2 is the arc length along it
+        return np.cos(k * 16.0 * a2)
+
+    for make, label in ((lattice_on_torus, "hexagonal"), (stripes, "labyrinth")):
+        mo = mesh_morphology(make(t1, t2), grid, lam)
+        ref = regional_morphology(make(s1, s2), spectral, lam)
+        assert mo.label == ref.label == label
+        for name, other in names.items():
+            r, q = mo.regions[name], ref.regions[other]
+            assert r["dimple_area_fraction"] == q["dimple_area_fraction"]
+            tol = 0.015 if label == "hexagonal" else 0.005
+            assert abs(r["stripe_coherence"] - q["stripe_coherence"]) < tol, (name, r, q)
+        if label == "hexagonal":
+            assert mo.n_dimples == 560 and mo.n_6fold == 560 and mo.n_bumps == 0
+            assert mo.topological_charge == mo.expected_charge == 0
+        else:
+            assert mo.n_dimples == 0
+
+
+def icosahedral_dimples(radius, frequency, width):
+    """Gaussian dimples at the vertices of a geodesic icosphere: a triangular lattice on
+    the sphere with exactly twelve 5-fold sites."""
+    sites = radius * geodesic_sphere(frequency)[0]
+
+    def field(x):
+        d2 = ((x[:, None, :] - sites[None]) ** 2).sum(-1)
+        return -np.exp(-d2 / (2 * width**2)).sum(axis=1)
+
+    return sites, field
+
+
+def test_sphere_lattice_has_twelve_five_fold_dimples():
+    """A lattice of Gaussian dimples at the sites of a frequency-8 icosphere (642 sites,
+    spacing about 1.15 wavelengths) on an icosphere mesh: every site is found (within
+    half an edge), the 12 valence-5 sites are the 5-fold dimples, all others 6-fold,
+    charge 12 = 6 chi; one region (constant curvature)."""
+    radius = 8 * 1.155 * LAM / 1.2  # frequency 8: mean site spacing 1.2 R / 8
+    # dimples of width 0.2 lambda: their inward components (area about 0.25 lambda^2 plus
+    # the vertex cells on their rim) stay below the 0.6 lambda^2 of an isolated dimple
+    sites, field = icosahedral_dimples(radius, 8, 0.2 * LAM)
+    grid = gm.icosphere(radius, wavelength=LAM, vertices_per_wavelength=6.0)
+    mo = analyze(field(grid.vertices), grid=grid, wavelength=LAM)
+    assert mo.n_dimples == len(sites) == 642
+    found = np.array(mo.dimple_positions)
+    d = np.sqrt(((found[:, None] - sites[None]) ** 2).sum(-1)).min(axis=1)
+    assert d.max() <= 0.5 * grid.edge_lengths.max()
+    assert (mo.n_5fold, mo.n_6fold, mo.n_7fold, mo.n_other_fold) == (12, 630, 0, 0)
+    assert mo.topological_charge == mo.expected_charge == 12
+    assert list(mo.regions) == ["all"] and mo.label == "hexagonal"
+
+
+def test_capsule_regions_split_caps_and_cylinder():
+    """Regions by |H| on a capsule: the caps (|H| = 1/r) and the cylinder (1/(2r));
+    stripes round the axis read as labyrinth with coherence above 0.95 on the cylinder
+    (1 for ideal stripes; the caps bend them); user regions by mask or function."""
+    grid = gm.capsule(10.0, 30.0, wavelength=LAM, vertices_per_wavelength=8.0)
+    z = grid.vertices[:, 2]
+    mo = mesh_morphology(np.cos(2 * np.pi * z / LAM), grid, LAM)
+    caps = mo.regions["high |H|"]
+    cyl = mo.regions["low |H|"]
+    assert caps["H_max"] == pytest.approx(-0.1, rel=1e-9)  # -1/r, exact (analytic)
+    assert cyl["H_min"] == pytest.approx(-0.05, rel=1e-9)  # -1/(2r)
+    assert cyl["label"] == "labyrinth" and cyl["stripe_coherence"] > 0.95
+    with pytest.raises(ValueError, match="one boolean per vertex"):
+        mesh_morphology(z, grid, LAM, regions={"bad": z[:10] > 0})
+    custom = mesh_morphology(z, grid, LAM, regions={"top": lambda x: x[:, 2] > 0})
+    assert list(custom.regions) == ["top"]
+
+
+# -- figure ---------------------------------------------------------------------------------
+
+
+def test_mesh_figure_colours_and_run_dispatch():
+    """Faces in the paper's colours (the most inward face red, the most outward blue,
+    limits symmetric about 0); plot_run draws two opposite views of a mesh field."""
+    grid = gm.icosphere(10.0, 2)
+    field = pde.ScalarField(grid, grid.vertices[:, 2] / 10.0)
+    fig = plotting.plot_mesh_3d(field)
+    (poly,) = fig.axes[0].collections
+    lim = np.abs(field.data).max()
+    face_u = field.data[grid.faces].mean(axis=1)
+    expect = matplotlib.colormaps[plotting.WRINKLE_CMAP]((face_u + lim) / (2 * lim))
+    # the collection may hold its faces in drawing order: compare the sorted colours
+    got = poly.get_facecolors()
+    order = np.lexsort(got.T[::-1])
+    np.testing.assert_allclose(got[order], expect[np.lexsort(expect.T[::-1])], atol=1e-12)
+    r, _, b, _ = expect[np.argmin(face_u)]
+    assert r > b  # inward red
+    r, _, b, _ = expect[np.argmax(face_u)]
+    assert b > r  # outward blue
+    run_fig = plotting.plot_run(field, title="t")
+    assert sum(ax.name == "3d" for ax in run_fig.axes) == 2
+    with pytest.raises(ValueError, match="views"):
+        plotting.plot_mesh_3d(field, views=3)
