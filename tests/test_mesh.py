@@ -5,6 +5,7 @@ rates, rejection of bad meshes, storage."""
 from __future__ import annotations
 
 import pickle
+from contextlib import nullcontext
 
 import numpy as np
 import pde
@@ -18,7 +19,9 @@ from gsh_pypde.density import gradient_density
 from gsh_pypde.grids import MeshBasis, SphereSurfaceGrid, SurfaceOfRevolutionGrid
 from gsh_pypde.grids import Torus as RevolutionTorus
 from gsh_pypde.grids import mesh as gm
+from gsh_pypde.grids.mesh_shapes import Ellipsoid, RingSpheroid
 from gsh_pypde.pde import GSHPDE
+from gsh_pypde.solvers import SpectralETDSolver
 
 COEF = {"gamma0": -0.08, "a": 0.015, "c": 0.0095}
 
@@ -312,6 +315,123 @@ def test_sphere_rate_converges_to_the_spectral_rate():
     assert slope(h, weak) == pytest.approx(2.0, abs=0.1)
     assert weak[-1] < 2e-3
     assert max(point) < 0.03  # bounded, see docstring
+
+
+def test_growth_rates_and_energy_converge_to_the_spectral_sphere():
+    """Icospheres R = 20 (n = 8, 16, 32) against the spectral sphere (GSHPDE on
+    SphereSurfaceGrid, Table 1 b, Gamma1, Gamma2 of R; the mesh: b local, B and Q from the
+    curvature tensor). The linear growth rate of the Y_lm (mean of the 2l + 1 discrete
+    eigenvalues of K v = lambda m v nearest l(l+1)/R^2) and the energy of a fixed
+    band-limited field (|u| <= 2.6) converge at second order, the order of P1 elements
+    with the lumped Voronoi mass: measured errors of the rate 6.7e-6, 1.7e-6, 4.2e-7
+    (l = 2), 3.7e-4, 9.4e-5, 2.4e-5 (l = 6), relative energy error 5.6e-3, 1.5e-3,
+    3.7e-4: slopes 1.98-2.00 (margin 0.1)."""
+    R = 20.0
+    modes = [(2, 1, 0.6), (3, -2, 0.5), (4, 3, 0.4), (1, 0, 0.3), (8, 5, 0.3)]
+
+    def field(th, ph):
+        return sum(a * real_ylm(l, m, th, ph) * np.sqrt(4 * np.pi) for l, m, a in modes)
+
+    sphere_eq = GSHPDE(GSHParameters.from_coefficients(**COEF, radius=R, nu=0.5))
+    sgrid = SphereSurfaceGrid(radius=R, lmax=40)
+    th, ph = np.meshgrid(*sgrid.axes_coords, indexing="ij")
+    energy_s = sphere_eq.energy(pde.ScalarField(sgrid, field(th, ph)))
+    eq = mesh_eq(b="local")
+    degrees = (2, 4, 6)
+    h, energy_err, rate_err = [], [], []
+    for n in (8, 16, 32):
+        grid = gm.icosphere(R, frequency=n)
+        thv, phv = sphere_angles(grid)
+        with pytest.warns(UserWarning, match="too coarse") if n == 8 else nullcontext():
+            energy = energy_of(eq, grid, field(thv, phv))
+        energy_err.append(abs(energy - energy_s) / abs(energy_s))
+        mass = diag_matrix(grid.vertex_weights)
+        errs = []
+        for l in degrees:
+            lam = l * (l + 1) / R**2
+            w = eigsh(
+                grid.stiffness, k=2 * l + 1, M=mass, sigma=0.97 * lam, return_eigenvectors=False
+            )
+            exact = sphere_eq.linear_growth_rate(eigenvalue=-lam)
+            errs.append(abs(eq.linear_growth_rate(eigenvalue=-np.mean(w)) - exact))
+        rate_err.append(errs)
+        h.append(grid.mean_edge_length)
+    assert slope(h, energy_err) == pytest.approx(2.0, abs=0.1)
+    for errs in np.array(rate_err).T:
+        assert slope(h, errs) == pytest.approx(2.0, abs=0.1)
+    assert energy_err[-1] < 5e-4  # measured 3.7e-4
+
+
+def test_compiled_face_loop_matches_the_numpy_path():
+    """The fused numba face loop (mesh_kernels) and the sparse-matrix numpy path give the
+    same nonlinear rate and energy to round-off (measured 1.5e-16 to 5.5e-16 relative)
+    on an ellipsoid (local b, analytic curvature) and a torus (quadric estimate)."""
+    for grid, b in model_cases()[:2]:
+        eq = mesh_eq(b=b)
+        basis = MeshBasis(grid)
+        x, y, z = grid.cartesian_coordinates()
+        u = np.sin(x / 3) + np.cos(y / 2) * z / 5
+        out = {}
+        for compiled in (True, False):
+            grid.compiled_kernels = compiled
+            out[compiled] = (eq.make_nonlinear(basis)(u), eq.make_energy(basis)(u))
+        grid.compiled_kernels = True
+        (r1, e1), (r0, e0) = out[True], out[False]
+        assert np.abs(r1 - r0).max() < 1e-14 * np.abs(r0).max()
+        assert e1 == pytest.approx(e0, rel=1e-13)
+        assert grid.fused_gradient_terms(u, {"B": None}) is None  # no tensors: numpy path
+
+
+def test_adaptive_imex_error_follows_the_tolerance():
+    """Adaptive IMEX steps (order-2 estimate) on an icosphere R = 20 from a smooth field
+    of amplitude 0.5 growing into a saturated pattern (t = 600): the relative L2 error
+    against a tolerance-1e-6 run falls with the tolerance (measured against a fixed
+    dt = 0.02 run: 1.8e-2, 3.7e-3, 7.4e-4, 1.6e-4 at 1e-3 ... 1e-6, 0.69 decades per
+    decade; ETDRK4 on the spectral sphere: 4.6e-3, 3.7e-4, 2.5e-5 at 1e-3 ... 1e-5), and
+    the step count as tol^(-1/3) (measured 97, 225 and 1130 steps)."""
+    grid = gm.icosphere(20.0, wavelength=9.07, vertices_per_wavelength=6.0)
+    eq = mesh_eq(b="local")
+    x, y, z = grid.cartesian_coordinates()
+    u = 0.3 * np.cos(x / 3) * np.sin(y / 2.5) + 0.2 * np.cos(z / 2.8) + 0.1 * np.sin((x + y) / 3.1)
+    u0 = pde.ScalarField(grid, u)
+
+    def run(tol):
+        solver = SpectralETDSolver(eq, tolerance=tol)
+        return pde.Controller(solver, t_range=600, tracker=None).run(u0.copy()), solver
+
+    ref, ref_solver = run(1e-6)
+    tols = np.array([1e-3, 1e-4])
+    errs, steps = [], []
+    for tol in tols:
+        res, solver = run(tol)
+        diff = grid.integrate_data((res.data - ref.data) ** 2)
+        errs.append(np.sqrt(diff / grid.integrate_data(ref.data**2)))
+        steps.append(solver.info["steps"])
+    steps.append(ref_solver.info["steps"])
+    # the error 1.6e-4 of the reference itself biases the slope by less than 0.05
+    assert slope(tols, errs) == pytest.approx(0.7, abs=0.15), errs
+    assert errs[1] < 6e-3, errs  # measured 3.6e-3
+    assert slope([1e-3, 1e-4, 1e-6], steps) == pytest.approx(-1 / 3, abs=0.1), steps
+
+
+def test_ring_spheroid_area_gauss_bonnet_and_resolution():
+    """A spheroid (A, A, C) meshed by rings: area and sum K m converge to the exact area
+    and 4 pi at second order (measured slopes 2.0 and 2.0), and sized by a wavelength its
+    mean edge meets the requested vertices per wavelength (the scaled icosphere sized on
+    the longest axis has 2.2 times the vertices)."""
+    h, area_err, gb_err = [], [], []
+    for edge in (2.0, 1.0, 0.5):
+        grid = gm.ellipsoid(12.0, 12.0, 24.0, edge_length=edge)
+        assert isinstance(grid.surface, RingSpheroid)
+        h.append(grid.mean_edge_length)
+        area_err.append(abs(grid.volume - grid.surface.area) / grid.surface.area)
+        gb_err.append(abs(grid.curvature_invariants()["K"] @ grid.vertex_weights - 4 * np.pi))
+    assert slope(h, area_err) == pytest.approx(2.0, abs=0.2)
+    assert slope(h, gb_err) == pytest.approx(2.0, abs=0.3)
+    grid = gm.ellipsoid(24.0, 24.0, 48.0, wavelength=9.07, vertices_per_wavelength=8.0)
+    assert 8.0 <= grid.vertices_per_wavelength(9.07) < 8.2  # measured 8.04
+    scaled = Ellipsoid.build(24.0, 24.0, 48.0, edge_length=9.07 / 8.0)
+    assert scaled.mesh()[0].shape[0] > 2 * grid.num_vertices  # measured 26,012 / 11,654
 
 
 def test_torus_rate_converges_to_the_surface_of_revolution_rate():

@@ -25,7 +25,7 @@ from gsh_pypde.grids import Torus as RevolutionTorus
 from gsh_pypde.grids import grid_for_wavelength
 from gsh_pypde.grids import mesh as gm
 from gsh_pypde.grids.mesh_shapes import geodesic_sphere
-from gsh_pypde.morphology import analyze, mesh_morphology, regional_morphology
+from gsh_pypde.morphology import LABELS, analyze, mesh_morphology, regional_morphology
 from gsh_pypde.pde import GSHPDE
 from gsh_pypde.tools.io import read_field
 from gsh_pypde.trackers import EnergyTracker, MorphologyTracker, SteadyStateTracker
@@ -225,7 +225,7 @@ def test_energy_never_rises_on_the_torus_mesh_and_the_spheroid(tmp_path):
 def test_trackers_on_a_mesh(rng):
     """EnergyTracker, MorphologyTracker and SteadyStateTracker run on a mesh under the
     package's solver; the steady-state stop fires once the relative energy change over
-    its window is below rtol (a loose 1e-2 here, reached at t ~ 600 measured)."""
+    its window is below rtol (a loose 1e-2 here, reached at t ~ 1000 measured)."""
     grid = gm.capsule(10.0, 20.0, wavelength=LAM, vertices_per_wavelength=6.0)
     params = GSHParameters.from_coefficients(gamma0=-0.08, a=0.0151, c=0.0095, nu=0.5)
     eq = GSHPDE(params)
@@ -238,7 +238,11 @@ def test_trackers_on_a_mesh(rng):
     assert energy._method == "spectral"  # the mesh basis' energy, the solver's Lyapunov one
     e = energy.to_arrays()["energy"]
     assert np.all(np.diff(e) <= 1e-12 * np.abs(e[1:]))
-    assert morph.labels[0] == "flat" and morph.history[-1]["n_dimples"] > 0
+    times = [h["t"] for h in morph.history]  # its interrupts, up to the stop
+    assert times == [500.0 * i for i in range(len(times))] and times[-1] <= steady.t_steady
+    assert morph.history[0]["amplitude"] == pytest.approx(np.ptp(state.data))
+    # saturated by then: inward valleys of several h on this small, strongly curved capsule
+    assert morph.history[-1]["u_min"] < -2.0 and morph.history[-1]["label"] in LABELS
 
 
 # -- morphology -----------------------------------------------------------------------------

@@ -60,12 +60,17 @@ _logger = logging.getLogger(__name__)
 DT_LIMIT_FRACTION = 0.5
 
 
-def factorize(matrix: sp.spmatrix) -> Callable[[np.ndarray], np.ndarray]:
+def factorize(
+    matrix: sp.spmatrix, *, many_solves: bool = False
+) -> Callable[[np.ndarray], np.ndarray]:
     """A solver ``solve(rhs)`` for a sparse symmetric positive definite matrix.
 
-    CHOLMOD (scikit-sparse) when installed, else SuperLU with the symmetric
-    minimum-degree ordering and no pivoting (measured on a 50,000-vertex sphere: factor
-    2.7-3.8 s, solve 37-50 ms; COLAMD with pivoting 6-9 s and 72-78 ms).
+    CHOLMOD (scikit-sparse, the ``mesh-fast`` extra) when installed, else SuperLU with
+    the symmetric minimum-degree ordering and no pivoting (measured on a 50,000-vertex
+    sphere: factor 2.7-3.8 s, solve 37-50 ms; COLAMD with pivoting 6-9 s and 72-78 ms).
+    CHOLMOD's supernodal factor is quicker to build, its simplicial one quicker to
+    solve with (same sphere, CPU time: 2.0 s and 25 ms against 3.2 s and 17 ms): with
+    ``many_solves`` (one factor for a whole run of fixed steps) the simplicial one.
     """
     csc = sp.csc_matrix(matrix)
     try:
@@ -78,7 +83,7 @@ def factorize(matrix: sp.spmatrix) -> Callable[[np.ndarray], np.ndarray]:
             options={"SymmetricMode": True},
         )
         return lu.solve
-    return cholesky(csc)
+    return cholesky(csc, mode="simplicial" if many_solves else "supernodal")
 
 
 @register_scheme
@@ -143,7 +148,7 @@ class IMEXARS222(ETDScheme):
         m = sp.diags(self.mass)
         mat = m @ (sp.identity(n, format="csr") - (self.GAMMA * h) * self.lin)
         mat = 0.5 * (mat + mat.T)  # symmetric up to round-off: make it exactly so
-        solve = factorize(mat)
+        solve = factorize(mat, many_solves=not self.error_estimate)
         self.factorizations += 1
         mass = self.mass
 
