@@ -308,8 +308,9 @@ def _check_run_flags(args: argparse.Namespace, geometry: str) -> None:
     if geometry == "torus":
         given = [f for d, f in _CURVATURE_FLAGS.items() if getattr(args, d, None) is not None]
         if given:
+            verb = "does" if len(given) == 1 else "do"
             raise UsageError(
-                f"gsh-pypde run: error: {', '.join(given)} do(es) not apply to --geometry "
+                f"gsh-pypde run: error: {', '.join(given)} {verb} not apply to --geometry "
                 "torus (its curvature comes from --R1 and --R2)"
             )
 
@@ -368,9 +369,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = args.out if args.out is not None else str(default_out(config))
     if args.out is None:
         _logger.info("output directory: %s", out)
-    result = run_scene(
-        config, out, progress=not args.quiet and not args.json and sys.stderr.isatty()
-    )
+    show = not args.quiet and not args.json and sys.stderr.isatty()
+    result = run_scene(config, out, progress=show, create_parents=args.out is None)
     s = result.summary
     if args.json:
         print(json.dumps(s, indent=2))
@@ -441,7 +441,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     _check_resolution_flags("sweep", kw)
     spec = SweepSpec(**kw)
     out = args.out or f"runs/sweep-R{spec.R_over_h:g}"
-    result = sweep(spec, out, progress=not args.quiet, max_wall=args.max_wall)
+    result = sweep(
+        spec, out, progress=not args.quiet, max_wall=args.max_wall, create_parents=not args.out
+    )
     if args.json:
         print(
             json.dumps(
@@ -549,7 +551,14 @@ def cmd_scan(args: argparse.Namespace) -> int:
     except ImportError as err:  # --dask without the extra: a usage error, one line
         raise ValueError(f"--dask: {err}") from None
     with executor:
-        result = scan(spec, out, executor=executor, progress=not args.quiet, max_wall=args.max_wall)
+        result = scan(
+            spec,
+            out,
+            executor=executor,
+            progress=not args.quiet,
+            max_wall=args.max_wall,
+            create_parents=not args.out,
+        )
     if args.json:
         print(json.dumps(jsonable([r.to_dict() for r in result.rows]), indent=2))
     elif not args.quiet:
@@ -581,7 +590,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
     _logger.info("demo: a stiff film on a sphere R/h = 40, eta = 3 E_s/E_f = 0.328, Sigma_e = 1")
     config = RunConfig(geometry="sphere", t_end=3000.0, max_wall=args.max_wall)
-    result = run_scene(config, args.out, progress=sys.stderr.isatty() and not args.quiet)
+    result = run_scene(
+        config, args.out, progress=sys.stderr.isatty() and not args.quiet, create_parents=False
+    )
     s = result.summary
     morph = s.get("morphology", {})
     print(

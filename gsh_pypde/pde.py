@@ -544,13 +544,7 @@ class GSHPDE(SDEBase):
         lam = fine.eigenvalues
         k = self.coefficients
         if basis.calculus is not None:
-            calc = fine.calculus
-            tens = self.tensors(calc)
-
-            def energy_general(c: np.ndarray) -> float:
-                return self.general_energy(fine.backward(basis.pad(c, fine)), calc, tens)
-
-            return energy_general
+            return self._energy_general(basis, fine)
         if not self.curvature_terms:
             k = dict(k, Gamma1=0.0, Gamma2=0.0)
         need_u2 = k["Gamma2"] != 0.0
@@ -563,6 +557,27 @@ class GSHPDE(SDEBase):
             return fine.integrate(energy_density(u, lap_u, lap_u2, k))
 
         return energy
+
+    def _energy_general(self, basis: SpectralBasis, fine: SpectralBasis) -> Callable:
+        r"""General-form energy in a basis: :math:`-\tfrac12\langle u, A u\rangle` with the
+        basis' own linear part A (no derivatives needed), plus the local and the
+        curvature terms on the grid."""
+        calc = fine.calculus
+        tens = self.tensors(calc)
+        lin = self.linear_rates(basis)
+        diagonal = basis.eigenvalues is not None
+        c3 = self.coefficients["c"] / 4.0
+
+        def energy_general(c: np.ndarray) -> float:
+            u = fine.backward(basis.pad(c, fine))
+            u2 = u * u
+            e = -0.5 * basis.inner(c, lin * c if diagonal else lin @ c)
+            e += fine.integrate((tens["b"] / 3.0) * u2 * u + c3 * u2 * u2)
+            if "B" in tens:
+                e += calc.integrate_gradient_terms(_gradient_terms(u, calc, tens)[0])
+            return float(e)
+
+        return energy_general
 
     # ------------------------------------------------------------------ py-pde rates
     def _check_state(self, state: Any) -> None:

@@ -109,6 +109,7 @@ class RunMonitor:
         self.status: str | None = None
         self.estimate_s: float | None = None
         self._wall0 = time.monotonic()
+        self._probe: tuple[float, float] | None = None
         self._warned = False
         self._bar: Any = None
         self._last_draw = -math.inf
@@ -180,10 +181,16 @@ class RunMonitor:
         return None
 
     def _estimate(self, t: float, elapsed: float) -> None:
-        done = t - self.t_start
-        if not self.cost_warning or elapsed < PROBE_SECONDS or done <= 0:
+        """The pace over the second half of the probe time and after (the first half
+        holds set-up and the first, smallest adaptive steps), extrapolated to t_end."""
+        if self._probe is None:
+            if elapsed >= 0.5 * PROBE_SECONDS:
+                self._probe = (elapsed, t)
             return
-        self.estimate_s = elapsed * (self.t_end - t) / done
+        wall1, t1 = self._probe
+        if not self.cost_warning or elapsed < PROBE_SECONDS or t <= t1:
+            return
+        self.estimate_s = (elapsed - wall1) * (self.t_end - t) / (t - t1)
         if not self._warned and self.estimate_s > ABSURD_SECONDS:
             self._warned = True
             _logger.warning(

@@ -54,7 +54,7 @@ from pde.trackers.base import TrackerBase
 
 from .. import plotting
 from ..morphology import analyze
-from ..parameters import SCENE_KEYS, GSHParameters, params_from_scene
+from ..parameters import SCENE_KEYS, CurvatureExpansionWarning, GSHParameters, params_from_scene
 from ..pde import GSHPDE
 from ..tools.io import (
     jsonable,
@@ -101,6 +101,9 @@ MAX_FIXED_STEPS = 1e8
 #: Fig. S2 starts from small noise (its patterns need t ~ 2e4 to form anyway).
 NOISE_DEFAULT: dict[str, float] = {"torus": 0.01}
 NOISE_FALLBACK = 0.1
+
+#: scene keys of material constants (a scene without them is given as raw coefficients)
+_MATERIAL_KEYS = {"eta", "E_film", "E_substrate", "sigma_e", "c1"}
 
 _CONFIG_FILE = "config.json"
 _CHECKPOINT_FILE = "checkpoint.h5"
@@ -248,9 +251,10 @@ class RunConfig:
         )
 
     def effective_scene(self) -> dict[str, Any]:
-        """The scene the run simulates (the geometry's default when none is given)."""
-        if not self.scene and self.geometry == "torus":
-            return dict(DEFAULT_TORUS["scene"])
+        """The scene the run simulates. On the torus, raw coefficients that are not given
+        take the values of Fig. S2 (a scene of material constants is used as it is)."""
+        if self.geometry == "torus" and not set(self.scene) & _MATERIAL_KEYS:
+            return {**DEFAULT_TORUS["scene"], **self.scene}
         return dict(self.scene)
 
     def settings(self) -> dict[str, Any]:
@@ -366,7 +370,12 @@ def _build(config: RunConfig) -> tuple[GSHParameters, Any, dict, dict, list[str]
             lmax_per_kR=num["lmax_per_kR"],
             **{k: getattr(config, k) for k in GEOMETRY_OPTIONS[config.geometry]},
         )
-    warns = list(dict.fromkeys(str(w.message) for w in caught))
+    # the curvature-expansion warning is the regime's validity note: reported once, there
+    warns = list(
+        dict.fromkeys(
+            str(w.message) for w in caught if not issubclass(w.category, CurvatureExpansionWarning)
+        )
+    )
     for w in warns:
         _logger.warning("warning: %s", w)
     for note in params.regime:
@@ -438,6 +447,7 @@ def run_scene(
     *,
     progress: bool = False,
     monitor: RunMonitor | None = None,
+    create_parents: bool = True,
 ) -> RunResult:
     """Run one scene; write its files to ``out`` (None: keep everything in memory).
 
@@ -446,9 +456,11 @@ def run_scene(
     the time limit do not raise but end with their status (module docstring).
     ``monitor`` may be given to control the run from outside (e.g. a test asking it to
     stop); otherwise one is made with ``config.max_wall`` and ``progress``.
+    ``create_parents=False`` refuses an ``out`` whose parent directory does not exist (the
+    command line does so for a directory given with --out).
     """
     config = config or RunConfig()
-    out_dir = prepare_output_dir(out, create_parents=True) if out is not None else None
+    out_dir = prepare_output_dir(out, create_parents=create_parents) if out is not None else None
     params, grid, model, resolution, warns = _build(config)
     eq = GSHPDE(params)
     state, t_start, previous, ctrl = _resume(config, out_dir, grid)

@@ -44,7 +44,7 @@ import numpy as np
 from .. import plotting, theory
 from ..constants import C1_DEFAULT
 from ..morphology import analyze
-from ..parameters import KAPPA_MIN, GSHParameters
+from ..parameters import KAPPA_MIN, CurvatureExpansionWarning, GSHParameters
 from ..pde import GSHPDE
 from ..tools.io import (
     Journal,
@@ -303,7 +303,9 @@ def _scene(spec: SweepSpec, sigma: float, seen: set[str]) -> tuple[GSHParameters
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         params = spec.params(sigma)
-    warns = list(dict.fromkeys([str(w.message) for w in caught] + list(params.regime)))
+    # the curvature-expansion warning is the regime's validity note: reported once, there
+    kept = [str(w.message) for w in caught if not issubclass(w.category, CurvatureExpansionWarning)]
+    warns = list(dict.fromkeys(kept + list(params.regime)))
     for w in warns:
         if w not in seen:
             seen.add(w)
@@ -318,6 +320,7 @@ def sweep(
     progress: bool = True,
     max_wall: float | None = None,
     monitor: RunMonitor | None = None,
+    create_parents: bool = True,
 ) -> SweepResult:
     """Run (or resume) a sweep; see the module docstring.
 
@@ -325,7 +328,7 @@ def sweep(
     there and an interrupted sweep resumes. ``progress`` logs one line per value.
     """
     spec = spec or SweepSpec()
-    out_dir = prepare_output_dir(out, create_parents=True) if out is not None else None
+    out_dir = prepare_output_dir(out, create_parents=create_parents) if out is not None else None
     journal = None
     done: list[SweepRow] = []
     if out_dir is not None:

@@ -247,6 +247,7 @@ def scan(
     executor: Executor | None = None,
     progress: bool = True,
     max_wall: float | None = None,
+    create_parents: bool = True,
 ) -> ScanResult:
     """Run (or resume) a scan into ``out_dir``; see the module docstring.
 
@@ -264,7 +265,7 @@ def scan(
     """
     if not isinstance(spec, ScanSpec):
         raise ValueError(f"spec must be a ScanSpec, got {type(spec).__name__}")
-    out = prepare_output_dir(out_dir, create_parents=True)
+    out = prepare_output_dir(out_dir, create_parents=create_parents)
     (out / FIELDS).mkdir(exist_ok=True)
     check_spec(spec, out)
     old = read_journal(out / JOURNAL)

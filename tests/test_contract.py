@@ -1,0 +1,323 @@
+"""The run contract of every command: signals, time limits, flags that do not apply,
+output paths, regimes, and the geometries' end-to-end CLI paths.
+
+Signals are sent from the test to a real ``gsh-pypde`` process. Interrupted runs must
+stop with their current state (not the initial one), say how to resume, exit 130 (SIGINT)
+or 143 (SIGTERM), and resume to the result of an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pde
+import pytest
+
+from gsh_pypde import GSHParameters, analyze
+from gsh_pypde.cli import main
+from gsh_pypde.tools.io import Journal, read_field
+from gsh_pypde.workflows.monitor import RunMonitor, format_duration
+from gsh_pypde.workflows.run import RunConfig, default_out, run_scene
+from gsh_pypde.workflows.simulate import random_state
+
+# a small planar patch: 4 wavelengths, 32 x 30 points
+PLANAR = ["--eta", "0.328", "--R-over-h", "40", "--sigma-e", "1", "--size", "35.6", "--n", "32"]
+# a small torus (R1 = 16, R2 = 6) with the Fig. S2 coefficients at a = 0.007
+TORUS_BASE = ["--geometry", "torus", "--R1", "16", "--R2", "6", "--accuracy", "draft"]
+TORUS = [*TORUS_BASE, "--a", "0.007"]
+
+
+def _cli(*argv: str) -> list[str]:
+    return [sys.executable, "-m", "gsh_pypde", *argv]
+
+
+def _interrupt_after_checkpoint(argv, out: Path, sig: int, timeout: float = 240.0):
+    """Start ``argv``, wait for its first checkpoint, send ``sig``; (returncode, stderr)."""
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    ck = out / "checkpoint.h5"
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and proc.poll() is None:
+        if ck.is_file():
+            try:
+                if read_field(ck)[1] > 0:
+                    break
+            except (OSError, KeyError, ValueError):  # being written
+                pass
+        time.sleep(0.1)
+    assert proc.poll() is None, proc.communicate()
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=120)
+    return proc.returncode, err
+
+
+@pytest.mark.parametrize(
+    ("geometry", "sig", "code"),
+    [("planar", signal.SIGINT, 130), ("torus", signal.SIGTERM, 143)],
+)
+def test_signal_stops_at_the_current_state_and_resumes(tmp_path, geometry, sig, code):
+    """SIGINT (planar) / SIGTERM (torus): exit 130 / 143, summary 'interrupted' /
+    'terminated' with the time reached, the checkpoint holds that state (not the initial
+    noise), one stderr line says how to resume; the same command again resumes and ends
+    where an uninterrupted run ends (same steps: the controller state is restored;
+    differences are round-off of the restart, amplified over the remaining steps)."""
+    args = (PLANAR if geometry == "planar" else TORUS) + ["--no-steady", "--quiet"]
+    t_end = "3000" if geometry == "planar" else "1000"
+    out, ref = tmp_path / "run", tmp_path / "ref"
+    argv = _cli("run", *args, "--t-end", t_end, "--out", str(out))
+    status, err = _interrupt_after_checkpoint(argv, out, sig)
+    assert status == code, err
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == ("interrupted" if sig == signal.SIGINT else "terminated")
+    assert 0 < s["t_end"] < float(t_end) and s["resume"]
+    state, t = read_field(out / "checkpoint.h5")
+    assert t == pytest.approx(s["t_end"])
+    # the state reached, not the initial noise (the bug: the torus saved its start)
+    start = random_state(state.grid, s["noise"], 0).data
+    assert np.max(np.abs(state.data - start)) > 0.1 * np.max(np.abs(start))
+    assert "run the same command again to resume" in err
+    assert "Traceback" not in err
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    straight = subprocess.run(
+        _cli("run", *args, "--t-end", t_end, "--out", str(ref)), capture_output=True, text=True
+    )
+    assert straight.returncode == 0, straight.stderr
+    a, b = read_field(out / "field.h5")[0].data, read_field(ref / "field.h5")[0].data
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-6 * np.max(np.abs(b)))
+
+
+def test_time_limit_stops_cleanly_and_resumes(tmp_path, capsys):
+    """--max-wall: status 'time limit', exit 3, checkpoint written, resumable."""
+    out = tmp_path / "run"
+    argv = ["run", *PLANAR, "--t-end", "1e5", "--no-steady", "--max-wall", "1.5"]
+    status = main([*argv, "--out", str(out), "--quiet"])
+    assert status == 3
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "time limit" and 0 < s["t_end"] < 1e5 and s["resume"]
+    assert read_field(out / "checkpoint.h5")[1] == pytest.approx(s["t_end"])
+    assert "to resume" in capsys.readouterr().err
+    # resumed with another limit: it continues from where it stopped
+    assert main([*argv, "--out", str(out), "--quiet"]) == 3
+    assert json.loads((out / "summary.json").read_text())["t_start"] == pytest.approx(s["t_end"])
+
+
+def test_sweep_stops_on_a_signal_and_records_only_finished_values(tmp_path):
+    """A sweep interrupted during a value: exit 130, that value is not in the journal,
+    summary status 'interrupted'; rerun completes all values."""
+    out = tmp_path / "sweep"
+    argv = _cli(
+        "sweep", "--R-over-h", "80", "--size", "30", "--up", "0.3", "1", "3", "--down", "1",
+        "--t-relax", "100000", "--t-min", "20000", "--out", str(out), "--quiet",
+    )  # fmt: skip
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    journal = out / "sweep.jsonl"
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline and proc.poll() is None:
+        if journal.is_file() and journal.read_text().count("\n") >= 1:
+            break
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    rows = Journal(journal).rows()
+    assert 1 <= len(rows) < 4 and all(r["status"] in ("finished", "steady") for r in rows)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and summary["values_done"] == len(rows)
+    assert "to resume" in err
+
+
+def test_killed_twice_sweep_journal_resumes(tmp_path):
+    """Regression: a journal whose last line was cut by a kill gets the next row glued to
+    it unless the torn line is removed first; then every later resume restarted there."""
+    path = tmp_path / "sweep.jsonl"
+    path.write_text('{"index": 0, "status": "finished"}\n{"index": 1, "sta')
+    journal = Journal(path)  # a resume opens the journal: the torn line goes
+    journal.append({"index": 1, "status": "finished"})
+    assert [r["index"] for r in Journal(path).rows()] == [0, 1]
+    with path.open("a") as fh:  # killed again while appending
+        fh.write('{"index": 2, "st')
+    Journal(path).append({"index": 2, "status": "finished"})
+    assert [r["index"] for r in Journal(path).rows()] == [0, 1, 2]
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (["run", "--geometry", "sphere", "--R-over-h", "40", "--size", "100"], "--size"),
+        (["run", "--lmax", "50"], "--lmax"),
+        (["run", "--geometry", "torus", "--size", "100"], "--size"),
+        (["run", "--geometry", "torus", "--R-over-h", "40"], "--R-over-h"),
+        (["run", "--R1", "80"], "--R1"),
+        (["sweep", "--geometry", "sphere", "--size", "30"], "--size"),
+    ],
+)
+def test_flags_that_do_not_apply_are_errors(tmp_path, capsys, argv, words):
+    status = main([*argv, "--out", str(tmp_path / "o"), "--quiet"])
+    err = capsys.readouterr().err
+    assert status == 2 and words in err and "does not apply" in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_every_geometry_gets_its_own_settings_directory(tmp_path, monkeypatch, capsys):
+    """Default output directories come from the settings for every geometry (the torus
+    used to write into runs/torus whatever its settings); an explicit directory with other
+    settings is refused."""
+    a = RunConfig(
+        geometry="torus", R1=24.0, R2=8.0, scene={"gamma0": -0.079, "a": 0.007, "c": 0.075}
+    )
+    b = RunConfig(
+        geometry="torus", R1=24.0, R2=8.0, scene={"gamma0": -0.079, "a": 0.016, "c": 0.075}
+    )
+    assert default_out(a) != default_out(b) and default_out(a).name.startswith("torus-")
+    assert default_out(a) == default_out(RunConfig(**{**a.__dict__}))
+    out = tmp_path / "t"
+    run_scene(RunConfig(**{**a.__dict__, "t_end": 5.0, "accuracy": "draft"}), out)
+    with pytest.raises(ValueError, match="other settings"):
+        run_scene(RunConfig(**{**b.__dict__, "t_end": 5.0, "accuracy": "draft"}), out)
+
+
+@pytest.mark.parametrize("command", ["run", "demo"])
+def test_unusable_output_paths_are_one_line_errors(tmp_path, capsys, command):
+    """An output path that is a file, a directory that cannot be created, a missing
+    parent: exit 2 with one line, before anything runs."""
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    cases = [
+        (str(a_file), "is a file"),
+        ("/proc/nope", "cannot create"),
+        (str(tmp_path / "missing" / "deeper"), "parent directory"),
+    ]
+    for path, words in cases:
+        extra = ["--t-end", "10"] if command == "run" else []
+        status = main([command, *extra, "--out", path, "--quiet"])
+        err = capsys.readouterr().err
+        assert status == 2 and words in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_regime_monitor_in_params_and_run(tmp_path, capsys):
+    """Outside the closed forms' range (a <= 0 at Sigma_e = 24, R/h = 40) the predictions
+    are marked as such in `params` and the run's summary records the regime."""
+    status = main(["params", "--eta", "0.328", "--R-over-h", "40", "--sigma-e", "24"])
+    out = capsys.readouterr().out
+    assert status == 0 and "OUTSIDE ITS RANGE" in out and "a = " in out and "<= 0" in out
+    status = main(["params", "--eta", "0.328", "--R-over-h", "40", "--sigma-e", "1"])
+    assert "OUTSIDE" not in capsys.readouterr().out
+    res = run_scene(
+        RunConfig(eta=0.328, R_over_h=40, sigma_e=24, size=35.6, n=32, t_end=5.0), tmp_path
+    )
+    reg = res.summary["regime"]
+    assert reg["in_range"] is False and any("<= 0" in n for n in reg["notes"])
+
+
+def test_sweep_reports_curvature_warnings_once_and_records_them(tmp_path, caplog):
+    """Regression: sweeps silenced every warning. eta 0.09 at R/h 40 has a curvature
+    correction of 0.28 (> 0.2): the warning is logged once for the sweep and recorded."""
+    from gsh_pypde.workflows.sweeps import SweepSpec, sweep
+
+    spec = SweepSpec(
+        eta=0.09, R_over_h=40, size=40, sigma_up=[0.5, 1.0], sigma_down=[1.0],
+        t_relax=50, t_min=10,
+    )  # fmt: skip
+    with caplog.at_level("WARNING", logger="gsh_pypde"):
+        result = sweep(spec, tmp_path, progress=False)
+    logged = [r.getMessage() for r in caplog.records if "curvature" in r.getMessage()]
+    assert len(logged) == 1, logged
+    assert all(any("Table 1" in w or "curvature" in w for w in r.warnings) for r in result.rows)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert any("curvature" in w for w in summary["warnings"])
+
+
+def test_summary_energy_uses_the_runs_dealiasing(tmp_path):
+    """Regression: summary.json's energy was computed with dealias 'none' when the run used
+    the preset's '2' (on a coarse patch the two differ by far more than round-off)."""
+    res = run_scene(RunConfig(**{"scene": {"eta": 0.328, "R_over_h": 40, "sigma_e": 1.0}},
+                              size=35.6, n=16, t_end=300.0, steady_rtol=0), tmp_path)  # fmt: skip
+    from gsh_pypde import GSHPDE
+
+    eq = GSHPDE(GSHParameters.from_dimensionless(eta=0.328, R_over_h=40, sigma_e=1.0))
+    s = res.summary
+    assert s["energy_dealias"] == "2"
+    e2 = eq.energy(res.state, method="spectral", dealias="2")
+    e0 = eq.energy(res.state, method="spectral", dealias="none")
+    assert s["energy"] == pytest.approx(e2, rel=1e-12) and abs(e2 - e0) > 1e-6 * abs(e2)
+
+
+def test_torus_blow_up_honours_the_contract(tmp_path, capsys):
+    """Regression: a torus run that blew up ended in a traceback (exit 1, no files). Now:
+    exit 1, the last good state in field.h5, the summary says what to change."""
+    argv = ["run", *TORUS_BASE, "--a", "-5", "--dt", "40", "--t-end", "400"]
+    status = main([*argv, "--out", str(tmp_path), "--quiet"])
+    err = capsys.readouterr().err
+    assert status == 1 and "Traceback" not in err
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["status"] == "diverged" and "smaller fixed dt" in s["message"]
+    field, t = read_field(tmp_path / "field.h5")
+    assert np.all(np.isfinite(field.data)) and t == s["t_end"] < 400
+
+
+def test_spherical_sym_cli_path(tmp_path, capsys):
+    """Regression: `run --geometry spherical-sym` crashed in the morphology step on the
+    1D field, and --size was not the ball radius (50 and 60 both gave 26.7). Now it runs
+    end to end, writes every file, and the radius is --size."""
+    from gsh_pypde.workflows.simulate import make_grid
+
+    params = GSHParameters.from_dimensionless(eta=0.328, sigma_e=1.0)
+    for size in (50.0, 60.0):
+        assert make_grid(params, "spherical-sym", size=size)[0].radius == size
+    for size in (50.0,):
+        out = tmp_path / f"ball{size:g}"
+        argv = ["run", "--geometry", "spherical-sym", "--eta", "0.328", "--sigma-e", "1"]
+        status = main([*argv, "--size", str(size), "--t-end", "50", "--out", str(out), "--quiet"])
+        assert status == 0, capsys.readouterr().err
+        s = json.loads((out / "summary.json").read_text())
+        assert s["resolution"]["radius"] == size
+        assert s["morphology"]["label"] == "radial profile"
+        assert "not the curved film" in s["model"]["description"]
+        field, t = read_field(out / "field.h5")
+        assert field.grid.radius == size and t == pytest.approx(50.0)
+        for name in ("timeseries.csv", "field.png", "checkpoint.h5"):
+            assert (out / name).is_file()
+
+
+def test_api_conveniences():
+    """RunConfig takes scene keys directly; analyze results print short."""
+    cfg = RunConfig(eta=0.328, R_over_h=40, sigma_e=1.0, geometry="sphere")
+    assert cfg.scene == {"eta": 0.328, "R_over_h": 40, "sigma_e": 1.0}
+    with pytest.raises(ValueError, match="given twice"):
+        RunConfig(scene={"eta": 0.3}, eta=0.328)
+    grid = pde.CartesianGrid([[0, 40], [0, 40]], [32, 32], periodic=True)
+    x = grid.cell_coords[..., 0]
+    res = analyze(pde.ScalarField(grid, np.cos(2 * np.pi * x / 8.9)), wavelength=8.9)
+    assert len(repr(res)) < 300 and "labyrinth" in repr(res)
+
+
+def test_progress_speaks_readable_units():
+    assert format_duration(42) == "42 s"
+    assert format_duration(200) == "3 min 20 s"
+    assert format_duration(7900) == "2 h 11 min"
+    assert format_duration(3 * 86400) == "3.0 days"
+    assert format_duration(float("inf")) == "unknown"
+
+
+def test_absurd_cost_is_reported_up_front(caplog, monkeypatch):
+    """Once the probe time has passed, an estimated cost above an hour is a warning that
+    says what to change (the monitor's clock is faked here: t advances 1 per second)."""
+    import gsh_pypde.workflows.monitor as mon
+
+    clock = [0.0]
+    monkeypatch.setattr(mon.time, "monotonic", lambda: clock[0])
+    m = RunMonitor(0.0, 1e6, what_to_change="a smaller t_end")
+    with caplog.at_level("WARNING", logger="gsh_pypde"):
+        with m:
+            for t in range(1, 8):
+                clock[0] = float(t)
+                assert m.check(float(t)) is None
+    msgs = [r.getMessage() for r in caplog.records]
+    assert len(msgs) == 1 and "days" in msgs[0] and "a smaller t_end" in msgs[0]
+    assert m.estimate_s > 86400
