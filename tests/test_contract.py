@@ -132,6 +132,31 @@ def test_sweep_stops_on_a_signal_and_records_only_finished_values(tmp_path):
     assert "to resume" in err
 
 
+@pytest.mark.parametrize("workers", ["0", "2"])
+def test_scan_stops_on_a_signal(tmp_path, workers):
+    """A scan (in-process, or on two worker processes, which ignore Ctrl-C and are
+    stopped by the scan) interrupted after its first point: exit 130, only finished points
+    in the journal; rerun completes the rest without rerunning those."""
+    out = tmp_path / "scan"
+    argv = _cli(
+        "scan", "--R-over-h", "40", "80", "160", "--sigma-e", "1", "4", "--size", "30",
+        "--t-end", "20000", "--workers", workers, "--out", str(out), "--quiet",
+    )  # fmt: skip
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    journal = out / "points.jsonl"
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline and proc.poll() is None:
+        if journal.is_file() and journal.read_text().count("\n") >= 1:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    rows = Journal(journal).rows()
+    assert 1 <= len(rows) < 6 and all(r["status"] in ("finished", "steady") for r in rows)
+    assert "to resume" in err and "Traceback" not in err
+
+
 def test_killed_twice_sweep_journal_resumes(tmp_path):
     """Regression: a journal whose last line was cut by a kill gets the next row glued to
     it unless the torn line is removed first; then every later resume restarted there."""

@@ -85,12 +85,21 @@ def test_other_settings_refused(tmp_path):
         run_scene(RunConfig(**{**SMALL, "seed": 5}, t_end=10.0), tmp_path, progress=False)
 
 
-def test_killed_run_resumes(tmp_path):
-    """A run killed with SIGKILL resumes from its checkpoint and loses nothing."""
+KILLED = {
+    "planar": ["--eta", "0.328", "--R-over-h", "40", "--sigma-e", "1", "--size", "35.6",
+               "--n", "32", "--dt", "0.5"],
+    "torus": ["--geometry", "torus", "--R1", "16", "--R2", "6", "--a", "0.007",
+              "--accuracy", "draft"],
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("geometry", list(KILLED))
+def test_killed_run_resumes(tmp_path, geometry):
+    """A run killed with SIGKILL resumes from its checkpoint and loses nothing (the torus
+    too: it used to have no resume at all)."""
     out = tmp_path / "run"
     argv = [
-        sys.executable, "-m", "gsh_pypde", "run", "--eta", "0.328", "--R-over-h", "40",
-        "--sigma-e", "1", "--size", "35.6", "--n", "32", "--t-end", "20000", "--dt", "0.5",
+        sys.executable, "-m", "gsh_pypde", "run", *KILLED[geometry], "--t-end", "20000",
         "--no-steady", "--quiet", "--out", str(out),
     ]  # fmt: skip
     proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
