@@ -297,16 +297,7 @@ class GSHParameters:
                 "(allowed: 0 < E_substrate < E_film; the theory is for a stiff film)"
             )
         h = _check_range("thickness", thickness, lo=0.0)
-        if radius is None:
-            kappa = 0.0
-        else:
-            R = _check_real("radius", radius, "allowed: radius > thickness, or None")
-            if R <= h:
-                raise ValueError(
-                    f"radius = {radius!r} is out of range (allowed: radius > thickness "
-                    f"= {thickness!r}, or None for a planar film)"
-                )
-            kappa = h / R
+        kappa = 0.0 if radius is None else _curvature_ratio(radius, h, planar_hint=True)
         params = cls.from_dimensionless(
             eta=3.0 * E_s / E_f, nu=nu, kappa=kappa, sigma_e=sigma_e, c1=c1
         )
@@ -595,6 +586,18 @@ SCENE_KEYS = (
 _COEFF_KEYS = ("gamma0", "gamma2", "a", "b", "c", "Gamma1", "Gamma2")
 
 
+def _curvature_ratio(radius: float, thickness: float, *, planar_hint: bool = False) -> float:
+    """kappa = thickness / radius for a checked radius > thickness (same units)."""
+    extra = ", or None for a planar film" if planar_hint else ""
+    R = _check_real("radius", radius, f"allowed: radius > thickness{extra}")
+    if R <= thickness:
+        raise ValueError(
+            f"radius = {radius!r} is out of range "
+            f"(allowed: radius > thickness = {thickness!r}{extra})"
+        )
+    return thickness / R
+
+
 def params_from_scene(scene: dict[str, Any] | None = None) -> GSHParameters:
     """Build :class:`GSHParameters` from a flat scene description.
 
@@ -635,14 +638,7 @@ def params_from_scene(scene: dict[str, Any] | None = None) -> GSHParameters:
     elif "R_over_h" in scene:
         kappa = 1.0 / _check_range("R_over_h", scene["R_over_h"], lo=1.0)
     elif radius_phys is not None:
-        h = _check_range("thickness", thickness, lo=0.0)
-        R = _check_real("radius", radius_phys, "allowed: radius > thickness")
-        if R <= h:
-            raise ValueError(
-                f"radius = {radius_phys!r} is out of range "
-                f"(allowed: radius > thickness = {thickness!r})"
-            )
-        kappa = h / R
+        kappa = _curvature_ratio(radius_phys, _check_range("thickness", thickness, lo=0.0))
 
     coeffs = {k: scene[k] for k in _COEFF_KEYS if k in scene}
     material = [k for k in ("eta", "E_film", "E_substrate", "sigma_e", "c1") if k in scene]

@@ -63,6 +63,7 @@ from pde.grids.coordinates import CoordinatesBase
 
 from . import mesh_geometry as geo
 from . import mesh_io
+from ._identity import KeyedIdentity
 from ._operators import register_operators
 from .bases import SpectralBasis, register_basis
 from .mesh_shapes import Capsule, Ellipsoid, Icosphere, Shape, Torus, shape_from_state
@@ -92,7 +93,7 @@ CURVATURE_METHODS = ("analytic", "quadric", "rusinkiewicz")
 _ARRAY_MESHES: weakref.WeakValueDictionary[str, MeshGrid] = weakref.WeakValueDictionary()
 
 
-class MeshCoordinates(CoordinatesBase):
+class MeshCoordinates(KeyedIdentity, CoordinatesBase):
     """The vertex index of a mesh (one axis). Cartesian positions are ``grid.vertices``."""
 
     dim = 1
@@ -105,11 +106,8 @@ class MeshCoordinates(CoordinatesBase):
     def __repr__(self) -> str:
         return f"{self.__class__.__name__}({self.num_vertices})"
 
-    def __eq__(self, other) -> bool:
-        return self.__class__ is other.__class__ and self.num_vertices == other.num_vertices
-
-    def __hash__(self) -> int:
-        return hash((self.__class__.__name__, self.num_vertices))
+    def _key(self) -> tuple:
+        return (self.num_vertices,)
 
     def _pos_to_cart(self, points):
         raise NotImplementedError("vertex positions are MeshGrid.vertices")
@@ -139,7 +137,7 @@ def _sha(*arrays: NDArray) -> str:
     return digest.hexdigest()
 
 
-class MeshGrid(GridBase):
+class MeshGrid(KeyedIdentity, GridBase):
     r"""P1 finite elements on a closed triangle mesh (module docstring).
 
     Build it with :func:`icosphere`, :func:`ellipsoid`, :func:`torus`, :func:`capsule`,
@@ -335,14 +333,6 @@ class MeshGrid(GridBase):
 
     def _key(self) -> tuple:
         return (self._arrays_sha, self.curvature_method, self.lumping)
-
-    def __eq__(self, other) -> bool:
-        if not isinstance(other, self.__class__):
-            return NotImplemented
-        return self._key() == other._key()
-
-    def _cache_hash(self) -> int:
-        return hash((self.__class__.__name__, *self._key()))
 
     def compatible_with(self, other: GridBase) -> bool:
         """Whether `other` is a mesh grid with the same vertices and faces."""

@@ -61,6 +61,7 @@ import scipy.fft as sfft
 from pde.grids.base import GridBase
 from pde.grids.coordinates import CoordinatesBase
 
+from ._identity import KeyedIdentity
 from ._operators import register_operators
 from .bases import SpectralBasis, register_basis
 from .surfaces import SurfaceOfRevolution, laplace_beltrami, surface_from_state
@@ -73,7 +74,7 @@ if TYPE_CHECKING:
     Operator = Callable[[NDArray[np.float64], NDArray[np.float64]], None]
 
 
-class RevolutionCoordinates(CoordinatesBase):
+class RevolutionCoordinates(KeyedIdentity, CoordinatesBase):
     """(theta1, theta2) on a surface of revolution; Cartesian points have 3 components."""
 
     dim = 2
@@ -87,11 +88,8 @@ class RevolutionCoordinates(CoordinatesBase):
     def __repr__(self) -> str:
         return f"{self.__class__.__name__}({self.surface!r})"
 
-    def __eq__(self, other) -> bool:
-        return self.__class__ is other.__class__ and self.surface.state == other.surface.state
-
-    def __hash__(self) -> int:
-        return hash((self.__class__.__name__, tuple(sorted(self.surface.state.items()))))
+    def _key(self) -> tuple:
+        return tuple(sorted(self.surface.state.items()))
 
     def _pos_to_cart(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
         return self.surface.embedding(points[..., 0], points[..., 1])
@@ -114,7 +112,7 @@ def _check_n(name: str, n: Any) -> int:
     return int(n)
 
 
-class SurfaceOfRevolutionGrid(GridBase):
+class SurfaceOfRevolutionGrid(KeyedIdentity, GridBase):
     r"""Fourier x Fourier grid on a :class:`~gsh_pypde.surfaces.SurfaceOfRevolution`.
 
     Args:
@@ -188,18 +186,6 @@ class SurfaceOfRevolutionGrid(GridBase):
 
     def _key(self) -> tuple:
         return (tuple(sorted(self.surface.state.items())), self.n1, self.n2)
-
-    def __eq__(self, other) -> bool:
-        if not isinstance(other, self.__class__):
-            return NotImplemented
-        return self._key() == other._key()
-
-    def _cache_hash(self) -> int:
-        return hash((self.__class__.__name__, *self._key()))
-
-    def compatible_with(self, other: GridBase) -> bool:
-        """Whether `other` is the same kind of grid on the same surface and points."""
-        return isinstance(other, self.__class__) and self._key() == other._key()
 
     # -- geometry -----------------------------------------------------------------------
 

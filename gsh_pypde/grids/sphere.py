@@ -51,6 +51,7 @@ import numpy as np
 from pde.grids.base import DimensionError, GridBase
 from pde.grids.coordinates import CoordinatesBase
 
+from ._identity import KeyedIdentity
 from ._operators import register_operators
 from .sht import SHT, make_sht, resize_coefficients
 
@@ -71,7 +72,7 @@ _ACCEPTED_BCS = (
 )
 
 
-class SphereSurfaceCoordinates(CoordinatesBase):
+class SphereSurfaceCoordinates(KeyedIdentity, CoordinatesBase):
     """Colatitude and longitude on the surface of a sphere of radius `radius`.
 
     ``dim`` is 2 (two coordinates). Unlike py-pde's coordinate classes, Cartesian
@@ -90,11 +91,8 @@ class SphereSurfaceCoordinates(CoordinatesBase):
     def __repr__(self) -> str:
         return f"{self.__class__.__name__}(radius={self.radius})"
 
-    def __eq__(self, other) -> bool:
-        return self.__class__ is other.__class__ and self.radius == other.radius
-
-    def __hash__(self) -> int:
-        return hash((self.__class__.__name__, self.radius))
+    def _key(self) -> tuple:
+        return (self.radius,)
 
     def _pos_to_cart(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
         theta, phi = points[..., 0], points[..., 1]
@@ -153,7 +151,7 @@ def _check_radius(radius: Any) -> float:
     return radius
 
 
-class SphereSurfaceGrid(GridBase):
+class SphereSurfaceGrid(KeyedIdentity, GridBase):
     r"""Spectral grid on the surface of a sphere of radius `radius`.
 
     Args:
@@ -253,18 +251,6 @@ class SphereSurfaceGrid(GridBase):
 
     def _key(self) -> tuple:
         return (self.radius, self.lmax, self.shape)
-
-    def __eq__(self, other) -> bool:
-        if not isinstance(other, self.__class__):
-            return NotImplemented
-        return self._key() == other._key()
-
-    def _cache_hash(self) -> int:
-        return hash((self.__class__.__name__, *self._key()))
-
-    def compatible_with(self, other: GridBase) -> bool:
-        """Whether `other` is a sphere grid with the same radius, lmax and points."""
-        return isinstance(other, self.__class__) and self._key() == other._key()
 
     # -- geometry -----------------------------------------------------------------------
 

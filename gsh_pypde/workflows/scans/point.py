@@ -13,7 +13,7 @@ from ...pde import GSHPDE
 from ...tools.io import jsonable
 from ..monitor import RunMonitor
 from ..simulate import SolverOptions, evolve, make_grid, random_state
-from .spec import COLUMNS, PATCH_WAVELENGTHS
+from .spec import COLUMNS, MORPHOLOGY_COLUMNS, PATCH_WAVELENGTHS
 
 __all__ = ["ScanRow", "run_point"]
 
@@ -81,23 +81,6 @@ def failed_row(task: dict[str, Any], err: BaseException) -> ScanRow:
     return row
 
 
-_MORPHOLOGY_COLUMNS = (
-    "amplitude",
-    "u_min",
-    "u_max",
-    "n_dimples",
-    "n_bumps",
-    "n_5fold",
-    "n_7fold",
-    "area_fraction_hexagonal",
-    "area_fraction_labyrinth",
-    "area_fraction_flat",
-    "hexagonal_share",
-    "asymmetry",
-    "dominant_wavelength",
-)
-
-
 def run_point(task: dict[str, Any]) -> tuple[ScanRow, Any]:
     """Simulate one point of a scan: ``(row, final_field)``.
 
@@ -129,7 +112,7 @@ def run_point(task: dict[str, Any]) -> tuple[ScanRow, Any]:
         )
         morph = analyze(evo.state, wavelength=params.wavelength).to_dict()
         energy = eq.energy(evo.state, method="spectral", dealias=evo.solver.get("dealias"))
-    for k in _MORPHOLOGY_COLUMNS:
+    for k in MORPHOLOGY_COLUMNS:
         setattr(row, k, morph[k])
     shape = "x".join(str(n) for n in grid.shape)
     notes = [str(w.message) for w in caught] + list(params.regime)

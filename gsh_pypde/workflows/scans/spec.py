@@ -23,6 +23,23 @@ PATCH_WAVELENGTHS = 8.0
 #: Geometries a scan can use.
 SCAN_GEOMETRIES = ("planar", "sphere")
 
+#: Columns of points.csv taken from the final state's morphology (its attributes).
+MORPHOLOGY_COLUMNS = (
+    "amplitude",
+    "u_min",
+    "u_max",
+    "n_dimples",
+    "n_bumps",
+    "n_5fold",
+    "n_7fold",
+    "area_fraction_hexagonal",
+    "area_fraction_labyrinth",
+    "area_fraction_flat",
+    "hexagonal_share",
+    "asymmetry",
+    "dominant_wavelength",
+)
+
 #: Columns of points.csv, in order. ``t_end`` is the time reached (earlier than the
 #: spec's t_end when the energy became steady or the run diverged); ``field`` the field
 #: file relative to out_dir.
@@ -39,22 +56,10 @@ COLUMNS = (
     "phase_eq3",
     "phase_normal_form",
     "morphology",
-    "amplitude",
-    "u_min",
-    "u_max",
+    *MORPHOLOGY_COLUMNS,
     "energy",
     "energy_density",
-    "n_dimples",
-    "n_bumps",
-    "n_5fold",
-    "n_7fold",
-    "area_fraction_hexagonal",
-    "area_fraction_labyrinth",
-    "area_fraction_flat",
-    "hexagonal_share",
-    "asymmetry",
     "wavelength",
-    "dominant_wavelength",
     "status",
     "error",
     "message",
