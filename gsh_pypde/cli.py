@@ -26,6 +26,8 @@ import math
 import sys
 import warnings
 from collections.abc import Callable, Sequence
+from functools import partial
+from pathlib import Path
 from typing import Any, NoReturn
 
 from . import theory
@@ -284,6 +286,54 @@ def _add_run_arguments(p: argparse.ArgumentParser) -> None:
         "--no-steady", action="store_true", help="run to --t-end even once the energy is steady"
     )
     _add_output_arguments(g, "runs/<geometry>-<hash of the settings>")
+    v = p.add_argument_group("pictures while it runs")
+    v.add_argument(
+        "--live",
+        action="store_true",
+        help="show the field, U and the energy in a window as the pattern forms (needs a "
+        "graphical display; without one the run goes on and says so)",
+    )
+    v.add_argument(
+        "--movie",
+        nargs="?",
+        const="",
+        metavar="PATH",
+        help="write a movie of the pattern forming: .mp4 (needs the movie extra) or .gif "
+        "(default OUT/movie.mp4)",
+    )
+    v.add_argument(
+        "--movie-frames",
+        dest="movie_frames",
+        type=_int,
+        default=60,
+        metavar="N",
+        help="movie frames at the simulated times k t_end / N, k = 0..N (default 60)",
+    )
+    v.add_argument("--fps", type=_float, default=10.0, help="movie frames per second (default 10)")
+
+
+#: Frames of the live view over a whole run.
+LIVE_FRAMES = 80
+
+
+def _picture_trackers(args: argparse.Namespace, config: Any, out: str) -> tuple[list, Any]:
+    """Tracker factories of --live and --movie, and the live window (or None)."""
+    from .live import LiveView, MovieFile, WindowDisplay, movie_view
+    from .trackers import AnchoredInterrupts
+
+    t_end = config.end_time
+    factories: list[Any] = []
+    window = None
+    if args.movie is not None:
+        # check the file name and the writer before the run
+        movie = MovieFile(args.movie or Path(out) / "movie.mp4", fps=args.fps)
+        factories.append(partial(movie_view, movie=movie, t_end=t_end, frames=args.movie_frames))
+    if args.live:
+        window = WindowDisplay()  # says why when no window can open
+    if window is not None and window.available:
+        interval = AnchoredInterrupts(t_end / LIVE_FRAMES)
+        factories.append(partial(LiveView, interrupts=interval, display=window, t_span=t_end))
+    return factories, window
 
 
 def _check_resolution_flags(command: str, given: dict[str, Any]) -> None:
@@ -368,8 +418,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = args.out if args.out is not None else str(default_out(config))
     if args.out is None:
         _logger.info("output directory: %s", out)
+    factories, window = _picture_trackers(args, config, out)
     result = run_scene(
-        config, out, progress=not args.quiet and not args.json and sys.stderr.isatty()
+        config,
+        out,
+        progress=not args.quiet and not args.json and sys.stderr.isatty(),
+        trackers=factories,
     )
     s = result.summary
     if args.json:
@@ -385,6 +439,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         )
         print(f"files in {out}/: summary.json field.h5 timeseries.csv field.png")
     _report_stop(result, "the run")
+    if window is not None:
+        window.wait()
     return result.exit_code
 
 

@@ -3,41 +3,64 @@
 Colours follow the paper: inward displacement (u < 0) red, outward (u > 0) blue, on a
 colour scale symmetric about u = 0 so that white is the undeformed film.
 
+Made for a projector: figures at :data:`FIGURE_DPI` (200) dots per inch, units on every
+axis, titles that name the scene (:func:`scene_title`). Curved surfaces are rendered by
+:mod:`gsh_pypde.rendering`: every pixel shows the field evaluated spectrally at its
+point of the surface, shaded and antialiased (no facets, no rim artefacts); the sphere
+also as an equal-area (Mollweide) map, the torus also unrolled, with its inner (saddle)
+side marked.
+
 Every function draws on the ``ax`` it is given, or on a new
 :class:`matplotlib.figure.Figure` (no pyplot, no backend switching), and returns the
-figure; save it with ``fig.savefig(...)``.
+figure; save it with ``fig.savefig(...)`` (at the figure's dpi).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import math
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import matplotlib
 import numpy as np
 from matplotlib import cm, colors
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from matplotlib.ticker import NullFormatter
 
 from . import theory
 from .constants import C1_DEFAULT
+from .rendering import GlobeView, LatLonSampler, MollweideMap, TorusView, fourier_upsample
 
 __all__ = [
+    "FIGURE_DPI",
+    "U_LABEL",
     "WRINKLE_CMAP",
-    "plot_field",
-    "plot_sphere_map",
-    "plot_sphere_3d",
-    "plot_phase_diagram",
+    "new_figure",
     "plot_bifurcation",
+    "plot_field",
+    "plot_phase_diagram",
     "plot_run",
     "plot_scan",
+    "plot_sphere_3d",
+    "plot_sphere_map",
     "plot_sweep",
     "plot_torus_3d",
+    "plot_torus_map",
+    "scene_title",
+    "symmetric_norm",
 ]
 
 #: Red for inward (negative), blue for outward (positive) displacement.
 WRINKLE_CMAP = "RdBu"
 
+#: Resolution of every figure (dots per inch): sharp on a projector.
+FIGURE_DPI = 200
+
+#: Label of every colour scale of u.
+U_LABEL = "u / h   (red: inward, blue: outward)"
+
+#: Colours of the pattern types (phase diagram, bifurcation diagram, scans).
 PHASE_COLOURS = {
     "flat": "0.6",
     "hexagonal": "tab:blue",
@@ -47,21 +70,83 @@ PHASE_COLOURS = {
     "failed": "black",
 }
 
+#: Line colour, style and marker of each sweep direction (distinct from the pattern
+#: colours above, which fill the markers).
+DIRECTION_STYLES = {
+    "up": {"color": "black", "ls": "-", "marker": "^", "text": r"$\Sigma_e$ increasing"},
+    "down": {"color": "tab:purple", "ls": "--", "marker": "v", "text": r"$\Sigma_e$ decreasing"},
+}
+
+
+def new_figure(width: float, height: float, **kwargs: Any) -> Figure:
+    """A :class:`~matplotlib.figure.Figure` of ``width`` x ``height`` inches at
+    :data:`FIGURE_DPI`, constrained layout unless ``layout`` is given."""
+    kwargs.setdefault("layout", "constrained")
+    return Figure(figsize=(width, height), dpi=FIGURE_DPI, **kwargs)
+
 
 def _symmetric_limit(u: np.ndarray) -> float:
-    vmax = float(np.max(np.abs(u))) if u.size else 0.0
-    return vmax if vmax > 0 else 1.0
+    u = np.asarray(u, dtype=float)
+    vmax = float(np.nanmax(np.abs(u))) if u.size else 0.0
+    return vmax if vmax > 0 and math.isfinite(vmax) else 1.0
 
 
-def _axes(ax=None, **subplot_kw):
+def symmetric_norm(u: np.ndarray) -> colors.Normalize:
+    """Colour scale of ``u`` symmetric about 0: ``[-max|u|, max|u|]`` (white is u = 0)."""
+    vmax = _symmetric_limit(u)
+    return colors.Normalize(-vmax, vmax)
+
+
+def _axes(ax=None, *, size: tuple[float, float] = (6.4, 4.8), **subplot_kw):
     if ax is None:
-        fig = Figure()
+        fig = new_figure(*size)
         ax = fig.add_subplot(**subplot_kw)
     return ax.figure, ax
 
 
 def _cmap():
     return matplotlib.colormaps[WRINKLE_CMAP]
+
+
+def _u_colorbar(fig: Figure, norm: colors.Normalize, ax: Any, **kwargs: Any) -> Any:
+    cbar = fig.colorbar(cm.ScalarMappable(norm=norm, cmap=_cmap()), ax=ax, **kwargs)
+    cbar.set_label(U_LABEL)
+    return cbar
+
+
+def _g(x: Any) -> str:
+    return f"{float(x):.4g}"
+
+
+def scene_title(scene: Any, *, geometry: str | None = None) -> str:
+    """A title naming the scene: eta, R/h and Sigma_e, or the raw coefficients.
+
+    ``scene`` is a :class:`~gsh_pypde.parameters.GSHParameters` or its ``to_dict()``
+    (e.g. ``summary["parameters"]`` of a run); ``geometry`` (e.g. ``"torus R1 = 80,
+    R2 = 16"``) is appended.
+    """
+    p = scene.to_dict() if hasattr(scene, "to_dict") else dict(scene)
+    parts = []
+    if p.get("eta") is not None:
+        parts.append(rf"$\eta = 3E_s/E_f$ = {_g(p['eta'])}")
+        if p.get("nu") is not None and p["nu"] != 0.5:
+            parts.append(rf"$\nu$ = {_g(p['nu'])}")
+        kappa = p.get("kappa")
+        parts.append(f"$R/h$ = {_g(1 / kappa)}" if kappa else "planar film")
+        if p.get("sigma_e") is not None:
+            parts.append(rf"$\Sigma_e$ = {_g(p['sigma_e'])}")
+    else:
+        for key, sym in (("gamma0", r"\gamma_0"), ("a", "a"), ("b", "b"), ("c", "c")):
+            if p.get(key) is not None and (key != "b" or p[key] != 0):
+                parts.append(f"${sym}$ = {_g(p[key])}")
+        for key, sym in (("Gamma1", r"\Gamma_1"), ("Gamma2", r"\Gamma_2")):
+            if p.get(key):
+                parts.append(f"${sym}$ = {_g(p[key])}")
+        if p.get("radius"):
+            parts.append(f"$R/h$ = {_g(p['radius'])}")
+    if geometry:
+        parts.append(geometry)
+    return ", ".join(parts)
 
 
 def plot_field(field: Any, *, ax=None, title: str | None = None, colorbar: bool = True):
@@ -73,16 +158,15 @@ def plot_field(field: Any, *, ax=None, title: str | None = None, colorbar: bool 
     if data.ndim != 2:
         raise ValueError(f"plot_field needs a 2D field, got data of shape {data.shape}")
     (x0, x1), (y0, y1) = field.grid.axes_bounds
-    fig, ax = _axes(ax)
-    vmax = _symmetric_limit(data)
-    im = ax.imshow(
+    fig, ax = _axes(ax, size=(5.6, 4.6))
+    norm = symmetric_norm(data)
+    ax.imshow(
         data.T,
         origin="lower",
         extent=(x0, x1, y0, y1),
         cmap=WRINKLE_CMAP,
-        vmin=-vmax,
-        vmax=vmax,
-        interpolation="bilinear",
+        norm=norm,
+        interpolation="bicubic",
     )
     ax.set_xlabel("x / h")
     ax.set_ylabel("y / h")
@@ -90,30 +174,21 @@ def plot_field(field: Any, *, ax=None, title: str | None = None, colorbar: bool 
     if title:
         ax.set_title(title)
     if colorbar:
-        fig.colorbar(im, ax=ax, label="u / h  (red inward, blue outward)")
+        _u_colorbar(fig, norm, ax)
     return fig
 
 
-#: Sphere fields are drawn on a grid of at least this many rings (spectral resampling).
-SPHERE_PLOT_NLAT = 180
+#: Pixels across the rendered globe and the Mollweide map of a figure.
+GLOBE_NPIX, MAP_WIDTH = 800, 1400
 
 
-def _sphere_arrays(field: Any = None, theta=None, phi=None, data=None, radius=None):
+def _sphere_source(field: Any = None, theta=None, phi=None, data=None):
+    """(sampler with ``interpolate_spectral``, grid data) of a sphere field or arrays."""
     if field is not None:
         grid = field.grid
-        theta, phi = grid.axes_coords
-        data = field.data
-        radius = getattr(grid, "radius", radius)
-        if hasattr(grid, "resample") and theta.size < SPHERE_PLOT_NLAT:
-            # band-limited field: evaluate it exactly on a finer grid for a smooth image
-            fine = type(grid)(
-                radius=grid.radius,
-                lmax=grid.lmax,
-                nlat=SPHERE_PLOT_NLAT,
-                nphi=2 * SPHERE_PLOT_NLAT,
-            )
-            data = grid.resample(np.ascontiguousarray(data), fine)
-            theta, phi = fine.axes_coords
+        if not hasattr(grid, "interpolate_spectral") or not hasattr(grid, "radius"):
+            raise ValueError(f"a sphere field is needed, got one on {type(grid).__name__}")
+        return grid, np.asarray(field.data, dtype=float)
     if theta is None or phi is None or data is None:
         raise ValueError("give a sphere field, or theta, phi and data arrays")
     data = np.asarray(data, dtype=float)
@@ -123,36 +198,14 @@ def _sphere_arrays(field: Any = None, theta=None, phi=None, data=None, radius=No
         raise ValueError(
             f"data of shape {data.shape} does not match theta ({theta.size}) x phi ({phi.size})"
         )
-    return theta, phi, data, radius
+    return LatLonSampler(theta, phi), data
 
 
-def plot_sphere_map(
-    field: Any = None,
-    *,
-    theta=None,
-    phi=None,
-    data=None,
-    ax=None,
-    title: str | None = None,
-    colorbar: bool = True,
-):
-    """Latitude-longitude map of a field on a sphere (theta = colatitude, phi = longitude)."""
-    theta, phi, data, _ = _sphere_arrays(field, theta, phi, data)
-    fig, ax = _axes(ax)
-    vmax = _symmetric_limit(data)
-    lat = 90.0 - np.degrees(theta)
-    lon = np.degrees(phi)
-    im = ax.pcolormesh(lon, lat, data, cmap=WRINKLE_CMAP, vmin=-vmax, vmax=vmax, shading="nearest")
-    ax.set_xlabel("longitude phi [deg]")
-    ax.set_ylabel("latitude 90 - theta [deg]")
-    ax.set_xlim(0, 360)
-    ax.set_ylim(-90, 90)
-    ax.set_aspect("equal")
-    if title:
-        ax.set_title(title)
-    if colorbar:
-        fig.colorbar(im, ax=ax, shrink=0.7, label="u / h  (red inward, blue outward)")
-    return fig
+def _flat_axes(ax: Any, what: str) -> None:
+    if getattr(ax, "name", "") != "rectilinear":
+        raise ValueError(
+            f"{what} draws a rendered image: give a 2D Axes (not projection={ax.name!r})"
+        )
 
 
 def plot_sphere_3d(
@@ -166,48 +219,207 @@ def plot_sphere_3d(
     colorbar: bool = True,
     elev: float = 25.0,
     azim: float = 40.0,
-    exaggerate: float = 0.0,
+    npix: int = GLOBE_NPIX,
+    shaded: bool = True,
 ):
-    """3D view of the sphere coloured by u; ``exaggerate`` > 0 also displaces the surface
-    radially by ``exaggerate * u`` in units of the radius (0: colour only)."""
-    theta, phi, data, radius = _sphere_arrays(field, theta, phi, data)
-    # close the surface in phi and at the poles for a seamless picture
-    th = np.concatenate(([0.0], theta, [np.pi]))
-    ph = np.concatenate((phi, [phi[0] + 2 * np.pi]))
-    u = np.concatenate((data, data[:, :1]), axis=1)
-    u = np.concatenate(
-        (np.full((1, u.shape[1]), data[0].mean()), u, np.full((1, u.shape[1]), data[-1].mean()))
-    )
-    r = 1.0 + exaggerate * u / (radius or 1.0)
-    T, P = np.meshgrid(th, ph, indexing="ij")
-    x, y, z = r * np.sin(T) * np.cos(P), r * np.sin(T) * np.sin(P), r * np.cos(T)
-    fig, ax = _axes(ax, projection="3d")
-    vmax = _symmetric_limit(data)
-    norm = colors.Normalize(-vmax, vmax)
-    cmap = _cmap()
-    ax.plot_surface(
-        x,
-        y,
-        z,
-        facecolors=cmap(norm(u)),
-        rstride=1,
-        cstride=1,
-        linewidth=0,
-        antialiased=False,
-        shade=False,
-    )
-    ax.set_box_aspect((1, 1, 1))
-    ax.view_init(elev=elev, azim=azim)
+    """Shaded 3D (orthographic) view of a field on a sphere, from elevation ``elev`` and
+    azimuth ``azim`` (degrees), rendered by :class:`~gsh_pypde.rendering.GlobeView` on a
+    2D ``ax`` (exact spectral values per pixel for a sphere field, cubic interpolation
+    for ``theta``, ``phi``, ``data`` arrays)."""
+    sampler, u = _sphere_source(field, theta, phi, data)
+    fig, ax = _axes(ax, size=(4.6, 4.2))
+    _flat_axes(ax, "plot_sphere_3d")
+    norm = symmetric_norm(u)
+    view = GlobeView(sampler, npix=npix, elev=elev, azim=azim)
+    ax.imshow(view.rgba(u, norm, _cmap(), shaded=shaded), extent=view.extent, origin="upper")
+    ax.set_xlim(-1.02, 1.02)
+    ax.set_ylim(-1.02, 1.02)
+    ax.set_aspect("equal")
     ax.set_axis_off()
+    ax.text(
+        0.5,
+        -0.01,
+        f"view from {elev:g} deg above the equator, longitude {azim:g} deg",
+        transform=ax.transAxes,
+        ha="center",
+        va="top",
+        fontsize="small",
+        color="0.3",
+    )
     if title:
         ax.set_title(title)
     if colorbar:
-        fig.colorbar(
-            cm.ScalarMappable(norm=norm, cmap=cmap),
-            ax=ax,
-            shrink=0.6,
-            label="u / h  (red inward, blue outward)",
-        )
+        _u_colorbar(fig, norm, ax, shrink=0.8)
+    return fig
+
+
+def _mollweide_graticule(ax: Any, view: MollweideMap) -> None:
+    """Meridians and parallels every 30 deg, ticks labelled in degrees."""
+    lat = np.linspace(-90, 90, 181)
+    style = {"color": "0.45", "lw": 0.5, "alpha": 0.6}
+    for lon0 in range(-180, 181, 60):
+        x, y = view.forward(lat, np.full_like(lat, view.central_longitude + lon0))
+        x = np.sign(lon0) * np.abs(x) if abs(lon0) == 180 else x
+        ax.plot(x, y, **style)
+    lon = np.linspace(-180, 180, 361) + view.central_longitude
+    for lat0 in (-60, -30, 0, 30, 60):
+        x, y = view.forward(np.full_like(lon, lat0), lon)
+        order = np.argsort(x)
+        ax.plot(x[order], y[order], **style)
+    lats = np.array([-60, -30, 0, 30, 60])
+    _, y = view.forward(lats, np.full(lats.shape, view.central_longitude))
+    ax.set_yticks(y, [f"{v}" for v in lats])
+    lons = np.array([-120, -60, 0, 60, 120]) + view.central_longitude
+    x, _ = view.forward(np.zeros(lons.shape), lons)
+    ax.set_xticks(x, [f"{v % 360:g}" for v in lons])
+    for side in ("top", "right", "left", "bottom"):
+        ax.spines[side].set_visible(False)
+
+
+def plot_sphere_map(
+    field: Any = None,
+    *,
+    theta=None,
+    phi=None,
+    data=None,
+    ax=None,
+    title: str | None = None,
+    colorbar: bool = True,
+    projection: str = "mollweide",
+    width: int = MAP_WIDTH,
+):
+    """Map of a field on a sphere (theta = colatitude, phi = longitude).
+
+    ``projection="mollweide"`` (default): the equal-area map
+    (:class:`~gsh_pypde.rendering.MollweideMap`), graticule every 30 deg;
+    ``"latlon"``: the plain latitude-longitude map (areas stretched towards the poles).
+    """
+    if projection not in ("mollweide", "latlon"):
+        raise ValueError(f"projection = {projection!r} (allowed: 'mollweide', 'latlon')")
+    sampler, u = _sphere_source(field, theta, phi, data)
+    fig, ax = _axes(ax, size=(7.6, 4.2))
+    norm = symmetric_norm(u)
+    if projection == "mollweide":
+        _flat_axes(ax, "plot_sphere_map")
+        view = MollweideMap(sampler, width=width)
+        ax.imshow(view.rgba(u, norm, _cmap()), extent=view.extent, origin="upper")
+        _mollweide_graticule(ax, view)
+        ax.set_xlim(view.extent[0] * 1.01, view.extent[1] * 1.01)
+        ax.set_ylim(view.extent[2] * 1.02, view.extent[3] * 1.02)
+        ax.set_xlabel(r"longitude $\varphi$ [deg] (equal-area Mollweide map)")
+    else:
+        lat = np.linspace(90, -90, width // 2)
+        lon = np.linspace(0, 360, width, endpoint=False)
+        LA, LO = np.meshgrid(np.radians(90 - lat), np.radians(lon), indexing="ij")
+        img = sampler.interpolate_spectral(u, np.stack([LA, LO], axis=-1))
+        ax.imshow(img, extent=(0, 360, -90, 90), cmap=WRINKLE_CMAP, norm=norm, aspect="auto")
+        ax.set_xlabel(r"longitude $\varphi$ [deg]")
+        ax.set_xticks(range(0, 361, 60))
+        ax.set_yticks(range(-90, 91, 30))
+    ax.set_ylabel(r"latitude $90° - \theta$ [deg]")
+    ax.set_aspect("equal")
+    if title:
+        ax.set_title(title)
+    if colorbar:
+        _u_colorbar(fig, norm, ax, shrink=0.8)
+    return fig
+
+
+#: Pixels across the rendered torus of a figure.
+TORUS_NPIX = 760
+
+
+def _torus_grid(field: Any) -> Any:
+    grid = field.grid
+    if not hasattr(getattr(grid, "surface", None), "R2"):
+        raise ValueError(f"a torus field is needed, got one on {type(grid).__name__}")
+    return grid
+
+
+def plot_torus_3d(
+    field: Any,
+    *,
+    ax=None,
+    title: str | None = None,
+    colorbar: bool = True,
+    elev: float = 45.0,
+    azim: float = -60.0,
+    npix: int = TORUS_NPIX,
+):
+    """Shaded 3D (orthographic) view of a torus field, rendered by
+    :class:`~gsh_pypde.rendering.TorusView` on a 2D ``ax``: from ``elev`` = 45 deg above
+    the plane of the ring the inner (saddle) side of the far half is in view."""
+    grid = _torus_grid(field)
+    fig, ax = _axes(ax, size=(6.0, 4.2))
+    _flat_axes(ax, "plot_torus_3d")
+    u = np.asarray(field.data, dtype=float)
+    norm = symmetric_norm(u)
+    view = TorusView(grid, npix=npix, elev=elev, azim=azim)
+    ax.imshow(view.rgba(u, norm, _cmap()), extent=view.extent, origin="upper")
+    ax.set_aspect("equal")
+    ax.set_axis_off()
+    s = grid.surface
+    ax.text(
+        0.5,
+        0.0,
+        f"torus R1 = {s.R1:g} h, R2 = {s.R2:g} h, seen from {elev:g} deg above its plane",
+        transform=ax.transAxes,
+        ha="center",
+        va="top",
+        fontsize="small",
+        color="0.3",
+    )
+    if title:
+        ax.set_title(title)
+    if colorbar:
+        _u_colorbar(fig, norm, ax, shrink=0.8)
+    return fig
+
+
+def plot_torus_map(
+    field: Any, *, ax=None, title: str | None = None, colorbar: bool = True, upsample: int = 4
+):
+    """The torus unrolled: theta1 (around the axis) against theta2 (around the tube).
+
+    Drawn to scale along the tube's centre circle (1 deg of theta1 is R1 / R2 times as
+    long as 1 deg of theta2); the band between the dashed lines theta2 = 90 and 270 deg
+    is the inner, saddle-shaped side (Gaussian curvature K < 0), centred on the inner
+    equator theta2 = 180 deg; outside it the outer side (K > 0).
+    """
+    grid = _torus_grid(field)
+    R1, R2 = grid.surface.R1, grid.surface.R2
+    fig, ax = _axes(ax, size=(9.0, 2.9))
+    u = np.asarray(field.data, dtype=float)
+    norm = symmetric_norm(u)
+    fine = fourier_upsample(u, upsample)  # fine[i, j] at theta_0 + (i, j) * d / upsample
+    (d1, d2), (o1, o2) = grid.discretization, (grid.axes_coords[0][0], grid.axes_coords[1][0])
+    e1 = np.degrees([o1 - d1 / (2 * upsample), o1 + 2 * np.pi - d1 / (2 * upsample)])
+    e2 = np.degrees([o2 - d2 / (2 * upsample), o2 + 2 * np.pi - d2 / (2 * upsample)])
+    ax.imshow(fine.T, origin="lower", extent=(*e1, *e2), cmap=WRINKLE_CMAP, norm=norm)
+    for t2 in (90, 270):
+        ax.axhline(t2, color="0.15", ls="--", lw=1)
+    ax.text(
+        1.01,
+        0.5,
+        "saddle side\n(K < 0)",
+        transform=ax.transAxes,
+        va="center",
+        fontsize="small",
+        color="0.15",
+    )
+    ax.set_xlim(0, 360)
+    ax.set_ylim(0, 360)
+    ax.set_aspect(R2 / R1)
+    ax.set_xticks(range(0, 361, 30))
+    ax.set_yticks(range(0, 361, 90), ["0 outer", "90 top", "180 inner", "270 bottom", "360 outer"])
+    ax.set_xlabel(
+        rf"$\theta_1$ around the axis [deg]  (arc length $R_1\theta_1$, $R_1$ = {R1:g} h)"
+    )
+    ax.set_ylabel(rf"$\theta_2$ [deg]" "\n" rf"($R_2$ = {R2:g} h)")
+    if title:
+        ax.set_title(title)
+    if colorbar:
+        _u_colorbar(fig, norm, ax, shrink=0.9)
     return fig
 
 
@@ -226,7 +438,7 @@ def plot_phase_diagram(
     limit -kappa^2/(20 c1^2); ``points`` (dicts with ``R_over_h``, ``sigma_e`` and
     ``morphology``) are simulation results drawn on top.
     """
-    fig, ax = _axes(ax)
+    fig, ax = _axes(ax, size=(7.2, 4.8))
     r = np.geomspace(R_over_h[0], R_over_h[1], 400)
     b = theory.boundaries_eq3(1.0 / r, c1)
     ax.plot(r, b["hexagon_bistable"], "k-", label=r"$\kappa^2/c_1^2$ (hexagonal | bistable)")
@@ -255,6 +467,120 @@ def plot_phase_diagram(
     return fig
 
 
+def _theory_curves(ax: Any, b: dict, bu: float, lo: float, hi: float) -> None:
+    """Eq. 4 hexagons (stable solid, unstable dashed), U_L and the flat film."""
+    hex_c, lab_c, flat_c = PHASE_COLOURS["hexagonal"], PHASE_COLOURS["labyrinth"], "0.35"
+    s0 = theory.hexagon_existence_threshold(bu)
+    s_lab = b["bistable_labyrinth"]
+    s_h = np.linspace(max(lo, s0), min(hi, s_lab), 400)
+    ax.plot(s_h, theory.U_hexagon(s_h, bu), "-", color=hex_c, lw=2, label=r"hexagons $U_H$ (Eq. 4)")
+    if hi > s_lab:
+        s_h = np.linspace(s_lab, hi, 100)
+        ax.plot(s_h, theory.U_hexagon(s_h, bu), "--", color=hex_c, lw=1)
+    s_u = np.linspace(max(lo, s0), 0.0, 100)
+    if s_u.size and s_u[0] < 0:
+        ax.plot(s_u, theory.U_hexagon(s_u, bu, branch="unstable"), ":", color=hex_c, lw=1.2)
+    s_hex = min(b["hexagon_bistable"], hi)
+    s_l = np.linspace(0.0, s_hex, 200)
+    ax.plot(s_l, theory.U_labyrinth(s_l), "--", color=lab_c, lw=1)
+    s_l = np.linspace(s_hex, hi, 400)
+    ax.plot(
+        s_l,
+        theory.U_labyrinth(s_l),
+        "-",
+        color=lab_c,
+        lw=2,
+        label=r"labyrinths $U_L = 2\sqrt{\Sigma_e}$",
+    )
+    ax.plot([lo, 0.0], [0.0, 0.0], "-", color=flat_c, lw=2, label="flat film")
+    ax.plot([0.0, hi], [0.0, 0.0], "--", color=flat_c, lw=1)
+
+
+#: Threshold lines of the bifurcation diagram: key of boundaries_eq3, label.
+THRESHOLDS = (
+    ("hexagon_onset", r"$-\kappa^2/20c_1^2$" "\nhexagons vanish"),
+    ("hexagon_bistable", r"$\kappa^2/c_1^2$" "\nbistable from"),
+    ("bistable_labyrinth", r"$4\kappa^2/c_1^2$" "\nlabyrinths only"),
+)
+
+
+def _threshold_lines(ax: Any, b: dict, lo: float, hi: float) -> None:
+    for key, label in THRESHOLDS:
+        s = float(b[key])
+        if lo < s < hi:
+            ax.axvline(s, color="0.45", ls=":", lw=1.2)
+            ax.text(
+                s,
+                0.99,
+                label,
+                transform=ax.get_xaxis_transform(),
+                rotation=90,
+                ha="right",
+                va="top",
+                fontsize="x-small",
+                color="0.25",
+            )
+
+
+def _sweep_branch(ax: Any, sweep: Mapping[str, Any]) -> None:
+    """Points of one branch filled with their pattern colour, joined by arrows in the
+    direction colour."""
+    direction = sweep.get("direction", "up")
+    style = DIRECTION_STYLES.get(direction, DIRECTION_STYLES["up"])
+    s = np.asarray(sweep["sigma_e"], dtype=float)
+    amp = np.asarray(sweep["amplitude"], dtype=float)
+    morph = list(sweep.get("morphology") or [None] * len(s))
+    faces = [PHASE_COLOURS.get(m, "white") if m else "white" for m in morph]
+    ax.plot(s, amp, ls=style["ls"], color=style["color"], lw=1.2, alpha=0.85, zorder=3)
+    ax.scatter(
+        s,
+        amp,
+        marker=style["marker"],
+        c=faces,
+        edgecolors=style["color"],
+        linewidths=1.2,
+        s=46,
+        zorder=4,
+        label=sweep.get("label", style["text"]),
+    )
+    for i in range(len(s) - 1):  # an arrow head half-way along each step of the sweep
+        p0, p1 = np.array([s[i], amp[i]]), np.array([s[i + 1], amp[i + 1]])
+        ax.annotate(
+            "",
+            xy=tuple(p0 + 0.62 * (p1 - p0)),
+            xytext=tuple(p0 + 0.38 * (p1 - p0)),
+            arrowprops={"arrowstyle": "-|>", "color": style["color"], "lw": 1.2},
+            zorder=5,
+        )
+
+
+def _bifurcation_legend(ax: Any, sweeps: Sequence[Mapping[str, Any]]) -> None:
+    handles, _ = ax.get_legend_handles_labels()
+    handles = [h for h in handles if not isinstance(h, matplotlib.collections.PathCollection)]
+    directions = [sw.get("direction", "up") for sw in sweeps]
+    for d in dict.fromkeys(directions):
+        st = DIRECTION_STYLES.get(d, DIRECTION_STYLES["up"])
+        handles.append(
+            Line2D(
+                [],
+                [],
+                color=st["color"],
+                ls=st["ls"],
+                marker=st["marker"],
+                mfc="white",
+                label=f"simulation, {st['text']}",
+            )
+        )
+    seen = {m for sw in sweeps for m in (sw.get("morphology") or []) if m}
+    for m in (k for k in PHASE_COLOURS if k in seen):
+        handles.append(
+            Line2D(
+                [], [], ls="", marker="o", mfc=PHASE_COLOURS[m], mec="0.3", label=f"pattern: {m}"
+            )
+        )
+    ax.legend(handles=handles, fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+
+
 def plot_bifurcation(
     kappa: float,
     *,
@@ -266,128 +592,80 @@ def plot_bifurcation(
 ):
     """Bifurcation diagram in the style of Fig. 4: amplitude U = max u - min u.
 
-    Analytic curves: U_H (Eq. 4, stable and unstable branches), U_L = 2 sqrt(Sigma_e)
-    and the flat film; dotted verticals at the Eq. 3 thresholds. ``sweeps`` are dicts
-    with ``sigma_e`` and ``amplitude`` lists and an optional ``direction`` ('up' or
-    'down') and ``label``.
+    Analytic curves in the pattern colours (:data:`PHASE_COLOURS`): U_H (Eq. 4, stable
+    solid, beyond its range dashed, unstable dotted), U_L = 2 sqrt(Sigma_e) and the flat
+    film; dotted verticals, labelled, at the Eq. 3 thresholds. ``sweeps`` are dicts with
+    ``sigma_e`` and ``amplitude`` lists, an optional ``direction`` ('up' or 'down': line
+    colour, marker and arrows along the sweep, :data:`DIRECTION_STYLES`), an optional
+    ``morphology`` list (marker fill: pattern colour) and ``label``.
     """
-    fig, ax = _axes(ax)
+    fig, ax = _axes(ax, size=(8.4, 4.6))
     b = theory.boundaries_eq3(kappa, c1)
     bu = theory.Bu_star_leading(kappa, c1)
     lo, hi = sigma_range or (2.0 * b["hexagon_onset"], 1.25 * b["bistable_labyrinth"])
-    s0 = theory.hexagon_existence_threshold(bu)
-    # solid: stable (SI Eq. 75), dashed: unstable
-    s_lab = b["bistable_labyrinth"]
-    s_h = np.linspace(max(lo, s0), min(hi, s_lab), 400)
-    ax.plot(s_h, theory.U_hexagon(s_h, bu), "b-", label=r"$U_H$ (Eq. 4)")
-    if hi > s_lab:
-        s_h = np.linspace(s_lab, hi, 100)
-        ax.plot(s_h, theory.U_hexagon(s_h, bu), "b--", lw=1)
-    s_u = np.linspace(max(lo, s0), 0.0, 100)
-    if s_u.size and s_u[0] < 0:
-        ax.plot(s_u, theory.U_hexagon(s_u, bu, branch="unstable"), "b--", lw=1)
-    s_hex = min(b["hexagon_bistable"], hi)
-    s_l = np.linspace(0.0, s_hex, 200)
-    ax.plot(s_l, theory.U_labyrinth(s_l), "r--", lw=1)
-    s_l = np.linspace(s_hex, hi, 400)
-    ax.plot(s_l, theory.U_labyrinth(s_l), "r-", label=r"$U_L = 2\sqrt{\Sigma_e}$")
-    ax.plot([lo, 0.0], [0.0, 0.0], "k-", lw=1)
-    ax.plot([0.0, hi], [0.0, 0.0], "k--", lw=1)
-    for key in ("hexagon_onset", "hexagon_bistable", "bistable_labyrinth"):
-        ax.axvline(b[key], color="0.6", ls=":", lw=1)
+    _theory_curves(ax, b, bu, lo, hi)
+    _threshold_lines(ax, b, lo, hi)
     for sweep in sweeps or ():
-        direction = sweep.get("direction", "up")
-        ax.plot(
-            sweep["sigma_e"],
-            sweep["amplitude"],
-            "o-" if direction == "up" else "s-",
-            color="tab:blue" if direction == "up" else "tab:red",
-            ms=4,
-            label=sweep.get("label", f"simulation ({direction})"),
-        )
+        _sweep_branch(ax, sweep)
     ax.set_xlim(lo, hi)
-    ax.set_xlabel(r"excess stress $\Sigma_e$")
+    ax.set_ylim(bottom=-0.05 * max(ax.get_ylim()[1], 1.0))
+    ax.set_xlabel(r"excess stress $\Sigma_e = \sigma/\sigma_c - 1$  (dimensionless)")
     ax.set_ylabel(r"amplitude $U = \max u - \min u$  [h]")
-    ax.legend(fontsize="small", loc="upper left")
-    ax.set_title(title or f"bifurcation diagram, R/h = {1 / kappa:g}")
+    _bifurcation_legend(ax, list(sweeps or ()))
+    ax.set_title(title or f"bifurcation diagram, $R/h$ = {1 / kappa:.4g} ($c_1$ = {c1:g})")
     return fig
 
 
-def plot_torus_3d(
-    field: Any, *, ax=None, title: str | None = None, stride: int = 1, colorbar: bool = True
-):
-    """3D view of a torus field: inward (u < 0) red, outward blue (symmetric scale)."""
-    grid = field.grid
-    x, y, z = grid.cartesian_coordinates()
-    u = field.data
-
-    def closed(arr):
-        arr = np.concatenate([arr, arr[:1]], axis=0)
-        return np.concatenate([arr, arr[:, :1]], axis=1)[::stride, ::stride]
-
-    lim = _symmetric_limit(u)
-    norm = colors.Normalize(-lim, lim)
-    face = _cmap()(norm(closed(u)))
-    fig, ax = _axes(ax, projection="3d")
-    ax.plot_surface(
-        closed(x),
-        closed(y),
-        closed(z),
-        facecolors=face,
-        rstride=1,
-        cstride=1,
-        linewidth=0,
-        antialiased=False,
-        shade=False,
-    )
-    r = float(np.max(np.abs(x)))
-    ax.set_xlim(-r, r)
-    ax.set_ylim(-r, r)
-    ax.set_zlim(-r / 2, r / 2)
-    ax.set_box_aspect((1, 1, 0.5), zoom=1.4)
-    ax.view_init(elev=40, azim=-60)
-    ax.set_axis_off()
-    if title:
-        ax.set_title(title)
-    if colorbar:
-        fig.colorbar(
-            cm.ScalarMappable(norm=norm, cmap=_cmap()),
-            ax=ax,
-            shrink=0.6,
-            label="u / h  (red inward, blue outward)",
-        )
-    return fig
+def _run_title(title: str | None, scene: Any, geometry: str | None) -> str | None:
+    head = scene_title(scene, geometry=geometry) if scene is not None else None
+    return "\n".join(t for t in (head, title) if t) or None
 
 
-def plot_run(state: Any, *, title: str | None = None):
-    """The picture of a run's final field, for any geometry: a map and a 3D view on the
-    sphere, a 3D view on a torus, an image of a planar patch, a profile of a 1D field."""
+def plot_run(state: Any, *, title: str | None = None, scene: Any = None):
+    """The projector figure of a run's final field, for any geometry.
+
+    Sphere: shaded 3D view and equal-area map; torus: shaded 3D view and the unrolled
+    torus with its saddle side marked; planar patch: the image; 1D field: the profile.
+    ``scene`` (parameters or their dict) names the scene in the title's first line,
+    ``title`` (e.g. time, U and morphology) is the second.
+    """
     grid = state.grid
     if list(getattr(grid, "axes", [])) == ["theta", "phi"] and hasattr(grid, "radius"):
-        fig = Figure(figsize=(11, 4.5))
-        ax1 = fig.add_subplot(1, 2, 1)
-        ax2 = fig.add_subplot(1, 2, 2, projection="3d")
-        plot_sphere_map(state, ax=ax1, title=title)
-        plot_sphere_3d(state, ax=ax2, colorbar=False)
-        return fig
-    if hasattr(grid, "surface"):
-        return plot_torus_3d(state, title=title)
-    if grid.num_axes == 2:
-        return plot_field(state, title=title)
-    fig, ax = _axes()
-    ax.plot(grid.axes_coords[0], state.data, "k-")
-    ax.axhline(0, color="0.6", lw=0.8)
-    ax.set_xlabel("r / h")
-    ax.set_ylabel("u / h")
-    if title:
-        ax.set_title(title)
+        fig = new_figure(10.0, 4.4)
+        gs = fig.add_gridspec(1, 2, width_ratios=(1.0, 1.9))
+        ax1, ax2 = fig.add_subplot(gs[0]), fig.add_subplot(gs[1])
+        plot_sphere_3d(state, ax=ax1, colorbar=False)
+        plot_sphere_map(state, ax=ax2, colorbar=False)
+        _u_colorbar(fig, symmetric_norm(state.data), ax2, shrink=0.75)
+        geometry = f"sphere $R/h$ = {grid.radius:g}" if scene is None else None
+    elif hasattr(getattr(grid, "surface", None), "R2"):
+        fig = new_figure(10.0, 6.6)
+        gs = fig.add_gridspec(2, 1, height_ratios=(2.3, 1.0))
+        ax1, ax2 = fig.add_subplot(gs[0]), fig.add_subplot(gs[1])
+        plot_torus_3d(state, ax=ax1, colorbar=False)
+        plot_torus_map(state, ax=ax2, colorbar=False)
+        _u_colorbar(fig, symmetric_norm(state.data), [ax1, ax2], shrink=0.6)
+        geometry = f"torus $R_1$ = {grid.surface.R1:g}, $R_2$ = {grid.surface.R2:g}"
+    elif grid.num_axes == 2:
+        fig = plot_field(state)
+        geometry = "planar patch"
+    else:
+        fig, ax = _axes(size=(6.4, 4.0))
+        ax.plot(grid.axes_coords[0], state.data, "k-")
+        ax.axhline(0, color="0.6", lw=0.8)
+        ax.set_xlabel("r / h")
+        ax.set_ylabel("u / h")
+        geometry = "ball, u(r)"
+    full = _run_title(title, scene, geometry)
+    if full:
+        fig.suptitle(full)
     return fig
 
 
 def plot_sweep(rows: Sequence[Any], kappa: float, c1: float = C1_DEFAULT, *, ax=None):
-    """Fig. 4-style diagram of a stress sweep (rows with direction, sigma_e, amplitude)
-    with Eq. 4 and U_L overlaid."""
-    get = (lambda r, k: r[k]) if rows and isinstance(rows[0], dict) else getattr
+    """Fig. 4-style diagram of a stress sweep (rows with direction, sigma_e, amplitude
+    and morphology) with Eq. 4 and U_L overlaid."""
+    get = (lambda r, k: r.get(k)) if rows and isinstance(rows[0], dict) else getattr
     sweeps = []
     for direction in ("up", "down"):
         branch = [r for r in rows if get(r, "direction") == direction]
@@ -396,9 +674,8 @@ def plot_sweep(rows: Sequence[Any], kappa: float, c1: float = C1_DEFAULT, *, ax=
                 {
                     "sigma_e": [get(r, "sigma_e") for r in branch],
                     "amplitude": [get(r, "amplitude") for r in branch],
+                    "morphology": [get(r, "morphology") for r in branch],
                     "direction": direction,
-                    "label": "simulation, Sigma_e "
-                    + ("increasing" if direction == "up" else "decreasing"),
                 }
             )
     sig = [get(r, "sigma_e") for r in rows] or [0.0, 1.0]
@@ -421,7 +698,7 @@ def _scan_label(row: dict[str, Any]) -> str:
 def plot_scan(rows: Sequence[Any], spec: Any) -> Figure:
     """Fig. 3 style diagram of a scan (rows and its ScanSpec), one panel per eta."""
     etas = list(spec.eta)
-    fig = Figure(figsize=(8.8 * len(etas), 4.8), layout="constrained")
+    fig = new_figure(8.8 * len(etas), 4.8)
     axes = np.atleast_1d(fig.subplots(1, len(etas), squeeze=False)).ravel()
     lo, hi = min(spec.R_over_h) / 1.5, max(spec.R_over_h) * 1.5
     smax = max(spec.sigma_e)

@@ -1,8 +1,9 @@
 """The parts of gsh-pypde the explorer builds on, imported in one place.
 
 The explorer uses only public routes of the package: parameters and theory for the
-read-out, the plotting conventions, the grid and run helpers of the workflows, the
-equation and the morphology analysis. Should any of them move, only this module changes.
+read-out, the plotting conventions and surface views, the grid and run helpers of the
+workflows, the equation and the morphology analysis. Should any of them move, only this
+module changes.
 """
 
 from __future__ import annotations
@@ -19,7 +20,14 @@ from ..parameters import (
     StiffnessRatioWarning,
 )
 from ..pde import GSHPDE
-from ..plotting import PHASE_COLOURS, WRINKLE_CMAP, plot_bifurcation, plot_phase_diagram
+from ..plotting import (
+    PHASE_COLOURS,
+    U_LABEL,
+    WRINKLE_CMAP,
+    plot_bifurcation,
+    plot_phase_diagram,
+)
+from ..rendering import GlobeView, TorusView
 from ..workflows.simulate import (
     ACCURACY_PRESETS,
     SolverOptions,
@@ -40,8 +48,11 @@ __all__ = [
     "WRINKLE_CMAP",
     "CurvatureExpansionWarning",
     "GSHParameters",
+    "GlobeView",
     "SolverOptions",
     "StiffnessRatioWarning",
+    "TorusView",
+    "U_LABEL",
     "UnderResolvedWarning",
     "analyze_morphology",
     "evolve",

@@ -7,9 +7,11 @@ replaces image data, line data and texts, which keeps a frame at a few tens of m
 Colours follow the paper: inward displacement (:math:`u < 0`) red, outward blue, on a
 scale symmetric about :math:`u = 0` (``'RdBu'``).
 
-A sphere is shown as an orthographic view (:class:`GlobeProjection`): every pixel of the
-visible hemisphere is the band-limited field evaluated exactly at that point of the
-sphere (spectral interpolation), so the picture has no resampling artefacts.
+A sphere is shown as a shaded orthographic view (:class:`GlobeProjection`, that is
+:class:`gsh_pypde.rendering.GlobeView`): every pixel of the visible hemisphere is the
+band-limited field evaluated exactly at that point of the sphere (spectral
+interpolation), so the picture has no resampling artefacts; a torus as a shaded view of
+:class:`gsh_pypde.rendering.TorusView`.
 """
 
 from __future__ import annotations
@@ -20,12 +22,23 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
+import matplotlib
 import numpy as np
+from matplotlib import cm, colors
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.image import imsave
 
-from ._core import PHASE_COLOURS, WRINKLE_CMAP, plot_bifurcation, plot_phase_diagram, theory
+from ._core import (
+    PHASE_COLOURS,
+    U_LABEL,
+    WRINKLE_CMAP,
+    GlobeView,
+    TorusView,
+    plot_bifurcation,
+    plot_phase_diagram,
+    theory,
+)
 from .readout import DIAGRAM_R_RANGE, Scene
 
 __all__ = [
@@ -34,12 +47,17 @@ __all__ = [
     "GlobeProjection",
     "RampRenderer",
     "figure_png",
+    "grid_kind",
     "placeholder_png",
+    "rgba_png",
 ]
 
 _logger = logging.getLogger(__name__)
 
-_U_LABEL = "u / h  (red inward, blue outward)"
+_U_LABEL = U_LABEL
+
+#: The orthographic sphere view (kept under its first name).
+GlobeProjection = GlobeView
 
 
 def figure_png(fig: Figure) -> bytes:
@@ -60,49 +78,6 @@ def placeholder_png(text: str, *, dpi: float = 80.0) -> bytes:
     fig = _new_figure(8.4, 3.6, dpi)
     fig.text(0.5, 0.5, text, ha="center", va="center", color="0.35", fontsize="large")
     return figure_png(fig)
-
-
-class GlobeProjection:
-    r"""Orthographic view of a field on a sphere surface grid.
-
-    Args:
-        grid: a sphere surface grid with ``interpolate_spectral(data, points)``
-            (:class:`gsh_pypde.grids.SphereSurfaceGrid`).
-        npix: pixels along each side of the square picture, >= 16.
-        elev, azim: viewing direction in degrees (elevation above the equator,
-            azimuth from the x axis), as in matplotlib's 3D axes.
-
-    The pixel at picture coordinates :math:`(x, y) \in [-1, 1]^2` (x to the right, y up)
-    with :math:`x^2 + y^2 < 1` shows the sphere point
-    :math:`p = x\,e_r + y\,e_u + \sqrt{1 - x^2 - y^2}\, d`, with :math:`d` the unit
-    vector towards the viewer and :math:`e_r, e_u` the screen's right and up.
-    """
-
-    def __init__(self, grid: Any, *, npix: int = 220, elev: float = 25.0, azim: float = 40.0):
-        if int(npix) != npix or npix < 16:
-            raise ValueError(f"npix = {npix!r} is out of range (allowed: integer npix >= 16)")
-        self.grid = grid
-        self.npix = int(npix)
-        el, az = math.radians(elev), math.radians(azim)
-        d = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
-        e_r = np.array([-math.sin(az), math.cos(az), 0.0])
-        e_u = np.cross(d, e_r)
-        s = (np.arange(self.npix) + 0.5) / self.npix * 2.0 - 1.0
-        x, y = np.meshgrid(s, s[::-1])  # row 0 is the top of the picture
-        r2 = x * x + y * y
-        self.mask = r2 < 1.0
-        z = np.sqrt(1.0 - r2[self.mask])
-        p = x[self.mask, None] * e_r + y[self.mask, None] * e_u + z[:, None] * d
-        theta = np.arccos(np.clip(p[:, 2], -1.0, 1.0))
-        phi = np.mod(np.arctan2(p[:, 1], p[:, 0]), 2 * np.pi)
-        self.points = np.stack([theta, phi], axis=-1)
-        self.cartesian = p
-
-    def image(self, data: np.ndarray) -> np.ndarray:
-        """The picture of grid ``data``: field values inside the disk, NaN outside."""
-        out = np.full(self.mask.shape, np.nan)
-        out[self.mask] = self.grid.interpolate_spectral(np.asarray(data, float), self.points)
-        return out
 
 
 def _symmetric(values: np.ndarray) -> float:
@@ -135,10 +110,11 @@ class FrameRenderer:
     r"""Live frame: the field in the paper's colours, and U(t), F(t) beside it.
 
     Args:
-        grid: the simulation grid (sphere surface grid or 2D CartesianGrid).
+        grid: the simulation grid (sphere surface grid, torus grid or 2D CartesianGrid).
         t_span: simulated time of the run (x range of the time series); None: grow.
         dpi: resolution of the PNG (the figure is 8.4 x 3.6 inches).
-        npix: pixels of the globe view on a sphere.
+        npix: pixels across the globe view on a sphere (default: the panel's height in
+            pixels, 2.9 dpi); the torus view is 1.25 times wider.
         blit: redraw only what changed when the limits stay (False: whole figure).
 
     The colour scale is symmetric about u = 0 with the limit :math:`\max|u|` rounded up
@@ -155,28 +131,39 @@ class FrameRenderer:
         *,
         t_span: float | None = None,
         dpi: float = 80.0,
-        npix: int = 220,
+        npix: int | None = None,
         blit: bool = True,
     ):
         self.grid = grid
         self.blit = blit
         self.t_span = t_span
-        self.sphere = hasattr(grid, "interpolate_spectral")
-        self.globe = GlobeProjection(grid, npix=npix) if self.sphere else None
+        self.kind = grid_kind(grid)
+        # the field panel is 2.9 inches tall: one picture pixel per figure pixel
+        npix = npix or max(16, round(2.9 * dpi))
+        self.view: Any = None
+        if self.kind == "sphere":
+            self.view = GlobeProjection(grid, npix=npix)
+        elif self.kind == "torus":
+            self.view = TorusView(grid, npix=round(1.25 * npix))
+        self.sphere = self.kind == "sphere"
+        self.globe = self.view if self.sphere else None
+        self.cmap = matplotlib.colormaps[WRINKLE_CMAP]
         fig = _new_figure(8.4, 3.6, dpi)
         self.fig = fig
         self.ax_field = fig.add_axes((0.01, 0.06, 0.42, 0.8))
         self.ax_cbar = fig.add_axes((0.44, 0.12, 0.015, 0.68))
         self.ax_hist = fig.add_axes((0.58, 0.16, 0.33, 0.66))
         self._field_axes()
-        fig.colorbar(self.im, cax=self.ax_cbar).set_label(_U_LABEL, fontsize="x-small")
+        fig.colorbar(self.mappable, cax=self.ax_cbar).set_label(_U_LABEL, fontsize="x-small")
         self.ax_cbar.tick_params(labelsize="x-small")
         (self.line_u,) = self.ax_hist.plot([], [], "k-", lw=1.5, label="U = max u - min u")
-        self.ax_hist.set_xlabel("simulated time t", fontsize="small")
-        self.ax_hist.set_ylabel("U / h", fontsize="small")
+        self.ax_hist.set_xlabel("simulated time t  (dimensionless)", fontsize="small")
+        self.ax_hist.set_ylabel("U = max u - min u  [h]", fontsize="small")
         self.ax_e = self.ax_hist.twinx()
         (self.line_e,) = self.ax_e.plot([], [], color="tab:green", lw=1.2, label="energy F")
-        self.ax_e.set_ylabel("energy F", color="tab:green", fontsize="small")
+        self.ax_e.set_ylabel(
+            "energy F  (dimensionless)", color="tab:green", fontsize="small"
+        )
         for ax in (self.ax_hist, self.ax_e):
             ax.tick_params(labelsize="x-small")
         self.title = fig.text(0.01, 0.94, "", fontsize="medium", va="center")
@@ -193,26 +180,35 @@ class FrameRenderer:
         self.full_draws = 0  #: how many frames drew the whole figure
 
     def _field_axes(self) -> None:
-        if self.sphere:
-            extent = (-1.0, 1.0, -1.0, 1.0)
-            blank = np.zeros(self.globe.mask.shape)
+        if self.view is not None:
+            x0, x1, y0, y1 = self.view.extent
+            blank = np.zeros((*self._picture_shape(), 4))
+            self.im = self.ax_field.imshow(
+                blank, origin="upper", extent=(x0, x1, y0, y1), interpolation="antialiased"
+            )
+            self.mappable = cm.ScalarMappable(norm=colors.Normalize(-1, 1), cmap=self.cmap)
             self.ax_field.set_axis_off()
         else:
             (x0, x1), (y0, y1) = self.grid.axes_bounds
-            extent = (x0, x1, y0, y1)
-            blank = np.zeros(self.grid.shape).T
+            self.im = self.ax_field.imshow(
+                np.zeros(self.grid.shape).T,
+                origin="lower",
+                extent=(x0, x1, y0, y1),
+                cmap=WRINKLE_CMAP,
+                vmin=-1,
+                vmax=1,
+                interpolation="bilinear",
+            )
+            self.mappable = self.im
             self.ax_field.set_xlabel("x / h", fontsize="small")
+            self.ax_field.set_ylabel("y / h", fontsize="small")
             self.ax_field.tick_params(labelsize="x-small")
-        self.im = self.ax_field.imshow(
-            blank,
-            origin="upper" if self.sphere else "lower",
-            extent=extent,
-            cmap=WRINKLE_CMAP,
-            vmin=-1,
-            vmax=1,
-            interpolation="bilinear" if not self.sphere else "nearest",
-        )
         self.ax_field.set_aspect("equal")
+
+    def _picture_shape(self) -> tuple[int, int]:
+        if self.sphere:
+            return self.view.alpha.shape
+        return (self.view.height, self.view.npix)
 
     def _wanted_limits(self, data: np.ndarray, h: np.ndarray | None) -> tuple:
         vmax = _nice_ceiling(_symmetric(data))
@@ -233,7 +229,7 @@ class FrameRenderer:
 
     def _apply(self, limits: tuple) -> None:
         vmax, xlim, u_top, e_lim = limits
-        self.im.set_clim(-vmax, vmax)
+        self.mappable.set_clim(-vmax, vmax)
         if xlim is not None:
             self.ax_hist.set_xlim(*xlim)
             self.ax_hist.set_ylim(0.0, u_top)
@@ -243,7 +239,7 @@ class FrameRenderer:
         self._limits = limits
         self.full_draws += 1
 
-    def render(
+    def draw(
         self,
         data: np.ndarray,
         *,
@@ -252,12 +248,17 @@ class FrameRenderer:
         amplitude: float,
         history: Sequence[tuple[float, float, float]] = (),
         caption: str = "",
-    ) -> bytes:
-        """PNG of one frame. ``history`` holds (t, U, F) of the frames so far."""
+    ) -> np.ndarray:
+        """One frame as an RGBA array (height, width, 4) of uint8, a view of the canvas
+        (copy it to keep it). ``history`` holds (t, U, F) of the frames so far."""
         data = np.asarray(data, dtype=float)
-        img = self.globe.image(data) if self.sphere else data.T
-        self.im.set_data(np.ma.masked_invalid(img))
         h = np.asarray(history, dtype=float).reshape(-1, 3) if len(history) else None
+        limits = self._wanted_limits(data, h)
+        if self.view is not None:
+            norm = colors.Normalize(-limits[0], limits[0])
+            self.im.set_data(self.view.rgba(data, norm, self.cmap))
+        else:
+            self.im.set_data(data.T)
         if h is not None:
             self.line_u.set_data(h[:, 0], h[:, 1])
             self.line_e.set_data(h[:, 0], h[:, 2])
@@ -265,18 +266,38 @@ class FrameRenderer:
             f"t = {t:.0f}   F = {energy:.4g}   U = max u - min u = {amplitude:.3g} h"
             + (f"   {caption}" if caption else "")
         )
-        limits = self._wanted_limits(data, h)
         if limits != self._limits or not self.blit:
             self._apply(limits)
         else:
             self.fig.canvas.restore_region(self._background)
         for owner, artist in self._dynamic:
             owner.draw_artist(artist)
-        buf = io.BytesIO()
-        # zlib level 3: 3x faster than the default 6, about 8 % larger files
-        rgba = np.asarray(self.fig.canvas.buffer_rgba())
-        imsave(buf, rgba, format="png", pil_kwargs={"compress_level": 3})
-        return buf.getvalue()
+        return np.asarray(self.fig.canvas.buffer_rgba())
+
+    def render(self, data: np.ndarray, **kwargs: Any) -> bytes:
+        """PNG of one frame (arguments as for :meth:`draw`)."""
+        return rgba_png(self.draw(data, **kwargs))
+
+
+def rgba_png(rgba: np.ndarray) -> bytes:
+    """PNG bytes of an RGBA image array."""
+    buf = io.BytesIO()
+    # zlib level 3: 3x faster than the default 6, about 8 % larger files
+    imsave(buf, rgba, format="png", pil_kwargs={"compress_level": 3})
+    return buf.getvalue()
+
+
+def grid_kind(grid: Any) -> str:
+    """``"sphere"``, ``"torus"`` or ``"planar"`` (a 2D Cartesian grid); ValueError else."""
+    if hasattr(grid, "radius") and list(getattr(grid, "axes", [])) == ["theta", "phi"]:
+        return "sphere"
+    if hasattr(getattr(grid, "surface", None), "R2"):
+        return "torus"
+    if getattr(grid, "num_axes", None) == 2 and hasattr(grid, "axes_bounds"):
+        return "planar"
+    raise ValueError(
+        f"no live picture for a {type(grid).__name__} (allowed: sphere, torus, 2D planar grid)"
+    )
 
 
 class DiagramRenderer:

@@ -100,8 +100,9 @@ def write_csv_atomic(
     os.replace(tmp, path)
 
 
-def write_figure(fig: Any, path: str | os.PathLike, *, dpi: float = 110) -> None:
-    """Save a matplotlib figure atomically (format from the suffix of ``path``)."""
+def write_figure(fig: Any, path: str | os.PathLike, *, dpi: float | str = "figure") -> None:
+    """Save a matplotlib figure atomically (format from the suffix of ``path``), at the
+    figure's own dpi unless ``dpi`` is given."""
     path = Path(path)
     tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
     fig.savefig(tmp, dpi=dpi, bbox_inches="tight")

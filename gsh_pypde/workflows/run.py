@@ -45,6 +45,7 @@ import os
 import time
 import tomllib
 import warnings
+from collections.abc import Sequence
 from dataclasses import InitVar, asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -438,6 +439,7 @@ def run_scene(
     *,
     progress: bool = False,
     monitor: RunMonitor | None = None,
+    trackers: Sequence[Any] = (),
 ) -> RunResult:
     """Run one scene; write its files to ``out`` (None: keep everything in memory).
 
@@ -446,6 +448,9 @@ def run_scene(
     the time limit do not raise but end with their status (module docstring).
     ``monitor`` may be given to control the run from outside (e.g. a test asking it to
     stop); otherwise one is made with ``config.max_wall`` and ``progress``.
+    ``trackers`` are extra py-pde trackers, each a tracker or a function of the run's
+    :class:`~gsh_pypde.pde.GSHPDE` returning one, e.g. a live view or a movie,
+    ``functools.partial(gsh_pypde.live.LiveView, interrupts=50)``.
     """
     config = config or RunConfig()
     out_dir = prepare_output_dir(out, create_parents=True) if out is not None else None
@@ -460,7 +465,8 @@ def run_scene(
     )
     t_end = config.end_time
     energy = EnergyTracker(eq, interrupts=AnchoredInterrupts(t_end / 200))
-    trackers: list[Any] = [energy]
+    extra = _extra_trackers(trackers, eq)
+    trackers = [energy, *extra]
     holder: dict[str, Any] = {}
     if out_dir is not None:
         trackers.append(
@@ -503,6 +509,19 @@ def run_scene(
     if evo.status not in ("finished", "steady"):
         _logger.error("%s: %s", evo.status, evo.message)
     return RunResult(status=evo.status, t=evo.t, state=evo.state, summary=summary, out=out_dir)
+
+
+def _extra_trackers(trackers: Sequence[Any], eq: GSHPDE) -> list[TrackerBase]:
+    """The extra trackers of a run: trackers as given, factories called with ``eq``."""
+    out = []
+    for item in trackers:
+        tracker = item if isinstance(item, TrackerBase) else item(eq)
+        if not isinstance(tracker, TrackerBase):
+            raise ValueError(
+                f"trackers: {item!r} is neither a py-pde tracker nor a function returning one"
+            )
+        out.append(tracker)
+    return out
 
 
 def _nothing_to_do(state: Any, t: float) -> Evolution:
@@ -560,6 +579,7 @@ def _write_outputs(out: Path, evo: Any, summary: dict[str, Any], rows: list) -> 
         ctrl = evo.solver.get("controller_state") or {}
         write_field(evo.state, out / _CHECKPOINT_FILE, evo.t, ctrl)
     write_csv_atomic(out / _SERIES_FILE, rows, COLUMNS)
-    write_figure(plotting.plot_run(evo.state, title=_title(summary)), out / "field.png")
+    fig = plotting.plot_run(evo.state, title=_title(summary), scene=summary["parameters"])
+    write_figure(fig, out / "field.png")
     summary["files"] = dict(_FILES)
     write_json_atomic(out / "summary.json", summary)
