@@ -73,7 +73,7 @@ PHASE_COLOURS = {
 #: Line colour, style and marker of each sweep direction (distinct from the pattern
 #: colours above, which fill the markers).
 DIRECTION_STYLES = {
-    "up": {"color": "black", "ls": "-", "marker": "^", "text": r"$\Sigma_e$ increasing"},
+    "up": {"color": "tab:green", "ls": "-", "marker": "^", "text": r"$\Sigma_e$ increasing"},
     "down": {"color": "tab:purple", "ls": "--", "marker": "v", "text": r"$\Sigma_e$ decreasing"},
 }
 
@@ -344,17 +344,18 @@ def plot_torus_3d(
     colorbar: bool = True,
     elev: float = 45.0,
     azim: float = -60.0,
-    npix: int = TORUS_NPIX,
+    npix: int | None = None,
 ):
     """Shaded 3D (orthographic) view of a torus field, rendered by
     :class:`~gsh_pypde.rendering.TorusView` on a 2D ``ax``: from ``elev`` = 45 deg above
-    the plane of the ring the inner (saddle) side of the far half is in view."""
+    the plane of the ring the inner (saddle) side of the far half is in view.
+    ``npix``: pixels across (default :data:`TORUS_NPIX`)."""
     grid = _torus_grid(field)
     fig, ax = _axes(ax, size=(6.0, 4.2))
     _flat_axes(ax, "plot_torus_3d")
     u = np.asarray(field.data, dtype=float)
     norm = symmetric_norm(u)
-    view = TorusView(grid, npix=npix, elev=elev, azim=azim)
+    view = TorusView(grid, npix=npix or TORUS_NPIX, elev=elev, azim=azim)
     ax.imshow(view.rgba(u, norm, _cmap()), extent=view.extent, origin="upper")
     ax.set_aspect("equal")
     ax.set_axis_off()

@@ -341,22 +341,39 @@ class TorusView:
 
     @staticmethod
     def _march(origin: np.ndarray, direction: np.ndarray, R1: float, R2: float):
-        """Sphere tracing along ``origin + s direction``: (hit mask, hit points)."""
+        """Sphere tracing along ``origin + s direction``: (hit mask, hit points).
+
+        The rays start where they enter the bounding sphere of radius R1 + R2 about the
+        centre (``origin`` lies at distance ``3 (R1 + R2)`` from it, on the screen plane
+        through ``3 (R1 + R2) d``) and stop where they leave it; a ray hits when its
+        distance to the surface is below 1e-4 R2 (far below a pixel).
+        """
         n = origin.shape[0]
-        s = np.zeros(n)
+        r_b, dist0 = R1 + R2, 3 * (R1 + R2)
+        # squared distance of each ray from the centre line (orthographic: all parallel)
+        off2 = np.sum(origin * origin, axis=1) - dist0**2
+        inside = off2 < r_b**2
+        half = np.sqrt(np.clip(r_b**2 - off2, 0.0, None))
+        s = dist0 - half
+        s_exit = dist0 + half
         hit = np.zeros(n, dtype=bool)
-        active = np.arange(n)
-        s_max = 6 * (R1 + R2)
-        eps = 1e-6 * R2
-        for _ in range(400):
+        active = np.flatnonzero(inside)
+        eps = 1e-4 * R2
+        ox, oy, oz = (np.ascontiguousarray(origin[active, k]) for k in range(3))
+        sa, se = s[active], s_exit[active]
+        dx, dy, dz = direction
+        for _ in range(200):
             if active.size == 0:
                 break
-            p = origin[active] + s[active, None] * direction
-            dist = np.hypot(np.hypot(p[:, 0], p[:, 1]) - R1, p[:, 2]) - R2
+            px, py, pz = ox + sa * dx, oy + sa * dy, oz + sa * dz
+            rho = np.sqrt(px * px + py * py) - R1
+            dist = np.sqrt(rho * rho + pz * pz) - R2
             done = dist < eps
             hit[active[done]] = True
-            s[active] += np.where(done, 0.0, dist)
-            active = active[~done & (s[active] < s_max)]
+            s[active[done]] = sa[done]
+            keep = ~done & (sa + dist < se)
+            active, sa, se = active[keep], (sa + dist)[keep], se[keep]
+            ox, oy, oz = ox[keep], oy[keep], oz[keep]
         points = origin[hit] + s[hit, None] * direction
         return hit, points
 

@@ -58,10 +58,16 @@ class AnchoredInterrupts(InterruptsBase):
     def initialize(self, t: float) -> float:
         k = math.ceil(t / self.dt - 1e-9)
         t_next = k * self.dt
-        return t_next if (self.include_start or t_next > t) else t_next + self.dt
+        self._t_next = t_next if (self.include_start or t_next > t) else t_next + self.dt
+        return self._t_next
 
     def next(self, t: float) -> float:
-        return (math.floor(t / self.dt + 1e-9) + 1) * self.dt
+        # py-pde fires a tracker up to half a step early (t < the interrupt time): the
+        # next interrupt follows the one just handled, not the first multiple after t
+        after = (math.floor(t / self.dt + 1e-9) + 1) * self.dt
+        scheduled = getattr(self, "_t_next", None)
+        self._t_next = after if scheduled is None else max(scheduled + self.dt, after)
+        return self._t_next
 
 
 #: Columns recorded by :class:`EnergyTracker`.

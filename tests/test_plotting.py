@@ -1,64 +1,200 @@
-"""Figures build without error and use the paper's colour convention."""
+"""Figures: the paper's colours, projector resolution, titles and units, and what the
+rendered views show (checked against closed forms: areas, surface points, exact fields)."""
 
 from __future__ import annotations
 
+import math
+
 import matplotlib
+import numpy as np
+import pde
+import pytest
+from matplotlib import colors
+from matplotlib.image import imread
 
-matplotlib.use("Agg")
+from gsh_pypde import GSHParameters, plotting
+from gsh_pypde.grids import SphereSurfaceGrid, Torus
+from gsh_pypde.grids.revolution import SurfaceOfRevolutionGrid
+from gsh_pypde.rendering import AMBIENT, GlobeView, MollweideMap, TorusView, mollweide_forward
+from gsh_pypde.tools.io import write_figure
 
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-
-from gsh_pypde import plotting  # noqa: E402
+CMAP = matplotlib.colormaps[plotting.WRINKLE_CMAP]
+SCENE = GSHParameters.from_dimensionless(eta=0.328, kappa=1 / 40, sigma_e=1.0)
 
 
-@pytest.fixture(autouse=True)
-def _close():
-    yield
-    plt.close("all")
+def _sphere_field(lmax: int = 16) -> pde.ScalarField:
+    grid = SphereSurfaceGrid(radius=40.0, lmax=lmax)
+    theta, phi = np.meshgrid(*grid.axes_coords, indexing="ij")
+    # a band-limited field with unequal extremes: -2.5 (south pole) and 1.5
+    return pde.ScalarField(grid, 2.0 * np.cos(theta) - 0.5)
+
+
+def _torus_field(n1: int = 63, n2: int = 21) -> pde.ScalarField:
+    grid = SurfaceOfRevolutionGrid(Torus(80.0, 16.0), n1, n2)
+    _, _, z = grid.cartesian_coordinates()
+    return pde.ScalarField(grid, z / 16.0)  # = sin(theta2)
 
 
 def test_inward_is_red_outward_is_blue():
-    cmap = plt.get_cmap(plotting.WRINKLE_CMAP)
-    r, g, b, _ = cmap(0.0)  # most negative u
+    r, g, b, _ = CMAP(0.0)  # most negative u
     assert r > b
-    r, g, b, _ = cmap(1.0)  # most positive u
+    r, g, b, _ = CMAP(1.0)  # most positive u
     assert b > r
 
 
-def test_sphere_views():
+def test_scene_titles_name_the_scene():
+    title = plotting.scene_title(SCENE)
+    assert r"$\eta = 3E_s/E_f$ = 0.328" in title
+    assert "$R/h$ = 40" in title and r"$\Sigma_e$ = 1" in title
+    raw = plotting.scene_title({"gamma0": -0.08, "a": 0.0151, "c": 0.0095, "radius": 80})
+    assert raw == r"$\gamma_0$ = -0.08, $a$ = 0.0151, $c$ = 0.0095, $R/h$ = 80"
+    planar = plotting.scene_title(GSHParameters.from_dimensionless(eta=0.5, sigma_e=0.2))
+    assert "planar film" in planar
+
+
+def test_sphere_run_figure_is_projector_ready(tmp_path):
+    state = _sphere_field()
+    fig = plotting.plot_run(state, title="t = 10, U = max u - min u = 4 h", scene=SCENE)
+    assert fig.dpi == plotting.FIGURE_DPI == 200
+    np.testing.assert_allclose(fig.get_size_inches() * fig.dpi, (2000, 880))  # 10 x 4.4 in
+    suptitle = fig.get_suptitle()
+    assert suptitle.splitlines() == [plotting.scene_title(SCENE), "t = 10, U = max u - min u = 4 h"]
+    globe_ax, map_ax, cbar_ax = fig.axes
+    (globe,) = globe_ax.get_images()
+    rgba = globe.get_array()
+    assert rgba.shape == (plotting.GLOBE_NPIX, plotting.GLOBE_NPIX, 4)
+    assert rgba[0, 0, 3] == 0 and rgba[400, 400, 3] == 1  # transparent corner, opaque disk
+    assert map_ax.get_xlabel().startswith(r"longitude $\varphi$ [deg]")
+    assert map_ax.get_ylabel() == r"latitude $90° - \theta$ [deg]"
+    assert [t.get_text() for t in map_ax.get_yticklabels()] == ["-60", "-30", "0", "30", "60"]
+    assert cbar_ax.get_ylabel() == plotting.U_LABEL
+    # symmetric colour limits: +-max|u| of the grid data (white is the undeformed film)
+    vmax = np.abs(state.data).max()
+    assert vmax > 2.4  # u = -2.5 at the south pole, the grid's last ring is close to it
+    assert cbar_ax.get_ylim() == pytest.approx((-vmax, vmax), rel=1e-12)
+    path = tmp_path / "field.png"
+    write_figure(fig, path)
+    height, width, _ = imread(path).shape
+    # saved at the figure's 200 dpi; bbox "tight" trims only the white margins
+    assert width >= 1800 and height >= 700
+
+
+def test_globe_view_is_shaded_and_antialiased_without_dark_rim():
+    grid = SphereSurfaceGrid(radius=40.0, lmax=8)
+    view = GlobeView(grid, npix=64)
+    white = view.rgba(np.zeros(grid.shape), colors.Normalize(-1, 1), CMAP)
+    drawn = white[..., 3] > 0
+    lum = white[..., :3].mean(axis=-1)
+    # shading only scales colours down to AMBIENT (no black specks anywhere on the disk)
+    assert lum[drawn].min() >= AMBIENT * min(CMAP(0.5)[:3]) - 1e-12
+    # the lit upper left is brighter than the lower right limb
+    assert lum[16, 16] > lum[48, 48] + 0.1
+    partial = (white[..., 3] > 0) & (white[..., 3] < 1)
+    assert partial.sum() > 50  # the rim is antialiased by coverage
+    assert white[0, 0, 3] == 0 and white[32, 32, 3] == 1
+
+
+def test_mollweide_map_is_equal_area_and_inverts_the_forward_map():
+    view = MollweideMap(SphereSurfaceGrid(radius=1.0, lmax=4), width=720)
+    lat = 90 - np.degrees(view._points[:, 0])
+    weights = view.alpha[view._drawn]  # coverage of each drawn pixel
+    for lo, hi in ((-90, -60), (-30, 0), (0, 30), (60, 90), (10, 50)):
+        share = weights[(lat >= lo) & (lat < hi)].sum() / weights.sum()
+        exact = (math.sin(math.radians(hi)) - math.sin(math.radians(lo))) / 2
+        # pixel quantisation at 720 x 360: about one row of pixels per band edge
+        assert share == pytest.approx(exact, abs=4e-3), (lo, hi)
+    la = np.radians(np.linspace(-89, 89, 41))
+    lo_ = np.radians(np.linspace(-179, 179, 41))
+    x, y = mollweide_forward(la, lo_)
+    la2, lo2 = MollweideMap.inverse(x, y)
+    np.testing.assert_allclose(la2, la, atol=1e-10)  # Newton to 1e-14 in t
+    np.testing.assert_allclose(lo2, lo_, atol=1e-9)
+
+
+def test_sphere_map_from_arrays_and_its_errors():
     th = (np.arange(16) + 0.5) * np.pi / 16
     ph = np.arange(32) * 2 * np.pi / 32
     u = np.cos(3 * th)[:, None] * np.sin(2 * ph)[None, :]
-    fig = plotting.plot_sphere_map(theta=th, phi=ph, data=u)
-    (mesh,) = fig.axes[0].collections
-    assert mesh.norm.vmin == pytest.approx(-np.abs(u).max())  # symmetric about u = 0
-    fig3 = plotting.plot_sphere_3d(theta=th, phi=ph, data=u, exaggerate=0.1)
-    (surface,) = fig3.axes[0].collections
-    # closed surface: (16 + 2 pole rings - 1) x 32 facets, each coloured by u
-    assert len(surface.get_facecolors()) == 17 * 32
+    fig = plotting.plot_sphere_map(theta=th, phi=ph, data=u, projection="latlon", width=64)
+    (img,) = fig.axes[0].get_images()
+    assert img.norm.vmin == pytest.approx(-np.abs(u).max())  # symmetric about u = 0
+    assert fig.axes[0].get_xlabel() == r"longitude $\varphi$ [deg]"
     with pytest.raises(ValueError, match="does not match"):
         plotting.plot_sphere_map(theta=th, phi=ph, data=u.T)
+    with pytest.raises(ValueError, match="projection"):
+        plotting.plot_sphere_map(theta=th, phi=ph, data=u, projection="mercator")
+    fig3 = plotting.new_figure(4, 4)
+    with pytest.raises(ValueError, match="2D Axes"):
+        plotting.plot_sphere_3d(theta=th, phi=ph, data=u, ax=fig3.add_subplot(projection="3d"))
+
+
+def test_torus_view_shows_the_surface(monkeypatch):
+    monkeypatch.setattr(plotting, "TORUS_NPIX", 240)  # the default 760 takes ~3 s to trace
+    field = _torus_field()
+    grid = field.grid
+    top = TorusView(grid, npix=200, elev=90.0, supersample=2)
+    # seen from above, the torus covers the annulus R1 - R2 < r < R1 + R2
+    x0, x1, y0, y1 = top.extent
+    pixel_area = (x1 - x0) * (y1 - y0) / (top.npix * top.height)
+    covered = top._pool(top.hit.astype(float)).sum() * pixel_area
+    assert covered == pytest.approx(4 * np.pi * 80.0 * 16.0, rel=0.01)  # pixel edges
+    # the hit points lie on the torus and the field there is sin(theta2) (exact field)
+    side = TorusView(grid, npix=120)
+    np.testing.assert_allclose(side._values(field.data), np.sin(side.points[:, 1]), atol=1e-6)
+    fig = plotting.plot_run(field, title="t = 0", scene={"gamma0": -0.079, "a": 0.017, "c": 0.075})
+    assert "torus $R_1$ = 80, $R_2$ = 16" in fig.get_suptitle()
+    view_ax, map_ax, cbar_ax = fig.axes
+    assert view_ax.get_images()[0].get_array().shape[1] == plotting.TORUS_NPIX
+    assert map_ax.get_xlabel().startswith(r"$\theta_1$ around the axis [deg]")
+    assert [t.get_text() for t in map_ax.get_yticklabels()][2] == "180 inner"
+    assert map_ax.get_aspect() == pytest.approx(16.0 / 80.0)  # to scale on the tube's centre
+    assert cbar_ax.get_ylabel() == plotting.U_LABEL
 
 
 def test_planar_field():
-    import pde
-
     grid = pde.CartesianGrid([[0, 10], [0, 20]], [8, 16], periodic=True)
     field = pde.ScalarField.from_expression(grid, "sin(x) * cos(y)")
-    fig = plotting.plot_field(field, title="t")
-    assert fig.axes[0].get_xlabel() == "x / h"
-
-
-def test_theory_diagrams():
-    points = [{"R_over_h": 40.0, "sigma_e": 1.0, "morphology": "hexagonal"}]
-    fig = plotting.plot_phase_diagram(points=points)
-    assert fig.axes[0].get_xscale() == "log"
-    sweeps = [{"sigma_e": [0.0, 1.0], "amplitude": [1.2, 2.6], "direction": "down"}]
-    fig = plotting.plot_bifurcation(1 / 40, sweeps=sweeps)
+    fig = plotting.plot_run(field, title="t = 5", scene=SCENE)
     ax = fig.axes[0]
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("x / h", "y / h")
+    assert fig.dpi == 200 and "planar patch" in fig.get_suptitle()
+    (img,) = ax.get_images()
+    assert img.norm.vmin == -img.norm.vmax == pytest.approx(-np.abs(field.data).max())
+
+
+def test_bifurcation_diagram_colours_arrows_and_thresholds():
+    sweeps = [
+        {
+            "sigma_e": [0.0, 0.5, 1.0],
+            "amplitude": [0.1, 2.0, 2.6],
+            "morphology": ["flat", "hexagonal", "hexagonal"],
+            "direction": "up",
+        },
+        {
+            "sigma_e": [1.0, 0.5, -0.02],
+            "amplitude": [2.6, 2.0, 1.2],
+            "morphology": ["labyrinth", "hexagonal", "hexagonal"],
+            "direction": "down",
+        },
+    ]
+    fig = plotting.plot_bifurcation(1 / 40, sweeps=sweeps, sigma_range=(-0.2, 2.0))
+    ax = fig.axes[0]
+    assert fig.dpi == 200
     labels = [line.get_label() for line in ax.get_lines()]
-    assert r"$U_H$ (Eq. 4)" in labels and r"$U_L = 2\sqrt{\Sigma_e}$" in labels
-    (sim,) = [line for line in ax.get_lines() if "simulation" in line.get_label()]
-    np.testing.assert_array_equal(sim.get_ydata(), [1.2, 2.6])
+    assert r"hexagons $U_H$ (Eq. 4)" in labels and r"labyrinths $U_L = 2\sqrt{\Sigma_e}$" in labels
+    # direction colours differ from each other and from every pattern colour
+    dir_colours = {colors.to_hex(s["color"]) for s in plotting.DIRECTION_STYLES.values()}
+    pattern_colours = {colors.to_hex(c) for c in plotting.PHASE_COLOURS.values()}
+    assert len(dir_colours) == 2 and not dir_colours & pattern_colours
+    # one arrow per step of each branch, in the branch's colour
+    arrows = [t for t in ax.texts if getattr(t, "arrow_patch", None) is not None]
+    assert len(arrows) == 4
+    # marker fill = pattern type: the labyrinth point of the down branch is red
+    down = [c for c in ax.collections if c.get_label() == r"$\Sigma_e$ decreasing"][0]
+    assert colors.to_hex(down.get_facecolors()[0]) == colors.to_hex("tab:red")
+    # the Eq. 3 thresholds inside the range are drawn and named
+    names = [t.get_text() for t in ax.texts if not getattr(t, "arrow_patch", None)]
+    assert any("hexagons vanish" in n for n in names) and any("bistable from" in n for n in names)
+    legend = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert r"simulation, $\Sigma_e$ decreasing" in legend and "pattern: labyrinth" in legend
+    assert ax.get_ylabel() == r"amplitude $U = \max u - \min u$  [h]"

@@ -96,3 +96,17 @@ def test_steady_state_defaults_and_validation():
             SteadyStateTracker(eq, **kwargs)
     with pytest.raises(ValueError, match="GSHPDE"):
         EnergyTracker(object())
+
+
+def test_anchored_interrupts_fire_once_per_multiple_when_handled_early():
+    from gsh_pypde.trackers import AnchoredInterrupts
+
+    ai = AnchoredInterrupts(10.0)
+    assert ai.initialize(3.0) == 10.0
+    # py-pde handles a tracker up to half a step before its time (here at 9.9 for 10):
+    # the next interrupt is 20, not 10 again (which would record t = 9.9 and t = 10)
+    assert ai.next(9.9) == 20.0
+    assert ai.next(20.0) == 30.0
+    assert ai.next(47.0) == 50.0  # a late call skips to the next multiple after t
+    resumed = AnchoredInterrupts(10.0, include_start=False)
+    assert resumed.initialize(30.0) == 40.0  # a run resumed at 30 fires at 40, 50, ...
