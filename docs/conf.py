@@ -4,24 +4,28 @@ Build (warnings are errors)::
 
     python -m sphinx -W --keep-going -b html docs docs/_build/html
 
-At build time this file writes ``docs/_generated/``:
+At build time this file writes:
 
-* ``cli.md``: the ``--help`` text of every ``gsh-pypde`` command, from
+* ``docs/_generated/cli.md``: the ``--help`` text of every ``gsh-pypde`` command, from
   :func:`gsh_pypde.cli.build_parser`;
-* ``tutorials/NN_*.txt`` and ``figures/*.png``: the printed output and the figures of
-  every tutorial, run as a script in its small ``GSH_TUTORIAL_FAST=1`` mode (about two
-  minutes in all on two shared cores). A tutorial is rerun only when its source is newer
-  than its output. ``GSH_DOCS_TUTORIALS=full`` runs them at their default sizes;
-  ``GSH_DOCS_TUTORIALS=skip`` writes placeholders instead (for a quick look at the text).
+* ``docs/tutorials/NN_*.ipynb``: every tutorial (a jupytext percent script in
+  ``tutorials/``) executed as a notebook in its small ``GSH_TUTORIAL_FAST=1`` mode
+  (:func:`gsh_pypde.tools.notebooks.execute_script`, about two minutes in all on two
+  shared cores), rendered by myst-nb with its text and equations as Markdown and its
+  outputs and figures inline. A tutorial is rerun only when its source is newer than its
+  notebook. ``GSH_DOCS_TUTORIALS=full`` runs them at their default sizes;
+  ``GSH_DOCS_TUTORIALS=skip`` writes them unexecuted (for a quick look at the text);
+* ``docs/_generated/static/mathjax/``: MathJax 2.7, copied from the
+  ``jupyter-server-mathjax`` package, so that the pages show their equations without a
+  network connection.
 
-Nothing is fetched from the network (no intersphinx); MathJax is loaded by the reader's
-browser.
+Nothing is fetched from the network (no intersphinx, no CDN).
 """
 
 from __future__ import annotations
 
 import os
-import subprocess
+import shutil
 import sys
 from pathlib import Path
 
@@ -41,17 +45,34 @@ version = release
 
 # -- general -------------------------------------------------------------------------
 extensions = [
-    "myst_parser",
+    "myst_nb",
     "sphinx.ext.autodoc",
     "sphinx.ext.autosummary",
     "sphinx.ext.napoleon",
     "sphinx.ext.mathjax",
 ]
-source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
+source_suffix = {".rst": "restructuredtext", ".md": "myst-nb", ".ipynb": "myst-nb"}
 root_doc = "index"
 exclude_patterns = ["_build", "_generated"]  # generated files are included, not pages
 myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence"]
 myst_heading_anchors = 3
+# the notebooks are executed by this file (run_tutorials), not by myst-nb
+nb_execution_mode = "off"
+nb_merge_streams = True
+# MathJax 2.7 from the jupyter-server-mathjax package, served with the pages (offline
+# classrooms); its TeX-AMS-MML_HTMLorMML-full configuration with the STIX web fonts, as
+# in the Jupyter notebook
+mathjax_path = "mathjax/MathJax.js?config=TeX-AMS-MML_HTMLorMML-full,Safe"
+mathjax2_config = {
+    "tex2jax": {
+        "inlineMath": [["\\(", "\\)"]],
+        "displayMath": [["\\[", "\\]"]],
+        "processEscapes": True,
+        "processEnvironments": True,
+    },
+    "HTML-CSS": {"availableFonts": [], "webFont": "STIX-Web", "imageFont": None},
+}
+myst_update_mathjax = False  # myst-parser would write a MathJax 3/4 configuration
 
 # -- autodoc -------------------------------------------------------------------------
 autodoc_default_options = {
@@ -75,7 +96,7 @@ suppress_warnings = ["ref.python"]
 
 # -- html ----------------------------------------------------------------------------
 html_theme = "alabaster"
-html_static_path: list[str] = []
+html_static_path = ["_generated/static"]
 html_title = f"gsh-pypde {release}"
 html_theme_options = {
     "description": "Curvature-controlled wrinkling with the generalized Swift-Hohenberg "
@@ -85,14 +106,7 @@ html_theme_options = {
 
 # -- generated pages -----------------------------------------------------------------
 TUTORIALS = sorted((ROOT / "tutorials").glob("[0-9][0-9]_*.py"))
-FIGURES = {
-    "01_planar_wavelength": ["01_wavelength.png", "01_pattern.png"],
-    "02_material_to_gsh": ["02_phase_diagram.png", "02_validity.png"],
-    "03_patterns_on_a_sphere": ["03_sphere_patterns.png"],
-    "04_hysteresis": ["04_hysteresis.png"],
-    "05_speed_vs_accuracy": ["05_speed_accuracy.png"],
-}
-TABLES = {"05_speed_vs_accuracy": ["05_table.md"]}
+NOTEBOOKS = DOCS / "tutorials"
 
 
 def _write_if_changed(path: Path, text: str) -> None:
@@ -126,83 +140,84 @@ def write_cli_reference() -> None:
     _write_if_changed(GENERATED / "cli.md", "\n".join(parts))
 
 
-def _placeholder_png(path: Path, text: str) -> None:
-    import matplotlib
+def copy_mathjax() -> None:
+    """MathJax into ``_generated/static/mathjax`` (once), from jupyter-server-mathjax."""
+    target = GENERATED / "static" / "mathjax"
+    if (target / "MathJax.js").is_file():
+        return
+    try:
+        import jupyter_server_mathjax
+    except ModuleNotFoundError as err:
+        raise RuntimeError(
+            'the docs serve MathJax themselves: pip install ".[docs]" (jupyter-server-mathjax)'
+        ) from err
+    source = Path(jupyter_server_mathjax.__file__).parent / "static"
+    shutil.copytree(source, target, dirs_exist_ok=True)
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(4, 1))
-    ax.text(0.5, 0.5, text, ha="center", va="center")
-    ax.set_axis_off()
-    fig.savefig(path, dpi=60)
-    plt.close(fig)
+def _has_figure(nb) -> bool:
+    return any(
+        "image/png" in out.get("data", {})
+        for cell in nb.cells
+        if cell.cell_type == "code"
+        for out in cell.get("outputs", [])
+    )
 
 
 def run_tutorials() -> None:
-    """Run each tutorial (FAST unless asked otherwise) into ``_generated/``."""
+    """Each tutorial as an executed notebook ``tutorials/NN_name.ipynb`` (FAST unless
+    asked otherwise)."""
+    import jupytext
+
+    from gsh_pypde.tools.notebooks import execute_script, write_notebook
+
     mode = os.environ.get("GSH_DOCS_TUTORIALS", "fast")
     if mode not in ("fast", "full", "skip"):
         raise ValueError(f"GSH_DOCS_TUTORIALS = {mode!r} (allowed: fast, full, skip)")
-    out_dir = GENERATED / "tutorials"
     fig_dir = GENERATED / "figures"
-    out_dir.mkdir(parents=True, exist_ok=True)
     fig_dir.mkdir(parents=True, exist_ok=True)
-    env = dict(os.environ)
-    env.update(
-        MPLBACKEND="Agg",
-        GSH_TUTORIAL_FIGDIR=str(fig_dir),
-        OMP_NUM_THREADS="1",
-        NUMBA_NUM_THREADS="1",
-        OPENBLAS_NUM_THREADS="1",
-    )
-    env.pop("GSH_TUTORIAL_LIVE", None)
-    if mode == "fast":
-        env["GSH_TUTORIAL_FAST"] = "1"
-    else:
-        env.pop("GSH_TUTORIAL_FAST", None)
-    stamp = f"mode: {mode}\n"
+    env = {"GSH_TUTORIAL_FIGDIR": str(fig_dir), "GSH_TUTORIAL_LIVE": "0"}
+    env["GSH_TUTORIAL_FAST"] = "1" if mode == "fast" else "0"
     for script in TUTORIALS:
-        stem = script.stem
-        out = out_dir / f"{stem}.txt"
-        expected = [fig_dir / f for f in FIGURES.get(stem, []) + TABLES.get(stem, [])]
+        target = NOTEBOOKS / f"{script.stem}.ipynb"
+        if target.is_file() and target.stat().st_mtime > script.stat().st_mtime:
+            old = jupytext.read(target)
+            if old.metadata.get("gsh_docs_mode") == mode:
+                continue
         if mode == "skip":
-            if not out.is_file():
-                out.write_text("(tutorial output not generated: GSH_DOCS_TUTORIALS=skip)\n")
-            for f in expected:
-                if not f.is_file():
-                    if f.suffix == ".png":
-                        _placeholder_png(f, "figure not generated")
-                    else:
-                        f.write_text("(table not generated: GSH_DOCS_TUTORIALS=skip)\n")
-            continue
-        fresh = (
-            out.is_file()
-            and out.read_text().startswith(stamp)
-            and out.stat().st_mtime > script.stat().st_mtime
-            and all(f.is_file() for f in expected)
-        )
-        if fresh:
-            continue
-        print(f"gsh-pypde docs: running {script.name} ({mode})", flush=True)
-        proc = subprocess.run(
-            [sys.executable, str(script)],
-            cwd=str(fig_dir),
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=600,
-        )
-        if proc.returncode != 0:
-            raise RuntimeError(
-                f"tutorial {script.name} failed ({proc.returncode}):\n"
-                f"{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
-            )
-        missing = [f.name for f in expected if not f.is_file()]
-        if missing:
-            raise RuntimeError(f"tutorial {script.name} did not write {missing}")
-        out.write_text(stamp + proc.stdout)
+            nb = jupytext.read(script)
+        else:
+            print(f"gsh-pypde docs: running {script.name} as a notebook ({mode})", flush=True)
+            nb, seconds = execute_script(script, cwd=fig_dir, env=env, timeout=900)
+            if not _has_figure(nb):
+                raise RuntimeError(f"tutorial {script.name} showed no figure")
+            print(f"gsh-pypde docs: {script.name} took {seconds:.0f} s", flush=True)
+        nb.metadata["gsh_docs_mode"] = mode
+        write_notebook(nb, target)
+    for name in ACCURACY_FILES:  # what accuracy.md includes from Tutorial 5
+        path = fig_dir / name
+        if mode == "skip" and not path.is_file():
+            _placeholder(path)
+        elif not path.is_file():
+            raise RuntimeError(f"tutorial 05 did not write {name}")
+
+
+#: Files of Tutorial 5 that the accuracy page includes.
+ACCURACY_FILES = ("05_table.md", "05_speed_accuracy.png")
+
+
+def _placeholder(path: Path) -> None:
+    """A stand-in for a tutorial's file when the tutorials are skipped."""
+    if path.suffix != ".png":
+        path.write_text("(not generated: GSH_DOCS_TUTORIALS=skip)\n")
+        return
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(4, 1))
+    fig.text(0.5, 0.5, "figure not generated", ha="center", va="center")
+    fig.savefig(path, dpi=60)
 
 
 write_cli_reference()
+copy_mathjax()
 run_tutorials()

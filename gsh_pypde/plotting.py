@@ -17,13 +17,16 @@ figure; save it with ``fig.savefig(...)`` (at the figure's dpi).
 
 from __future__ import annotations
 
+import io
 import math
+import sys
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import matplotlib
 import numpy as np
 from matplotlib import cm, colors
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import NullFormatter
@@ -48,6 +51,7 @@ __all__ = [
     "plot_torus_3d",
     "plot_torus_map",
     "scene_title",
+    "show",
     "symmetric_norm",
 ]
 
@@ -76,6 +80,20 @@ DIRECTION_STYLES = {
     "up": {"color": "tab:green", "ls": "-", "marker": "^", "text": r"$\Sigma_e$ increasing"},
     "down": {"color": "tab:purple", "ls": "--", "marker": "v", "text": r"$\Sigma_e$ decreasing"},
 }
+
+
+def show(fig: Figure) -> None:
+    """Show ``fig`` inline when running in a notebook (IPython kernel); elsewhere do
+    nothing (scripts save their figures to files)."""
+    ipython = sys.modules.get("IPython")
+    shell = ipython.get_ipython() if ipython is not None else None
+    if shell is None or getattr(shell, "kernel", None) is None:
+        return
+    from IPython.display import Image, display  # present wherever a kernel runs
+
+    buf = io.BytesIO()
+    FigureCanvasAgg(fig).print_png(buf)
+    display(Image(buf.getvalue()))
 
 
 def new_figure(width: float, height: float, **kwargs: Any) -> Figure:

@@ -1,62 +1,54 @@
-"""Run every tutorial as a script (small sizes) and check the one number it reports.
+"""Run every tutorial as a notebook (small sizes) and check the one number it reports.
 
-Each tutorial in ``tutorials/`` ends by printing ``RESULT: name = value`` lines. Here it
-runs in a subprocess with ``GSH_TUTORIAL_FAST=1`` (smaller sizes) and its figures go to
-a temporary directory. A timeout, a crash or a non-zero exit code fails the test; so
-does a missing RESULT line.
+Each tutorial in ``tutorials/`` is a jupytext percent script that ends by printing
+``RESULT: name = value`` lines. Here it becomes a notebook (jupytext) and runs cell by
+cell in a fresh kernel (nbclient, :func:`gsh_pypde.tools.notebooks.execute_script`)
+with ``GSH_TUTORIAL_FAST=1`` (smaller sizes); its figures go to a temporary directory
+and inline into the notebook. A cell that raises, the time limit, or a missing RESULT
+line fails the test.
 """
 
 from __future__ import annotations
 
-import os
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
+pytest.importorskip("jupytext", reason='the tutorial tests need pip install ".[tutorials]"')
+pytest.importorskip("nbclient", reason='the tutorial tests need pip install ".[tutorials]"')
+
+from gsh_pypde.tools.notebooks import NotebookError, execute_script, stream_text  # noqa: E402
+
 TUTORIALS = Path(__file__).resolve().parent.parent / "tutorials"
 
-#: Per-tutorial limit. The FAST runs take 3-40 s here (2 shared cores); the margin is
-#: for a busy machine, not for slow code.
+#: Per-tutorial limit. The FAST notebooks take 4-20 s here (2 shared cores, kernel
+#: start included); the margin is for a busy machine, not for slow code.
 TIMEOUT_S = 240
 
 _RESULT = re.compile(r"^RESULT: (\w+) = (.+)$", re.MULTILINE)
 
 
 def run_tutorial(name: str, tmp_path: Path) -> dict[str, str]:
-    """Execute ``tutorials/<name>`` and return its RESULT values (as strings)."""
-    env = dict(os.environ)
-    env.update(
-        GSH_TUTORIAL_FAST="1",
-        GSH_TUTORIAL_FIGDIR=str(tmp_path / "figures"),
-        MPLBACKEND="Agg",
-        OMP_NUM_THREADS="1",
-        NUMBA_NUM_THREADS="1",
-        OPENBLAS_NUM_THREADS="1",
-    )
-    env.pop("GSH_TUTORIAL_LIVE", None)
+    """Execute ``tutorials/<name>`` as a notebook and return its RESULT values."""
+    env = {"GSH_TUTORIAL_FAST": "1", "GSH_TUTORIAL_FIGDIR": str(tmp_path / "figures")}
     try:
-        proc = subprocess.run(
-            [sys.executable, str(TUTORIALS / name)],
-            cwd=tmp_path,
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=TIMEOUT_S,
-        )
-    except subprocess.TimeoutExpired as err:
-        pytest.fail(f"{name} did not finish within {TIMEOUT_S} s:\n{err.stdout}\n{err.stderr}")
-    # returncode < 0 means killed by a signal: that is a failure as well
-    if proc.returncode != 0:
-        pytest.fail(
-            f"{name} exited with {proc.returncode}\n--- stdout\n{proc.stdout[-4000:]}\n"
-            f"--- stderr\n{proc.stderr[-4000:]}"
-        )
-    results = dict(_RESULT.findall(proc.stdout))
+        nb, _ = execute_script(TUTORIALS / name, cwd=tmp_path, env=env, timeout=TIMEOUT_S)
+    except NotebookError as err:
+        pytest.fail(str(err))
+    text = stream_text(nb)
+    results = dict(_RESULT.findall(text))
     if not results:
-        pytest.fail(f"{name} printed no RESULT line\n{proc.stdout[-4000:]}")
+        pytest.fail(f"{name} printed no RESULT line\n{text[-4000:]}")
+    figures = [
+        out
+        for cell in nb.cells
+        if cell.cell_type == "code"
+        for out in cell.get("outputs", [])
+        if "image/png" in out.get("data", {})
+    ]
+    if not figures:
+        pytest.fail(f"{name} showed no figure inline")
     return results
 
 

@@ -184,11 +184,12 @@ def plot_wavelengths(rows, slope, path=None):
 
 def plot_example(path=None):
     """The last simulated pattern (largest eta)."""
-    from gsh_pypde.plotting import plot_field
+    from gsh_pypde.plotting import plot_field, show
 
     fig = plot_field(evo.state, title=f"eta = {ETAS[-1]}, Sigma_e = {SIGMA_E}")
     if path is not None:
-        fig.savefig(path, dpi=110, bbox_inches="tight")
+        fig.savefig(path, bbox_inches="tight")
+    show(fig)  # inline in a notebook
     return fig
 
 

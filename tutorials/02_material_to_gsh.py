@@ -167,7 +167,7 @@ for name, p in params.items():
 # %%
 def plot_phase_diagram_with_samples(path=None):
     """Fig. 3-style phase diagram with the three samples at the assumed stress."""
-    from gsh_pypde.plotting import plot_phase_diagram
+    from gsh_pypde.plotting import plot_phase_diagram, show
 
     points = [
         {"R_over_h": 1 / p.kappa, "sigma_e": SIGMA_E, "morphology": SAMPLES[n][2]}
@@ -183,7 +183,8 @@ def plot_phase_diagram_with_samples(path=None):
     for n, p in params.items():
         ax.annotate(n, (1 / p.kappa, SIGMA_E), textcoords="offset points", xytext=(6, 6))
     if path is not None:
-        fig.savefig(path, dpi=110, bbox_inches="tight")
+        fig.savefig(path, bbox_inches="tight")
+    show(fig)  # inline in a notebook
     return fig
 
 

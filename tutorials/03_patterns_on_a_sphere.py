@@ -26,7 +26,9 @@
 # Laplace-Beltrami operator is exact) and let the morphology analysis name the result.
 #
 # For a classroom: set `GSH_TUTORIAL_LIVE=1` (or `LIVE = True` below) to watch the
-# pattern form; py-pde's `PlotTracker` redraws the map every `LIVE_EVERY` time units.
+# pattern form: `gsh_pypde.live.LiveView` redraws the sphere (inward red, outward blue)
+# with the time, the energy and $U = \max u - \min u$ every `LIVE_EVERY` time units,
+# in the notebook (or in a window when run as a script).
 
 # %%
 from __future__ import annotations
@@ -36,16 +38,15 @@ import time
 import warnings
 from pathlib import Path
 
-import pde as pypde
-
 from gsh_pypde import GSHParameters
+from gsh_pypde.live import LiveView
 from gsh_pypde.morphology import analyze
 from gsh_pypde.pde import GSHPDE
 from gsh_pypde.workflows.simulate import SolverOptions, evolve, make_grid, random_state
 
 FAST = os.environ.get("GSH_TUTORIAL_FAST") == "1"
 LIVE = os.environ.get("GSH_TUTORIAL_LIVE") == "1" and not FAST
-LIVE_EVERY = 250.0  # time units between live frames
+LIVE_EVERY = 100.0  # time units between live frames
 FIGDIR = Path(os.environ.get("GSH_TUTORIAL_FIGDIR", "tutorial_figures"))
 
 R_OVER_H = 80.0
@@ -108,7 +109,7 @@ for name, p in SCENES.items():
     state = random_state(grid, std=0.01, seed=1)
     trackers = []
     if LIVE:
-        trackers.append(pypde.PlotTracker(interrupts=LIVE_EVERY, title=name))
+        trackers.append(LiveView(eq, interrupts=LIVE_EVERY, t_span=T_END, caption=name))
     evo = evolve(eq, state, (0.0, T_END), SolverOptions(tolerance=1e-3), trackers=trackers)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # coarse FAST grids warn about the ring test
@@ -140,21 +141,20 @@ for name, p in SCENES.items():
 
 # %%
 def plot_scenes(path=None):
-    """3D views and latitude-longitude maps of every scene."""
+    """Shaded 3D views and equal-area (Mollweide) maps of every scene."""
     import matplotlib.pyplot as plt
 
     from gsh_pypde.plotting import plot_sphere_3d, plot_sphere_map
 
     n = len(results)
-    fig = plt.figure(figsize=(4 * n, 7))
+    fig = plt.figure(figsize=(4 * n, 5.6), layout="constrained")
     for i, (name, r) in enumerate(results.items()):
-        ax3 = fig.add_subplot(2, n, i + 1, projection="3d")
+        ax3 = fig.add_subplot(2, n, i + 1)
         plot_sphere_3d(r["state"], ax=ax3, colorbar=False, title=f"{name}\n{r['morph'].label}")
         ax2 = fig.add_subplot(2, n, n + i + 1)
         plot_sphere_map(r["state"], ax=ax2, colorbar=False)
-    fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=90)
+        fig.savefig(path, dpi=110)
     return fig
 
 

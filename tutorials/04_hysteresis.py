@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from gsh_pypde import GSHParameters, theory
-from gsh_pypde.plotting import plot_sweep
+from gsh_pypde.plotting import plot_sweep, show
 from gsh_pypde.workflows.sweeps import SweepSpec, sweep
 
 FAST = os.environ.get("GSH_TUTORIAL_FAST") == "1"
@@ -201,7 +201,8 @@ def plot(path=None):
     fig = plot_sweep(rows, KAPPA, C1)
     fig.axes[0].set_title(f"hysteresis sweep, planar patch with R/h = {R_OVER_H:g} coefficients")
     if path is not None:
-        fig.savefig(path, dpi=110, bbox_inches="tight")
+        fig.savefig(path, bbox_inches="tight")
+    show(fig)  # inline in a notebook
     return fig
 
 

@@ -42,14 +42,16 @@ from gsh_pypde.workflows import RunConfig, run_scene
 from gsh_pypde.workflows.simulate import DEFAULT_TORUS
 
 FAST = os.environ.get("GSH_TUTORIAL_FAST") == "1"
+FULL = os.environ.get("GSH_TUTORIAL_FULL") == "1" and not FAST
 FIGDIR = Path(os.environ.get("GSH_TUTORIAL_FIGDIR", "tutorial_figures"))
 
-# FAST: the draft preset (6 points per wavelength), t = 6000 and only the two clear-cut
-# stresses; full: the standard preset (8 points per wavelength, 531 x 91 grid),
-# t = 20000, all three stresses of Fig. S2
-ACCURACY = "draft" if FAST else "standard"
-T_END = 6000.0 if FAST else 20000.0
-A_VALUES = (0.017, 0.007) if FAST else (0.017, 0.016, 0.007)
+# default (and FAST): the draft preset (6 points per wavelength), t = 6000 and the two
+# clear-cut stresses, under a minute; GSH_TUTORIAL_FULL=1: the standard preset (8 points
+# per wavelength, 531 x 91 grid), t = 20000 and all three stresses of Fig. S2, with the
+# bistable a = 0.016 where the saddle goes first (about 5 minutes on one core)
+ACCURACY = "standard" if FULL else "draft"
+T_END = 20000.0 if FULL else 6000.0
+A_VALUES = (0.017, 0.016, 0.007) if FULL else (0.017, 0.007)
 R1, R2 = DEFAULT_TORUS["R1"], DEFAULT_TORUS["R2"]
 FIG_S2 = {"gamma0": -0.079, "c": 0.075, "nu": 0.5}
 
@@ -105,7 +107,8 @@ for a in A_VALUES:
     print(f"{summary_line(a, results[a].summary)}  [{time.perf_counter() - tic:.0f} s]")
 
 # %% [markdown]
-# Measured at the full settings (531 x 91 grid, t = 20000, about 25-90 s per run),
+# Measured at the full settings (`GSH_TUTORIAL_FULL=1`: 531 x 91 grid, t = 20000, about
+# 25-90 s per run),
 # dimple area fraction inner / outer:
 #
 # | a     | seed 0      | seed 1      | seed 2      |
@@ -125,19 +128,19 @@ for a in A_VALUES:
 
 # %%
 def plot_runs(path=None):
-    """3D views of the final patterns: inward red, outward blue."""
-    from matplotlib.figure import Figure
-
-    from gsh_pypde.plotting import plot_torus_3d
+    """Shaded 3D views of the final patterns (inward red, outward blue); from 45 deg
+    above the ring the saddle side of its far half is in view."""
+    from gsh_pypde.plotting import new_figure, plot_torus_3d, show
 
     n = len(results)
-    fig = Figure(figsize=(6 * n, 5))
+    fig = new_figure(6 * n, 4.2)
     for i, (a, r) in enumerate(results.items()):
-        ax = fig.add_subplot(1, n, i + 1, projection="3d")
+        ax = fig.add_subplot(1, n, i + 1)
         title = f"a = {a}: {r.summary['morphology']['description']}"
-        plot_torus_3d(r.state, ax=ax, title=title, colorbar=False)
+        plot_torus_3d(r.state, ax=ax, title=title, colorbar=False, npix=600)
     if path is not None:
-        fig.savefig(path, dpi=90)
+        fig.savefig(path, dpi=110)
+    show(fig)  # inline in a notebook
     return fig
 
 
