@@ -150,9 +150,11 @@ def plot_scenes(path=None):
     fig = plt.figure(figsize=(4 * n, 5.6), layout="constrained")
     for i, (name, r) in enumerate(results.items()):
         ax3 = fig.add_subplot(2, n, i + 1)
-        plot_sphere_3d(r["state"], ax=ax3, colorbar=False, title=f"{name}\n{r['morph'].label}")
+        title = f"{name}\n{r['morph'].label}"
+        # panels 4 inches wide at 110 dpi: 440 pixels are enough
+        plot_sphere_3d(r["state"], ax=ax3, colorbar=False, title=title, npix=440)
         ax2 = fig.add_subplot(2, n, n + i + 1)
-        plot_sphere_map(r["state"], ax=ax2, colorbar=False)
+        plot_sphere_map(r["state"], ax=ax2, colorbar=False, width=880)
     if path is not None:
         fig.savefig(path, dpi=110)
     return fig
