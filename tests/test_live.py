@@ -116,6 +116,8 @@ def test_gif_movie_of_a_run_has_one_frame_per_fixed_time(tmp_path):
     run_scene(cfg, None, trackers=[factory])
     n, size = _gif_frames(path)
     assert n == 5 and size == (round(8.4 * 40), round(3.6 * 40))  # t = 0, 25, 50, 75, 100
+    with pytest.raises(ValueError, match="neither a py-pde tracker"):
+        run_scene(cfg, None, trackers=["live"])
 
 
 @pytest.mark.skipif(

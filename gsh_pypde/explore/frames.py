@@ -161,9 +161,7 @@ class FrameRenderer:
         self.ax_hist.set_ylabel("U = max u - min u  [h]", fontsize="small")
         self.ax_e = self.ax_hist.twinx()
         (self.line_e,) = self.ax_e.plot([], [], color="tab:green", lw=1.2, label="energy F")
-        self.ax_e.set_ylabel(
-            "energy F  (dimensionless)", color="tab:green", fontsize="small"
-        )
+        self.ax_e.set_ylabel("energy F  (dimensionless)", color="tab:green", fontsize="small")
         for ax in (self.ax_hist, self.ax_e):
             ax.tick_params(labelsize="x-small")
         self.title = fig.text(0.01, 0.94, "", fontsize="medium", va="center")

@@ -44,7 +44,7 @@ def _imports() -> tuple[Any, Any]:
         import nbclient
     except ModuleNotFoundError as err:
         raise ModuleNotFoundError(
-            f'running tutorials as notebooks needs the tutorials extra: pip install '
+            f"running tutorials as notebooks needs the tutorials extra: pip install "
             f'"gsh-pypde[tutorials]" ({err})'
         ) from err
     return jupytext, nbclient

@@ -515,7 +515,7 @@ def _extra_trackers(trackers: Sequence[Any], eq: GSHPDE) -> list[TrackerBase]:
     """The extra trackers of a run: trackers as given, factories called with ``eq``."""
     out = []
     for item in trackers:
-        tracker = item if isinstance(item, TrackerBase) else item(eq)
+        tracker = item(eq) if callable(item) and not isinstance(item, TrackerBase) else item
         if not isinstance(tracker, TrackerBase):
             raise ValueError(
                 f"trackers: {item!r} is neither a py-pde tracker nor a function returning one"
