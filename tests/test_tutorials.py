@@ -107,3 +107,15 @@ def test_05_speed_vs_accuracy(tmp_path):
     assert 0 <= float(res["default_energy_error"]) < 1e-4
     assert 0 <= float(res["default_amplitude_error"]) < 1e-3
     assert (tmp_path / "figures" / "05_table.md").is_file()
+
+
+def test_a_failing_cell_or_the_time_limit_fails_the_notebook(tmp_path):
+    """The runner above must not count a crash or a hang as a pass."""
+    bad = tmp_path / "bad.py"
+    bad.write_text('# %%\nprint("RESULT: x = 1")\n\n# %%\nraise RuntimeError("broken cell")\n')
+    with pytest.raises(NotebookError, match="broken cell"):
+        execute_script(bad, timeout=120)
+    slow = tmp_path / "slow.py"
+    slow.write_text("# %%\nimport time\n\ntime.sleep(30)\n")
+    with pytest.raises(NotebookError, match="not finished within 3 s"):
+        execute_script(slow, timeout=3)
