@@ -419,9 +419,10 @@ def movie_view(
 ) -> LiveView:
     """A :class:`LiveView` writing a movie (a :class:`MovieFile`, or a file name made
     into one at ``fps``): frames at the fixed simulated times ``k t_end / frames``,
-    k = 0 .. frames (anchored: a resumed run keeps the same times), so a run from 0 to
-    ``t_end`` gives ``frames + 1`` frames, fewer when it stops early (e.g. steady).
-    Other keywords go to :class:`LiveView`."""
+    k = 0 .. frames (anchored: a resumed run keeps the same times; py-pde handles a
+    tracker up to half a time step before its time), so a run from 0 to ``t_end`` gives
+    ``frames + 1`` frames, fewer when it stops early (e.g. steady). Other keywords go to
+    :class:`LiveView`."""
     if isinstance(frames, bool) or int(frames) != frames or frames < 1:
         raise ValueError(f"frames = {frames!r} is out of range (allowed: integer frames >= 1)")
     if not (isinstance(t_end, int | float) and math.isfinite(t_end) and t_end > 0):

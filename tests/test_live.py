@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import importlib.util
 import io
+import sys
 from functools import partial
 
 import numpy as np
@@ -98,6 +99,29 @@ def test_notebook_display_updates_an_image_widget(monkeypatch, capsys):
     assert view.display.frames == 3 and widget.value[:4] == b"\x89PNG"
     width, height = Image.open(io.BytesIO(widget.value)).size
     assert (width, height) == (round(8.4 * 40), round(3.6 * 40))
+
+
+def test_notebook_display_without_ipywidgets_updates_one_output(monkeypatch):
+    monkeypatch.setitem(sys.modules, "ipywidgets", None)  # import ipywidgets fails
+    display = live.NotebookDisplay()
+    assert display.widget is None
+    calls = []
+
+    class Handle:  # what IPython's display(..., display_id=True) returns in a kernel
+        def update(self, obj):
+            calls.append(("update", obj))
+
+    def fake_display(obj, display_id=False):
+        calls.append(("display", obj, display_id))
+        return Handle()
+
+    display._display = fake_display
+    frame = np.zeros((8, 8, 4), dtype=np.uint8)
+    for _ in range(3):
+        display.show(frame)
+    # one output shown once and then updated in place, not one output per frame
+    assert [c[0] for c in calls] == ["display", "update", "update"] and calls[0][2] is True
+    assert calls[1][1].data[:4] == b"\x89PNG" and display.frames == 3
 
 
 def _gif_frames(path):
