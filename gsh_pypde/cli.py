@@ -26,8 +26,6 @@ import math
 import sys
 import warnings
 from collections.abc import Callable, Sequence
-from functools import partial
-from pathlib import Path
 from typing import Any, NoReturn
 
 from . import theory
@@ -318,6 +316,9 @@ LIVE_FRAMES = 80
 
 def _picture_trackers(args: argparse.Namespace, config: Any, out: str) -> tuple[list, Any]:
     """Tracker factories of --live and --movie, and the live window (or None)."""
+    from functools import partial
+    from pathlib import Path
+
     from .live import LiveView, MovieFile, WindowDisplay, movie_view
     from .trackers import AnchoredInterrupts
 
@@ -325,6 +326,11 @@ def _picture_trackers(args: argparse.Namespace, config: Any, out: str) -> tuple[
     factories: list[Any] = []
     window = None
     if args.movie is not None:
+        if args.movie_frames < 1:
+            raise UsageError(
+                f"gsh-pypde run: error: --movie-frames {args.movie_frames} is out of range "
+                "(allowed: >= 1)"
+            )
         # check the file name and the writer before the run
         movie = MovieFile(args.movie or Path(out) / "movie.mp4", fps=args.fps)
         factories.append(partial(movie_view, movie=movie, t_end=t_end, frames=args.movie_frames))
@@ -438,6 +444,10 @@ def cmd_run(args: argparse.Namespace) -> int:
             f"u_max {s['u_max']:.4g})" + (f", morphology {label}" if label else "")
         )
         print(f"files in {out}/: summary.json field.h5 timeseries.csv field.png")
+        for tracker in factories:
+            movie = getattr(tracker, "keywords", {}).get("movie")
+            if movie is not None:
+                print(f"movie: {movie.path} ({movie.frames} frames)")
     _report_stop(result, "the run")
     if window is not None:
         window.wait()
