@@ -136,3 +136,13 @@ def test_cli_runs(tmp_path, capsys):
     assert np.isfinite(
         json.loads((tmp_path / "thresholds.json").read_text())["up_flat_to_hexagonal"]["analytic"]
     )
+
+
+@pytest.mark.parametrize("field", ["t_relax", "t_min", "tolerance", "kick"])
+def test_spec_refuses_numbers_given_as_strings(field):
+    # regression (found by hypothesis): SweepSpec(t_relax='1') passed the range check as
+    # float('1') and then raised TypeError comparing t_min with the string
+    from gsh_pypde.workflows.sweeps import SweepSpec
+
+    with pytest.raises(ValueError, match=field):
+        SweepSpec(**{field: "1"})

@@ -33,7 +33,8 @@ def is_number(value: Any) -> bool:
 
 def check_real(name: str, value: Any, allowed: str = "finite") -> float:
     """``value`` as a finite float; ``allowed`` describes the range in the message."""
-    if isinstance(value, bool):
+    if isinstance(value, (bool, str, bytes)):
+        # a string such as '1' would pass float() but stay a string in the caller's object
         raise ValueError(f"{name} must be a real number ({allowed}), got {value!r}")
     try:
         x = float(value)
