@@ -51,7 +51,7 @@ from PIL import Image
 
 from .explore.frames import FrameRenderer, rgba_png
 from .pde import GSHPDE
-from .trackers import AnchoredInterrupts, EnergyTracker
+from .trackers import AnchoredInterrupts, EnergyTracker, on_schedule
 
 __all__ = [
     "DISPLAYS",
@@ -381,6 +381,8 @@ class LiveView(EnergyTracker):
         return super().initialize(field, info)
 
     def handle(self, field: Any, t: float) -> None:
+        if not on_schedule(self, t):
+            return
         super().handle(field, t)
         if self.renderer is None or self.renderer.grid != field.grid:
             self.renderer = FrameRenderer(field.grid, t_span=self.t_span, dpi=self.dpi)

@@ -34,6 +34,7 @@ __all__ = [
     "EnergyTracker",
     "MorphologyTracker",
     "SteadyStateTracker",
+    "on_schedule",
 ]
 
 
@@ -44,6 +45,12 @@ class AnchoredInterrupts(InterruptsBase):
     :class:`~pde.trackers.interrupts.ConstantInterrupts` count from the start time), so
     the solver's segments, and with them its steps, are the same. ``include_start``:
     fire at the start time too when it is a multiple of dt.
+
+    py-pde calls a tracker up to half a solver step before its interrupt time when it
+    stops for another tracker nearby; the solver still stops at the interrupt time
+    itself (:meth:`next` depends on ``t`` alone, so a resumed run stops where the
+    uninterrupted one does). The trackers of this package record only at the interrupt
+    times (:func:`on_schedule`), so an early call adds no second row.
     """
 
     def __init__(self, dt: float, *, include_start: bool = True):
@@ -58,16 +65,22 @@ class AnchoredInterrupts(InterruptsBase):
     def initialize(self, t: float) -> float:
         k = math.ceil(t / self.dt - 1e-9)
         t_next = k * self.dt
-        self._t_next = t_next if (self.include_start or t_next > t) else t_next + self.dt
-        return self._t_next
+        return t_next if (self.include_start or t_next > t) else t_next + self.dt
 
     def next(self, t: float) -> float:
-        # py-pde fires a tracker up to half a step early (t < the interrupt time): the
-        # next interrupt follows the one just handled, not the first multiple after t
-        after = (math.floor(t / self.dt + 1e-9) + 1) * self.dt
-        scheduled = getattr(self, "_t_next", None)
-        self._t_next = after if scheduled is None else max(scheduled + self.dt, after)
-        return self._t_next
+        return (math.floor(t / self.dt + 1e-9) + 1) * self.dt
+
+    def due(self, t: float) -> bool:
+        """Whether ``t`` is one of the interrupt times (a multiple of dt, to round-off)."""
+        k = round(t / self.dt)
+        return abs(t - k * self.dt) <= 1e-9 * max(self.dt, abs(t))
+
+
+def on_schedule(tracker: TrackerBase, t: float) -> bool:
+    """Whether ``tracker`` is called at one of its interrupt times (always True unless
+    its interrupts are :class:`AnchoredInterrupts` and py-pde calls it early)."""
+    due = getattr(tracker.interrupt, "due", None)
+    return True if due is None else bool(due(t))
 
 
 #: Columns recorded by :class:`EnergyTracker`.
@@ -142,6 +155,8 @@ class EnergyTracker(_EnergyMixin, TrackerBase):
         return super().initialize(field, info)
 
     def handle(self, field: Any, t: float) -> None:
+        if not on_schedule(self, t):
+            return
         u = field.data
         u_min, u_max = float(np.min(u)), float(np.max(u))
         rms = math.sqrt(float(field.grid.integrate(u * u)) / field.grid.volume)
@@ -239,6 +254,8 @@ class SteadyStateTracker(_EnergyMixin, TrackerBase):
         return super().initialize(field, info)
 
     def handle(self, field: Any, t: float) -> None:
+        if not on_schedule(self, t):
+            return
         energy = self._energy(field)
         hist = self.history
         hist.append((float(t), energy))
@@ -288,6 +305,8 @@ class MorphologyTracker(TrackerBase):
         return [h["label"] for h in self.history]
 
     def handle(self, field, t: float) -> None:
+        if not on_schedule(self, t):
+            return
         res = analyze(field, wavelength=self.wavelength, flat_threshold=self.flat_threshold)
         d = res.to_dict()
         for key in ("dimple_positions", "dimple_depths", "coordination"):

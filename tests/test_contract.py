@@ -346,3 +346,31 @@ def test_absurd_cost_is_reported_up_front(caplog, monkeypatch):
     msgs = [r.getMessage() for r in caplog.records]
     assert len(msgs) == 1 and "days" in msgs[0] and "a smaller t_end" in msgs[0]
     assert m.estimate_s > 86400
+
+
+@pytest.mark.parametrize(
+    ("argv", "word"),
+    [
+        (["--noise", "1e200"], "noise"),
+        (["--size", "1e155"], "size"),
+        (["--geometry", "torus", "--R1", "1e300", "--R2", "16"], "R1"),
+    ],
+)
+def test_huge_values_are_refused_not_overflowed(argv, word, tmp_path, capsys):
+    # regression (found by hypothesis under np.seterr(all='raise')): --noise 1e200 and
+    # --size 1e155 overflowed in the energy tracker instead of being refused
+    status = main(
+        ["run", "--eta", "0.328", "--t-end", "1", "--quiet", "--out", str(tmp_path / "o"), *argv]
+    )
+    _, err = capsys.readouterr()
+    assert status == 2 and word in err and "out of range" in err, err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_make_grid_refuses_huge_lengths():
+    from gsh_pypde import GSHParameters
+    from gsh_pypde.workflows.simulate import MAX_LENGTH, make_grid
+
+    p = GSHParameters.from_dimensionless(eta=0.328, sigma_e=1.0)
+    with pytest.raises(ValueError, match="size"):
+        make_grid(p, "planar", size=10 * MAX_LENGTH)

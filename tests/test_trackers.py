@@ -98,15 +98,27 @@ def test_steady_state_defaults_and_validation():
         EnergyTracker(object())
 
 
-def test_anchored_interrupts_fire_once_per_multiple_when_handled_early():
+def test_anchored_interrupts_depend_on_t_alone():
     from gsh_pypde.trackers import AnchoredInterrupts
 
     ai = AnchoredInterrupts(10.0)
     assert ai.initialize(3.0) == 10.0
-    # py-pde handles a tracker up to half a step before its time (here at 9.9 for 10):
-    # the next interrupt is 20, not 10 again (which would record t = 9.9 and t = 10)
-    assert ai.next(9.9) == 20.0
-    assert ai.next(20.0) == 30.0
+    # called early (9.9 for 10) the solver still stops at 10: the stop times are a
+    # function of t alone, which a resumed run needs to take the same steps
+    assert ai.next(9.9) == 10.0 and ai.next(10.0) == 20.0
     assert ai.next(47.0) == 50.0  # a late call skips to the next multiple after t
+    assert ai.due(10.0) and ai.due(3 * 0.1 / 0.1 * 10.0) and not ai.due(9.9)
     resumed = AnchoredInterrupts(10.0, include_start=False)
     assert resumed.initialize(30.0) == 40.0  # a run resumed at 30 fires at 40, 50, ...
+
+
+def test_early_calls_add_no_rows(rng):
+    """Regression: another tracker every 3.7 makes py-pde call the energy tracker up to
+    half a step before its multiples of 10; it recorded t = 9.x and again t = 10."""
+    from gsh_pypde.trackers import AnchoredInterrupts
+
+    eq = GSHPDE(PARAMS)
+    tracker = EnergyTracker(eq, interrupts=AnchoredInterrupts(10.0))
+    other = pde.CallbackTracker(lambda state, t: None, interrupts=3.7)
+    eq.solve(_state(rng), t_range=100, solver="spectral_etd", tracker=[tracker, other])
+    np.testing.assert_allclose(tracker.to_arrays()["t"], np.arange(0, 101, 10.0))

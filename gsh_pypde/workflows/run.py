@@ -67,14 +67,21 @@ from ..tools.io import (
     write_figure,
     write_json_atomic,
 )
-from ..tools.validation import check_choice, check_int, check_nonnegative, check_positive
-from ..trackers import COLUMNS, AnchoredInterrupts, EnergyTracker
+from ..tools.validation import (
+    check_choice,
+    check_int,
+    check_nonnegative,
+    check_positive,
+    check_range,
+)
+from ..trackers import COLUMNS, AnchoredInterrupts, EnergyTracker, on_schedule
 from .monitor import EXIT_CODES, RunMonitor
 from .simulate import (
     DEFAULT_T_END,
     DEFAULT_TORUS,
     GEOMETRIES,
     GEOMETRY_OPTIONS,
+    MAX_LENGTH,
     Evolution,
     SolverOptions,
     evolve,
@@ -97,6 +104,10 @@ _logger = logging.getLogger(__name__)
 
 #: Most fixed steps a run may ask for (beyond, a typo in dt would hang the run).
 MAX_FIXED_STEPS = 1e8
+
+#: Largest initial noise a run accepts, in units of h (wrinkles are a few h high; the
+#: bound keeps squares and integrals of the initial field finite).
+MAX_NOISE = 1e3
 
 #: Default initial noise (standard deviation, units of h) per geometry; the torus of
 #: Fig. S2 starts from small noise (its patterns need t ~ 2e4 to form anyway).
@@ -201,9 +212,12 @@ class RunConfig:
         self._check_options()
 
     def _check_numbers(self) -> None:
-        for name in ("t_end", "dt", "size", "R1", "R2", "max_wall"):
+        for name in ("t_end", "dt", "max_wall"):
             if getattr(self, name) is not None:
                 check_positive(name, getattr(self, name))
+        for name in ("size", "R1", "R2"):
+            if getattr(self, name) is not None:
+                check_range(name, getattr(self, name), lo=0.0, hi=MAX_LENGTH, hi_open=False)
         if self.tolerance is not None:
             check_positive("tolerance", self.tolerance)
             if not 1e-12 <= self.tolerance < 1:
@@ -223,7 +237,7 @@ class RunConfig:
             check_int("lmax", self.lmax, minimum=2)
         check_int("seed", self.seed, minimum=0)
         if self.noise is not None:
-            check_nonnegative("noise", self.noise)
+            check_range("noise", self.noise, lo=0.0, lo_open=False, hi=MAX_NOISE, hi_open=False)
         check_nonnegative("steady_rtol", self.steady_rtol)
 
     def _check_options(self) -> None:
@@ -354,6 +368,8 @@ class _CheckpointTracker(TrackerBase):
         self.out, self.series, self.solver_state = out, series, solver_state
 
     def handle(self, field: Any, t: float) -> None:
+        if not on_schedule(self, t):
+            return
         write_field(field, self.out / _CHECKPOINT_FILE, t, self.solver_state())
         write_csv_atomic(self.out / _SERIES_FILE, self.series(), COLUMNS)
 

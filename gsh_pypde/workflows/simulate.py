@@ -51,7 +51,7 @@ from ..solvers import (
     SimulationInterrupted,
     SpectralETDSolver,
 )
-from ..tools.validation import check_choice
+from ..tools.validation import check_choice, check_range
 from ..trackers import SteadyStateTracker
 from .monitor import RunMonitor
 
@@ -108,6 +108,10 @@ DEFAULT_T_END: dict[str, float] = {
 #: Default resolution: points per planar wavelength (spectral accuracy makes 8 enough
 #: for energies and amplitudes to about 1e-3; see benchmarks/accuracy_speed.py).
 POINTS_PER_WAVELENGTH = 8
+#: Largest length (size, R1, R2) a grid accepts, in units of h: far beyond any film a
+#: continuum theory describes, and small enough that integrals stay finite.
+MAX_LENGTH = 1e8
+
 #: Default planar patch size in wavelengths.
 PATCH_WAVELENGTHS = 12
 #: Default ball radius of the spherical-sym geometry, in wavelengths.
@@ -331,6 +335,9 @@ def make_grid(
             f"{', '.join(wrong)} do(es) not apply to geometry {geometry!r} (allowed: "
             f"{', '.join(GEOMETRY_OPTIONS[geometry]) or 'none'})"
         )
+    for name in ("size", "R1", "R2"):
+        if name in given:
+            check_range(name, given[name], lo=0.0, hi=MAX_LENGTH, hi_open=False)
     num = {"ppw": ppw, "lmax_per_kR": lmax_per_kR}
     grid, description, resolution = _GRID_BUILDERS[geometry](params, given, num)
     ppw_res = resolution.get("points_per_wavelength")
