@@ -333,6 +333,62 @@ def _add_run_arguments(p: argparse.ArgumentParser) -> None:
         "--no-steady", action="store_true", help="run to --t-end even once the energy is steady"
     )
     _add_output_arguments(g, "runs/<geometry>-<hash of the settings>")
+    v = p.add_argument_group("pictures while it runs")
+    v.add_argument(
+        "--live",
+        action="store_true",
+        help="show the field, U and the energy in a window as the pattern forms (needs a "
+        "graphical display; without one the run goes on and says so)",
+    )
+    v.add_argument(
+        "--movie",
+        nargs="?",
+        const="",
+        metavar="PATH",
+        help="write a movie of the pattern forming: .mp4 (needs the movie extra) or .gif "
+        "(default OUT/movie.mp4)",
+    )
+    v.add_argument(
+        "--movie-frames",
+        dest="movie_frames",
+        type=_int,
+        default=60,
+        metavar="N",
+        help="movie frames at the simulated times k t_end / N, k = 0..N (default 60)",
+    )
+    v.add_argument("--fps", type=_float, default=10.0, help="movie frames per second (default 10)")
+
+
+#: Frames of the live view over a whole run.
+LIVE_FRAMES = 80
+
+
+def _picture_trackers(args: argparse.Namespace, config: Any, out: str) -> tuple[list, Any]:
+    """Tracker factories of --live and --movie, and the live window (or None)."""
+    from functools import partial
+    from pathlib import Path
+
+    from .live import LiveView, MovieFile, WindowDisplay, movie_view
+    from .trackers import AnchoredInterrupts
+
+    t_end = config.end_time
+    factories: list[Any] = []
+    window = None
+    if args.movie is not None:
+        if args.movie_frames < 1:
+            raise UsageError(
+                f"gsh-pypde run: error: --movie-frames {args.movie_frames} is out of range "
+                "(allowed: >= 1)"
+            )
+        # check the file name and the writer before the run
+        movie = MovieFile(args.movie or Path(out) / "movie.mp4", fps=args.fps)
+        factories.append(partial(movie_view, movie=movie, t_end=t_end, frames=args.movie_frames))
+    if args.live:
+        window = WindowDisplay()  # says why when no window can open
+    if window is not None and window.available:
+        interval = AnchoredInterrupts(t_end / LIVE_FRAMES)
+        factories.append(partial(LiveView, interrupts=interval, display=window, t_span=t_end))
+    return factories, window
 
 
 def _check_resolution_flags(command: str, given: dict[str, Any]) -> None:
@@ -358,8 +414,9 @@ def _check_run_flags(args: argparse.Namespace, geometry: str) -> None:
         given = [f for d, f in _CURVATURE_FLAGS.items() if getattr(args, d, None) is not None]
         if given:
             where = "--R1 and --R2" if geometry in ("torus", "torus-mesh") else "the shape"
+            verb = "does" if len(given) == 1 else "do"
             raise UsageError(
-                f"gsh-pypde run: error: {', '.join(given)} do(es) not apply to --geometry "
+                f"gsh-pypde run: error: {', '.join(given)} {verb} not apply to --geometry "
                 f"{geometry} (its curvature comes from {where})"
             )
     elif getattr(args, "local_b", False):
@@ -427,8 +484,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = args.out if args.out is not None else str(default_out(config))
     if args.out is None:
         _logger.info("output directory: %s", out)
+    factories, window = _picture_trackers(args, config, out)
     result = run_scene(
-        config, out, progress=not args.quiet and not args.json and sys.stderr.isatty()
+        config,
+        out,
+        progress=not args.quiet and not args.json and sys.stderr.isatty(),
+        create_parents=args.out is None,
+        trackers=factories,
     )
     s = result.summary
     if args.json:
@@ -444,7 +506,13 @@ def cmd_run(args: argparse.Namespace) -> int:
         )
         files = s.get("files") or {}
         print(f"files in {out}/: " + " ".join(v for k, v in files.items() if k != "checkpoint"))
+        for tracker in factories:
+            movie = getattr(tracker, "keywords", {}).get("movie")
+            if movie is not None:
+                print(f"movie: {movie.path} ({movie.frames} frames)")
     _report_stop(result, "the run")
+    if window is not None:
+        window.wait()
     return result.exit_code
 
 
@@ -501,7 +569,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     _check_resolution_flags("sweep", kw)
     spec = SweepSpec(**kw)
     out = args.out or f"runs/sweep-R{spec.R_over_h:g}"
-    result = sweep(spec, out, progress=not args.quiet, max_wall=args.max_wall)
+    result = sweep(
+        spec, out, progress=not args.quiet, max_wall=args.max_wall, create_parents=not args.out
+    )
     if args.json:
         print(
             json.dumps(
@@ -609,7 +679,14 @@ def cmd_scan(args: argparse.Namespace) -> int:
     except ImportError as err:  # --dask without the extra: a usage error, one line
         raise ValueError(f"--dask: {err}") from None
     with executor:
-        result = scan(spec, out, executor=executor, progress=not args.quiet, max_wall=args.max_wall)
+        result = scan(
+            spec,
+            out,
+            executor=executor,
+            progress=not args.quiet,
+            max_wall=args.max_wall,
+            create_parents=not args.out,
+        )
     if args.json:
         print(json.dumps(jsonable([r.to_dict() for r in result.rows]), indent=2))
     elif not args.quiet:
@@ -641,7 +718,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
     _logger.info("demo: a stiff film on a sphere R/h = 40, eta = 3 E_s/E_f = 0.328, Sigma_e = 1")
     config = RunConfig(geometry="sphere", t_end=3000.0, max_wall=args.max_wall)
-    result = run_scene(config, args.out, progress=sys.stderr.isatty() and not args.quiet)
+    result = run_scene(
+        config, args.out, progress=sys.stderr.isatty() and not args.quiet, create_parents=False
+    )
     s = result.summary
     morph = s.get("morphology", {})
     print(

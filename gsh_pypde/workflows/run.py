@@ -48,6 +48,7 @@ import os
 import time
 import tomllib
 import warnings
+from collections.abc import Sequence
 from dataclasses import InitVar, asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -59,7 +60,7 @@ from .. import plotting
 from ..grids import MeshGrid, mesh_io
 from ..grids.mesh import MIN_VERTICES_PER_WAVELENGTH
 from ..morphology import analyze
-from ..parameters import SCENE_KEYS, GSHParameters, params_from_scene
+from ..parameters import SCENE_KEYS, CurvatureExpansionWarning, GSHParameters, params_from_scene
 from ..pde import GSHPDE
 from ..solvers.spectral import SPARSE_DEFAULT_SCHEME
 from ..tools.io import (
@@ -72,8 +73,14 @@ from ..tools.io import (
     write_figure,
     write_json_atomic,
 )
-from ..tools.validation import check_choice, check_int, check_nonnegative, check_positive
-from ..trackers import COLUMNS, AnchoredInterrupts, EnergyTracker
+from ..tools.validation import (
+    check_choice,
+    check_int,
+    check_nonnegative,
+    check_positive,
+    check_range,
+)
+from ..trackers import COLUMNS, AnchoredInterrupts, EnergyTracker, on_schedule
 from .monitor import EXIT_CODES, RunMonitor
 from .simulate import (
     DEFAULT_MESH_SCENE,
@@ -81,6 +88,7 @@ from .simulate import (
     DEFAULT_TORUS,
     GEOMETRIES,
     GEOMETRY_OPTIONS,
+    MAX_LENGTH,
     MESH_GEOMETRIES,
     SURFACE_GEOMETRIES,
     Evolution,
@@ -106,6 +114,10 @@ _logger = logging.getLogger(__name__)
 #: Most fixed steps a run may ask for (beyond, a typo in dt would hang the run).
 MAX_FIXED_STEPS = 1e8
 
+#: Largest initial noise a run accepts, in units of h (wrinkles are a few h high; the
+#: bound keeps squares and integrals of the initial field finite).
+MAX_NOISE = 1e3
+
 #: Default initial noise (standard deviation, units of h) per geometry; the torus of
 #: Fig. S2 starts from small noise (its patterns need t ~ 2e4 to form anyway).
 NOISE_DEFAULT: dict[str, float] = {"torus": 0.01, "torus-mesh": 0.01}
@@ -125,6 +137,9 @@ _SURFACE_FIELDS: dict[str, Any] = {
     "scale": None,
     "local_b": False,
 }
+
+#: scene keys of material constants (a scene without them is given as raw coefficients)
+_MATERIAL_KEYS = {"eta", "E_film", "E_substrate", "sigma_e", "c1"}
 
 _CONFIG_FILE = "config.json"
 _CHECKPOINT_FILE = "checkpoint.h5"
@@ -242,19 +257,12 @@ class RunConfig:
         self._check_options()
 
     def _check_numbers(self) -> None:
-        for name in (
-            "t_end",
-            "dt",
-            "size",
-            "R1",
-            "R2",
-            "capsule_radius",
-            "capsule_length",
-            "scale",
-            "max_wall",
-        ):
+        for name in ("t_end", "dt", "max_wall"):
             if getattr(self, name) is not None:
                 check_positive(name, getattr(self, name))
+        for name in ("size", "R1", "R2", "capsule_radius", "capsule_length", "scale"):
+            if getattr(self, name) is not None:
+                check_range(name, getattr(self, name), lo=0.0, hi=MAX_LENGTH, hi_open=False)
         self._check_mesh_numbers()
         if self.tolerance is not None:
             check_positive("tolerance", self.tolerance)
@@ -275,7 +283,7 @@ class RunConfig:
             check_int("lmax", self.lmax, minimum=2)
         check_int("seed", self.seed, minimum=0)
         if self.noise is not None:
-            check_nonnegative("noise", self.noise)
+            check_range("noise", self.noise, lo=0.0, lo_open=False, hi=MAX_NOISE, hi_open=False)
         check_nonnegative("steady_rtol", self.steady_rtol)
 
     def _check_mesh_numbers(self) -> None:
@@ -283,7 +291,9 @@ class RunConfig:
             axes = tuple(self.axes) if isinstance(self.axes, (list, tuple)) else (self.axes,)
             if len(axes) != 3:
                 raise ValueError(f"axes must be three semi-axes A B C, got {self.axes!r}")
-            self.axes = tuple(check_positive("axes", x) for x in axes)
+            self.axes = tuple(
+                check_range("axes", x, lo=0.0, hi=MAX_LENGTH, hi_open=False) for x in axes
+            )
         if self.vertices_per_wavelength is not None:
             vpw = check_positive("vertices_per_wavelength", self.vertices_per_wavelength)
             if vpw < MIN_VERTICES_PER_WAVELENGTH:
@@ -342,9 +352,11 @@ class RunConfig:
         )
 
     def effective_scene(self) -> dict[str, Any]:
-        """The scene the run simulates (the geometry's default when none is given)."""
-        if not self.scene and self.geometry in ("torus", "torus-mesh"):
-            return dict(DEFAULT_TORUS["scene"])
+        """The scene the run simulates. On the torus (spectral or mesh), raw coefficients
+        that are not given take the values of Fig. S2 (a scene of material constants is
+        used as it is); the other mesh shapes without a scene take Fig. S1's."""
+        if self.geometry in ("torus", "torus-mesh") and not set(self.scene) & _MATERIAL_KEYS:
+            return {**DEFAULT_TORUS["scene"], **self.scene}
         if not self.scene and self.geometry in MESH_GEOMETRIES:
             return dict(DEFAULT_MESH_SCENE)
         return dict(self.scene)
@@ -454,6 +466,8 @@ class _CheckpointTracker(TrackerBase):
         self.out, self.series, self.solver_state = out, series, solver_state
 
     def handle(self, field: Any, t: float) -> None:
+        if not on_schedule(self, t):
+            return
         write_field(field, self.out / _CHECKPOINT_FILE, t, self.solver_state())
         write_csv_atomic(self.out / _SERIES_FILE, self.series(), COLUMNS)
 
@@ -472,7 +486,12 @@ def _build(config: RunConfig) -> tuple[GSHParameters, Any, dict, dict, list[str]
             vpw=num["vpw"],
             **{k: getattr(config, k) for k in GEOMETRY_OPTIONS[config.geometry]},
         )
-    warns = list(dict.fromkeys(str(w.message) for w in caught))
+    # the curvature-expansion warning is the regime's validity note: reported once, there
+    warns = list(
+        dict.fromkeys(
+            str(w.message) for w in caught if not issubclass(w.category, CurvatureExpansionWarning)
+        )
+    )
     for w in warns:
         _logger.warning("warning: %s", w)
     for note in params.regime:
@@ -544,6 +563,8 @@ def run_scene(
     *,
     progress: bool = False,
     monitor: RunMonitor | None = None,
+    create_parents: bool = True,
+    trackers: Sequence[Any] = (),
 ) -> RunResult:
     """Run one scene; write its files to ``out`` (None: keep everything in memory).
 
@@ -552,9 +573,14 @@ def run_scene(
     the time limit do not raise but end with their status (module docstring).
     ``monitor`` may be given to control the run from outside (e.g. a test asking it to
     stop); otherwise one is made with ``config.max_wall`` and ``progress``.
+    ``create_parents=False`` refuses an ``out`` whose parent directory does not exist (the
+    command line does so for a directory given with --out).
+    ``trackers`` are extra py-pde trackers, each a tracker or a function of the run's
+    :class:`~gsh_pypde.pde.GSHPDE` returning one, e.g. a live view or a movie,
+    ``functools.partial(gsh_pypde.live.LiveView, interrupts=50)``.
     """
     config = config or RunConfig()
-    out_dir = prepare_output_dir(out, create_parents=True) if out is not None else None
+    out_dir = prepare_output_dir(out, create_parents=create_parents) if out is not None else None
     params, grid, model, resolution, warns = _build(config)
     eq = GSHPDE(params, local_b=config.local_b)
     if config.local_b:
@@ -568,7 +594,8 @@ def run_scene(
     )
     t_end = config.end_time
     energy = EnergyTracker(eq, interrupts=AnchoredInterrupts(t_end / 200))
-    trackers: list[Any] = [energy]
+    extra = _extra_trackers(trackers, eq)
+    trackers = [energy, *extra]
     holder: dict[str, Any] = {}
     if out_dir is not None:
         trackers.append(
@@ -611,6 +638,19 @@ def run_scene(
     if evo.status not in ("finished", "steady"):
         _logger.error("%s: %s", evo.status, evo.message)
     return RunResult(status=evo.status, t=evo.t, state=evo.state, summary=summary, out=out_dir)
+
+
+def _extra_trackers(trackers: Sequence[Any], eq: GSHPDE) -> list[TrackerBase]:
+    """The extra trackers of a run: trackers as given, factories called with ``eq``."""
+    out = []
+    for item in trackers:
+        tracker = item(eq) if callable(item) and not isinstance(item, TrackerBase) else item
+        if not isinstance(tracker, TrackerBase):
+            raise ValueError(
+                f"trackers: {item!r} is neither a py-pde tracker nor a function returning one"
+            )
+        out.append(tracker)
+    return out
 
 
 def _nothing_to_do(state: Any, t: float) -> Evolution:
@@ -680,7 +720,8 @@ def _write_outputs(out: Path, evo: Any, summary: dict[str, Any], rows: list) -> 
         ctrl = evo.solver.get("controller_state") or {}
         write_field(evo.state, out / _CHECKPOINT_FILE, evo.t, ctrl)
     write_csv_atomic(out / _SERIES_FILE, rows, COLUMNS)
-    write_figure(plotting.plot_run(evo.state, title=_title(summary)), out / "field.png")
+    fig = plotting.plot_run(evo.state, title=_title(summary), scene=summary["parameters"])
+    write_figure(fig, out / "field.png")
     summary["files"] = dict(_FILES)
     if isinstance(evo.state.grid, MeshGrid) and _write_vtu(evo.state, out / "field.vtu"):
         summary["files"]["vtu"] = "field.vtu"

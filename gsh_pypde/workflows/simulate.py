@@ -70,7 +70,7 @@ from ..solvers import (
     SpectralETDSolver,
 )
 from ..solvers.spectral import SPARSE_DEFAULT_SCHEME
-from ..tools.validation import check_choice
+from ..tools.validation import check_choice, check_range
 from ..trackers import SteadyStateTracker
 from .monitor import RunMonitor
 
@@ -168,6 +168,10 @@ DEFAULT_T_END: dict[str, float] = {
 #: Default resolution: points per planar wavelength (spectral accuracy makes 8 enough
 #: for energies and amplitudes to about 1e-3; see benchmarks/accuracy_speed.py).
 POINTS_PER_WAVELENGTH = 8
+#: Largest length (size, R1, R2) a grid accepts, in units of h: far beyond any film a
+#: continuum theory describes, and small enough that integrals stay finite.
+MAX_LENGTH = 1e8
+
 #: Default planar patch size in wavelengths.
 PATCH_WAVELENGTHS = 12
 #: Default ball radius of the spherical-sym geometry, in wavelengths.
@@ -462,6 +466,21 @@ def _file_mesh_grid(params: GSHParameters, opts: dict[str, Any], num: dict[str, 
     return grid, _mesh_description(grid, what), _mesh_resolution(grid, params, why)
 
 
+#: Settings given in units of h (``scale`` multiplies a mesh file's lengths into h).
+LENGTH_OPTIONS = ("size", "R1", "R2", "capsule_radius", "capsule_length", "scale")
+
+
+def check_lengths(options: dict[str, Any]) -> None:
+    """ValueError unless every length setting (and each of ``axes``) is in (0, MAX_LENGTH]."""
+    for name in LENGTH_OPTIONS:
+        if options.get(name) is not None:
+            check_range(name, options[name], lo=0.0, hi=MAX_LENGTH, hi_open=False)
+    axes = options.get("axes")
+    if axes is not None:
+        for x in axes if isinstance(axes, (list, tuple)) else (axes,):
+            check_range("axes", x, lo=0.0, hi=MAX_LENGTH, hi_open=False)
+
+
 _GRID_BUILDERS: dict[str, Callable] = {
     "planar": _planar_grid,
     "sphere": _sphere_grid,
@@ -511,6 +530,7 @@ def make_grid(
             f"{', '.join(wrong)} do(es) not apply to geometry {geometry!r} (allowed: "
             f"{', '.join(GEOMETRY_OPTIONS[geometry]) or 'none'})"
         )
+    check_lengths(given)
     num = {"ppw": ppw, "lmax_per_kR": lmax_per_kR, "vpw": vpw}
     grid, description, resolution = _GRID_BUILDERS[geometry](params, given, num)
     ppw_res = resolution.get("points_per_wavelength")
