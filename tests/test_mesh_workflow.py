@@ -101,6 +101,11 @@ def test_cli_run_capsule_outputs_and_fresh_process_reload(tmp_path, capsys):
         (["--geometry", "capsule", "--dealias", "2"], "dealias"),
         (["--local-b"], "--local-b does not apply"),
         (["--geometry", "ellipsoid", "--axes", "20", "20", "0"], "axes"),
+        # lengths above MAX_LENGTH = 1e8 h (regression: checked for the spectral grids only)
+        (["--geometry", "ellipsoid", "--axes", "20", "20", "1e9"], "axes = 1000000000.0 is out"),
+        (["--geometry", "capsule", "--capsule-radius", "1e9"], "capsule_radius"),
+        (["--geometry", "capsule", "--capsule-length", "1e9"], "capsule_length"),
+        (["--geometry", "mesh", "--mesh", "x.obj", "--scale", "1e9"], "scale"),
     ],
 )
 def test_bad_mesh_flags_exit_2_with_one_line(tmp_path, capsys, argv, match):
@@ -361,7 +366,154 @@ def test_mesh_figure_colours_and_run_dispatch():
     assert r > b  # inward red
     r, _, b, _ = expect[np.argmax(face_u)]
     assert b > r  # outward blue
-    run_fig = plotting.plot_run(field, title="t")
+    scene = {"gamma0": -0.08, "a": 0.0151, "c": 0.0095}
+    run_fig = plotting.plot_run(field, title="t", scene=scene)
     assert sum(ax.name == "3d" for ax in run_fig.axes) == 2
+    # the scene and the mesh in the title's first line, the caller's title the second
+    head, tail = run_fig._suptitle.get_text().split("\n")
+    assert head.endswith(f"triangle mesh, {grid.num_vertices} vertices") and tail == "t"
     with pytest.raises(ValueError, match="views"):
         plotting.plot_mesh_3d(field, views=3)
+
+
+def test_mesh_lengths_above_max_length_refused():
+    """RunConfig and make_grid refuse mesh lengths above MAX_LENGTH with the parameter's
+    name (regression: only size, R1 and R2 were checked), before any file is read."""
+    from gsh_pypde.workflows.simulate import MAX_LENGTH, make_grid
+
+    params = GSHParameters.from_coefficients(gamma0=-0.08, a=0.0151, c=0.0095)
+    huge = 10 * MAX_LENGTH
+    for geometry, options in (
+        ("ellipsoid", {"axes": (20.0, huge, 20.0)}),
+        ("capsule", {"capsule_radius": huge}),
+        ("capsule", {"capsule_length": huge}),
+        ("mesh", {"mesh": "nowhere.obj", "scale": huge}),
+    ):
+        name = next(iter(options)) if geometry != "mesh" else "scale"
+        with pytest.raises(ValueError, match=f"{name} = .* is out of range"):
+            RunConfig(geometry=geometry, **options)
+        with pytest.raises(ValueError, match=f"{name} = .* is out of range"):
+            make_grid(params, geometry, **options)
+
+
+def test_ctrl_c_during_a_mesh_run(tmp_path):
+    """SIGINT (Ctrl-C) during a mesh run: exit 130, the summary says interrupted at the
+    state it kept (field.h5 at the summary's t), and the same command resumes from it."""
+    out = tmp_path / "run"
+    argv = [
+        sys.executable, "-m", "gsh_pypde", "run", *CAPSULE_FLAGS, "--t-end", "40000",
+        "--dt", "0.5", "--no-steady", "--quiet", "--out", str(out),
+    ]  # fmt: skip
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.time() + 180
+    while not (out / "checkpoint.h5").is_file() and time.time() < deadline:
+        assert proc.poll() is None, proc.stderr.read().decode()
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(timeout=120) == 130
+    assert "Traceback" not in proc.stderr.read().decode()
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "interrupted" and 0 < s["t_end"] < 40000
+    assert read_field(out / "field.h5")[1] == pytest.approx(s["t_end"])
+    argv[argv.index("40000")] = str(s["t_end"] + 5)
+    done = subprocess.run(argv + ["--json"], capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    resumed = json.loads(done.stdout)
+    assert resumed["t_start"] == pytest.approx(s["t_end"]) and resumed["status"] == "finished"
+
+
+@pytest.mark.slow
+def test_tutorial_07_meshes(tmp_path):
+    """Tutorial 7 in FAST mode (about 40 s on a shared core): one stress per shape inside
+    the band where the regions differ; labyrinths first in the weakly curved region of
+    both (measured dimple area fractions low |H| / high |H|: spheroid 0.53 / 1.00 at
+    a = 0.011, capsule 0.76 / 0.95 at a = 0.014).
+
+    Needs ``07_meshes.py`` in ``test_tutorials.test_tutorials_are_all_tested``."""
+    from test_tutorials import run_tutorial
+
+    res = run_tutorial("07_meshes.py", tmp_path)
+    assert res["first_labyrinth"] == "ellipsoid:low |H|,capsule:low |H|"
+    assert (tmp_path / "figures" / "07_meshes.png").is_file()
+
+
+@pytest.mark.slow
+def test_fig_s1_on_an_icosphere_mesh_against_the_spectral_sphere():
+    """SI Fig. S1 (R/h = 80, gamma0 = -0.08, a = 0.0151, c = 0.0095) to t = 3000 from
+    the same band-limited noise on the spectral sphere (lmax 111, Table 1 b, Gamma1,
+    Gamma2) and on an icosphere at 8 vertices per wavelength (about 71,000 vertices; the
+    curvature-tensor form, b of SI Eq. 33c): inward hexagons on both, and dimple
+    counts within 4 % (the mesh Laplacian's eigenvalue at the wavelength is 1.5 % off at
+    8 vertices per wavelength, the count goes as 1 / wavelength^2: about 1.5 %, and a
+    pattern from noise varies by a few dimples in 800)."""
+    from gsh_pypde.grids import SphereSurfaceGrid
+
+    radius = 80.0
+    low = SphereSurfaceGrid(radius=radius, lmax=60)
+    noise = low.resample(np.random.default_rng(1).normal(size=low.shape), low)
+    noise *= 0.1 / np.sqrt(np.mean(noise**2))
+    sphere = SphereSurfaceGrid(radius=radius, lmax=111)
+    th, ph = np.meshgrid(*sphere.axes_coords, indexing="ij")
+    u_s = pde.ScalarField(sphere, low.interpolate_spectral(noise, np.stack([th, ph], -1)))
+    p_sphere = GSHParameters.from_coefficients(
+        gamma0=-0.08, a=0.0151, c=0.0095, nu=0.5, radius=radius
+    )
+    p_mesh = GSHParameters.from_coefficients(gamma0=-0.08, a=0.0151, c=0.0095, nu=0.5)
+    mesh = gm.icosphere(radius, wavelength=p_mesh.wavelength, vertices_per_wavelength=8.0)
+    v = mesh.vertices
+    pts = np.stack([np.arccos(np.clip(v[:, 2] / radius, -1, 1)), np.arctan2(v[:, 1], v[:, 0])], -1)
+    u_m = pde.ScalarField(mesh, low.interpolate_spectral(noise, pts))
+    out = {}
+    for name, eq, u0 in (
+        ("sphere", GSHPDE(p_sphere), u_s),
+        ("mesh", GSHPDE(p_mesh, local_b=True), u_m),
+    ):
+        final = eq.solve(u0, t_range=3000.0, solver="spectral_etd", tolerance=1e-4, tracker=None)
+        out[name] = analyze(final, wavelength=p_mesh.wavelength)
+    s, m = out["sphere"], out["mesh"]
+    assert s.label == m.label == "hexagonal", (s.description, m.description)
+    assert s.inward and m.inward
+    assert m.n_dimples == pytest.approx(s.n_dimples, rel=0.04), (m.n_dimples, s.n_dimples)
+
+
+@pytest.mark.slow
+def test_fig_s2_on_a_torus_mesh_against_the_spectral_torus():
+    """SI Fig. S2's end members (R1 80, R2 16, gamma0 -0.079, c 0.075; a = 0.017 and
+    0.007) to t = 6000 from noise, on the torus mesh (6 vertices per wavelength, about
+    26,600 vertices) and on the spectral torus (draft preset): the same labels in both
+    regions, hexagons at 0.017 and labyrinths at 0.007, and both measures per region
+    within 0.15 of the spectral torus (the draft spectral test measured 1.00 / 1.00 and
+    0.03 / 0.03 dimple area; a different discretisation from the same seed grows a
+    different pattern, so only the regional measures can agree)."""
+    scene = {"gamma0": -0.079, "c": 0.075, "nu": 0.5}
+    for a in (0.017, 0.007):
+        regions = {}
+        for geometry, extra in (
+            ("torus", {"accuracy": "draft"}),
+            ("torus-mesh", {"vertices_per_wavelength": 6.0}),
+        ):
+            config = RunConfig(
+                geometry=geometry,
+                scene={**scene, "a": a},
+                t_end=6000.0,
+                steady_rtol=0.0,
+                **extra,
+            )
+            regions[geometry] = run_scene(config).summary["morphology"]["regions"]
+        spectral = regions["torus"]
+        mesh = dict(
+            zip(
+                ("inner", "outer"),
+                (regions["torus-mesh"][k] for k in ("K < 0", "K > 0")),
+                strict=True,
+            )
+        )
+        for side in ("inner", "outer"):
+            assert mesh[side]["label"] == spectral[side]["label"], (a, side, regions)
+            for key in ("dimple_area_fraction", "stripe_coherence"):
+                assert mesh[side][key] == pytest.approx(spectral[side][key], abs=0.15), (
+                    a,
+                    side,
+                    key,
+                    regions,
+                )

@@ -61,6 +61,7 @@ def test_tutorials_are_all_tested():
         "04_hysteresis.py",
         "05_speed_vs_accuracy.py",
         "06_torus.py",  # executed and checked in tests/test_torus.py
+        "07_meshes.py",  # executed and checked in tests/test_mesh_workflow.py
     }
     assert {p.name for p in TUTORIALS.glob("[0-9]*.py")} == tested
 
