@@ -140,9 +140,8 @@ for shape, a_values in A_VALUES.items():
         results[shape, a] = run(shape, a)
         summary = results[shape, a].summary
         print(f"{shape}, a = {a:g}: {region_line(summary)}")
-        print(
-            f"    U = max u - min u = {summary['amplitude']:.2f} h [{time.perf_counter() - tic:.0f} s]"
-        )
+        seconds = time.perf_counter() - tic
+        print(f"    U = max u - min u = {summary['amplitude']:.2f} h [{seconds:.0f} s]")
 
 # %% [markdown]
 # ## Following the local mean curvature
