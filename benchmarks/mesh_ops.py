@@ -19,24 +19,25 @@ Tables (each prints the machine, the load and the settings):
    operator, one solve (CHOLMOD supernodal and simplicial, SuperLU), factorisation
    times. Target: under 50 ms per step.
 3. ``--torus``: a formed pattern on the paper's torus mesh size (R1 80, R2 16, 6
-   vertices per wavelength: about 26,600 vertices; SI Fig. S2 coefficients, a =
-   ``--a``, default 0.007, noise std 0.01) with the package's run path: wall time to
-   t = 2000, 6000 and 20000 and the morphology there. Target: a formed pattern in
-   under 5 minutes.
-4. ``--memory``: bytes per vertex of the grid, the model's face tensors, the linear
-   operator and the factors, and the peak resident memory of 20 fixed steps at
-   10,242 / 50,412 / 163,842 vertices (child processes).
+   vertices per wavelength: 26,546 vertices; SI Fig. S2 coefficients, a = ``--a``,
+   default 0.007, noise std 0.01) with the package's run path: one run to
+   ``--torus-t-end`` (default 20000), wall and CPU time and the regional morphology at
+   t = 2000, 6000 (a tracker) and at the end. Target: a formed pattern in under 5
+   minutes.
+4. ``--memory``: bytes per vertex of the grid's arrays, the model's face tensors, the
+   linear operator and one Cholesky factor, and the tracemalloc peak of building the
+   mesh and the model and taking 20 fixed steps, at 10,242 / 50,412 / 163,842 vertices
+   (child processes).
 5. ``--resolution``: the Laplacian eigenvalue error against vertices per wavelength,
    behind ``gsh_pypde.grids.mesh.MIN_VERTICES_PER_WAVELENGTH``.
 
 One thread. Wall clock and CPU time (``time.process_time``) are both given: the machine
 may be shared, and on a loaded machine the CPU time is the better measure of the code.
 
-Run (each table takes minutes; all together about an hour)::
+Run (measured: --step and --memory about 1.5 minutes, --accuracy 12 minutes, --torus
+3 minutes; results in benchmarks/results/mesh_ops.txt)::
 
-    python benchmarks/mesh_ops.py --step --memory
-    python benchmarks/mesh_ops.py --accuracy
-    python benchmarks/mesh_ops.py --torus
+    python benchmarks/mesh_ops.py --step --memory --accuracy --torus
 """
 
 from __future__ import annotations
@@ -49,6 +50,7 @@ import resource
 import subprocess
 import sys
 import time
+import tracemalloc
 from collections.abc import Callable
 
 for _var in ("OMP_NUM_THREADS", "NUMBA_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
@@ -319,12 +321,14 @@ def nbytes(obj) -> int:
 
 def memory_case(freq: int) -> dict:
     """Peak memory of 20 fixed steps (in a child process) and the arrays' bytes."""
-    grid = gm.icosphere(R_S1, frequency=freq)
     params = GSHParameters.from_coefficients(**FIG_S1)
+    tracemalloc.start()
+    grid = gm.icosphere(R_S1, frequency=freq)
     eq = GSHPDE(params, local_b=True)
     u0 = pde.ScalarField(grid, np.random.default_rng(0).normal(scale=0.1, size=grid.num_vertices))
-    base = peak_rss_mb()
     eq.solve(u0, t_range=20, dt=1.0, solver="spectral_etd", tracker=None)
+    traced_peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
     keys = (
         "vertices faces face_areas face_normals face_gradients corner_areas vertex_weights "
         "stiffness laplacian curvature face_curvature"
@@ -351,27 +355,29 @@ def memory_case(freq: int) -> dict:
         "linear": lin_b,
         "factor": factor_b,
         "peak_mb": peak_rss_mb(),
-        "base_mb": base,
+        "traced_peak": traced_peak,
     }
 
 
 def table_memory() -> None:
     print("\n4. memory, icosphere (bytes per vertex): the arrays of the grid, of the model's")
     print("   face tensors, of the sparse linear operator A and of one Cholesky factor of the")
-    print("   implicit matrix; peak resident memory of 20 fixed steps (child process) over its")
-    print("   value before the steps, per vertex")
+    print("   implicit matrix (CHOLMOD simplicial, 12 bytes per non-zero of L); 'traced': the")
+    print("   peak of Python/numpy allocations (tracemalloc) while building the mesh and model")
+    print("   and taking 20 fixed steps (temporaries included, CHOLMOD's own C memory not), plus")
+    print("   the factor; peak RSS of the child process (imports and numba compilation included)")
     print(
-        f"{'N':>7} {'grid':>6} {'model':>6} {'A':>5} {'factor':>7} {'sum':>6} {'peak MB':>8} "
-        f"{'(peak-before)/N':>15}"
+        f"{'N':>7} {'grid':>6} {'model':>6} {'A':>5} {'factor':>7} {'sum':>6} "
+        f"{'traced+factor':>13} {'peak RSS MB':>11}"
     )
     for freq in (32, 71, 128):
         r = child(["--memory-case", str(freq)])
         n = r["n"]
-        per = (r["peak_mb"] - r["base_mb"]) * 2**20 / n
         total = r["grid"] + r["model"] + r["linear"] + r["factor"]
         print(
             f"{n:7d} {r['grid'] / n:6.0f} {r['model'] / n:6.0f} {r['linear'] / n:5.0f} "
-            f"{r['factor'] / n:7.0f} {total / n:6.0f} {r['peak_mb']:8.0f} {per:15.0f}"
+            f"{r['factor'] / n:7.0f} {total / n:6.0f} {(r['traced_peak'] + r['factor']) / n:13.0f} "
+            f"{r['peak_mb']:11.0f}"
         )
 
 
