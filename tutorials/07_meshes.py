@@ -55,7 +55,8 @@ FIGDIR = Path(os.environ.get("GSH_TUTORIAL_FIGDIR", "tutorial_figures"))
 FIG_S2 = {"gamma0": -0.079, "c": 0.075, "nu": 0.5}
 # default: per shape a stress with hexagons everywhere and one inside the band where the
 # regions differ, t = 2000 (about a minute on one core); FAST (tests and docs): only the
-# second; GSH_TUTORIAL_FULL=1: a scan of seven stresses to t = 4000 (about 8 minutes)
+# second; GSH_TUTORIAL_FULL=1: a scan of seven stresses to t = 4000 (14 runs, each about
+# twice as long as a default one)
 if FULL:
     A_VALUES = {
         s: (0.017, 0.015, 0.014, 0.013, 0.011, 0.009, 0.007) for s in ("ellipsoid", "capsule")
