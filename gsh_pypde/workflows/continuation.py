@@ -1,0 +1,909 @@
+r"""Branches of steady hexagons and stripes of the full GSH, their stability and thresholds.
+
+The true counterpart of Fig. 4 (and, over R/h, of Fig. 3): instead of relaxing states in
+time at a list of stresses (:mod:`gsh_pypde.workflows.sweeps`), the steady states are
+followed by pseudo-arclength continuation (:mod:`gsh_pypde.solvers.steady`) and their
+stability is read from the eigenvalues of the Jacobian. What a branch says is exact for
+the discretised equation on the chosen domain, not a matter of how long one relaxed.
+
+Domains (``cell``)
+    ``"MxN"`` (default ``"1x1"``): a periodic rectangle of M x N cells of the ideal
+    hexagon lattice of wavenumber :math:`k_c` (SI Eq. 71), :math:`L_x = 4\pi M/k_c`,
+    :math:`L_y = 4\pi N/(\sqrt3 k_c)`, with the scene's constant coefficients on a flat
+    metric (the planar model of :mod:`gsh_pypde.workflows.simulate`). It holds hexagons
+    and stripes of wavenumber :math:`k_c` along the three lattice directions, so both
+    branches live on the same domain and each is tested against the other's
+    perturbations. The perturbations it admits are the wave vectors
+    :math:`k_c(m/(2M), \sqrt3 n/(2N))`, :func:`cell_perturbations`: the hexagon triad,
+    the three stripe orientations, their harmonics and the uniform mode; *not*
+    modulations longer than the cell (Eckhaus, zigzag), other wavelengths or
+    orientations. A larger cell admits sidebands at multiples of :math:`k_c/(2M)`.
+    ``"stripe"``: one stripe wavelength on a periodic line (stripes only; only
+    perturbations that keep the stripe's direction and period).
+    ``--from FILE``: any state written by :func:`~gsh_pypde.tools.io.write_field` (a
+    time-stepped run on a patch, a sphere or a torus) on its own grid.
+
+Thresholds (:func:`thresholds`)
+    ``hexagon_fold`` (hexagons -> flat going down: the fold that ends the stable hexagon
+    segment), ``hexagon_upper`` (hexagons -> stripes going up: where that segment loses
+    stability, None if it is stable to the end of the range), ``stripe_lower``
+    (stripes -> hexagons going down: where the stable stripe segment ends) and ``flat``
+    (flat -> pattern going up: the largest linear rate of the domain crosses zero).
+
+Closed forms for comparison (:func:`closed_form_thresholds`): main-text Eq. 3, SI
+Eq. 75 with the full coefficients (:func:`gsh_pypde.theory.boundaries_normal_form`), and
+SI Eq. 75 with the resonant coupling of the hexagon triad (:func:`resonant_normal_form`).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import re
+import time
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pde as pypde
+
+from .. import plotting, theory
+from ..grids.bases import basis_for_grid
+from ..grids.fourier import fft_size
+from ..parameters import GSHParameters, params_from_scene
+from ..solvers.steady import (
+    Branch,
+    ContinuationSettings,
+    ParameterFamily,
+    SpecialPoint,
+    SteadyProblem,
+    continue_branch,
+)
+from ..tools.io import (
+    prepare_output_dir,
+    read_field,
+    write_csv_atomic,
+    write_field,
+    write_figure,
+    write_json_atomic,
+)
+from ..tools.validation import check_choice, check_int, check_positive
+from .monitor import EXIT_CODES, RunMonitor
+
+__all__ = [
+    "ContinuationResult",
+    "ContinuationSpec",
+    "PATTERNS",
+    "cell_perturbations",
+    "closed_form_thresholds",
+    "compute_branches",
+    "hexagon_cell",
+    "make_cell",
+    "parse_cell",
+    "pattern_guess",
+    "resonant_normal_form",
+    "run_continuation",
+    "stripe_cell",
+    "thresholds",
+    "thresholds_table",
+]
+
+_logger = logging.getLogger(__name__)
+
+#: starting patterns built from the theory (anything else given as a start is a file)
+PATTERNS = ("hexagons", "stripes")
+#: default resolution: points per wavelength (spectral: 10 gives the energy density of
+#: a hexagon at Sigma_e = 24, R/h = 40 to 1e-7 relative and U to 1e-3, measured)
+DEFAULT_PPW = 8.0
+#: parameters a continuation can follow
+PARAMETERS = ("sigma_e", "R_over_h")
+
+
+# ---------------------------------------------------------------------- closed forms
+def resonant_normal_form(params: GSHParameters) -> dict[str, float]:
+    r"""SI Eq. 75 with the coupling of the full GSH's three-wave resonance.
+
+    Projecting the rate onto the modes of a hexagon triad :math:`|{\bf k}_j| = k_c`,
+    :math:`{\bf k}_1 + {\bf k}_2 + {\bf k}_3 = 0`, gives the amplitude equations
+    :math:`\dot A_1 = \mu A_1 - 2\beta \bar A_2 \bar A_3 - 3c'(|A_1|^2 + 2|A_2|^2 +
+    2|A_3|^2) A_1` with :math:`\mu = a_c - a`, :math:`\beta = b + \tfrac32\Gamma_1 k_c^2`
+    (the :math:`\Gamma_1` term projects with :math:`-3k_c^2` on the resonant product,
+    not with the plane-wave average :math:`-2k_c^2`) and :math:`c' = c + \tfrac23\Gamma_2
+    k_c^2` (the :math:`\Gamma_2` term resonates like the cubic one). Slaved harmonics
+    (the mean, :math:`\sqrt3 k_c`, :math:`2k_c`) are left out, as in SI Eq. 75. With
+    :math:`m = \beta^2/c'`: hexagons exist above :math:`\mu = -m/15` (their fold),
+    stripes are stable above :math:`4m/3`, hexagons up to :math:`16m/3`. Each
+    :math:`\mu` is one :math:`\Sigma_e` since :math:`a` is linear in it.
+
+    Returns ``beta``, ``c_prime`` and the thresholds in :math:`\Sigma_e` under the keys
+    of :func:`~gsh_pypde.theory.boundaries_eq3` (``hexagon_onset`` is the fold).
+    """
+    if params.a2_tilde is None or params.sigma_e is None:
+        raise ValueError("resonant_normal_form needs parameters built from material constants")
+    k2 = params.k_c**2
+    beta = params.b + 1.5 * params.Gamma1 * k2
+    cp = params.c + (2.0 / 3.0) * params.Gamma2 * k2
+    a2 = params.a2_tilde
+    a0 = params.a - a2 * params.sigma_e
+    m = beta * beta / cp
+
+    def sigma_at(mu: float) -> float:
+        return (mu - params.a_c + a0) / (-a2)
+
+    return {
+        "beta": beta,
+        "c_prime": cp,
+        "hexagon_onset": sigma_at(-m / 15.0),
+        "flat": sigma_at(0.0),
+        "hexagon_bistable": sigma_at(4.0 * m / 3.0),
+        "bistable_labyrinth": sigma_at(16.0 * m / 3.0),
+    }
+
+
+def resonant_amplitudes(params: GSHParameters, sigma_e: np.ndarray) -> dict[str, np.ndarray]:
+    r"""U of hexagons (stable and unstable root) and stripes from the amplitude equations
+    of :func:`resonant_normal_form`: :math:`U_H = 9|R|`, :math:`15c'R^2 - 2\beta|R| - \mu
+    = 0`; :math:`U_S = 4\sqrt{\mu/(3c')}`; NaN where a branch does not exist."""
+    nf = resonant_normal_form(params)
+    beta, cp = nf["beta"], nf["c_prime"]
+    s = np.asarray(sigma_e, dtype=float)
+    mu = params.a_c - (params.a + params.a2_tilde * (s - params.sigma_e))
+    disc = beta * beta + 15.0 * cp * mu
+    root = np.sqrt(np.where(disc >= 0, disc, np.nan))
+    lower = np.where(mu <= 0, 9.0 * (beta - root) / (15.0 * cp), np.nan)
+    return {
+        "hexagons": 9.0 * (beta + root) / (15.0 * cp),
+        "hexagons_unstable": lower,
+        "stripes": 4.0 * np.sqrt(np.where(mu >= 0, mu, np.nan) / (3.0 * cp)),
+    }
+
+
+def closed_form_thresholds(params: GSHParameters) -> dict[str, dict[str, float]]:
+    """Eq. 3, SI Eq. 75 with the full coefficients, and with the resonant coupling, each
+    as {hexagon_fold, flat, stripe_lower, hexagon_upper} in Sigma_e."""
+    rename = {
+        "hexagon_onset": "hexagon_fold",
+        "flat": "flat",
+        "hexagon_bistable": "stripe_lower",
+        "bistable_labyrinth": "hexagon_upper",
+    }
+    out = {}
+    sources = {
+        "eq3": theory.boundaries_eq3(params.kappa or 0.0, params.c1),
+        "normal_form": theory.boundaries_normal_form(params),
+        "resonant": resonant_normal_form(params),
+    }
+    for name, b in sources.items():
+        out[name] = {new: float(b[old]) for old, new in rename.items()}
+    return out
+
+
+# ---------------------------------------------------------------------- cells
+def parse_cell(text: str) -> tuple[str, tuple[int, int]]:
+    """``"MxN"`` -> ("hex", (M, N)); ``"stripe"`` -> ("stripe", (1, 1)); else ValueError
+    naming --cell."""
+    t = str(text).strip().lower()
+    if t == "stripe":
+        return "stripe", (1, 1)
+    match = re.fullmatch(r"(\d+)x(\d+)", t)
+    if not match or int(match[1]) < 1 or int(match[2]) < 1:
+        raise ValueError(
+            f"--cell = {text!r} is not supported (allowed: MxN with integers M, N >= 1, "
+            "multiples of the hexagon cell, e.g. 1x1 or 2x2; or 'stripe')"
+        )
+    m, n = int(match[1]), int(match[2])
+    if m * n > 64:
+        raise ValueError(f"--cell = {text!r} is too large (allowed: M * N <= 64)")
+    return "hex", (m, n)
+
+
+def hexagon_cell(
+    params: GSHParameters, cells: tuple[int, int] = (1, 1), *, ppw: float = DEFAULT_PPW
+) -> pypde.CartesianGrid:
+    r"""Periodic rectangle of M x N cells of the hexagon lattice of wavenumber k_c."""
+    k, lam = params.k_c, params.wavelength
+    Lx = cells[0] * 4.0 * math.pi / k
+    Ly = cells[1] * 4.0 * math.pi / (math.sqrt(3.0) * k)
+    nx = fft_size(math.ceil(ppw * Lx / lam))
+    ny = fft_size(math.ceil(ppw * Ly / lam))
+    return pypde.CartesianGrid([[0.0, Lx], [0.0, Ly]], [nx, ny], periodic=True)
+
+
+def stripe_cell(params: GSHParameters, *, ppw: float = DEFAULT_PPW) -> pypde.CartesianGrid:
+    """One wavelength 2 pi / k_c on a periodic line."""
+    return pypde.CartesianGrid(
+        [[0.0, params.wavelength]], [fft_size(math.ceil(ppw))], periodic=True
+    )
+
+
+def make_cell(params: GSHParameters, cell: str, *, ppw: float = DEFAULT_PPW):
+    kind, cells = parse_cell(cell)
+    if kind == "stripe":
+        return stripe_cell(params, ppw=ppw)
+    return hexagon_cell(params, cells, ppw=ppw)
+
+
+def cell_perturbations(grid: Any, params: GSHParameters) -> str:
+    """One sentence: which perturbations a domain admits (module docstring)."""
+    k = params.k_c
+    if isinstance(grid, pypde.CartesianGrid) and grid.dim == 1:
+        return (
+            "one stripe wavelength on a line: only perturbations with the stripe's "
+            "direction and period (no hexagons, no modulations); use --cell MxN for more"
+        )
+    if isinstance(grid, pypde.CartesianGrid):
+        Lx, Ly = (hi - lo for lo, hi in grid.axes_bounds)
+        mx, my = Lx * k / (4 * math.pi), Ly * k * math.sqrt(3) / (4 * math.pi)
+        return (
+            f"periodic {mx:.3g} x {my:.3g} hexagon cells: wave vectors k_c (m/{2 * mx:.3g}, "
+            f"sqrt(3) n/{2 * my:.3g}) for integers m, n, i.e. the hexagon triad, the three "
+            "stripe orientations at k_c, their harmonics and the uniform mode; no "
+            "modulations longer than the domain (Eckhaus, zigzag) and no other "
+            "wavelengths or orientations; a larger --cell admits more"
+        )
+    return f"every perturbation the {type(grid).__name__} resolves (its whole basis)"
+
+
+def pattern_guess(kind: str, grid: pypde.CartesianGrid, params: GSHParameters) -> np.ndarray:
+    r"""Grid values of ideal hexagons (inward dimples, SI Eq. 71 with A < 0) or stripes
+    along x at wavenumber k_c, amplitudes from :func:`resonant_normal_form` (at the
+    fold where the hexagons do not exist)."""
+    check_choice("pattern", kind, PATTERNS)
+    k = params.k_c
+    nf = resonant_normal_form(params)
+    beta, cp = nf["beta"], nf["c_prime"]
+    mu = params.a_c - params.a
+    x = grid.cell_coords[..., 0]
+    if kind == "stripes":
+        return 2.0 * math.sqrt(max(mu, 0.01 * params.a_c) / (3.0 * cp)) * np.cos(k * x)
+    if grid.dim != 2:
+        raise ValueError("hexagons need a two-dimensional cell (--cell MxN, not 'stripe')")
+    y = grid.cell_coords[..., 1]
+    R = (beta + math.sqrt(max(beta * beta + 15.0 * cp * mu, 0.0))) / (15.0 * cp)
+    R = max(R, 0.05)
+    return (
+        -2.0 * R * (np.cos(k * x) + 2.0 * np.cos(0.5 * k * x) * np.cos(0.5 * math.sqrt(3) * k * y))
+    )
+
+
+# ---------------------------------------------------------------------- the computation
+@dataclass
+class ContinuationSpec:
+    """What to continue, where, and how finely.
+
+    Args:
+        scene: the scene (keys of :func:`~gsh_pypde.parameters.params_from_scene`,
+            material constants; empty: the default scene, R/h = 40, eta 0.328).
+        start: patterns (:data:`PATTERNS`) and/or paths of stored states.
+        parameter: ``"sigma_e"`` or ``"R_over_h"``.
+        p_range: (lo, hi) of the parameter; None: from the closed forms (Sigma_e: three
+            times below the resonant hexagon fold to 1.5 times above the larger upper
+            threshold; R/h: 20 to 1000).
+        p_start: where the branches start (None: the scene's value; a scene without
+            one starts at Sigma_e = 1).
+        cell: ``"MxN"`` hexagon cells or ``"stripe"`` (module docstring).
+        ppw: points per wavelength of the cells.
+        ds_max: largest arclength step (None: the range over 30).
+        max_steps: steps per direction and branch.
+        nev: eigenvalues per point (raised where more are unstable).
+        locate: locate folds and branch points by bisection.
+    """
+
+    scene: dict[str, Any] = field(default_factory=dict)
+    start: tuple[str, ...] = PATTERNS
+    parameter: str = "sigma_e"
+    p_range: tuple[float, float] | None = None
+    p_start: float | None = None
+    cell: str = "1x1"
+    ppw: float = DEFAULT_PPW
+    ds_max: float | None = None
+    max_steps: int = 300
+    nev: int = 6
+    locate: bool = True
+
+    def __post_init__(self) -> None:
+        check_choice("parameter", self.parameter, PARAMETERS)
+        parse_cell(self.cell)
+        check_positive("ppw", self.ppw)
+        if self.ppw < 4:
+            raise ValueError(f"ppw = {self.ppw!r} is out of range (allowed: ppw >= 4)")
+        check_int("max_steps", self.max_steps, minimum=1)
+        check_int("nev", self.nev, minimum=1)
+        if not self.start:
+            raise ValueError("start must name at least one pattern or file")
+        self.start = tuple(str(s) for s in self.start)
+        if self.p_range is not None:
+            lo, hi = (float(v) for v in self.p_range)
+            if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+                raise ValueError(f"the range must be LO HI with LO < HI, got {self.p_range!r}")
+            self.p_range = (lo, hi)
+        if self.ds_max is not None:
+            check_positive("ds_max", self.ds_max)
+
+    def params(self) -> GSHParameters:
+        """The scene's parameters (material constants required)."""
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the caller logs the scene's warnings
+            params = params_from_scene(self.scene or None)
+        if params.eta is None:
+            raise ValueError(
+                "continuation needs a scene of material constants (--eta, --nu, --c1, "
+                "--R-over-h ...), not raw coefficients"
+            )
+        return params
+
+    def family(self, params: GSHParameters) -> ParameterFamily:
+        if self.parameter == "sigma_e":
+            return ParameterFamily.sigma_e(params)
+        return ParameterFamily.R_over_h(params)
+
+    def resolved_range(self, params: GSHParameters) -> tuple[float, float]:
+        if self.p_range is not None:
+            lo, hi = self.p_range
+        elif self.parameter == "R_over_h":
+            lo, hi = 20.0, 1000.0
+        else:
+            if not params.kappa:
+                lo, hi = -0.5, 4.0
+            else:
+                res = resonant_normal_form(params)
+                eq3 = theory.boundaries_eq3(params.kappa, params.c1)
+                lo = max(-1.0, 3.0 * min(res["hexagon_onset"], float(eq3["hexagon_onset"])))
+                hi = 1.5 * max(res["bistable_labyrinth"], float(eq3["bistable_labyrinth"]))
+        bounds = (-1.0, 1e6) if self.parameter == "sigma_e" else (1.0, 1e12)
+        if lo < bounds[0] or hi > bounds[1]:
+            flag = "--sigma-e-range" if self.parameter == "sigma_e" else "--R-over-h-range"
+            raise ValueError(
+                f"{flag} = ({lo:g}, {hi:g}) is out of range (allowed: {bounds[0]:g} <= LO < "
+                f"HI <= {bounds[1]:g})"
+            )
+        return float(lo), float(hi)
+
+    def resolved_start(self, params: GSHParameters, p_range: tuple[float, float]) -> float:
+        if self.p_start is not None:
+            p0 = float(self.p_start)
+        elif self.parameter == "R_over_h":
+            p0 = float(params.radius) if params.radius else 40.0
+        else:
+            p0 = float(params.sigma_e) if self.scene.get("sigma_e") is not None else 1.0
+        if not p_range[0] < p0 < p_range[1]:
+            flag = "--sigma-e" if self.parameter == "sigma_e" else "--R-over-h"
+            raise ValueError(
+                f"{flag} = {p0:g} (the start) must lie inside the range "
+                f"({p_range[0]:g}, {p_range[1]:g})"
+            )
+        return p0
+
+
+@dataclass
+class ContinuationResult:
+    """Branches (merged down + up from the start), the flat film's threshold, the
+    thresholds and the closed forms, and how the computation ended."""
+
+    spec: ContinuationSpec
+    params: GSHParameters
+    p_range: tuple[float, float]
+    p_start: float
+    branches: dict[str, Branch] = field(default_factory=dict)
+    halves: dict[str, dict[str, str]] = field(default_factory=dict)
+    problems: dict[str, SteadyProblem] = field(default_factory=dict, repr=False)
+    grids: dict[str, Any] = field(default_factory=dict, repr=False)
+    perturbations: dict[str, str] = field(default_factory=dict)
+    flat: dict[str, Any] = field(default_factory=dict)
+    status: str = "finished"
+    message: str = ""
+    wall_time: float = 0.0
+
+    @property
+    def exit_code(self) -> int:
+        return EXIT_CODES.get(self.status, 1)
+
+    @property
+    def thresholds(self) -> dict[str, Any]:
+        return thresholds(self)
+
+    def closed_forms(self) -> dict[str, dict[str, float]]:
+        if self.spec.parameter != "sigma_e" or not self.params.kappa:
+            return {}
+        return closed_form_thresholds(self.params)
+
+
+def _start_state(name: str, spec: ContinuationSpec, params: GSHParameters, p0: float):
+    """(grid, grid values) of a start: a pattern on the cell, or a stored state."""
+    if name in PATTERNS:
+        at = params.with_sigma_e(p0) if spec.parameter == "sigma_e" else params
+        grid = make_cell(at, spec.cell, ppw=spec.ppw)
+        return grid, pattern_guess(name, grid, at)
+    path = Path(name)
+    if not path.is_file():
+        raise ValueError(f"--from {name!r}: not a pattern ({', '.join(PATTERNS)}) and no such file")
+    state, _ = read_field(path)
+    return state.grid, np.asarray(state.data, dtype=float)
+
+
+def _settings(spec: ContinuationSpec, span: float) -> ContinuationSettings:
+    ds_max = spec.ds_max if spec.ds_max is not None else span / 20.0
+    return ContinuationSettings(
+        ds=ds_max / 10.0,
+        ds_min=ds_max * 1e-7,
+        ds_max=ds_max,
+        max_steps=spec.max_steps,
+        nev=spec.nev,
+        locate=spec.locate,
+    )
+
+
+def _merge(name: str, down: Branch, up: Branch) -> Branch:
+    """One branch in order of the parameter at the start: reversed down half, then up."""
+    merged = Branch(name, up.parameter)
+    n_down = len(down.points)
+    merged.points = down.points[::-1] + up.points[1:]
+    for sp in down.special:  # a special point's index is that of its state
+        merged.special.append(_reindexed(sp, n_down - 1 - sp.index))
+    for sp in up.special:
+        merged.special.append(_reindexed(sp, n_down - 1 + sp.index))
+    merged.special.sort(key=lambda s: s.index)
+    merged.status = f"down: {down.status}; up: {up.status}"
+    merged.message = f"down: {down.message}; up: {up.message}"
+    merged.wall_time = down.wall_time + up.wall_time
+    merged.evaluations = down.evaluations + up.evaluations
+    return merged
+
+
+def _reindexed(sp: SpecialPoint, index: int) -> SpecialPoint:
+    return SpecialPoint(sp.kind, sp.p, sp.U, index, sp.point, sp.located, sp.bracket, sp.note)
+
+
+def _flat_threshold(problem: SteadyProblem, p_range: tuple[float, float]) -> dict[str, Any]:
+    """Where the flat film loses stability: the largest linear rate of the domain
+    crosses zero (bisection; the Jacobian at u = 0 is the linear part)."""
+    lo, hi = p_range
+
+    def top(p: float) -> float:
+        return float(np.max(problem.model(p)["lam"]))
+
+    f_lo, f_hi = top(lo), top(hi)
+    out: dict[str, Any] = {"stable_at_lo": f_lo < 0, "stable_at_hi": f_hi < 0, "p": None}
+    if (f_lo < 0) == (f_hi < 0):
+        return out
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if (top(mid) < 0) == (f_lo < 0):
+            lo = mid
+        else:
+            hi = mid
+    out["p"] = 0.5 * (lo + hi)
+    return out
+
+
+def compute_branches(
+    spec: ContinuationSpec, *, monitor: RunMonitor | None = None
+) -> ContinuationResult:
+    """Continue every start of ``spec`` down and up from the start value (in memory)."""
+    t0 = time.perf_counter()
+    params = spec.params()
+    p_range = spec.resolved_range(params)
+    p0 = spec.resolved_start(params, p_range)
+    result = ContinuationResult(spec, params, p_range, p0)
+    settings = _settings(spec, p_range[1] - p_range[0])
+    offset = 0
+    for name in spec.start:
+        grid, values = _start_state(name, spec, params, p0)
+        problem = SteadyProblem(basis_for_grid(grid), spec.family(params))
+        key = Path(name).stem if name not in PATTERNS else name
+        result.problems[key], result.grids[key] = problem, grid
+        result.perturbations[key] = cell_perturbations(grid, params)
+        y0 = problem.space.pack(problem.basis.forward(values))
+        halves = {}
+        for direction, label in ((-1, "down"), (1, "up")):
+
+            def check(step: int, base: int = offset) -> str | None:
+                return monitor.check(base + step) if monitor is not None else None
+
+            _logger.info("continuing %s %s from %s = %g", key, label, spec.parameter, p0)
+            halves[label] = continue_branch(
+                problem,
+                y0,
+                p0,
+                p_range,
+                direction=direction,
+                settings=settings,
+                name=f"{key} {label}",
+                stop_check=check,
+            )
+            offset += spec.max_steps
+            if halves[label].status == "interrupted":
+                break
+        down = halves.get("down")
+        up = halves.get("up") or Branch(key, spec.parameter, points=down.points[:1])
+        result.branches[key] = _merge(key, down, up)
+        result.halves[key] = {k: f"{b.status}: {b.message}" for k, b in halves.items()}
+        if any(b.status == "interrupted" for b in halves.values()):
+            result.status = monitor.status if monitor and monitor.status else "interrupted"
+            result.message = monitor.reason if monitor and monitor.reason else "stopped"
+            break
+    failed = [k for k, b in result.branches.items() if not b.points or "failed" in b.status]
+    if failed and result.status == "finished":
+        result.status = "failed"
+        result.message = f"the start of {', '.join(failed)} did not converge"
+    first = next(iter(result.problems.values()), None)
+    if first is not None:
+        result.flat = _flat_threshold(first, p_range)
+    result.wall_time = time.perf_counter() - t0
+    return result
+
+
+# ---------------------------------------------------------------------- thresholds
+def _segments(stable: np.ndarray) -> list[tuple[int, int]]:
+    """Inclusive index ranges of consecutive stable points."""
+    out, start = [], None
+    for i, s in enumerate(stable):
+        if s and start is None:
+            start = i
+        if not s and start is not None:
+            out.append((start, i - 1))
+            start = None
+    if start is not None:
+        out.append((start, len(stable) - 1))
+    return out
+
+
+def _transition(branch: Branch, index: int) -> SpecialPoint | None:
+    """The fold or branch point at point index - 1 or index (a located special point's
+    state is inserted into the branch, on either side of the change)."""
+    for sp in branch.special:
+        if sp.index in (index - 1, index) and sp.kind in ("fold", "branch point"):
+            return sp
+    return None
+
+
+def _segment_ends(branch: Branch, seg: tuple[int, int]) -> dict[str, dict[str, Any]]:
+    """The stability changes at the two ends of a stable segment, in increasing p."""
+    pts = branch.points
+    ends = {}
+    for side, inner, outer in (("start", seg[0], seg[0] - 1), ("stop", seg[1], seg[1] + 1)):
+        if outer < 0 or outer >= len(pts):
+            where = "end of the branch"
+            ends[side] = {
+                "value": None,
+                "kind": "none",
+                "note": f"stable to the {where} ({branch.parameter} = {pts[inner].p:.6g})",
+            }
+            continue
+        sp = _transition(branch, max(inner, outer))
+        if sp is None:  # not located: midway between the two points
+            p = 0.5 * (pts[inner].p + pts[outer].p)
+            ends[side] = {"value": p, "kind": "bracketed", "note": "between two points"}
+        else:
+            ends[side] = {"value": sp.p, "kind": sp.kind, "U": sp.U, "note": sp.note}
+    first, second = ends["start"], ends["stop"]
+    lo_first = pts[seg[0]].p <= pts[seg[1]].p
+    return {"lower": first if lo_first else second, "upper": second if lo_first else first}
+
+
+def _main_segment(branch: Branch, start_index: int) -> tuple[int, int] | None:
+    arr = branch.arrays()
+    segs = _segments(arr["stable"])
+    if not segs:
+        return None
+    for seg in segs:
+        if seg[0] <= start_index <= seg[1]:
+            return seg
+    return max(segs, key=lambda s: float(np.max(arr["U"][s[0] : s[1] + 1])))
+
+
+def thresholds(result: ContinuationResult) -> dict[str, Any]:
+    """Full-GSH thresholds from the branches (module docstring): each a dict with
+    ``value`` (None: not reached in the range), ``kind`` and ``note``."""
+    out: dict[str, Any] = {}
+    flat = result.flat.get("p") if result.flat else None
+    out["flat"] = {"value": flat, "kind": "linear", "note": "largest linear rate crosses 0"}
+    for name, lower_key, upper_key in (
+        ("hexagons", "hexagon_fold", "hexagon_upper"),
+        ("stripes", "stripe_lower", None),
+    ):
+        branch = result.branches.get(name)
+        if branch is None or not branch.points:
+            continue
+        start = next(i for i, q in enumerate(branch.points) if q.p == result.p_start)
+        seg = _main_segment(branch, start)
+        if seg is None:
+            out[lower_key] = {"value": None, "kind": "none", "note": "no stable point"}
+            continue
+        ends = _segment_ends(branch, seg)
+        out[lower_key] = ends["lower"]
+        if upper_key:
+            out[upper_key] = ends["upper"]
+    return out
+
+
+def thresholds_table(
+    R_over_h: list[float],
+    *,
+    eta: float = 0.328,
+    nu: float = 0.5,
+    c1: float | None = None,
+    ppw: float = DEFAULT_PPW,
+    monitor: RunMonitor | None = None,
+) -> list[dict[str, Any]]:
+    """For each R/h: the full-GSH thresholds (minimal hexagon cell, both branches) next
+    to Eq. 3, SI Eq. 75 with the full coefficients and with the resonant coupling."""
+    rows = []
+    for R in R_over_h:
+        scene = {"eta": eta, "nu": nu, "R_over_h": float(R)}
+        if c1 is not None:
+            scene["c1"] = c1
+        spec = ContinuationSpec(scene=scene, ppw=ppw)
+        params = spec.params()
+        res_nf = resonant_normal_form(params)
+        spec.p_start = 0.5 * res_nf["bistable_labyrinth"]
+        t0 = time.perf_counter()
+        result = compute_branches(spec, monitor=monitor)
+        th = result.thresholds
+        row = {
+            "R_over_h": float(R),
+            "kappa": 1.0 / float(R),
+            "wall_s": time.perf_counter() - t0,
+            "status": result.status,
+            "sigma_range": list(result.p_range),
+        }
+        for key in ("flat", "hexagon_fold", "stripe_lower", "hexagon_upper"):
+            row[f"gsh_{key}"] = th.get(key, {}).get("value")
+            row[f"gsh_{key}_kind"] = th.get(key, {}).get("kind")
+        for source, values in closed_form_thresholds(params).items():
+            for key, v in values.items():
+                row[f"{source}_{key}"] = v
+        rows.append(row)
+        _logger.info(
+            "R/h = %g: %s",
+            R,
+            {k: row[f"gsh_{k}"] for k in ("hexagon_fold", "stripe_lower", "hexagon_upper")},
+        )
+        if result.status != "finished":
+            break
+    return rows
+
+
+def format_thresholds_table(rows: list[dict[str, Any]]) -> str:
+    """Plain-text table: each threshold as full GSH / Eq. 3 / normal form / resonant."""
+
+    def f(x: Any) -> str:
+        return "   -    " if x is None else f"{x:8.4g}"
+
+    head = (
+        f"{'R/h':>6} | {'hexagons -> flat (fold)':^35} | {'stripes -> hexagons':^35} | "
+        f"{'hexagons -> stripes':^35}"
+    )
+    sub = f"{'':>6} | " + " | ".join(["   GSH     Eq.3     NF    reson."] * 3)
+    lines = [head, sub]
+    for r in rows:
+        cells = []
+        for key in ("hexagon_fold", "stripe_lower", "hexagon_upper"):
+            cells.append(
+                " ".join(f(r.get(f"{s}_{key}")) for s in ("gsh", "eq3", "normal_form", "resonant"))
+            )
+        lines.append(f"{r['R_over_h']:6g} | " + " | ".join(cells))
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------- files
+#: columns of the per-branch CSV files
+BRANCH_COLUMNS = (
+    "index",
+    "p",
+    "U",
+    "u_min",
+    "u_max",
+    "mean",
+    "energy_density",
+    "stable",
+    "n_unstable",
+    "leading_eigenvalue",
+    "residual",
+)
+
+
+def _figure_data(result: ContinuationResult) -> dict[str, Any]:
+    """Plain arrays and special points for :func:`gsh_pypde.plotting.plot_continuation`."""
+    branches = {name: b.arrays() for name, b in result.branches.items()}
+    special = [
+        {"branch": name, **sp.to_dict()}
+        for name, b in result.branches.items()
+        for sp in b.special
+        if sp.kind != "end"
+    ]
+    flat = result.flat.get("p")
+    curves = {}
+    if result.spec.parameter == "sigma_e" and result.params.kappa:
+        s = np.linspace(*result.p_range, 400)
+        amp = resonant_amplitudes(result.params, s)
+        curves = {"resonant normal form": {"p": s, **amp}}
+    return {"branches": branches, "special": special, "flat": flat, "curves": curves}
+
+
+def figure(result: ContinuationResult):
+    """The Fig. 4-style diagram of a result (a matplotlib Figure)."""
+    data = _figure_data(result)
+    params = result.params
+    title = (
+        f"continuation, R/h = {params.radius:g}, eta = {params.eta:g} ({result.spec.cell} cell)"
+        if params.radius
+        else f"continuation, planar, eta = {params.eta:g}"
+    )
+    return plotting.plot_continuation(
+        data["branches"],
+        special=data["special"],
+        flat=data["flat"],
+        kappa=params.kappa if result.spec.parameter == "sigma_e" else None,
+        c1=params.c1,
+        curves=data["curves"],
+        parameter=result.spec.parameter,
+        title=title,
+    )
+
+
+def summary(result: ContinuationResult) -> dict[str, Any]:
+    """Everything but the arrays, JSON-ready."""
+    branches = {}
+    for name, b in result.branches.items():
+        arr = b.arrays()
+        stabs = [q.stability for q in b.points if q.stability is not None]
+        branches[name] = {
+            "status": result.halves.get(name, {}),
+            "points": len(b.points),
+            "wall_time_s": b.wall_time,
+            "rate_evaluations": b.evaluations,
+            "max_newton_residual": float(np.max(arr["residual"])) if b.points else None,
+            "max_symmetry_residual": max(
+                (max(s.symmetry_residuals, default=0.0) for s in stabs), default=None
+            ),
+            "max_eigen_residual": max((s.residual for s in stabs), default=None),
+            "symmetry_modes": stabs[0].symmetry_modes if stabs else [],
+            "perturbations": result.perturbations.get(name),
+            "special_points": [sp.to_dict() for sp in b.special],
+        }
+    return {
+        "status": result.status,
+        "message": result.message,
+        "parameter": result.spec.parameter,
+        "range": list(result.p_range),
+        "start": result.p_start,
+        "cell": result.spec.cell,
+        "ppw": result.spec.ppw,
+        "wall_time_s": result.wall_time,
+        "parameters": result.params.to_dict(),
+        "branches": branches,
+        "flat": result.flat,
+        "thresholds": result.thresholds,
+        "closed_forms": result.closed_forms(),
+        "newton_tolerance": ContinuationSettings().newton_tol,
+    }
+
+
+def write_outputs(result: ContinuationResult, out: Path) -> list[str]:
+    """branches.json, branch_<name>.csv, special_points.csv, states/*.h5, summary.json and
+    bifurcation.png into ``out``; returns the file names."""
+    files = []
+    arrays = {name: b.arrays() for name, b in result.branches.items()}
+    write_json_atomic(
+        out / "branches.json",
+        {
+            name: {
+                ("sigma_e" if k == "p" and result.spec.parameter == "sigma_e" else k): v
+                for k, v in arr.items()
+            }
+            for name, arr in arrays.items()
+        },
+    )
+    files.append("branches.json")
+    for name, arr in arrays.items():
+        rows = [
+            {"index": i, **{k: arr[k][i] for k in BRANCH_COLUMNS[1:]}} for i in range(arr["p"].size)
+        ]
+        write_csv_atomic(out / f"branch_{name}.csv", rows, BRANCH_COLUMNS)
+        files.append(f"branch_{name}.csv")
+    files += _write_special(result, out)
+    write_json_atomic(out / "summary.json", summary(result))
+    files.append("summary.json")
+    if any(b.points for b in result.branches.values()):
+        write_figure(figure(result), out / "bifurcation.png")
+        files.append("bifurcation.png")
+    return files
+
+
+def _write_special(result: ContinuationResult, out: Path) -> list[str]:
+    states = out / "states"
+    rows = []
+    for name, b in result.branches.items():
+        grid, problem = result.grids[name], result.problems[name]
+        for k, sp in enumerate(b.special):
+            row = {
+                "branch": name,
+                "kind": sp.kind,
+                "p": sp.p,
+                "U": sp.U,
+                "located": sp.located,
+                "note": sp.note,
+                "file": "",
+            }
+            if sp.point is not None and sp.kind != "flat":
+                states.mkdir(exist_ok=True)
+                fname = f"{name}_{k:02d}_{sp.kind.replace(' ', '_')}.h5"
+                state = pypde.ScalarField(grid, problem.space.values(sp.point.y), label="u")
+                write_field(
+                    state,
+                    states / fname,
+                    0.0,
+                    {result.spec.parameter: sp.point.p, "U": sp.point.info["U"]},
+                )
+                row["file"] = f"states/{fname}"
+            rows.append(row)
+    write_csv_atomic(
+        out / "special_points.csv", rows, ("branch", "kind", "p", "U", "located", "note", "file")
+    )
+    return ["special_points.csv"] + (["states/"] if states.is_dir() else [])
+
+
+def run_continuation(
+    spec: ContinuationSpec,
+    out: str | Path | None,
+    *,
+    progress: bool = False,
+    max_wall: float | None = None,
+) -> ContinuationResult:
+    """Compute the branches under a :class:`~gsh_pypde.workflows.monitor.RunMonitor`
+    (SIGINT / SIGTERM / ``max_wall`` stop at the next step, with what was computed
+    written) and write the files (module :func:`write_outputs`) if ``out`` is given."""
+    path = prepare_output_dir(out, create_parents=True) if out is not None else None
+    total = len(spec.start) * 2 * spec.max_steps
+    monitor = RunMonitor(
+        0.0, float(total), max_wall=max_wall, progress=progress, cost_warning=False
+    )
+    with monitor:
+        result = compute_branches(spec, monitor=monitor)
+    if path is not None:
+        files = write_outputs(result, path)
+        _logger.info("files in %s: %s", path, " ".join(files))
+    return result
+
+
+def format_result(result: ContinuationResult) -> str:
+    """Human-readable report: branches, special points, thresholds against the closed
+    forms, and what the domain admits."""
+    name = "Sigma_e" if result.spec.parameter == "sigma_e" else "R/h"
+    lines = [
+        f"continuation in {name} over {result.p_range[0]:.4g} .. {result.p_range[1]:.4g} "
+        f"from {result.p_start:g} ({result.status}, {result.wall_time:.3g} s)"
+    ]
+    for key, b in result.branches.items():
+        arr = b.arrays()
+        lines.append(
+            f"{key}: {len(b.points)} points, max Newton residual "
+            f"{np.max(arr['residual']):.2g}; {b.status}"
+        )
+        for sp in b.special:
+            if sp.kind != "end":
+                lines.append(f"  {sp.kind:<13} {name} = {sp.p:<10.6g} U = {sp.U:.4g} h  {sp.note}")
+        lines.append(f"  domain: {result.perturbations.get(key, '')}")
+    th = result.thresholds
+    closed = result.closed_forms()
+    labels = {
+        "hexagon_fold": "hexagons -> flat (down)",
+        "flat": "flat -> pattern (up)",
+        "stripe_lower": "stripes -> hexagons (down)",
+        "hexagon_upper": "hexagons -> stripes (up)",
+    }
+    lines.append(f"{'threshold':<28} {'full GSH':>10} {'Eq. 3':>9} {'NF':>9} {'resonant':>9}")
+    for key, label in labels.items():
+        t = th.get(key)
+        if t is None:
+            continue
+        v = "none" if t["value"] is None else f"{t['value']:.4g}"
+        ref = [closed.get(s, {}).get(key) for s in ("eq3", "normal_form", "resonant")]
+        refs = " ".join(f"{r:9.4g}" if r is not None else f"{'-':>9}" for r in ref)
+        lines.append(
+            f"{label:<28} {v:>10} {refs}" + ("" if t["value"] is not None else f"  ({t['note']})")
+        )
+    return "\n".join(lines)
