@@ -445,3 +445,182 @@ def plot_scan(rows: Sequence[Any], spec: Any) -> Figure:
         ax.xaxis.set_minor_formatter(NullFormatter())
         ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return fig
+
+
+# ---------------------------------------------------------------------- continuation
+_BRANCH_COLOURS = {"hexagons": "tab:blue", "stripes": "tab:red"}
+_SPECIAL_MARKERS = {"fold": "o", "branch point": "s", "flat": "X"}
+
+
+def _stability_runs(stable: np.ndarray) -> list[tuple[int, int, bool]]:
+    """Runs (start, stop inclusive, stable) of equal stability; neighbours share ends."""
+    runs, start = [], 0
+    for i in range(1, len(stable) + 1):
+        if i == len(stable) or stable[i] != stable[start]:
+            runs.append((start, min(i, len(stable) - 1), bool(stable[start])))
+            start = i
+    return runs
+
+
+def _draw_branches(ax, branches, special, flat, curves, p_range) -> None:
+    for k, (name, arr) in enumerate(branches.items()):
+        colour = _BRANCH_COLOURS.get(name, f"C{k + 2}")
+        p, U, stable = np.asarray(arr["p"]), np.asarray(arr["U"]), np.asarray(arr["stable"])
+        for i, (a, b, st) in enumerate(_stability_runs(stable)):
+            label = f"{name}, {'stable' if st else 'unstable'}" if i < 2 else None
+            ax.plot(
+                p[a : b + 1], U[a : b + 1], "-" if st else "--", color=colour, lw=2.2, label=label
+            )
+    lo, hi = p_range
+    if flat is not None:
+        ax.plot([lo, flat], [0, 0], "k-", lw=2.2, label="flat film, stable")
+        ax.plot([flat, hi], [0, 0], "k--", lw=2.2, label="flat film, unstable")
+    seen = set()
+    for sp in special:
+        marker = _SPECIAL_MARKERS.get(sp["kind"], "D")
+        label = sp["kind"] if sp["kind"] not in seen else None
+        seen.add(sp["kind"])
+        ax.plot(
+            sp["p"], sp["U"], marker, ms=8, mfc="white", mec="k", mew=1.5, zorder=5, label=label
+        )
+    for name, curve in (curves or {}).items():
+        ax.plot(curve["p"], curve["hexagons"], ":", color="tab:blue", lw=1.2, label=name)
+        ax.plot(curve["p"], curve["hexagons_unstable"], ":", color="tab:blue", lw=1.2)
+        ax.plot(curve["p"], curve["stripes"], ":", color="tab:red", lw=1.2)
+
+
+def plot_continuation(
+    branches: dict[str, dict[str, Any]],
+    *,
+    special: Sequence[dict[str, Any]] = (),
+    flat: float | None = None,
+    kappa: float | None = None,
+    c1: float = C1_DEFAULT,
+    curves: dict[str, dict[str, Any]] | None = None,
+    parameter: str = "sigma_e",
+    zoom: bool = True,
+    title: str | None = None,
+) -> Figure:
+    """Fig. 4-style diagram of continued branches of the full GSH.
+
+    Args:
+        branches: name -> arrays ``p``, ``U`` (max u - min u) and ``stable`` per point
+            (:meth:`gsh_pypde.solvers.steady.Branch.arrays`); stable parts solid,
+            unstable dashed.
+        special: dicts with ``kind`` ('fold', 'branch point', 'flat'), ``p``, ``U``:
+            marked.
+        flat: where the flat film loses stability (solid below, dashed above).
+        kappa, c1: draw the paper's analytic curves (:func:`plot_bifurcation`: Eq. 4,
+            U_L and the Eq. 3 thresholds, thin and pale) for comparison; None: none.
+        curves: further analytic curves, name -> arrays ``p``, ``hexagons``,
+            ``hexagons_unstable``, ``stripes`` (dotted).
+        parameter: name of the parameter (axis label).
+        zoom: add a second panel around the onset loop (Fig. 4b).
+    """
+    fig = Figure(figsize=(13.0 if zoom else 7.0, 5.0), layout="constrained")
+    axes = fig.subplots(1, 2) if zoom else [fig.add_subplot()]
+    ps = np.concatenate([np.asarray(a["p"]) for a in branches.values()] or [np.zeros(1)])
+    p_range = (float(np.min(ps)), float(np.max(ps)))
+    for ax in axes:
+        if kappa:
+            plot_bifurcation(kappa, c1=c1, sigma_range=p_range, ax=ax)
+            for line in ax.lines:
+                line.set_alpha(0.35)
+                line.set_linewidth(1.0)
+        _draw_branches(ax, branches, special, flat, curves, p_range)
+        ax.set_xlim(*p_range)
+        ax.set_xlabel(r"excess stress $\Sigma_e$" if parameter == "sigma_e" else parameter)
+        ax.set_ylabel(r"amplitude $U = \max u - \min u$  [h]")
+    axes[0].legend(fontsize="x-small", loc="upper left", ncol=2)
+    axes[0].set_title(title or "branches of steady states")
+    if zoom:
+        _zoom_onset(axes[1], branches, special, flat)
+        if axes[1].get_legend() is not None:
+            axes[1].get_legend().remove()
+    return fig
+
+
+def _zoom_onset(ax, branches, special, flat) -> None:
+    """Limits of the zoom panel: the lowest fold to a little above the flat onset."""
+    folds = [sp for sp in special if sp["kind"] == "fold"]
+    if not folds:
+        ax.set_visible(False)
+        return
+    lo = min(sp["p"] for sp in folds)
+    ref = flat if flat is not None else 0.0
+    width = ref - lo
+    ax.set_xlim(lo - 0.3 * width, ref + 0.6 * width)
+    u_max = max(sp["U"] for sp in folds)
+    ax.set_ylim(-0.05 * u_max, 2.2 * u_max)
+    ax.set_title("the onset loop (zoom)")
+
+
+def plot_threshold_diagram(
+    rows: Sequence[dict[str, Any]],
+    *,
+    c1: float = C1_DEFAULT,
+    sigma_max: float = 3.0,
+    ax=None,
+    title: str | None = None,
+):
+    """Fig. 3 from continuation thresholds over R/h, with the Eq. 3 lines below.
+
+    ``rows`` are dicts with ``R_over_h`` and ``gsh_hexagon_fold``, ``gsh_flat``,
+    ``gsh_stripe_lower``, ``gsh_hexagon_upper`` (None where not reached): the full-GSH
+    hexagon fold (hexagons -> flat going down), the flat onset, stripes -> hexagons
+    (going down) and hexagons -> stripes (going up).
+    """
+    R = np.array([r["R_over_h"] for r in rows], dtype=float)
+    lo, hi = float(np.min(R)) / 1.3, float(np.max(R)) * 1.3
+    fig = plot_phase_diagram(c1=c1, R_over_h=(lo, hi), sigma_max=sigma_max, ax=ax, title=title)
+    ax = fig.axes[0] if ax is None else ax
+
+    def col(key: str) -> np.ndarray:
+        return np.array([np.nan if r.get(key) is None else r[key] for r in rows], dtype=float)
+
+    fold, flat, s_low, h_up = (
+        col(f"gsh_{k}") for k in ("hexagon_fold", "flat", "stripe_lower", "hexagon_upper")
+    )
+    top = np.where(np.isfinite(h_up), h_up, sigma_max)
+    ax.fill_between(
+        R,
+        fold,
+        flat,
+        color=PHASE_COLOURS["hexagonal"],
+        alpha=0.12,
+        hatch="//",
+        label="full GSH: hexagons or flat (subcritical)",
+    )
+    ax.fill_between(
+        R, flat, s_low, color=PHASE_COLOURS["hexagonal"], alpha=0.25, label="full GSH: hexagons"
+    )
+    ax.fill_between(
+        R, s_low, top, color=PHASE_COLOURS["bistable"], alpha=0.3, label="full GSH: bistable"
+    )
+    ax.fill_between(
+        R,
+        np.where(np.isfinite(h_up), h_up, np.nan),
+        sigma_max,
+        color=PHASE_COLOURS["labyrinth"],
+        alpha=0.2,
+        label="full GSH: stripes",
+    )
+    for y, style, name in (
+        (fold, "o-", "hexagon fold"),
+        (s_low, "s-", "stripes stable from"),
+        (h_up, "^-", "hexagons unstable from"),
+    ):
+        ax.plot(R, y, style, color="k", ms=4, lw=1, label=f"full GSH: {name}")
+    missing = ~np.isfinite(h_up)
+    if np.any(missing):
+        ax.plot(
+            R[missing],
+            np.full(missing.sum(), sigma_max),
+            "^",
+            mfc="white",
+            mec="k",
+            clip_on=False,
+            label="hexagons stable to the range's end",
+        )
+    ax.legend(fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    return fig
