@@ -619,6 +619,115 @@ def cmd_explore(args: argparse.Namespace) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------- continue
+def _add_continue_arguments(p: argparse.ArgumentParser) -> None:
+    add_scene_arguments(p)
+    g = p.add_argument_group("continuation")
+    g.add_argument(
+        "--from",
+        dest="start",
+        nargs="+",
+        metavar="hexagons|stripes|FILE",
+        help="starting states: ideal hexagons and/or stripes on the cell, or stored fields "
+        "(field.h5 of a run, a state of a previous continuation); default both patterns",
+    )
+    rng = g.add_mutually_exclusive_group()
+    rng.add_argument(
+        "--sigma-e-range",
+        dest="sigma_range",
+        type=_float,
+        nargs=2,
+        metavar=("LO", "HI"),
+        help="continue in Sigma_e over LO..HI (default: from the closed forms)",
+    )
+    rng.add_argument(
+        "--R-over-h-range",
+        dest="R_range",
+        type=_float,
+        nargs=2,
+        metavar=("LO", "HI"),
+        help="continue in R/h over LO..HI instead (Sigma_e fixed by --sigma-e)",
+    )
+    g.add_argument(
+        "--cell",
+        help="domain: MxN hexagon cells (default 1x1; larger cells admit more "
+        "perturbations) or 'stripe' (one wavelength on a line)",
+    )
+    g.add_argument("--ppw", type=_float, help="points per wavelength (default 10)")
+    g.add_argument("--ds-max", dest="ds_max", type=_float, help="largest arclength step")
+    g.add_argument("--max-steps", dest="max_steps", type=_int, help="steps per direction (300)")
+    g.add_argument("--nev", type=_int, help="eigenvalues per point (default 6)")
+    g.add_argument(
+        "--no-locate", action="store_true", help="do not locate special points by bisection"
+    )
+    _add_output_arguments(g, "runs/continue-R<R/h>")
+
+
+def _continue_spec(args: argparse.Namespace):
+    from .workflows.continuation import ContinuationSpec
+
+    for flag, dest in (("--ppw", "ppw"), ("--ds-max", "ds_max")):
+        value = getattr(args, dest)
+        if value is not None and value <= 0:
+            raise ValueError(f"{flag} = {value:g} is out of range (allowed: {flag} > 0)")
+    for flag, dest in (("--max-steps", "max_steps"), ("--nev", "nev")):
+        value = getattr(args, dest)
+        if value is not None and value < 1:
+            raise ValueError(f"{flag} = {value} is out of range (allowed: integer >= 1)")
+    if args.ppw is not None and args.ppw < 4:
+        raise ValueError(f"--ppw = {args.ppw:g} is out of range (allowed: --ppw >= 4)")
+    kw: dict[str, Any] = {"scene": scene_from_args(args)}
+    for flag, dest in (("--sigma-e-range", "sigma_range"), ("--R-over-h-range", "R_range")):
+        value = getattr(args, dest)
+        if value is not None:
+            if not value[0] < value[1]:
+                raise ValueError(f"{flag} LO HI needs LO < HI, got {value[0]:g} {value[1]:g}")
+            kw["p_range"] = tuple(value)
+            kw["parameter"] = "sigma_e" if dest == "sigma_range" else "R_over_h"
+    if args.start:
+        kw["start"] = tuple(args.start)
+    for key in ("cell", "ppw", "ds_max", "max_steps", "nev"):
+        if getattr(args, key) is not None:
+            kw[key] = getattr(args, key)
+    kw["locate"] = not args.no_locate
+    return ContinuationSpec(**kw)
+
+
+def cmd_continue(args: argparse.Namespace) -> int:
+    """``gsh-pypde continue``: branches, stability, special points, a Fig. 4 diagram."""
+    from .workflows.continuation import format_result, run_continuation, summary
+
+    spec = _continue_spec(args)
+    params, warns = _params(spec.scene)
+    for w in warns:
+        _logger.warning("warning: %s", w)
+    radius = f"R{params.radius:g}" if params.radius else "planar"
+    out = args.out or f"runs/continue-{radius}"
+    if args.out is None:
+        _logger.info("output directory: %s", out)
+    result = run_continuation(
+        spec,
+        out,
+        progress=not args.quiet and not args.json and sys.stderr.isatty(),
+        max_wall=args.max_wall,
+    )
+    if args.json:
+        print(json.dumps(jsonable(summary(result)), indent=2))
+    elif not args.quiet:
+        print(format_result(result))
+        print(
+            f"files in {out}/: summary.json branches.json branch_*.csv special_points.csv "
+            "states/ bifurcation.png"
+        )
+    if result.status in ("interrupted", "terminated", "time limit"):
+        print(
+            f"the continuation stopped ({result.status}); the branches computed so far are "
+            "written (a continuation does not resume: run it again to recompute)",
+            file=sys.stderr,
+        )
+    return result.exit_code
+
+
 # ---------------------------------------------------------------------- parser
 #: Sub-commands: name -> (help, function adding arguments, function running it).
 COMMANDS: dict[
@@ -654,6 +763,12 @@ COMMANDS: dict[
         "the interactive explorer (sliders, live runs, stress ramps) as a local web app",
         _add_explore_arguments,
         cmd_explore,
+    ),
+    "continue": (
+        "steady branches of hexagons and stripes by continuation, their stability and "
+        "thresholds: the Fig. 4 diagram of the full GSH",
+        _add_continue_arguments,
+        cmd_continue,
     ),
 }
 
