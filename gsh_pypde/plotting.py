@@ -521,6 +521,8 @@ def plot_continuation(
     axes = fig.subplots(1, 2) if zoom else [fig.add_subplot()]
     ps = np.concatenate([np.asarray(a["p"]) for a in branches.values()] or [np.zeros(1)])
     p_range = (float(np.min(ps)), float(np.max(ps)))
+    if p_range[1] - p_range[0] <= 1e-12 * max(1.0, abs(p_range[0])):  # a single point
+        p_range = (p_range[0] - 0.5, p_range[1] + 0.5)
     for ax in axes:
         if kappa:
             plot_bifurcation(kappa, c1=c1, sigma_range=p_range, ax=ax)

@@ -101,6 +101,8 @@ _logger = logging.getLogger(__name__)
 #: relative step of the directional finite difference of N (central differences:
 #: truncation ~h^2, round-off ~1e-16/h; 1e-5 balances them near 1e-10)
 JVP_STEP = 1e-5
+#: largest Newton step relative to the state's rms amplitude (or 1 h)
+MAX_STEP = 0.5
 #: relative round-off level below which a projection component counts as zero
 _PROBE_TOL = 1e-9
 
@@ -672,8 +674,9 @@ def _newton_core(
         lin += k
         dy = step[: problem.dim]
         dp = float(step[problem.dim]) if arc is not None else 0.0
-        alpha = 1.0
-        for _ in range(8):  # backtracking on the residual norm
+        # a nearly singular J (a slow mode) can ask for a huge step: cap its size
+        alpha = min(1.0, MAX_STEP * max(amp, 1.0) / max(float(np.linalg.norm(dy)), 1e-300))
+        for _ in range(12):  # backtracking on the residual norm
             y_t, p_t = y + alpha * dy, p + alpha * dp
             f_t = problem.residual(y_t, p_t)
             m_t, v_t = _merit(problem, y_t, p_t, f_t, T, y_ref, arc)

@@ -53,6 +53,7 @@ from .. import plotting, theory
 from ..grids.bases import basis_for_grid
 from ..grids.fourier import fft_size
 from ..parameters import GSHParameters, params_from_scene
+from ..pde import GSHPDE
 from ..solvers.steady import (
     Branch,
     ContinuationSettings,
@@ -60,6 +61,7 @@ from ..solvers.steady import (
     SpecialPoint,
     SteadyProblem,
     continue_branch,
+    newton,
 )
 from ..tools.io import (
     prepare_output_dir,
@@ -71,6 +73,7 @@ from ..tools.io import (
 )
 from ..tools.validation import check_choice, check_int, check_positive
 from .monitor import EXIT_CODES, RunMonitor
+from .simulate import SolverOptions, evolve
 
 __all__ = [
     "ContinuationResult",
@@ -97,6 +100,9 @@ PATTERNS = ("hexagons", "stripes")
 #: default resolution: points per wavelength (spectral: 10 gives the energy density of
 #: a hexagon at Sigma_e = 24, R/h = 40 to 1e-7 relative and U to 1e-3, measured)
 DEFAULT_PPW = 8.0
+#: the default range of Sigma_e ends here at the latest (the time-stepping sweeps of the
+#: issue went to 24; Table 1 is an expansion far from valid there anyway)
+DEFAULT_SIGMA_MAX = 30.0
 #: parameters a continuation can follow
 PARAMETERS = ("sigma_e", "R_over_h")
 
@@ -279,10 +285,11 @@ class ContinuationSpec:
         start: patterns (:data:`PATTERNS`) and/or paths of stored states.
         parameter: ``"sigma_e"`` or ``"R_over_h"``.
         p_range: (lo, hi) of the parameter; None: from the closed forms (Sigma_e: three
-            times below the resonant hexagon fold to 1.5 times above the larger upper
-            threshold; R/h: 20 to 1000).
+            times below the resonant hexagon fold, at least -1, to 1.5 times the larger
+            upper threshold, at most :data:`DEFAULT_SIGMA_MAX`; R/h: 20 to 1000).
         p_start: where the branches start (None: the scene's value; a scene without
-            one starts at Sigma_e = 1).
+            one starts at Sigma_e = 1, or half the upper end of the range if that is
+            smaller).
         cell: ``"MxN"`` hexagon cells or ``"stripe"`` (module docstring).
         ppw: points per wavelength of the cells.
         ds_max: largest arclength step (None: the range over 30).
@@ -352,6 +359,7 @@ class ContinuationSpec:
                 eq3 = theory.boundaries_eq3(params.kappa, params.c1)
                 lo = max(-1.0, 3.0 * min(res["hexagon_onset"], float(eq3["hexagon_onset"])))
                 hi = 1.5 * max(res["bistable_labyrinth"], float(eq3["bistable_labyrinth"]))
+                hi = min(hi, DEFAULT_SIGMA_MAX)
         bounds = (-1.0, 1e6) if self.parameter == "sigma_e" else (1.0, 1e12)
         if lo < bounds[0] or hi > bounds[1]:
             flag = "--sigma-e-range" if self.parameter == "sigma_e" else "--R-over-h-range"
@@ -366,8 +374,10 @@ class ContinuationSpec:
             p0 = float(self.p_start)
         elif self.parameter == "R_over_h":
             p0 = float(params.radius) if params.radius else 40.0
+        elif self.scene.get("sigma_e") is not None:
+            p0 = float(params.sigma_e)
         else:
-            p0 = float(params.sigma_e) if self.scene.get("sigma_e") is not None else 1.0
+            p0 = min(1.0, 0.5 * p_range[1]) if p_range[1] > 0 else 0.5 * sum(p_range)
         if not p_range[0] < p0 < p_range[1]:
             flag = "--sigma-e" if self.parameter == "sigma_e" else "--R-over-h"
             raise ValueError(
@@ -421,6 +431,34 @@ def _start_state(name: str, spec: ContinuationSpec, params: GSHParameters, p0: f
         raise ValueError(f"--from {name!r}: not a pattern ({', '.join(PATTERNS)}) and no such file")
     state, _ = read_field(path)
     return state.grid, np.asarray(state.data, dtype=float)
+
+
+#: relaxation of a start that Newton alone does not bring to a pattern, in units of the
+#: linear time scale 1 / a_c (about 1000 time units at R/h = 40)
+RELAX_TIMES = 20.0
+
+
+def _polished_start(problem: SteadyProblem, grid: Any, values: np.ndarray, p0: float):
+    """Real coordinates of the start: Newton from the given state, or, when that fails
+    or falls onto the flat film (strongly nonlinear scenes, e.g. R/h = 20, where the
+    normal-form amplitude is far off), from the state relaxed by time stepping for
+    :data:`RELAX_TIMES` / a_c first. The relaxation keeps the symmetry of the start
+    (ideal hexagons stay hexagons even where they are unstable), so it selects the
+    branch, not its stability."""
+    y0 = problem.space.pack(problem.basis.forward(values))
+    res = newton(problem, y0, p0)
+    rms0 = float(np.linalg.norm(y0))
+    if res.converged and float(np.linalg.norm(res.y)) > 0.1 * rms0:
+        return res.y
+    eq = GSHPDE(problem.model(p0)["params"])
+    t_relax = RELAX_TIMES / problem.rate_scale(p0)
+    _logger.info(
+        "Newton from the start failed (%s): relaxing it for t = %.4g first",
+        res.message or "it fell onto the flat film",
+        t_relax,
+    )
+    evo = evolve(eq, pypde.ScalarField(grid, values), (0.0, t_relax), SolverOptions())
+    return problem.space.pack(problem.basis.forward(evo.state.data))
 
 
 def _settings(spec: ContinuationSpec, span: float) -> ContinuationSettings:
@@ -495,7 +533,7 @@ def compute_branches(
         key = Path(name).stem if name not in PATTERNS else name
         result.problems[key], result.grids[key] = problem, grid
         result.perturbations[key] = cell_perturbations(grid, params)
-        y0 = problem.space.pack(problem.basis.forward(values))
+        y0 = _polished_start(problem, grid, values, p0)
         halves = {}
         for direction, label in ((-1, "down"), (1, "up")):
 
@@ -637,8 +675,6 @@ def thresholds_table(
             scene["c1"] = c1
         spec = ContinuationSpec(scene=scene, ppw=ppw)
         params = spec.params()
-        res_nf = resonant_normal_form(params)
-        spec.p_start = 0.5 * res_nf["bistable_labyrinth"]
         t0 = time.perf_counter()
         result = compute_branches(spec, monitor=monitor)
         th = result.thresholds
@@ -661,7 +697,7 @@ def thresholds_table(
             R,
             {k: row[f"gsh_{k}"] for k in ("hexagon_fold", "stripe_lower", "hexagon_upper")},
         )
-        if result.status != "finished":
+        if result.status in ("interrupted", "terminated", "time limit"):
             break
     return rows
 
@@ -707,7 +743,7 @@ BRANCH_COLUMNS = (
 
 def _figure_data(result: ContinuationResult) -> dict[str, Any]:
     """Plain arrays and special points for :func:`gsh_pypde.plotting.plot_continuation`."""
-    branches = {name: b.arrays() for name, b in result.branches.items()}
+    branches = {name: _with_flat_ends(b) for name, b in result.branches.items()}
     special = [
         {"branch": name, **sp.to_dict()}
         for name, b in result.branches.items()
@@ -721,6 +757,22 @@ def _figure_data(result: ContinuationResult) -> dict[str, Any]:
         amp = resonant_amplitudes(result.params, s)
         curves = {"resonant normal form": {"p": s, **amp}}
     return {"branches": branches, "special": special, "flat": flat, "curves": curves}
+
+
+def _with_flat_ends(branch: Branch) -> dict[str, np.ndarray]:
+    """Arrays p, U, stable with the points where the branch meets u = 0 added at its ends
+    (for drawing: the branch is followed until a step away from the flat film)."""
+    arr = branch.arrays()
+    p, U, st = list(arr["p"]), list(arr["U"]), list(arr["stable"])
+    last = len(branch.points) - 1
+    for sp in branch.special:
+        if sp.kind != "flat" or not p:
+            continue
+        if sp.index == 0:
+            p, U, st = [sp.p, *p], [0.0, *U], [st[0], *st]
+        elif sp.index == last:
+            p, U, st = [*p, sp.p], [*U, 0.0], [*st, st[-1]]
+    return {"p": np.array(p), "U": np.array(U), "stable": np.array(st, dtype=bool)}
 
 
 def figure(result: ContinuationResult):
@@ -879,10 +931,8 @@ def format_result(result: ContinuationResult) -> str:
     ]
     for key, b in result.branches.items():
         arr = b.arrays()
-        lines.append(
-            f"{key}: {len(b.points)} points, max Newton residual "
-            f"{np.max(arr['residual']):.2g}; {b.status}"
-        )
+        worst = f"{np.max(arr['residual']):.2g}" if b.points else "-"
+        lines.append(f"{key}: {len(b.points)} points, max Newton residual {worst}; {b.status}")
         for sp in b.special:
             if sp.kind != "end":
                 lines.append(f"  {sp.kind:<13} {name} = {sp.p:<10.6g} U = {sp.U:.4g} h  {sp.note}")

@@ -1,0 +1,491 @@
+"""Steady states, continuation and stability of the full GSH (gsh_pypde.solvers.steady).
+
+Every test checks a measured number against an independent result: Parseval, the
+analytic rotation fields of the sphere, the linear growth rates of the basis modes,
+the symmetry of the Jacobian of a gradient flow, the plain Swift-Hohenberg stripe law
+U = 2 sqrt(Sigma_e), the normal-form fold as kappa -> 0 (a convergence rate fitted as a
+slope), and time stepping started on the computed states.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import signal
+import subprocess
+import sys
+import time
+import warnings
+
+import numpy as np
+import pde
+import pytest
+
+from gsh_pypde import GSHParameters
+from gsh_pypde.cli import main
+from gsh_pypde.grids import SphereSurfaceGrid, SurfaceOfRevolutionGrid, Torus
+from gsh_pypde.grids.bases import basis_for_grid
+from gsh_pypde.pde import GSHPDE
+from gsh_pypde.solvers.steady import (
+    ContinuationSettings,
+    ParameterFamily,
+    RealSpace,
+    SteadyProblem,
+    continue_branch,
+    newton,
+    stability,
+    symmetry_generators,
+)
+from gsh_pypde.workflows.continuation import (
+    ContinuationSpec,
+    compute_branches,
+    hexagon_cell,
+    make_cell,
+    parse_cell,
+    pattern_guess,
+    resonant_normal_form,
+    run_continuation,
+    thresholds_table,
+)
+from gsh_pypde.workflows.simulate import SolverOptions, evolve, random_state
+
+#: the paper's Fig. 4 scene
+ETA, R40 = 0.328, 40.0
+
+
+def _params(R=R40, sigma_e=1.0, eta=ETA):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # curvature-expansion warnings of small spheres
+        if R is None:
+            return GSHParameters.from_dimensionless(eta=eta, sigma_e=sigma_e)
+        return GSHParameters.from_dimensionless(eta=eta, R_over_h=R, sigma_e=sigma_e)
+
+
+def _cell_problem(params, cell="1x1", ppw=8.0):
+    grid = make_cell(params, cell, ppw=ppw)
+    problem = SteadyProblem(basis_for_grid(grid), ParameterFamily.sigma_e(params))
+    return grid, problem
+
+
+def _hexagons(params, ppw=8.0, amplitude_scale=1.0):
+    grid, problem = _cell_problem(params, ppw=ppw)
+    values = amplitude_scale * pattern_guess("hexagons", grid, params)
+    return grid, problem, problem.space.pack(problem.basis.forward(values))
+
+
+# ---------------------------------------------------------------------- real coordinates
+@pytest.mark.parametrize("shape", [(12, 8), (11, 9), (16,)])
+def test_real_space_is_parseval_isometry_on_patches(shape, rng):
+    lengths = [[0.0, 10.0 + i] for i in range(len(shape))]
+    grid = pde.CartesianGrid(lengths, list(shape), periodic=True)
+    basis = basis_for_grid(grid)
+    space = RealSpace.from_basis(basis)
+    # real degrees of freedom: n per odd axis, n - 1 per even axis (Nyquist dropped)
+    assert space.dim == math.prod(n - (1 - n % 2) for n in shape)
+    c = basis.forward(rng.standard_normal(shape))
+    y = space.pack(c)
+    # round-off of a sum of ~100 squares
+    assert y @ y == pytest.approx(basis.norm(c) ** 2, rel=1e-13)
+    assert np.max(np.abs(space.unpack(y) - c)) < 1e-15
+    assert np.allclose(space.values(y), basis.backward(c), atol=1e-14)
+
+
+def test_real_space_on_sphere_and_torus(rng):
+    sphere = basis_for_grid(SphereSurfaceGrid(radius=10.0, lmax=12))
+    space = RealSpace.from_basis(sphere)
+    assert space.dim == 13**2  # (L + 1)^2 real harmonics
+    torus_grid = SurfaceOfRevolutionGrid(Torus(8.0, 3.0), 15, 9)
+    torus = basis_for_grid(torus_grid)
+    t_space = RealSpace.from_basis(torus)
+    assert t_space.dim == 15 * 9  # odd sizes: every grid value is a degree of freedom
+    for basis, sp in ((sphere, space), (torus, t_space)):
+        c = basis.forward(rng.standard_normal(basis.shape))
+        y = sp.pack(c)
+        # Parseval of the basis' own norm, to round-off
+        assert y @ y == pytest.approx(basis.norm(c) ** 2, rel=1e-12)
+        assert np.max(np.abs(sp.unpack(y) - c)) < 1e-12
+
+
+# ---------------------------------------------------------------------- symmetries
+def _unit_sphere_xyz(grid):
+    theta, phi = np.meshgrid(*grid.axes_coords, indexing="ij")
+    return np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)
+
+
+def test_sphere_rotation_generators_match_the_analytic_fields():
+    """For u = x z the rotations about x, y, z give x y, z^2 - x^2, -y z (up to sign)."""
+    grid = SphereSurfaceGrid(radius=5.0, lmax=8)
+    basis = basis_for_grid(grid)
+    x, y, z = _unit_sphere_xyz(grid)
+    gens = dict(symmetry_generators(basis, basis.forward(x * z)))
+    expect = {"rotation x": x * y, "rotation y": z * z - x * x, "rotation z": -y * z}
+    for name, field in expect.items():
+        g = basis.backward(gens[name])
+        corr = abs(np.sum(g * field)) / np.sqrt(np.sum(g * g) * np.sum(field * field))
+        # exact degree-2 fields on a Fejer grid: equal up to a factor, to round-off
+        assert corr == pytest.approx(1.0, abs=1e-12), name
+
+
+def test_torus_axial_rotation_generator():
+    grid = SurfaceOfRevolutionGrid(Torus(8.0, 3.0), 15, 9)
+    basis = basis_for_grid(grid)
+    t1, t2 = np.meshgrid(*grid.axes_coords, indexing="ij")
+    u = np.cos(2 * t1) * np.sin(t2)
+    ((_, gen),) = symmetry_generators(basis, basis.forward(u))
+    # d/dtheta1 of a band-limited field, exact to round-off
+    assert np.max(np.abs(basis.backward(gen) + 2 * np.sin(2 * t1) * np.sin(t2))) < 1e-12
+
+
+# ---------------------------------------------------------------------- eigenvalues
+def test_jacobian_at_zero_equals_linear_rates():
+    """At u = 0 the nonlinear term has no linear part: J is the diagonal linear part."""
+    params = _params()
+    _, problem = _cell_problem(params)
+    sphere = SteadyProblem(
+        basis_for_grid(SphereSurfaceGrid(radius=R40, lmax=16)), ParameterFamily.sigma_e(params)
+    )
+    for prob, method in ((problem, "dense"), (sphere, "lobpcg")):
+        lam = np.sort(prob.model(1.0)["lam"])[::-1]
+        st = stability(prob, np.zeros(prob.dim), 1.0, nev=12, method=method)
+        assert st.symmetry_modes == []  # the generators vanish at u = 0
+        k = st.eigenvalues.size
+        # finite differences of a cubic at u = 0 are exact up to round-off; LOBPCG
+        # converges to 1e-6 a_c in the residual, i.e. ~1e-12 a_c in the eigenvalue
+        err = np.max(np.abs(st.eigenvalues - lam[:k])) / params.a_c
+        assert err < 1e-8, (method, err)
+    # the sphere's multiplicities 2l + 1 appear: the top 12 are one or two degrees
+    assert sphere.space.dim == 17**2
+
+
+def test_newton_on_hexagons_symmetric_jacobian_and_zero_modes():
+    params = _params()
+    _, problem, y0 = _hexagons(params)
+    res = newton(problem, y0, 1.0)
+    assert res.converged and res.residual < 1e-9
+    h = res.history
+    # superlinear: the last steps square the residual (up to the Krylov tolerance)
+    assert h[-1] < 1e-2 * h[-2] and h[-2] < 0.1 * h[-3], h
+    dense = stability(problem, res.y, 1.0, method="dense", nev=6)
+    lob = stability(problem, res.y, 1.0, method="lobpcg", nev=6)
+    # a gradient flow with exact (2x) dealiasing: J symmetric to round-off
+    assert dense.asymmetry < 1e-10
+    assert sorted(dense.symmetry_modes) == ["translation x1", "translation x2"]
+    # J t = 0 for the translations, to the Newton tolerance
+    assert max(dense.symmetry_residuals) < 1e-7
+    # LOBPCG residual tolerance 1e-6 a_c -> eigenvalues to ~1e-10 a_c
+    assert np.max(np.abs(lob.eigenvalues[:4] - dense.eigenvalues[:4])) < 1e-8 * params.a_c
+    assert dense.stable and lob.stable  # Sigma_e = 1 is inside every hexagon window
+    info = problem.describe(res.y, 1.0)
+    assert info["u_min"] < -1.5 * info["u_max"]  # inward dimples (A < 0 in SI Eq. 71)
+
+
+def test_stripes_have_one_translation_mode():
+    params = _params()
+    grid, problem = _cell_problem(params)
+    y0 = problem.space.pack(problem.basis.forward(pattern_guess("stripes", grid, params)))
+    res = newton(problem, y0, 1.0)
+    names, T = problem.generators(res.y)
+    assert res.converged and names == ["translation x1"] and T.shape[1] == 1
+
+
+def test_sphere_steady_state_and_its_three_rotation_modes():
+    """Newton on a sphere from a time-stepped state; the rotations are zero modes."""
+    params = _params(R=15.0, sigma_e=1.0)
+    grid = SphereSurfaceGrid(radius=15.0, lmax=20)
+    # t = 6000 leaves a rate of 1e-5 a_c |u|: inside Newton's basin (measured)
+    evo = evolve(GSHPDE(params), random_state(grid, 0.1, 3), (0, 6000), SolverOptions())
+    problem = SteadyProblem(basis_for_grid(grid), ParameterFamily.sigma_e(params))
+    y0 = problem.space.pack(problem.basis.forward(evo.state.data))
+    res = newton(problem, y0, 1.0)
+    assert res.converged and res.residual < 1e-9
+    st = stability(problem, res.y, 1.0, method="lobpcg", nev=4)
+    assert sorted(st.symmetry_modes) == ["rotation x", "rotation y", "rotation z"]
+    # |J t| / a_c at an exact solution: 1.9e-9 measured (the Newton tolerance)
+    assert max(st.symmetry_residuals) < 1e-7
+    assert st.residual < 1e-5  # LOBPCG residual tolerance 1e-6 a_c, with a margin
+
+
+# ---------------------------------------------------------------------- physics
+def test_plain_swift_hohenberg_limit():
+    """kappa = 0: stripes bifurcate at Sigma_e = 0 with U^2 = 4 Sigma_e to leading order,
+    stable; hexagons unstable just above onset; the flat film loses stability at 0."""
+    params = _params(R=None, sigma_e=0.0)
+    grid, problem = _cell_problem(params)
+    sig = np.array([0.005, 0.01, 0.02])
+    U2 = []
+    for s in sig:
+        y0 = problem.space.pack(
+            problem.basis.forward(pattern_guess("stripes", grid, params.with_sigma_e(s)))
+        )
+        res = newton(problem, y0, s)
+        assert res.converged
+        U2.append(problem.describe(res.y, s)["U"] ** 2)
+        assert stability(problem, res.y, s).stable
+    slope, intercept = np.polyfit(sig, U2, 1)
+    # U^2 = 4 Sigma_e + O(Sigma_e^2): the slope within 2 %, the onset within 1e-4
+    assert slope == pytest.approx(4.0, rel=0.02)
+    assert abs(intercept / slope) < 1e-4
+    hex_guess = problem.space.pack(
+        problem.basis.forward(pattern_guess("hexagons", grid, params.with_sigma_e(0.02)))
+    )
+    hexa = newton(problem, hex_guess, 0.02)
+    assert hexa.converged and stability(problem, hexa.y, 0.02).n_unstable > 0
+    lam_max = [float(np.max(problem.model(s)["lam"])) for s in (-1e-9, 1e-9)]
+    assert lam_max[0] < 0 < lam_max[1]  # onset at Sigma_e = 0 (A = 1 exactly)
+
+
+def _fold(R, ppw=6.0):
+    """Continuation of the hexagons down through their fold at R/h = R: (fold, resonant
+    normal-form fold, flat onset)."""
+    p = _params(R=R, sigma_e=0.0)
+    nf = resonant_normal_form(p)
+    width = nf["flat"] - nf["hexagon_onset"]
+    s0 = nf["flat"] + 0.5 * width
+    p0 = p.with_sigma_e(s0)
+    grid = hexagon_cell(p0, ppw=ppw)
+    problem = SteadyProblem(basis_for_grid(grid), ParameterFamily.sigma_e(p))
+    y0 = problem.space.pack(problem.basis.forward(pattern_guess("hexagons", grid, p0)))
+    amp = float(np.linalg.norm(y0))
+    scale = math.hypot(width, amp)
+    settings = ContinuationSettings(
+        ds=0.05 * scale, ds_max=0.2 * scale, ds_min=1e-9 * scale, stability=False, max_steps=60
+    )
+    lo, hi = nf["flat"] - 6 * width, nf["flat"] + 3 * width
+    branch = continue_branch(problem, y0, s0, (lo, hi), direction=-1, settings=settings)
+    folds = [sp.p for sp in branch.special if sp.kind == "fold"]
+    assert folds, branch.message
+    return folds[0], nf["hexagon_onset"], nf["flat"]
+
+
+def test_hexagon_fold_approaches_resonant_normal_form():
+    r"""As kappa -> 0 the fold approaches mu = -beta^2/(15 c') with beta = b +
+    (3/2) Gamma1 k_c^2, c' = c + (2/3) Gamma2 k_c^2; the deviation falls like kappa^2."""
+    R = np.array([100.0, 200.0, 400.0])
+    ratios = []
+    for r in R:
+        fold, res, flat = _fold(r)
+        ratios.append((fold - flat) / (res - flat))
+    dev = np.array(ratios) - 1.0
+    # measured 1.087, 1.021, 1.0053: the slaved harmonics add O(kappa^2)
+    slope = np.polyfit(np.log(1.0 / R), np.log(dev), 1)[0]
+    assert slope == pytest.approx(2.0, abs=0.25), (ratios, slope)
+    assert 0 < dev[-1] < 0.01
+
+
+def test_time_stepping_confirms_the_computed_stability(rng):
+    """A stable hexagon state stays; a state on the unstable lower branch leaves."""
+    params = _params()
+    grid, problem, y_up = _hexagons(params)
+    up = newton(problem, y_up, 1.0)
+    # the lower hexagon branch at Sigma_e = -0.2 (between the fold and the flat film)
+    p_low = params.with_sigma_e(-0.2)
+    _, _, y_low = _hexagons(p_low, amplitude_scale=0.5)
+    low = newton(problem, y_low, -0.2)
+    assert up.converged and low.converged
+    st_up, st_low = stability(problem, up.y, 1.0), stability(problem, low.y, -0.2)
+    assert st_up.stable and st_low.n_unstable == 1
+    for res, st, s in ((up, st_up, 1.0), (low, st_low, -0.2)):
+        kick = st.vectors[:, 0] + 0.3 * rng.standard_normal(problem.dim) / math.sqrt(problem.dim)
+        y = res.y + 1e-3 * kick / np.linalg.norm(kick)
+        state = pde.ScalarField(grid, problem.space.values(y))
+        eq = GSHPDE(params.with_sigma_e(s))
+        # e-folding time of the instability ~1 / (1.3e-3): 8000 is six of them
+        evo = evolve(eq, state, (0, 8000), SolverOptions(tolerance=1e-6))
+        y_end = problem.space.pack(problem.basis.forward(evo.state.data))
+        dU = abs(problem.describe(y_end, s)["U"] - problem.describe(res.y, s)["U"])
+        if st.stable:
+            assert dU < 1e-4  # the kick of 1e-3 h rms decays
+        else:
+            assert dU > 0.1  # the state left: to the flat film or the upper hexagons
+
+
+def test_hexagon_branch_at_R40_fold_and_flat_film():
+    """The down half of the Fig. 4 hexagon branch: a fold where the tangent's parameter
+    component and one eigenvalue change sign, then the flat film at A = 1."""
+    spec = ContinuationSpec(
+        scene={"eta": ETA, "R_over_h": R40, "sigma_e": 1.0},
+        start=("hexagons",),
+        p_range=(-0.8, 1.05),
+        ppw=6.0,
+        nev=4,
+    )
+    result = compute_branches(spec)
+    branch = result.branches["hexagons"]
+    arr = branch.arrays()
+    assert np.all(arr["residual"] < ContinuationSettings().newton_tol)
+    folds = [sp for sp in branch.special if sp.kind == "fold"]
+    assert len(folds) == 1 and folds[0].located
+    fold = folds[0]
+    # at the fold the Jacobian is singular: its top eigenvalue (bisection bracket
+    # s / 64 from zero) is tiny against the rate scale
+    assert abs(fold.point.stability.eigenvalues[0]) < 2e-3 * result.params.a_c
+    assert abs(fold.point.tangent_p) < 0.05
+    # stable above the fold (upper branch), one unstable mode below it
+    th = result.thresholds
+    assert th["hexagon_fold"]["kind"] == "fold"
+    assert th["hexagon_fold"]["value"] == pytest.approx(fold.p)
+    flat = [sp for sp in branch.special if sp.kind == "flat"]
+    # the branch meets u = 0 where the flat film loses stability (A = 1): linear
+    # interpolation over one step, 1e-3 of the fold's distance
+    assert flat and flat[0].p == pytest.approx(th["flat"]["value"], abs=1e-3 * abs(fold.p))
+    # the time-stepping sweeps saw hexagons survive to about -0.3: the fold is below
+    assert fold.p < -0.3
+
+
+# ---------------------------------------------------------------------- command line
+def test_parse_cell_rejects_bad_sizes():
+    assert parse_cell("2x3") == ("hex", (2, 3))
+    assert parse_cell("stripe") == ("stripe", (1, 1))
+    for bad in ("0x1", "2", "axb", "9x9"):
+        with pytest.raises(ValueError, match="--cell"):
+            parse_cell(bad)
+
+
+def test_cli_continue_writes_branches(tmp_path, capsys):
+    out = tmp_path / "c"
+    code = main(
+        [
+            "continue",
+            "--R-over-h",
+            "40",
+            "--eta",
+            "0.328",
+            "--sigma-e",
+            "1",
+            "--from",
+            "hexagons",
+            "--sigma-e-range",
+            "0.8",
+            "1.5",
+            "--ppw",
+            "6",
+            "--out",
+            str(out),
+            "--json",
+            "--quiet",
+        ]
+    )
+    assert code == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["status"] == "finished"
+    hexb = s["branches"]["hexagons"]
+    assert hexb["max_newton_residual"] < s["newton_tolerance"]
+    assert hexb["symmetry_modes"] and "hexagon triad" in hexb["perturbations"]
+    data = json.loads((out / "branches.json").read_text())
+    sig = np.array(data["hexagons"]["sigma_e"])
+    assert sig.min() == pytest.approx(0.8) and sig.max() == pytest.approx(1.5)
+    assert all(data["hexagons"]["stable"])
+    for name in ("summary.json", "branch_hexagons.csv", "special_points.csv", "bifurcation.png"):
+        assert (out / name).is_file()
+    assert list((out / "states").glob("*.h5"))  # the ends of the branch
+
+
+@pytest.mark.parametrize(
+    "args, flag",
+    [
+        (["--cell", "0x2"], "--cell"),
+        (["--sigma-e-range", "2", "1"], "--sigma-e-range"),
+        (["--ppw", "2"], "--ppw"),
+        (["--eta", "0.328", "--sigma-e", "5", "--sigma-e-range", "0", "1"], "--sigma-e"),
+        (["--from", "no-such-file.h5"], "--from"),
+    ],
+)
+def test_cli_continue_bad_input_names_the_flag(args, flag, tmp_path, capsys):
+    code = main(["continue", "--out", str(tmp_path / "x"), "--quiet", *args])
+    assert code == 2
+    assert flag in capsys.readouterr().err
+
+
+def test_cli_continue_sigint_writes_what_was_computed(tmp_path):
+    out = tmp_path / "c"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "gsh_pypde",
+            "continue",
+            "--from",
+            "hexagons",
+            "--out",
+            str(out),
+            "--quiet",
+        ],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        # long enough to import and start the branch (the files are written at the end)
+        time.sleep(6.0)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "interrupted"
+    assert s["branches"]["hexagons"]["points"] >= 1
+
+
+def test_max_wall_stops_with_time_limit(tmp_path):
+    spec = ContinuationSpec(scene={"eta": ETA, "R_over_h": R40}, start=("stripes",))
+    result = run_continuation(spec, tmp_path / "w", max_wall=1e-3)
+    assert result.status == "time limit" and result.exit_code == 3
+    assert (tmp_path / "w" / "summary.json").is_file()
+
+
+# ---------------------------------------------------------------------- slow
+@pytest.mark.slow
+def test_fig4_diagram_at_R40(tmp_path):
+    """Both branches at R/h = 40: hexagons stable from their fold to the end of the range
+    (a < 0 for Sigma_e > 3.33), stripes stable above their lower branch point."""
+    result = run_continuation(ContinuationSpec(scene={"eta": ETA, "R_over_h": R40}), tmp_path)
+    th = result.thresholds
+    assert th["hexagon_fold"]["kind"] == "fold"
+    assert th["stripe_lower"]["kind"] == "branch point"
+    assert th["hexagon_upper"]["value"] is None  # stable to Sigma_e = 28 on the 1x1 cell
+    for b in result.branches.values():
+        assert np.all(b.arrays()["residual"] < 1e-9)
+
+
+@pytest.mark.slow
+def test_larger_cell_admits_more_perturbations_same_hexagons():
+    """On 2x2 cells the hexagon states are the same; the extra (sideband) perturbations
+    leave the Sigma_e = 1 and 20 hexagons of R/h = 40 stable."""
+    params = _params()
+    for s in (1.0, 20.0):
+        p = params.with_sigma_e(s)
+        e = []
+        for cell in ("1x1", "2x2"):
+            grid, problem = _cell_problem(params, cell=cell)
+            y0 = problem.space.pack(problem.basis.forward(pattern_guess("hexagons", grid, p)))
+            res = newton(problem, y0, s)
+            st = stability(problem, res.y, s, nev=8)
+            e.append(problem.describe(res.y, s)["energy_density"])
+            assert res.converged and st.stable, (cell, s, st.eigenvalues)
+        assert e[0] == pytest.approx(e[1], rel=1e-9)  # the same periodic state
+
+
+@pytest.mark.slow
+def test_thresholds_table_R20_to_1000():
+    rows = thresholds_table([20.0, 40.0, 100.0, 1000.0])
+    for r in rows:
+        assert r["status"] == "finished"
+        assert r["gsh_hexagon_fold"] < r["gsh_flat"] < r["gsh_stripe_lower"]
+    # the fold approaches the resonant normal form as R/h grows (see the fast test)
+    dev = [abs(r["gsh_hexagon_fold"] / r["resonant_hexagon_fold"] - 1) for r in rows]
+    assert dev[-1] < dev[0]
+
+
+@pytest.mark.slow
+def test_torus_newton_from_time_stepped_state():
+    torus_scene = {"gamma0": -0.079, "a": 0.017, "c": 0.075, "nu": 0.5}
+    params = GSHParameters.from_coefficients(**{k: v for k, v in torus_scene.items()})
+    grid = SurfaceOfRevolutionGrid(Torus(30.0, 10.0), 61, 21)
+    evo = evolve(GSHPDE(params), random_state(grid, 0.1, 0), (0, 5000), SolverOptions())
+    problem = SteadyProblem(basis_for_grid(grid), ParameterFamily.coefficient(params, "a"))
+    y0 = problem.space.pack(problem.basis.forward(evo.state.data))
+    res = newton(problem, y0, params.a, max_iter=30)
+    assert res.converged, res.message
+    st = stability(problem, res.y, params.a, nev=4)
+    assert st.symmetry_modes == ["rotation about the axis"]
+    assert max(st.symmetry_residuals) < 1e-6
