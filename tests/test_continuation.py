@@ -436,32 +436,39 @@ def test_max_wall_stops_with_time_limit(tmp_path):
 # ---------------------------------------------------------------------- slow
 @pytest.mark.slow
 def test_fig4_diagram_at_R40(tmp_path):
-    """Both branches at R/h = 40: hexagons stable from their fold to the end of the range
-    (a < 0 for Sigma_e > 3.33), stripes stable above their lower branch point."""
+    """Both branches at R/h = 40: hexagons stable from their fold far beyond Eq. 3's
+    upper line, into the a < 0 regime; stripes stable above their lower branch point."""
     result = run_continuation(ContinuationSpec(scene={"eta": ETA, "R_over_h": R40}), tmp_path)
     th = result.thresholds
     assert th["hexagon_fold"]["kind"] == "fold"
     assert th["stripe_lower"]["kind"] == "branch point"
-    assert th["hexagon_upper"]["value"] is None  # stable to Sigma_e = 28 on the 1x1 cell
+    upper = th["hexagon_upper"]
+    eq3 = result.closed_forms()["eq3"]["hexagon_upper"]
+    # measured 33.7 on the 1x1 cell: more than three times Eq. 3's 7.07, where a < 0
+    assert upper["kind"] == "branch point" and upper["value"] > 3 * eq3
+    assert result.params.with_sigma_e(upper["value"]).a < 0
     for b in result.branches.values():
         assert np.all(b.arrays()["residual"] < 1e-9)
+    assert (tmp_path / "bifurcation.png").is_file()
 
 
 @pytest.mark.slow
 def test_larger_cell_admits_more_perturbations_same_hexagons():
-    """On 2x2 cells the hexagon states are the same; the extra (sideband) perturbations
-    leave the Sigma_e = 1 and 20 hexagons of R/h = 40 stable."""
+    """On 2x2 cells the hexagon state is the same; its sideband perturbations leave the
+    Sigma_e = 1 and 15 hexagons of R/h = 40 stable but destabilise them at 25, where the
+    1x1 cell still calls them stable (measured thresholds 21.7 on 2x2, 33.7 on 1x1)."""
     params = _params()
-    for s in (1.0, 20.0):
+    for s, stable_2x2 in ((1.0, True), (15.0, True), (25.0, False)):
         p = params.with_sigma_e(s)
         e = []
         for cell in ("1x1", "2x2"):
             grid, problem = _cell_problem(params, cell=cell)
             y0 = problem.space.pack(problem.basis.forward(pattern_guess("hexagons", grid, p)))
             res = newton(problem, y0, s)
-            st = stability(problem, res.y, s, nev=8)
+            st = stability(problem, res.y, s, nev=6, method="lobpcg")
             e.append(problem.describe(res.y, s)["energy_density"])
-            assert res.converged and st.stable, (cell, s, st.eigenvalues)
+            assert res.converged
+            assert st.stable == (cell == "1x1" or stable_2x2), (cell, s, st.eigenvalues)
         assert e[0] == pytest.approx(e[1], rel=1e-9)  # the same periodic state
 
 

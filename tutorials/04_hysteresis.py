@@ -211,6 +211,62 @@ if __name__ == "__main__":
     plot(FIGDIR / "04_hysteresis.png")
 
 # %% [markdown]
+# ## The same loops without time stepping: continuation (R/h = 40)
+#
+# A sweep can only suggest where a state stops being stable: a slow relaxation looks
+# like a stable state, and a missing transition may be an unstable state that the kick
+# has not yet destroyed. `gsh_pypde.workflows.continuation` computes the steady states
+# themselves. It follows the branches of ideal hexagons and stripes on one periodic
+# hexagon cell by pseudo-arclength continuation in $\Sigma_e$ and reads their stability
+# from the largest eigenvalues of the Jacobian (the two translations, exact zero modes,
+# are excluded). Folds and branch points are located by bisection. The cell admits the
+# hexagon triad, the three stripe orientations at $k_c$, their harmonics and the mean.
+# It does not admit modulations longer than the cell; `--cell 2x2` and larger do.
+#
+# Here at the paper's Fig. 4 scene, $R/h = 40$: the hexagon fold (hexagons -> flat going
+# down), where stripes become stable going down, and whether the hexagons lose
+# stability going up. The same is `gsh-pypde continue --R-over-h 40 --eta 0.328`.
+
+# %%
+from gsh_pypde.workflows.continuation import (  # noqa: E402  (a self-contained section)
+    ContinuationSpec,
+    compute_branches,
+    format_result,
+)
+
+t0 = time.perf_counter()
+cont = compute_branches(ContinuationSpec(scene={"eta": ETA, "R_over_h": 40.0, "sigma_e": 1.0}))
+print(f"continuation at R/h = 40 in {time.perf_counter() - t0:.1f} s")
+print(format_result(cont))
+th = cont.thresholds
+fold40 = th["hexagon_fold"]["value"]
+upper40 = th["hexagon_upper"]["value"]
+
+# %% [markdown]
+# What this says (these numbers are measured with the default settings, 8 points per
+# wavelength; `docs/theory.md` has them for R/h from 20 to 1000):
+#
+# * The hexagons fold at $\Sigma_e \approx -0.373$: four times lower than
+#   $-\kappa^2/(20c_1^2) = -0.088$ of Eq. 4, and below the $-0.24$ of the normal form
+#   with the resonant coupling $b + \tfrac32\Gamma_1 k_c^2$. The sweeps saw hexagons
+#   survive to about $-0.3$: that was a stability fact.
+# * The stripes are stable down to $\Sigma_e \approx 0.87$, below Eq. 3's 1.77.
+# * Going up, the hexagons stay stable far beyond Eq. 3's 7.07 and Fig. 4's 7.5. On this
+#   cell they lose stability only at $\Sigma_e \approx 33.7$. Larger cells admit
+#   long-wave (sideband) perturbations, which set in earlier: at 21.7 on a 2x2 cell and
+#   at 20.74 on a 3x3 one. From $\Sigma_e = 3.33$ on,
+#   $a < 0$: the uniform mode is unstable, so the states carry a growing mean offset (about
+#   $+1.6$ h at $\Sigma_e = 20$), and the weakly nonlinear analysis behind Fig. 4 does not
+#   apply there. Below $\Sigma_e \approx 20.7$ the missing transition in the sweeps was
+#   not a slow relaxation: the hexagons are stable there. Above it, their long-wave
+#   instability grows at rates of order $10^{-4}$ (e-folding times of several thousand),
+#   and where it leads is not settled here.
+
+# %%
+print(f"RESULT: hexagon_fold_R40 = {fold40:.4f}")
+print(f"RESULT: hexagon_upper_R40 = {upper40}")
+
+# %% [markdown]
 # ## The key result
 #
 # Hysteresis is seen when some stress visited by both branches ends in different

@@ -74,7 +74,7 @@ from ..grids.bases import SpectralBasis
 from ..grids.fourier import FourierBasis
 from ..grids.revolution import RevolutionBasis
 from ..grids.sphere_basis import SphereBasis
-from ..parameters import GSHParameters
+from ..parameters import CurvatureExpansionWarning, GSHParameters, StiffnessRatioWarning
 from ..pde import GSHPDE
 from ..tools.validation import check_choice, check_int, check_positive
 
@@ -357,7 +357,9 @@ class ParameterFamily:
     @classmethod
     def sigma_e(cls, base: GSHParameters) -> ParameterFamily:
         """The scene of ``base`` at other excess stresses (a is linear in Sigma_e)."""
-        base.with_sigma_e(0.0 if base.sigma_e is None else base.sigma_e)  # checks inputs
+        with warnings.catch_warnings():  # checks the inputs; the caller reports warnings
+            warnings.simplefilter("ignore", CurvatureExpansionWarning)
+            base.with_sigma_e(0.0 if base.sigma_e is None else base.sigma_e)
         return cls("sigma_e", base.with_sigma_e, (-1.0, 1e6))
 
     @classmethod
@@ -423,7 +425,10 @@ class SteadyProblem:
         if p in self._models:
             self._models.move_to_end(p)
             return self._models[p]
-        params = self.family.params(p)
+        with warnings.catch_warnings():  # the scene's warnings are the caller's to report,
+            warnings.simplefilter("ignore", CurvatureExpansionWarning)  # once, not per point
+            warnings.simplefilter("ignore", StiffnessRatioWarning)
+            params = self.family.params(p)
         eq = GSHPDE(params)
         lam = eq.linear_rates(self.basis)
         entry = {

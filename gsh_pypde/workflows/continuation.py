@@ -33,6 +33,15 @@ Thresholds (:func:`thresholds`)
 Closed forms for comparison (:func:`closed_form_thresholds`): main-text Eq. 3, SI
 Eq. 75 with the full coefficients (:func:`gsh_pypde.theory.boundaries_normal_form`), and
 SI Eq. 75 with the resonant coupling of the hexagon triad (:func:`resonant_normal_form`).
+
+Resolution and cost (R/h = 40, default range, measured): at :data:`DEFAULT_PPW` = 8
+points per wavelength (a 16 x 10 grid, 135 real unknowns) the fold and the stripes'
+branch point agree with 10 and 13 points per wavelength to 1e-6 in Sigma_e (fold
+-0.3734345 at all three), and U to 0.6 % at Sigma_e = 28 (4e-4 at 10). The runs to
+Sigma_e = 28 took 36-45 s, 76 s and 166 s of wall time on the shared machine at 8, 10
+and 13 points per wavelength (n = 135, 209, 435), each with the eigenvalues at every
+point. The cost is dominated by the dense Jacobian (n products, see
+:data:`gsh_pypde.solvers.steady.DENSE_MAX`).
 """
 
 from __future__ import annotations
@@ -82,15 +91,21 @@ __all__ = [
     "cell_perturbations",
     "closed_form_thresholds",
     "compute_branches",
+    "figure",
+    "format_result",
+    "format_thresholds_table",
     "hexagon_cell",
     "make_cell",
     "parse_cell",
     "pattern_guess",
+    "resonant_amplitudes",
     "resonant_normal_form",
     "run_continuation",
     "stripe_cell",
+    "summary",
     "thresholds",
     "thresholds_table",
+    "write_outputs",
 ]
 
 _logger = logging.getLogger(__name__)
@@ -100,9 +115,9 @@ PATTERNS = ("hexagons", "stripes")
 #: default resolution: points per wavelength (spectral: 10 gives the energy density of
 #: a hexagon at Sigma_e = 24, R/h = 40 to 1e-7 relative and U to 1e-3, measured)
 DEFAULT_PPW = 8.0
-#: the default range of Sigma_e ends here at the latest (the time-stepping sweeps of the
-#: issue went to 24; Table 1 is an expansion far from valid there anyway)
-DEFAULT_SIGMA_MAX = 30.0
+#: the default range of Sigma_e ends here at the latest (at R/h = 40 the hexagons of the
+#: 1x1 cell lose stability at 33.7, measured; Table 1 is far from valid there anyway)
+DEFAULT_SIGMA_MAX = 40.0
 #: parameters a continuation can follow
 PARAMETERS = ("sigma_e", "R_over_h")
 
@@ -285,7 +300,7 @@ class ContinuationSpec:
         start: patterns (:data:`PATTERNS`) and/or paths of stored states.
         parameter: ``"sigma_e"`` or ``"R_over_h"``.
         p_range: (lo, hi) of the parameter; None: from the closed forms (Sigma_e: three
-            times below the resonant hexagon fold, at least -1, to 1.5 times the larger
+            times below the resonant hexagon fold, at least -1, to twice the larger
             upper threshold, at most :data:`DEFAULT_SIGMA_MAX`; R/h: 20 to 1000).
         p_start: where the branches start (None: the scene's value; a scene without
             one starts at Sigma_e = 1, or half the upper end of the range if that is
@@ -358,7 +373,7 @@ class ContinuationSpec:
                 res = resonant_normal_form(params)
                 eq3 = theory.boundaries_eq3(params.kappa, params.c1)
                 lo = max(-1.0, 3.0 * min(res["hexagon_onset"], float(eq3["hexagon_onset"])))
-                hi = 1.5 * max(res["bistable_labyrinth"], float(eq3["bistable_labyrinth"]))
+                hi = 2.0 * max(res["bistable_labyrinth"], float(eq3["bistable_labyrinth"]))
                 hi = min(hi, DEFAULT_SIGMA_MAX)
         bounds = (-1.0, 1e6) if self.parameter == "sigma_e" else (1.0, 1e12)
         if lo < bounds[0] or hi > bounds[1]:
@@ -421,9 +436,13 @@ class ContinuationResult:
 
 
 def _start_state(name: str, spec: ContinuationSpec, params: GSHParameters, p0: float):
-    """(grid, grid values) of a start: a pattern on the cell, or a stored state."""
+    """(grid, grid values) of a start: a pattern on the cell, or a stored state. The cell
+    is built for the scene at the start value (in a continuation in R/h it keeps that
+    wavenumber along the branch)."""
     if name in PATTERNS:
-        at = params.with_sigma_e(p0) if spec.parameter == "sigma_e" else params
+        with warnings.catch_warnings():  # the scene's warnings are reported by the caller
+            warnings.simplefilter("ignore")
+            at = spec.family(params).params(p0)
         grid = make_cell(at, spec.cell, ppw=spec.ppw)
         return grid, pattern_guess(name, grid, at)
     path = Path(name)
@@ -652,6 +671,15 @@ def thresholds(result: ContinuationResult) -> dict[str, Any]:
             continue
         ends = _segment_ends(branch, seg)
         out[lower_key] = ends["lower"]
+        if name == "hexagons" and ends["lower"]["kind"] not in ("fold", "none"):
+            low = ends["lower"]
+            out[lower_key] = {
+                "value": None,
+                "kind": low["kind"],
+                "at": low["value"],
+                "note": f"the stable hexagons end going down at a {low['kind']} at "
+                f"{branch.parameter} = {low['value']:.6g}, not at a fold",
+            }
         if upper_key:
             out[upper_key] = ends["upper"]
     return out
@@ -664,10 +692,16 @@ def thresholds_table(
     nu: float = 0.5,
     c1: float | None = None,
     ppw: float = DEFAULT_PPW,
+    sigma_max: float = DEFAULT_SIGMA_MAX,
     monitor: RunMonitor | None = None,
 ) -> list[dict[str, Any]]:
     """For each R/h: the full-GSH thresholds (minimal hexagon cell, both branches) next
-    to Eq. 3, SI Eq. 75 with the full coefficients and with the resonant coupling."""
+    to Eq. 3, SI Eq. 75 with the full coefficients and with the resonant coupling.
+
+    Each radius runs the default range (fine steps where the closed forms put the
+    thresholds); where the hexagons are still stable at its end, their branch is
+    continued on to ``sigma_max`` to find where they lose stability.
+    """
     rows = []
     for R in R_over_h:
         scene = {"eta": eta, "nu": nu, "R_over_h": float(R)}
@@ -678,16 +712,21 @@ def thresholds_table(
         t0 = time.perf_counter()
         result = compute_branches(spec, monitor=monitor)
         th = result.thresholds
+        hi = result.p_range[1]
+        if th.get("hexagon_upper", {}).get("kind") == "none" and hi < sigma_max:
+            th["hexagon_upper"] = _extend_upper(result, sigma_max)
+            hi = sigma_max
         row = {
             "R_over_h": float(R),
             "kappa": 1.0 / float(R),
             "wall_s": time.perf_counter() - t0,
             "status": result.status,
-            "sigma_range": list(result.p_range),
+            "sigma_range": [result.p_range[0], hi],
         }
         for key in ("flat", "hexagon_fold", "stripe_lower", "hexagon_upper"):
             row[f"gsh_{key}"] = th.get(key, {}).get("value")
             row[f"gsh_{key}_kind"] = th.get(key, {}).get("kind")
+            row[f"gsh_{key}_at"] = th.get(key, {}).get("at")
         for source, values in closed_form_thresholds(params).items():
             for key, v in values.items():
                 row[f"{source}_{key}"] = v
@@ -702,24 +741,64 @@ def thresholds_table(
     return rows
 
 
-def format_thresholds_table(rows: list[dict[str, Any]]) -> str:
-    """Plain-text table: each threshold as full GSH / Eq. 3 / normal form / resonant."""
+def _gsh_cell(row: dict[str, Any], key: str) -> str:
+    """The full-GSH entry of a table cell: the value, '>HI' (stable to the end of the
+    range), 'bp X' (the stable segment ends at a branch point, not a fold), 'never'."""
+    v = row.get(f"gsh_{key}")
+    if v is not None:
+        return f"{v:.4g}"
+    kind, at = row.get(f"gsh_{key}_kind"), row.get(f"gsh_{key}_at")
+    if at is not None:
+        return f"bp {at:.3g}"
+    if kind == "none" and key == "hexagon_upper":
+        return f">{row['sigma_range'][1]:.3g}"
+    if kind == "none" and key == "hexagon_fold":
+        return f"<{row['sigma_range'][0]:.3g}"
+    return "never"
 
-    def f(x: Any) -> str:
-        return "   -    " if x is None else f"{x:8.4g}"
 
-    head = (
-        f"{'R/h':>6} | {'hexagons -> flat (fold)':^35} | {'stripes -> hexagons':^35} | "
-        f"{'hexagons -> stripes':^35}"
+def _extend_upper(result: ContinuationResult, sigma_max: float) -> dict[str, Any]:
+    """Continue the hexagon branch from its upper end to ``sigma_max``; the first loss of
+    stability there (or 'none')."""
+    branch = result.branches["hexagons"]
+    problem = result.problems["hexagons"]
+    end = max(branch.points, key=lambda q: q.p)
+    span = sigma_max - end.p
+    settings = _settings(result.spec, span)
+    ext = continue_branch(
+        problem,
+        end.y,
+        end.p,
+        (end.p - 0.01 * span, sigma_max),
+        direction=1,
+        settings=settings,
+        name="hexagons (extended)",
     )
-    sub = f"{'':>6} | " + " | ".join(["   GSH     Eq.3     NF    reson."] * 3)
-    lines = [head, sub]
+    for sp in ext.special:
+        if sp.kind == "branch point" and sp.note.startswith("unstable eigenvalues 0"):
+            return {"value": sp.p, "kind": sp.kind, "U": sp.U, "note": sp.note}
+    return {
+        "value": None,
+        "kind": "none",
+        "note": f"stable to {result.spec.parameter} = {sigma_max:g} ({ext.status})",
+    }
+
+
+def format_thresholds_table(rows: list[dict[str, Any]]) -> str:
+    """Plain-text table: each threshold as full GSH | Eq. 3 | normal form (SI Eq. 75, full
+    coefficients) | normal form with the resonant coupling."""
+    cols = ("full GSH", "Eq. 3", "NF", "resonant")
+    titles = ("hexagons -> flat (fold)", "stripes -> hexagons", "hexagons -> stripes")
+    width = 11 * len(cols)
+    lines = [f"{'R/h':>6} | " + " | ".join(f"{t:^{width}}" for t in titles)]
+    lines.append(f"{'':>6} | " + " | ".join("".join(f"{c:>11}" for c in cols) for _ in titles))
     for r in rows:
         cells = []
         for key in ("hexagon_fold", "stripe_lower", "hexagon_upper"):
-            cells.append(
-                " ".join(f(r.get(f"{s}_{key}")) for s in ("gsh", "eq3", "normal_form", "resonant"))
-            )
+            vals = [_gsh_cell(r, key)] + [
+                f"{r[f'{s}_{key}']:.4g}" for s in ("eq3", "normal_form", "resonant")
+            ]
+            cells.append("".join(f"{v:>11}" for v in vals))
         lines.append(f"{r['R_over_h']:6g} | " + " | ".join(cells))
     return "\n".join(lines)
 
