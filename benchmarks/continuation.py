@@ -49,7 +49,7 @@ from gsh_pypde.workflows.continuation import (  # noqa: E402
 )
 from gsh_pypde.workflows.sweeps import SweepSpec, sweep  # noqa: E402
 
-RADII = (20.0, 30.0, 40.0, 60.0, 100.0, 200.0, 300.0, 500.0, 1000.0)
+RADII = (20.0, 30.0, 40.0, 60.0, 100.0, 200.0, 250.0, 300.0, 500.0, 1000.0)
 RESULTS = Path(__file__).resolve().parent / "results"
 
 

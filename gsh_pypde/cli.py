@@ -232,14 +232,18 @@ _RESOLUTION_FLAGS = {
 }
 
 
-def _add_output_arguments(g: argparse._ArgumentGroup, default: str) -> None:
+def _add_output_arguments(
+    g: argparse._ArgumentGroup, default: str, *, resumable: bool = True
+) -> None:
     g.add_argument("--out", help=f"output directory (default: {default})")
     g.add_argument(
         "--max-wall",
         dest="max_wall",
         type=_float,
         metavar="SECONDS",
-        help="stop cleanly after this much wall time (resumable; exit 3)",
+        help="stop cleanly after this much wall time ("
+        + ("resumable; " if resumable else "keeps what was computed; ")
+        + "exit 3)",
     )
     g.add_argument("--json", action="store_true", help="print the result as JSON")
     g.add_argument("--quiet", action="store_true", help="only warnings and errors")
@@ -627,6 +631,7 @@ def _add_continue_arguments(p: argparse.ArgumentParser) -> None:
         "--from",
         dest="start",
         nargs="+",
+        action="extend",
         metavar="hexagons|stripes|FILE",
         help="starting states: ideal hexagons and/or stripes on the cell, or stored fields "
         "(field.h5 of a run, a state of a previous continuation); default both patterns",
@@ -653,14 +658,21 @@ def _add_continue_arguments(p: argparse.ArgumentParser) -> None:
         help="domain: MxN hexagon cells (default 1x1; larger cells admit more "
         "perturbations) or 'stripe' (one wavelength on a line)",
     )
-    g.add_argument("--ppw", type=_float, help="points per wavelength (default 10)")
-    g.add_argument("--ds-max", dest="ds_max", type=_float, help="largest arclength step")
-    g.add_argument("--max-steps", dest="max_steps", type=_int, help="steps per direction (300)")
+    g.add_argument("--ppw", type=_float, help="points per wavelength, >= 4 (default 8)")
+    g.add_argument(
+        "--ds-max", dest="ds_max", type=_float, help="largest arclength step (default: range/30)"
+    )
+    g.add_argument(
+        "--max-steps",
+        dest="max_steps",
+        type=_int,
+        help="steps per direction and branch (default 300)",
+    )
     g.add_argument("--nev", type=_int, help="eigenvalues per point (default 6)")
     g.add_argument(
         "--no-locate", action="store_true", help="do not locate special points by bisection"
     )
-    _add_output_arguments(g, "runs/continue-R<R/h>")
+    _add_output_arguments(g, "runs/continue-R<R/h>", resumable=False)
 
 
 def _continue_spec(args: argparse.Namespace):
@@ -714,11 +726,7 @@ def cmd_continue(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(jsonable(summary(result)), indent=2))
     elif not args.quiet:
-        print(format_result(result))
-        print(
-            f"files in {out}/: summary.json branches.json branch_*.csv special_points.csv "
-            "states/ bifurcation.png"
-        )
+        print(format_result(result))  # the files written are logged
     if result.status in ("interrupted", "terminated", "time limit"):
         print(
             f"the continuation stopped ({result.status}); the branches computed so far are "

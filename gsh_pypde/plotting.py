@@ -567,10 +567,12 @@ def plot_threshold_diagram(
 ):
     """Fig. 3 from continuation thresholds over R/h, with the Eq. 3 lines below.
 
-    ``rows`` are dicts with ``R_over_h`` and ``gsh_hexagon_fold``, ``gsh_flat``,
-    ``gsh_stripe_lower``, ``gsh_hexagon_upper`` (None where not reached): the full-GSH
-    hexagon fold (hexagons -> flat going down), the flat onset, stripes -> hexagons
-    (going down) and hexagons -> stripes (going up).
+    ``rows`` are dicts with ``R_over_h`` and the full-GSH thresholds ``gsh_hexagon_fold``
+    (hexagons -> flat going down), ``gsh_flat`` (the flat onset), ``gsh_stripe_lower``
+    (stripes -> hexagons going down), ``gsh_hexagon_upper`` (hexagons -> stripes going
+    up) and optionally ``gsh_hexagon_restable`` / ``gsh_hexagon_upper2`` (a second window
+    of stable hexagons further up); None where not reached. Radii whose hexagons have no
+    fold are left blank.
     """
     R = np.array([r["R_over_h"] for r in rows], dtype=float)
     lo, hi = float(np.min(R)) / 1.3, float(np.max(R)) * 1.3
@@ -580,49 +582,70 @@ def plot_threshold_diagram(
     def col(key: str) -> np.ndarray:
         return np.array([np.nan if r.get(key) is None else r[key] for r in rows], dtype=float)
 
-    fold, flat, s_low, h_up = (
-        col(f"gsh_{k}") for k in ("hexagon_fold", "flat", "stripe_lower", "hexagon_upper")
+    fold, flat, s_low, h_up, again, h_up2 = (
+        col(f"gsh_{k}")
+        for k in (
+            "hexagon_fold",
+            "flat",
+            "stripe_lower",
+            "hexagon_upper",
+            "hexagon_restable",
+            "hexagon_upper2",
+        )
     )
-    top = np.where(np.isfinite(h_up), h_up, sigma_max)
-    ax.fill_between(
-        R,
-        fold,
-        flat,
-        color=PHASE_COLOURS["hexagonal"],
-        alpha=0.12,
-        hatch="//",
-        label="full GSH: hexagons or flat (subcritical)",
+    ok = np.isfinite(fold)
+    R, fold, flat, s_low, h_up, again, h_up2 = (
+        a[ok] for a in (R, fold, flat, s_low, h_up, again, h_up2)
     )
-    ax.fill_between(
-        R, flat, s_low, color=PHASE_COLOURS["hexagonal"], alpha=0.25, label="full GSH: hexagons"
+    top = np.minimum(np.where(np.isfinite(h_up), h_up, sigma_max), sigma_max)
+    labyr_top = np.minimum(np.where(np.isfinite(again), again, sigma_max), sigma_max)
+    second_top = np.minimum(np.where(np.isfinite(h_up2), h_up2, sigma_max), sigma_max)
+    has_again = np.isfinite(again) & (again < sigma_max)
+    bands = (
+        (fold, flat, "hexagonal", 0.12, "//", "hexagons or flat (subcritical)"),
+        (flat, s_low, "hexagonal", 0.25, None, "hexagons"),
+        (s_low, top, "bistable", 0.3, None, "bistable"),
+        (top, labyr_top, "labyrinth", 0.2, None, "stripes"),
+        (
+            np.where(has_again, labyr_top, np.nan),
+            np.where(has_again, second_top, np.nan),
+            "bistable",
+            0.3,
+            "..",
+            "bistable again (hexagons restabilised)",
+        ),
     )
-    ax.fill_between(
-        R, s_low, top, color=PHASE_COLOURS["bistable"], alpha=0.3, label="full GSH: bistable"
-    )
-    ax.fill_between(
-        R,
-        np.where(np.isfinite(h_up), h_up, np.nan),
-        sigma_max,
-        color=PHASE_COLOURS["labyrinth"],
-        alpha=0.2,
-        label="full GSH: stripes",
-    )
+    for y0, y1, phase, alpha, hatch, label in bands:
+        ax.fill_between(
+            R,
+            y0,
+            y1,
+            color=PHASE_COLOURS[phase],
+            alpha=alpha,
+            hatch=hatch,
+            label=f"full GSH: {label}",
+        )
     for y, style, name in (
         (fold, "o-", "hexagon fold"),
         (s_low, "s-", "stripes stable from"),
         (h_up, "^-", "hexagons unstable from"),
+        (again, "v--", "hexagons stable again from"),
     ):
-        ax.plot(R, y, style, color="k", ms=4, lw=1, label=f"full GSH: {name}")
-    missing = ~np.isfinite(h_up)
-    if np.any(missing):
+        if np.any(np.isfinite(y)):
+            ax.plot(R, y, style, color="k", ms=4, lw=1, label=f"full GSH: {name}")
+    off = np.isfinite(h_up) & (h_up > sigma_max) | ~np.isfinite(h_up)
+    if np.any(off):
         ax.plot(
-            R[missing],
-            np.full(missing.sum(), sigma_max),
+            R[off],
+            np.full(off.sum(), sigma_max),
             "^",
             mfc="white",
             mec="k",
             clip_on=False,
-            label="hexagons stable to the range's end",
+            label=f"hexagons stable beyond {sigma_max:g}",
         )
+    if np.any(np.isfinite(fold)):  # the deepest fold in view (Eq. 3's limit sits higher)
+        y0, y1 = ax.get_ylim()
+        ax.set_ylim(min(y0, 1.1 * float(np.nanmin(fold))), y1)
     ax.legend(fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return fig

@@ -22,7 +22,7 @@ import pde
 import pytest
 
 from gsh_pypde import GSHParameters
-from gsh_pypde.cli import main
+from gsh_pypde.cli import build_parser, main
 from gsh_pypde.grids import SphereSurfaceGrid, SurfaceOfRevolutionGrid, Torus
 from gsh_pypde.grids.bases import basis_for_grid
 from gsh_pypde.pde import GSHPDE
@@ -421,6 +421,7 @@ def test_cli_continue_sigint_writes_what_was_computed(tmp_path):
     finally:
         proc.kill()
     assert proc.returncode == 130, err
+    assert "the continuation stopped (interrupted)" in err  # said, not reported finished
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "interrupted"
     assert s["branches"]["hexagons"]["points"] >= 1
@@ -431,6 +432,21 @@ def test_max_wall_stops_with_time_limit(tmp_path):
     result = run_continuation(spec, tmp_path / "w", max_wall=1e-3)
     assert result.status == "time limit" and result.exit_code == 3
     assert (tmp_path / "w" / "summary.json").is_file()
+    # regression: the upper half that never started was reported as "running"
+    assert result.branches["stripes"].status.endswith("up: not run")
+
+
+def test_cli_continue_repeated_from_and_help_defaults():
+    """Regressions: a second --from replaced the first; --help stated ppw 10 (it is 8)."""
+    args = build_parser().parse_args(["continue", "--from", "hexagons", "--from", "stripes"])
+    assert args.start == ["hexagons", "stripes"]
+    sub = build_parser()._subparsers._group_actions[0].choices["continue"]
+    helps = {a.dest: a.help for a in sub._actions}
+    spec = ContinuationSpec()
+    assert f"default {spec.ppw:g})" in helps["ppw"]
+    assert f"default {spec.max_steps})" in helps["max_steps"]
+    assert f"default {spec.nev})" in helps["nev"]
+    assert "resumable" not in helps["max_wall"]  # a continuation does not resume
 
 
 # ---------------------------------------------------------------------- slow
@@ -473,14 +489,26 @@ def test_larger_cell_admits_more_perturbations_same_hexagons():
 
 
 @pytest.mark.slow
-def test_thresholds_table_R20_to_1000():
-    rows = thresholds_table([20.0, 40.0, 100.0, 1000.0])
+def test_thresholds_table_R20_to_200():
+    """The table's measured facts at R/h = 20 to 200 (docs/theory.md): no fold and no
+    stable stripes at 20; below that an ordered fold < onset < stripes, a fold that
+    approaches the resonant normal form, and no weakly nonlinear upper threshold."""
+    r20, *rows = thresholds_table([20.0, 40.0, 100.0, 200.0])
+    assert all(r["status"] == "finished" for r in (r20, *rows))
+    # R/h = 20: the stable hexagons start at a branch point (11.8), not at a fold
+    assert r20["gsh_hexagon_fold"] is None and r20["gsh_hexagon_fold_kind"] == "branch point"
+    assert r20["gsh_stripe_lower"] is None  # stripes never stable on the 1x1 cell
     for r in rows:
-        assert r["status"] == "finished"
+        assert r["gsh_hexagon_fold_kind"] == "fold"
         assert r["gsh_hexagon_fold"] < r["gsh_flat"] < r["gsh_stripe_lower"]
-    # the fold approaches the resonant normal form as R/h grows (see the fast test)
+        # measured 4.8x, 21x and 82x Eq. 3's upper line at R/h = 40, 100, 200: the
+        # hexagons stay stable into a < 0 (3x leaves room for the step and cell)
+        assert r["gsh_hexagon_upper"] > 3 * r["eq3_hexagon_upper"]
+        assert r["gsh_hexagon_restable"] is None  # no second window below R/h = 300
+    # the fold approaches the resonant normal form as R/h grows (measured deviations
+    # 0.55, 0.087, 0.021; the fast test fits the kappa^2 law)
     dev = [abs(r["gsh_hexagon_fold"] / r["resonant_hexagon_fold"] - 1) for r in rows]
-    assert dev[-1] < dev[0]
+    assert dev[0] > dev[1] > dev[2]
 
 
 @pytest.mark.slow
@@ -491,8 +519,12 @@ def test_torus_newton_from_time_stepped_state():
     evo = evolve(GSHPDE(params), random_state(grid, 0.1, 0), (0, 5000), SolverOptions())
     problem = SteadyProblem(basis_for_grid(grid), ParameterFamily.coefficient(params, "a"))
     y0 = problem.space.pack(problem.basis.forward(evo.state.data))
+    # products on the torus grid (dealias "none") break the continuous rotation: no
+    # phase condition for it (with one, Newton stalled at 1e-7, measured)
+    assert problem.symmetry_defects(params.a)["rotation about the axis"] > 1e-3
     res = newton(problem, y0, params.a, max_iter=30)
-    assert res.converged, res.message
-    st = stability(problem, res.y, params.a, nev=4)
-    assert st.symmetry_modes == ["rotation about the axis"]
-    assert max(st.symmetry_residuals) < 1e-6
+    assert res.converged and res.residual < 1e-9, res.message
+    st = stability(problem, res.y, params.a, nev=4, method="dense")
+    assert st.symmetry_modes == [] and "rotation about the axis" in st.broken_symmetries
+    # a gradient flow: symmetric J on the torus as well (measured 3e-10)
+    assert st.asymmetry < 1e-8

@@ -101,6 +101,9 @@ _logger = logging.getLogger(__name__)
 #: relative step of the directional finite difference of N (central differences:
 #: truncation ~h^2, round-off ~1e-16/h; 1e-5 balances them near 1e-10)
 JVP_STEP = 1e-5
+#: a symmetry whose equivariance defect (SteadyProblem.symmetry_defects) is below this
+#: is exact for the discretisation and fixed by a phase condition
+EXACT_SYMMETRY = 1e-8
 #: largest Newton step relative to the state's rms amplitude (or 1 h)
 MAX_STEP = 0.5
 #: relative round-off level below which a projection component counts as zero
@@ -414,6 +417,7 @@ class SteadyProblem:
         self._models: OrderedDict[float, dict[str, Any]] = OrderedDict()
         self.fine = basis.dealiased(self.dealias)
         self.evaluations = 0  # nonlinear-term evaluations (cost counter)
+        self._defects: dict[str, float] | None = None
 
     @property
     def dim(self) -> int:
@@ -479,12 +483,48 @@ class SteadyProblem:
         sigma = max(float(np.max(lam)), 0.0) + self.rate_scale(p)
         return 1.0 / (lam - sigma)
 
-    def generators(self, y: np.ndarray) -> tuple[list[str], np.ndarray]:
+    def symmetry_defects(self, p: float, seed: int = 3) -> dict[str, float]:
+        r"""How exactly the discretisation keeps each continuous symmetry: the relative
+        defect :math:`|N'(u)\,Lu - L N(u)| / |L N(u)|` of the equivariance of the
+        nonlinear term on a smooth random state of rms 1 (:math:`L` the generator; the
+        linear part commutes with it in every basis). Computed once, at the first ``p``.
+
+        Products evaluated without full dealiasing break the continuous symmetries (the
+        torus basis evaluates them on its grid). Measured: 1e-10 on a patch and a sphere
+        with dealias "2" (the finite-difference Jacobian's error); patch "3/2" 1e-6 to
+        2e-5, "none" 3e-2 to 0.1; sphere "3/2" and "none" 0.3 to 0.9; torus 1.1.
+        """
+        if self._defects is None:
+            rng = np.random.default_rng(seed)
+            lam = self.model(p)["lam"]
+            y = rng.standard_normal(self.dim) / (1.0 + np.abs(lam) / self.rate_scale(p))
+            y /= np.linalg.norm(y)
+            gens = symmetry_generators(self.basis, self.space.unpack(y))
+            n_coef = self.space.unpack(self.nonlinear(y, p))
+            out = {}
+            for name, g in gens:
+                lu = self.space.pack(g)
+                lhs = self.jvp(y, p, lu) - self.model(p)["lam"] * lu
+                rhs = self.space.pack(dict(symmetry_generators(self.basis, n_coef))[name])
+                out[name] = float(np.linalg.norm(lhs - rhs) / max(np.linalg.norm(rhs), 1e-300))
+            self._defects = out
+        return dict(self._defects)
+
+    def generators(
+        self, y: np.ndarray, p: float | None = None, *, exact_only: bool = False
+    ) -> tuple[list[str], np.ndarray]:
         """Orthonormal symmetry directions at y (columns; rank-revealing, so that a
-        symmetry that leaves y invariant gives no column)."""
+        symmetry that leaves y invariant gives no column). ``exact_only``: only those
+        the discretisation keeps exactly (defect below :data:`EXACT_SYMMETRY`, at ``p``):
+        the ones for phase conditions."""
         if not self.symmetries:
             return [], np.zeros((self.dim, 0))
         gens = symmetry_generators(self.basis, self.space.unpack(y))
+        if exact_only:
+            if p is None:
+                raise ValueError("exact_only needs the parameter p")
+            defects = self.symmetry_defects(p)
+            gens = [g for g in gens if defects.get(g[0], 1.0) < EXACT_SYMMETRY]
         if not gens:
             return [], np.zeros((self.dim, 0))
         names = [g[0] for g in gens]
@@ -726,7 +766,7 @@ def newton(
     """
     check_positive("tol", tol)
     check_int("max_iter", max_iter, minimum=1)
-    _, T = problem.generators(y0) if phase else ([], np.zeros((problem.dim, 0)))
+    _, T = problem.generators(y0, p, exact_only=True) if phase else ([], np.zeros((problem.dim, 0)))
     res = _newton_core(
         problem, y0, p, T=T, y_ref=np.asarray(y0, dtype=float), arc=None, tol=tol, max_iter=max_iter
     )
@@ -767,8 +807,12 @@ DENSE_MAX = 400
 class Stability:
     """The largest eigenvalues of the Jacobian at a steady state (largest first).
 
-    ``eigenvalues`` exclude the symmetry zero modes ``symmetry_modes``, whose residuals
-    :math:`|J t_i| / a_c` (zero at an exact solution) are ``symmetry_residuals``.
+    ``eigenvalues`` exclude the symmetry zero modes ``symmetry_modes`` (the symmetries the
+    discretisation keeps exactly, :meth:`SteadyProblem.symmetry_defects`), whose
+    residuals :math:`|J t_i| / a_c` (zero at an exact solution) are
+    ``symmetry_residuals``. Symmetries broken by aliased products (the torus basis) are
+    not excluded; ``broken_symmetries`` gives the Rayleigh quotient and residual of their
+    direction, to recognise a near-zero eigenvalue that belongs to one.
     ``n_unstable`` counts eigenvalues above ``zero_tol`` (units of the rate);
     ``complete`` is False when the computed eigenvalues may not include all the positive
     ones. ``residual`` is the largest :math:`|J v - \\mu v| / a_c` of the pairs;
@@ -786,6 +830,7 @@ class Stability:
     complete: bool = True
     vectors: np.ndarray | None = field(default=None, repr=False)
     asymmetry: float = math.nan
+    broken_symmetries: dict[str, dict[str, float]] = field(default_factory=dict)
 
     @property
     def stable(self) -> bool:
@@ -799,6 +844,7 @@ class Stability:
             "stable": self.stable,
             "symmetry_modes": self.symmetry_modes,
             "symmetry_residuals": self.symmetry_residuals,
+            "broken_symmetries": self.broken_symmetries,
             "method": self.method,
             "residual": self.residual,
             "complete": self.complete,
@@ -879,7 +925,7 @@ def stability(
     method = check_choice("method", method, EIGEN_METHODS)
     check_int("nev", nev, minimum=1)
     n = problem.dim
-    names, T = problem.generators(y)
+    names, T = problem.generators(y, p, exact_only=True)
     if method == "auto":
         method = "dense" if n <= DENSE_MAX else "lobpcg"
     scale = problem.rate_scale(p)
@@ -906,6 +952,7 @@ def stability(
         for i in range(vec.shape[1])
     )
     sym = [float(np.linalg.norm(problem.jvp(y, p, T[:, i]))) / scale for i in range(T.shape[1])]
+    broken = _broken_symmetries(problem, y, p, names)
     return Stability(
         eigenvalues=mu,
         n_unstable=n_unstable,
@@ -917,7 +964,28 @@ def stability(
         complete=complete,
         vectors=vec,
         asymmetry=asym,
+        broken_symmetries=broken,
     )
+
+
+def _broken_symmetries(problem, y, p, exact: list[str]) -> dict[str, dict[str, float]]:
+    r"""Symmetries of the surface that the discretisation does not keep exactly, at y:
+    the Rayleigh quotient :math:`t \cdot J t / a_c` and :math:`|J t| / a_c` of their
+    normalised direction (not excluded from the eigenvalues: it is no eigenvector)."""
+    out = {}
+    scale = problem.rate_scale(p)
+    for name, g in symmetry_generators(problem.basis, problem.space.unpack(y)):
+        t = problem.space.pack(g)
+        nt = float(np.linalg.norm(t))
+        if name in exact or nt <= 1e-8 * max(float(np.linalg.norm(y)), 1e-300):
+            continue
+        t /= nt
+        jt = problem.jvp(y, p, t)
+        out[name] = {
+            "rayleigh": float(t @ jt) / scale,
+            "residual": float(np.linalg.norm(jt)) / scale,
+        }
+    return out
 
 
 # ---------------------------------------------------------------------- continuation
@@ -1100,7 +1168,7 @@ def _corrector(problem, pt: BranchPoint, s: float, settings, *, p_fixed: float |
     fixed parameter ``p_fixed``). Returns the NewtonResult and the predicted point."""
     tau_y, tau_p = pt.tangent_y, pt.tangent_p
     y_pred, p_pred = pt.y + s * tau_y, pt.p + s * tau_p
-    _, T = problem.generators(pt.y)
+    _, T = problem.generators(pt.y, pt.p, exact_only=True)
     if p_fixed is not None:
         res = _newton_core(
             problem,
@@ -1130,7 +1198,7 @@ def _corrector(problem, pt: BranchPoint, s: float, settings, *, p_fixed: float |
 def _accept(
     problem, pt: BranchPoint, res: NewtonResult, settings, *, with_stability: bool = True
 ) -> BranchPoint:
-    _, T = problem.generators(res.y)
+    _, T = problem.generators(res.y, res.p, exact_only=True)
     tau = tangent(problem, res.y, res.p, T, prev=(pt.tangent_y, pt.tangent_p))
     stab = _stab(problem, res.y, res.p, settings, pt.stability) if with_stability else None
     new = _make_point(problem, res.y, res.p, res.residual, tau, stab)
@@ -1284,7 +1352,7 @@ def continue_branch(
     if not start.converged:
         branch.status, branch.message = "failed", f"the start did not converge: {start.message}"
         return branch
-    _, T = problem.generators(start.y)
+    _, T = problem.generators(start.y, p0, exact_only=True)
     tau = tangent(problem, start.y, p0, T, prev=(np.zeros(problem.dim), float(direction)))
     pt = _make_point(
         problem, start.y, p0, start.residual, tau, _stab(problem, start.y, p0, settings)

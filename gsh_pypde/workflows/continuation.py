@@ -29,6 +29,8 @@ Thresholds (:func:`thresholds`)
     stability, None if it is stable to the end of the range), ``stripe_lower``
     (stripes -> hexagons going down: where the stable stripe segment ends) and ``flat``
     (flat -> pattern going up: the largest linear rate of the domain crosses zero).
+    Where hexagons that lost stability are stable again further up: ``hexagon_restable``
+    and the end of that segment, ``hexagon_upper2``.
 
 Closed forms for comparison (:func:`closed_form_thresholds`): main-text Eq. 3, SI
 Eq. 75 with the full coefficients (:func:`gsh_pypde.theory.boundaries_normal_form`), and
@@ -91,6 +93,7 @@ __all__ = [
     "cell_perturbations",
     "closed_form_thresholds",
     "compute_branches",
+    "extend_hexagons",
     "figure",
     "format_result",
     "format_thresholds_table",
@@ -574,7 +577,9 @@ def compute_branches(
             if halves[label].status == "interrupted":
                 break
         down = halves.get("down")
-        up = halves.get("up") or Branch(key, spec.parameter, points=down.points[:1])
+        up = halves.get("up")
+        if up is None:  # stopped going down: the upper half never ran
+            up = Branch(key, spec.parameter, points=down.points[:1], status="not run")
         result.branches[key] = _merge(key, down, up)
         result.halves[key] = {k: f"{b.status}: {b.message}" for k, b in halves.items()}
         if any(b.status == "interrupted" for b in halves.values()):
@@ -651,6 +656,20 @@ def _main_segment(branch: Branch, start_index: int) -> tuple[int, int] | None:
     return max(segs, key=lambda s: float(np.max(arr["U"][s[0] : s[1] + 1])))
 
 
+#: keys of a second stable hexagon segment above the first (:func:`thresholds`)
+_AGAIN = ("hexagon_restable", "hexagon_upper2")
+
+
+def _stable_again(branch: Branch, seg: tuple[int, int]) -> dict[str, Any]:
+    """Where hexagons that lost stability going up are stable again, and where that
+    second stable segment ends (keys :data:`_AGAIN`), if the branch has one."""
+    later = [s for s in _segments(branch.arrays()["stable"]) if s[0] > seg[1]]
+    if not later or branch.points[later[0][0]].p < branch.points[seg[1]].p:
+        return {}
+    ends = _segment_ends(branch, later[0])
+    return {_AGAIN[0]: ends["lower"], _AGAIN[1]: ends["upper"]}
+
+
 def thresholds(result: ContinuationResult) -> dict[str, Any]:
     """Full-GSH thresholds from the branches (module docstring): each a dict with
     ``value`` (None: not reached in the range), ``kind`` and ``note``."""
@@ -670,6 +689,8 @@ def thresholds(result: ContinuationResult) -> dict[str, Any]:
             out[lower_key] = {"value": None, "kind": "none", "note": "no stable point"}
             continue
         ends = _segment_ends(branch, seg)
+        if name == "hexagons":
+            out.update(_stable_again(branch, seg))
         out[lower_key] = ends["lower"]
         if name == "hexagons" and ends["lower"]["kind"] not in ("fold", "none"):
             low = ends["lower"]
@@ -699,8 +720,9 @@ def thresholds_table(
     to Eq. 3, SI Eq. 75 with the full coefficients and with the resonant coupling.
 
     Each radius runs the default range (fine steps where the closed forms put the
-    thresholds); where the hexagons are still stable at its end, their branch is
-    continued on to ``sigma_max`` to find where they lose stability.
+    thresholds); then the hexagon branch is continued on to ``sigma_max``
+    (:func:`extend_hexagons`) to find where it loses stability if it has not yet, and
+    whether it is stable again further up.
     """
     rows = []
     for R in R_over_h:
@@ -711,11 +733,10 @@ def thresholds_table(
         params = spec.params()
         t0 = time.perf_counter()
         result = compute_branches(spec, monitor=monitor)
+        if "hexagons" in result.branches and result.p_range[1] < sigma_max:
+            extend_hexagons(result, sigma_max)
         th = result.thresholds
         hi = result.p_range[1]
-        if th.get("hexagon_upper", {}).get("kind") == "none" and hi < sigma_max:
-            th["hexagon_upper"] = _extend_upper(result, sigma_max)
-            hi = sigma_max
         row = {
             "R_over_h": float(R),
             "kappa": 1.0 / float(R),
@@ -723,7 +744,7 @@ def thresholds_table(
             "status": result.status,
             "sigma_range": [result.p_range[0], hi],
         }
-        for key in ("flat", "hexagon_fold", "stripe_lower", "hexagon_upper"):
+        for key in ("flat", "hexagon_fold", "stripe_lower", "hexagon_upper", *_AGAIN):
             row[f"gsh_{key}"] = th.get(key, {}).get("value")
             row[f"gsh_{key}_kind"] = th.get(key, {}).get("kind")
             row[f"gsh_{key}_at"] = th.get(key, {}).get("at")
@@ -739,6 +760,34 @@ def thresholds_table(
         if result.status in ("interrupted", "terminated", "time limit"):
             break
     return rows
+
+
+def extend_hexagons(result: ContinuationResult, p_max: float) -> None:
+    """Continue the hexagon branch of ``result`` from its upper end on to ``p_max``, in
+    place (the points and special points are appended; the range grows to ``p_max``)."""
+    branch = result.branches["hexagons"]
+    problem = result.problems["hexagons"]
+    end = branch.points[-1]
+    if end.p >= p_max or "up: range" not in branch.status:  # only a branch that ran on
+        return
+    span = p_max - end.p
+    ext = continue_branch(
+        problem,
+        end.y,
+        end.p,
+        (end.p - 0.01 * span, p_max),
+        direction=1,
+        settings=_settings(result.spec, span),
+        name="hexagons (extended)",
+    )
+    offset = len(branch.points) - 1
+    branch.points.extend(ext.points[1:])
+    for sp in ext.special:
+        branch.special.append(_reindexed(sp, offset + sp.index))
+    branch.status += f"; extended: {ext.status}"
+    branch.wall_time += ext.wall_time
+    branch.evaluations += ext.evaluations
+    result.p_range = (result.p_range[0], float(p_max))
 
 
 def _gsh_cell(row: dict[str, Any], key: str) -> str:
@@ -757,33 +806,6 @@ def _gsh_cell(row: dict[str, Any], key: str) -> str:
     return "never"
 
 
-def _extend_upper(result: ContinuationResult, sigma_max: float) -> dict[str, Any]:
-    """Continue the hexagon branch from its upper end to ``sigma_max``; the first loss of
-    stability there (or 'none')."""
-    branch = result.branches["hexagons"]
-    problem = result.problems["hexagons"]
-    end = max(branch.points, key=lambda q: q.p)
-    span = sigma_max - end.p
-    settings = _settings(result.spec, span)
-    ext = continue_branch(
-        problem,
-        end.y,
-        end.p,
-        (end.p - 0.01 * span, sigma_max),
-        direction=1,
-        settings=settings,
-        name="hexagons (extended)",
-    )
-    for sp in ext.special:
-        if sp.kind == "branch point" and sp.note.startswith("unstable eigenvalues 0"):
-            return {"value": sp.p, "kind": sp.kind, "U": sp.U, "note": sp.note}
-    return {
-        "value": None,
-        "kind": "none",
-        "note": f"stable to {result.spec.parameter} = {sigma_max:g} ({ext.status})",
-    }
-
-
 def format_thresholds_table(rows: list[dict[str, Any]]) -> str:
     """Plain-text table: each threshold as full GSH | Eq. 3 | normal form (SI Eq. 75, full
     coefficients) | normal form with the resonant coupling."""
@@ -800,6 +822,14 @@ def format_thresholds_table(rows: list[dict[str, Any]]) -> str:
             ]
             cells.append("".join(f"{v:>11}" for v in vals))
         lines.append(f"{r['R_over_h']:6g} | " + " | ".join(cells))
+    again = [
+        f"R/h = {r['R_over_h']:g}: {r['gsh_hexagon_restable']:.4g} to "
+        + (f"{r['gsh_hexagon_upper2']:.4g}" if r.get("gsh_hexagon_upper2") else "the end")
+        for r in rows
+        if r.get("gsh_hexagon_restable") is not None
+    ]
+    if again:
+        lines.append("full GSH hexagons stable again (second window): " + "; ".join(again))
     return "\n".join(lines)
 
 
