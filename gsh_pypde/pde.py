@@ -136,7 +136,7 @@ from pde.fields import ScalarField
 from pde.grids.boundaries import set_default_bc
 from pde.pdes.base import SDEBase, expr_prod
 
-from . import density
+from . import _pointwise, density
 from .grids.bases import SpectralBasis, basis_for_grid
 from .parameters import GSHParameters
 from .tools.validation import check_choice, check_nonnegative
@@ -147,6 +147,7 @@ if TYPE_CHECKING:
     from pde.grids.boundaries.axes import BoundariesData
 
 __all__ = [
+    "ConstantCurvatureTerms",
     "GSHPDE",
     "active_terms",
     "energy_density",
@@ -232,6 +233,69 @@ def energy_density(
     if G2 != 0.0:
         dens -= (0.125 * G2) * u2 * lap_u2
     return dens
+
+
+class ConstantCurvatureTerms:
+    r"""The constant-curvature nonlinearity and energy in a basis, fused and allocation-lean.
+
+    ``terms(c)`` is :math:`\hat N(\hat u)` (the rate minus its linear part),
+    :meth:`energy` the discrete energy :math:`F_h` and :meth:`with_energy` both from one
+    set of transforms (the adaptive solver's energy test then costs no extra
+    transforms). The grid arithmetic is one compiled pass
+    (:mod:`gsh_pypde._pointwise`); the transforms are those of the basis'
+    :class:`~gsh_pypde.grids.bases.ProductGrid`, into buffers kept between calls (so
+    one instance must not be called from several threads at once). Where the grid
+    resolves cubic products exactly and the basis has a gradient (the sphere with
+    dealias ``"2"``), :math:`L(u^2) = 2|\nabla u|^2 + 2 u L u` replaces the transforms
+    of :math:`u^2`: the same discrete rate and energy (the module docstring's identity
+    holds pointwise for band-limited fields), fewer transforms.
+
+    Args:
+        coefficients: the coefficient dict (curvature terms zeroed where unused).
+        grid: the product grid.
+        need_u2: whether :math:`L(u^2)` terms are present.
+    """
+
+    def __init__(self, coefficients: Coefficients, grid: Any, need_u2: bool):
+        self.grid = grid
+        self.need_u2 = bool(need_u2)
+        self.gradient_form = self.need_u2 and bool(grid.gradient_exact)
+        if not self.need_u2:
+            self.mode = _pointwise.MODE_NONE
+        elif self.gradient_form:
+            self.mode = _pointwise.MODE_GRADIENT
+        else:
+            self.mode = _pointwise.MODE_LAPLACE
+        self.co = _pointwise.coefficient_vector(coefficients, grid.gradient_scale)
+        self._u, self._lu, self._x1, self._out = (grid.empty() for _ in range(4))
+        self._g = np.empty((2, *grid.shape2d)) if self.gradient_form else None
+
+    def _evaluate(self, c: np.ndarray, rate: bool, energy: bool) -> tuple[Any, float]:
+        g = self.grid
+        u = g.values(c, self._u)
+        lu = g.laplacian_values(c, self._lu) if (self.need_u2 or energy) else u
+        x1 = x2 = u
+        if self.mode == _pointwise.MODE_LAPLACE:
+            np.multiply(u, u, out=self._x1)
+            x1 = g.laplacian_of(self._x1, self._x1)
+        elif self.mode == _pointwise.MODE_GRADIENT:
+            x1, x2 = g.gradient(c, self._g)
+        out = self._out
+        e = _pointwise.constant_terms(
+            u, lu, x1, x2, out, g.row_weights, self.co, self.mode, rate=rate, energy=energy
+        )
+        return (g.project(out) if rate else None), e
+
+    def __call__(self, c: np.ndarray) -> np.ndarray:
+        return self._evaluate(c, True, False)[0]
+
+    def with_energy(self, c: np.ndarray) -> tuple[np.ndarray, float]:
+        """``(N(c), F_h(c))`` from one set of transforms."""
+        return self._evaluate(c, True, True)
+
+    def energy(self, c: np.ndarray) -> float:
+        """The discrete energy :math:`F_h` of the coefficients."""
+        return self._evaluate(c, False, True)[1]
 
 
 # ------------------------------------------------------------------ varying curvature
@@ -496,30 +560,9 @@ class GSHPDE(SDEBase):
         return self._nonlinear_general(basis, fine)
 
     def _nonlinear_constant(self, basis: SpectralBasis, fine: SpectralBasis) -> Callable:
-        k = self.coefficients
-        b, c, G1, G2h = k["b"], k["c"], k["Gamma1"], 0.5 * k["Gamma2"]
-        has_b, has_G1, has_G2 = (self.terms[n] for n in ("b", "Gamma1", "Gamma2"))
-        if not self.curvature_terms:
-            has_G1 = has_G2 = False
-        lam = fine.eigenvalues
-
-        def nonlinear(coeffs: np.ndarray) -> np.ndarray:
-            cf = basis.pad(coeffs, fine)
-            u = fine.backward(cf)
-            u2 = u * u
-            out = (-c) * u2 * u
-            if has_b:
-                out -= b * u2
-            if has_G1 or has_G2:
-                # L(u^2) from the full fine-grid u^2 (no truncation before L)
-                lap_u2 = fine.backward(lam * fine.forward(u2))
-                if has_G1:
-                    out += G1 * (0.5 * lap_u2 + u * fine.backward(lam * cf))
-                if has_G2:
-                    out += G2h * u * lap_u2
-            return basis.project(out, fine)
-
-        return nonlinear
+        k = self._active_coefficients()
+        need_u2 = k["Gamma1"] != 0.0 or k["Gamma2"] != 0.0
+        return ConstantCurvatureTerms(k, basis.product_grid(fine), need_u2)
 
     def _nonlinear_general(self, basis: SpectralBasis, fine: SpectralBasis) -> Callable:
         calc = fine.calculus
@@ -541,8 +584,6 @@ class GSHPDE(SDEBase):
         \\hat u` where the module docstring says so.
         """
         fine = basis.dealiased(basis.check_dealias(dealias))
-        lam = fine.eigenvalues
-        k = self.coefficients
         if basis.calculus is not None:
             calc = fine.calculus
             tens = self.tensors(calc)
@@ -551,18 +592,8 @@ class GSHPDE(SDEBase):
                 return self.general_energy(fine.backward(basis.pad(c, fine)), calc, tens)
 
             return energy_general
-        if not self.curvature_terms:
-            k = dict(k, Gamma1=0.0, Gamma2=0.0)
-        need_u2 = k["Gamma2"] != 0.0
-
-        def energy(c: np.ndarray) -> float:
-            cf = basis.pad(c, fine)
-            u = fine.backward(cf)
-            lap_u = fine.backward(lam * cf)
-            lap_u2 = fine.backward(lam * fine.forward(u * u)) if need_u2 else None
-            return fine.integrate(energy_density(u, lap_u, lap_u2, k))
-
-        return energy
+        terms = self._nonlinear_constant(basis, fine)
+        return terms.energy
 
     # ------------------------------------------------------------------ py-pde rates
     def _check_state(self, state: Any) -> None:

@@ -45,6 +45,13 @@ The curvature enters in one of two ways, and ``calculus`` says which:
   ``integrate_gradient_terms(f)``, ``laplace_beltrami(u)`` and ``integrate_data(u)``.
   With it the discrete rate is the exact gradient of the discrete energy.
 
+Products of the constant-curvature fast path go through
+``product_grid(fine) -> ProductGrid`` (:class:`ProductGrid`): the transforms between this
+basis' coefficients and the values on the product grid of ``fine``, into buffers that are
+reused from call to call. The default is built from the primitives above; a basis may
+supply a faster one (no padding copies, degree-L transforms on the fine grid, the
+gradient form of :math:`L(u^2)`). ``set_threads(n)`` sets the threads of its transforms.
+
 A basis is found from a grid through :func:`register_basis` / :func:`basis_for_grid`;
 grid modules register their bases when they are imported.
 """
@@ -64,6 +71,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "DEALIAS_OPTIONS",
+    "ProductGrid",
     "SpectralBasis",
     "basis_for_grid",
     "parse_dealias",
@@ -199,6 +207,79 @@ class SpectralBasis(ABC):
     def max_abs_bound(self, coeffs: np.ndarray) -> float:
         """Cheap upper bound of ``max |u|`` from the coefficients (default: exact)."""
         return float(np.max(np.abs(self.backward(coeffs))))
+
+    #: threads of the transforms (:meth:`set_threads`)
+    threads: int = 1
+
+    def set_threads(self, threads: int) -> None:
+        """Threads used by this basis' transforms (and those of its fine grids)."""
+        self.threads = int(threads)
+
+    def product_grid(self, fine: SpectralBasis) -> ProductGrid:
+        """Transforms between these coefficients and the product grid of ``fine``."""
+        return ProductGrid(self, fine)
+
+
+class ProductGrid:
+    """Transforms between a basis' coefficients and the values on a product grid.
+
+    The operations the constant-curvature nonlinearity needs, writing into the
+    buffers they are given (or returning a new array where a library cannot write into
+    one: use the returned array). Values are handled as 2D arrays (``shape2d``: rows and
+    points per row) with quadrature weights per row (``row_weights``), the layout of
+    the kernels of :mod:`gsh_pypde._pointwise`. This default goes through
+    ``pad``/``backward``/``forward``/``project`` of the bases.
+
+    Attributes:
+        gradient_exact: whether :meth:`gradient` is available and
+            :math:`L(u^2) = 2|\nabla u|^2 + 2uLu` holds exactly on this grid for every
+            retained u (then the gradient form costs fewer transforms).
+        gradient_scale: factor of :math:`|g|^2` for the components :meth:`gradient`
+            returns (1/R^2 on a sphere of radius R).
+    """
+
+    gradient_exact = False
+    gradient_scale = 1.0
+
+    def __init__(self, basis: SpectralBasis, fine: SpectralBasis):
+        self.basis, self.fine = basis, fine
+        shape = tuple(fine.shape)
+        self.shape = shape
+        self.shape2d = (shape[0], int(np.prod(shape[1:]))) if len(shape) > 1 else (1, shape[0])
+        # weight of each point of a row: the uniform rule (bases with other quadratures
+        # override this)
+        self.row_weights = np.full(self.shape2d[0], fine.volume / float(np.prod(shape)))
+        self.lam = basis.eigenvalues
+
+    def empty(self) -> np.ndarray:
+        """A 2D value buffer of the product grid."""
+        return np.empty(self.shape2d)
+
+    def _into(self, values: np.ndarray, out: np.ndarray) -> np.ndarray:
+        out[...] = np.reshape(values, self.shape2d)
+        return out
+
+    def values(self, coeffs: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Values of the field with these (coarse) coefficients."""
+        return self._into(self.fine.backward(self.basis.pad(coeffs, self.fine)), out)
+
+    def laplacian_values(self, coeffs: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Values of its Laplacian."""
+        return self.values(self.lam * coeffs, out)
+
+    def laplacian_of(self, values: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Values of :math:`L` applied to the fine-basis expansion of grid values."""
+        fine = self.fine
+        c = fine.forward(np.reshape(values, self.shape))
+        return self._into(fine.backward(fine.eigenvalues * c), out)
+
+    def gradient(self, coeffs: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Components of the gradient, ``out`` of shape ``(2, *shape2d)``."""
+        raise NotImplementedError(f"{type(self).__name__} has no gradient")
+
+    def project(self, values: np.ndarray) -> np.ndarray:
+        """Coarse coefficients of the projection of grid values (a new array)."""
+        return self.basis.project(np.reshape(values, self.shape), self.fine)
 
 
 _REGISTRY: dict[type, Callable[[Any], SpectralBasis]] = {}

@@ -2,7 +2,8 @@ r"""Real Fourier basis of a periodic :class:`~pde.grids.CartesianGrid` (planar p
 
 :class:`FourierBasis` implements :class:`~gsh_pypde.grids.bases.SpectralBasis` with real
 FFTs (``scipy.fft.rfftn``/``irfftn``, ``norm="forward"`` so coefficients are
-grid-independent amplitudes, one worker thread; scipy caches the FFT plans). The Nyquist
+grid-independent amplitudes, one worker thread unless :meth:`FourierBasis.set_threads`
+says otherwise; scipy caches the FFT plans). The Nyquist
 modes of even-sized axes are not retained: they are not real sinusoid pairs and would
 make padding ambiguous. Importing this module registers the basis for periodic
 CartesianGrids.
@@ -20,7 +21,7 @@ import numpy as np
 import scipy.fft as sfft
 from pde.grids import CartesianGrid
 
-from .bases import DEALIAS_OPTIONS, SpectralBasis, parse_dealias, register_basis
+from .bases import DEALIAS_OPTIONS, ProductGrid, SpectralBasis, parse_dealias, register_basis
 
 __all__ = ["FourierBasis", "fft_size"]
 
@@ -87,6 +88,7 @@ class FourierBasis(SpectralBasis):
             mult[..., -1] = 1.0
         self._mult = np.where(mask, mult, 0.0)
         self._pad_index: dict[tuple[int, ...], tuple[Any, Any]] = {}
+        self._fine: dict[int, FourierBasis] = {}
         # index of -k along every axis but the last (the Hermitian-redundant plane)
         self._neg_index = np.ix_(*[(-np.arange(n)) % n for n in self.shape[:-1]])
 
@@ -108,7 +110,7 @@ class FourierBasis(SpectralBasis):
 
     # -- transforms ---------------------------------------------------------------
     def forward(self, values: np.ndarray) -> np.ndarray:
-        coeffs = sfft.rfftn(values, s=self.shape, norm="forward", workers=1)
+        coeffs = sfft.rfftn(values, s=self.shape, norm="forward", workers=self.threads)
         if self._has_nyquist:
             coeffs *= self._mask
         self._hermitize(coeffs)
@@ -132,7 +134,7 @@ class FourierBasis(SpectralBasis):
         plane *= 0.5
 
     def backward(self, coeffs: np.ndarray) -> np.ndarray:
-        return sfft.irfftn(coeffs, s=self.shape, norm="forward", workers=1)
+        return sfft.irfftn(coeffs, s=self.shape, norm="forward", workers=self.threads)
 
     def integrate(self, values: np.ndarray) -> float:
         # the uniform (cell-centred) rule is exact for trigonometric polynomials
@@ -155,13 +157,22 @@ class FourierBasis(SpectralBasis):
         order = DEALIAS_OPTIONS[parse_dealias(dealias)]
         if order == 1:
             return self
-        shape = []
-        for n in self.shape:
-            kmax = (n - 1) // 2
-            # products of `order` fields reach order*kmax; no alias may land on a
-            # retained mode |m| <= kmax:  M - order*kmax > kmax
-            shape.append(fft_size(max(n, (order + 1) * kmax + 1)))
-        return FourierBasis(tuple(shape), self.lengths)
+        if order not in self._fine:
+            shape = []
+            for n in self.shape:
+                kmax = (n - 1) // 2
+                # products of `order` fields reach order*kmax; no alias may land on a
+                # retained mode |m| <= kmax:  M - order*kmax > kmax
+                shape.append(fft_size(max(n, (order + 1) * kmax + 1)))
+            self._fine[order] = FourierBasis(tuple(shape), self.lengths)
+        fine = self._fine[order]
+        fine.threads = self.threads
+        return fine
+
+    def set_threads(self, threads: int) -> None:
+        self.threads = int(threads)
+        for fine in self._fine.values():
+            fine.threads = self.threads
 
     def _index(self, fine: FourierBasis) -> tuple[Any, Any]:
         key = fine.shape
@@ -200,6 +211,89 @@ class FourierBasis(SpectralBasis):
         out = np.zeros(self.coeff_shape, dtype=coeffs_fine.dtype)
         out[src] = coeffs_fine[dst]
         return out
+
+    def product_grid(self, fine: SpectralBasis) -> ProductGrid:
+        return FourierProducts(self, fine)
+
+    def blocks(self, fine: FourierBasis) -> list[tuple[tuple[slice, ...], tuple[slice, ...]]]:
+        """The retained modes as rectangular blocks: ``(coarse slices, fine slices)``.
+
+        Along every axis but the last the retained wavenumbers are ``0..p-1`` and
+        ``-q..-1``, two contiguous ranges; so padding and truncation are at most
+        ``2**(ndim - 1)`` slice copies (no fancy indexing).
+        """
+        ranges = []
+        last = len(self.shape) - 1
+        for i, (n, m) in enumerate(zip(self.shape, fine.shape, strict=True)):
+            p, q = _retained(n)
+            if i == last:
+                ranges.append([(slice(0, p), slice(0, p))])
+            else:
+                pairs = [(slice(0, p), slice(0, p))]
+                if q:
+                    pairs.append((slice(n - q, n), slice(m - q, m)))
+                ranges.append(pairs)
+        out = [((), ())]
+        for pairs in ranges:
+            out = [(a + (s,), b + (t,)) for a, b in out for s, t in pairs]
+        return out
+
+
+class FourierProducts(ProductGrid):
+    """Product-grid transforms of a :class:`FourierBasis`: padding by slice copies into
+    a zero buffer kept between calls, FFTs with the basis' threads, the projection
+    truncating before the Hermitian symmetrisation (on the coarse plane only)."""
+
+    def __init__(self, basis: FourierBasis, fine: FourierBasis):
+        super().__init__(basis, fine)
+        self._same = fine is basis
+        self._blocks = basis.blocks(fine) if not self._same else []
+        self._buf = np.zeros(fine.coeff_shape, dtype=np.complex128)
+        # L on the fine coefficients, zero on the Nyquist modes (the fine forward's mask)
+        self._lam_fine = fine.eigenvalues * fine._mask
+
+    def _padded(self, coeffs: np.ndarray, factor: np.ndarray | None = None) -> np.ndarray:
+        if self._same:
+            return coeffs if factor is None else coeffs * factor
+        buf = self._buf
+        for src, dst in self._blocks:
+            if factor is None:
+                buf[dst] = coeffs[src]
+            else:
+                np.multiply(coeffs[src], factor[src], out=buf[dst])
+        return buf
+
+    def _irfft(self, coeffs: np.ndarray, out: np.ndarray) -> np.ndarray:
+        fine = self.fine
+        # scipy.fft has no output argument: the new array is returned instead of `out`
+        v = sfft.irfftn(coeffs, s=fine.shape, norm="forward", workers=fine.threads)
+        return v.reshape(self.shape2d)
+
+    def values(self, coeffs: np.ndarray, out: np.ndarray) -> np.ndarray:
+        return self._irfft(self._padded(coeffs), out)
+
+    def laplacian_values(self, coeffs: np.ndarray, out: np.ndarray) -> np.ndarray:
+        return self._irfft(self._padded(coeffs, self.lam), out)
+
+    def laplacian_of(self, values: np.ndarray, out: np.ndarray) -> np.ndarray:
+        fine = self.fine
+        c = sfft.rfftn(values.reshape(fine.shape), norm="forward", workers=fine.threads)
+        c *= self._lam_fine
+        return self._irfft(c, out)
+
+    def project(self, values: np.ndarray) -> np.ndarray:
+        basis, fine = self.basis, self.fine
+        c = sfft.rfftn(values.reshape(fine.shape), norm="forward", workers=fine.threads)
+        if self._same:
+            if basis._has_nyquist:
+                c *= basis._mask
+        else:
+            out = np.zeros(basis.coeff_shape, dtype=np.complex128)
+            for src, dst in self._blocks:
+                out[src] = c[dst]
+            c = out
+        basis._hermitize(c)
+        return c
 
 
 def _cartesian_factory(grid: Any) -> SpectralBasis:

@@ -328,6 +328,14 @@ class SHT:
             f"nphi={self.nphi}, geometry={self.geometry!r}, nthreads={self.nthreads})"
         )
 
+    def set_threads(self, nthreads: int) -> None:
+        """Use `nthreads` threads for the transforms from now on (>= 1)."""
+        self.nthreads = _check_int(nthreads, "nthreads", 1)
+        self._threads_changed()
+
+    def _threads_changed(self) -> None:
+        """Hook of the backends: apply a new :attr:`nthreads`."""
+
     def same_grid(self, other: SHT) -> bool:
         """Whether `other` uses the same grid points (its lmax may differ)."""
         return (self.geometry, self.nlat, self.nphi) == (
@@ -452,6 +460,9 @@ class Ducc0SHT(SHT):
         self._scratch_alm = np.empty((1, self.nalm), dtype=np.complex128)
         self._kw = {"lmax": self.lmax, "geometry": self.geometry, "nthreads": self.nthreads}
 
+    def _threads_changed(self) -> None:
+        self._kw["nthreads"] = self.nthreads
+
     def _analysis(self, f, out):
         alm = None if out is None else out.reshape(1, self.nalm)
         if self._quadrature:
@@ -518,6 +529,12 @@ class ShtnsSHT(SHT):
         if reason is not None:
             msg = f"backend 'shtns' cannot do {self!r}: {reason}"
             raise ValueError(msg)
+        self._build()
+
+    def _threads_changed(self) -> None:
+        self._build()  # SHTns fixes its threads when the grid is set up
+
+    def _build(self) -> None:
         shtns = _import_shtns()
         self._sht = shtns.sht(
             self.lmax, self.lmax, norm=shtns.sht_orthonormal, nthreads=self.nthreads

@@ -29,6 +29,14 @@ three times as many rings as :math:`L`):
 
 The fine grids pick the fastest installed library (shtns when importable, else
 ducc0): they are Gauss-Legendre grids, which shtns supports, unlike the state grid.
+
+Products (:class:`SphereProducts`, the basis' :meth:`~SphereBasis.product_grid`) use
+degree-L transforms on the fine grid wherever the coefficients vanish above L (no
+padding copies) and, on the ``"2"`` grid, the gradient form
+:math:`L(u^2) = 2|\nabla u|^2 + 2 u L u` with one spin-1 synthesis instead of the
+degree-2L analysis and synthesis of :math:`u^2`: the same values (every factor is a
+band-limited polynomial evaluated exactly and the quadrature of the cubic terms is
+exact there), at about two thirds of the cost.
 """
 
 from __future__ import annotations
@@ -38,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from .bases import DEALIAS_OPTIONS, SpectralBasis, parse_dealias, register_basis
+from .bases import DEALIAS_OPTIONS, ProductGrid, SpectralBasis, parse_dealias, register_basis
 from .sht import _resize_index, make_dealiasing_sht, make_sht, resize_coefficients
 from .sphere import SphereSurfaceGrid
 
@@ -125,7 +133,22 @@ class SphereBasis(SpectralBasis):
                 kw = {"nlat": grid.nlat, "nphi": grid.nphi, "geometry": "GL", "nthreads": 1}
                 fine = SphereBasis(make_sht(2 * L, **kw), self.radius, low=make_sht(L, **kw))
             self._fine[name] = fine
+            if self.threads != 1:
+                self.set_threads(self.threads)
         return self._fine[name]
+
+    def set_threads(self, threads: int) -> None:
+        self.threads = int(threads)
+        for sht in (self.sht, self._low, *(f.sht for f in self._fine.values())):
+            if sht is not None:
+                sht.set_threads(self.threads)
+        for f in self._fine.values():
+            if f._low is not None:
+                f._low.set_threads(self.threads)
+            f.threads = self.threads
+
+    def product_grid(self, fine: SpectralBasis) -> ProductGrid:
+        return SphereProducts(self, fine)
 
     def pad(self, coeffs: np.ndarray, fine: SpectralBasis) -> np.ndarray:
         if fine is self or fine.lmax == self.lmax:  # type: ignore[attr-defined]
@@ -143,6 +166,51 @@ class SphereBasis(SpectralBasis):
             # the degree-L analysis on the fine grid is the same projection, cheaper
             return low.analysis(np.ascontiguousarray(values, dtype=float))
         return self.truncate(fine.forward(values), fine)
+
+
+class SphereProducts(ProductGrid):
+    """Product-grid transforms of a :class:`SphereBasis` (module docstring).
+
+    ``syn`` is the degree-L transform on the fine grid (the fine basis' own when its
+    degree is L, its ``low`` one otherwise); ``full`` the fine basis' transform, used
+    for the expansion of :math:`u^2` in the Laplacian form.
+    """
+
+    def __init__(self, basis: SphereBasis, fine: SphereBasis):
+        super().__init__(basis, fine)
+        low = fine._low if fine._low is not None else None
+        if fine is basis or fine.lmax == basis.lmax:
+            self.syn = fine.sht
+        elif low is not None and low.lmax == basis.lmax:
+            self.syn = low
+        else:  # pragma: no cover - the fine bases built by SphereBasis.dealiased
+            raise ValueError("the fine basis has no degree-L transform on its grid")
+        self.full = fine.sht
+        self.row_weights = np.ascontiguousarray(fine._w[:, 0])
+        # the gradient form is exact where cubic products are projected exactly
+        self.gradient_exact = self.syn.projection_degree >= 3 * basis.lmax
+        self.gradient_scale = 1.0 / basis.radius**2
+        self._lam_c = np.empty(basis.sht.nalm, dtype=np.complex128)
+        self._full_c = np.empty(self.full.nalm, dtype=np.complex128)
+        self._lam_full = fine.eigenvalues
+
+    def values(self, coeffs: np.ndarray, out: np.ndarray) -> np.ndarray:
+        return self.syn.synthesis(coeffs, out)
+
+    def laplacian_values(self, coeffs: np.ndarray, out: np.ndarray) -> np.ndarray:
+        np.multiply(coeffs, self.lam, out=self._lam_c)
+        return self.syn.synthesis(self._lam_c, out)
+
+    def laplacian_of(self, values: np.ndarray, out: np.ndarray) -> np.ndarray:
+        c = self.full.analysis(values, self._full_c)
+        c *= self._lam_full
+        return self.full.synthesis(c, out)
+
+    def gradient(self, coeffs: np.ndarray, out: np.ndarray) -> np.ndarray:
+        return self.syn.gradient(coeffs, out)
+
+    def project(self, values: np.ndarray) -> np.ndarray:
+        return self.syn.analysis(values)
 
 
 @register_basis(SphereSurfaceGrid)

@@ -108,6 +108,10 @@ class ETDScheme(ABC):
     error_order: ClassVar[int]
     #: evaluations of the nonlinear term per step
     stages: ClassVar[int]
+    #: whether :meth:`step` accepts ``n0 = N(c)`` computed by the caller (the solver
+    #: then reuses the evaluation at an accepted state for the next step and for the
+    #: retries after a rejection)
+    reuses_first_stage: ClassVar[bool] = False
 
     def __init__(self, lin: np.ndarray, nonlinear: Callable[[np.ndarray], np.ndarray]):
         self.lin = np.asarray(lin, dtype=float)
@@ -132,7 +136,9 @@ class ETDScheme(ABC):
 
     @abstractmethod
     def step(self, c: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
-        """Advance coefficients ``c`` by ``h``: ``(new, error estimate)``."""
+        """Advance coefficients ``c`` by ``h``: ``(new, error estimate)``.
+
+        Schemes with ``reuses_first_stage`` take a keyword ``n0``: ``N(c)`` if known."""
 
 
 @register_scheme
@@ -143,16 +149,22 @@ class ETDRK2(ETDScheme):
     order = 2
     error_order = 1
     stages = 2
+    reuses_first_stage = True
 
     def _make_coefficients(self, h: float) -> tuple[np.ndarray, ...]:
         e, p1, p2 = phi_functions(self.lin * h, 2)
         return e, h * p1, h * p2
 
-    def step(self, c: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    def step(
+        self, c: np.ndarray, h: float, n0: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         e, hp1, hp2 = self.coefficients(h)
-        nu = self.nonlinear(c)
-        a = e * c + hp1 * nu
-        corr = hp2 * (self.nonlinear(a) - nu)
+        nu = self.nonlinear(c) if n0 is None else n0
+        a = e * c
+        a += hp1 * nu
+        corr = self.nonlinear(a)
+        corr -= nu
+        corr *= hp2
         return a + corr, corr
 
 
@@ -164,6 +176,7 @@ class ETDRK4(ETDScheme):
     order = 4
     error_order = 2
     stages = 4
+    reuses_first_stage = True
 
     def _make_coefficients(self, h: float) -> dict[str, np.ndarray]:
         z = self.lin * h
@@ -180,17 +193,37 @@ class ETDRK4(ETDScheme):
             "hp2": h * p2,
         }
 
-    def step(self, c: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    def step(
+        self, c: np.ndarray, h: float, n0: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         co = self.coefficients(h)
         N = self.nonlinear
-        nu = N(c)
+        nu = N(c) if n0 is None else n0
         ec = co["E2"] * c
-        a = ec + co["Q"] * nu
+        a = co["Q"] * nu
+        a += ec
         na = N(a)
-        b = ec + co["Q"] * na
+        b = co["Q"] * na
+        b += ec
         nb = N(b)
-        cc = co["E2"] * a + co["Q"] * (2.0 * nb - nu)
+        cc = 2.0 * nb
+        cc -= nu
+        cc *= co["Q"]
+        cc += co["E2"] * a
         nc = N(cc)
-        new = co["E"] * c + co["f1"] * nu + 2.0 * co["f2"] * (na + nb) + co["f3"] * nc
-        low = co["E"] * c + co["hp1"] * nu + co["hp2"] * (nc - nu)
-        return new, new - low
+        ecn = co["E"] * c
+        new = co["f1"] * nu
+        new += ecn
+        nb += na
+        nb *= co["f2"]
+        nb *= 2.0
+        new += nb
+        new += co["f3"] * nc
+        # error estimate new - low, low = E c + h phi1 N_u + h phi2 (N_c - N_u)
+        nc -= nu
+        nc *= co["hp2"]
+        err = co["hp1"] * nu
+        err += ecn
+        err += nc
+        np.subtract(new, err, out=err)
+        return new, err

@@ -53,7 +53,7 @@ from pde.tools.math import OnlineStatistics
 
 from ..grids.bases import SpectralBasis, basis_for_grid, parse_dealias
 from ..pde import GSHPDE
-from ..tools.validation import check_choice, check_positive, check_range
+from ..tools.validation import check_choice, check_int, check_positive, check_range
 from . import imex  # noqa: F401  (registers the IMEX schemes)
 from .control import (
     BlowUpGuard,
@@ -87,6 +87,9 @@ class _Setup:
     guard: BlowUpGuard
     energy: Callable[[np.ndarray], float] | None
     noise_amp: np.ndarray | None
+    #: ``c -> (N(c), F_h(c))`` from one set of transforms, when the model provides it
+    #: and the scheme takes ``n0`` (the adaptive loop then reuses N at accepted states)
+    with_energy: Callable[[np.ndarray], tuple[np.ndarray, float]] | None = None
 
 
 class SpectralETDSolver(SolverBase):
@@ -115,6 +118,8 @@ class SpectralETDSolver(SolverBase):
             energy (costs one energy evaluation per step, about half an evaluation of
             the nonlinear term).
         backend: accepted for py-pde compatibility; only ``"auto"`` or ``"numpy"``.
+        threads: threads of the transforms (FFTs, spherical harmonic transforms), >= 1
+            (default 1). Set on the grid's basis, which equal grids share.
 
     Attributes:
         stop_check: None, or a callable ``stop_check(t)`` polled after every step; when
@@ -138,6 +143,7 @@ class SpectralETDSolver(SolverBase):
         guard_factor: float = 20.0,
         energy_check: bool = True,
         backend: str = "auto",
+        threads: int = 1,
     ):
         if not isinstance(pde, GSHPDE):
             raise ValueError(f"pde must be a GSHPDE, got {type(pde).__name__}")
@@ -160,6 +166,7 @@ class SpectralETDSolver(SolverBase):
         self.dealias = dealias if dealias == "auto" else parse_dealias(dealias)
         self.guard_factor = check_range("guard_factor", guard_factor, lo=1.0)
         self.energy_check = bool(energy_check)
+        self.threads = check_int("threads", threads, minimum=1)
         self.stop_check: Callable[[float], str | None] | None = None
         self._err_prev = 1.0
         self._restored: dict[str, float] | None = None
@@ -174,11 +181,18 @@ class SpectralETDSolver(SolverBase):
         dealias = basis.best_dealias() if self.dealias == "auto" else self.dealias
         dealias = basis.check_dealias(dealias)
         self.info["dealias"] = dealias
+        basis.set_threads(self.threads)
         nonlinear = self.pde.make_nonlinear(basis, dealias)
-        scheme = self._make_scheme(basis, nonlinear)
+        counted = self._counted(nonlinear)
+        scheme = self._make_scheme(basis, counted)
         u_scale = amplitude_scale(self.pde.params)
         guard = BlowUpGuard(basis, self.guard_factor, u_scale)
-        energy = self.pde.make_energy(basis, dealias) if adaptive and self.energy_check else None
+        energy = with_energy = None
+        if adaptive and self.energy_check:
+            fused = getattr(nonlinear, "with_energy", None)
+            if fused is not None and scheme.reuses_first_stage:
+                with_energy = self._counted(fused)
+            energy = self.pde.make_energy(basis, dealias)
         noise_amp = None
         if self.pde.is_sde:
             noise_amp = np.sqrt(float(self.pde.noise) / grid.cell_volumes)
@@ -186,9 +200,21 @@ class SpectralETDSolver(SolverBase):
         self.info.update(
             basis=repr(basis),
             fine_shape=getattr(fine, "shape", None),
+            fine_basis=repr(fine),
             amplitude_scale=u_scale,
+            threads=self.threads,
         )
-        return _Setup(grid, basis, scheme, guard, energy, noise_amp)
+        return _Setup(grid, basis, scheme, guard, energy, noise_amp, with_energy)
+
+    def _counted(self, func: Callable) -> Callable:
+        """``func`` counting its calls in ``info["rhs_evaluations"]``."""
+        info = self.info
+
+        def counted(c: np.ndarray) -> Any:
+            info["rhs_evaluations"] += 1
+            return func(c)
+
+        return counted
 
     def _make_scheme(self, basis: SpectralBasis, nonlinear: Callable) -> ETDScheme:
         """The scheme for the basis' kind of linear part, and the controller for it."""
@@ -263,9 +289,14 @@ class SpectralETDSolver(SolverBase):
         """``step(c, h, bound) -> (c_new, error ratio, reason)``; reason None if good."""
         basis, scheme, guard, ctrl = s.basis, s.scheme, s.guard, self.controller
 
-        def step(c: np.ndarray, h: float, bound: float) -> tuple[np.ndarray, float, str | None]:
+        def step(
+            c: np.ndarray, h: float, bound: float, n0: np.ndarray | None = None
+        ) -> tuple[np.ndarray, float, str | None]:
             with np.errstate(all="ignore"):
-                c_new, err_vec = scheme.step(c, h)
+                if n0 is None:
+                    c_new, err_vec = scheme.step(c, h)
+                else:
+                    c_new, err_vec = scheme.step(c, h, n0=n0)
                 reason = guard.check(c_new, bound)
                 if reason is not None:
                     return c_new, math.inf, reason
@@ -297,6 +328,7 @@ class SpectralETDSolver(SolverBase):
         self.info.update(
             dt=float(self.dt_default if dt is None else dt),
             steps=0,
+            rhs_evaluations=0,
             rejected_steps=0,
             energy_rejections=0,
             dt_adaptive=adaptive,
@@ -353,17 +385,24 @@ class SpectralETDSolver(SolverBase):
                 raise ValueError("the state is not finite at the start of the step")
             bound = s.guard.bound_for(state.data)
             c = basis.forward(state.data)
-            e_old = s.energy(c) if s.energy is not None else 0.0
+            n_c = n_new = None  # N at c and at c_new, when the fused evaluation gives them
+            if s.with_energy is not None:
+                n_c, e_old = s.with_energy(c)
+            else:
+                e_old = s.energy(c) if s.energy is not None else 0.0
             t, dt_opt, rejected_last = t_start, self.info["dt"], False
             stats = self.info["dt_statistics"]
             while t < t_end - 1e-12 * max(1.0, abs(t_end)):
                 clipped = t_end - t <= dt_opt * 1.0001
                 h = t_end - t if clipped else dt_opt
-                c_new, err, reason = step(c, h, bound)
+                c_new, err, reason = step(c, h, bound, n_c)
                 kind = "nonfinite" if reason is not None else ("error" if err > 1.0 else None)
                 if kind is None and s.energy is not None:
                     with np.errstate(all="ignore"):
-                        e_new = s.energy(c_new)
+                        if s.with_energy is not None:
+                            n_new, e_new = s.with_energy(c_new)
+                        else:
+                            e_new = s.energy(c_new)
                     if ctrl.energy_rose(e_new, e_old):
                         kind, reason = "energy", "the energy rises"
                         self.info["energy_rejections"] += 1
@@ -378,7 +417,7 @@ class SpectralETDSolver(SolverBase):
                     continue
                 if s.energy is not None:
                     e_old = e_new
-                t, c = (t_end if clipped else t + h), c_new
+                t, c, n_c = (t_end if clipped else t + h), c_new, n_new
                 self.info["steps"] += 1
                 stats.add(h)
                 if not clipped:
