@@ -117,13 +117,140 @@ def run_pypde(eq, state, t_end, solver, dt, budget, **kwargs):
     }
 
 
+# --------------------------------------------------------------------------- overhead
+class _FFTCounter:
+    """Stands in for ``scipy.fft`` in :mod:`gsh_pypde.grids.fourier`: counts (and can
+    time) every FFT call by kind and shape."""
+
+    def __init__(self, timed: bool = False):
+        import scipy.fft
+
+        self._fft, self.timed = scipy.fft, timed
+        self.calls: dict[tuple[str, tuple], int] = {}
+        self.cpu = 0.0
+
+    def _call(self, kind, x, **kw):
+        key = (kind, tuple(np.shape(x)), tuple(kw.get("s") or ()))
+        self.calls[key] = self.calls.get(key, 0) + 1
+        c0 = time.process_time()
+        out = getattr(self._fft, kind)(x, **kw)
+        self.cpu += time.process_time() - c0
+        return out
+
+    def rfftn(self, x, **kw):
+        return self._call("rfftn", x, **kw)
+
+    def irfftn(self, x, **kw):
+        return self._call("irfftn", x, **kw)
+
+
+def _fft_alone_ms(kind: str, shape: tuple, s: tuple) -> float:
+    """Median CPU ms of one FFT as the basis calls it (one worker)."""
+    import scipy.fft
+
+    rng = np.random.default_rng(0)
+    x = rng.standard_normal(shape)
+    if kind == "irfftn":
+        x = x + 1j * rng.standard_normal(shape)
+    func = getattr(scipy.fft, kind)
+    kw = {"norm": "forward", "workers": 1}
+    if s:
+        kw["s"] = s
+    func(x, **kw)
+    n = 200
+    samples = []
+    for _ in range(5):
+        c0 = time.process_time()
+        for _ in range(n):
+            func(x, **kw)
+        samples.append((time.process_time() - c0) / n)
+    return float(np.median(samples)) * 1e3
+
+
+def overhead_table(sizes=(64, 128), t_end: float = 200.0) -> None:
+    """Per-step cost of the spectral solver against the FFTs it performs."""
+    import gsh_pypde.grids.fourier as fourier
+    from gsh_pypde.solvers import SpectralETDSolver
+
+    params = GSHParameters.from_dimensionless(eta=0.328, nu=0.5, kappa=0.025, sigma_e=1.0)
+    eq = GSHPDE(params)
+    rows = []
+    for n in sizes:
+        for mode in ("fixed dt 1", "adaptive 1e-4"):
+            grid = pde.CartesianGrid([[0, n * 0.5]] * 2, [n, n], periodic=True)
+            rng = np.random.default_rng(12345)
+            state = pde.ScalarField(grid, 0.05 * rng.standard_normal(grid.shape))
+            adaptive = mode.startswith("adaptive")
+            solver = SpectralETDSolver(eq, adaptive=adaptive, tolerance=1e-4)
+            stepper = solver.make_stepper(state, dt=None if adaptive else 1.0)
+            stepper(state, 0.0, 10.0)  # warm-up: plans, coefficients, kernels
+            counter = _FFTCounter()
+            real = fourier.sfft
+            fourier.sfft = counter
+            try:
+                steps0 = solver.info["steps"]
+                c0 = time.process_time()
+                stepper(state, 10.0, 10.0 + t_end)
+                cpu = time.process_time() - c0
+            finally:
+                fourier.sfft = real
+            steps = solver.info["steps"] - steps0
+            fft_ms = sum(
+                k * _fft_alone_ms(kind, shape, s) for (kind, shape, s), k in counter.calls.items()
+            )
+            n_fft = sum(counter.calls.values())
+            rows.append(
+                [
+                    f"{n}^2",
+                    solver.info["dealias"],
+                    mode,
+                    str(steps),
+                    f"{cpu / steps * 1e3:.3f}",
+                    f"{n_fft / steps:.1f}",
+                    f"{fft_ms / steps:.3f}",
+                    f"{counter.cpu / steps * 1e3:.3f}",
+                    f"{cpu * 1e3 / fft_ms:.2f}",
+                ]
+            )
+    header = [
+        "patch",
+        "dealias",
+        "step size",
+        "steps",
+        "cpu ms/step",
+        "FFTs/step",
+        "FFT alone ms/step",
+        "FFT in situ ms/step",
+        "step / FFT",
+    ]
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
+    fmt = "  ".join(f"{{:>{w}}}" for w in widths)
+    print(f"\nper-step overhead over the FFTs (ETDRK4, defaults, t = 10 -> {10 + t_end:g}):")
+    print(fmt.format(*header))
+    print(fmt.format(*("-" * w for w in widths)))
+    for r in rows:
+        print(fmt.format(*r))
+    print(
+        "(cpu ms/step: process time of the stepper over the run; FFT alone: each call "
+        "timed alone with the same shape, times its count; in situ: time inside the FFT "
+        "calls during the run; step / FFT = cpu / FFT alone, target <= 2)"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--t-end", type=float, default=1000.0)
     parser.add_argument("--n", type=int, default=128)
     parser.add_argument("--dx", type=float, default=0.5)
     parser.add_argument("--budget", type=float, default=300.0, help="seconds per py-pde run")
+    parser.add_argument(
+        "--overhead-only", action="store_true", help="only the per-step overhead table"
+    )
     args = parser.parse_args()
+    if args.overhead_only:
+        print("machine:", machine_info())
+        overhead_table()
+        return
 
     print("machine:", machine_info())
     times = []
@@ -258,6 +385,7 @@ def main() -> None:
         "ratio = fastest py-pde time / spectral time, shown where the spectral error is "
         "<= the most accurate py-pde error"
     )
+    overhead_table()
 
 
 if __name__ == "__main__":

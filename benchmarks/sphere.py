@@ -9,7 +9,7 @@ initial noise of standard deviation 0.1 (seed 1). Tables:
    ``gradient`` methods of the SHT classes, so the solver's internal transform objects
    are caught), each timed alone on the same grid, plus the time spent inside them
    during the steps, and the overhead ratio step time / transform time (project target
-   <= 1.5); then measured what-ifs for the package (cheaper ways to the same N(u));
+   <= 1.3);
 3. time to a formed pattern: adaptive tolerance 1e-4 to t = 3000 (hexagons at R/h = 80)
    at lmax 127 and 111 (= 2 k_c R);
 4. Dedalus v3 comparison (only when ``import dedalus`` works; Dedalus is not a dependency):
@@ -47,8 +47,6 @@ for _var in ("OMP_NUM_THREADS", "NUMBA_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MK
     os.environ.setdefault(_var, "1")
 
 import numpy as np  # noqa: E402  (after the thread settings above)
-
-from gsh_pypde.grids import basis_for_grid  # noqa: E402
 
 SCENE = {"gamma0": -0.08, "a": 0.0151, "c": 0.0095, "radius": 80.0}
 SEED = 1
@@ -361,8 +359,8 @@ def time_transform(sht, kind: str, repeats: int) -> tuple[float, float]:
 
 
 def table_transforms(results: dict, repeats: int) -> None:
-    print("\n== 2. transforms per step and overhead ratio (target: step <= 1.5 x transforms) ==")
-    rows, detail, what_if = [], [], []
+    print("\n== 2. transforms per step and overhead ratio (target: step <= 1.3 x transforms) ==")
+    rows, detail = [], []
     for (lmax, dealias), run in results.items():
         info = count_transforms(run)
         t_wall = t_cpu = 0.0
@@ -401,15 +399,6 @@ def table_transforms(results: dict, repeats: int) -> None:
                 f"{situ['ratio_wall']:.2f}",
             ]
         )
-        for probe in (_what_if_fused, _what_if_low_degree, _what_if_gradient_form):
-            try:
-                result = probe(run, repeats)
-            except Exception as exc:  # the package's internals may have changed
-                result = f"{probe.__name__} skipped: {type(exc).__name__}: {exc}"
-            if isinstance(result, str):
-                what_if.append(result)
-            elif result:
-                what_if.extend(result)
     header = ["transform", "kind", "calls/step", "wall ms", "cpu ms", "share of step (cpu)"]
     print(_table(["lmax", "dealias", *header], detail))
     print(
@@ -432,157 +421,11 @@ def table_transforms(results: dict, repeats: int) -> None:
     ]
     print(_table(header, rows))
     print(
-        "(ms per step; ratio = step / transforms, target <= 1.5. Left: step of table 1 over "
+        "(ms per step; ratio = step / transforms, target <= 1.3. Left: step of table 1 over "
         "the sum of calls x time alone. *: same chunks of steps, time spent inside the "
         "transform calls measured during the steps (cold caches, fresh arrays), median of "
         "per-chunk ratios)"
     )
-    print("\nmeasured what-ifs (not in the package; suggestions):")
-    for line in what_if:
-        print("  " + line)
-
-
-def _what_if_fused(run: dict, repeats: int) -> str:
-    """Cost of the nonlinear grid arithmetic as the solver writes it vs fused in place."""
-    solver = run["solver"]
-    basis = basis_for_grid(run["state"].grid)
-    fine = basis.dealiased(solver.info["dealias"])
-    k = solver.pde.coefficients
-    b, c, G1, G2h = k["b"], k["c"], k["Gamma1"], 0.5 * k["Gamma2"]
-    cf = basis.pad(basis.forward(run["state"].data), fine)
-    lam = fine.eigenvalues
-    u = fine.backward(cf)
-    lap_u = fine.backward(lam * cf)
-    lap_u2 = fine.backward(lam * fine.forward(u * u))
-
-    def as_written():  # the expression of GSHPDE.make_nonlinear (constant curvature)
-        u2 = u * u
-        out = (-c) * u2 * u
-        out -= b * u2
-        out += G1 * (0.5 * lap_u2 + u * lap_u)
-        out += G2h * u * lap_u2
-        return out
-
-    def fused():  # u (G1 Lap u + G2/2 Lap u^2 - b u - c u^2) + G1/2 Lap u^2, in place
-        out = G1 * lap_u
-        out += G2h * lap_u2
-        tmp = u * u
-        tmp *= c
-        out -= tmp
-        np.multiply(u, b, out=tmp)
-        out -= tmp
-        out *= u
-        np.multiply(lap_u2, 0.5 * G1, out=tmp)
-        out += tmp
-        return out
-
-    diff = float(np.max(np.abs(as_written() - fused())))
-    t_a = _measure(as_written, repeats, target_s=0.1)[1] * 1e3
-    t_f = _measure(fused, repeats, target_s=0.1)[1] * 1e3
-    saving = 2 * (t_a - t_f)  # two nonlinear evaluations per ETDRK2 step
-    return (
-        f"lmax {run['lmax']} dealias {solver.info['dealias']}: grid arithmetic of one N(u) "
-        f"{t_a:.3f} ms cpu as written, {t_f:.3f} ms fused in place (max diff {diff:.0e}); "
-        f"2 N/step -> {saving:.2f} ms/step saved ({run['cpu_ms']:.2f} -> "
-        f"{run['cpu_ms'] - saving:.2f} ms cpu)"
-    )
-
-
-def _what_if_low_degree(run: dict, repeats: int) -> str | None:
-    """Saving if padded syntheses and the final projection used a degree-L transform.
-
-    Applies when the product grid carries coefficients to a degree above the state's
-    lmax (u^2 expanded to 2L). Coefficients that vanish above L are synthesised with the
-    same values by the degree-L transform of the same grid, and the projection of the
-    products onto degrees <= L is the same with the degree-L analysis (checked here).
-    """
-    from gsh_pypde.grids.sht import make_sht
-
-    solver = run["solver"]
-    basis = basis_for_grid(run["state"].grid)
-    fine = basis.dealiased(solver.info["dealias"])
-    high = fine.sht
-    L = basis.lmax
-    if high.lmax <= L:
-        return None
-    low = make_sht(L, nlat=high.nlat, nphi=high.nphi, geometry=high.geometry)
-    c = basis.forward(run["state"].data)
-    cf = basis.pad(c, fine)
-    u = high.synthesis(cf)
-    prod = u * u * u + u * high.synthesis(fine.eigenvalues * cf)
-    d_syn = float(np.max(np.abs(low.synthesis(c) - u)) / np.max(np.abs(u)))
-    via_high = basis.truncate(np.array(high.analysis(prod)), fine)
-    d_ana = basis.norm(via_high - low.analysis(prod)) / basis.norm(via_high)
-    s_hi = time_transform(high, "synthesis", repeats)[1] * 1e3
-    s_lo = time_transform(low, "synthesis", repeats)[1] * 1e3
-    a_hi = time_transform(high, "analysis", repeats)[1] * 1e3
-    a_lo = time_transform(low, "analysis", repeats)[1] * 1e3
-    # per N(u): u and Lap u are padded syntheses, the last analysis is the projection
-    saving = 2 * (2 * (s_hi - s_lo) + (a_hi - a_lo))
-    return (
-        f"lmax {L} dealias {solver.info['dealias']}: degree-{L} instead of degree-{high.lmax} "
-        f"transforms on the same {high.nlat}x{high.nphi} grid for the 2 padded syntheses "
-        f"(u, Lap u: {s_hi:.2f} -> {s_lo:.2f} ms, same values to {d_syn:.0e}) and the final "
-        f"projection ({a_hi:.2f} -> {a_lo:.2f} ms, same coefficients to {d_ana:.0e}) of each "
-        f"N(u): {saving:.2f} ms/step saved ({run['cpu_ms']:.2f} -> "
-        f"{run['cpu_ms'] - saving:.2f} ms cpu)"
-    )
-
-
-def _what_if_gradient_form(run: dict, repeats: int) -> list[str]:
-    """N(u) from u, grad u (one spin-1 synthesis) and Lap u at degree L, vs the solver's.
-
-    |grad u|^2 computed pointwise makes Lap(u^2) = 2 |grad u|^2 + 2 u Lap u exact without
-    expanding u^2 to degree 2L, so products only need the classic 3/2 (quadratic exact)
-    or 2x (cubic exact) Gauss-Legendre grid with degree-L transforms: 3 syntheses
-    (one of them spin-1) and 1 analysis per N(u).
-    """
-    from gsh_pypde.grids.sht import make_dealiasing_sht
-
-    solver = run["solver"]
-    basis = basis_for_grid(run["state"].grid)
-    current = solver.pde.make_nonlinear(basis, solver.info["dealias"])
-    k = solver.pde.coefficients
-    b, c3, G1, G2 = k["b"], k["c"], k["Gamma1"], k["Gamma2"]
-    radius = basis.radius
-    c = basis.forward(run["state"].data)
-    ref = current(c)
-    t_cur = _measure(lambda: current(c), repeats, target_s=0.1)[1] * 1e3
-    lines = [
-        f"lmax {basis.lmax} dealias {solver.info['dealias']}: the solver's N(u) {t_cur:.2f} ms cpu"
-    ]
-    for order, name in ((2, "3/2"), (3, "2")):
-        sht = make_dealiasing_sht(basis.lmax, order, backend=basis.sht.backend)
-        lam = sht.laplacian_eigenvalues(radius)
-
-        def grad_form(c=c, sht=sht, lam=lam):
-            u = sht.synthesis(c)
-            lap_u = sht.synthesis(lam * c)
-            g = sht.gradient(c)
-            grad2 = g[0] * g[0]
-            grad2 += g[1] * g[1]
-            grad2 *= 1.0 / radius**2
-            # u (2 G1 Lap u - b u - c u^2 + G2 (|grad u|^2 + u Lap u)) + G1 |grad u|^2
-            tmp = u * lap_u
-            tmp += grad2
-            tmp *= G2
-            tmp += (2 * G1) * lap_u
-            tmp -= b * u
-            tmp -= c3 * (u * u)
-            tmp *= u
-            tmp += G1 * grad2
-            return sht.analysis(tmp)
-
-        diff = basis.norm(grad_form() - ref) / basis.norm(ref)
-        t_g = _measure(grad_form, repeats, target_s=0.1)[1] * 1e3
-        saving = 2 * (t_cur - t_g)
-        lines.append(
-            f"    gradient form on the {name} grid {sht.nlat}x{sht.nphi} (degree "
-            f"{sht.lmax}): {t_g:.2f} ms, relative difference to the solver's N(u) "
-            f"{diff:.1e}; {saving:.2f} ms/step saved ({run['cpu_ms']:.2f} -> "
-            f"{run['cpu_ms'] - saving:.2f} ms cpu)"
-        )
-    return lines
 
 
 # --------------------------------------------------------------------------- table 3
@@ -895,6 +738,9 @@ def main(argv: list[str] | None = None) -> None:
         help="t_end of the matched-accuracy comparison (growth phase; default 200)",
     )
     parser.add_argument("--lmax-match", type=int, default=127, help="lmax of table 4b")
+    parser.add_argument(
+        "--lmax", type=int, nargs="+", default=[63, 127, 255], help="lmax of tables 1-2"
+    )
     args = parser.parse_args(argv)
 
     dedalus = _dedalus_module() if 4 in args.tables else None
@@ -904,7 +750,7 @@ def main(argv: list[str] | None = None) -> None:
 
     results = {}
     if 1 in args.tables or 2 in args.tables:
-        lmaxs = [63, 127, 255] + ([511] if args.big else [])
+        lmaxs = list(args.lmax) + ([511] if args.big else [])
         results = table_steps(lmaxs, args.repeat)
     if 2 in args.tables:
         table_transforms(results, args.repeat)

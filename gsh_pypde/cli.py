@@ -280,6 +280,7 @@ def _add_run_arguments(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument("--scheme", choices=("etdrk2", "etdrk4"), help="time stepper (default etdrk4)")
     g.add_argument("--dealias", choices=("none", "3/2", "2"), help="dealiasing rule")
+    g.add_argument("--threads", type=_int, help="threads of the FFTs / SHTs (default 1)")
     g.add_argument(
         "--no-steady", action="store_true", help="run to --t-end even once the energy is steady"
     )
@@ -337,6 +338,7 @@ def _config_from_args(args: argparse.Namespace):
         "dealias",
         "accuracy",
         "max_wall",
+        "threads",
     )
     for key in keys:
         if getattr(args, key, None) is not None:
@@ -383,6 +385,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             f"amplitude U = {s['amplitude']:.4g} h (u_min {s['u_min']:.4g}, "
             f"u_max {s['u_max']:.4g})" + (f", morphology {label}" if label else "")
         )
+        if s["solver"].get("transforms"):
+            print(f"transforms: {s['solver']['transforms']}")
         print(f"files in {out}/: summary.json field.h5 timeseries.csv field.png")
     _report_stop(result, "the run")
     return result.exit_code

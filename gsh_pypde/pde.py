@@ -137,7 +137,7 @@ from pde.grids.boundaries import set_default_bc
 from pde.pdes.base import SDEBase, expr_prod
 
 from . import _pointwise, density
-from .grids.bases import SpectralBasis, basis_for_grid
+from .grids.bases import SpectralBasis, basis_for_grid, parse_dealias
 from .parameters import GSHParameters
 from .tools.validation import check_choice, check_nonnegative
 
@@ -429,6 +429,7 @@ class GSHPDE(SDEBase):
         self.curvature_terms = bool(check_choice("curvature_terms", curvature_terms, (True, False)))
         self.local_b = bool(check_choice("local_b", local_b, (True, False)))
         self._discrete_cache: dict[tuple, Any] = {}
+        self._energy_memo: tuple | None = None
 
     def __repr__(self) -> str:
         c = ", ".join(f"{k}={v:.6g}" for k, v in self.coefficients.items())
@@ -728,6 +729,14 @@ class GSHPDE(SDEBase):
             basis_for_grid(state.grid)  # raises the error naming the supported grids
         if basis is not None:
             dealias = basis.best_dealias() if dealias is None else dealias
+            memo = self._energy_memo
+            if (
+                memo is not None
+                and memo[0] is basis
+                and memo[1] == basis.check_dealias(dealias)
+                and np.array_equal(memo[2], state.data)
+            ):
+                return memo[3]
             key = ("energy", id(basis), basis.check_dealias(dealias))
             if key not in self._discrete_cache:
                 self._discrete_cache[key] = (basis, self.make_energy(basis, dealias))
@@ -742,6 +751,12 @@ class GSHPDE(SDEBase):
         lap_u = lap(u)
         lap_u2 = lap(u * u) if k["Gamma2"] != 0.0 else None
         return float(state.grid.integrate(energy_density(u, lap_u, lap_u2, k)))
+
+    def remember_energy(self, basis: Any, dealias: str, data: np.ndarray, value: float) -> None:
+        """Note that the field ``data`` (kept, not copied) has spectral energy ``value``
+        in ``basis`` with ``dealias``: :meth:`energy` of an equal field returns it
+        without transforms (the solver notes the states it hands to the trackers)."""
+        self._energy_memo = (basis, parse_dealias(dealias), data, float(value))
 
     @staticmethod
     def _basis_or_none(grid: GridBase) -> SpectralBasis | None:

@@ -211,6 +211,11 @@ class SpectralBasis(ABC):
     #: threads of the transforms (:meth:`set_threads`)
     threads: int = 1
 
+    @property
+    def library(self) -> str:
+        """Name of the library doing this basis' transforms (for run summaries)."""
+        return "numpy"
+
     def set_threads(self, threads: int) -> None:
         """Threads used by this basis' transforms (and those of its fine grids)."""
         self.threads = int(threads)

@@ -108,6 +108,10 @@ class FourierBasis(SpectralBasis):
         lengths = tuple(hi - lo for lo, hi in grid.axes_bounds)
         return cls(grid.shape, lengths)
 
+    @property
+    def library(self) -> str:
+        return "scipy.fft"
+
     # -- transforms ---------------------------------------------------------------
     def forward(self, values: np.ndarray) -> np.ndarray:
         coeffs = sfft.rfftn(values, s=self.shape, norm="forward", workers=self.threads)

@@ -21,7 +21,8 @@ three times as many rings as :math:`L`):
     :math:`l \le L`; :math:`u^2` is projected onto :math:`l \le L` before its Laplacian
     is taken (the energy uses the same projection, so the scheme stays a gradient flow);
 ``"2"``
-    :math:`n_\theta = 2L + 1`, :math:`n_\phi \ge 4L + 1`, coefficients to 2L: :math:`u^2`
+    :math:`n_\theta = 2L + 2` (even: one ring more than the rule needs, faster with
+    SHTns), :math:`n_\phi \ge 4L + 1`, coefficients to 2L: :math:`u^2`
     is expanded completely before :math:`\Delta(u^2)` and every cubic term is projected
     exactly onto :math:`l \le L`. Syntheses of padded coefficients (zero above L) and
     the final projection onto :math:`l \le L` use degree-L transforms on the same grid
@@ -93,6 +94,10 @@ class SphereBasis(SpectralBasis):
             f"SphereBasis(lmax={s.lmax}, grid={s.geometry} {s.nlat}x{s.nphi}, "
             f"backend={s.backend}, radius={self.radius:g})"
         )
+
+    @property
+    def library(self) -> str:
+        return str(self.sht.backend)
 
     # -- transforms ---------------------------------------------------------------
     def forward(self, values: np.ndarray) -> np.ndarray:

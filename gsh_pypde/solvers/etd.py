@@ -117,6 +117,22 @@ class ETDScheme(ABC):
         self.lin = np.asarray(lin, dtype=float)
         self.nonlinear = nonlinear
         self._cache: OrderedDict[float, Any] = OrderedDict()
+        # the rates take few distinct values (one per degree l on the sphere, per |k|^2
+        # on a patch): coefficients are computed on those and expanded
+        if self.lin.ndim and self.lin.size:
+            self._lin_values, inverse = np.unique(self.lin, return_inverse=True)
+            self._lin_inverse = inverse.reshape(self.lin.shape)
+        else:
+            self._lin_values, self._lin_inverse = self.lin, None
+
+    def _expand(self, arrays: Any) -> Any:
+        """Arrays on the distinct rates -> arrays shaped like the rates (dict or list)."""
+        if self._lin_inverse is None:
+            return arrays
+        inv = self._lin_inverse
+        if isinstance(arrays, dict):
+            return {k: v[inv] for k, v in arrays.items()}
+        return tuple(v[inv] for v in arrays)
 
     def coefficients(self, h: float) -> Any:
         """Coefficient arrays of a step of size h (cached)."""
@@ -152,8 +168,8 @@ class ETDRK2(ETDScheme):
     reuses_first_stage = True
 
     def _make_coefficients(self, h: float) -> tuple[np.ndarray, ...]:
-        e, p1, p2 = phi_functions(self.lin * h, 2)
-        return e, h * p1, h * p2
+        e, p1, p2 = phi_functions(self._lin_values * h, 2)
+        return self._expand((e, h * p1, h * p2))
 
     def step(
         self, c: np.ndarray, h: float, n0: np.ndarray | None = None
@@ -179,19 +195,21 @@ class ETDRK4(ETDScheme):
     reuses_first_stage = True
 
     def _make_coefficients(self, h: float) -> dict[str, np.ndarray]:
-        z = self.lin * h
+        z = self._lin_values * h
         e, p1, p2, p3 = phi_functions(z, 3)
         e2, q1 = phi_functions(0.5 * z, 1)
-        return {
-            "E": e,
-            "E2": e2,
-            "Q": 0.5 * h * q1,
-            "f1": h * (p1 - 3.0 * p2 + 4.0 * p3),
-            "f2": h * (p2 - 2.0 * p3),
-            "f3": h * (4.0 * p3 - p2),
-            "hp1": h * p1,
-            "hp2": h * p2,
-        }
+        return self._expand(
+            {
+                "E": e,
+                "E2": e2,
+                "Q": 0.5 * h * q1,
+                "f1": h * (p1 - 3.0 * p2 + 4.0 * p3),
+                "f2": h * (p2 - 2.0 * p3),
+                "f3": h * (4.0 * p3 - p2),
+                "hp1": h * p1,
+                "hp2": h * p2,
+            }
+        )
 
     def step(
         self, c: np.ndarray, h: float, n0: np.ndarray | None = None

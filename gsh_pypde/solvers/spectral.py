@@ -125,6 +125,12 @@ class SpectralETDSolver(SolverBase):
         stop_check: None, or a callable ``stop_check(t)`` polled after every step; when
             it returns a reason (a string) the stepper stops with
             :class:`~gsh_pypde.solvers.control.SimulationInterrupted`.
+        final_time: None (default: every segment the controller asks for, e.g. up to a
+            tracker's time, ends exactly there), or the end of the whole run: adaptive
+            steps may then pass the end of a segment by less than one step (the
+            trackers see the state at the time reached, which py-pde's controller
+            accepts within half a step), so that tracker times do not shorten steps;
+            the run still ends exactly at ``final_time``.
     """
 
     name = "spectral_etd"
@@ -168,6 +174,7 @@ class SpectralETDSolver(SolverBase):
         self.energy_check = bool(energy_check)
         self.threads = check_int("threads", threads, minimum=1)
         self.stop_check: Callable[[float], str | None] | None = None
+        self.final_time: float | None = None
         self._err_prev = 1.0
         self._restored: dict[str, float] | None = None
         self.info.update(scheme=self.scheme or "auto", laplacian="spectral", tolerance=tol)
@@ -203,6 +210,11 @@ class SpectralETDSolver(SolverBase):
             fine_basis=repr(fine),
             amplitude_scale=u_scale,
             threads=self.threads,
+            transforms=(
+                f"{basis.library} on the state grid {'x'.join(map(str, basis.shape))}, "
+                f"{fine.library} on the product grid {'x'.join(map(str, fine.shape))}, "
+                f"{self.threads} thread{'s' if self.threads > 1 else ''}"
+            ),
         )
         return _Setup(grid, basis, scheme, guard, energy, noise_amp, with_energy)
 
@@ -380,21 +392,32 @@ class SpectralETDSolver(SolverBase):
         ctrl, basis = self.controller, s.basis
         step = self._make_single_step_error_estimate(s)
 
+        point: dict[str, Any] = {}  # where the last segment ended (to continue from it)
+
         def adaptive_stepper(state: ScalarField, t_start: float, t_end: float) -> float:
             if not np.all(np.isfinite(state.data)):
                 raise ValueError("the state is not finite at the start of the step")
             bound = s.guard.bound_for(state.data)
-            c = basis.forward(state.data)
-            n_c = n_new = None  # N at c and at c_new, when the fused evaluation gives them
-            if s.with_energy is not None:
-                n_c, e_old = s.with_energy(c)
+            if point and np.array_equal(point["data"], state.data):
+                # the state is the one the last segment wrote: continue from its
+                # coefficients (no analysis, no re-evaluation of N and the energy)
+                c, n_c, e_old = point["c"], point["n"], point["e"]
             else:
-                e_old = s.energy(c) if s.energy is not None else 0.0
+                c = basis.forward(state.data)
+                n_c = None  # N at c, when the fused evaluation gives it
+                if s.with_energy is not None:
+                    n_c, e_old = s.with_energy(c)
+                else:
+                    e_old = s.energy(c) if s.energy is not None else 0.0
+            n_new = None
+            # segments (tracker times) may be overshot by less than a step, the run's end not
+            final = self.final_time
+            limit = t_end if final is None or final <= t_end else final
             t, dt_opt, rejected_last = t_start, self.info["dt"], False
             stats = self.info["dt_statistics"]
             while t < t_end - 1e-12 * max(1.0, abs(t_end)):
-                clipped = t_end - t <= dt_opt * 1.0001
-                h = t_end - t if clipped else dt_opt
+                clipped = limit - t <= dt_opt * 1.0001
+                h = limit - t if clipped else dt_opt
                 c_new, err, reason = step(c, h, bound, n_c)
                 kind = "nonfinite" if reason is not None else ("error" if err > 1.0 else None)
                 if kind is None and s.energy is not None:
@@ -417,7 +440,7 @@ class SpectralETDSolver(SolverBase):
                     continue
                 if s.energy is not None:
                     e_old = e_new
-                t, c, n_c = (t_end if clipped else t + h), c_new, n_new
+                t, c, n_c = (limit if clipped else t + h), c_new, n_new
                 self.info["steps"] += 1
                 stats.add(h)
                 if not clipped:
@@ -427,6 +450,9 @@ class SpectralETDSolver(SolverBase):
                 self._interrupt(s, state, c, t)
             self.info["dt"] = dt_opt
             state.data[...] = basis.backward(c)
+            point.update(data=state.data.copy(), c=c, n=n_c, e=e_old)
+            if s.energy is not None:
+                self.pde.remember_energy(basis, self.info["dealias"], point["data"], e_old)
             return t
 
         return adaptive_stepper

@@ -140,6 +140,8 @@ class RunConfig:
             tolerance and scheme not given explicitly (None: ``"standard"``).
         max_wall: wall-time limit in seconds (status "time limit", resumable); not part
             of the settings a resumed run must share.
+        threads: threads of the transforms (FFTs, spherical harmonic transforms), >= 1
+            (default 1); not part of the settings a resumed run must share.
     """
 
     scene: dict[str, Any] = field(default_factory=dict)
@@ -159,6 +161,7 @@ class RunConfig:
     steady_rtol: float = 1e-5
     accuracy: str | None = None
     max_wall: float | None = None
+    threads: int = 1
     eta: InitVar[float | None] = None
     E_film: InitVar[float | None] = None
     E_substrate: InitVar[float | None] = None
@@ -193,6 +196,7 @@ class RunConfig:
         ):
             if getattr(self, name) is not None:
                 check_choice(name, getattr(self, name), allowed)
+        check_int("threads", self.threads, minimum=1)
         self._check_numbers()
         self._check_options()
 
@@ -264,10 +268,11 @@ class RunConfig:
         return s
 
     def identity(self) -> dict[str, Any]:
-        """The settings a resumed run must share (everything but t_end and max_wall)."""
+        """The settings a resumed run must share (all but t_end, max_wall, threads)."""
         d = asdict(self)
         d.pop("t_end")
         d.pop("max_wall")
+        d.pop("threads")
         return d
 
 
@@ -456,7 +461,11 @@ def run_scene(
         state = random_state(grid, config.initial_noise, config.seed)
     num = config.settings()
     options = SolverOptions(
-        tolerance=num["tolerance"], dt=config.dt, scheme=num["scheme"], dealias=num["dealias"]
+        tolerance=num["tolerance"],
+        dt=config.dt,
+        scheme=num["scheme"],
+        dealias=num["dealias"],
+        threads=config.threads,
     )
     t_end = config.end_time
     energy = EnergyTracker(eq, interrupts=AnchoredInterrupts(t_end / 200))

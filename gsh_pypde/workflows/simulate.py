@@ -361,6 +361,8 @@ class SolverOptions:
     dt: float | None = None
     scheme: str = DEFAULT_SCHEME
     dealias: str = "auto"
+    #: threads of the spectral solver's transforms (FFTs, spherical harmonic transforms)
+    threads: int = 1
 
 
 def make_solver(eq: GSHPDE, grid: Any, options: SolverOptions) -> tuple[Any, dict[str, Any]]:
@@ -387,6 +389,7 @@ def make_solver(eq: GSHPDE, grid: Any, options: SolverOptions) -> tuple[Any, dic
         adaptive=options.dt is None,
         tolerance=options.tolerance,
         dealias=dealias,
+        threads=options.threads,
     )
     info = {
         "name": f"spectral ETD ({options.scheme})",
@@ -441,6 +444,7 @@ def evolve(
         trackers.append(steady)
     dt = options.dt
     if isinstance(solver, SpectralETDSolver):
+        solver.final_time = float(t_range[1])  # tracker times need not shorten steps
         if monitor is not None:
             solver.stop_check = monitor.check
         if resume and dt is None:  # adaptive steps continue where they stopped
@@ -478,6 +482,8 @@ def _info(solver: Any, info: dict[str, Any]) -> dict[str, Any]:
     if isinstance(solver, SpectralETDSolver):
         info["controller_state"] = solver.controller_state
         info["basis"] = sinfo.get("basis")
+        info["transforms"] = sinfo.get("transforms")
+        info["rhs_evaluations"] = sinfo.get("rhs_evaluations")
     return info
 
 
