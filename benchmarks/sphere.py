@@ -18,9 +18,10 @@ initial noise of standard deviation 0.1 (seed 1). Tables:
    matched accuracy (relative L2 error <= 1e-3 at t_end against a converged ETDRK4
    reference of this package, same band-limited initial coefficients for both codes).
 
-One thread everywhere. Timings are medians over repeats after a warm-up; both wall-clock
-and CPU (process) time are shown because the machine may be shared: CPU time is less
-sensitive to other jobs on the same cores, ratios are quoted from the same run.
+One thread everywhere. Timings are the minimum (default; ``--stat median`` for the
+median) over short repeated samples after a warm-up: on a shared machine the fastest
+sample is the one least disturbed by other jobs. Both wall-clock and CPU (process)
+time are shown; ratios are quoted from the same run.
 
 Run (about 5-8 min; Dedalus needs its own venv, see the skip message)::
 
@@ -52,6 +53,9 @@ SCENE = {"gamma0": -0.08, "a": 0.0151, "c": 0.0095, "radius": 80.0}
 SEED = 1
 NOISE_STD = 0.1
 ERROR_TARGET = 1e-3
+#: statistic of the timing samples (set by --stat) and the length of a step sample
+STAT = np.min
+SAMPLE_S = 0.05
 # step sizes dividing 200 and 600 exactly (fixed-step runs end exactly at t_end)
 DT_SCAN = (50.0, 25.0, 10.0, 5.0, 2.5, 1.0, 0.5, 0.25, 0.125)
 TOL_SCAN = (1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 3e-6, 1e-6)
@@ -152,7 +156,7 @@ def _measure(func: Callable[[], object], repeats: int, target_s: float = 0.25):
             func()
         walls.append((time.perf_counter() - w0) / number)
         cpus.append((time.process_time() - c0) / number)
-    return float(np.median(walls)), float(np.median(cpus))
+    return float(STAT(walls)), float(STAT(cpus))
 
 
 def _table(header: list[str], rows: list[list[str]]) -> str:
@@ -205,7 +209,7 @@ def time_steps(lmax: int, dealias: str, repeats: int, dt: float = 1.0) -> dict:
     stepper(state, clock[0], clock[0] + dt)
     clock[0] += dt
     per_step = time.perf_counter() - t0
-    n = max(2, math.ceil(0.25 / per_step))  # ~0.25 s per sample
+    n = max(2, math.ceil(SAMPLE_S / per_step))  # ~SAMPLE_S per sample
 
     def chunk():
         clock[0] = stepper(state, clock[0], clock[0] + n * dt)
@@ -249,7 +253,10 @@ def table_steps(lmaxs: list[int], repeats: int) -> dict:
             print(f"   ... lmax {lmax} dealias {dealias}: {r['cpu_ms']:.2f} ms (cpu)", flush=True)
     header = ["lmax", "dealias", "state grid", "product grid", "wall ms", "cpu ms", "steps/sample"]
     print(_table(header, rows))
-    print(f"(median of {repeats} samples after warm-up; GL = Gauss-Legendre product grid)")
+    print(
+        f"({STAT.__name__} of {repeats} samples of about {SAMPLE_S:g} s after warm-up; GL = "
+        "Gauss-Legendre product grid)"
+    )
     return results
 
 
@@ -315,8 +322,9 @@ def count_transforms(run: dict) -> dict:
 def time_in_situ(run: dict, repeats: int) -> dict:
     """Step time and the time spent inside its transform calls, same chunks of steps.
 
-    Returns medians over `repeats` chunks (ms per step) of the step's wall and cpu time,
-    of the time inside the SHT calls, and of the per-chunk ratio step / transforms.
+    Returns the statistic (``STAT``) over `repeats` chunks (ms per step) of the step's
+    wall and cpu time and of the time inside the SHT calls, and the median of the
+    per-chunk ratio step / transforms.
     """
     stepper, state, clock, dt = (run[k] for k in ("stepper", "state", "clock", "dt"))
     n = run["steps_per_sample"]
@@ -338,7 +346,9 @@ def time_in_situ(run: dict, repeats: int) -> dict:
             clock[0] = stepper(state, clock[0], clock[0] + n * dt)
             w, c = time.perf_counter() - w0, time.process_time() - c0
             samples.append((w / n, c / n, acc[0] / n, acc[1] / n, w / acc[0], c / acc[1]))
-    med = np.median(np.array(samples), axis=0)
+    arr = np.array(samples)
+    med = STAT(arr, axis=0)
+    med[4:] = np.median(arr[:, 4:], axis=0)  # ratios: the median of the per-chunk ratios
     keys = ("step_wall", "step_cpu", "sht_wall", "sht_cpu", "ratio_wall", "ratio_cpu")
     return {
         k: float(v) * (1e3 if "ratio" not in k else 1.0) for k, v in zip(keys, med, strict=True)
@@ -726,7 +736,10 @@ def _matched_accuracy(dedalus, lmax: int, t_end: float) -> None:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--big", action="store_true", help="add lmax 511 to table 1")
-    parser.add_argument("--repeat", type=int, default=5, help="timing samples (median)")
+    parser.add_argument("--repeat", type=int, default=15, help="timing samples")
+    parser.add_argument(
+        "--stat", choices=("min", "median"), default="min", help="statistic of the samples"
+    )
     parser.add_argument(
         "--tables", type=int, nargs="+", default=[1, 2, 3, 4], help="tables to run (1-4)"
     )
@@ -742,6 +755,8 @@ def main(argv: list[str] | None = None) -> None:
         "--lmax", type=int, nargs="+", default=[63, 127, 255], help="lmax of tables 1-2"
     )
     args = parser.parse_args(argv)
+    global STAT
+    STAT = np.min if args.stat == "min" else np.median
 
     dedalus = _dedalus_module() if 4 in args.tables else None
     print("GSH on a sphere, Fig. S1 scene: " + ", ".join(f"{k}={v}" for k, v in SCENE.items()))

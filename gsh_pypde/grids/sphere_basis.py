@@ -77,8 +77,11 @@ class SphereBasis(SpectralBasis):
         self.shape = tuple(sht.shape)
         self.eigenvalues = np.asarray(sht.laplacian_eigenvalues(self.radius), dtype=float)
         self._mult = np.where(np.asarray(sht.m) == 0, 1.0, 2.0)
-        # |Y_lm| <= sqrt((2l + 1) / 4 pi): bound of max|u| without a synthesis
-        self._ymax = np.sqrt((2.0 * np.asarray(sht.ell) + 1.0) / (4.0 * np.pi))
+        # bound of max|u| without a synthesis: by Cauchy-Schwarz and Unsoeld's theorem
+        # (sum_m |Y_lm|^2 = (2l + 1) / 4 pi) |sum_m a_lm Y_lm| <= sqrt(E_l (2l + 1) / 4 pi)
+        # with the degree's power E_l = sum_m mu_m |a_lm|^2 (tighter than sum |a_lm| |Y_lm|)
+        self._ell = np.asarray(sht.ell)
+        self._ymax = np.sqrt((2.0 * np.arange(self.lmax + 1) + 1.0) / (4.0 * np.pi))
         self._w = np.asarray(sht.weights)[:, None] * self.radius**2
         self._fine: dict[str, SphereBasis] = {}
         self._low = low
@@ -121,7 +124,9 @@ class SphereBasis(SpectralBasis):
         return float(np.sqrt(np.sum(self._mult * a * a) / (4.0 * np.pi)))
 
     def max_abs_bound(self, coeffs: np.ndarray) -> float:
-        return float(np.sum(self._mult * self._ymax * np.abs(coeffs)))
+        a2 = coeffs.real * coeffs.real + coeffs.imag * coeffs.imag
+        power = np.bincount(self._ell, weights=self._mult * a2, minlength=self.lmax + 1)
+        return float(np.dot(self._ymax, np.sqrt(power)))
 
     # -- dealiasing ---------------------------------------------------------------
     def dealiased(self, dealias: str) -> SpectralBasis:
