@@ -496,9 +496,8 @@ class _Accuracy:
     """Reference solution and error measure for the matched-accuracy comparison."""
 
     def __init__(self, lmax: int, t_end: float):
-        from gsh_pypde.solvers.sphere_basis import SphereBasis
-
         from gsh_pypde.grids.sht import make_sht
+        from gsh_pypde.grids.sphere_basis import SphereBasis
 
         self.lmax, self.t_end = lmax, t_end
         self.eq, self.grid, self.state0 = make_scene(lmax)
@@ -655,6 +654,10 @@ def _matched_accuracy(dedalus, lmax: int, t_end: float) -> None:
         c, wall, cpu, steps = acc._run_ours(tolerance=tol)
         return {"setting": tol, "error": acc.error(c), "wall": wall, "cpu": cpu, "steps": steps}
 
+    def ours_adaptive4(tol):
+        c, wall, cpu, steps = acc._run_ours(scheme="etdrk4", tolerance=tol)
+        return {"setting": tol, "error": acc.error(c), "wall": wall, "cpu": cpu, "steps": steps}
+
     def ded(dt, dealias=1.5):
         res = dedalus.run_dedalus_gsh(
             acc.eq.coefficients,
@@ -680,6 +683,7 @@ def _matched_accuracy(dedalus, lmax: int, t_end: float) -> None:
     scans = [
         ("ours ETDRK2 fixed dt", *_scan(ours_fixed, dts, ERROR_TARGET)),
         ("ours ETDRK2 adaptive tol", *_scan(ours_adaptive, TOL_SCAN, ERROR_TARGET)),
+        ("ours ETDRK4 adaptive tol", *_scan(ours_adaptive4, TOL_SCAN, ERROR_TARGET)),
         ("Dedalus RK222 dealias 3/2", *_scan(ded, dts, ERROR_TARGET)),
         ("Dedalus RK222 dealias 2", *_scan(lambda dt: ded(dt, 2.0), dts, ERROR_TARGET)),
     ]
@@ -709,7 +713,11 @@ def _matched_accuracy(dedalus, lmax: int, t_end: float) -> None:
     bests = {name: best for name, _, best in scans}
     for ded_name in ("Dedalus RK222 dealias 3/2", "Dedalus RK222 dealias 2"):
         ded_best = bests[ded_name]
-        for name in ("ours ETDRK2 fixed dt", "ours ETDRK2 adaptive tol"):
+        for name in (
+            "ours ETDRK2 fixed dt",
+            "ours ETDRK2 adaptive tol",
+            "ours ETDRK4 adaptive tol",
+        ):
             ours = bests[name]
             if ours is None or ded_best is None:
                 print(f"{ded_name} vs {name}: no ratio (a scan did not reach {ERROR_TARGET:g})")
