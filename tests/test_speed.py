@@ -250,3 +250,38 @@ def test_sphere_amplitude_bound_is_a_bound_and_tighter(rng):
         ell = np.asarray(basis.sht.ell)
         old = np.sum(basis._mult * np.sqrt((2 * ell + 1) / (4 * np.pi)) * np.abs(c))
         assert bound < 0.5 * old
+
+
+@pytest.mark.parametrize("name", ["etdrk2", "etdrk4"])
+def test_fused_stage_combinations_equal_the_formulas(name, rng):
+    """The compiled combinations = the Cox-Matthews formulas written with numpy, and the
+    error estimate = new minus the embedded lower-order value (round-off: 1e-13 of the
+    largest coefficient)."""
+    grid, params = _grid("sphere")
+    eq, basis = GSHPDE(params), basis_for_grid(grid)
+    nl = eq.make_nonlinear(basis, "3/2")
+    lin = eq.linear_rates(basis)
+    c = basis.forward(_field(grid, rng, 0.5).data)
+    h = 3.0
+    new, err = SCHEMES[name](lin, nl).step(c, h)
+    if name == "etdrk2":
+        e, p1, p2 = phi_functions(lin * h, 2)
+        nu = nl(c)
+        a = e * c + h * p1 * nu
+        ref, low = a + h * p2 * (nl(a) - nu), a
+    else:
+        e, p1, p2, p3 = phi_functions(lin * h, 3)
+        e2, q1 = phi_functions(0.5 * lin * h, 1)
+        q = 0.5 * h * q1
+        nu = nl(c)
+        a = e2 * c + q * nu
+        na = nl(a)
+        b = e2 * c + q * na
+        nb = nl(b)
+        nc = nl(e2 * a + q * (2 * nb - nu))
+        ref = e * c + h * (p1 - 3 * p2 + 4 * p3) * nu + 2 * h * (p2 - 2 * p3) * (na + nb)
+        ref += h * (4 * p3 - p2) * nc
+        low = e * c + h * p1 * nu + h * p2 * (nc - nu)
+    scale = np.max(np.abs(ref))
+    np.testing.assert_allclose(new, ref, rtol=0, atol=1e-13 * scale)
+    np.testing.assert_allclose(err, ref - low, rtol=0, atol=1e-13 * scale)

@@ -33,6 +33,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from . import _combine
+
 __all__ = ["DEFAULT_SCHEME", "ETDRK2", "ETDRK4", "ETDScheme", "SCHEMES", "phi_functions"]
 
 #: name -> scheme class; filled by :func:`register_scheme`
@@ -176,12 +178,8 @@ class ETDRK2(ETDScheme):
     ) -> tuple[np.ndarray, np.ndarray]:
         e, hp1, hp2 = self.coefficients(h)
         nu = self.nonlinear(c) if n0 is None else n0
-        a = e * c
-        a += hp1 * nu
-        corr = self.nonlinear(a)
-        corr -= nu
-        corr *= hp2
-        return a + corr, corr
+        a = _combine.axpby(e, c, hp1, nu)
+        return _combine.etdrk2_final(a, self.nonlinear(a), nu, hp2)
 
 
 @register_scheme
@@ -217,31 +215,11 @@ class ETDRK4(ETDScheme):
         co = self.coefficients(h)
         N = self.nonlinear
         nu = N(c) if n0 is None else n0
-        ec = co["E2"] * c
-        a = co["Q"] * nu
-        a += ec
+        a = _combine.axpby(co["E2"], c, co["Q"], nu)
         na = N(a)
-        b = co["Q"] * na
-        b += ec
+        b = _combine.axpby(co["E2"], c, co["Q"], na)
         nb = N(b)
-        cc = 2.0 * nb
-        cc -= nu
-        cc *= co["Q"]
-        cc += co["E2"] * a
-        nc = N(cc)
-        ecn = co["E"] * c
-        new = co["f1"] * nu
-        new += ecn
-        nb += na
-        nb *= co["f2"]
-        nb *= 2.0
-        new += nb
-        new += co["f3"] * nc
-        # error estimate new - low, low = E c + h phi1 N_u + h phi2 (N_c - N_u)
-        nc -= nu
-        nc *= co["hp2"]
-        err = co["hp1"] * nu
-        err += ecn
-        err += nc
-        np.subtract(new, err, out=err)
-        return new, err
+        nc = N(_combine.etdrk4_stage_c(co["E2"], a, co["Q"], nb, nu))
+        # the error estimate new - low, with low = E c + h phi1 N_u + h phi2 (N_c - N_u)
+        # the embedded second-order value, is formed directly: 2 f2 (N_a + N_b - N_u - N_c)
+        return _combine.etdrk4_final(c, nu, na, nb, nc, co)
