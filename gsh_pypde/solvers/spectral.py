@@ -32,8 +32,10 @@ tolerance 1e-9 with 2x dealiasing; one thread):
 * Trackers: py-pde's controller fires trackers up to dt/2 before their interrupt time;
   with large adaptive steps give trackers commensurate intervals.
 
-No numba compilation happens on this path: the solver overrides py-pde's backend
-selection (which would compile the finite-difference rate) and uses numpy/scipy only.
+The solver overrides py-pde's backend selection (which would compile the
+finite-difference rate); the only compiled code on this path are the small kernels of
+the fused grid arithmetic (:mod:`gsh_pypde._pointwise`) and of the stage combinations
+(:mod:`gsh_pypde.solvers._combine`), cached on disk after their first compilation.
 """
 
 from __future__ import annotations
@@ -115,8 +117,10 @@ class SpectralETDSolver(SolverBase):
         dt_max: largest adaptive step (> dt_min).
         guard_factor: blow-up bound in units of the amplitude scale (> 1).
         energy_check: adaptive steps only: reject a step that raises the discrete free
-            energy (costs one energy evaluation per step, about half an evaluation of
-            the nonlinear term).
+            energy. With the ETD schemes on constant-curvature bases the energy comes
+            from the transforms of the new state's nonlinear term, which is the next
+            step's first stage, so the test costs no extra transforms; otherwise one
+            energy evaluation per step (about half an evaluation of the nonlinear term).
         backend: accepted for py-pde compatibility; only ``"auto"`` or ``"numpy"``.
         threads: threads of the transforms (FFTs, spherical harmonic transforms), >= 1
             (default 1). Set on the grid's basis, which equal grids share.
