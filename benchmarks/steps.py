@@ -29,7 +29,7 @@ import time
 for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
     os.environ.setdefault(_v, "1")
 
-SCENE = {"gamma0": -0.08, "a": 0.0151, "c": 0.0095, "radius": 80.0}
+SCENE = {"gamma0": -0.08, "a": 0.0151, "c": 0.0095, "R_over_h": 80.0}
 COUNTS = {"N": 0, "E": 0}
 
 

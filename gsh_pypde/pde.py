@@ -49,7 +49,10 @@ the Laplacian :math:`L` of the grid:
         + \Gamma_1 \left[ \tfrac12 L(u^2) + u L u \right]
         + \tfrac{\Gamma_2}{2} u L(u^2) ,
 
-with the discrete energy, after integration by parts,
+evaluated by :class:`ConstantCurvatureTerms` (one compiled pass for the grid
+arithmetic, transforms into reused buffers; on the sphere's ``"2"`` grid
+:math:`L(u^2) = 2|\nabla u|^2 + 2uLu` pointwise, which is exact there and saves the
+transforms of :math:`u^2`), with the discrete energy, after integration by parts,
 
 .. math::
 

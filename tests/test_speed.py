@@ -285,3 +285,18 @@ def test_fused_stage_combinations_equal_the_formulas(name, rng):
     scale = np.max(np.abs(ref))
     np.testing.assert_allclose(new, ref, rtol=0, atol=1e-13 * scale)
     np.testing.assert_allclose(err, ref - low, rtol=0, atol=1e-13 * scale)
+
+
+def test_cli_threads_flag(tmp_path, capsys):
+    """--threads reaches the solver (the summary names the libraries and the thread
+    count); 0 is bad input: exit 2 with one line naming it."""
+    from gsh_pypde.cli import main
+
+    argv = ["run", "--geometry", "planar", "--eta", "0.328", "--size", "30"]
+    argv += ["--t-end", "5", "--no-steady", "--quiet", "--json"]
+    assert main([*argv, "--threads", "2", "--out", str(tmp_path / "a")]) == 0
+    out = capsys.readouterr().out
+    assert "scipy.fft on the state grid" in out and "2 threads" in out
+    assert main([*argv, "--threads", "0", "--out", str(tmp_path / "b")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "threads" in err
