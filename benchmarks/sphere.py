@@ -272,23 +272,26 @@ _KINDS = ("analysis", "synthesis", "gradient")
 def _instrumented(hook: Callable):
     """Route every SHT transform call through ``hook(sht, kind, method, args, kwargs)``.
 
-    Patches the methods on the SHT classes (not on instances), so that the transform
-    objects the solver built internally are caught too; restored on exit.
+    Patches the backends' library calls (``_analysis``, ``_synthesis``, ``_gradient``
+    on the SHT classes, not on instances), which every transform goes through, also
+    the solver's internal ones that skip the public methods' argument checks;
+    restored on exit.
     """
     from gsh_pypde.grids.sht import SHT
 
     patched = []
     for cls in {SHT, *SHT._registry.values()}:
         for kind in _KINDS:
-            if kind not in cls.__dict__:
+            name = f"_{kind}"
+            if name not in cls.__dict__:
                 continue
-            method = cls.__dict__[kind]
+            method = cls.__dict__[name]
 
             def wrapped(self, *args, _kind=kind, _method=method, **kwargs):
                 return hook(self, _kind, _method, (self, *args), kwargs)
 
-            patched.append((cls, kind, method))
-            setattr(cls, kind, wrapped)
+            patched.append((cls, name, method))
+            setattr(cls, name, wrapped)
     try:
         yield
     finally:
@@ -356,16 +359,19 @@ def time_in_situ(run: dict, repeats: int) -> dict:
 
 
 def time_transform(sht, kind: str, repeats: int) -> tuple[float, float]:
-    """Median (wall, cpu) seconds of one call as the solver makes it (no `out`)."""
+    """(wall, cpu) seconds of the bare library call (preallocated output, no checks)."""
     rng = np.random.default_rng(0)
     alm = rng.standard_normal(sht.nalm) + 1j * rng.standard_normal(sht.nalm)
     alm[sht.m == 0] = alm[sht.m == 0].real
     f = sht.synthesis(alm)
     if kind == "analysis":
-        return _measure(lambda: sht.analysis(f), repeats, target_s=0.1)
+        out_alm = np.empty(sht.nalm, dtype=np.complex128)
+        return _measure(lambda: sht._analysis(f, out_alm), repeats, target_s=0.1)
     if kind == "synthesis":
-        return _measure(lambda: sht.synthesis(alm), repeats, target_s=0.1)
-    return _measure(lambda: sht.gradient(alm), repeats, target_s=0.1)
+        out = np.empty(sht.shape)
+        return _measure(lambda: sht._synthesis(alm, out), repeats, target_s=0.1)
+    out2 = np.empty((2, *sht.shape))
+    return _measure(lambda: sht._gradient(alm, out2), repeats, target_s=0.1)
 
 
 def table_transforms(results: dict, repeats: int) -> None:
@@ -413,7 +419,7 @@ def table_transforms(results: dict, repeats: int) -> None:
     print(_table(["lmax", "dealias", *header], detail))
     print(
         "(calls per step from chunks of 2 and 6 steps; each transform timed alone on the "
-        "same SHT object, called as the solver calls it; share = calls x cpu ms / step cpu ms)"
+        "same SHT object as the bare library call; share = calls x cpu ms / step cpu ms)"
     )
     print()
     header = [

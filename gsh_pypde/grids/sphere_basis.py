@@ -204,20 +204,23 @@ class SphereProducts(ProductGrid):
         self._full_c = np.empty(self.full.nalm, dtype=np.complex128)
         self._lam_full = fine.eigenvalues
 
+    # The buffers are made here with the right shapes and types, so the transforms'
+    # argument checks are skipped (the library calls of SHT.synthesis etc. directly);
+    # coefficients from the stepper are C-contiguous complex arrays of this basis.
     def values(self, coeffs: np.ndarray, out: np.ndarray) -> np.ndarray:
-        return self.syn.synthesis(coeffs, out)
+        return self.syn._synthesis(np.ascontiguousarray(coeffs), out)
 
     def laplacian_values(self, coeffs: np.ndarray, out: np.ndarray) -> np.ndarray:
         np.multiply(coeffs, self.lam, out=self._lam_c)
-        return self.syn.synthesis(self._lam_c, out)
+        return self.syn._synthesis(self._lam_c, out)
 
     def laplacian_of(self, values: np.ndarray, out: np.ndarray) -> np.ndarray:
-        c = self.full.analysis(values, self._full_c)
+        c = self.full._analysis(values, self._full_c)
         c *= self._lam_full
-        return self.full.synthesis(c, out)
+        return self.full._synthesis(c, out)
 
     def gradient(self, coeffs: np.ndarray, out: np.ndarray) -> np.ndarray:
-        return self.syn.gradient(coeffs, out)
+        return self.syn._gradient(np.ascontiguousarray(coeffs), out)
 
     def project(self, values: np.ndarray) -> np.ndarray:
         return self.syn.analysis(values)
