@@ -501,6 +501,7 @@ def run_scene(
                 steady_rtol=config.steady_rtol,
                 monitor=monitor,
                 resume=ctrl,
+                exact_times=False,  # the series and checkpoints take the times reached
             )
     else:
         _logger.info("already at t = %g >= t_end = %g: nothing to do", t_start, t_end)

@@ -427,6 +427,7 @@ def evolve(
     steady_window: float | None = None,
     monitor: RunMonitor | None = None,
     resume: dict[str, float] | None = None,
+    exact_times: bool = True,
 ) -> Evolution:
     """Evolve ``state`` over ``t_range``; never raises on a blow-up or a stop request.
 
@@ -435,6 +436,10 @@ def evolve(
     ``'diverged'`` and a stop asked by the ``monitor`` (signal, time limit) with the
     monitor's status, each with the last good state. ``resume`` restores the step
     controller of an interrupted run (:attr:`SpectralETDSolver.controller_state`).
+    ``exact_times=False`` lets adaptive steps pass the trackers' times (each tracker
+    sees the state at the time reached, within one step after its time) instead of
+    shortening a step to land on each of them; the run still ends at ``t_range[1]``
+    (:attr:`SpectralETDSolver.final_time`). Fewer steps where trackers fire often.
     """
     solver, info = make_solver(eq, state.grid, options)
     trackers = list(trackers or [])
@@ -444,7 +449,8 @@ def evolve(
         trackers.append(steady)
     dt = options.dt
     if isinstance(solver, SpectralETDSolver):
-        solver.final_time = float(t_range[1])  # tracker times need not shorten steps
+        if not exact_times:  # tracker times need not shorten steps
+            solver.final_time = float(t_range[1])
         if monitor is not None:
             solver.stop_check = monitor.check
         if resume and dt is None:  # adaptive steps continue where they stopped

@@ -260,6 +260,7 @@ def _relax(spec: SweepSpec, eq: GSHPDE, state: Any, options: SolverOptions, moni
             options,
             steady_rtol=spec.steady_rtol,
             monitor=monitor,
+            exact_times=False,  # the steady-state checks need not shorten steps
         )
     return evo
 

@@ -126,6 +126,7 @@ def run_point(task: dict[str, Any]) -> tuple[ScanRow, Any]:
             SolverOptions(tolerance=task["tolerance"]),
             steady_rtol=task["steady_rtol"],
             monitor=RunMonitor.active(),
+            exact_times=False,  # the steady-state checks need not shorten steps
         )
         morph = analyze(evo.state, wavelength=params.wavelength).to_dict()
         energy = eq.energy(evo.state, method="spectral", dealias=evo.solver.get("dealias"))
