@@ -9,7 +9,7 @@ initial noise of standard deviation 0.1 (seed 1). Tables:
    ``gradient`` methods of the SHT classes, so the solver's internal transform objects
    are caught), each timed alone on the same grid, plus the time spent inside them
    during the steps, and the overhead ratio step time / transform time (project target
-   <= 1.5); then measured what-ifs for the package (cheaper ways to the same N(u));
+   <= 1.3);
 3. time to a formed pattern: adaptive tolerance 1e-4 to t = 3000 (hexagons at R/h = 80)
    at lmax 127 and 111 (= 2 k_c R);
 4. Dedalus v3 comparison (only when ``import dedalus`` works; Dedalus is not a dependency):
@@ -18,9 +18,10 @@ initial noise of standard deviation 0.1 (seed 1). Tables:
    matched accuracy (relative L2 error <= 1e-3 at t_end against a converged ETDRK4
    reference of this package, same band-limited initial coefficients for both codes).
 
-One thread everywhere. Timings are medians over repeats after a warm-up; both wall-clock
-and CPU (process) time are shown because the machine may be shared: CPU time is less
-sensitive to other jobs on the same cores, ratios are quoted from the same run.
+One thread everywhere. Timings are the minimum (default; ``--stat median`` for the
+median) over short repeated samples after a warm-up: on a shared machine the fastest
+sample is the one least disturbed by other jobs. Both wall-clock and CPU (process)
+time are shown; ratios are quoted from the same run.
 
 Run (about 5-8 min; Dedalus needs its own venv, see the skip message)::
 
@@ -48,12 +49,13 @@ for _var in ("OMP_NUM_THREADS", "NUMBA_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MK
 
 import numpy as np  # noqa: E402  (after the thread settings above)
 
-from gsh_pypde.grids import basis_for_grid  # noqa: E402
-
 SCENE = {"gamma0": -0.08, "a": 0.0151, "c": 0.0095, "radius": 80.0}
 SEED = 1
 NOISE_STD = 0.1
 ERROR_TARGET = 1e-3
+#: statistic of the timing samples (set by --stat) and the length of a step sample
+STAT = np.min
+SAMPLE_S = 0.05
 # step sizes dividing 200 and 600 exactly (fixed-step runs end exactly at t_end)
 DT_SCAN = (50.0, 25.0, 10.0, 5.0, 2.5, 1.0, 0.5, 0.25, 0.125)
 TOL_SCAN = (1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 3e-6, 1e-6)
@@ -154,7 +156,7 @@ def _measure(func: Callable[[], object], repeats: int, target_s: float = 0.25):
             func()
         walls.append((time.perf_counter() - w0) / number)
         cpus.append((time.process_time() - c0) / number)
-    return float(np.median(walls)), float(np.median(cpus))
+    return float(STAT(walls)), float(STAT(cpus))
 
 
 def _table(header: list[str], rows: list[list[str]]) -> str:
@@ -207,7 +209,7 @@ def time_steps(lmax: int, dealias: str, repeats: int, dt: float = 1.0) -> dict:
     stepper(state, clock[0], clock[0] + dt)
     clock[0] += dt
     per_step = time.perf_counter() - t0
-    n = max(2, math.ceil(0.25 / per_step))  # ~0.25 s per sample
+    n = max(2, math.ceil(SAMPLE_S / per_step))  # ~SAMPLE_S per sample
 
     def chunk():
         clock[0] = stepper(state, clock[0], clock[0] + n * dt)
@@ -251,7 +253,10 @@ def table_steps(lmaxs: list[int], repeats: int) -> dict:
             print(f"   ... lmax {lmax} dealias {dealias}: {r['cpu_ms']:.2f} ms (cpu)", flush=True)
     header = ["lmax", "dealias", "state grid", "product grid", "wall ms", "cpu ms", "steps/sample"]
     print(_table(header, rows))
-    print(f"(median of {repeats} samples after warm-up; GL = Gauss-Legendre product grid)")
+    print(
+        f"({STAT.__name__} of {repeats} samples of about {SAMPLE_S:g} s after warm-up; GL = "
+        "Gauss-Legendre product grid)"
+    )
     return results
 
 
@@ -267,23 +272,26 @@ _KINDS = ("analysis", "synthesis", "gradient")
 def _instrumented(hook: Callable):
     """Route every SHT transform call through ``hook(sht, kind, method, args, kwargs)``.
 
-    Patches the methods on the SHT classes (not on instances), so that the transform
-    objects the solver built internally are caught too; restored on exit.
+    Patches the backends' library calls (``_analysis``, ``_synthesis``, ``_gradient``
+    on the SHT classes, not on instances), which every transform goes through, also
+    the solver's internal ones that skip the public methods' argument checks;
+    restored on exit.
     """
     from gsh_pypde.grids.sht import SHT
 
     patched = []
     for cls in {SHT, *SHT._registry.values()}:
         for kind in _KINDS:
-            if kind not in cls.__dict__:
+            name = f"_{kind}"
+            if name not in cls.__dict__:
                 continue
-            method = cls.__dict__[kind]
+            method = cls.__dict__[name]
 
             def wrapped(self, *args, _kind=kind, _method=method, **kwargs):
                 return hook(self, _kind, _method, (self, *args), kwargs)
 
-            patched.append((cls, kind, method))
-            setattr(cls, kind, wrapped)
+            patched.append((cls, name, method))
+            setattr(cls, name, wrapped)
     try:
         yield
     finally:
@@ -317,8 +325,9 @@ def count_transforms(run: dict) -> dict:
 def time_in_situ(run: dict, repeats: int) -> dict:
     """Step time and the time spent inside its transform calls, same chunks of steps.
 
-    Returns medians over `repeats` chunks (ms per step) of the step's wall and cpu time,
-    of the time inside the SHT calls, and of the per-chunk ratio step / transforms.
+    Returns the statistic (``STAT``) over `repeats` chunks (ms per step) of the step's
+    wall and cpu time and of the time inside the SHT calls, and the median of the
+    per-chunk ratio step / transforms.
     """
     stepper, state, clock, dt = (run[k] for k in ("stepper", "state", "clock", "dt"))
     n = run["steps_per_sample"]
@@ -340,7 +349,9 @@ def time_in_situ(run: dict, repeats: int) -> dict:
             clock[0] = stepper(state, clock[0], clock[0] + n * dt)
             w, c = time.perf_counter() - w0, time.process_time() - c0
             samples.append((w / n, c / n, acc[0] / n, acc[1] / n, w / acc[0], c / acc[1]))
-    med = np.median(np.array(samples), axis=0)
+    arr = np.array(samples)
+    med = STAT(arr, axis=0)
+    med[4:] = np.median(arr[:, 4:], axis=0)  # ratios: the median of the per-chunk ratios
     keys = ("step_wall", "step_cpu", "sht_wall", "sht_cpu", "ratio_wall", "ratio_cpu")
     return {
         k: float(v) * (1e3 if "ratio" not in k else 1.0) for k, v in zip(keys, med, strict=True)
@@ -348,21 +359,24 @@ def time_in_situ(run: dict, repeats: int) -> dict:
 
 
 def time_transform(sht, kind: str, repeats: int) -> tuple[float, float]:
-    """Median (wall, cpu) seconds of one call as the solver makes it (no `out`)."""
+    """(wall, cpu) seconds of the bare library call (preallocated output, no checks)."""
     rng = np.random.default_rng(0)
     alm = rng.standard_normal(sht.nalm) + 1j * rng.standard_normal(sht.nalm)
     alm[sht.m == 0] = alm[sht.m == 0].real
     f = sht.synthesis(alm)
     if kind == "analysis":
-        return _measure(lambda: sht.analysis(f), repeats, target_s=0.1)
+        out_alm = np.empty(sht.nalm, dtype=np.complex128)
+        return _measure(lambda: sht._analysis(f, out_alm), repeats, target_s=0.1)
     if kind == "synthesis":
-        return _measure(lambda: sht.synthesis(alm), repeats, target_s=0.1)
-    return _measure(lambda: sht.gradient(alm), repeats, target_s=0.1)
+        out = np.empty(sht.shape)
+        return _measure(lambda: sht._synthesis(alm, out), repeats, target_s=0.1)
+    out2 = np.empty((2, *sht.shape))
+    return _measure(lambda: sht._gradient(alm, out2), repeats, target_s=0.1)
 
 
 def table_transforms(results: dict, repeats: int) -> None:
-    print("\n== 2. transforms per step and overhead ratio (target: step <= 1.5 x transforms) ==")
-    rows, detail, what_if = [], [], []
+    print("\n== 2. transforms per step and overhead ratio (target: step <= 1.3 x transforms) ==")
+    rows, detail = [], []
     for (lmax, dealias), run in results.items():
         info = count_transforms(run)
         t_wall = t_cpu = 0.0
@@ -401,20 +415,11 @@ def table_transforms(results: dict, repeats: int) -> None:
                 f"{situ['ratio_wall']:.2f}",
             ]
         )
-        for probe in (_what_if_fused, _what_if_low_degree, _what_if_gradient_form):
-            try:
-                result = probe(run, repeats)
-            except Exception as exc:  # the package's internals may have changed
-                result = f"{probe.__name__} skipped: {type(exc).__name__}: {exc}"
-            if isinstance(result, str):
-                what_if.append(result)
-            elif result:
-                what_if.extend(result)
     header = ["transform", "kind", "calls/step", "wall ms", "cpu ms", "share of step (cpu)"]
     print(_table(["lmax", "dealias", *header], detail))
     print(
         "(calls per step from chunks of 2 and 6 steps; each transform timed alone on the "
-        "same SHT object, called as the solver calls it; share = calls x cpu ms / step cpu ms)"
+        "same SHT object as the bare library call; share = calls x cpu ms / step cpu ms)"
     )
     print()
     header = [
@@ -432,157 +437,11 @@ def table_transforms(results: dict, repeats: int) -> None:
     ]
     print(_table(header, rows))
     print(
-        "(ms per step; ratio = step / transforms, target <= 1.5. Left: step of table 1 over "
+        "(ms per step; ratio = step / transforms, target <= 1.3. Left: step of table 1 over "
         "the sum of calls x time alone. *: same chunks of steps, time spent inside the "
         "transform calls measured during the steps (cold caches, fresh arrays), median of "
         "per-chunk ratios)"
     )
-    print("\nmeasured what-ifs (not in the package; suggestions):")
-    for line in what_if:
-        print("  " + line)
-
-
-def _what_if_fused(run: dict, repeats: int) -> str:
-    """Cost of the nonlinear grid arithmetic as the solver writes it vs fused in place."""
-    solver = run["solver"]
-    basis = basis_for_grid(run["state"].grid)
-    fine = basis.dealiased(solver.info["dealias"])
-    k = solver.pde.coefficients
-    b, c, G1, G2h = k["b"], k["c"], k["Gamma1"], 0.5 * k["Gamma2"]
-    cf = basis.pad(basis.forward(run["state"].data), fine)
-    lam = fine.eigenvalues
-    u = fine.backward(cf)
-    lap_u = fine.backward(lam * cf)
-    lap_u2 = fine.backward(lam * fine.forward(u * u))
-
-    def as_written():  # the expression of GSHPDE.make_nonlinear (constant curvature)
-        u2 = u * u
-        out = (-c) * u2 * u
-        out -= b * u2
-        out += G1 * (0.5 * lap_u2 + u * lap_u)
-        out += G2h * u * lap_u2
-        return out
-
-    def fused():  # u (G1 Lap u + G2/2 Lap u^2 - b u - c u^2) + G1/2 Lap u^2, in place
-        out = G1 * lap_u
-        out += G2h * lap_u2
-        tmp = u * u
-        tmp *= c
-        out -= tmp
-        np.multiply(u, b, out=tmp)
-        out -= tmp
-        out *= u
-        np.multiply(lap_u2, 0.5 * G1, out=tmp)
-        out += tmp
-        return out
-
-    diff = float(np.max(np.abs(as_written() - fused())))
-    t_a = _measure(as_written, repeats, target_s=0.1)[1] * 1e3
-    t_f = _measure(fused, repeats, target_s=0.1)[1] * 1e3
-    saving = 2 * (t_a - t_f)  # two nonlinear evaluations per ETDRK2 step
-    return (
-        f"lmax {run['lmax']} dealias {solver.info['dealias']}: grid arithmetic of one N(u) "
-        f"{t_a:.3f} ms cpu as written, {t_f:.3f} ms fused in place (max diff {diff:.0e}); "
-        f"2 N/step -> {saving:.2f} ms/step saved ({run['cpu_ms']:.2f} -> "
-        f"{run['cpu_ms'] - saving:.2f} ms cpu)"
-    )
-
-
-def _what_if_low_degree(run: dict, repeats: int) -> str | None:
-    """Saving if padded syntheses and the final projection used a degree-L transform.
-
-    Applies when the product grid carries coefficients to a degree above the state's
-    lmax (u^2 expanded to 2L). Coefficients that vanish above L are synthesised with the
-    same values by the degree-L transform of the same grid, and the projection of the
-    products onto degrees <= L is the same with the degree-L analysis (checked here).
-    """
-    from gsh_pypde.grids.sht import make_sht
-
-    solver = run["solver"]
-    basis = basis_for_grid(run["state"].grid)
-    fine = basis.dealiased(solver.info["dealias"])
-    high = fine.sht
-    L = basis.lmax
-    if high.lmax <= L:
-        return None
-    low = make_sht(L, nlat=high.nlat, nphi=high.nphi, geometry=high.geometry)
-    c = basis.forward(run["state"].data)
-    cf = basis.pad(c, fine)
-    u = high.synthesis(cf)
-    prod = u * u * u + u * high.synthesis(fine.eigenvalues * cf)
-    d_syn = float(np.max(np.abs(low.synthesis(c) - u)) / np.max(np.abs(u)))
-    via_high = basis.truncate(np.array(high.analysis(prod)), fine)
-    d_ana = basis.norm(via_high - low.analysis(prod)) / basis.norm(via_high)
-    s_hi = time_transform(high, "synthesis", repeats)[1] * 1e3
-    s_lo = time_transform(low, "synthesis", repeats)[1] * 1e3
-    a_hi = time_transform(high, "analysis", repeats)[1] * 1e3
-    a_lo = time_transform(low, "analysis", repeats)[1] * 1e3
-    # per N(u): u and Lap u are padded syntheses, the last analysis is the projection
-    saving = 2 * (2 * (s_hi - s_lo) + (a_hi - a_lo))
-    return (
-        f"lmax {L} dealias {solver.info['dealias']}: degree-{L} instead of degree-{high.lmax} "
-        f"transforms on the same {high.nlat}x{high.nphi} grid for the 2 padded syntheses "
-        f"(u, Lap u: {s_hi:.2f} -> {s_lo:.2f} ms, same values to {d_syn:.0e}) and the final "
-        f"projection ({a_hi:.2f} -> {a_lo:.2f} ms, same coefficients to {d_ana:.0e}) of each "
-        f"N(u): {saving:.2f} ms/step saved ({run['cpu_ms']:.2f} -> "
-        f"{run['cpu_ms'] - saving:.2f} ms cpu)"
-    )
-
-
-def _what_if_gradient_form(run: dict, repeats: int) -> list[str]:
-    """N(u) from u, grad u (one spin-1 synthesis) and Lap u at degree L, vs the solver's.
-
-    |grad u|^2 computed pointwise makes Lap(u^2) = 2 |grad u|^2 + 2 u Lap u exact without
-    expanding u^2 to degree 2L, so products only need the classic 3/2 (quadratic exact)
-    or 2x (cubic exact) Gauss-Legendre grid with degree-L transforms: 3 syntheses
-    (one of them spin-1) and 1 analysis per N(u).
-    """
-    from gsh_pypde.grids.sht import make_dealiasing_sht
-
-    solver = run["solver"]
-    basis = basis_for_grid(run["state"].grid)
-    current = solver.pde.make_nonlinear(basis, solver.info["dealias"])
-    k = solver.pde.coefficients
-    b, c3, G1, G2 = k["b"], k["c"], k["Gamma1"], k["Gamma2"]
-    radius = basis.radius
-    c = basis.forward(run["state"].data)
-    ref = current(c)
-    t_cur = _measure(lambda: current(c), repeats, target_s=0.1)[1] * 1e3
-    lines = [
-        f"lmax {basis.lmax} dealias {solver.info['dealias']}: the solver's N(u) {t_cur:.2f} ms cpu"
-    ]
-    for order, name in ((2, "3/2"), (3, "2")):
-        sht = make_dealiasing_sht(basis.lmax, order, backend=basis.sht.backend)
-        lam = sht.laplacian_eigenvalues(radius)
-
-        def grad_form(c=c, sht=sht, lam=lam):
-            u = sht.synthesis(c)
-            lap_u = sht.synthesis(lam * c)
-            g = sht.gradient(c)
-            grad2 = g[0] * g[0]
-            grad2 += g[1] * g[1]
-            grad2 *= 1.0 / radius**2
-            # u (2 G1 Lap u - b u - c u^2 + G2 (|grad u|^2 + u Lap u)) + G1 |grad u|^2
-            tmp = u * lap_u
-            tmp += grad2
-            tmp *= G2
-            tmp += (2 * G1) * lap_u
-            tmp -= b * u
-            tmp -= c3 * (u * u)
-            tmp *= u
-            tmp += G1 * grad2
-            return sht.analysis(tmp)
-
-        diff = basis.norm(grad_form() - ref) / basis.norm(ref)
-        t_g = _measure(grad_form, repeats, target_s=0.1)[1] * 1e3
-        saving = 2 * (t_cur - t_g)
-        lines.append(
-            f"    gradient form on the {name} grid {sht.nlat}x{sht.nphi} (degree "
-            f"{sht.lmax}): {t_g:.2f} ms, relative difference to the solver's N(u) "
-            f"{diff:.1e}; {saving:.2f} ms/step saved ({run['cpu_ms']:.2f} -> "
-            f"{run['cpu_ms'] - saving:.2f} ms cpu)"
-        )
-    return lines
 
 
 # --------------------------------------------------------------------------- table 3
@@ -643,9 +502,8 @@ class _Accuracy:
     """Reference solution and error measure for the matched-accuracy comparison."""
 
     def __init__(self, lmax: int, t_end: float):
-        from gsh_pypde.solvers.sphere_basis import SphereBasis
-
         from gsh_pypde.grids.sht import make_sht
+        from gsh_pypde.grids.sphere_basis import SphereBasis
 
         self.lmax, self.t_end = lmax, t_end
         self.eq, self.grid, self.state0 = make_scene(lmax)
@@ -802,6 +660,10 @@ def _matched_accuracy(dedalus, lmax: int, t_end: float) -> None:
         c, wall, cpu, steps = acc._run_ours(tolerance=tol)
         return {"setting": tol, "error": acc.error(c), "wall": wall, "cpu": cpu, "steps": steps}
 
+    def ours_adaptive4(tol):
+        c, wall, cpu, steps = acc._run_ours(scheme="etdrk4", tolerance=tol)
+        return {"setting": tol, "error": acc.error(c), "wall": wall, "cpu": cpu, "steps": steps}
+
     def ded(dt, dealias=1.5):
         res = dedalus.run_dedalus_gsh(
             acc.eq.coefficients,
@@ -827,6 +689,7 @@ def _matched_accuracy(dedalus, lmax: int, t_end: float) -> None:
     scans = [
         ("ours ETDRK2 fixed dt", *_scan(ours_fixed, dts, ERROR_TARGET)),
         ("ours ETDRK2 adaptive tol", *_scan(ours_adaptive, TOL_SCAN, ERROR_TARGET)),
+        ("ours ETDRK4 adaptive tol", *_scan(ours_adaptive4, TOL_SCAN, ERROR_TARGET)),
         ("Dedalus RK222 dealias 3/2", *_scan(ded, dts, ERROR_TARGET)),
         ("Dedalus RK222 dealias 2", *_scan(lambda dt: ded(dt, 2.0), dts, ERROR_TARGET)),
     ]
@@ -856,7 +719,11 @@ def _matched_accuracy(dedalus, lmax: int, t_end: float) -> None:
     bests = {name: best for name, _, best in scans}
     for ded_name in ("Dedalus RK222 dealias 3/2", "Dedalus RK222 dealias 2"):
         ded_best = bests[ded_name]
-        for name in ("ours ETDRK2 fixed dt", "ours ETDRK2 adaptive tol"):
+        for name in (
+            "ours ETDRK2 fixed dt",
+            "ours ETDRK2 adaptive tol",
+            "ours ETDRK4 adaptive tol",
+        ):
             ours = bests[name]
             if ours is None or ded_best is None:
                 print(f"{ded_name} vs {name}: no ratio (a scan did not reach {ERROR_TARGET:g})")
@@ -883,7 +750,10 @@ def _matched_accuracy(dedalus, lmax: int, t_end: float) -> None:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--big", action="store_true", help="add lmax 511 to table 1")
-    parser.add_argument("--repeat", type=int, default=5, help="timing samples (median)")
+    parser.add_argument("--repeat", type=int, default=15, help="timing samples")
+    parser.add_argument(
+        "--stat", choices=("min", "median"), default="min", help="statistic of the samples"
+    )
     parser.add_argument(
         "--tables", type=int, nargs="+", default=[1, 2, 3, 4], help="tables to run (1-4)"
     )
@@ -895,7 +765,12 @@ def main(argv: list[str] | None = None) -> None:
         help="t_end of the matched-accuracy comparison (growth phase; default 200)",
     )
     parser.add_argument("--lmax-match", type=int, default=127, help="lmax of table 4b")
+    parser.add_argument(
+        "--lmax", type=int, nargs="+", default=[63, 127, 255], help="lmax of tables 1-2"
+    )
     args = parser.parse_args(argv)
+    global STAT
+    STAT = np.min if args.stat == "min" else np.median
 
     dedalus = _dedalus_module() if 4 in args.tables else None
     print("GSH on a sphere, Fig. S1 scene: " + ", ".join(f"{k}={v}" for k, v in SCENE.items()))
@@ -904,7 +779,7 @@ def main(argv: list[str] | None = None) -> None:
 
     results = {}
     if 1 in args.tables or 2 in args.tables:
-        lmaxs = [63, 127, 255] + ([511] if args.big else [])
+        lmaxs = list(args.lmax) + ([511] if args.big else [])
         results = table_steps(lmaxs, args.repeat)
     if 2 in args.tables:
         table_transforms(results, args.repeat)

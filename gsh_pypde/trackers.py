@@ -47,10 +47,12 @@ class AnchoredInterrupts(InterruptsBase):
     fire at the start time too when it is a multiple of dt.
 
     py-pde calls a tracker up to half a solver step before its interrupt time when it
-    stops for another tracker nearby; the solver still stops at the interrupt time
-    itself (:meth:`next` depends on ``t`` alone, so a resumed run stops where the
-    uninterrupted one does). The trackers of this package record only at the interrupt
-    times (:func:`on_schedule`), so an early call adds no second row.
+    stops for another tracker nearby, and, where steps may pass tracker times
+    (``evolve(exact_times=False)``), up to one step after it. The solver still stops at
+    the interrupt times themselves (:meth:`next` depends on ``t`` alone, so a resumed run
+    stops where the uninterrupted one does). The trackers of this package record once
+    per interrupt time, at the first call at or after it (:meth:`due`,
+    :func:`on_schedule`), so an early call adds no row and a late one is not lost.
     """
 
     def __init__(self, dt: float, *, include_start: bool = True):
@@ -58,22 +60,37 @@ class AnchoredInterrupts(InterruptsBase):
             raise ValueError(f"dt = {dt!r} is out of range (allowed: dt > 0)")
         self.dt = float(dt)
         self.include_start = include_start
+        self._done = -math.inf  # index k of the last interrupt time k dt recorded
+        self._t_done = math.nan  # the time of the call that recorded it
 
     def __repr__(self) -> str:
         return f"{self.__class__.__name__}(dt={self.dt:g})"
 
+    def _index(self, t: float) -> int:
+        """The index k of the last interrupt time k dt at or before t (to round-off)."""
+        return math.floor(t / self.dt + 1e-9)
+
     def initialize(self, t: float) -> float:
         k = math.ceil(t / self.dt - 1e-9)
         t_next = k * self.dt
-        return t_next if (self.include_start or t_next > t) else t_next + self.dt
+        if not (self.include_start or t_next > t):
+            k += 1
+        self._done, self._t_done = k - 1, math.nan
+        return k * self.dt
 
     def next(self, t: float) -> float:
-        return (math.floor(t / self.dt + 1e-9) + 1) * self.dt
+        return (self._index(t) + 1) * self.dt
 
     def due(self, t: float) -> bool:
-        """Whether ``t`` is one of the interrupt times (a multiple of dt, to round-off)."""
-        k = round(t / self.dt)
-        return abs(t - k * self.dt) <= 1e-9 * max(self.dt, abs(t))
+        """Whether a call at ``t`` should record: True at the first call at or after an
+        interrupt time not yet recorded (and again for that same ``t``, so that a
+        subclass' handler and its parent's agree), False before it and for further calls
+        until the next one. :meth:`initialize` resets it."""
+        k = self._index(t)
+        if k <= self._done:
+            return t == self._t_done
+        self._done, self._t_done = k, t
+        return True
 
 
 def on_schedule(tracker: TrackerBase, t: float) -> bool:

@@ -107,7 +107,10 @@ def test_anchored_interrupts_depend_on_t_alone():
     # function of t alone, which a resumed run needs to take the same steps
     assert ai.next(9.9) == 10.0 and ai.next(10.0) == 20.0
     assert ai.next(47.0) == 50.0  # a late call skips to the next multiple after t
-    assert ai.due(10.0) and ai.due(3 * 0.1 / 0.1 * 10.0) and not ai.due(9.9)
+    # due: once per interrupt time, at the first call at or after it
+    assert ai.initialize(0.0) == 0.0 and ai.due(0.0) and not ai.due(9.9)
+    assert ai.due(3 * 0.1 / 0.1 * 10.0 / 3) and not ai.due(10.0) and not ai.due(19.0)
+    assert ai.due(20.4) and ai.due(20.4) and ai.due(47.0) and not ai.due(49.0)
     resumed = AnchoredInterrupts(10.0, include_start=False)
     assert resumed.initialize(30.0) == 40.0  # a run resumed at 30 fires at 40, 50, ...
 
@@ -122,3 +125,25 @@ def test_early_calls_add_no_rows(rng):
     other = pde.CallbackTracker(lambda state, t: None, interrupts=3.7)
     eq.solve(_state(rng), t_range=100, solver="spectral_etd", tracker=[tracker, other])
     np.testing.assert_allclose(tracker.to_arrays()["t"], np.arange(0, 101, 10.0))
+
+
+def test_steps_passing_tracker_times_still_record(rng):
+    """Regression: with evolve(exact_times=False) the trackers are called up to one step
+    after their times; the energy series and the checkpoints recorded nothing at all
+    (due accepted only the exact multiples)."""
+    from gsh_pypde.trackers import AnchoredInterrupts
+    from gsh_pypde.workflows.simulate import SolverOptions, evolve
+
+    eq = GSHPDE(PARAMS)
+    tracker = EnergyTracker(eq, interrupts=AnchoredInterrupts(10.0))
+    evo = evolve(
+        eq, _state(rng), (0.0, 100.0), SolverOptions(tolerance=1e-4), trackers=[tracker],
+        exact_times=False,
+    )  # fmt: skip
+    assert evo.status == "finished"
+    t = tracker.to_arrays()["t"]
+    # a row at the first call at or after each multiple of 10 reached (steps grow past
+    # 10 here, so some multiples share a call): never two rows between two multiples
+    k = np.floor(t / 10.0 + 1e-9)
+    assert k[0] == 0 and t[-1] == 100.0 and np.all(np.diff(k) >= 1)
+    assert len(t) >= 6  # measured 8 (t = 0, 14.2, 20.9, 31.3, ...); before the fix 2 (0, 100)

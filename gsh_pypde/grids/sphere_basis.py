@@ -21,7 +21,8 @@ three times as many rings as :math:`L`):
     :math:`l \le L`; :math:`u^2` is projected onto :math:`l \le L` before its Laplacian
     is taken (the energy uses the same projection, so the scheme stays a gradient flow);
 ``"2"``
-    :math:`n_\theta = 2L + 1`, :math:`n_\phi \ge 4L + 1`, coefficients to 2L: :math:`u^2`
+    :math:`n_\theta = 2L + 2` (even: one ring more than the rule needs, faster with
+    SHTns), :math:`n_\phi \ge 4L + 1`, coefficients to 2L: :math:`u^2`
     is expanded completely before :math:`\Delta(u^2)` and every cubic term is projected
     exactly onto :math:`l \le L`. Syntheses of padded coefficients (zero above L) and
     the final projection onto :math:`l \le L` use degree-L transforms on the same grid
@@ -29,6 +30,14 @@ three times as many rings as :math:`L`):
 
 The fine grids pick the fastest installed library (shtns when importable, else
 ducc0): they are Gauss-Legendre grids, which shtns supports, unlike the state grid.
+
+Products (:class:`SphereProducts`, the basis' :meth:`~SphereBasis.product_grid`) use
+degree-L transforms on the fine grid wherever the coefficients vanish above L (no
+padding copies) and, on the ``"2"`` grid, the gradient form
+:math:`L(u^2) = 2|\nabla u|^2 + 2 u L u` with one spin-1 synthesis instead of the
+degree-2L analysis and synthesis of :math:`u^2`: the same values (every factor is a
+band-limited polynomial evaluated exactly and the quadrature of the cubic terms is
+exact there), at about two thirds of the cost.
 """
 
 from __future__ import annotations
@@ -38,7 +47,7 @@ from typing import Any
 
 import numpy as np
 
-from .bases import DEALIAS_OPTIONS, SpectralBasis, parse_dealias, register_basis
+from .bases import DEALIAS_OPTIONS, ProductGrid, SpectralBasis, parse_dealias, register_basis
 from .sht import _resize_index, make_dealiasing_sht, make_sht, resize_coefficients
 from .sphere import SphereSurfaceGrid
 
@@ -68,8 +77,11 @@ class SphereBasis(SpectralBasis):
         self.shape = tuple(sht.shape)
         self.eigenvalues = np.asarray(sht.laplacian_eigenvalues(self.radius), dtype=float)
         self._mult = np.where(np.asarray(sht.m) == 0, 1.0, 2.0)
-        # |Y_lm| <= sqrt((2l + 1) / 4 pi): bound of max|u| without a synthesis
-        self._ymax = np.sqrt((2.0 * np.asarray(sht.ell) + 1.0) / (4.0 * np.pi))
+        # bound of max|u| without a synthesis: by Cauchy-Schwarz and Unsoeld's theorem
+        # (sum_m |Y_lm|^2 = (2l + 1) / 4 pi) |sum_m a_lm Y_lm| <= sqrt(E_l (2l + 1) / 4 pi)
+        # with the degree's power E_l = sum_m mu_m |a_lm|^2 (tighter than sum |a_lm| |Y_lm|)
+        self._ell = np.asarray(sht.ell)
+        self._ymax = np.sqrt((2.0 * np.arange(self.lmax + 1) + 1.0) / (4.0 * np.pi))
         self._w = np.asarray(sht.weights)[:, None] * self.radius**2
         self._fine: dict[str, SphereBasis] = {}
         self._low = low
@@ -85,6 +97,10 @@ class SphereBasis(SpectralBasis):
             f"SphereBasis(lmax={s.lmax}, grid={s.geometry} {s.nlat}x{s.nphi}, "
             f"backend={s.backend}, radius={self.radius:g})"
         )
+
+    @property
+    def library(self) -> str:
+        return str(self.sht.backend)
 
     # -- transforms ---------------------------------------------------------------
     def forward(self, values: np.ndarray) -> np.ndarray:
@@ -108,7 +124,9 @@ class SphereBasis(SpectralBasis):
         return float(np.sqrt(np.sum(self._mult * a * a) / (4.0 * np.pi)))
 
     def max_abs_bound(self, coeffs: np.ndarray) -> float:
-        return float(np.sum(self._mult * self._ymax * np.abs(coeffs)))
+        a2 = coeffs.real * coeffs.real + coeffs.imag * coeffs.imag
+        power = np.bincount(self._ell, weights=self._mult * a2, minlength=self.lmax + 1)
+        return float(np.dot(self._ymax, np.sqrt(power)))
 
     # -- dealiasing ---------------------------------------------------------------
     def dealiased(self, dealias: str) -> SpectralBasis:
@@ -125,7 +143,22 @@ class SphereBasis(SpectralBasis):
                 kw = {"nlat": grid.nlat, "nphi": grid.nphi, "geometry": "GL", "nthreads": 1}
                 fine = SphereBasis(make_sht(2 * L, **kw), self.radius, low=make_sht(L, **kw))
             self._fine[name] = fine
+            if self.threads != 1:
+                self.set_threads(self.threads)
         return self._fine[name]
+
+    def set_threads(self, threads: int) -> None:
+        self.threads = int(threads)
+        for sht in (self.sht, self._low, *(f.sht for f in self._fine.values())):
+            if sht is not None:
+                sht.set_threads(self.threads)
+        for f in self._fine.values():
+            if f._low is not None:
+                f._low.set_threads(self.threads)
+            f.threads = self.threads
+
+    def product_grid(self, fine: SpectralBasis) -> ProductGrid:
+        return SphereProducts(self, fine)
 
     def pad(self, coeffs: np.ndarray, fine: SpectralBasis) -> np.ndarray:
         if fine is self or fine.lmax == self.lmax:  # type: ignore[attr-defined]
@@ -143,6 +176,54 @@ class SphereBasis(SpectralBasis):
             # the degree-L analysis on the fine grid is the same projection, cheaper
             return low.analysis(np.ascontiguousarray(values, dtype=float))
         return self.truncate(fine.forward(values), fine)
+
+
+class SphereProducts(ProductGrid):
+    """Product-grid transforms of a :class:`SphereBasis` (module docstring).
+
+    ``syn`` is the degree-L transform on the fine grid (the fine basis' own when its
+    degree is L, its ``low`` one otherwise); ``full`` the fine basis' transform, used
+    for the expansion of :math:`u^2` in the Laplacian form.
+    """
+
+    def __init__(self, basis: SphereBasis, fine: SphereBasis):
+        super().__init__(basis, fine)
+        low = fine._low if fine._low is not None else None
+        if fine is basis or fine.lmax == basis.lmax:
+            self.syn = fine.sht
+        elif low is not None and low.lmax == basis.lmax:
+            self.syn = low
+        else:  # pragma: no cover - the fine bases built by SphereBasis.dealiased
+            raise ValueError("the fine basis has no degree-L transform on its grid")
+        self.full = fine.sht
+        self.row_weights = np.ascontiguousarray(fine._w[:, 0])
+        # the gradient form is exact where cubic products are projected exactly
+        self.gradient_exact = self.syn.projection_degree >= 3 * basis.lmax
+        self.gradient_scale = 1.0 / basis.radius**2
+        self._lam_c = np.empty(basis.sht.nalm, dtype=np.complex128)
+        self._full_c = np.empty(self.full.nalm, dtype=np.complex128)
+        self._lam_full = fine.eigenvalues
+
+    # The buffers are made here with the right shapes and types, so the transforms'
+    # argument checks are skipped (the library calls of SHT.synthesis etc. directly);
+    # coefficients from the stepper are C-contiguous complex arrays of this basis.
+    def values(self, coeffs: np.ndarray, out: np.ndarray) -> np.ndarray:
+        return self.syn._synthesis(np.ascontiguousarray(coeffs), out)
+
+    def laplacian_values(self, coeffs: np.ndarray, out: np.ndarray) -> np.ndarray:
+        np.multiply(coeffs, self.lam, out=self._lam_c)
+        return self.syn._synthesis(self._lam_c, out)
+
+    def laplacian_of(self, values: np.ndarray, out: np.ndarray) -> np.ndarray:
+        c = self.full._analysis(values, self._full_c)
+        c *= self._lam_full
+        return self.full._synthesis(c, out)
+
+    def gradient(self, coeffs: np.ndarray, out: np.ndarray) -> np.ndarray:
+        return self.syn._gradient(np.ascontiguousarray(coeffs), out)
+
+    def project(self, values: np.ndarray) -> np.ndarray:
+        return self.syn.analysis(values)
 
 
 @register_basis(SphereSurfaceGrid)

@@ -155,6 +155,8 @@ class RunConfig:
             tolerance and scheme not given explicitly (None: ``"standard"``).
         max_wall: wall-time limit in seconds (status "time limit", resumable); not part
             of the settings a resumed run must share.
+        threads: threads of the transforms (FFTs, spherical harmonic transforms), >= 1
+            (default 1); not part of the settings a resumed run must share.
     """
 
     scene: dict[str, Any] = field(default_factory=dict)
@@ -174,6 +176,7 @@ class RunConfig:
     steady_rtol: float = 1e-5
     accuracy: str | None = None
     max_wall: float | None = None
+    threads: int = 1
     eta: InitVar[float | None] = None
     E_film: InitVar[float | None] = None
     E_substrate: InitVar[float | None] = None
@@ -208,6 +211,7 @@ class RunConfig:
         ):
             if getattr(self, name) is not None:
                 check_choice(name, getattr(self, name), allowed)
+        check_int("threads", self.threads, minimum=1)
         self._check_numbers()
         self._check_options()
 
@@ -283,10 +287,11 @@ class RunConfig:
         return s
 
     def identity(self) -> dict[str, Any]:
-        """The settings a resumed run must share (everything but t_end and max_wall)."""
+        """The settings a resumed run must share (all but t_end, max_wall, threads)."""
         d = asdict(self)
         d.pop("t_end")
         d.pop("max_wall")
+        d.pop("threads")
         return d
 
 
@@ -478,7 +483,9 @@ def run_scene(
     command line does so for a directory given with --out).
     ``trackers`` are extra py-pde trackers, each a tracker or a function of the run's
     :class:`~gsh_pypde.pde.GSHPDE` returning one, e.g. a live view or a movie,
-    ``functools.partial(gsh_pypde.live.LiveView, interrupts=50)``.
+    ``functools.partial(gsh_pypde.live.LiveView, interrupts=50)``. Without them, adaptive
+    steps pass the times of the run's own series and checkpoints (fewer steps); with
+    them, steps end on every tracker time, so that a movie's frames are at their times.
     """
     config = config or RunConfig()
     out_dir = prepare_output_dir(out, create_parents=create_parents) if out is not None else None
@@ -489,7 +496,11 @@ def run_scene(
         state = random_state(grid, config.initial_noise, config.seed)
     num = config.settings()
     options = SolverOptions(
-        tolerance=num["tolerance"], dt=config.dt, scheme=num["scheme"], dealias=num["dealias"]
+        tolerance=num["tolerance"],
+        dt=config.dt,
+        scheme=num["scheme"],
+        dealias=num["dealias"],
+        threads=config.threads,
     )
     t_end = config.end_time
     energy = EnergyTracker(eq, interrupts=AnchoredInterrupts(t_end / 200))
@@ -526,6 +537,9 @@ def run_scene(
                 steady_rtol=config.steady_rtol,
                 monitor=monitor,
                 resume=ctrl,
+                # the series and checkpoints take the times reached; extra trackers
+                # (movie frames, live views, the caller's) get their exact times
+                exact_times=bool(extra),
             )
     else:
         _logger.info("already at t = %g >= t_end = %g: nothing to do", t_start, t_end)

@@ -368,6 +368,8 @@ class SolverOptions:
     dt: float | None = None
     scheme: str = DEFAULT_SCHEME
     dealias: str = "auto"
+    #: threads of the spectral solver's transforms (FFTs, spherical harmonic transforms)
+    threads: int = 1
 
 
 def make_solver(eq: GSHPDE, grid: Any, options: SolverOptions) -> tuple[Any, dict[str, Any]]:
@@ -394,6 +396,7 @@ def make_solver(eq: GSHPDE, grid: Any, options: SolverOptions) -> tuple[Any, dic
         adaptive=options.dt is None,
         tolerance=options.tolerance,
         dealias=dealias,
+        threads=options.threads,
     )
     info = {
         "name": f"spectral ETD ({options.scheme})",
@@ -431,6 +434,7 @@ def evolve(
     steady_window: float | None = None,
     monitor: RunMonitor | None = None,
     resume: dict[str, float] | None = None,
+    exact_times: bool = True,
 ) -> Evolution:
     """Evolve ``state`` over ``t_range``; never raises on a blow-up or a stop request.
 
@@ -439,6 +443,10 @@ def evolve(
     ``'diverged'`` and a stop asked by the ``monitor`` (signal, time limit) with the
     monitor's status, each with the last good state. ``resume`` restores the step
     controller of an interrupted run (:attr:`SpectralETDSolver.controller_state`).
+    ``exact_times=False`` lets adaptive steps pass the trackers' times (each tracker
+    sees the state at the time reached, within one step after its time) instead of
+    shortening a step to land on each of them; the run still ends at ``t_range[1]``
+    (:attr:`SpectralETDSolver.final_time`). Fewer steps where trackers fire often.
     """
     solver, info = make_solver(eq, state.grid, options)
     trackers = list(trackers or [])
@@ -448,6 +456,8 @@ def evolve(
         trackers.append(steady)
     dt = options.dt
     if isinstance(solver, SpectralETDSolver):
+        if not exact_times:  # tracker times need not shorten steps
+            solver.final_time = float(t_range[1])
         if monitor is not None:
             solver.stop_check = monitor.check
         if resume and dt is None:  # adaptive steps continue where they stopped
@@ -485,6 +495,8 @@ def _info(solver: Any, info: dict[str, Any]) -> dict[str, Any]:
     if isinstance(solver, SpectralETDSolver):
         info["controller_state"] = solver.controller_state
         info["basis"] = sinfo.get("basis")
+        info["transforms"] = sinfo.get("transforms")
+        info["rhs_evaluations"] = sinfo.get("rhs_evaluations")
     return info
 
 
