@@ -34,6 +34,7 @@ __all__ = [
     "EnergyTracker",
     "MorphologyTracker",
     "SteadyStateTracker",
+    "on_schedule",
 ]
 
 
@@ -44,6 +45,14 @@ class AnchoredInterrupts(InterruptsBase):
     :class:`~pde.trackers.interrupts.ConstantInterrupts` count from the start time), so
     the solver's segments, and with them its steps, are the same. ``include_start``:
     fire at the start time too when it is a multiple of dt.
+
+    py-pde calls a tracker up to half a solver step before its interrupt time when it
+    stops for another tracker nearby, and, where steps may pass tracker times
+    (``evolve(exact_times=False)``), up to one step after it. The solver still stops at
+    the interrupt times themselves (:meth:`next` depends on ``t`` alone, so a resumed run
+    stops where the uninterrupted one does). The trackers of this package record once
+    per interrupt time, at the first call at or after it (:meth:`due`,
+    :func:`on_schedule`), so an early call adds no row and a late one is not lost.
     """
 
     def __init__(self, dt: float, *, include_start: bool = True):
@@ -51,17 +60,44 @@ class AnchoredInterrupts(InterruptsBase):
             raise ValueError(f"dt = {dt!r} is out of range (allowed: dt > 0)")
         self.dt = float(dt)
         self.include_start = include_start
+        self._done = -math.inf  # index k of the last interrupt time k dt recorded
+        self._t_done = math.nan  # the time of the call that recorded it
 
     def __repr__(self) -> str:
         return f"{self.__class__.__name__}(dt={self.dt:g})"
 
+    def _index(self, t: float) -> int:
+        """The index k of the last interrupt time k dt at or before t (to round-off)."""
+        return math.floor(t / self.dt + 1e-9)
+
     def initialize(self, t: float) -> float:
         k = math.ceil(t / self.dt - 1e-9)
         t_next = k * self.dt
-        return t_next if (self.include_start or t_next > t) else t_next + self.dt
+        if not (self.include_start or t_next > t):
+            k += 1
+        self._done, self._t_done = k - 1, math.nan
+        return k * self.dt
 
     def next(self, t: float) -> float:
-        return (math.floor(t / self.dt + 1e-9) + 1) * self.dt
+        return (self._index(t) + 1) * self.dt
+
+    def due(self, t: float) -> bool:
+        """Whether a call at ``t`` should record: True at the first call at or after an
+        interrupt time not yet recorded (and again for that same ``t``, so that a
+        subclass' handler and its parent's agree), False before it and for further calls
+        until the next one. :meth:`initialize` resets it."""
+        k = self._index(t)
+        if k <= self._done:
+            return t == self._t_done
+        self._done, self._t_done = k, t
+        return True
+
+
+def on_schedule(tracker: TrackerBase, t: float) -> bool:
+    """Whether ``tracker`` is called at one of its interrupt times (always True unless
+    its interrupts are :class:`AnchoredInterrupts` and py-pde calls it early)."""
+    due = getattr(tracker.interrupt, "due", None)
+    return True if due is None else bool(due(t))
 
 
 #: Columns recorded by :class:`EnergyTracker`.
@@ -82,7 +118,7 @@ class _EnergyMixin:
         self._solver_info = (info or {}).get("solver", {}) or {}
         if self.method == "auto":
             spectral = self._solver_info.get("laplacian") == "spectral"
-            curved = getattr(field.grid, "geometry", None) is not None
+            curved = hasattr(field.grid, "gradient_terms_adjoint")
             self._method = "spectral" if spectral or curved else "fd"
 
     def _energy(self, field: Any) -> float:
@@ -136,6 +172,8 @@ class EnergyTracker(_EnergyMixin, TrackerBase):
         return super().initialize(field, info)
 
     def handle(self, field: Any, t: float) -> None:
+        if not on_schedule(self, t):
+            return
         u = field.data
         u_min, u_max = float(np.min(u)), float(np.max(u))
         rms = math.sqrt(float(field.grid.integrate(u * u)) / field.grid.volume)
@@ -233,6 +271,8 @@ class SteadyStateTracker(_EnergyMixin, TrackerBase):
         return super().initialize(field, info)
 
     def handle(self, field: Any, t: float) -> None:
+        if not on_schedule(self, t):
+            return
         energy = self._energy(field)
         hist = self.history
         hist.append((float(t), energy))
@@ -282,6 +322,8 @@ class MorphologyTracker(TrackerBase):
         return [h["label"] for h in self.history]
 
     def handle(self, field, t: float) -> None:
+        if not on_schedule(self, t):
+            return
         res = analyze(field, wavelength=self.wavelength, flat_threshold=self.flat_threshold)
         d = res.to_dict()
         for key in ("dimple_positions", "dimple_depths", "coordination"):

@@ -11,32 +11,46 @@ Every basis provides
   the grid (``basis.shape``) to coefficients and back. ``forward`` also *projects* onto
   the retained modes, so ``forward(backward(c)) == c``, and ``forward`` applied to a
   product is the Galerkin projection in the basis' inner product.
-* ``eigenvalues``: the Laplace-Beltrami eigenvalue :math:`\lambda \le 0` of every
-  coefficient, shaped like the coefficients. The GSH's linear part
-  :math:`\gamma_0\Delta - \gamma_2\Delta^2 - a` is then diagonal,
-  :math:`\Lambda = \gamma_0\lambda - \gamma_2\lambda^2 - a`, and the stepper integrates
-  it exactly. (Fourier modes: :math:`-|k|^2`; spherical harmonics: :math:`-l(l+1)/R^2`;
-  a surface of revolution: the eigenvalues of the discrete operator per azimuthal mode.)
-* ``integrate(values)``, ``volume`` and ``norm(coeffs)`` (root mean square over the
-  domain, from the coefficients) for energies and error control;
+* the Laplacian, in one of two forms:
+
+  - ``eigenvalues``: the Laplace-Beltrami eigenvalue :math:`\lambda \le 0` of every
+    coefficient, shaped like the coefficients. The GSH's linear part
+    :math:`\gamma_0\Delta - \gamma_2\Delta^2 - a` is then diagonal,
+    :math:`\Lambda = \gamma_0\lambda - \gamma_2\lambda^2 - a`, and exponential schemes
+    integrate it exactly. (Fourier modes: :math:`-|k|^2`; spherical harmonics:
+    :math:`-l(l+1)/R^2`; a surface of revolution: the eigenvalues of the discrete operator
+    per azimuthal mode.)
+  - ``eigenvalues is None`` and ``laplacian``: a sparse matrix acting on the values
+    (a triangulated surface: :math:`-m^{-1}K` with the lumped mass m and stiffness K),
+    with ``mass`` (the quadrature weights); implicit-explicit schemes solve with it.
+* ``integrate(values)``, ``volume``, ``norm(coeffs)`` (root mean square over the domain,
+  from the coefficients) and ``inner(c1, c2)`` (the :math:`L^2` product) for energies and
+  error control;
 * ``dealiased(dealias) -> SpectralBasis``: a basis on a finer quadrature grid on which
   products of two (``"3/2"``) or three (``"2"``) retained fields are exact, or ``self``
   for ``"none"``; with ``pad(coeffs, fine)``, ``truncate(coeffs_fine, fine)`` and
   ``project(values_fine, fine)``. ``supported_dealias`` lists the options a basis has.
 
-The curvature enters in one of two ways, and ``geometry`` says which:
+The curvature enters in one of two ways, and ``calculus`` says which:
 
-* ``geometry is None`` (planar patch, sphere): constant curvature. The model uses the
+* ``calculus is None`` (planar patch, sphere): constant curvature. The model uses the
   Laplacian-only form of the GSH with the constant coefficients
-  :math:`b, \Gamma_1, \Gamma_2` (the fast path; needs only ``eigenvalues`` and products).
-* ``geometry`` a :class:`~gsh_pypde.grids.surfaces.SurfaceGeometry` at the basis'
-  quadrature points (torus, spheroid, ...): varying curvature. The model evaluates the
-  general form of SI Eq. 33-34 from the metric and curvature tensors and needs
-  ``gradient(values)`` (components :math:`D_\alpha u` at the quadrature points) and
-  ``weak_gradient(dfdu, flux)``: the grid values of the :math:`L^2` gradient of
-  :math:`\int [\partial_u f\, v + F^\alpha D_\alpha v]`, i.e.
-  :math:`\partial_u f - \nabla_\alpha F^\alpha` in the basis' discrete calculus. With it
-  the discrete rate is the exact gradient of the discrete energy.
+  :math:`b, \Gamma_1, \Gamma_2` (the fast path; needs only the Laplacian and products).
+* ``calculus`` an object (the grid) that provides the discrete calculus of the general
+  form of SI Eq. 33-34 (torus, meshes): ``curvature_fields()`` (the contravariant
+  curvature tensors at its quadrature points), ``point_invariants()`` (H, K, R at the
+  grid points), ``gradient_terms(u) -> (U, U2, p)`` (u, u^2 and the gradient components
+  at the quadrature points), ``gradient_terms_adjoint(u, dfdU, dfdU2, flux)`` (the grid
+  values of the :math:`L^2` gradient of :math:`\int f(U, U_2, p)`),
+  ``integrate_gradient_terms(f)``, ``laplace_beltrami(u)`` and ``integrate_data(u)``.
+  With it the discrete rate is the exact gradient of the discrete energy.
+
+Products of the constant-curvature fast path go through
+``product_grid(fine) -> ProductGrid`` (:class:`ProductGrid`): the transforms between this
+basis' coefficients and the values on the product grid of ``fine``, into buffers that are
+reused from call to call. The default is built from the primitives above; a basis may
+supply a faster one (no padding copies, degree-L transforms on the fine grid, the
+gradient form of :math:`L(u^2)`). ``set_threads(n)`` sets the threads of its transforms.
 
 A basis is found from a grid through :func:`register_basis` / :func:`basis_for_grid`;
 grid modules register their bases when they are imported.
@@ -57,6 +71,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "DEALIAS_OPTIONS",
+    "ProductGrid",
     "SpectralBasis",
     "basis_for_grid",
     "parse_dealias",
@@ -103,11 +118,16 @@ class SpectralBasis(ABC):
 
     #: shape of the real field values on the grid
     shape: tuple[int, ...]
-    #: Laplacian eigenvalue of each coefficient (real, <= 0, coefficient-shaped)
-    eigenvalues: np.ndarray
-    #: geometry at the quadrature points for the general (varying-curvature) form,
-    #: or None for the constant-curvature fast path
-    geometry: Any = None
+    #: Laplacian eigenvalue of each coefficient (real, <= 0, coefficient-shaped), or None
+    #: for a basis whose Laplacian is the sparse matrix ``laplacian``
+    eigenvalues: np.ndarray | None = None
+    #: sparse Laplacian acting on the values (bases without eigenvalues) and the
+    #: quadrature weights it is symmetric in
+    laplacian: Any = None
+    mass: np.ndarray | None = None
+    #: the calculus of the general (varying-curvature) form, or None for the
+    #: constant-curvature fast path (module docstring)
+    calculus: Any = None
     #: dealiasing options this basis implements
     supported_dealias: ClassVar[tuple[str, ...]] = ("none", "3/2", "2")
 
@@ -175,6 +195,11 @@ class SpectralBasis(ABC):
         """
         return self.truncate(fine.forward(values), fine)
 
+    def inner(self, c1: np.ndarray, c2: np.ndarray) -> float:
+        """:math:`L^2` product of the fields with these coefficients (polarisation of
+        :meth:`norm`; a basis may do it directly)."""
+        return 0.25 * self.volume * (self.norm(c1 + c2) ** 2 - self.norm(c1 - c2) ** 2)
+
     def mean(self, values: np.ndarray) -> float:
         """Domain average of grid values."""
         return self.integrate(values) / self.volume
@@ -183,14 +208,83 @@ class SpectralBasis(ABC):
         """Cheap upper bound of ``max |u|`` from the coefficients (default: exact)."""
         return float(np.max(np.abs(self.backward(coeffs))))
 
-    # -- general (varying-curvature) form: only bases with a geometry ---------------
-    def gradient(self, values: np.ndarray) -> list[np.ndarray]:
-        """Coordinate components :math:`D_\\alpha u` of grid values (general form)."""
-        raise NotImplementedError(f"{type(self).__name__} has constant curvature")
+    #: threads of the transforms (:meth:`set_threads`)
+    threads: int = 1
 
-    def weak_gradient(self, dfdu: np.ndarray, flux: list[np.ndarray]) -> np.ndarray:
-        """Grid values of the L2 gradient of ``int dfdu v + flux . D v`` (general form)."""
-        raise NotImplementedError(f"{type(self).__name__} has constant curvature")
+    @property
+    def library(self) -> str:
+        """Name of the library doing this basis' transforms (for run summaries)."""
+        return "numpy"
+
+    def set_threads(self, threads: int) -> None:
+        """Threads used by this basis' transforms (and those of its fine grids)."""
+        self.threads = int(threads)
+
+    def product_grid(self, fine: SpectralBasis) -> ProductGrid:
+        """Transforms between these coefficients and the product grid of ``fine``."""
+        return ProductGrid(self, fine)
+
+
+class ProductGrid:
+    """Transforms between a basis' coefficients and the values on a product grid.
+
+    The operations the constant-curvature nonlinearity needs, writing into the
+    buffers they are given (or returning a new array where a library cannot write into
+    one: use the returned array). Values are handled as 2D arrays (``shape2d``: rows and
+    points per row) with quadrature weights per row (``row_weights``), the layout of
+    the kernels of :mod:`gsh_pypde._pointwise`. This default goes through
+    ``pad``/``backward``/``forward``/``project`` of the bases.
+
+    Attributes:
+        gradient_exact: whether :meth:`gradient` is available and
+            :math:`L(u^2) = 2|\nabla u|^2 + 2uLu` holds exactly on this grid for every
+            retained u (then the gradient form costs fewer transforms).
+        gradient_scale: factor of :math:`|g|^2` for the components :meth:`gradient`
+            returns (1/R^2 on a sphere of radius R).
+    """
+
+    gradient_exact = False
+    gradient_scale = 1.0
+
+    def __init__(self, basis: SpectralBasis, fine: SpectralBasis):
+        self.basis, self.fine = basis, fine
+        shape = tuple(fine.shape)
+        self.shape = shape
+        self.shape2d = (shape[0], int(np.prod(shape[1:]))) if len(shape) > 1 else (1, shape[0])
+        # weight of each point of a row: the uniform rule (bases with other quadratures
+        # override this)
+        self.row_weights = np.full(self.shape2d[0], fine.volume / float(np.prod(shape)))
+        self.lam = basis.eigenvalues
+
+    def empty(self) -> np.ndarray:
+        """A 2D value buffer of the product grid."""
+        return np.empty(self.shape2d)
+
+    def _into(self, values: np.ndarray, out: np.ndarray) -> np.ndarray:
+        out[...] = np.reshape(values, self.shape2d)
+        return out
+
+    def values(self, coeffs: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Values of the field with these (coarse) coefficients."""
+        return self._into(self.fine.backward(self.basis.pad(coeffs, self.fine)), out)
+
+    def laplacian_values(self, coeffs: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Values of its Laplacian."""
+        return self.values(self.lam * coeffs, out)
+
+    def laplacian_of(self, values: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Values of :math:`L` applied to the fine-basis expansion of grid values."""
+        fine = self.fine
+        c = fine.forward(np.reshape(values, self.shape))
+        return self._into(fine.backward(fine.eigenvalues * c), out)
+
+    def gradient(self, coeffs: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Components of the gradient, ``out`` of shape ``(2, *shape2d)``."""
+        raise NotImplementedError(f"{type(self).__name__} has no gradient")
+
+    def project(self, values: np.ndarray) -> np.ndarray:
+        """Coarse coefficients of the projection of grid values (a new array)."""
+        return self.basis.project(np.reshape(values, self.shape), self.fine)
 
 
 _REGISTRY: dict[type, Callable[[Any], SpectralBasis]] = {}

@@ -40,7 +40,7 @@ area-weighted inner product, so :math:`S_m = J^{1/2} L_m J^{-1/2}` is symmetric 
 is built; 0.7 s for n1 = 531, n2 = 91, measured). The coefficients are
 :math:`c_m = V_m^T J^{1/2} \hat u_m` (:math:`\hat u_m` the real FFT along theta1), in
 which the GSH's linear part is diagonal with eigenvalues :math:`\lambda_{mk}`. The
-curvature varies, so the model uses the general form (``geometry`` is set); products
+curvature varies, so the model uses the general form (``calculus`` is the grid); products
 are evaluated on the grid itself (dealias ``"none"``): with the antisymmetric Fourier
 derivatives the discrete rate is still the exact gradient of the discrete energy, so
 aliasing costs accuracy, not stability. The basis needs odd n1 and n2 (no Nyquist
@@ -61,6 +61,7 @@ import scipy.fft as sfft
 from pde.grids.base import GridBase
 from pde.grids.coordinates import CoordinatesBase
 
+from ._identity import KeyedIdentity
 from ._operators import register_operators
 from .bases import SpectralBasis, register_basis
 from .surfaces import SurfaceOfRevolution, laplace_beltrami, surface_from_state
@@ -73,7 +74,7 @@ if TYPE_CHECKING:
     Operator = Callable[[NDArray[np.float64], NDArray[np.float64]], None]
 
 
-class RevolutionCoordinates(CoordinatesBase):
+class RevolutionCoordinates(KeyedIdentity, CoordinatesBase):
     """(theta1, theta2) on a surface of revolution; Cartesian points have 3 components."""
 
     dim = 2
@@ -87,11 +88,8 @@ class RevolutionCoordinates(CoordinatesBase):
     def __repr__(self) -> str:
         return f"{self.__class__.__name__}({self.surface!r})"
 
-    def __eq__(self, other) -> bool:
-        return self.__class__ is other.__class__ and self.surface.state == other.surface.state
-
-    def __hash__(self) -> int:
-        return hash((self.__class__.__name__, tuple(sorted(self.surface.state.items()))))
+    def _key(self) -> tuple:
+        return tuple(sorted(self.surface.state.items()))
 
     def _pos_to_cart(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
         return self.surface.embedding(points[..., 0], points[..., 1])
@@ -114,7 +112,7 @@ def _check_n(name: str, n: Any) -> int:
     return int(n)
 
 
-class SurfaceOfRevolutionGrid(GridBase):
+class SurfaceOfRevolutionGrid(KeyedIdentity, GridBase):
     r"""Fourier x Fourier grid on a :class:`~gsh_pypde.surfaces.SurfaceOfRevolution`.
 
     Args:
@@ -189,18 +187,6 @@ class SurfaceOfRevolutionGrid(GridBase):
     def _key(self) -> tuple:
         return (tuple(sorted(self.surface.state.items())), self.n1, self.n2)
 
-    def __eq__(self, other) -> bool:
-        if not isinstance(other, self.__class__):
-            return NotImplemented
-        return self._key() == other._key()
-
-    def _cache_hash(self) -> int:
-        return hash((self.__class__.__name__, *self._key()))
-
-    def compatible_with(self, other: GridBase) -> bool:
-        """Whether `other` is the same kind of grid on the same surface and points."""
-        return isinstance(other, self.__class__) and self._key() == other._key()
-
     # -- geometry -----------------------------------------------------------------------
 
     @property
@@ -261,15 +247,38 @@ class SurfaceOfRevolutionGrid(GridBase):
         """Laplace-Beltrami operator (divergence form) of scalar grid `data`."""
         return laplace_beltrami(data, self.geometry, self.derivative)
 
-    def gradient(self, data: NDArray[np.float64]) -> list[NDArray[np.float64]]:
-        """Coordinate derivatives ``[D1 u, D2 u]`` of grid `data`."""
-        return [self.derivative(data, 0), self.derivative(data, 1)]
+    # -- the calculus of the general GSH (SI Eq. 33-34; see gsh_pypde.pde) ------------
 
-    def weak_gradient(
-        self, dfdu: NDArray[np.float64], flux: list[NDArray[np.float64]]
-    ) -> NDArray[np.float64]:
-        r"""Grid values of the :math:`L^2` gradient of :math:`\int [\partial_u f\, v +
-        F^\alpha D_\alpha v]\, dA`, i.e. :math:`\partial_u f - J^{-1} D_\alpha(J F^\alpha)`.
+    def curvature_fields(self) -> dict[str, NDArray[np.float64]]:
+        r"""Contravariant :math:`b^{\alpha\beta}`, :math:`c^{\alpha\beta}`,
+        :math:`a^{\alpha\beta}` and :math:`\mathcal H, \mathcal R` at the grid points."""
+        geo = self.geometry
+        return {
+            "ainv": geo.inverse_metric,
+            "b_up": geo.raise_both(geo.curvature),
+            "c_up": geo.raise_both(geo.third_form),
+            "H": geo.mean_curvature,
+            "R": geo.curvature_squared,
+        }
+
+    def point_invariants(self) -> dict[str, NDArray[np.float64]]:
+        r""":math:`\mathcal H, \mathcal K, \mathcal R` at the grid points."""
+        geo = self.geometry
+        return {
+            "H": geo.mean_curvature,
+            "K": geo.gaussian_curvature,
+            "R": geo.curvature_squared,
+        }
+
+    def gradient_terms(self, data: NDArray[np.float64]):
+        """``(u, u^2, [D1 u, D2 u])`` at the grid points (collocated quadrature)."""
+        return data, data * data, np.stack([self.derivative(data, 0), self.derivative(data, 1)])
+
+    def gradient_terms_adjoint(self, u, dfdu, dfdu2, flux) -> NDArray[np.float64]:
+        r"""Grid values of the :math:`L^2` gradient of
+        :math:`\int [\partial_u f\, v + \partial_{u^2} f\, 2uv + F^\alpha D_\alpha v]\,dA`
+        of the field u, i.e.
+        :math:`\partial_u f + 2u\,\partial_{u^2} f - J^{-1} D_\alpha(J F^\alpha)`.
 
         Exact for the discrete energy: the Fourier derivatives are antisymmetric
         (Nyquist modes dropped), so :math:`\sum_i J_i F^\alpha_i (D_\alpha v)_i =
@@ -278,7 +287,11 @@ class SurfaceOfRevolutionGrid(GridBase):
         """
         jac = self.geometry.jacobian
         div = self.derivative(jac * flux[0], 0) + self.derivative(jac * flux[1], 1)
-        return dfdu - div / jac
+        return dfdu + 2.0 * u * dfdu2 - div / jac
+
+    def integrate_gradient_terms(self, f: NDArray[np.float64]) -> float:
+        """Integral of a density given at the gradient-term points (the grid points)."""
+        return self.integrate_data(f)
 
     def integrate_data(self, data: NDArray[np.float64]) -> float:
         """Surface integral of grid `data` (spectrally accurate)."""
@@ -391,7 +404,7 @@ class RevolutionBasis(SpectralBasis):
             )
         self.grid = grid
         self.shape = grid.shape
-        self.geometry = grid.geometry
+        self.calculus = grid
         n1, n2 = grid.n1, grid.n2
         ai = geo.inverse_metric
         a11, a22 = np.asarray(ai[0, 0]), np.asarray(ai[1, 1])
@@ -406,7 +419,8 @@ class RevolutionBasis(SpectralBasis):
         mats = 0.5 * (mats + np.swapaxes(mats, 1, 2))
         lam, vec = np.linalg.eigh(mats)
         self.eigenvalues = lam  # shape (n_m, n2), all <= 0
-        self.vectors = vec  # (n_m, n2, n2): columns are eigenvectors
+        self.vectors = np.ascontiguousarray(vec)  # (n_m, n2, n2): columns are eigenvectors
+        self._vectors_t = np.ascontiguousarray(np.swapaxes(vec, 1, 2))
         self._sqrt_jac = sj
         self.n1 = n1
         w = np.full(m.size, 2.0)
@@ -417,12 +431,20 @@ class RevolutionBasis(SpectralBasis):
     def __repr__(self) -> str:
         return f"RevolutionBasis({self.grid.surface!r}, n1={self.grid.n1}, n2={self.grid.n2})"
 
+    @staticmethod
+    def _apply(mats: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """Per-mode real matrices applied to complex vectors: one batched real matmul
+        on the (real, imaginary) pair (measured 10x faster than einsum at 531 x 91)."""
+        pair = np.stack([z.real, z.imag], axis=-1)
+        out = mats @ pair
+        return out[..., 0] + 1j * out[..., 1]
+
     def forward(self, values: np.ndarray) -> np.ndarray:
         uh = sfft.rfft(values, axis=0, workers=1) * self._sqrt_jac[None, :]
-        return np.einsum("mjk,mj->mk", self.vectors, uh)
+        return self._apply(self._vectors_t, uh)
 
     def backward(self, coeffs: np.ndarray) -> np.ndarray:
-        uh = np.einsum("mjk,mk->mj", self.vectors, coeffs) / self._sqrt_jac[None, :]
+        uh = self._apply(self.vectors, coeffs) / self._sqrt_jac[None, :]
         return sfft.irfft(uh, n=self.n1, axis=0, workers=1)
 
     def integrate(self, values: np.ndarray) -> float:
@@ -435,11 +457,9 @@ class RevolutionBasis(SpectralBasis):
     def norm(self, coeffs: np.ndarray) -> float:
         return math.sqrt(float(np.sum(self._norm_w * (coeffs.real**2 + coeffs.imag**2))))
 
-    def gradient(self, values: np.ndarray) -> list[np.ndarray]:
-        return self.grid.gradient(values)
-
-    def weak_gradient(self, dfdu: np.ndarray, flux: list[np.ndarray]) -> np.ndarray:
-        return self.grid.weak_gradient(dfdu, flux)
+    def inner(self, c1: np.ndarray, c2: np.ndarray) -> float:
+        re = c1.real * c2.real + c1.imag * c2.imag
+        return float(np.sum(self._norm_w * re)) * self.volume
 
 
 @register_basis(SurfaceOfRevolutionGrid)

@@ -32,12 +32,15 @@ tolerance 1e-9 with 2x dealiasing; one thread):
 * Trackers: py-pde's controller fires trackers up to dt/2 before their interrupt time;
   with large adaptive steps give trackers commensurate intervals.
 
-No numba compilation happens on this path: the solver overrides py-pde's backend
-selection (which would compile the finite-difference rate) and uses numpy/scipy only.
+The solver overrides py-pde's backend selection (which would compile the
+finite-difference rate); the only compiled code on this path are the small kernels of
+the fused grid arithmetic (:mod:`gsh_pypde._pointwise`) and of the stage combinations
+(:mod:`gsh_pypde.solvers._combine`), cached on disk after their first compilation.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 from collections.abc import Callable
@@ -52,7 +55,8 @@ from pde.tools.math import OnlineStatistics
 
 from ..grids.bases import SpectralBasis, basis_for_grid, parse_dealias
 from ..pde import GSHPDE
-from ..tools.validation import check_choice, check_positive, check_range
+from ..tools.validation import check_choice, check_int, check_positive, check_range
+from . import imex  # noqa: F401  (registers the IMEX schemes)
 from .control import (
     BlowUpGuard,
     SimulationDivergedError,
@@ -61,6 +65,9 @@ from .control import (
     amplitude_scale,
 )
 from .etd import DEFAULT_SCHEME, SCHEMES, ETDScheme
+
+#: The default scheme on bases with a sparse linear part (meshes).
+SPARSE_DEFAULT_SCHEME = "imex-ars222"
 
 __all__ = ["DEFAULT_DEALIAS", "DEFAULT_TOLERANCE", "SpectralETDSolver"]
 
@@ -82,6 +89,9 @@ class _Setup:
     guard: BlowUpGuard
     energy: Callable[[np.ndarray], float] | None
     noise_amp: np.ndarray | None
+    #: ``c -> (N(c), F_h(c))`` from one set of transforms, when the model provides it
+    #: and the scheme takes ``n0`` (the adaptive loop then reuses N at accepted states)
+    with_energy: Callable[[np.ndarray], tuple[np.ndarray, float]] | None = None
 
 
 class SpectralETDSolver(SolverBase):
@@ -95,7 +105,9 @@ class SpectralETDSolver(SolverBase):
 
     Args:
         pde: the equation.
-        scheme: a name in :data:`~gsh_pypde.solvers.etd.SCHEMES` (default ``"etdrk4"``).
+        scheme: a name in :data:`~gsh_pypde.solvers.etd.SCHEMES`; None (default):
+            ``"etdrk4"`` on bases with a diagonal linear part, ``"imex-ars222"`` on bases
+            with a sparse one (meshes).
         adaptive: error-controlled steps; None (default) = adaptive unless ``solve`` is
             given a ``dt``. With ``adaptive=True`` a given ``dt`` is the initial step.
         tolerance: local error tolerance per step (RMS, mixed abs/rel), 0 < tolerance < 1.
@@ -105,14 +117,24 @@ class SpectralETDSolver(SolverBase):
         dt_max: largest adaptive step (> dt_min).
         guard_factor: blow-up bound in units of the amplitude scale (> 1).
         energy_check: adaptive steps only: reject a step that raises the discrete free
-            energy (costs one energy evaluation per step, about half an evaluation of
-            the nonlinear term).
+            energy. With the ETD schemes on constant-curvature bases the energy comes
+            from the transforms of the new state's nonlinear term, which is the next
+            step's first stage, so the test costs no extra transforms; otherwise one
+            energy evaluation per step (about half an evaluation of the nonlinear term).
         backend: accepted for py-pde compatibility; only ``"auto"`` or ``"numpy"``.
+        threads: threads of the transforms (FFTs, spherical harmonic transforms), >= 1
+            (default 1). Set on the grid's basis, which equal grids share.
 
     Attributes:
         stop_check: None, or a callable ``stop_check(t)`` polled after every step; when
             it returns a reason (a string) the stepper stops with
             :class:`~gsh_pypde.solvers.control.SimulationInterrupted`.
+        final_time: None (default: every segment the controller asks for, e.g. up to a
+            tracker's time, ends exactly there), or the end of the whole run: adaptive
+            steps may then pass the end of a segment by less than one step (the
+            trackers see the state at the time reached, which py-pde's controller
+            accepts within half a step), so that tracker times do not shorten steps;
+            the run still ends exactly at ``final_time``.
     """
 
     name = "spectral_etd"
@@ -122,7 +144,7 @@ class SpectralETDSolver(SolverBase):
         self,
         pde: GSHPDE,
         *,
-        scheme: str = DEFAULT_SCHEME,
+        scheme: str | None = None,
         adaptive: bool | None = None,
         tolerance: float = DEFAULT_TOLERANCE,
         dealias: Any = DEFAULT_DEALIAS,
@@ -131,6 +153,7 @@ class SpectralETDSolver(SolverBase):
         guard_factor: float = 20.0,
         energy_check: bool = True,
         backend: str = "auto",
+        threads: int = 1,
     ):
         if not isinstance(pde, GSHPDE):
             raise ValueError(f"pde must be a GSHPDE, got {type(pde).__name__}")
@@ -140,12 +163,12 @@ class SpectralETDSolver(SolverBase):
                 "spectral solver runs on numpy/scipy transforms"
             )
         super().__init__(pde, backend="numpy")
-        self.scheme = check_choice("scheme", scheme, list(SCHEMES))
+        self.scheme = None if scheme is None else check_choice("scheme", scheme, list(SCHEMES))
         self.adaptive = adaptive
         tol = check_range("tolerance", tolerance, lo=0.0, hi=1.0)
         self.controller = StepController(
             tolerance=tol,
-            error_order=SCHEMES[self.scheme].error_order,
+            error_order=SCHEMES[self.scheme or DEFAULT_SCHEME].error_order,
             dt_min=check_positive("dt_min", dt_min),
             dt_max=check_positive("dt_max", dt_max),
         )
@@ -153,10 +176,12 @@ class SpectralETDSolver(SolverBase):
         self.dealias = dealias if dealias == "auto" else parse_dealias(dealias)
         self.guard_factor = check_range("guard_factor", guard_factor, lo=1.0)
         self.energy_check = bool(energy_check)
+        self.threads = check_int("threads", threads, minimum=1)
         self.stop_check: Callable[[float], str | None] | None = None
+        self.final_time: float | None = None
         self._err_prev = 1.0
         self._restored: dict[str, float] | None = None
-        self.info.update(scheme=self.scheme, laplacian="spectral", tolerance=tol)
+        self.info.update(scheme=self.scheme or "auto", laplacian="spectral", tolerance=tol)
         if self.dealias != "auto":
             self.info["dealias"] = self.dealias
 
@@ -167,11 +192,18 @@ class SpectralETDSolver(SolverBase):
         dealias = basis.best_dealias() if self.dealias == "auto" else self.dealias
         dealias = basis.check_dealias(dealias)
         self.info["dealias"] = dealias
+        basis.set_threads(self.threads)
         nonlinear = self.pde.make_nonlinear(basis, dealias)
-        scheme = SCHEMES[self.scheme](self.pde.linear_rates(basis), nonlinear)
+        counted = self._counted(nonlinear)
+        scheme = self._make_scheme(basis, counted)
         u_scale = amplitude_scale(self.pde.params)
         guard = BlowUpGuard(basis, self.guard_factor, u_scale)
-        energy = self.pde.make_energy(basis, dealias) if adaptive and self.energy_check else None
+        energy = with_energy = None
+        if adaptive and self.energy_check:
+            fused = getattr(nonlinear, "with_energy", None)
+            if fused is not None and scheme.reuses_first_stage:
+                with_energy = self._counted(fused)
+            energy = self.pde.make_energy(basis, dealias)
         noise_amp = None
         if self.pde.is_sde:
             noise_amp = np.sqrt(float(self.pde.noise) / grid.cell_volumes)
@@ -179,10 +211,53 @@ class SpectralETDSolver(SolverBase):
         self.info.update(
             basis=repr(basis),
             fine_shape=getattr(fine, "shape", None),
+            fine_basis=repr(fine),
             amplitude_scale=u_scale,
-            max_growth_rate=float(np.max(scheme.lin)),
+            threads=self.threads,
+            transforms=(
+                f"{basis.library} on the state grid {'x'.join(map(str, basis.shape))}, "
+                f"{fine.library} on the product grid {'x'.join(map(str, fine.shape))}, "
+                f"{self.threads} thread{'s' if self.threads > 1 else ''}"
+            ),
         )
-        return _Setup(grid, basis, scheme, guard, energy, noise_amp)
+        return _Setup(grid, basis, scheme, guard, energy, noise_amp, with_energy)
+
+    def _counted(self, func: Callable) -> Callable:
+        """``func`` counting its calls in ``info["rhs_evaluations"]``."""
+        info = self.info
+
+        def counted(c: np.ndarray) -> Any:
+            info["rhs_evaluations"] += 1
+            return func(c)
+
+        return counted
+
+    def _make_scheme(self, basis: SpectralBasis, nonlinear: Callable) -> ETDScheme:
+        """The scheme for the basis' kind of linear part, and the controller for it."""
+        sparse = basis.eigenvalues is None
+        name = self.scheme or (SPARSE_DEFAULT_SCHEME if sparse else DEFAULT_SCHEME)
+        cls = SCHEMES[name]
+        if (getattr(cls, "linear_part", "diagonal") == "sparse") != sparse:
+            kind = "a sparse (mesh)" if sparse else "a diagonal (spectral)"
+            raise ValueError(
+                f"scheme = {name!r} does not fit {type(basis).__name__}, whose linear part is "
+                f"{kind} one (use {SPARSE_DEFAULT_SCHEME if sparse else DEFAULT_SCHEME!r})"
+            )
+        lin = self.pde.linear_rates(basis)
+        if sparse:
+            p = self.pde.params
+            sigma_max = p.gamma0**2 / (4.0 * p.gamma2) - p.a  # max of the dispersion
+            scheme = cls(lin, nonlinear, mass=basis.mass, sigma_max=sigma_max)
+            self.info["max_growth_rate"] = sigma_max
+        else:
+            scheme = cls(lin, nonlinear)
+            self.info["max_growth_rate"] = float(np.max(lin))
+        dt_max = min(self.controller.dt_max, getattr(scheme, "dt_limit", math.inf))
+        self.controller = dataclasses.replace(
+            self.controller, error_order=cls.error_order, dt_max=dt_max
+        )
+        self.info["scheme"] = name
+        return scheme
 
     def _diverged(
         self, s: _Setup, reason: str, t: float, c_good: np.ndarray, h: float, adaptive: bool
@@ -230,9 +305,14 @@ class SpectralETDSolver(SolverBase):
         """``step(c, h, bound) -> (c_new, error ratio, reason)``; reason None if good."""
         basis, scheme, guard, ctrl = s.basis, s.scheme, s.guard, self.controller
 
-        def step(c: np.ndarray, h: float, bound: float) -> tuple[np.ndarray, float, str | None]:
+        def step(
+            c: np.ndarray, h: float, bound: float, n0: np.ndarray | None = None
+        ) -> tuple[np.ndarray, float, str | None]:
             with np.errstate(all="ignore"):
-                c_new, err_vec = scheme.step(c, h)
+                if n0 is None:
+                    c_new, err_vec = scheme.step(c, h)
+                else:
+                    c_new, err_vec = scheme.step(c, h, n0=n0)
                 reason = guard.check(c_new, bound)
                 if reason is not None:
                     return c_new, math.inf, reason
@@ -264,6 +344,7 @@ class SpectralETDSolver(SolverBase):
         self.info.update(
             dt=float(self.dt_default if dt is None else dt),
             steps=0,
+            rhs_evaluations=0,
             rejected_steps=0,
             energy_rejections=0,
             dt_adaptive=adaptive,
@@ -315,22 +396,40 @@ class SpectralETDSolver(SolverBase):
         ctrl, basis = self.controller, s.basis
         step = self._make_single_step_error_estimate(s)
 
+        point: dict[str, Any] = {}  # where the last segment ended (to continue from it)
+
         def adaptive_stepper(state: ScalarField, t_start: float, t_end: float) -> float:
             if not np.all(np.isfinite(state.data)):
                 raise ValueError("the state is not finite at the start of the step")
             bound = s.guard.bound_for(state.data)
-            c = basis.forward(state.data)
-            e_old = s.energy(c) if s.energy is not None else 0.0
+            if point and np.array_equal(point["data"], state.data):
+                # the state is the one the last segment wrote: continue from its
+                # coefficients (no analysis, no re-evaluation of N and the energy)
+                c, n_c, e_old = point["c"], point["n"], point["e"]
+            else:
+                c = basis.forward(state.data)
+                n_c = None  # N at c, when the fused evaluation gives it
+                if s.with_energy is not None:
+                    n_c, e_old = s.with_energy(c)
+                else:
+                    e_old = s.energy(c) if s.energy is not None else 0.0
+            n_new = None
+            # segments (tracker times) may be overshot by less than a step, the run's end not
+            final = self.final_time
+            limit = t_end if final is None or final <= t_end else final
             t, dt_opt, rejected_last = t_start, self.info["dt"], False
             stats = self.info["dt_statistics"]
             while t < t_end - 1e-12 * max(1.0, abs(t_end)):
-                clipped = t_end - t <= dt_opt * 1.0001
-                h = t_end - t if clipped else dt_opt
-                c_new, err, reason = step(c, h, bound)
+                clipped = limit - t <= dt_opt * 1.0001
+                h = limit - t if clipped else dt_opt
+                c_new, err, reason = step(c, h, bound, n_c)
                 kind = "nonfinite" if reason is not None else ("error" if err > 1.0 else None)
                 if kind is None and s.energy is not None:
                     with np.errstate(all="ignore"):
-                        e_new = s.energy(c_new)
+                        if s.with_energy is not None:
+                            n_new, e_new = s.with_energy(c_new)
+                        else:
+                            e_new = s.energy(c_new)
                     if ctrl.energy_rose(e_new, e_old):
                         kind, reason = "energy", "the energy rises"
                         self.info["energy_rejections"] += 1
@@ -345,7 +444,7 @@ class SpectralETDSolver(SolverBase):
                     continue
                 if s.energy is not None:
                     e_old = e_new
-                t, c = (t_end if clipped else t + h), c_new
+                t, c, n_c = (limit if clipped else t + h), c_new, n_new
                 self.info["steps"] += 1
                 stats.add(h)
                 if not clipped:
@@ -355,6 +454,9 @@ class SpectralETDSolver(SolverBase):
                 self._interrupt(s, state, c, t)
             self.info["dt"] = dt_opt
             state.data[...] = basis.backward(c)
+            point.update(data=state.data.copy(), c=c, n=n_c, e=e_old)
+            if s.energy is not None:
+                self.pde.remember_energy(basis, self.info["dealias"], point["data"], e_old)
             return t
 
         return adaptive_stepper

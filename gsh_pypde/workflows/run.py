@@ -45,6 +45,7 @@ import os
 import time
 import tomllib
 import warnings
+from collections.abc import Sequence
 from dataclasses import InitVar, asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -54,7 +55,7 @@ from pde.trackers.base import TrackerBase
 
 from .. import plotting
 from ..morphology import analyze
-from ..parameters import SCENE_KEYS, GSHParameters, params_from_scene
+from ..parameters import SCENE_KEYS, CurvatureExpansionWarning, GSHParameters, params_from_scene
 from ..pde import GSHPDE
 from ..tools.io import (
     jsonable,
@@ -66,14 +67,21 @@ from ..tools.io import (
     write_figure,
     write_json_atomic,
 )
-from ..tools.validation import check_choice, check_int, check_nonnegative, check_positive
-from ..trackers import COLUMNS, AnchoredInterrupts, EnergyTracker
+from ..tools.validation import (
+    check_choice,
+    check_int,
+    check_nonnegative,
+    check_positive,
+    check_range,
+)
+from ..trackers import COLUMNS, AnchoredInterrupts, EnergyTracker, on_schedule
 from .monitor import EXIT_CODES, RunMonitor
 from .simulate import (
     DEFAULT_T_END,
     DEFAULT_TORUS,
     GEOMETRIES,
     GEOMETRY_OPTIONS,
+    MAX_LENGTH,
     Evolution,
     SolverOptions,
     evolve,
@@ -97,10 +105,17 @@ _logger = logging.getLogger(__name__)
 #: Most fixed steps a run may ask for (beyond, a typo in dt would hang the run).
 MAX_FIXED_STEPS = 1e8
 
+#: Largest initial noise a run accepts, in units of h (wrinkles are a few h high; the
+#: bound keeps squares and integrals of the initial field finite).
+MAX_NOISE = 1e3
+
 #: Default initial noise (standard deviation, units of h) per geometry; the torus of
 #: Fig. S2 starts from small noise (its patterns need t ~ 2e4 to form anyway).
 NOISE_DEFAULT: dict[str, float] = {"torus": 0.01}
 NOISE_FALLBACK = 0.1
+
+#: scene keys of material constants (a scene without them is given as raw coefficients)
+_MATERIAL_KEYS = {"eta", "E_film", "E_substrate", "sigma_e", "c1"}
 
 _CONFIG_FILE = "config.json"
 _CHECKPOINT_FILE = "checkpoint.h5"
@@ -140,6 +155,8 @@ class RunConfig:
             tolerance and scheme not given explicitly (None: ``"standard"``).
         max_wall: wall-time limit in seconds (status "time limit", resumable); not part
             of the settings a resumed run must share.
+        threads: threads of the transforms (FFTs, spherical harmonic transforms), >= 1
+            (default 1); not part of the settings a resumed run must share.
     """
 
     scene: dict[str, Any] = field(default_factory=dict)
@@ -159,6 +176,7 @@ class RunConfig:
     steady_rtol: float = 1e-5
     accuracy: str | None = None
     max_wall: float | None = None
+    threads: int = 1
     eta: InitVar[float | None] = None
     E_film: InitVar[float | None] = None
     E_substrate: InitVar[float | None] = None
@@ -193,13 +211,17 @@ class RunConfig:
         ):
             if getattr(self, name) is not None:
                 check_choice(name, getattr(self, name), allowed)
+        check_int("threads", self.threads, minimum=1)
         self._check_numbers()
         self._check_options()
 
     def _check_numbers(self) -> None:
-        for name in ("t_end", "dt", "size", "R1", "R2", "max_wall"):
+        for name in ("t_end", "dt", "max_wall"):
             if getattr(self, name) is not None:
                 check_positive(name, getattr(self, name))
+        for name in ("size", "R1", "R2"):
+            if getattr(self, name) is not None:
+                check_range(name, getattr(self, name), lo=0.0, hi=MAX_LENGTH, hi_open=False)
         if self.tolerance is not None:
             check_positive("tolerance", self.tolerance)
             if not 1e-12 <= self.tolerance < 1:
@@ -219,7 +241,7 @@ class RunConfig:
             check_int("lmax", self.lmax, minimum=2)
         check_int("seed", self.seed, minimum=0)
         if self.noise is not None:
-            check_nonnegative("noise", self.noise)
+            check_range("noise", self.noise, lo=0.0, lo_open=False, hi=MAX_NOISE, hi_open=False)
         check_nonnegative("steady_rtol", self.steady_rtol)
 
     def _check_options(self) -> None:
@@ -248,9 +270,10 @@ class RunConfig:
         )
 
     def effective_scene(self) -> dict[str, Any]:
-        """The scene the run simulates (the geometry's default when none is given)."""
-        if not self.scene and self.geometry == "torus":
-            return dict(DEFAULT_TORUS["scene"])
+        """The scene the run simulates. On the torus, raw coefficients that are not given
+        take the values of Fig. S2 (a scene of material constants is used as it is)."""
+        if self.geometry == "torus" and not set(self.scene) & _MATERIAL_KEYS:
+            return {**DEFAULT_TORUS["scene"], **self.scene}
         return dict(self.scene)
 
     def settings(self) -> dict[str, Any]:
@@ -264,10 +287,11 @@ class RunConfig:
         return s
 
     def identity(self) -> dict[str, Any]:
-        """The settings a resumed run must share (everything but t_end and max_wall)."""
+        """The settings a resumed run must share (all but t_end, max_wall, threads)."""
         d = asdict(self)
         d.pop("t_end")
         d.pop("max_wall")
+        d.pop("threads")
         return d
 
 
@@ -349,6 +373,8 @@ class _CheckpointTracker(TrackerBase):
         self.out, self.series, self.solver_state = out, series, solver_state
 
     def handle(self, field: Any, t: float) -> None:
+        if not on_schedule(self, t):
+            return
         write_field(field, self.out / _CHECKPOINT_FILE, t, self.solver_state())
         write_csv_atomic(self.out / _SERIES_FILE, self.series(), COLUMNS)
 
@@ -366,7 +392,12 @@ def _build(config: RunConfig) -> tuple[GSHParameters, Any, dict, dict, list[str]
             lmax_per_kR=num["lmax_per_kR"],
             **{k: getattr(config, k) for k in GEOMETRY_OPTIONS[config.geometry]},
         )
-    warns = list(dict.fromkeys(str(w.message) for w in caught))
+    # the curvature-expansion warning is the regime's validity note: reported once, there
+    warns = list(
+        dict.fromkeys(
+            str(w.message) for w in caught if not issubclass(w.category, CurvatureExpansionWarning)
+        )
+    )
     for w in warns:
         _logger.warning("warning: %s", w)
     for note in params.regime:
@@ -438,6 +469,8 @@ def run_scene(
     *,
     progress: bool = False,
     monitor: RunMonitor | None = None,
+    create_parents: bool = True,
+    trackers: Sequence[Any] = (),
 ) -> RunResult:
     """Run one scene; write its files to ``out`` (None: keep everything in memory).
 
@@ -446,9 +479,16 @@ def run_scene(
     the time limit do not raise but end with their status (module docstring).
     ``monitor`` may be given to control the run from outside (e.g. a test asking it to
     stop); otherwise one is made with ``config.max_wall`` and ``progress``.
+    ``create_parents=False`` refuses an ``out`` whose parent directory does not exist (the
+    command line does so for a directory given with --out).
+    ``trackers`` are extra py-pde trackers, each a tracker or a function of the run's
+    :class:`~gsh_pypde.pde.GSHPDE` returning one, e.g. a live view or a movie,
+    ``functools.partial(gsh_pypde.live.LiveView, interrupts=50)``. Without them, adaptive
+    steps pass the times of the run's own series and checkpoints (fewer steps); with
+    them, steps end on every tracker time, so that a movie's frames are at their times.
     """
     config = config or RunConfig()
-    out_dir = prepare_output_dir(out, create_parents=True) if out is not None else None
+    out_dir = prepare_output_dir(out, create_parents=create_parents) if out is not None else None
     params, grid, model, resolution, warns = _build(config)
     eq = GSHPDE(params)
     state, t_start, previous, ctrl = _resume(config, out_dir, grid)
@@ -456,11 +496,16 @@ def run_scene(
         state = random_state(grid, config.initial_noise, config.seed)
     num = config.settings()
     options = SolverOptions(
-        tolerance=num["tolerance"], dt=config.dt, scheme=num["scheme"], dealias=num["dealias"]
+        tolerance=num["tolerance"],
+        dt=config.dt,
+        scheme=num["scheme"],
+        dealias=num["dealias"],
+        threads=config.threads,
     )
     t_end = config.end_time
     energy = EnergyTracker(eq, interrupts=AnchoredInterrupts(t_end / 200))
-    trackers: list[Any] = [energy]
+    extra = _extra_trackers(trackers, eq)
+    trackers = [energy, *extra]
     holder: dict[str, Any] = {}
     if out_dir is not None:
         trackers.append(
@@ -492,6 +537,9 @@ def run_scene(
                 steady_rtol=config.steady_rtol,
                 monitor=monitor,
                 resume=ctrl,
+                # the series and checkpoints take the times reached; extra trackers
+                # (movie frames, live views, the caller's) get their exact times
+                exact_times=bool(extra),
             )
     else:
         _logger.info("already at t = %g >= t_end = %g: nothing to do", t_start, t_end)
@@ -503,6 +551,19 @@ def run_scene(
     if evo.status not in ("finished", "steady"):
         _logger.error("%s: %s", evo.status, evo.message)
     return RunResult(status=evo.status, t=evo.t, state=evo.state, summary=summary, out=out_dir)
+
+
+def _extra_trackers(trackers: Sequence[Any], eq: GSHPDE) -> list[TrackerBase]:
+    """The extra trackers of a run: trackers as given, factories called with ``eq``."""
+    out = []
+    for item in trackers:
+        tracker = item(eq) if callable(item) and not isinstance(item, TrackerBase) else item
+        if not isinstance(tracker, TrackerBase):
+            raise ValueError(
+                f"trackers: {item!r} is neither a py-pde tracker nor a function returning one"
+            )
+        out.append(tracker)
+    return out
 
 
 def _nothing_to_do(state: Any, t: float) -> Evolution:
@@ -560,6 +621,7 @@ def _write_outputs(out: Path, evo: Any, summary: dict[str, Any], rows: list) -> 
         ctrl = evo.solver.get("controller_state") or {}
         write_field(evo.state, out / _CHECKPOINT_FILE, evo.t, ctrl)
     write_csv_atomic(out / _SERIES_FILE, rows, COLUMNS)
-    write_figure(plotting.plot_run(evo.state, title=_title(summary)), out / "field.png")
+    fig = plotting.plot_run(evo.state, title=_title(summary), scene=summary["parameters"])
+    write_figure(fig, out / "field.png")
     summary["files"] = dict(_FILES)
     write_json_atomic(out / "summary.json", summary)
