@@ -825,11 +825,14 @@ def plot_continuation(
             for line in ax.lines:
                 line.set_alpha(0.35)
                 line.set_linewidth(1.0)
+            for text in ax.texts:  # threshold labels outside the zoom's limits: hidden
+                text.set_clip_on(True)
         _draw_branches(ax, branches, special, flat, curves, p_range)
         ax.set_xlim(*p_range)
         ax.set_xlabel(r"excess stress $\Sigma_e$" if parameter == "sigma_e" else parameter)
         ax.set_ylabel(r"amplitude $U = \max u - \min u$  [h]")
-    axes[0].legend(fontsize="x-small", loc="upper left", ncol=2)
+    # the branches rise from the lower left: the legend lower right, above u = 0
+    axes[0].legend(fontsize="x-small", loc="lower right", bbox_to_anchor=(1.0, 0.06), ncol=2)
     axes[0].set_title(title or "branches of steady states")
     if zoom:
         _zoom_onset(axes[1], branches, special, flat)

@@ -9,6 +9,7 @@ slope), and time stepping started on the computed states.
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import signal
@@ -17,6 +18,7 @@ import sys
 import time
 import warnings
 
+import matplotlib.image as plt_image
 import numpy as np
 import pde
 import pytest
@@ -26,6 +28,7 @@ from gsh_pypde.cli import build_parser, main
 from gsh_pypde.grids import SphereSurfaceGrid, SurfaceOfRevolutionGrid, Torus
 from gsh_pypde.grids.bases import basis_for_grid
 from gsh_pypde.pde import GSHPDE
+from gsh_pypde.plotting import plot_continuation
 from gsh_pypde.solvers.steady import (
     ContinuationSettings,
     ParameterFamily,
@@ -528,3 +531,23 @@ def test_torus_newton_from_time_stepped_state():
     assert st.symmetry_modes == [] and "rotation about the axis" in st.broken_symmetries
     # a gradient flow: symmetric J on the torus as well (measured 3e-10)
     assert st.asymmetry < 1e-8
+
+
+def test_continuation_figure_keeps_its_size():
+    """Regression: the Eq. 3 threshold labels of the analytic curves, placed in data
+    coordinates outside the zoom panel's limits, stretched the saved figure to 5584 px
+    wide (with a 'constrained_layout not applied' warning); they are clipped now."""
+    p = np.linspace(-0.4, 30.0, 60)
+    u = 2.0 * np.sqrt(np.clip(p + 0.4, 0.0, None))
+    branches = {"hexagons": {"p": p, "U": u, "stable": p > -0.3}}
+    special = [{"kind": "fold", "p": -0.4, "U": 1.2}]
+    fig = plot_continuation(branches, special=special, flat=0.0, kappa=1.0 / R40)
+    buf = io.BytesIO()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the layout warning of the defect
+        fig.savefig(buf, format="png", dpi=50, bbox_inches="tight")
+    height, width = plt_image.imread(io.BytesIO(buf.getvalue())).shape[:2]
+    w_in, h_in = fig.get_size_inches()
+    # the tight box is the figure's own up to its margins: measured 1.01 x 1.02 of
+    # the figure size with the fix, 3.99 x 0.94 without; 10 % allows for font metrics
+    assert width < 1.1 * w_in * 50 and height < 1.1 * h_in * 50
