@@ -565,8 +565,8 @@ class SteadyProblem:
         }
 
     def relative_residual(self, y: np.ndarray, p: float, f: np.ndarray | None = None) -> float:
-        r"""|F| / (a_c max(|u|, 1e-12)): the rate against the linear-rate scale times the
-        amplitude (both rms over the surface)."""
+        r""":math:`|F| / (a_c \max(|u|, 10^{-12}))`: the rate against the linear-rate scale
+        times the amplitude (both rms over the surface)."""
         f = self.residual(y, p) if f is None else f
         return float(np.linalg.norm(f)) / (
             self.rate_scale(p) * max(float(np.linalg.norm(y)), 1e-12)

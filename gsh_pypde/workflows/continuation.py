@@ -944,8 +944,8 @@ def summary(result: ContinuationResult) -> dict[str, Any]:
 
 
 def write_outputs(result: ContinuationResult, out: Path) -> list[str]:
-    """branches.json, branch_<name>.csv, special_points.csv, states/*.h5, summary.json and
-    bifurcation.png into ``out``; returns the file names."""
+    """``branches.json``, ``branch_<name>.csv``, ``special_points.csv``, ``states/*.h5``,
+    ``summary.json`` and ``bifurcation.png`` into ``out``; returns the file names."""
     files = []
     arrays = {name: b.arrays() for name, b in result.branches.items()}
     write_json_atomic(
