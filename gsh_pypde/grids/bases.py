@@ -226,7 +226,7 @@ class SpectralBasis(ABC):
 
 
 class ProductGrid:
-    """Transforms between a basis' coefficients and the values on a product grid.
+    r"""Transforms between a basis' coefficients and the values on a product grid.
 
     The operations the constant-curvature nonlinearity needs, writing into the
     buffers they are given (or returning a new array where a library cannot write into
