@@ -755,7 +755,7 @@ def _add_continue_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--no-locate", action="store_true", help="do not locate special points by bisection"
     )
-    _add_output_arguments(g, "runs/continue-R<R/h>", resumable=False)
+    _add_output_arguments(g, "runs/continue-R<R/h>-<hash of the settings>", resumable=False)
 
 
 def _continue_spec(args: argparse.Namespace):
@@ -790,14 +790,13 @@ def _continue_spec(args: argparse.Namespace):
 
 def cmd_continue(args: argparse.Namespace) -> int:
     """``gsh-pypde continue``: branches, stability, special points, a Fig. 4 diagram."""
-    from .workflows.continuation import format_result, run_continuation, summary
+    from .workflows.continuation import default_out, format_result, run_continuation, summary
 
     spec = _continue_spec(args)
     params, warns = _params(spec.scene)
     for w in warns:
         _logger.warning("warning: %s", w)
-    radius = f"R{params.radius:g}" if params.radius else "planar"
-    out = args.out or f"runs/continue-{radius}"
+    out = args.out or default_out(spec)
     if args.out is None:
         _logger.info("output directory: %s", out)
     result = run_continuation(

@@ -42,6 +42,7 @@ from gsh_pypde.solvers.steady import (
 from gsh_pypde.workflows.continuation import (
     ContinuationSpec,
     compute_branches,
+    default_out,
     hexagon_cell,
     make_cell,
     parse_cell,
@@ -346,28 +347,27 @@ def test_parse_cell_rejects_bad_sizes():
 
 def test_cli_continue_writes_branches(tmp_path, capsys):
     out = tmp_path / "c"
-    code = main(
-        [
-            "continue",
-            "--R-over-h",
-            "40",
-            "--eta",
-            "0.328",
-            "--sigma-e",
-            "1",
-            "--from",
-            "hexagons",
-            "--sigma-e-range",
-            "0.8",
-            "1.5",
-            "--ppw",
-            "6",
-            "--out",
-            str(out),
-            "--json",
-            "--quiet",
-        ]
-    )
+    argv = [
+        "continue",
+        "--R-over-h",
+        "40",
+        "--eta",
+        "0.328",
+        "--sigma-e",
+        "1",
+        "--from",
+        "hexagons",
+        "--sigma-e-range",
+        "0.8",
+        "1.5",
+        "--ppw",
+        "6",
+        "--out",
+        str(out),
+        "--json",
+        "--quiet",
+    ]
+    code = main(argv)
     assert code == 0
     s = json.loads(capsys.readouterr().out)
     assert s["status"] == "finished"
@@ -381,6 +381,44 @@ def test_cli_continue_writes_branches(tmp_path, capsys):
     for name in ("summary.json", "branch_hexagons.csv", "special_points.csv", "bifurcation.png"):
         assert (out / name).is_file()
     assert list((out / "states").glob("*.h5"))  # the ends of the branch
+    # regression: a second continuation with other settings overwrote the first one's
+    # files in the same directory (the default was runs/continue-R40 for every setting)
+    again = [a if a != "1.5" else "1.6" for a in argv]
+    assert main(again) == 2
+    assert "holds a continuation with other settings" in capsys.readouterr().err
+    assert json.loads((out / "branches.json").read_text()) == data  # untouched
+    assert main(argv) == 0  # the same settings are computed again (no resume)
+    capsys.readouterr()
+
+
+def test_continuation_output_directories_follow_the_settings(tmp_path, capsys):
+    a = ContinuationSpec(scene={"eta": 0.328, "R_over_h": 40}, p_range=(0.8, 1.5))
+    b = ContinuationSpec(scene={"eta": 0.328, "R_over_h": 40}, p_range=(0.8, 1.6))
+    assert default_out(a) != default_out(b)
+    assert default_out(a) == default_out(ContinuationSpec(**vars(a)))
+    assert default_out(a).name.startswith("continue-R40-")
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    (run_dir / "summary.json").write_text("{}")  # a simulation's directory
+    code = main(["continue", "--eta", "0.328", "--R-over-h", "40", "--out", str(run_dir)])
+    assert code == 2 and "holds other results (summary.json)" in capsys.readouterr().err
+
+
+def test_continuation_in_R_warns_where_the_expansion_fails(caplog):
+    """Regression: --R-over-h-range 10 50 ran without a word on R/h = 10, where the
+    expansion's validity measure is 0.79 (> 0.2) for eta 0.328."""
+    from gsh_pypde.workflows.continuation import _warn_outside_expansion
+
+    spec = ContinuationSpec(
+        scene={"eta": 0.328, "sigma_e": 1}, parameter="R_over_h", p_range=(10, 50)
+    )
+    with caplog.at_level("WARNING", logger="gsh_pypde"):
+        _warn_outside_expansion(spec)
+    assert "R/h = 10 the curvature expansion is beyond its validity" in caplog.text
+    caplog.clear()
+    with caplog.at_level("WARNING", logger="gsh_pypde"):
+        _warn_outside_expansion(ContinuationSpec(**{**vars(spec), "p_range": (40, 50)}))
+    assert caplog.text == ""
 
 
 @pytest.mark.parametrize(

@@ -6,6 +6,7 @@
   temporary file in the same directory and moved into place with :func:`os.replace`, so
   a reader (or a resumed run after a kill) sees the old file or the new one, never half.
 * :func:`read_field`: a field written by :func:`write_field` and its time.
+* :func:`settings_digest`: the settings hash of the default output directories.
 * :class:`Journal`: an append-only JSON-lines log, flushed and fsynced row by row; on
   opening, a last line cut short by a kill is removed, so the next row starts on a line
   of its own.
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import hashlib
 import json
 import math
 import os
@@ -32,6 +34,7 @@ __all__ = [
     "prepare_output_dir",
     "read_field",
     "read_field_attrs",
+    "settings_digest",
     "write_csv_atomic",
     "write_field",
     "write_figure",
@@ -79,6 +82,13 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> None:
     tmp = _tmp_path(path)
     tmp.write_text(text)
     os.replace(tmp, path)
+
+
+def settings_digest(settings: Any) -> str:
+    """Eight hex digits that identify ``settings`` (through :func:`jsonable`, key order
+    ignored): the suffix of the default output directories."""
+    text = json.dumps(jsonable(settings), sort_keys=True)
+    return hashlib.sha1(text.encode()).hexdigest()[:8]
 
 
 def write_json_atomic(path: str | os.PathLike, obj: Any) -> None:

@@ -48,6 +48,8 @@ point. The cost is dominated by the dense Jacobian (n products, see
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import logging
 import math
 import re
@@ -63,7 +65,7 @@ import pde as pypde
 from .. import plotting, theory
 from ..grids.bases import basis_for_grid
 from ..grids.fourier import fft_size
-from ..parameters import GSHParameters, params_from_scene
+from ..parameters import VALIDITY_WARN, GSHParameters, params_from_scene
 from ..pde import GSHPDE
 from ..solvers.steady import (
     Branch,
@@ -75,8 +77,10 @@ from ..solvers.steady import (
     newton,
 )
 from ..tools.io import (
+    jsonable,
     prepare_output_dir,
     read_field,
+    settings_digest,
     write_csv_atomic,
     write_field,
     write_figure,
@@ -346,6 +350,11 @@ class ContinuationSpec:
             self.p_range = (lo, hi)
         if self.ds_max is not None:
             check_positive("ds_max", self.ds_max)
+
+    def identity(self) -> dict[str, Any]:
+        """The settings as JSON (what :func:`default_out` hashes and ``settings.json``
+        holds)."""
+        return jsonable(dataclasses.asdict(self))
 
     def params(self) -> GSHParameters:
         """The scene's parameters (material constants required)."""
@@ -1007,6 +1016,61 @@ def _write_special(result: ContinuationResult, out: Path) -> list[str]:
     return ["special_points.csv"] + (["states/"] if states.is_dir() else [])
 
 
+#: the settings of the continuation whose files a directory holds
+SETTINGS_FILE = "settings.json"
+
+
+def default_out(spec: ContinuationSpec, root: str | Path = "runs") -> Path:
+    """``runs/continue-R<R/h>-<hash of the settings>`` (``continue-planar-...`` without a
+    radius): one directory per distinct continuation."""
+    params = spec.params()
+    where = f"R{params.radius:g}" if params.radius else "planar"
+    return Path(root) / f"continue-{where}-{settings_digest(spec.identity())}"
+
+
+def _claim_output_dir(path: Path, spec: ContinuationSpec) -> None:
+    """Refuse a directory that holds other results; record these settings in it.
+
+    A continuation does not resume, so the same settings are computed again and their
+    files replaced; other settings, or the files of a run, are never overwritten."""
+    settings = path / SETTINGS_FILE
+    if settings.is_file():
+        if json.loads(settings.read_text()) != spec.identity():
+            raise ValueError(
+                f"{str(path)!r} holds a continuation with other settings; choose another "
+                "output directory (or delete it)"
+            )
+        return
+    others = [n for n in ("summary.json", "config.json", "branches.json") if (path / n).exists()]
+    if others:
+        raise ValueError(
+            f"{str(path)!r} holds other results ({', '.join(others)}); choose another "
+            "output directory (or delete it)"
+        )
+    write_json_atomic(settings, spec.identity())
+
+
+def _warn_outside_expansion(spec: ContinuationSpec) -> None:
+    """Log when a continuation in R/h reaches radii where Table 1's expansion is beyond
+    its validity (the scene's own warnings are the caller's)."""
+    if spec.parameter != "R_over_h":
+        return
+    params = spec.params()
+    lo = spec.resolved_range(params)[0]
+    with warnings.catch_warnings():  # reported below, once, with what it means here
+        warnings.simplefilter("ignore")
+        v = spec.family(params).params(lo).validity
+    if v is not None and v > VALIDITY_WARN:
+        _logger.warning(
+            "at R/h = %g the curvature expansion is beyond its validity (12(1+nu) kappa^2 "
+            "eta^(-4/3) = %.3g > %g): the branches there follow the truncated Table 1 "
+            "coefficients, not the physics",
+            lo,
+            v,
+            VALIDITY_WARN,
+        )
+
+
 def run_continuation(
     spec: ContinuationSpec,
     out: str | Path | None,
@@ -1018,6 +1082,9 @@ def run_continuation(
     (SIGINT / SIGTERM / ``max_wall`` stop at the next step, with what was computed
     written) and write the files (module :func:`write_outputs`) if ``out`` is given."""
     path = prepare_output_dir(out, create_parents=True) if out is not None else None
+    if path is not None:
+        _claim_output_dir(path, spec)
+    _warn_outside_expansion(spec)
     total = len(spec.start) * 2 * spec.max_steps
     monitor = RunMonitor(
         0.0, float(total), max_wall=max_wall, progress=progress, cost_warning=False

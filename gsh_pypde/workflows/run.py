@@ -38,7 +38,6 @@ the command line.
 from __future__ import annotations
 
 import csv
-import hashlib
 import json
 import logging
 import os
@@ -62,6 +61,7 @@ from ..tools.io import (
     prepare_output_dir,
     read_field,
     read_field_attrs,
+    settings_digest,
     write_csv_atomic,
     write_field,
     write_figure,
@@ -325,9 +325,7 @@ class RunResult:
 
 def default_out(config: RunConfig, root: str | os.PathLike = "runs") -> Path:
     """``runs/<geometry>-<hash of the settings>``: one directory per distinct run."""
-    text = json.dumps(jsonable(config.identity()), sort_keys=True)
-    digest = hashlib.sha1(text.encode()).hexdigest()[:8]
-    return Path(root) / f"{config.geometry}-{digest}"
+    return Path(root) / f"{config.geometry}-{settings_digest(config.identity())}"
 
 
 def load_scene_file(path: str | os.PathLike) -> dict[str, Any]:
