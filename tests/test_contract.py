@@ -95,11 +95,13 @@ def test_signal_stops_at_the_current_state_and_resumes(tmp_path, geometry, sig, 
 def test_time_limit_stops_cleanly_and_resumes(tmp_path, capsys):
     """--max-wall: status 'time limit', exit 3, checkpoint written, resumable."""
     out = tmp_path / "run"
-    argv = ["run", *PLANAR, "--t-end", "1e5", "--no-steady", "--max-wall", "1.5"]
+    # t_end far beyond 2 x 1.5 s of steps: the steady pattern's steps reach dt ~ 120, so
+    # 1e5 was within reach of the resumed run on a quiet machine (it finished, exit 0)
+    argv = ["run", *PLANAR, "--t-end", "1e7", "--no-steady", "--max-wall", "1.5"]
     status = main([*argv, "--out", str(out), "--quiet"])
     assert status == 3
     s = json.loads((out / "summary.json").read_text())
-    assert s["status"] == "time limit" and 0 < s["t_end"] < 1e5 and s["resume"]
+    assert s["status"] == "time limit" and 0 < s["t_end"] < 1e7 and s["resume"]
     assert read_field(out / "checkpoint.h5")[1] == pytest.approx(s["t_end"])
     assert "to resume" in capsys.readouterr().err
     # resumed with another limit: it continues from where it stopped

@@ -222,8 +222,10 @@ def test_energy_never_rises_on_the_torus_mesh_and_the_spheroid(tmp_path):
     )):  # fmt: skip
         res = run_scene(config, tmp_path / str(i))
         e = np.array([r["energy"] for r in read_csv(tmp_path / str(i) / "timeseries.csv")])
-        # slack for the round-off of the sum only
-        assert np.all(np.diff(e) <= 1e-12 * np.abs(e[1:])), (config.geometry, e)
+        # slack for the round-off of the energy sum only: at saturation it cancels terms
+        # larger than the total (measured: a 6e-12 relative rise on the spheroid, at
+        # machine precision times the vertex count)
+        assert np.all(np.diff(e) <= 1e-10 * np.abs(e[1:])), (config.geometry, e)
         assert e[-1] < e[0] and res.summary["amplitude"] > 0.5, res.summary["amplitude"]
 
 
@@ -424,7 +426,7 @@ def test_ctrl_c_during_a_mesh_run(tmp_path):
 
 @pytest.mark.slow
 def test_tutorial_07_meshes(tmp_path):
-    """Tutorial 7 in FAST mode (about 40 s on a shared core): one stress per shape inside
+    """Tutorial 7 in FAST mode (56 s as a notebook on a loaded core): one stress per shape inside
     the band where the regions differ; labyrinths first in the weakly curved region of
     both (measured dimple area fractions low |H| / high |H|: spheroid 0.53 / 1.00 at
     a = 0.011, capsule 0.76 / 0.95 at a = 0.014).

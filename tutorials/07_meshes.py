@@ -74,6 +74,9 @@ T_END = 4000.0 if FULL else 2000.0
 # preset of `run_scene`; the minimum the package accepts is 6), with analytic curvature
 # at the vertices. The checks: the area against the closed form and Gauss-Bonnet
 # ($\int \mathcal K\, dA = 4\pi$ on any closed surface of genus 0), on the same meshes.
+# The capsule's $\mathcal K$ jumps from $1/r^2$ to 0 where the caps meet the cylinder, so
+# its vertex quadrature converges slowly there (0.977 of $4\pi$ at this resolution,
+# measured); the spheroid's smooth $\mathcal K$ gives 0.999.
 
 # %%
 params = GSHParameters.from_coefficients(**FIG_S2, a=0.017)
@@ -204,7 +207,7 @@ if __name__ == "__main__":
 # ## What was measured
 #
 # At the default settings (t = 2000, 8 vertices per wavelength: about 11,400 vertices
-# per shape, seed 0; 11-27 s per run on a shared core), dimple area fraction,
+# per shape, seed 0; 6-27 s per run on a shared core), dimple area fraction,
 # low |H| / high |H| (the spheroid at a = 0.014 with the same settings, not in the
 # default list):
 #
@@ -213,7 +216,9 @@ if __name__ == "__main__":
 # | spheroid 24 x 24 x 48 | 1.00 / 1.00 | 1.00 / 1.00 | 0.53 / 1.00 |
 # | capsule r 20, L 60 | 1.00 / 1.00 | 0.76 / 0.95 | |
 #
-# and by band of $|\mathcal H|$ on the spheroid at a = 0.011: 0.48 (0.026-0.040), 0.93
+# At a = 0.017 the dimples are still shallow at t = 2000 (U = max u - min u = 0.23-0.25
+# h, against 0.9-1.3 h at the larger stresses): hexagons, but shallow. By band of
+# $|\mathcal H|$ on the spheroid at a = 0.011: 0.48 (0.026-0.040), 0.93
 # (0.040-0.055), 1.00 and 1.00 (up to the poles' 0.083): the dimple share falls
 # monotonically towards the least curved belt.
 #

@@ -886,6 +886,12 @@ class MeshBasis(SpectralBasis):
         self.calculus = grid
         self._volume = float(np.sum(self.mass))
 
+    @property
+    def library(self) -> str:
+        """No transforms on a mesh (the identity on vertex values): scipy's sparse
+        matrices do the operators (for run summaries)."""
+        return "scipy.sparse (no transforms: vertex values)"
+
     def __repr__(self) -> str:
         return f"MeshBasis({self.grid.num_vertices} vertices, {self.grid.num_faces} faces)"
 

@@ -33,6 +33,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from . import _combine
+
 __all__ = ["DEFAULT_SCHEME", "ETDRK2", "ETDRK4", "ETDScheme", "SCHEMES", "phi_functions"]
 
 #: name -> scheme class; filled by :func:`register_scheme`
@@ -108,11 +110,31 @@ class ETDScheme(ABC):
     error_order: ClassVar[int]
     #: evaluations of the nonlinear term per step
     stages: ClassVar[int]
+    #: whether :meth:`step` accepts ``n0 = N(c)`` computed by the caller (the solver
+    #: then reuses the evaluation at an accepted state for the next step and for the
+    #: retries after a rejection)
+    reuses_first_stage: ClassVar[bool] = False
 
     def __init__(self, lin: np.ndarray, nonlinear: Callable[[np.ndarray], np.ndarray]):
         self.lin = np.asarray(lin, dtype=float)
         self.nonlinear = nonlinear
         self._cache: OrderedDict[float, Any] = OrderedDict()
+        # the rates take few distinct values (one per degree l on the sphere, per |k|^2
+        # on a patch): coefficients are computed on those and expanded
+        if self.lin.ndim and self.lin.size:
+            self._lin_values, inverse = np.unique(self.lin, return_inverse=True)
+            self._lin_inverse = inverse.reshape(self.lin.shape)
+        else:
+            self._lin_values, self._lin_inverse = self.lin, None
+
+    def _expand(self, arrays: Any) -> Any:
+        """Arrays on the distinct rates -> arrays shaped like the rates (dict or list)."""
+        if self._lin_inverse is None:
+            return arrays
+        inv = self._lin_inverse
+        if isinstance(arrays, dict):
+            return {k: v[inv] for k, v in arrays.items()}
+        return tuple(v[inv] for v in arrays)
 
     def coefficients(self, h: float) -> Any:
         """Coefficient arrays of a step of size h (cached)."""
@@ -132,7 +154,9 @@ class ETDScheme(ABC):
 
     @abstractmethod
     def step(self, c: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
-        """Advance coefficients ``c`` by ``h``: ``(new, error estimate)``."""
+        """Advance coefficients ``c`` by ``h``: ``(new, error estimate)``.
+
+        Schemes with ``reuses_first_stage`` take a keyword ``n0``: ``N(c)`` if known."""
 
 
 @register_scheme
@@ -143,17 +167,19 @@ class ETDRK2(ETDScheme):
     order = 2
     error_order = 1
     stages = 2
+    reuses_first_stage = True
 
     def _make_coefficients(self, h: float) -> tuple[np.ndarray, ...]:
-        e, p1, p2 = phi_functions(self.lin * h, 2)
-        return e, h * p1, h * p2
+        e, p1, p2 = phi_functions(self._lin_values * h, 2)
+        return self._expand((e, h * p1, h * p2))
 
-    def step(self, c: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    def step(
+        self, c: np.ndarray, h: float, n0: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         e, hp1, hp2 = self.coefficients(h)
-        nu = self.nonlinear(c)
-        a = e * c + hp1 * nu
-        corr = hp2 * (self.nonlinear(a) - nu)
-        return a + corr, corr
+        nu = self.nonlinear(c) if n0 is None else n0
+        a = _combine.axpby(e, c, hp1, nu)
+        return _combine.etdrk2_final(a, self.nonlinear(a), nu, hp2)
 
 
 @register_scheme
@@ -164,33 +190,36 @@ class ETDRK4(ETDScheme):
     order = 4
     error_order = 2
     stages = 4
+    reuses_first_stage = True
 
     def _make_coefficients(self, h: float) -> dict[str, np.ndarray]:
-        z = self.lin * h
+        z = self._lin_values * h
         e, p1, p2, p3 = phi_functions(z, 3)
         e2, q1 = phi_functions(0.5 * z, 1)
-        return {
-            "E": e,
-            "E2": e2,
-            "Q": 0.5 * h * q1,
-            "f1": h * (p1 - 3.0 * p2 + 4.0 * p3),
-            "f2": h * (p2 - 2.0 * p3),
-            "f3": h * (4.0 * p3 - p2),
-            "hp1": h * p1,
-            "hp2": h * p2,
-        }
+        return self._expand(
+            {
+                "E": e,
+                "E2": e2,
+                "Q": 0.5 * h * q1,
+                "f1": h * (p1 - 3.0 * p2 + 4.0 * p3),
+                "f2": h * (p2 - 2.0 * p3),
+                "f3": h * (4.0 * p3 - p2),
+                "hp1": h * p1,
+                "hp2": h * p2,
+            }
+        )
 
-    def step(self, c: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    def step(
+        self, c: np.ndarray, h: float, n0: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         co = self.coefficients(h)
         N = self.nonlinear
-        nu = N(c)
-        ec = co["E2"] * c
-        a = ec + co["Q"] * nu
+        nu = N(c) if n0 is None else n0
+        a = _combine.axpby(co["E2"], c, co["Q"], nu)
         na = N(a)
-        b = ec + co["Q"] * na
+        b = _combine.axpby(co["E2"], c, co["Q"], na)
         nb = N(b)
-        cc = co["E2"] * a + co["Q"] * (2.0 * nb - nu)
-        nc = N(cc)
-        new = co["E"] * c + co["f1"] * nu + 2.0 * co["f2"] * (na + nb) + co["f3"] * nc
-        low = co["E"] * c + co["hp1"] * nu + co["hp2"] * (nc - nu)
-        return new, new - low
+        nc = N(_combine.etdrk4_stage_c(co["E2"], a, co["Q"], nb, nu))
+        # the error estimate new - low, with low = E c + h phi1 N_u + h phi2 (N_c - N_u)
+        # the embedded second-order value, is formed directly: 2 f2 (N_a + N_b - N_u - N_c)
+        return _combine.etdrk4_final(c, nu, na, nb, nc, co)
