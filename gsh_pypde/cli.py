@@ -308,11 +308,10 @@ def _add_run_arguments(p: argparse.ArgumentParser) -> None:
         "--movie-frames",
         dest="movie_frames",
         type=_int,
-        default=60,
         metavar="N",
-        help="movie frames at the simulated times k t_end / N, k = 0..N (default 60)",
+        help="movie frames at the simulated times k t_end / N, k = 0..N (default 60; with --movie)",
     )
-    v.add_argument("--fps", type=_float, default=10.0, help="movie frames per second (default 10)")
+    v.add_argument("--fps", type=_float, help="movie frames per second (default 10; with --movie)")
 
 
 #: Frames of the live view over a whole run.
@@ -330,7 +329,16 @@ def _picture_trackers(args: argparse.Namespace, config: Any, out: str) -> tuple[
     t_end = config.end_time
     factories: list[Any] = []
     window = None
-    if args.movie is not None:
+    if args.movie is None:
+        flags = (("--movie-frames", args.movie_frames), ("--fps", args.fps))
+        given = [f for f, v in flags if v is not None]
+        if given:
+            raise UsageError(
+                f"gsh-pypde run: error: {given[0]} applies only with --movie (a movie file)"
+            )
+    else:
+        args.movie_frames = 60 if args.movie_frames is None else args.movie_frames
+        args.fps = 10.0 if args.fps is None else args.fps
         if args.movie_frames < 1:
             raise UsageError(
                 f"gsh-pypde run: error: --movie-frames {args.movie_frames} is out of range "
@@ -899,8 +907,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     except KeyboardInterrupt:
         print(
-            "gsh-pypde: interrupted (a second Ctrl-C stops at once: nothing saved "
-            "since the last checkpoint)",
+            "gsh-pypde: stopped at once by Ctrl-C (before the run started, or a second "
+            "Ctrl-C): nothing saved since the last checkpoint; run the same command again "
+            "to resume",
             file=sys.stderr,
         )
         return 130

@@ -95,11 +95,11 @@ def test_signal_stops_at_the_current_state_and_resumes(tmp_path, geometry, sig, 
 def test_time_limit_stops_cleanly_and_resumes(tmp_path, capsys):
     """--max-wall: status 'time limit', exit 3, checkpoint written, resumable."""
     out = tmp_path / "run"
-    argv = ["run", *PLANAR, "--t-end", "1e5", "--no-steady", "--max-wall", "1.5"]
+    argv = ["run", *PLANAR, "--t-end", "1e7", "--no-steady", "--max-wall", "1.5"]  # 1.5 s reach t ~ 6e4 here
     status = main([*argv, "--out", str(out), "--quiet"])
     assert status == 3
     s = json.loads((out / "summary.json").read_text())
-    assert s["status"] == "time limit" and 0 < s["t_end"] < 1e5 and s["resume"]
+    assert s["status"] == "time limit" and 0 < s["t_end"] < 1e7 and s["resume"]
     assert read_field(out / "checkpoint.h5")[1] == pytest.approx(s["t_end"])
     assert "to resume" in capsys.readouterr().err
     # resumed with another limit: it continues from where it stopped
@@ -217,6 +217,8 @@ def test_unusable_output_paths_are_one_line_errors(tmp_path, capsys, command):
         (str(a_file), "is a file"),
         ("/proc/nope", "cannot create"),
         (str(tmp_path / "missing" / "deeper"), "parent directory"),
+        # regression: a path under a file said its parent "does not exist"
+        (str(a_file / "sub"), f"{str(a_file)!r} is a file, not a directory"),
     ]
     for path, words in cases:
         extra = ["--t-end", "10"] if command == "run" else []
@@ -330,6 +332,28 @@ def test_progress_speaks_readable_units():
     assert format_duration(float("inf")) == "unknown"
 
 
+def test_progress_bar_reads_t_of_t_end(monkeypatch, capsys):
+    """Regression: the bar read '| , t = 2713.9 of 3000, ETA 1 s' (tqdm puts ', ' before
+    a postfix)."""
+    import gsh_pypde.workflows.monitor as mon
+
+    clock = [0.0]
+    monkeypatch.setattr(mon.time, "monotonic", lambda: clock[0])
+    with RunMonitor(0.0, 3000.0, progress=True, cost_warning=False) as m:
+        for t in range(1, 4):
+            clock[0] = float(t)
+            m.check(1000.0 * t - 286.1)
+    err = capsys.readouterr().err
+    assert "| t = 2713.9 of 3000, ETA" in err and ", t =" not in err
+
+
+def test_movie_flags_without_a_movie_are_refused(capsys):
+    """Regression: --movie-frames and --fps without --movie were ignored (exit 0)."""
+    for flag in (["--movie-frames", "5"], ["--fps", "5"], ["--movie-frames", "0"]):
+        assert main(["run", *PLANAR, "--t-end", "1", "--quiet", *flag]) == 2
+        assert f"{flag[0]} applies only with --movie" in capsys.readouterr().err
+
+
 def test_absurd_cost_is_reported_up_front(caplog, monkeypatch):
     """Once the probe time has passed, an estimated cost above an hour is a warning that
     says what to change (the monitor's clock is faked here: t advances 1 per second)."""
@@ -374,3 +398,56 @@ def test_make_grid_refuses_huge_lengths():
     p = GSHParameters.from_dimensionless(eta=0.328, sigma_e=1.0)
     with pytest.raises(ValueError, match="size"):
         make_grid(p, "planar", size=10 * MAX_LENGTH)
+
+
+def test_no_command_writes_into_another_ones_directory(tmp_path, capsys):
+    """Regression: each command checked only its own settings file, so `run --out` a
+    sweep's directory replaced the sweep's summary.json (and `sweep --out` a run's
+    replaced the run's), and `run --out` wrote into any directory of the user's."""
+    from gsh_pypde.tools.io import claim_output_dir
+
+    run_dir = tmp_path / "run"
+    assert main(["run", *PLANAR, "--t-end", "5", "--quiet", "--out", str(run_dir)]) == 0
+    summary = (run_dir / "summary.json").read_text()
+    code = main(["sweep", "--eta", "0.328", "--R-over-h", "40", "--up", "1", "--down", "0.5",
+                 "--quiet", "--out", str(run_dir)])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and "holds files (" in err and "but no spec.json of a sweep" in err
+    assert (run_dir / "summary.json").read_text() == summary  # untouched
+    scan_dir = tmp_path / "scan"
+    scan_dir.mkdir()
+    claim_output_dir(scan_dir, "spec.json", "scan", {"R_over_h": [40]})  # a scan's record
+    code = main(["sweep", "--eta", "0.328", "--R-over-h", "40", "--up", "1", "--down", "0.5",
+                 "--quiet", "--out", str(scan_dir)])  # fmt: skip
+    assert code == 2 and "holds a scan, not a sweep" in capsys.readouterr().err
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "mydata.txt").write_text("keep me")
+    assert main(["run", *PLANAR, "--t-end", "5", "--quiet", "--out", str(mine)]) == 2
+    assert "holds files (mydata.txt)" in capsys.readouterr().err
+    assert sorted(p.name for p in mine.iterdir()) == ["mydata.txt"]
+
+
+def test_a_signal_while_the_files_are_written_waits_for_them(tmp_path, monkeypatch, caplog):
+    """Regression: a Ctrl-C that arrived after the last step, while field.png and
+    summary.json were written, raised KeyboardInterrupt there (the monitor's handler was
+    already removed): no summary.json, and the CLI spoke of a second Ctrl-C."""
+    import os
+
+    from gsh_pypde.workflows import run as run_module
+
+    original = run_module._write_outputs
+
+    def write_with_a_signal(*args, **kwargs):
+        os.kill(os.getpid(), signal.SIGINT)  # handled synchronously by the main thread
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(run_module, "_write_outputs", write_with_a_signal)
+    out = tmp_path / "r"
+    cfg = RunConfig(scene={"eta": 0.328, "R_over_h": 40, "sigma_e": 1}, size=35.6, n=32,
+                    t_end=5.0, steady_rtol=0)  # fmt: skip
+    with caplog.at_level("WARNING", logger="gsh_pypde"):
+        res = run_scene(cfg, out)
+    assert res.status == "finished" and res.exit_code == 0
+    assert json.loads((out / "summary.json").read_text())["status"] == "finished"
+    assert "SIGINT arrived after the run had finished: its files are complete" in caplog.text

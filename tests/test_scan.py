@@ -179,7 +179,7 @@ def test_serial_scan_outputs(serial):
     lines = (out / "points.jsonl").read_text().splitlines()
     assert len(lines) == 4 and {json.loads(x)["key"] for x in lines} == {r["key"] for r in rows}
     assert (out / "phase_diagram.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert json.loads((out / "spec.json").read_text())["spec"] == ScanSpec(**TINY).to_dict()
+    assert json.loads((out / "spec.json").read_text())["settings"] == ScanSpec(**TINY).to_dict()
     text = format_table(rows)
     assert "hex / hex" in text and "lab / lab" in text
 
@@ -308,7 +308,7 @@ def test_killed_scan_resumes_without_rerunning(serial, tmp_path, monkeypatch):
 
 def test_spec_mismatch_raises(serial, tmp_path):
     _, out = serial
-    with pytest.raises(ValueError, match=r"another spec \(differs in: t_end\)"):
+    with pytest.raises(ValueError, match=r"other settings \(differs in: t_end\)"):
         scan(ScanSpec(**{**TINY, "t_end": 500.0}), out, executor=LocalExecutor(0))
     with pytest.raises(ValueError, match="sigma_e"):
         scan(ScanSpec(**{**TINY, "sigma_e": (0.5,)}), out, executor=LocalExecutor(0))

@@ -80,7 +80,7 @@ def test_resume_equals_straight_run(small_sweep, tmp_path):
 
 def test_spec_mismatch(small_sweep):
     out, _ = small_sweep
-    with pytest.raises(ValueError, match="another spec"):
+    with pytest.raises(ValueError, match="a sweep with other settings"):
         sweep(SweepSpec(**{**SMALL, "seed": 9}), out, progress=False)
 
 

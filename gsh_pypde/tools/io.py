@@ -7,6 +7,8 @@
   a reader (or a resumed run after a kill) sees the old file or the new one, never half.
 * :func:`read_field`: a field written by :func:`write_field` and its time.
 * :func:`settings_digest`: the settings hash of the default output directories.
+* :func:`claim_output_dir`: the one rule for reusing a directory: the same kind of
+  result with the same settings (a resume), or an empty directory; nothing else.
 * :class:`Journal`: an append-only JSON-lines log, flushed and fsynced row by row; on
   opening, a last line cut short by a kill is removed, so the next row starts on a line
   of its own.
@@ -30,6 +32,7 @@ from pde import ScalarField
 
 __all__ = [
     "Journal",
+    "claim_output_dir",
     "jsonable",
     "prepare_output_dir",
     "read_field",
@@ -164,6 +167,12 @@ def prepare_output_dir(path: str | os.PathLike, *, create_parents: bool = False)
         raise ValueError(f"the output path {str(out)!r} is a file, not a directory")
     if not out.exists():
         parent = out.parent
+        blocking = next((p for p in (parent, *parent.parents) if p.exists()), None)
+        if blocking is not None and not blocking.is_dir():
+            raise ValueError(
+                f"cannot create the output directory {str(out)!r}: {str(blocking)!r} is a "
+                "file, not a directory"
+            )
         if not create_parents and not parent.is_dir():
             raise ValueError(
                 f"the parent directory {str(parent)!r} of the output directory does not "
@@ -178,6 +187,56 @@ def prepare_output_dir(path: str | os.PathLike, *, create_parents: bool = False)
     if not os.access(out, os.W_OK | os.X_OK):
         raise ValueError(f"the output directory {str(out)!r} is not writable")
     return out
+
+
+def claim_output_dir(
+    out: Path, name: str, kind: str, settings: Any, extra: dict[str, Any] | None = None
+) -> dict[str, Any] | None:
+    """Make ``out`` the directory of one result: ``kind`` ('run', 'sweep', ...) with these
+    ``settings``, recorded in ``out/name`` as ``{"kind", "settings", **extra}``.
+
+    Returns the previous record when ``out`` already holds this kind with the same
+    settings (the caller may resume), None for an empty directory. Raises ValueError,
+    naming the directory, when it holds another kind of result, the same kind with
+    other settings (and which settings differ), or files without such a record (hidden
+    files are ignored), so that no command overwrites another's files or a user's.
+    """
+    path = out / name
+    mine = jsonable(settings)
+    if path.is_file():
+        try:
+            old = json.loads(path.read_text())
+            old_kind, old_settings = old["kind"], old["settings"]
+        except (json.JSONDecodeError, KeyError, TypeError):
+            raise ValueError(
+                f"{str(path)!r} is not a {kind} record; choose another output directory"
+            ) from None
+        if old_kind != kind:
+            raise ValueError(
+                f"{str(out)!r} holds a {old_kind}, not a {kind}; choose another output directory"
+            )
+        if old_settings != mine:
+            diff = ""
+            if isinstance(old_settings, dict) and isinstance(mine, dict):
+                keys = sorted(
+                    k for k in {*old_settings, *mine} if old_settings.get(k) != mine.get(k)
+                )
+                diff = f" (differs in: {', '.join(keys)})"
+            raise ValueError(
+                f"{str(out)!r} holds a {kind} with other settings{diff}; choose another "
+                "output directory, or delete it to start afresh"
+            )
+    else:
+        old = None
+        found = sorted(p.name for p in out.iterdir() if not p.name.startswith("."))
+        if found:
+            shown = ", ".join(found[:4]) + (", ..." if len(found) > 4 else "")
+            raise ValueError(
+                f"{str(out)!r} holds files ({shown}) but no {name} of a {kind}; choose "
+                "another output directory (or an empty one)"
+            )
+    write_json_atomic(path, {"kind": kind, "settings": mine, **(extra or {})})
+    return old
 
 
 class Journal:

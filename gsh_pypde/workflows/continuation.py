@@ -49,7 +49,6 @@ point. The cost is dominated by the dense Jacobian (n products, see
 from __future__ import annotations
 
 import dataclasses
-import json
 import logging
 import math
 import re
@@ -77,6 +76,7 @@ from ..solvers.steady import (
     newton,
 )
 from ..tools.io import (
+    claim_output_dir,
     jsonable,
     prepare_output_dir,
     read_field,
@@ -1029,25 +1029,10 @@ def default_out(spec: ContinuationSpec, root: str | Path = "runs") -> Path:
 
 
 def _claim_output_dir(path: Path, spec: ContinuationSpec) -> None:
-    """Refuse a directory that holds other results; record these settings in it.
-
-    A continuation does not resume, so the same settings are computed again and their
-    files replaced; other settings, or the files of a run, are never overwritten."""
-    settings = path / SETTINGS_FILE
-    if settings.is_file():
-        if json.loads(settings.read_text()) != spec.identity():
-            raise ValueError(
-                f"{str(path)!r} holds a continuation with other settings; choose another "
-                "output directory (or delete it)"
-            )
-        return
-    others = [n for n in ("summary.json", "config.json", "branches.json") if (path / n).exists()]
-    if others:
-        raise ValueError(
-            f"{str(path)!r} holds other results ({', '.join(others)}); choose another "
-            "output directory (or delete it)"
-        )
-    write_json_atomic(settings, spec.identity())
+    """Refuse a directory that holds other results; record these settings in it. A
+    continuation does not resume: the same settings are computed again and their files
+    replaced."""
+    claim_output_dir(path, SETTINGS_FILE, "continuation", spec.identity())
 
 
 def _warn_outside_expansion(spec: ContinuationSpec) -> None:
@@ -1089,11 +1074,11 @@ def run_continuation(
     monitor = RunMonitor(
         0.0, float(total), max_wall=max_wall, progress=progress, cost_warning=False
     )
-    with monitor:
+    with monitor:  # the files too: a signal while they are written waits for them
         result = compute_branches(spec, monitor=monitor)
-    if path is not None:
-        files = write_outputs(result, path)
-        _logger.info("files in %s: %s", path, " ".join(files))
+        if path is not None:
+            files = write_outputs(result, path)
+            _logger.info("files in %s: %s", path, " ".join(files))
     return result
 
 

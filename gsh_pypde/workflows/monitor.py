@@ -135,7 +135,8 @@ class RunMonitor:
                 total=self.t_end,
                 initial=self.t_start,
                 leave=False,
-                bar_format="{l_bar}{bar}| {postfix}",
+                # the read-out is the description, placed after the bar (a postfix gets ", ")
+                bar_format="{percentage:3.0f}%|{bar}| {desc}",
             )
         return self
 
@@ -209,7 +210,7 @@ class RunMonitor:
         self._last_draw = elapsed
         self._bar.n = min(t, self.t_end)
         eta = format_duration(self.estimate_s) if self.estimate_s is not None else "..."
-        self._bar.set_postfix_str(f"t = {t:.5g} of {self.t_end:g}, ETA {eta}", refresh=False)
+        self._bar.set_description_str(f"t = {t:.5g} of {self.t_end:g}, ETA {eta}", refresh=False)
         self._bar.refresh()
 
     # -- py-pde solvers ---------------------------------------------------------------

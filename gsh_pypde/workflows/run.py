@@ -38,9 +38,9 @@ the command line.
 from __future__ import annotations
 
 import csv
-import json
 import logging
 import os
+import signal
 import time
 import tomllib
 import warnings
@@ -57,6 +57,7 @@ from ..morphology import analyze
 from ..parameters import SCENE_KEYS, CurvatureExpansionWarning, GSHParameters, params_from_scene
 from ..pde import GSHPDE
 from ..tools.io import (
+    claim_output_dir,
     jsonable,
     prepare_output_dir,
     read_field,
@@ -409,15 +410,9 @@ def _resume(config: RunConfig, out: Path | None, grid: Any):
     """``(state, t_start, previous rows, controller state)`` from a checkpoint, if any."""
     if out is None:
         return None, 0.0, [], None
-    cfg_path = out / _CONFIG_FILE
     state, t_start, rows, ctrl = None, 0.0, [], None
-    if cfg_path.is_file():
-        old = json.loads(cfg_path.read_text())
-        if old.get("identity") != jsonable(config.identity()):
-            raise ValueError(
-                f"{str(out)!r} holds a run with other settings; choose another output "
-                "directory (or delete it) to start afresh"
-            )
+    extra = {"t_end": config.end_time}  # a later t_end continues the same run
+    if claim_output_dir(out, _CONFIG_FILE, "run", config.identity(), extra) is not None:
         ck = out / _CHECKPOINT_FILE
         if ck.is_file():
             state, t_start = read_field(ck)
@@ -426,7 +421,6 @@ def _resume(config: RunConfig, out: Path | None, grid: Any):
             _logger.info("resuming from t = %g (%s)", t_start, ck)
             if state.grid != grid:
                 raise ValueError(f"the checkpoint in {str(out)!r} does not match the grid")
-    write_json_atomic(cfg_path, {"identity": config.identity(), "t_end": config.end_time})
     return state, t_start, rows, ctrl
 
 
@@ -524,8 +518,10 @@ def run_scene(
             "accuracy 'draft', or a larger R/h",
         )
     wall0 = time.perf_counter()
-    if t_start < t_end:
-        with monitor:
+    # the files are written under the monitor too: a signal while they are written
+    # waits until they are complete instead of cutting summary.json away
+    with monitor:
+        if t_start < t_end:
             evo = evolve(
                 eq,
                 state,
@@ -539,13 +535,19 @@ def run_scene(
                 # (movie frames, live views, the caller's) get their exact times
                 exact_times=bool(extra),
             )
-    else:
-        _logger.info("already at t = %g >= t_end = %g: nothing to do", t_start, t_end)
-        evo = _nothing_to_do(state, t_start)
-    summary = _summary(config, params, eq, evo, model, resolution, warns, t_start, wall0, num)
-    rows = previous + energy.data
-    if out_dir is not None:
-        _write_outputs(out_dir, evo, summary, rows)
+        else:
+            _logger.info("already at t = %g >= t_end = %g: nothing to do", t_start, t_end)
+            evo = _nothing_to_do(state, t_start)
+        summary = _summary(config, params, eq, evo, model, resolution, warns, t_start, wall0, num)
+        rows = previous + energy.data
+        if out_dir is not None:
+            _write_outputs(out_dir, evo, summary, rows)
+        if monitor.signal is not None and evo.status in ("finished", "steady"):
+            _logger.warning(
+                "%s arrived after the run had %s: its files are complete",
+                signal.Signals(monitor.signal).name,
+                evo.status,
+            )
     if evo.status not in ("finished", "steady"):
         _logger.error("%s: %s", evo.status, evo.message)
     return RunResult(status=evo.status, t=evo.t, state=evo.state, summary=summary, out=out_dir)

@@ -28,7 +28,6 @@ once per distinct message and recorded per value in ``warnings``.
 
 from __future__ import annotations
 
-import json
 import logging
 import math
 import os
@@ -48,6 +47,7 @@ from ..parameters import KAPPA_MIN, CurvatureExpansionWarning, GSHParameters
 from ..pde import GSHPDE
 from ..tools.io import (
     Journal,
+    claim_output_dir,
     jsonable,
     prepare_output_dir,
     read_field,
@@ -239,14 +239,7 @@ class SweepResult:
 
 
 def _check_spec(spec: SweepSpec, out: Path) -> None:
-    spec_path = out / "spec.json"
-    spec_dict = jsonable(asdict(spec))
-    if spec_path.is_file() and json.loads(spec_path.read_text()) != spec_dict:
-        raise ValueError(
-            f"{str(out)!r} holds a sweep with another spec; choose another output "
-            "directory (or delete it) to start afresh"
-        )
-    write_json_atomic(spec_path, spec_dict)
+    claim_output_dir(out, "spec.json", "sweep", asdict(spec))
 
 
 def _relax(spec: SweepSpec, eq: GSHPDE, state: Any, options: SolverOptions, monitor):
@@ -333,8 +326,8 @@ def sweep(
     journal = None
     done: list[SweepRow] = []
     if out_dir is not None:
-        (out_dir / "states").mkdir(exist_ok=True)
         _check_spec(spec, out_dir)
+        (out_dir / "states").mkdir(exist_ok=True)
         journal = Journal(out_dir / "sweep.jsonl")
         done = [SweepRow.from_dict(r) for r in journal.rows()]
     opts = {"lmax": spec.lmax} if spec.geometry == "sphere" else {"size": spec.size, "n": spec.n}
@@ -344,11 +337,11 @@ def sweep(
     _logger.info("sweep at R/h = %g: %s", spec.R_over_h, model["description"])
     _logger.info("resolution: %s", resolution["reason"])
     monitor = monitor or RunMonitor(0.0, 1.0, max_wall=max_wall, cost_warning=False)
-    with monitor:
+    with monitor:  # the files too: a signal while they are written waits for them
         rows, status = _run_plan(spec, grid, done, out_dir, journal, monitor, progress)
-    result = SweepResult(rows, thresholds(rows, spec.kappa, spec.c1), status, out_dir)
-    if out_dir is not None:
-        _write_outputs(result, spec, out_dir)
+        result = SweepResult(rows, thresholds(rows, spec.kappa, spec.c1), status, out_dir)
+        if out_dir is not None:
+            _write_outputs(result, spec, out_dir)
     return result
 
 

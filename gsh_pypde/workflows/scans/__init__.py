@@ -266,8 +266,8 @@ def scan(
     if not isinstance(spec, ScanSpec):
         raise ValueError(f"spec must be a ScanSpec, got {type(spec).__name__}")
     out = prepare_output_dir(out_dir, create_parents=create_parents)
-    (out / FIELDS).mkdir(exist_ok=True)
     check_spec(spec, out)
+    (out / FIELDS).mkdir(exist_ok=True)
     old = read_journal(out / JOURNAL)
     tasks = spec.points()
     rows: dict[str, ScanRow] = {}
@@ -289,15 +289,15 @@ def scan(
     monitor = RunMonitor(0.0, 1.0, max_wall=max_wall, cost_warning=False)
     status = "finished"
     bar, outputs = _Progress(len(tasks), len(rows), progress), Outputs(rows, spec, out)
-    try:
-        with monitor:
+    with monitor:  # the files too: a signal while they are written waits for them
+        try:
             status = _collect(executor, todo, out, rows, outputs, bar, monitor)
-    finally:
-        bar.close()
-        if own:
-            executor.close()
-        if outputs.stale:  # also after an interruption: the files show what is done
-            outputs.update(final=True)
+        finally:
+            bar.close()
+            if own:
+                executor.close()
+            if outputs.stale:  # also after an interruption: the files show what is done
+                outputs.update(final=True)
     if status != "finished":
         _logger.error(
             "scan stopped (%s): %d of %d points done; run the same command again to resume",

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Iterable
 from pathlib import Path
 
 from ...plotting import plot_scan
-from ...tools.io import Journal, write_csv_atomic, write_figure, write_json_atomic
+from ...tools.io import Journal, claim_output_dir, write_csv_atomic, write_figure
 from .point import ScanRow
 from .spec import COLUMNS, ScanSpec
 
@@ -28,28 +27,9 @@ PLOT_INTERVAL_S = 5.0
 
 
 def check_spec(spec: ScanSpec, out: Path) -> None:
-    """Write out/spec.json, or check that it holds the same spec."""
-    path = out / _SPEC_FILE
-    mine = json.loads(json.dumps(spec.to_dict()))
-    if path.is_file():
-        try:
-            old = json.loads(path.read_text()).get("spec", {})
-        except (json.JSONDecodeError, AttributeError):
-            raise ValueError(f"{str(path)!r} is not a scan spec file") from None
-        if old != mine:
-            diff = sorted(k for k in set(old) | set(mine) if old.get(k) != mine.get(k))
-            raise ValueError(
-                f"{str(out)!r} holds a scan with another spec (differs in: "
-                f"{', '.join(diff)}); use another output directory, or delete it to start "
-                "afresh"
-            )
-        return
-    if (out / _JOURNAL).is_file():
-        raise ValueError(
-            f"{str(out)!r} has {_JOURNAL} but no {_SPEC_FILE}: its points cannot be "
-            "matched to a spec; use another output directory"
-        )
-    write_json_atomic(path, {"version": _SPEC_VERSION, "spec": mine})
+    """Record the spec in out/spec.json, or check that it holds the same spec
+    (:func:`~gsh_pypde.tools.io.claim_output_dir`)."""
+    claim_output_dir(out, _SPEC_FILE, "scan", spec.to_dict(), {"version": _SPEC_VERSION})
 
 
 def read_journal(path: Path) -> dict[str, ScanRow]:
