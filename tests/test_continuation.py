@@ -401,7 +401,9 @@ def test_continuation_output_directories_follow_the_settings(tmp_path, capsys):
     run_dir.mkdir()
     (run_dir / "summary.json").write_text("{}")  # a simulation's directory
     code = main(["continue", "--eta", "0.328", "--R-over-h", "40", "--out", str(run_dir)])
-    assert code == 2 and "holds files (summary.json) but no settings.json" in capsys.readouterr().err
+    assert (
+        code == 2 and "holds files (summary.json) but no settings.json" in capsys.readouterr().err
+    )
 
 
 def test_continuation_in_R_warns_where_the_expansion_fails(caplog):

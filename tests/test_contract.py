@@ -95,7 +95,15 @@ def test_signal_stops_at_the_current_state_and_resumes(tmp_path, geometry, sig, 
 def test_time_limit_stops_cleanly_and_resumes(tmp_path, capsys):
     """--max-wall: status 'time limit', exit 3, checkpoint written, resumable."""
     out = tmp_path / "run"
-    argv = ["run", *PLANAR, "--t-end", "1e7", "--no-steady", "--max-wall", "1.5"]  # 1.5 s reach t ~ 6e4 here
+    argv = [
+        "run",
+        *PLANAR,
+        "--t-end",
+        "1e7",
+        "--no-steady",
+        "--max-wall",
+        "1.5",
+    ]  # 1.5 s reach t ~ 6e4 here
     status = main([*argv, "--out", str(out), "--quiet"])
     assert status == 3
     s = json.loads((out / "summary.json").read_text())
