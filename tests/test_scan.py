@@ -415,3 +415,20 @@ def test_sigkill_of_a_parallel_scan(tmp_path):
     for r in rows:
         if r["key"] in before:
             assert r.to_dict() == json.loads(before[r["key"]])
+
+
+def test_predictions_outside_their_range_are_marked(caplog):
+    """Regression: a point with a <= 0 (R/h = 40, Sigma_e = 24) printed its Eq. 3 phase
+    and the table 'lab / lab' like any prediction; only the CSV's warnings said so."""
+    from gsh_pypde.workflows.scans.point import base_row
+
+    spec = ScanSpec(R_over_h=(40.0,), sigma_e=(1.0, 24.0), size=30.0, t_end=10.0)
+    rows = []
+    for task in spec.points():
+        row = base_row(task)
+        row.morphology, row.status = "labyrinth", "finished"
+        rows.append(row)
+    assert [r.in_range for r in rows] == [True, False]  # a <= 0 from Sigma_e = 3.33 on
+    text = format_table(rows)
+    assert "lab / lab*" in text and "outside the closed forms' range" in text
+    assert text.count("lab*") == 1  # Sigma_e = 1 is a plain prediction

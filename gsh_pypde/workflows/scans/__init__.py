@@ -211,7 +211,9 @@ class _Progress:
                 row.R_over_h,
                 row.sigma_e,
                 what,
-                row.phase_eq3,
+                row.phase_eq3
+                if row.in_range is not False
+                else f"{row.phase_eq3} (outside its range)",
                 row.wall_time_s or 0,
             )
 

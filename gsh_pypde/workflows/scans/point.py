@@ -61,6 +61,7 @@ def base_row(task: dict[str, Any]) -> ScanRow:
             p = _params(task)
         row.phase_eq3 = p.phase
         row.phase_normal_form = p.phase_normal_form
+        row.in_range = not p.regime  # False: the closed forms do not apply (warnings say why)
         row.wavelength = p.wavelength
     except ValueError:
         pass

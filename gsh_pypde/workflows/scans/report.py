@@ -26,7 +26,8 @@ def format_table(rows: Sequence[ScanRow]) -> str:
 
     One block per eta, each cell ``simulated / Eq. 3``: hex = hexagonal, hyb = hybrid
     (hexagonal and labyrinth domains), lab = labyrinth, bist = bistable (Eq. 3),
-    div = diverged, FAIL = the point raised.
+    div = diverged, FAIL = the point raised; a prediction marked ``*`` is outside the
+    closed forms' range (the row's ``in_range`` is False).
     """
     lines = []
     for eta in sorted({r["eta"] for r in rows}):
@@ -48,8 +49,12 @@ def format_table(rows: Sequence[ScanRow]) -> str:
                     if r["status"] == "diverged"
                     else _ABBREV.get("failed" if r["status"] == "failed" else r["morphology"], "?")
                 )
-                parts.append(f"{sim + ' / ' + _ABBREV.get(r['phase_eq3'], '?'):>12}")
+                pred = _ABBREV.get(r["phase_eq3"], "?") + ("*" if r["in_range"] is False else "")
+                parts.append(f"{sim + ' / ' + pred:>12}")
             lines.append(f"{R:<14g}" + "".join(parts))
+    if any(r["in_range"] is False for r in rows):
+        lines.append("* outside the closed forms' range (a <= 0, far from onset, or Table 1 ")
+        lines.append("  beyond its validity): no prediction; the warnings column says which")
     return "\n".join(lines)
 
 

@@ -55,6 +55,7 @@ COLUMNS = (
     "geometry",
     "phase_eq3",
     "phase_normal_form",
+    "in_range",
     "morphology",
     *MORPHOLOGY_COLUMNS,
     "energy",
