@@ -171,10 +171,10 @@ def format_params(params: GSHParameters) -> str:
         f"  (1 - A = {_fmt(1 - d['A'])})"
     )
     lines.append(f"wavelength lambda = {_fmt(d['wavelength'])} h  (k_c = {_fmt(d['k_c'])})")
-    lines.append(
-        f"phase      {d['phase']} ({d['phase_method']})   {d['phase_normal_form']} "
-        f"(normal form, SI Eq. 75){mark}"
-    )
+    phase = f"phase      {d['phase']} ({d['phase_method']})"
+    if "normal form" not in str(d["phase_method"]):  # else it is the same criterion
+        phase += f"   {d['phase_normal_form']} (normal form, SI Eq. 75)"
+    lines.append(phase + mark)
     nf = params.normal_form
     stable = theory.stable_patterns(nf.A, nf.B)
     lines.append(f"stable     {', '.join(stable) or '-'}{mark}")
@@ -454,7 +454,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         morph = s.get("morphology", {})
         label = morph.get("description") or morph.get("label")
         print(
-            f"{s['status']}: t = {s['t_end']:.6g} of {s['t_target']:.6g}, steps = {s['steps']}, "
+            f"{s['status']}: t = {s['t_end']:.6g} of {s['t_target']:.6g}, steps = {s['steps'] or 0}, "
             f"wall {s['wall_time_s']:.3g} s, energy = {s['energy']:.6g}, "
             f"amplitude U = {s['amplitude']:.4g} h (u_min {s['u_min']:.4g}, "
             f"u_max {s['u_max']:.4g})" + (f", morphology {label}" if label else "")

@@ -459,3 +459,18 @@ def test_a_signal_while_the_files_are_written_waits_for_them(tmp_path, monkeypat
     assert res.status == "finished" and res.exit_code == 0
     assert json.loads((out / "summary.json").read_text())["status"] == "finished"
     assert "SIGINT arrived after the run had finished: its files are complete" in caplog.text
+
+
+def test_params_of_raw_coefficients_state_the_phase_once(capsys):
+    """Regression: 'phase  bistable (normal form (SI Eq. 75))  bistable (normal form, SI
+    Eq. 75)': the same criterion twice for raw coefficients."""
+    main(["params", "--gamma0", "-0.08", "--a", "0.0151", "--c", "0.0095", "--R-over-h", "80"])
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("phase"))
+    assert line.count("normal form") == 1
+
+
+def test_a_finished_run_run_again_takes_no_steps(tmp_path, capsys):
+    """Regression: running a finished run's command again printed 'steps = None'."""
+    argv = ["run", *PLANAR, "--t-end", "5", "--out", str(tmp_path / "r")]
+    assert main(argv) == 0 and main(argv) == 0
+    assert "steps = 0," in capsys.readouterr().out
