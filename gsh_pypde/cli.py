@@ -454,7 +454,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         morph = s.get("morphology", {})
         label = morph.get("description") or morph.get("label")
         print(
-            f"{s['status']}: t = {s['t_end']:.6g} of {s['t_target']:.6g}, steps = {s['steps'] or 0}, "
+            f"{s['status']}: t = {s['t_end']:.6g} of {s['t_target']:.6g}, "
+            f"steps = {s['steps'] or 0}, "
             f"wall {s['wall_time_s']:.3g} s, energy = {s['energy']:.6g}, "
             f"amplitude U = {s['amplitude']:.4g} h (u_min {s['u_min']:.4g}, "
             f"u_max {s['u_max']:.4g})" + (f", morphology {label}" if label else "")
