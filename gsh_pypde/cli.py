@@ -481,8 +481,21 @@ def _add_sweep_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--c1", type=_float, help="cubic stretching constant (default 0.0188)")
     g.add_argument("--R-over-h", dest="R_over_h", type=_float, help="radius / thickness (40)")
     g = p.add_argument_group("sweep")
-    g.add_argument("--up", type=_float, nargs="+", metavar="S", help="Sigma_e values going up")
-    g.add_argument("--down", type=_float, nargs="+", metavar="S", help="Sigma_e values going down")
+    g.add_argument(
+        "--up",
+        type=_float,
+        nargs="+",
+        metavar="S",
+        help="Sigma_e values going up (default: across both Eq. 3 lines of the scene)",
+    )
+    g.add_argument(
+        "--down",
+        type=_float,
+        nargs="+",
+        metavar="S",
+        help="Sigma_e values going down (default: the same lines, downwards); a branch "
+        "not given keeps its default",
+    )
     g.add_argument("--geometry", choices=("planar", "sphere"), help="default planar")
     g.add_argument("--size", type=_float, help="planar patch side in units of h (planar)")
     g.add_argument("--lmax", type=_int, help="spherical harmonic degree (sphere)")
@@ -548,9 +561,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             where = (
                 "not seen"
                 if between is None
-                else (f"between Sigma_e = {between[0]:.4g} and {between[1]:.4g}")
+                else (
+                    f"between Sigma_e = {between[0]:.4g} and {between[1]:.4g} "
+                    f"({th['labels'][0]} -> {th['labels'][1]})"
+                )
             )
-            print(f"  {key:<28} {where:<40} analytic (Eq. 3) {th['analytic']:.4g}")
+            print(f"  {key:<28} {where:<58} analytic (Eq. 3) {th['analytic']:.4g}")
     _report_stop(result, "the sweep")
     return result.exit_code
 
