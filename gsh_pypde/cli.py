@@ -171,10 +171,10 @@ def format_params(params: GSHParameters) -> str:
         f"  (1 - A = {_fmt(1 - d['A'])})"
     )
     lines.append(f"wavelength lambda = {_fmt(d['wavelength'])} h  (k_c = {_fmt(d['k_c'])})")
-    lines.append(
-        f"phase      {d['phase']} ({d['phase_method']})   {d['phase_normal_form']} "
-        f"(normal form, SI Eq. 75){mark}"
-    )
+    phase = f"phase      {d['phase']} ({d['phase_method']})"
+    if "normal form" not in str(d["phase_method"]):  # else it is the same criterion
+        phase += f"   {d['phase_normal_form']} (normal form, SI Eq. 75)"
+    lines.append(phase + mark)
     nf = params.normal_form
     stable = theory.stable_patterns(nf.A, nf.B)
     lines.append(f"stable     {', '.join(stable) or '-'}{mark}")
@@ -357,11 +357,10 @@ def _add_run_arguments(p: argparse.ArgumentParser) -> None:
         "--movie-frames",
         dest="movie_frames",
         type=_int,
-        default=60,
         metavar="N",
-        help="movie frames at the simulated times k t_end / N, k = 0..N (default 60)",
+        help="movie frames at the simulated times k t_end / N, k = 0..N (default 60; with --movie)",
     )
-    v.add_argument("--fps", type=_float, default=10.0, help="movie frames per second (default 10)")
+    v.add_argument("--fps", type=_float, help="movie frames per second (default 10; with --movie)")
 
 
 #: Frames of the live view over a whole run.
@@ -379,7 +378,16 @@ def _picture_trackers(args: argparse.Namespace, config: Any, out: str) -> tuple[
     t_end = config.end_time
     factories: list[Any] = []
     window = None
-    if args.movie is not None:
+    if args.movie is None:
+        flags = (("--movie-frames", args.movie_frames), ("--fps", args.fps))
+        given = [f for f, v in flags if v is not None]
+        if given:
+            raise UsageError(
+                f"gsh-pypde run: error: {given[0]} applies only with --movie (a movie file)"
+            )
+    else:
+        args.movie_frames = 60 if args.movie_frames is None else args.movie_frames
+        args.fps = 10.0 if args.fps is None else args.fps
         if args.movie_frames < 1:
             raise UsageError(
                 f"gsh-pypde run: error: --movie-frames {args.movie_frames} is out of range "
@@ -505,7 +513,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         morph = s.get("morphology", {})
         label = morph.get("description") or morph.get("label")
         print(
-            f"{s['status']}: t = {s['t_end']:.6g} of {s['t_target']:.6g}, steps = {s['steps']}, "
+            f"{s['status']}: t = {s['t_end']:.6g} of {s['t_target']:.6g}, "
+            f"steps = {s['steps'] or 0}, "
             f"wall {s['wall_time_s']:.3g} s, energy = {s['energy']:.6g}, "
             f"amplitude U = {s['amplitude']:.4g} h (u_min {s['u_min']:.4g}, "
             f"u_max {s['u_max']:.4g})" + (f", morphology {label}" if label else "")
@@ -532,8 +541,21 @@ def _add_sweep_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--c1", type=_float, help="cubic stretching constant (default 0.0188)")
     g.add_argument("--R-over-h", dest="R_over_h", type=_float, help="radius / thickness (40)")
     g = p.add_argument_group("sweep")
-    g.add_argument("--up", type=_float, nargs="+", metavar="S", help="Sigma_e values going up")
-    g.add_argument("--down", type=_float, nargs="+", metavar="S", help="Sigma_e values going down")
+    g.add_argument(
+        "--up",
+        type=_float,
+        nargs="+",
+        metavar="S",
+        help="Sigma_e values going up (default: across both Eq. 3 lines of the scene)",
+    )
+    g.add_argument(
+        "--down",
+        type=_float,
+        nargs="+",
+        metavar="S",
+        help="Sigma_e values going down (default: the same lines, downwards); a branch "
+        "not given keeps its default",
+    )
     g.add_argument("--geometry", choices=("planar", "sphere"), help="default planar")
     g.add_argument("--size", type=_float, help="planar patch side in units of h (planar)")
     g.add_argument("--lmax", type=_int, help="spherical harmonic degree (sphere)")
@@ -599,9 +621,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             where = (
                 "not seen"
                 if between is None
-                else (f"between Sigma_e = {between[0]:.4g} and {between[1]:.4g}")
+                else (
+                    f"between Sigma_e = {between[0]:.4g} and {between[1]:.4g} "
+                    f"({th['labels'][0]} -> {th['labels'][1]})"
+                )
             )
-            print(f"  {key:<28} {where:<40} analytic (Eq. 3) {th['analytic']:.4g}")
+            print(f"  {key:<28} {where:<58} analytic (Eq. 3) {th['analytic']:.4g}")
     _report_stop(result, "the sweep")
     return result.exit_code
 
@@ -959,8 +984,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     except KeyboardInterrupt:
         print(
-            "gsh-pypde: interrupted (a second Ctrl-C stops at once: nothing saved "
-            "since the last checkpoint)",
+            "gsh-pypde: stopped at once by Ctrl-C (before the run started, or a second "
+            "Ctrl-C): nothing saved since the last checkpoint; run the same command again "
+            "to resume",
             file=sys.stderr,
         )
         return 130

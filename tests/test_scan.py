@@ -179,7 +179,7 @@ def test_serial_scan_outputs(serial):
     lines = (out / "points.jsonl").read_text().splitlines()
     assert len(lines) == 4 and {json.loads(x)["key"] for x in lines} == {r["key"] for r in rows}
     assert (out / "phase_diagram.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert json.loads((out / "spec.json").read_text())["spec"] == ScanSpec(**TINY).to_dict()
+    assert json.loads((out / "spec.json").read_text())["settings"] == ScanSpec(**TINY).to_dict()
     text = format_table(rows)
     assert "hex / hex" in text and "lab / lab" in text
 
@@ -308,7 +308,7 @@ def test_killed_scan_resumes_without_rerunning(serial, tmp_path, monkeypatch):
 
 def test_spec_mismatch_raises(serial, tmp_path):
     _, out = serial
-    with pytest.raises(ValueError, match=r"another spec \(differs in: t_end\)"):
+    with pytest.raises(ValueError, match=r"other settings \(differs in: t_end\)"):
         scan(ScanSpec(**{**TINY, "t_end": 500.0}), out, executor=LocalExecutor(0))
     with pytest.raises(ValueError, match="sigma_e"):
         scan(ScanSpec(**{**TINY, "sigma_e": (0.5,)}), out, executor=LocalExecutor(0))
@@ -415,3 +415,20 @@ def test_sigkill_of_a_parallel_scan(tmp_path):
     for r in rows:
         if r["key"] in before:
             assert r.to_dict() == json.loads(before[r["key"]])
+
+
+def test_predictions_outside_their_range_are_marked(caplog):
+    """Regression: a point with a <= 0 (R/h = 40, Sigma_e = 24) printed its Eq. 3 phase
+    and the table 'lab / lab' like any prediction; only the CSV's warnings said so."""
+    from gsh_pypde.workflows.scans.point import base_row
+
+    spec = ScanSpec(R_over_h=(40.0,), sigma_e=(1.0, 24.0), size=30.0, t_end=10.0)
+    rows = []
+    for task in spec.points():
+        row = base_row(task)
+        row.morphology, row.status = "labyrinth", "finished"
+        rows.append(row)
+    assert [r.in_range for r in rows] == [True, False]  # a <= 0 from Sigma_e = 3.33 on
+    text = format_table(rows)
+    assert "lab / lab*" in text and "outside the closed forms' range" in text
+    assert text.count("lab*") == 1  # Sigma_e = 1 is a plain prediction
