@@ -163,6 +163,10 @@ def test_scan_stops_on_a_signal(tmp_path, workers):
     rows = Journal(journal).rows()
     assert 1 <= len(rows) < 6 and all(r["status"] in ("finished", "steady") for r in rows)
     assert "to resume" in err and "Traceback" not in err
+    # regression: a scan wrote no summary.json; its status was on the console only
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and summary["resume"] is True
+    assert summary["points"] == 6 and summary["done"] == len(rows)
 
 
 def test_killed_twice_sweep_journal_resumes(tmp_path):

@@ -29,6 +29,9 @@ Files in ``out_dir``
     the final field of each point (:func:`gsh_pypde.tools.io.read_field` or
     ``pde.ScalarField.from_file`` read it back), written by the process that runs the
     scan, so Dask workers need no shared file system.
+``summary.json``
+    the status ('finished', 'interrupted', 'terminated', 'time limit'), the number of
+    points, of those done and of those failed, and whether to run again (``resume``).
 ``phase_diagram.png``
     Fig. 3 style: the Eq. 3 boundaries and the simulated labels, one panel per eta;
     redrawn as points finish (at most every :data:`PLOT_INTERVAL_S` seconds, a drawing
@@ -119,13 +122,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ...tools.io import Journal, prepare_output_dir, write_field
+from ...tools.io import Journal, prepare_output_dir, write_field, write_json_atomic
 from ..executors import Executor, make_executor
 from ..monitor import EXIT_CODES, RunMonitor
 from .persistence import CSV, FIELDS, JOURNAL, PNG, Outputs, check_spec, read_journal, sorted_rows
 from .point import STOPPED, ScanRow, failed_row, run_point
 from .report import compare_geometries, format_table
 from .spec import COLUMNS, PATCH_WAVELENGTHS, SCAN_GEOMETRIES, ScanSpec, default_spec
+
+#: the scan's status, points done and failed (as a run's summary.json says its status)
+SUMMARY = "summary.json"
 
 __all__ = [
     "COLUMNS",
@@ -300,6 +306,18 @@ def scan(
                 executor.close()
             if outputs.stale:  # also after an interruption: the files show what is done
                 outputs.update(final=True)
+            failed = sum(r.status == "failed" for r in rows.values())
+            write_json_atomic(
+                out / SUMMARY,
+                {
+                    "status": status,
+                    "message": monitor.reason or "",
+                    "points": len(tasks),
+                    "done": len(rows),
+                    "failed": failed,
+                    "resume": status != "finished" or failed > 0,
+                },
+            )
     if status != "finished":
         _logger.error(
             "scan stopped (%s): %d of %d points done; run the same command again to resume",
