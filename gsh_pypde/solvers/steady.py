@@ -1169,29 +1169,17 @@ def _corrector(problem, pt: BranchPoint, s: float, settings, *, p_fixed: float |
     tau_y, tau_p = pt.tangent_y, pt.tangent_p
     y_pred, p_pred = pt.y + s * tau_y, pt.p + s * tau_p
     _, T = problem.generators(pt.y, pt.p, exact_only=True)
-    if p_fixed is not None:
-        res = _newton_core(
-            problem,
-            y_pred,
-            p_fixed,
-            T=T,
-            y_ref=pt.y,
-            arc=None,
-            tol=settings.newton_tol,
-            max_iter=settings.newton_max_iter,
-        )
-    else:
-        arc = _Arc(tau_y, tau_p, y_pred, p_pred)
-        res = _newton_core(
-            problem,
-            y_pred,
-            p_pred,
-            T=T,
-            y_ref=pt.y,
-            arc=arc,
-            tol=settings.newton_tol,
-            max_iter=settings.newton_max_iter,
-        )
+    arc = None if p_fixed is not None else _Arc(tau_y, tau_p, y_pred, p_pred)
+    res = _newton_core(
+        problem,
+        y_pred,
+        p_fixed if p_fixed is not None else p_pred,
+        T=T,
+        y_ref=pt.y,
+        arc=arc,
+        tol=settings.newton_tol,
+        max_iter=settings.newton_max_iter,
+    )
     return res, (y_pred, p_pred)
 
 
