@@ -44,7 +44,9 @@ class AnchoredInterrupts(InterruptsBase):
     A run resumed at time t* fires at the same times as the uninterrupted run (py-pde's
     :class:`~pde.trackers.interrupts.ConstantInterrupts` count from the start time), so
     the solver's segments, and with them its steps, are the same. ``include_start``:
-    fire at the start time too when it is a multiple of dt.
+    fire at the start time too when it is a multiple of dt. ``recorded_until``: a resumed
+    series whose last row is at this time; the first interrupt is the next time after it
+    (at once when the run had passed that time before it stopped).
 
     py-pde calls a tracker up to half a solver step before its interrupt time when it
     stops for another tracker nearby, and, where steps may pass tracker times
@@ -55,11 +57,15 @@ class AnchoredInterrupts(InterruptsBase):
     :func:`on_schedule`), so an early call adds no row and a late one is not lost.
     """
 
-    def __init__(self, dt: float, *, include_start: bool = True):
+    def __init__(
+        self, dt: float, *, include_start: bool = True, recorded_until: float | None = None
+    ):
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt = {dt!r} is out of range (allowed: dt > 0)")
         self.dt = float(dt)
         self.include_start = include_start
+        # a resumed series: the time of its last row (the times up to it are recorded)
+        self.recorded_until = recorded_until
         self._done = -math.inf  # index k of the last interrupt time k dt recorded
         self._t_done = math.nan  # the time of the call that recorded it
 
@@ -71,6 +77,11 @@ class AnchoredInterrupts(InterruptsBase):
         return math.floor(t / self.dt + 1e-9)
 
     def initialize(self, t: float) -> float:
+        if self.recorded_until is not None:
+            # resumed: the next time not yet recorded, at once if the run passed it
+            # before it stopped (a stop can come between a step and its trackers)
+            self._done, self._t_done = self._index(self.recorded_until), math.nan
+            return max((self._done + 1) * self.dt, t)
         k = math.ceil(t / self.dt - 1e-9)
         t_next = k * self.dt
         if not (self.include_start or t_next > t):

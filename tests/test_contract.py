@@ -473,8 +473,16 @@ def test_params_of_raw_coefficients_state_the_phase_once(capsys):
     assert line.count("normal form") == 1
 
 
-def test_a_finished_run_run_again_takes_no_steps(tmp_path, capsys):
-    """Regression: running a finished run's command again printed 'steps = None'."""
-    argv = ["run", *PLANAR, "--t-end", "5", "--out", str(tmp_path / "r")]
-    assert main(argv) == 0 and main(argv) == 0
-    assert "steps = 0," in capsys.readouterr().out
+def test_a_finished_run_run_again_keeps_its_files(tmp_path, capsys):
+    """Regression: running a finished run's command again printed 'steps = None',
+    rewrote summary.json without its solver information (and with the finite-difference
+    energy) and dropped the last row of timeseries.csv."""
+    out = tmp_path / "r"
+    argv = ["run", *PLANAR, "--t-end", "5", "--out", str(out)]
+    assert main(argv) == 0
+    files = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    first = capsys.readouterr().out.splitlines()[0]
+    assert main(argv) == 0
+    assert files == {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    again = capsys.readouterr().out.splitlines()[0]
+    assert again == first and "steps = None" not in again  # the finished run's own line

@@ -74,9 +74,12 @@ def test_resume_matches_straight_run(tmp_path):
     np.testing.assert_allclose(resumed.state.data, straight.state.data, rtol=0, atol=1e-10)
     t = [r["t"] for r in read_csv(tmp_path / "b" / "timeseries.csv")]
     assert np.all(np.diff(t) > 0) and t[-1] == pytest.approx(80.0)
-    # a finished run asked again does nothing
+    # a finished run asked again does nothing, and leaves its files as they were
+    files = {p.name: p.read_bytes() for p in (tmp_path / "b").iterdir() if p.is_file()}
     again = run_scene(RunConfig(**cfg, t_end=80.0), tmp_path / "b", progress=False)
-    assert again.summary["t_start"] == pytest.approx(80.0)
+    assert again.status == "finished" and again.t == pytest.approx(80.0)
+    assert again.summary == resumed.summary | {"wall_time_s": again.summary["wall_time_s"]}
+    assert files == {p.name: p.read_bytes() for p in (tmp_path / "b").iterdir() if p.is_file()}
 
 
 def test_other_settings_refused(tmp_path):
@@ -220,3 +223,59 @@ def test_under_resolution_warns(tmp_path):
         RunConfig(**{**SMALL, "n": 12}, t_end=5.0, steady_rtol=0), tmp_path, progress=False
     )
     assert any("under-resolved" in w for w in res.summary["warnings"])
+
+
+def _adaptive_reference(tmp_path):
+    cfg = RunConfig(**SMALL, t_end=400.0, steady_rtol=0)  # adaptive (tolerance 1e-4)
+    ref = run_scene(cfg, tmp_path / "ref")
+    return cfg, ref, read_csv(tmp_path / "ref" / "timeseries.csv")
+
+
+def test_adaptive_run_killed_after_a_checkpoint_resumes_exactly(tmp_path, monkeypatch):
+    """Regression: checkpoints written during a run saved no step-controller state (the
+    solver was never handed to the checkpoint tracker), so an adaptive run killed after
+    one resumed with the initial step size and took other steps (5.5e-5 apart at the
+    end); and the series lost the row at the checkpoint's time on resuming."""
+    from gsh_pypde.workflows import run as run_module
+
+    cfg, ref, ref_rows = _adaptive_reference(tmp_path)
+    original = run_module._CheckpointTracker.handle
+
+    def handle_then_die(self, field, t):
+        original(self, field, t)
+        if t > 200:
+            raise RuntimeError("killed")  # the process dies after this checkpoint
+
+    monkeypatch.setattr(run_module._CheckpointTracker, "handle", handle_then_die)
+    with pytest.raises(RuntimeError, match="killed"):
+        run_scene(cfg, tmp_path / "b")
+    monkeypatch.setattr(run_module._CheckpointTracker, "handle", original)
+    t_ck = read_field(tmp_path / "b" / "checkpoint.h5")[1]
+    assert 200 < t_ck < 400
+    resumed = run_scene(cfg, tmp_path / "b")
+    assert resumed.summary["t_start"] == t_ck
+    # the same steps from the same state and controller: equal to round-off
+    np.testing.assert_allclose(resumed.state.data, ref.state.data, rtol=0, atol=1e-12)
+    rows = read_csv(tmp_path / "b" / "timeseries.csv")
+    assert [r["t"] for r in rows] == pytest.approx([r["t"] for r in ref_rows], abs=1e-9)
+
+
+def test_adaptive_run_stopped_between_a_step_and_its_trackers_keeps_every_row(tmp_path):
+    """Regression: a stop request checked right after a step that passed a tracker time,
+    before the trackers ran, lost that row for good (the resumed tracker counted it as
+    recorded)."""
+    from gsh_pypde.workflows.monitor import RunMonitor
+
+    cfg, ref, ref_rows = _adaptive_reference(tmp_path)
+
+    class StopAfter200(RunMonitor):
+        def check(self, t):
+            if t > 200 and self.signal is None:
+                self.request_stop()
+            return super().check(t)
+
+    stopped = run_scene(cfg, tmp_path / "b", monitor=StopAfter200(0.0, 400.0))
+    assert stopped.status == "interrupted"
+    run_scene(cfg, tmp_path / "b")
+    rows = read_csv(tmp_path / "b" / "timeseries.csv")
+    assert [r["t"] for r in rows] == pytest.approx([r["t"] for r in ref_rows], abs=1e-9)

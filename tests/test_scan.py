@@ -432,3 +432,17 @@ def test_predictions_outside_their_range_are_marked(caplog):
     text = format_table(rows)
     assert "lab / lab*" in text and "outside the closed forms' range" in text
     assert text.count("lab*") == 1  # Sigma_e = 1 is a plain prediction
+
+
+def test_a_scan_stopped_at_once_is_not_recorded_as_finished(tmp_path, monkeypatch):
+    """Regression: a second Ctrl-C (KeyboardInterrupt through the scan) left a
+    summary.json saying 'finished' with resume false."""
+
+    def stopped_at_once(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(scan_mod, "_collect", stopped_at_once)
+    with pytest.raises(KeyboardInterrupt):
+        scan(ScanSpec(**TINY), tmp_path, executor=LocalExecutor(0), progress=False)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and summary["resume"] is True

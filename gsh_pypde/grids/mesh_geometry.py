@@ -442,20 +442,18 @@ def estimate_curvature_quadric(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     r"""Curvature tensors ``(N, 3, 3)`` and normals ``(N, 3)`` from local quadric fits.
 
-        Around each vertex, the points of its 2-ring are fitted in the frame
-        :math:`(t_1, t_2, n)` of the current normal by the height function
-        :math:`f = c_0 x^2 + c_1 xy + c_2 y^2 + c_3 x + c_4 y` (least squares; the linear
-        terms correct the normal); the fit is repeated `iterations` times in the frame of
-        the fitted normal :math:`(-c_3, -c_4, 1)/W`. Of the graph :math:`(x, y, f)`:
-        :math:`a = I +
-    abla f
-    abla f^T`, :math:`b_{lphaeta} = \partial_lpha\partial_eta f/W`
-        (:math:`W = \sqrt{1 + |
-    abla f|^2}`; the paper's sign: negative where the surface
-        bends away from the outward normal) and
-        :math:`\mathsf b = b^{lphaeta}\,\partial_lpha X\otimes\partial_eta X`. The
-        method of jet fitting (Cazals and Pouget 2005) and of libigl's
-        ``principal_curvature`` (Panozzo et al. 2010), here with one fit per vertex.
+    Around each vertex, the points of its 2-ring are fitted in the frame
+    :math:`(t_1, t_2, n)` of the current normal by the height function
+    :math:`f = c_0 x^2 + c_1 xy + c_2 y^2 + c_3 x + c_4 y` (least squares; the linear
+    terms correct the normal); the fit is repeated ``iterations`` times in the frame of
+    the fitted normal :math:`(-c_3, -c_4, 1)/W`. Of the graph :math:`(x, y, f)`:
+    :math:`a = I + \nabla f \nabla f^T`,
+    :math:`b_{\alpha\beta} = \partial_\alpha\partial_\beta f/W`
+    (:math:`W = \sqrt{1 + |\nabla f|^2}`; the paper's sign: negative where the surface
+    bends away from the outward normal) and
+    :math:`\mathsf b = b^{\alpha\beta}\,\partial_\alpha X\otimes\partial_\beta X`. The
+    method of jet fitting (Cazals and Pouget 2005) and of libigl's
+    ``principal_curvature`` (Panozzo et al. 2010), here with one fit per vertex.
     """
     pairs = ring_pairs(tri, len(verts))
     nrm = normals

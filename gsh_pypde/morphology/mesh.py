@@ -133,7 +133,7 @@ RING_NORMAL_COS = 0.5
 VORONOI_REACH = 1.0
 #: implicit heat steps of the structure-tensor smoothing
 SMOOTH_STEPS = 4
-#: default regions: K < 0 on more than this area share, or |H| varying by more than
+#: default regions: K < 0 on more than this area share, or ``|H|`` varying by more than
 #: this fraction of its largest value
 REGION_SHARE = 0.05
 
@@ -356,7 +356,7 @@ def mesh_stripe_coherence(
 
 # ---------------------------------------------------------------------- regions
 def default_regions(grid: Any) -> dict[str, np.ndarray]:
-    """Regions by curvature (module docstring): K sign, |H| halves, or one region."""
+    """Regions by curvature (module docstring): K sign, halves of ``|H|``, or one region."""
     inv = grid.curvature_invariants()
     m = grid.vertex_weights
     K, absH = inv["K"], np.abs(inv["H"])

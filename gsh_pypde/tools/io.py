@@ -209,7 +209,8 @@ def claim_output_dir(
             old_kind, old_settings = old["kind"], old["settings"]
         except (json.JSONDecodeError, KeyError, TypeError):
             raise ValueError(
-                f"{str(path)!r} is not a {kind} record; choose another output directory"
+                f"{str(path)!r} is not a {kind} record of this version (or not one at "
+                "all); choose another output directory"
             ) from None
         if old_kind != kind:
             raise ValueError(

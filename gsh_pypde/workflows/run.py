@@ -41,6 +41,7 @@ the command line.
 from __future__ import annotations
 
 import csv
+import json
 import logging
 import os
 import signal
@@ -145,8 +146,9 @@ _MATERIAL_KEYS = {"eta", "E_film", "E_substrate", "sigma_e", "c1"}
 _CONFIG_FILE = "config.json"
 _CHECKPOINT_FILE = "checkpoint.h5"
 _SERIES_FILE = "timeseries.csv"
+_SUMMARY_FILE = "summary.json"
 _FILES = {
-    "summary": "summary.json",
+    "summary": _SUMMARY_FILE,
     "field": "field.h5",
     "timeseries": _SERIES_FILE,
     "figure": "field.png",
@@ -516,7 +518,8 @@ def _resume(config: RunConfig, out: Path | None, grid: Any):
         if ck.is_file():
             state, t_start = read_field(ck)
             ctrl = read_field_attrs(ck) or None
-            rows = [r for r in _read_series(out / _SERIES_FILE) if r["t"] < t_start]
+            # the row at t_start itself is kept: the resumed series goes on after it
+            rows = [r for r in _read_series(out / _SERIES_FILE) if r["t"] <= t_start]
             _logger.info("resuming from t = %g (%s)", t_start, ck)
             if state.grid != grid:
                 raise ValueError(f"the checkpoint in {str(out)!r} does not match the grid")
@@ -587,6 +590,10 @@ def run_scene(
     state, t_start, previous, ctrl = _resume(config, out_dir, grid)
     if state is None:
         state = random_state(grid, config.initial_noise, config.seed)
+    done = _finished_summary(out_dir, t_start, config.end_time)
+    if done is not None:  # run again after it finished: its files stay as they are
+        _logger.info("already finished at t = %g: nothing to do (files kept)", t_start)
+        return RunResult(status=done["status"], t=t_start, state=state, summary=done, out=out_dir)
     num = config.settings()
     options = SolverOptions(
         tolerance=num["tolerance"],
@@ -596,16 +603,17 @@ def run_scene(
         threads=config.threads,
     )
     t_end = config.end_time
-    energy = EnergyTracker(eq, interrupts=AnchoredInterrupts(t_end / 200))
+    last_row = previous[-1]["t"] if previous else None
+    energy = EnergyTracker(eq, interrupts=AnchoredInterrupts(t_end / 200, recorded_until=last_row))
     extra = _extra_trackers(trackers, eq)
     trackers = [energy, *extra]
-    holder: dict[str, Any] = {}
+    solver: list[Any] = []  # filled by evolve: checkpoints save its step controller
     if out_dir is not None:
         trackers.append(
             _CheckpointTracker(
                 out_dir,
                 lambda: previous + energy.data,
-                lambda: holder["solver"].controller_state if "solver" in holder else {},
+                lambda: getattr(solver[0], "controller_state", {}) if solver else {},
                 AnchoredInterrupts(t_end / 50, include_start=False),
             )
         )
@@ -635,6 +643,7 @@ def run_scene(
                 # the series and checkpoints take the times reached; extra trackers
                 # (movie frames, live views, the caller's) get their exact times
                 exact_times=bool(extra),
+                on_solver=solver.append,
             )
         else:
             _logger.info("already at t = %g >= t_end = %g: nothing to do", t_start, t_end)
@@ -665,6 +674,19 @@ def _extra_trackers(trackers: Sequence[Any], eq: GSHPDE) -> list[TrackerBase]:
             )
         out.append(tracker)
     return out
+
+
+def _finished_summary(out: Path | None, t_start: float, t_end: float) -> dict | None:
+    """The summary of a run in ``out`` that already reached ``t_end`` (None otherwise)."""
+    path = None if out is None else out / _SUMMARY_FILE
+    if path is None or t_start < t_end or not path.is_file():
+        return None
+    try:
+        old = json.loads(path.read_text())
+    except json.JSONDecodeError:
+        return None
+    ok = old.get("status") in ("finished", "steady") and old.get("t_end") == t_start
+    return old if ok else None
 
 
 def _nothing_to_do(state: Any, t: float) -> Evolution:
@@ -739,4 +761,4 @@ def _write_outputs(out: Path, evo: Any, summary: dict[str, Any], rows: list) -> 
     summary["files"] = dict(_FILES)
     if isinstance(evo.state.grid, MeshGrid) and _write_vtu(evo.state, out / "field.vtu"):
         summary["files"]["vtu"] = "field.vtu"
-    write_json_atomic(out / "summary.json", summary)
+    write_json_atomic(out / _SUMMARY_FILE, summary)

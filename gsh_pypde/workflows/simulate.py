@@ -135,7 +135,7 @@ GEOMETRY_OPTIONS: dict[str, tuple[str, ...]] = {
 }
 
 #: Default shapes: a prolate spheroid (2:1) and a capsule (units of h). Both have a
-#: strongly and a weakly curved region (spheroid: |H| 0.083 at the poles, 0.026 at the
+#: strongly and a weakly curved region (spheroid: ``|H|`` 0.083 at the poles, 0.026 at the
 #: equator; capsule: 1/r on the caps, 1/(2r) on the cylinder), in the range of the
 #: torus of Fig. S2 (0.023 inner, 0.036 outer equator).
 DEFAULT_ELLIPSOID_AXES = (24.0, 24.0, 48.0)
@@ -641,6 +641,7 @@ def evolve(
     monitor: RunMonitor | None = None,
     resume: dict[str, float] | None = None,
     exact_times: bool = True,
+    on_solver: Callable[[Any], None] | None = None,
 ) -> Evolution:
     """Evolve ``state`` over ``t_range``; never raises on a blow-up or a stop request.
 
@@ -653,8 +654,12 @@ def evolve(
     sees the state at the time reached, within one step after its time) instead of
     shortening a step to land on each of them; the run still ends at ``t_range[1]``
     (:attr:`SpectralETDSolver.final_time`). Fewer steps where trackers fire often.
+    ``on_solver`` is called with the solver before the first step (a checkpoint tracker
+    reads its :attr:`~SpectralETDSolver.controller_state`).
     """
     solver, info = make_solver(eq, state.grid, options)
+    if on_solver is not None:
+        on_solver(solver)
     trackers = list(trackers or [])
     steady = None
     if steady_rtol > 0:

@@ -295,7 +295,7 @@ def scan(
         executor.description,
     )
     monitor = RunMonitor(0.0, 1.0, max_wall=max_wall, cost_warning=False)
-    status = "finished"
+    status = "interrupted"  # until _collect returns (a second Ctrl-C raises through)
     bar, outputs = _Progress(len(tasks), len(rows), progress), Outputs(rows, spec, out)
     with monitor:  # the files too: a signal while they are written waits for them
         try:
