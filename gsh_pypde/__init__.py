@@ -9,13 +9,14 @@ Layers, each knowing only those below it:
 * :mod:`~gsh_pypde.tools` (validation, safe file output), :mod:`~gsh_pypde.theory`,
   :mod:`~gsh_pypde.parameters` (material and geometry to coefficients, closed forms,
   regimes);
-* :mod:`~gsh_pypde.grids`: py-pde grids (sphere surface, surface of revolution) and the
-  discretisation (spectral basis) of every supported grid;
+* :mod:`~gsh_pypde.grids`: py-pde grids (sphere surface, surface of revolution, triangle
+  mesh) and the discretisation (basis) of every supported grid;
 * :mod:`~gsh_pypde.pde`: the one GSH model, :class:`GSHPDE`, for every grid;
-* :mod:`~gsh_pypde.solvers`: one exponential stepper and step controller
-  (``"spectral_etd"``) for every basis;
+* :mod:`~gsh_pypde.solvers`: one stepper and step controller (``"spectral_etd"``:
+  exponential schemes, IMEX on meshes) for every basis, and steady states with their
+  continuation and stability (:mod:`~gsh_pypde.solvers.steady`);
 * :mod:`~gsh_pypde.trackers`, :mod:`~gsh_pypde.morphology`, :mod:`~gsh_pypde.plotting`;
-* :mod:`~gsh_pypde.workflows` (run, sweep, scan) and :mod:`~gsh_pypde.cli`.
+* :mod:`~gsh_pypde.workflows` (run, sweep, scan, continuation) and :mod:`~gsh_pypde.cli`.
 
 The workflows, the morphology analysis and the plots are loaded on first use, so that
 ``import gsh_pypde`` stays fast.
@@ -30,6 +31,8 @@ from . import grids, solvers, theory, tools
 from .constants import C1_DEFAULT
 from .grids import (
     FourierBasis,
+    MeshBasis,
+    MeshGrid,
     RevolutionBasis,
     Sphere,
     SphereBasis,
@@ -38,6 +41,9 @@ from .grids import (
     SurfaceOfRevolutionGrid,
     Torus,
     basis_for_grid,
+    capsule,
+    ellipsoid,
+    icosphere,
 )
 from .parameters import (
     CurvatureExpansionWarning,
@@ -75,15 +81,24 @@ _LAZY = {
     "ScanSpec": "gsh_pypde.workflows",
     "scan": "gsh_pypde.workflows",
     "RunMonitor": "gsh_pypde.workflows",
+    "ContinuationSpec": "gsh_pypde.workflows.continuation",
+    "run_continuation": "gsh_pypde.workflows.continuation",
+    "SteadyProblem": "gsh_pypde.solvers.steady",
+    "newton": "gsh_pypde.solvers.steady",
+    "continue_branch": "gsh_pypde.solvers.steady",
+    "stability": "gsh_pypde.solvers.steady",
 }
 
 __all__ = [
     "C1_DEFAULT",
+    "ContinuationSpec",
     "GSHPDE",
     "CurvatureExpansionWarning",
     "EnergyTracker",
     "FourierBasis",
     "GSHParameters",
+    "MeshBasis",
+    "MeshGrid",
     "MorphologyResult",
     "MorphologyTracker",
     "NormalForm",
@@ -96,6 +111,7 @@ __all__ = [
     "SimulationDivergedError",
     "SimulationInterrupted",
     "SpectralETDSolver",
+    "SteadyProblem",
     "Sphere",
     "SphereBasis",
     "SphereSurfaceGrid",
@@ -109,15 +125,22 @@ __all__ = [
     "__version__",
     "analyze",
     "basis_for_grid",
+    "capsule",
     "classify",
+    "continue_branch",
+    "ellipsoid",
     "grids",
+    "icosphere",
     "morphology",
+    "newton",
     "params_from_scene",
     "plotting",
     "regional_morphology",
+    "run_continuation",
     "run_scene",
     "scan",
     "solvers",
+    "stability",
     "sweep",
     "theory",
     "tools",

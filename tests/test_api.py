@@ -14,7 +14,9 @@ PUBLIC = (
     "GSHPDE GSHParameters SphereSurfaceGrid SurfaceOfRevolutionGrid Torus SpectralETDSolver "
     "EnergyTracker SteadyStateTracker MorphologyTracker analyze classify regional_morphology "
     "run_scene RunConfig sweep SweepSpec scan ScanSpec RunMonitor SimulationDivergedError "
-    "SimulationInterrupted StepController basis_for_grid"
+    "SimulationInterrupted StepController basis_for_grid MeshGrid MeshBasis icosphere "
+    "ellipsoid capsule ContinuationSpec run_continuation SteadyProblem "
+    "newton continue_branch stability"
 ).split()
 
 SUBPACKAGES = ("grids", "solvers", "morphology", "workflows", "tools", "workflows.scans")
