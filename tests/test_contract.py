@@ -376,12 +376,33 @@ def test_absurd_cost_is_reported_up_front(caplog, monkeypatch):
     m = RunMonitor(0.0, 1e6, what_to_change="a smaller t_end")
     with caplog.at_level("WARNING", logger="gsh_pypde"):
         with m:
-            for t in range(1, 8):
+            for t in range(1, 12):
                 clock[0] = float(t)
                 assert m.check(float(t)) is None
     msgs = [r.getMessage() for r in caplog.records]
     assert len(msgs) == 1 and "days" in msgs[0] and "a smaller t_end" in msgs[0]
     assert m.estimate_s > 86400
+
+
+def test_a_run_whose_steps_grow_is_not_reported_as_too_costly(caplog, monkeypatch):
+    """Regression: a torus-mesh run to t = 20000 was reported after 5 s as needing
+    4 h 20 min (the pace of its first, small steps: t = 3.7 after 5 s) and finished in
+    41 s. Here t grows by 0.75 per second for 6 s, then tenfold per second, as adaptive
+    steps do once the pattern saturates."""
+    import gsh_pypde.workflows.monitor as mon
+
+    clock = [0.0]
+    monkeypatch.setattr(mon.time, "monotonic", lambda: clock[0])
+    m = RunMonitor(0.0, 2e4)
+    with caplog.at_level("WARNING", logger="gsh_pypde"):
+        with m:
+            for k in range(1, 40):
+                clock[0] = elapsed = 0.25 * k
+                t = 0.75 * min(elapsed, 6.0) * 10.0 ** max(elapsed - 6.0, 0.0)
+                if t >= 2e4:
+                    break
+                assert m.check(t) is None
+    assert not caplog.records
 
 
 @pytest.mark.parametrize(

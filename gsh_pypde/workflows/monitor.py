@@ -111,6 +111,7 @@ class RunMonitor:
         self._wall0 = time.monotonic()
         self._probe: tuple[float, float] | None = None
         self._warned = False
+        self._absurd = 0  # consecutive estimates above ABSURD_SECONDS
         self._bar: Any = None
         self._last_draw = -math.inf
         self._previous: dict[int, Any] = {}
@@ -182,17 +183,26 @@ class RunMonitor:
         return None
 
     def _estimate(self, t: float, elapsed: float) -> None:
-        """The pace over the second half of the probe time and after (the first half
-        holds set-up and the first, smallest adaptive steps), extrapolated to t_end."""
+        """The pace over the latest window of half the probe time, extrapolated to t_end.
+
+        The first window starts after half the probe time (set-up and the first, smallest
+        adaptive steps are left out); each estimate is the pace of its own window, so it
+        follows the step size as it grows. A run is reported as too costly only when two
+        consecutive windows say so: adaptive steps can grow a hundredfold after the
+        first seconds (a torus mesh looked like 4 h after 5 s and took 41 s).
+        """
+        window = 0.5 * PROBE_SECONDS
         if self._probe is None:
-            if elapsed >= 0.5 * PROBE_SECONDS:
+            if elapsed >= window:
                 self._probe = (elapsed, t)
             return
         wall1, t1 = self._probe
-        if not self.cost_warning or elapsed < PROBE_SECONDS or t <= t1:
+        if elapsed - wall1 < window or t <= t1:
             return
         self.estimate_s = (elapsed - wall1) * (self.t_end - t) / (t - t1)
-        if not self._warned and self.estimate_s > ABSURD_SECONDS:
+        self._probe = (elapsed, t)
+        self._absurd = self._absurd + 1 if self.estimate_s > ABSURD_SECONDS else 0
+        if self.cost_warning and not self._warned and self._absurd >= 2:
             self._warned = True
             _logger.warning(
                 "at its current pace this run needs about %s more to reach t = %g (now at "
