@@ -376,7 +376,7 @@ def test_absurd_cost_is_reported_up_front(caplog, monkeypatch):
     m = RunMonitor(0.0, 1e6, what_to_change="a smaller t_end")
     with caplog.at_level("WARNING", logger="gsh_pypde"):
         with m:
-            for t in range(1, 12):
+            for t in range(1, 34):
                 clock[0] = float(t)
                 assert m.check(float(t)) is None
     msgs = [r.getMessage() for r in caplog.records]
@@ -387,8 +387,9 @@ def test_absurd_cost_is_reported_up_front(caplog, monkeypatch):
 def test_a_run_whose_steps_grow_is_not_reported_as_too_costly(caplog, monkeypatch):
     """Regression: a torus-mesh run to t = 20000 was reported after 5 s as needing
     4 h 20 min (the pace of its first, small steps: t = 3.7 after 5 s) and finished in
-    41 s. Here t grows by 0.75 per second for 6 s, then tenfold per second, as adaptive
-    steps do once the pattern saturates."""
+    41 s; another, at 8 vertices per wavelength, reached t = 4.7 after 11 s and took
+    70 s. Here t grows by 0.4 per second for 20 s, then tenfold per 4 s, as adaptive
+    steps do once the step size has grown."""
     import gsh_pypde.workflows.monitor as mon
 
     clock = [0.0]
@@ -396,9 +397,9 @@ def test_a_run_whose_steps_grow_is_not_reported_as_too_costly(caplog, monkeypatc
     m = RunMonitor(0.0, 2e4)
     with caplog.at_level("WARNING", logger="gsh_pypde"):
         with m:
-            for k in range(1, 40):
+            for k in range(1, 400):
                 clock[0] = elapsed = 0.25 * k
-                t = 0.75 * min(elapsed, 6.0) * 10.0 ** max(elapsed - 6.0, 0.0)
+                t = 0.4 * min(elapsed, 20.0) * 10.0 ** (max(elapsed - 20.0, 0.0) / 4)
                 if t >= 2e4:
                     break
                 assert m.check(t) is None

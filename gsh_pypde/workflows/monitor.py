@@ -14,8 +14,8 @@ solver), so a monitored run takes the same steps as an unmonitored one.
 * **Progress**: a tqdm bar of simulated time with an ETA in readable units (on a
   terminal), or nothing.
 * **Cost estimate**: once the run has taken :data:`PROBE_SECONDS` of wall time, its pace
-  gives the time to ``t_end``; above :data:`ABSURD_SECONDS` a warning says so and what
-  to change.
+  gives the time to ``t_end`` (the ETA); when it stays above :data:`ABSURD_SECONDS`
+  after :data:`WARN_SECONDS`, a warning says so and what to change.
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ __all__ = [
     "ABSURD_SECONDS",
     "EXIT_CODES",
     "PROBE_SECONDS",
+    "WARN_SECONDS",
     "RunMonitor",
     "format_duration",
 ]
@@ -46,6 +47,10 @@ _logger = logging.getLogger(__name__)
 PROBE_SECONDS = 5.0
 #: an estimated cost above this is reported up front (one hour)
 ABSURD_SECONDS = 3600.0
+#: ... but not before this much wall time: adaptive steps (and on meshes the
+#: factorisations of each new step size) make the first seconds the slowest; a torus
+#: mesh run that took 70 s had reached t = 4.7 of 20000 after 11 s
+WARN_SECONDS = 30.0
 
 #: exit status of the commands by run status (2 is bad input, see the CLI)
 EXIT_CODES = {
@@ -189,7 +194,8 @@ class RunMonitor:
         adaptive steps are left out); each estimate is the pace of its own window, so it
         follows the step size as it grows. A run is reported as too costly only when two
         consecutive windows say so: adaptive steps can grow a hundredfold after the
-        first seconds (a torus mesh looked like 4 h after 5 s and took 41 s).
+        first seconds (a torus mesh looked like 4 h after 5 s and took 41 s), so the
+        warning also waits for :data:`WARN_SECONDS`.
         """
         window = 0.5 * PROBE_SECONDS
         if self._probe is None:
@@ -202,7 +208,8 @@ class RunMonitor:
         self.estimate_s = (elapsed - wall1) * (self.t_end - t) / (t - t1)
         self._probe = (elapsed, t)
         self._absurd = self._absurd + 1 if self.estimate_s > ABSURD_SECONDS else 0
-        if self.cost_warning and not self._warned and self._absurd >= 2:
+        late = elapsed >= WARN_SECONDS
+        if self.cost_warning and not self._warned and self._absurd >= 2 and late:
             self._warned = True
             _logger.warning(
                 "at its current pace this run needs about %s more to reach t = %g (now at "
