@@ -101,6 +101,10 @@ def test_notebook_display_updates_an_image_widget(monkeypatch, capsys):
     assert (width, height) == (round(8.4 * 40), round(3.6 * 40))
 
 
+@pytest.mark.skipif(
+    importlib.util.find_spec("IPython") is None,
+    reason="a notebook display needs IPython (any Jupyter kernel has it; the notebook extra)",
+)
 def test_notebook_display_without_ipywidgets_updates_one_output(monkeypatch):
     monkeypatch.setitem(sys.modules, "ipywidgets", None)  # import ipywidgets fails
     display = live.NotebookDisplay()

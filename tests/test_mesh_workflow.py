@@ -521,3 +521,16 @@ def test_fig_s2_on_a_torus_mesh_against_the_spectral_torus():
                     key,
                     regions,
                 )
+
+
+def test_a_missing_mesh_file_says_so_without_meshio(tmp_path, monkeypatch):
+    """Regression: without meshio (the README's test install) a mistyped --mesh path said
+    'needs meshio' instead of that the file does not exist."""
+    from gsh_pypde.grids import mesh_io
+
+    def no_meshio():
+        raise ImportError("reading and writing mesh files needs meshio")
+
+    monkeypatch.setattr(mesh_io, "_meshio", no_meshio)
+    with pytest.raises(ValueError, match="does not exist"):
+        mesh_io.read_mesh(tmp_path / "nope.obj")

@@ -56,10 +56,10 @@ def read_mesh(path: str | Path) -> tuple[NDArray[np.float64], NDArray[np.int64]]
     Raises:
         ValueError: the file does not exist, meshio cannot read it, or it has no triangles
     """
-    meshio = _meshio()
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"mesh file {str(path)!r} does not exist")
+    meshio = _meshio()
     try:
         # meshio's format sniffing may overflow harmlessly on text files
         with np.errstate(over="ignore", invalid="ignore"):
