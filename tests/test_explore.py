@@ -401,6 +401,7 @@ def _save(driver, name: str) -> None:
 
 def test_browser_explorer_draws_and_follows_the_slider():
     driver = _browser_or_skip()
+    from selenium.common.exceptions import TimeoutException
     from selenium.webdriver.common.action_chains import ActionChains
     from selenium.webdriver.common.by import By
     from selenium.webdriver.support.ui import WebDriverWait
@@ -438,11 +439,22 @@ def test_browser_explorer_draws_and_follows_the_slider():
             return int(m.group(1)) if m else (10**9 if "finished" in status(d) else 0)
 
         wait.until(lambda d: frames_shown(d) >= 4)
-        px = _crop(driver, frame)
-        px = px[:, : int(0.43 * px.shape[1])]  # the field only, not its colour bar
-        red = px[..., 0] - px[..., 2] > 0.2  # RdBu: red for u < 0, blue for u > 0
-        blue = px[..., 2] - px[..., 0] > 0.2
-        assert red.mean() > 0.005 and blue.mean() > 0.005, (red.mean(), blue.mean())
+        shares: list[tuple[float, float]] = []
+
+        def red_and_blue(d) -> bool:
+            px = _crop(d, frame)
+            px = px[:, : int(0.43 * px.shape[1])]  # the field only, not its colour bar
+            red = px[..., 0] - px[..., 2] > 0.2  # RdBu: red for u < 0, blue for u > 0
+            blue = px[..., 2] - px[..., 0] > 0.2
+            shares.append((float(red.mean()), float(blue.mean())))
+            return min(shares[-1]) > 0.005
+
+        # the first frames grow from faint noise (one CI run saw 4 % red, 0.2 % blue at
+        # frame 4): wait until the growing pattern shows both colours
+        try:
+            wait.until(red_and_blue)
+        except TimeoutException:
+            pytest.fail(f"the run's frames never showed red and blue: {shares[-3:]}")
         _save(driver, "explore_browser_run.png")
         driver.find_element(By.CSS_SELECTOR, ".gsh-stop").click()
         wait.until(lambda d: status(d).startswith(("stopped", "finished")))
