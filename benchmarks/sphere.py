@@ -358,20 +358,39 @@ def time_in_situ(run: dict, repeats: int) -> dict:
     }
 
 
-def time_transform(sht, kind: str, repeats: int) -> tuple[float, float]:
-    """(wall, cpu) seconds of the bare library call (preallocated output, no checks)."""
+def time_transform(sht, kind: str, repeats: int, cycle: int = 1) -> tuple[float, float]:
+    """(wall, cpu) seconds of the bare library call (preallocated output, no checks).
+
+    ``cycle`` > 1 cycles the calls through that many distinct input and output arrays,
+    as a step does (each transform reads what another operation wrote last): from the
+    cache level the step's working set lives in, not from the one the repeated call of
+    a single array keeps warm (the two differ by 30 % at lmax 255, 3 % at lmax 63).
+    """
     rng = np.random.default_rng(0)
     alm = rng.standard_normal(sht.nalm) + 1j * rng.standard_normal(sht.nalm)
     alm[sht.m == 0] = alm[sht.m == 0].real
-    f = sht.synthesis(alm)
+    alms = [alm.copy() for _ in range(cycle)]
+    fs = [sht.synthesis(alm) for _ in range(cycle)]
     if kind == "analysis":
-        out_alm = np.empty(sht.nalm, dtype=np.complex128)
-        return _measure(lambda: sht._analysis(f, out_alm), repeats, target_s=0.1)
-    if kind == "synthesis":
-        out = np.empty(sht.shape)
-        return _measure(lambda: sht._synthesis(alm, out), repeats, target_s=0.1)
-    out2 = np.empty((2, *sht.shape))
-    return _measure(lambda: sht._gradient(alm, out2), repeats, target_s=0.1)
+        outs = [np.empty(sht.nalm, dtype=np.complex128) for _ in range(cycle)]
+        pairs = list(zip(fs, outs, strict=True))
+        method = sht._analysis
+    else:
+        shape = sht.shape if kind == "synthesis" else (2, *sht.shape)
+        pairs = [(a, np.empty(shape)) for a in alms]
+        method = sht._synthesis if kind == "synthesis" else sht._gradient
+
+    def calls():
+        for x, out in pairs:
+            method(x, out)
+
+    wall, cpu = _measure(calls, repeats, target_s=0.1)
+    return wall / cycle, cpu / cycle
+
+
+#: distinct arrays the "cold" transform timing cycles through (about the field-sized
+#: buffers a step touches between two calls of one transform)
+COLD_CYCLE = 8
 
 
 def table_transforms(results: dict, repeats: int) -> None:
@@ -379,13 +398,15 @@ def table_transforms(results: dict, repeats: int) -> None:
     rows, detail = [], []
     for (lmax, dealias), run in results.items():
         info = count_transforms(run)
-        t_wall = t_cpu = 0.0
+        t_wall = t_cpu = t_cold = 0.0
         for (label, kind), n in sorted(info["per_step"].items()):
             if n <= 0:
                 continue
             w, c = time_transform(info["objects"][label], kind, repeats)
+            c_cold = time_transform(info["objects"][label], kind, repeats, COLD_CYCLE)[1]
             t_wall += n * w
             t_cpu += n * c
+            t_cold += n * c_cold
             detail.append(
                 [
                     str(lmax),
@@ -395,6 +416,7 @@ def table_transforms(results: dict, repeats: int) -> None:
                     f"{n:g}",
                     f"{w * 1e3:.3f}",
                     f"{c * 1e3:.3f}",
+                    f"{c_cold * 1e3:.3f}",
                     f"{100 * n * c / (run['cpu_ms'] * 1e-3):.0f}%",
                 ]
             )
@@ -409,17 +431,28 @@ def table_transforms(results: dict, repeats: int) -> None:
                 f"{t_cpu * 1e3:.2f}",
                 f"{run['cpu_ms'] / (t_cpu * 1e3):.2f}",
                 f"{run['wall_ms'] / (t_wall * 1e3):.2f}",
+                f"{t_cold * 1e3:.2f}",
+                f"{run['cpu_ms'] / (t_cold * 1e3):.2f}",
                 f"{situ['step_cpu']:.2f}",
                 f"{situ['sht_cpu']:.2f}",
                 f"{situ['ratio_cpu']:.2f}",
                 f"{situ['ratio_wall']:.2f}",
             ]
         )
-    header = ["transform", "kind", "calls/step", "wall ms", "cpu ms", "share of step (cpu)"]
+    header = [
+        "transform",
+        "kind",
+        "calls/step",
+        "wall ms",
+        "cpu ms",
+        "cpu ms cold",
+        "share of step (cpu)",
+    ]
     print(_table(["lmax", "dealias", *header], detail))
     print(
         "(calls per step from chunks of 2 and 6 steps; each transform timed alone on the "
-        "same SHT object as the bare library call; share = calls x cpu ms / step cpu ms)"
+        "same SHT object as the bare library call, repeated on one array, and cold: "
+        f"cycled through {COLD_CYCLE} arrays; share = calls x cpu ms / step cpu ms)"
     )
     print()
     header = [
@@ -430,6 +463,8 @@ def table_transforms(results: dict, repeats: int) -> None:
         "SHT alone cpu",
         "ratio cpu",
         "ratio wall",
+        "SHT cold cpu",
+        "ratio cold",
         "step cpu*",
         "SHT in situ cpu*",
         "ratio cpu*",
@@ -438,9 +473,9 @@ def table_transforms(results: dict, repeats: int) -> None:
     print(_table(header, rows))
     print(
         "(ms per step; ratio = step / transforms, target <= 1.3. Left: step of table 1 over "
-        "the sum of calls x time alone. *: same chunks of steps, time spent inside the "
-        "transform calls measured during the steps (cold caches, fresh arrays), median of "
-        "per-chunk ratios)"
+        "the sum of calls x time alone (one array: warm caches); cold: the same with the "
+        "arrays cycled. *: same chunks of steps, time spent inside the transform calls "
+        "measured during the steps, median of per-chunk ratios)"
     )
 
 

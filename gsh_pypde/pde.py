@@ -270,7 +270,7 @@ class ConstantCurvatureTerms:
         else:
             self.mode = _pointwise.MODE_LAPLACE
         self.co = _pointwise.coefficient_vector(coefficients, grid.gradient_scale)
-        self._u, self._lu, self._x1 = (grid.empty() for _ in range(3))
+        self._u, self._lu, self._x1, self._out = (grid.empty() for _ in range(4))
         self._g = np.empty((2, *grid.shape2d)) if self.gradient_form else None
 
     def _evaluate(self, c: np.ndarray, rate: bool, energy: bool) -> tuple[Any, float]:
@@ -283,9 +283,9 @@ class ConstantCurvatureTerms:
             x1 = g.laplacian_of(self._x1, self._x1)
         elif self.mode == _pointwise.MODE_GRADIENT:
             x1, x2 = g.gradient(c, self._g)
-        # the rate overwrites an input (read before written, point by point): one array
-        # less to stream through memory
-        out = x1 if self.mode == _pointwise.MODE_LAPLACE else (lu if lu is not u else u)
+        # the rate goes to its own buffer: written over an input, the compiled loop
+        # cannot prove the arrays distinct and runs unvectorised (measured 2x slower)
+        out = self._out
         e = _pointwise.constant_terms(
             u, lu, x1, x2, out, g.row_weights, self.co, self.mode, rate=rate, energy=energy
         )

@@ -300,3 +300,47 @@ def test_cli_threads_flag(tmp_path, capsys):
     assert main([*argv, "--threads", "0", "--out", str(tmp_path / "b")]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "threads" in err
+
+
+def _bases_of_every_kind():
+    from gsh_pypde.grids import SurfaceOfRevolutionGrid, Torus, icosphere
+
+    grids = [
+        pde.CartesianGrid([[0, 20], [0, 18]], [20, 18], periodic=True),
+        SphereSurfaceGrid(20.0, 24),
+        SurfaceOfRevolutionGrid(Torus(20.0, 8.0), 13, 25),
+        icosphere(10.0, frequency=3),
+    ]
+    return [basis_for_grid(g) for g in grids]
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_amplitude_bound_of_a_non_finite_state_fails_every_comparison(bad, rng):
+    """The blow-up guard tests only ``bound <= limit`` in the common case, so every
+    basis' bound must be NaN or inf for a state with one non-finite coefficient; the
+    guard then names it non-finite (and a finite runaway state by its max|u|)."""
+    from gsh_pypde.solvers.control import BlowUpGuard
+
+    for basis in _bases_of_every_kind():
+        c = basis.forward(rng.standard_normal(basis.shape))
+        guard = BlowUpGuard(basis, factor=10.0, scale=1.0)
+        assert guard.check(c, 1e300) is None
+        big = guard.check(100.0 * c, 1.0)
+        assert big is not None and "max|u|" in big, type(basis).__name__
+        c.flat[3] = bad
+        with np.errstate(all="ignore"):  # as in the stepper
+            assert not basis.max_abs_bound(c) <= 1e300, type(basis).__name__
+            assert "non-finite" in guard.check(c, 1e300), type(basis).__name__
+
+
+def test_sphere_norm_and_bound_equal_their_formulas(rng):
+    """The compiled one-pass norm and degree bound = Parseval and the Unsoeld bound
+    written with numpy (round-off: 1e-14 relative, sums of ~1e3 positive terms)."""
+    basis = basis_for_grid(SphereSurfaceGrid(20.0, 40))
+    c = basis.forward(rng.standard_normal(basis.shape))
+    ell, mult = np.asarray(basis.sht.ell), np.where(np.asarray(basis.sht.m) == 0, 1.0, 2.0)
+    a2 = np.abs(c) ** 2
+    assert basis.norm(c) == pytest.approx(np.sqrt(np.sum(mult * a2) / (4 * np.pi)), rel=1e-14)
+    power = np.bincount(ell, weights=mult * a2, minlength=41)
+    ymax = np.sqrt((2 * np.arange(41) + 1) / (4 * np.pi))
+    assert basis.max_abs_bound(c) == pytest.approx(np.dot(ymax, np.sqrt(power)), rel=1e-14)

@@ -205,7 +205,9 @@ class SpectralBasis(ABC):
         return self.integrate(values) / self.volume
 
     def max_abs_bound(self, coeffs: np.ndarray) -> float:
-        """Cheap upper bound of ``max |u|`` from the coefficients (default: exact)."""
+        """Cheap upper bound of ``max |u|`` from the coefficients (default: exact).
+
+        NaN or inf when a coefficient is not finite (the blow-up guard relies on it)."""
         return float(np.max(np.abs(self.backward(coeffs))))
 
     #: threads of the transforms (:meth:`set_threads`)

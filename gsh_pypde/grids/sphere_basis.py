@@ -45,6 +45,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numba
 import numpy as np
 
 from .bases import DEALIAS_OPTIONS, ProductGrid, SpectralBasis, parse_dealias, register_basis
@@ -52,6 +53,27 @@ from .sht import _resize_index, make_dealiasing_sht, make_sht, resize_coefficien
 from .sphere import SphereSurfaceGrid
 
 __all__ = ["SphereBasis"]
+
+
+# One pass over the coefficients each (the numpy forms made four temporaries and a
+# bincount: 10-20 us per call at lmax 63, a tenth of a step's non-transform time there).
+@numba.njit(cache=True, nogil=True)
+def _power_sum(c, mult):  # pragma: no cover - compiled
+    total = 0.0
+    for i in range(c.size):
+        total += mult[i] * (c[i].real * c[i].real + c[i].imag * c[i].imag)
+    return total
+
+
+@numba.njit(cache=True, nogil=True)
+def _degree_bound(c, ell, mult, ymax):  # pragma: no cover - compiled
+    power = np.zeros(ymax.size)
+    for i in range(c.size):
+        power[ell[i]] += mult[i] * (c[i].real * c[i].real + c[i].imag * c[i].imag)
+    total = 0.0
+    for l in range(power.size):
+        total += ymax[l] * math.sqrt(power[l])
+    return total
 
 
 class SphereBasis(SpectralBasis):
@@ -80,7 +102,7 @@ class SphereBasis(SpectralBasis):
         # bound of max|u| without a synthesis: by Cauchy-Schwarz and Unsoeld's theorem
         # (sum_m |Y_lm|^2 = (2l + 1) / 4 pi) |sum_m a_lm Y_lm| <= sqrt(E_l (2l + 1) / 4 pi)
         # with the degree's power E_l = sum_m mu_m |a_lm|^2 (tighter than sum |a_lm| |Y_lm|)
-        self._ell = np.asarray(sht.ell)
+        self._ell = np.ascontiguousarray(sht.ell, dtype=np.int64)
         self._ymax = np.sqrt((2.0 * np.arange(self.lmax + 1) + 1.0) / (4.0 * np.pi))
         self._w = np.asarray(sht.weights)[:, None] * self.radius**2
         self._fine: dict[str, SphereBasis] = {}
@@ -120,13 +142,12 @@ class SphereBasis(SpectralBasis):
         return 4.0 * math.pi * self.radius**2
 
     def norm(self, coeffs: np.ndarray) -> float:
-        a = np.abs(coeffs)
-        return float(np.sqrt(np.sum(self._mult * a * a) / (4.0 * np.pi)))
+        c = np.ascontiguousarray(coeffs, dtype=np.complex128)
+        return math.sqrt(_power_sum(c, self._mult) / (4.0 * math.pi))
 
     def max_abs_bound(self, coeffs: np.ndarray) -> float:
-        a2 = coeffs.real * coeffs.real + coeffs.imag * coeffs.imag
-        power = np.bincount(self._ell, weights=self._mult * a2, minlength=self.lmax + 1)
-        return float(np.dot(self._ymax, np.sqrt(power)))
+        c = np.ascontiguousarray(coeffs, dtype=np.complex128)
+        return float(_degree_bound(c, self._ell, self._mult, self._ymax))
 
     # -- dealiasing ---------------------------------------------------------------
     def dealiased(self, dealias: str) -> SpectralBasis:

@@ -179,9 +179,11 @@ class BlowUpGuard:
 
     def check(self, c_new: np.ndarray, bound: float) -> str | None:
         """Why ``c_new`` is not acceptable, or None."""
-        if not np.all(np.isfinite(c_new)):
-            return "the state became non-finite (NaN or inf)"
-        if self.basis.max_abs_bound(c_new) > bound:
+        # one pass in the common case: the bound of a non-finite state is NaN or inf
+        # (the basis protocol), so only a failed comparison looks further
+        if not self.basis.max_abs_bound(c_new) <= bound:
+            if not np.all(np.isfinite(c_new)):
+                return "the state became non-finite (NaN or inf)"
             umax = float(np.max(np.abs(self.basis.backward(c_new))))
             if umax > bound:
                 return (

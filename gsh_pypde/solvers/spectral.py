@@ -311,8 +311,10 @@ class SpectralETDSolver(SolverBase):
                 f"simulation stopped at t = {t:g}: {why}", t=t, state=state.copy(), reason=why
             )
 
-    def _make_single_step_error_estimate(self, s: _Setup) -> Callable:
-        """``step(c, h, bound) -> (c_new, error ratio, reason)``; reason None if good."""
+    def _make_single_step_error_estimate(self, s: _Setup, estimate: bool = True) -> Callable:
+        """``step(c, h, bound) -> (c_new, error ratio, reason)``; reason None if good.
+
+        Without ``estimate`` (fixed steps) the error ratio is 0: its norms are skipped."""
         basis, scheme, guard, ctrl = s.basis, s.scheme, s.guard, self.controller
 
         def step(
@@ -326,7 +328,7 @@ class SpectralETDSolver(SolverBase):
                 reason = guard.check(c_new, bound)
                 if reason is not None:
                     return c_new, math.inf, reason
-                if err_vec is None:  # fixed steps of a scheme that skips the estimate
+                if err_vec is None or not estimate:  # fixed steps: no error control
                     return c_new, 0.0, None
                 err = ctrl.error_ratio(basis.norm(err_vec), basis.norm(c_new))
             if not math.isfinite(err):
@@ -381,7 +383,7 @@ class SpectralETDSolver(SolverBase):
         basis = s.basis
         if hasattr(s.scheme, "error_estimate"):  # fixed steps do not use the estimate
             s.scheme.error_estimate = False
-        step = self._make_single_step_error_estimate(s)
+        step = self._make_single_step_error_estimate(s, estimate=False)
         rng = self.pde.rng
 
         def fixed_stepper(state: ScalarField, t_start: float, t_end: float) -> float:
