@@ -270,7 +270,8 @@ class ConstantCurvatureTerms:
         else:
             self.mode = _pointwise.MODE_LAPLACE
         self.co = _pointwise.coefficient_vector(coefficients, grid.gradient_scale)
-        self._u, self._lu, self._x1, self._out = (grid.empty() for _ in range(4))
+        self._u, self._lu, self._out = (grid.empty() for _ in range(3))
+        self._x1 = grid.empty() if self.mode == _pointwise.MODE_LAPLACE else None
         self._g = np.empty((2, *grid.shape2d)) if self.gradient_form else None
 
     def _evaluate(self, c: np.ndarray, rate: bool, energy: bool) -> tuple[Any, float]:
