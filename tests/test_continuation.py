@@ -451,16 +451,24 @@ def test_cli_continue_sigint_writes_what_was_computed(tmp_path):
             "hexagons",
             "--out",
             str(out),
-            "--quiet",
         ],
+        stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
     )
     try:
-        # long enough to import and start the branch (the files are written at the end)
-        time.sleep(6.0)
+        # interrupt inside the first branch: after its progress line (a fixed sleep raced
+        # with the whole run once the solver got faster: it finished in under 6 s), plus
+        # 0.5 s, a fifth of that branch's 2.4 s on a quiet machine
+        head = []
+        for line in proc.stderr:
+            head.append(line)
+            if line.startswith("continuing hexagons down"):
+                break
+        time.sleep(0.5)
         proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=60)
+        _, rest = proc.communicate(timeout=60)
+        err = "".join(head) + rest
     finally:
         proc.kill()
     assert proc.returncode == 130, err

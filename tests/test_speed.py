@@ -314,33 +314,68 @@ def _bases_of_every_kind():
     return [basis_for_grid(g) for g in grids]
 
 
-@pytest.mark.parametrize("bad", [np.nan, np.inf])
-def test_amplitude_bound_of_a_non_finite_state_fails_every_comparison(bad, rng):
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf, 1j * np.nan, 1j * np.inf])
+@pytest.mark.parametrize("where", ["first", "middle", "last"])
+def test_amplitude_bound_of_a_non_finite_state_fails_every_comparison(bad, where, rng):
     """The blow-up guard tests only ``bound <= limit`` in the common case, so every
-    basis' bound must be NaN or inf for a state with one non-finite coefficient; the
+    basis' bound must be NaN or inf for a state with one non-finite coefficient (real
+    or imaginary part; the first slot is the mean, a real-only m = 0 / k = 0 mode); the
     guard then names it non-finite (and a finite runaway state by its max|u|)."""
     from gsh_pypde.solvers.control import BlowUpGuard
 
     for basis in _bases_of_every_kind():
+        name = type(basis).__name__
         c = basis.forward(rng.standard_normal(basis.shape))
         guard = BlowUpGuard(basis, factor=10.0, scale=1.0)
         assert guard.check(c, 1e300) is None
         big = guard.check(100.0 * c, 1.0)
-        assert big is not None and "max|u|" in big, type(basis).__name__
-        c.flat[3] = bad
+        assert big is not None and "max|u|" in big, name
+        index = {"first": 0, "middle": c.size // 2, "last": c.size - 1}[where]
+        if np.iscomplexobj(c):
+            c.flat[index] += bad
+        else:  # real coefficients (meshes): the real part of the bad value
+            c.flat[index] = np.real(bad) if np.real(bad) != 0 else np.nan
         with np.errstate(all="ignore"):  # as in the stepper
-            assert not basis.max_abs_bound(c) <= 1e300, type(basis).__name__
-            assert "non-finite" in guard.check(c, 1e300), type(basis).__name__
+            assert not basis.max_abs_bound(c) <= 1e300, name
+            assert "non-finite" in guard.check(c, 1e300), name
+
+
+def test_guard_rejects_finite_coefficients_whose_synthesis_overflows(rng):
+    """Regression: a coefficient of 1e308 on the sphere synthesises to inf - inf = NaN
+    on part of the grid; ``NaN > bound`` is False, so the guard accepted the state."""
+    from gsh_pypde.solvers.control import BlowUpGuard
+
+    basis = basis_for_grid(SphereSurfaceGrid(20.0, 24))
+    c = np.zeros(basis.sht.nalm, dtype=complex)
+    c[26] = 1e308
+    c[27] = -1e308
+    with np.errstate(all="ignore"):
+        assert np.all(np.isfinite(c))
+        assert not np.all(np.isfinite(basis.backward(c)))  # the premise of the test
+        reason = BlowUpGuard(basis, factor=10.0, scale=1.0).check(c, 1e3)
+    assert reason is not None and "max|u|" in reason
+
+
+def test_sphere_kernels_refuse_coefficients_of_another_size(rng):
+    """The compiled norm and bound index by position: a longer array wrote past the
+    per-degree buffer (a crash), a shorter one gave a wrong value."""
+    basis = basis_for_grid(SphereSurfaceGrid(20.0, 24))
+    c = basis.forward(rng.standard_normal(basis.shape))
+    for bad in (np.concatenate([c, c[:5]]), c[:-5], c[None]):
+        for method in (basis.norm, basis.max_abs_bound):
+            with pytest.raises(ValueError, match="coefficients must have shape"):
+                method(bad)
 
 
 def test_sphere_norm_and_bound_equal_their_formulas(rng):
     """The compiled one-pass norm and degree bound = Parseval and the Unsoeld bound
-    written with numpy (round-off: 1e-14 relative, sums of ~1e3 positive terms)."""
+    written with numpy (round-off: 1e-13 relative, sums of 861 positive terms in
+    another order: at most 861 eps ~ 2e-13 in the worst case, ~1e-15 in practice)."""
     basis = basis_for_grid(SphereSurfaceGrid(20.0, 40))
     c = basis.forward(rng.standard_normal(basis.shape))
     ell, mult = np.asarray(basis.sht.ell), np.where(np.asarray(basis.sht.m) == 0, 1.0, 2.0)
     a2 = np.abs(c) ** 2
-    assert basis.norm(c) == pytest.approx(np.sqrt(np.sum(mult * a2) / (4 * np.pi)), rel=1e-14)
+    assert basis.norm(c) == pytest.approx(np.sqrt(np.sum(mult * a2) / (4 * np.pi)), rel=1e-13)
     power = np.bincount(ell, weights=mult * a2, minlength=41)
     ymax = np.sqrt((2 * np.arange(41) + 1) / (4 * np.pi))
-    assert basis.max_abs_bound(c) == pytest.approx(np.dot(ymax, np.sqrt(power)), rel=1e-14)
+    assert basis.max_abs_bound(c) == pytest.approx(np.dot(ymax, np.sqrt(power)), rel=1e-13)

@@ -141,12 +141,21 @@ class SphereBasis(SpectralBasis):
     def volume(self) -> float:
         return 4.0 * math.pi * self.radius**2
 
-    def norm(self, coeffs: np.ndarray) -> float:
+    def _coefficients(self, coeffs: np.ndarray) -> np.ndarray:
+        """``coeffs`` as the kernels read them (they index by position: checked size)."""
         c = np.ascontiguousarray(coeffs, dtype=np.complex128)
-        return math.sqrt(_power_sum(c, self._mult) / (4.0 * math.pi))
+        if c.shape != self._mult.shape:
+            raise ValueError(
+                f"coefficients must have shape {self._mult.shape} (lmax {self.lmax}), "
+                f"got {np.shape(coeffs)}"
+            )
+        return c
+
+    def norm(self, coeffs: np.ndarray) -> float:
+        return math.sqrt(_power_sum(self._coefficients(coeffs), self._mult) / (4.0 * math.pi))
 
     def max_abs_bound(self, coeffs: np.ndarray) -> float:
-        c = np.ascontiguousarray(coeffs, dtype=np.complex128)
+        c = self._coefficients(coeffs)
         return float(_degree_bound(c, self._ell, self._mult, self._ymax))
 
     # -- dealiasing ---------------------------------------------------------------

@@ -185,7 +185,7 @@ class BlowUpGuard:
             if not np.all(np.isfinite(c_new)):
                 return "the state became non-finite (NaN or inf)"
             umax = float(np.max(np.abs(self.basis.backward(c_new))))
-            if umax > bound:
+            if not umax <= bound:  # NaN too: finite coefficients whose synthesis overflows
                 return (
                     f"max|u| = {umax:.3g} exceeds the guard bound {bound:.3g} "
                     f"(guard_factor {self.factor:g} x amplitude scale)"
