@@ -22,6 +22,12 @@ Written with numpy each operation is one pass over the grid with a temporary arr
   ``1/scale``), and :math:`L(u^2) = 2|\nabla u|^2 + 2 u L u` pointwise: exact for the
   band-limited fields of a grid on which every product is resolved.
 
+The rate is written over ``x1`` (each point read, then written): an output array that
+is also an input cannot be proved distinct from the others and runs unvectorised (2.5x
+slower at 128 x 256, measured), a separate output array costs one more grid array of
+memory traffic (1.2x slower at 512 x 1024). ``x1`` must therefore be its own array,
+distinct from ``u`` and ``lu`` (``x2`` may be ``u``).
+
 Kernels are compiled once per machine (``cache=True``; the first call of a fresh
 install compiles for about a second). Arrays are 2D (rows, points); ``weights`` are the
 quadrature weights per row (the sphere's ring weights, or a constant).
@@ -71,22 +77,22 @@ def _lap_u2(mode, uu, lu, x1, x2, s):
 
 
 @numba.njit(cache=True, nogil=True, fastmath=_FASTMATH)
-def _rate_loop(u, lu, x1, x2, out, co, mode):  # pragma: no cover - compiled
+def _rate_loop(u, lu, x1, x2, co, mode):  # pragma: no cover - compiled
     b, c, g1, g2h, s = co[0], co[1], co[2], co[3], co[7]
     rows, cols = u.shape
     for i in range(rows):
         for j in range(cols):
             uu = u[i, j]
             if mode == MODE_NONE:
-                out[i, j] = -uu * uu * (b + c * uu)
+                x1[i, j] = -uu * uu * (b + c * uu)
             else:
                 l = lu[i, j]
                 l2 = _lap_u2(mode, uu, l, x1[i, j], x2[i, j], s)
-                out[i, j] = uu * (g1 * l + g2h * l2 - uu * (b + c * uu)) + 0.5 * g1 * l2
+                x1[i, j] = uu * (g1 * l + g2h * l2 - uu * (b + c * uu)) + 0.5 * g1 * l2
 
 
 @numba.njit(cache=True, nogil=True, fastmath=_FASTMATH)
-def _rate_energy_loop(u, lu, x1, x2, out, weights, co, mode, want_rate):  # pragma: no cover
+def _rate_energy_loop(u, lu, x1, x2, weights, co, mode, want_rate):  # pragma: no cover
     b, c, g1, g2h = co[0], co[1], co[2], co[3]
     g0, g2, a, s = co[4], co[5], co[6], co[7]
     b3, c4, g1h, g2e = b / 3.0, 0.25 * c, 0.5 * g1, 0.25 * g2h
@@ -100,7 +106,7 @@ def _rate_energy_loop(u, lu, x1, x2, out, weights, co, mode, want_rate):  # prag
             l2 = _lap_u2(mode, uu, l, x1[i, j], x2[i, j], s)
             u2 = uu * uu
             if want_rate:
-                out[i, j] = uu * (g1 * l + g2h * l2 - uu * (b + c * uu)) + g1h * l2
+                x1[i, j] = uu * (g1 * l + g2h * l2 - uu * (b + c * uu)) + g1h * l2
             acc += l * (0.5 * g2 * l - 0.5 * g0 * uu) + u2 * (
                 0.5 * a + uu * (b3 + c4 * uu) - g1h * l - g2e * l2
             )
@@ -113,7 +119,6 @@ def constant_terms(
     lu: np.ndarray,
     x1: np.ndarray,
     x2: np.ndarray,
-    out: np.ndarray,
     weights: np.ndarray,
     co: np.ndarray,
     mode: int,
@@ -121,12 +126,13 @@ def constant_terms(
     rate: bool = True,
     energy: bool = False,
 ) -> float:
-    """Nonlinear rate into ``out`` (if ``rate``) and the quadrature of the energy
+    """Nonlinear rate written over ``x1`` (if ``rate``) and the quadrature of the energy
     density (if ``energy``, else 0). ``lu`` is read only when ``mode`` is not
-    ``MODE_NONE`` or the energy is wanted; ``x1``/``x2`` only as ``mode`` says (pass
-    any array of the right shape otherwise)."""
+    ``MODE_NONE`` or the energy is wanted; ``x1``/``x2`` as ``mode`` says (otherwise
+    ``x1`` is only written and ``x2`` may be any array of the right shape). ``x1`` is a
+    distinct array (module docstring)."""
     if energy:
-        return float(_rate_energy_loop(u, lu, x1, x2, out, weights, co, mode, rate))
+        return float(_rate_energy_loop(u, lu, x1, x2, weights, co, mode, rate))
     if rate:
-        _rate_loop(u, lu, x1, x2, out, co, mode)
+        _rate_loop(u, lu, x1, x2, co, mode)
     return 0.0

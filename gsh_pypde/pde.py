@@ -270,27 +270,26 @@ class ConstantCurvatureTerms:
         else:
             self.mode = _pointwise.MODE_LAPLACE
         self.co = _pointwise.coefficient_vector(coefficients, grid.gradient_scale)
-        self._u, self._lu, self._out = (grid.empty() for _ in range(3))
-        self._x1 = grid.empty() if self.mode == _pointwise.MODE_LAPLACE else None
+        self._u, self._lu = grid.empty(), grid.empty()
+        # L(u^2) (Laplacian form) or the rate's output (no L(u^2) terms)
+        self._x1 = None if self.gradient_form else grid.empty()
         self._g = np.empty((2, *grid.shape2d)) if self.gradient_form else None
 
     def _evaluate(self, c: np.ndarray, rate: bool, energy: bool) -> tuple[Any, float]:
         g = self.grid
         u = g.values(c, self._u)
         lu = g.laplacian_values(c, self._lu) if (self.need_u2 or energy) else u
-        x1 = x2 = u
+        x1, x2 = self._x1, u
         if self.mode == _pointwise.MODE_LAPLACE:
-            np.multiply(u, u, out=self._x1)
-            x1 = g.laplacian_of(self._x1, self._x1)
+            np.multiply(u, u, out=x1)
+            x1 = g.laplacian_of(x1, x1)
         elif self.mode == _pointwise.MODE_GRADIENT:
             x1, x2 = g.gradient(c, self._g)
-        # the rate goes to its own buffer: written over an input, the compiled loop
-        # cannot prove the arrays distinct and runs unvectorised (measured 2x slower)
-        out = self._out
+        # the rate is written over x1, its own array (see _pointwise: the fastest form)
         e = _pointwise.constant_terms(
-            u, lu, x1, x2, out, g.row_weights, self.co, self.mode, rate=rate, energy=energy
+            u, lu, x1, x2, g.row_weights, self.co, self.mode, rate=rate, energy=energy
         )
-        return (g.project(out) if rate else None), e
+        return (g.project(x1) if rate else None), e
 
     def __call__(self, c: np.ndarray) -> np.ndarray:
         return self._evaluate(c, True, False)[0]
