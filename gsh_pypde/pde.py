@@ -142,7 +142,7 @@ from pde.pdes.base import SDEBase, expr_prod
 from . import _pointwise, density
 from .grids.bases import SpectralBasis, basis_for_grid, parse_dealias
 from .parameters import GSHParameters
-from .tools.validation import check_choice, check_nonnegative
+from .tools.validation import check_choice, check_nonnegative, check_time_range
 
 if TYPE_CHECKING:
     from pde.backends import BackendBase
@@ -462,6 +462,13 @@ class GSHPDE(SDEBase):
         if self.terms["Gamma2"]:
             parts.append(expr_prod(0.5 * k["Gamma2"], "u ∇²(u²)"))
         return " + ".join(parts).replace("+ -", "- ")
+
+    def solve(self, state: Any, t_range: Any, dt: float | None = None, *args, **kwargs):
+        """py-pde's :meth:`~pde.pdes.base.PDEBase.solve`, with ``t_range`` checked first
+        (finite, ending after it starts: a reversed or NaN range ran no step and returned
+        the initial state as if solved)."""
+        check_time_range(t_range)
+        return super().solve(state, t_range, dt, *args, **kwargs)
 
     def linear_growth_rate(
         self, k: float | np.ndarray | None = None, *, eigenvalue: float | np.ndarray | None = None

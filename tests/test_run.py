@@ -218,6 +218,14 @@ def test_accuracy_presets(tmp_path):
         RunConfig(accuracy="sloppy")
 
 
+def test_tolerance_and_fixed_dt_exclude_each_other():
+    """Regression: both were accepted, the run took fixed steps and its summary recorded
+    tolerance None (the command line already refused the pair)."""
+    with pytest.raises(ValueError, match="tolerance .* dt .* exclude each other"):
+        RunConfig(tolerance=1e-3, dt=1.0)
+    assert RunConfig(dt=1.0).dt == 1.0 and RunConfig(tolerance=1e-3).tolerance == 1e-3
+
+
 def test_under_resolution_warns(tmp_path):
     res = run_scene(
         RunConfig(**{**SMALL, "n": 12}, t_end=5.0, steady_rtol=0), tmp_path, progress=False

@@ -517,3 +517,15 @@ def test_stop_check_interrupts_at_the_current_state(rng):
     # the same step sequence from the same state: differences are round-off of the
     # forward/backward transform pair at the restart, amplified over ~100 steps
     np.testing.assert_allclose(res.data, ref.data, rtol=0, atol=1e-9 * np.max(np.abs(ref.data)))
+
+
+@pytest.mark.parametrize("t_range", [-10.0, float("nan"), (10.0, 5.0), (0.0, float("inf")), "x"])
+def test_time_ranges_that_run_nothing_are_refused(t_range, rng):
+    """Regression: a reversed or NaN t_range ran no step and returned the initial state
+    (``evolve``: status 'finished') as if the run had been made."""
+    eq = GSHPDE(PLANAR)
+    state = pde.ScalarField.random_normal(_box(PLANAR, 2, 16), 0.1, rng=rng)
+    with pytest.raises(ValueError, match="t_range|t_end"):
+        eq.solve(state, t_range=t_range, solver="spectral_etd", tracker=None)
+    with pytest.raises(ValueError, match="t_range|t_end"):
+        evolve(eq, state, t_range)

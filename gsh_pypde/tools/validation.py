@@ -20,6 +20,7 @@ __all__ = [
     "check_positive",
     "check_range",
     "check_real",
+    "check_time_range",
     "is_number",
 ]
 
@@ -41,7 +42,8 @@ def check_real(name: str, value: Any, allowed: str = "finite") -> float:
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a real number ({allowed}), got {value!r}") from None
     if not math.isfinite(x):
-        raise ValueError(f"{name} must be finite ({allowed}), got {value!r}")
+        detail = "" if allowed == "finite" else f" ({allowed})"
+        raise ValueError(f"{name} must be finite{detail}, got {value!r}")
     return x
 
 
@@ -105,3 +107,24 @@ def check_choice(name: str, value: Any, allowed: Iterable[Any]) -> Any:
             return value
     shown = ", ".join(repr(o) if not isinstance(o, str) else o for o in options)
     raise ValueError(f"{name} = {value!r} is not supported (allowed: {shown})")
+
+
+def check_time_range(t_range: Any, name: str = "t_range") -> tuple[float, float]:
+    """py-pde's time range: ``T`` (from 0) or ``(t_start, t_end)``, finite, with
+    ``t_end >= t_start``; returned as a pair of floats."""
+    single = isinstance(t_range, (numbers.Real, str, bytes)) and not isinstance(t_range, bool)
+    pair = (0.0, t_range) if single else t_range
+    try:
+        t0, t1 = pair
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"{name} must be a number T or a pair (t_start, t_end), got {t_range!r}"
+        ) from None
+    allowed = f"{name} = {t_range!r}; allowed: t_start <= t_end"
+    t0 = check_real("t_start", t0, allowed)
+    t1 = check_real("t_end", t1, allowed)
+    if t1 < t0:
+        raise ValueError(
+            f"{name} = {t_range!r} ends before it starts (allowed: t_start <= t_end)"
+        )
+    return t0, t1

@@ -182,8 +182,8 @@ class RunConfig:
             the scene's constant b (torus and meshes; default False, b = 0 for raw
             coefficients as in SI Fig. S2).
         t_end: simulated time to reach (default per geometry, :data:`DEFAULT_T_END`).
-        tolerance: local error tolerance of adaptive steps (ignored when ``dt`` is set).
-        dt: fixed time step instead of adaptive steps.
+        tolerance: local error tolerance of adaptive steps.
+        dt: fixed time step instead of adaptive steps (not with ``tolerance``).
         seed: seed of the random initial state.
         noise: standard deviation of the random initial state (units of h).
         scheme: time stepper (``"etdrk2"`` or ``"etdrk4"``; ``"imex-ars222"`` on meshes,
@@ -271,6 +271,11 @@ class RunConfig:
             if getattr(self, name) is not None:
                 check_range(name, getattr(self, name), lo=0.0, hi=MAX_LENGTH, hi_open=False)
         self._check_mesh_numbers()
+        if self.tolerance is not None and self.dt is not None:
+            raise ValueError(
+                f"tolerance = {self.tolerance!r} and dt = {self.dt!r} exclude each other "
+                "(tolerance: adaptive steps; dt: fixed steps); give one"
+            )
         if self.tolerance is not None:
             check_positive("tolerance", self.tolerance)
             if not 1e-12 <= self.tolerance < 1:

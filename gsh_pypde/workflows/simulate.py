@@ -70,7 +70,7 @@ from ..solvers import (
     SpectralETDSolver,
 )
 from ..solvers.spectral import SPARSE_DEFAULT_SCHEME
-from ..tools.validation import check_choice, check_range
+from ..tools.validation import check_choice, check_range, check_time_range
 from ..trackers import SteadyStateTracker
 from .monitor import RunMonitor
 
@@ -657,6 +657,7 @@ def evolve(
     ``on_solver`` is called with the solver before the first step (a checkpoint tracker
     reads its :attr:`~SpectralETDSolver.controller_state`).
     """
+    t_range = check_time_range(t_range)
     solver, info = make_solver(eq, state.grid, options)
     if on_solver is not None:
         on_solver(solver)
