@@ -124,7 +124,5 @@ def check_time_range(t_range: Any, name: str = "t_range") -> tuple[float, float]
     t0 = check_real("t_start", t0, allowed)
     t1 = check_real("t_end", t1, allowed)
     if t1 < t0:
-        raise ValueError(
-            f"{name} = {t_range!r} ends before it starts (allowed: t_start <= t_end)"
-        )
+        raise ValueError(f"{name} = {t_range!r} ends before it starts (allowed: t_start <= t_end)")
     return t0, t1
