@@ -599,3 +599,11 @@ def test_continuation_figure_keeps_its_size():
     # the tight box is the figure's own up to its margins: measured 1.01 x 1.02 of
     # the figure size with the fix, 3.99 x 0.94 without; 10 % allows for font metrics
     assert width < 1.1 * w_in * 50 and height < 1.1 * h_in * 50
+
+
+def test_spec_takes_one_start_name_and_checks_its_range():
+    """Regression: start='hexagons' was split into its characters ('h', 'e', ...) and
+    the run failed with "--from 'h': not a pattern"; p_range=3 gave a raw TypeError."""
+    assert ContinuationSpec(start="hexagons").start == ("hexagons",)
+    with pytest.raises(ValueError, match="p_range"):
+        ContinuationSpec(p_range=3)

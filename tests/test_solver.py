@@ -529,3 +529,12 @@ def test_time_ranges_that_run_nothing_are_refused(t_range, rng):
         eq.solve(state, t_range=t_range, solver="spectral_etd", tracker=None)
     with pytest.raises(ValueError, match="t_range|t_end"):
         evolve(eq, state, t_range)
+
+
+def test_random_state_refuses_nan_and_negative_noise():
+    """Regression: std = NaN returned a NaN field, std < 0 was accepted."""
+    grid = _box(PLANAR, 2, 8)
+    for std, seed, word in ((float("nan"), 0, "std"), (-1.0, 0, "std"), (0.1, -1, "seed")):
+        with pytest.raises(ValueError, match=word):
+            random_state(grid, std, seed)
+    assert np.all(random_state(grid, 0.0, 0).data == 0)

@@ -508,3 +508,21 @@ def test_cli_run_torus(tmp_path, capsys):
     assert main(["run", "--R1", "80", "--quiet", "--out", str(tmp_path / "x")]) == 2
     err = capsys.readouterr().err
     assert "Traceback" not in err and "R2" in err and "--kappa" in err and "--R1" in err
+
+
+def test_grid_for_wavelength_refuses_bad_input_and_keeps_n2_odd():
+    """Regression: a non-positive or NaN wavelength gave a raw ZeroDivisionError or a
+    grid the stepper refused; a long wavelength gave even n2 (5 x 4), which the torus
+    basis rejects; a tiny one built a 4.8e6 x 8e5 grid without a word."""
+    torus = Torus(80.0, 16.0)
+    for bad in (-9.0, 0.0, float("nan")):
+        with pytest.raises(ValueError, match="wavelength"):
+            grid_for_wavelength(torus, bad)
+    with pytest.raises(ValueError, match="points_per_wavelength"):
+        grid_for_wavelength(torus, 9.0, points_per_wavelength=0)
+    with pytest.raises(ValueError, match="grid .*allowed: at most"):
+        grid_for_wavelength(torus, 1e-3)
+    n1, n2 = grid_for_wavelength(torus, 500.0).shape
+    assert n1 % 2 == 1 and n2 % 2 == 1
+    with pytest.raises(ValueError, match="R = -40"):
+        Sphere(-40.0)

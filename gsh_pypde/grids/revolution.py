@@ -61,6 +61,7 @@ import scipy.fft as sfft
 from pde.grids.base import GridBase
 from pde.grids.coordinates import CoordinatesBase
 
+from ..tools.validation import check_positive
 from ._identity import KeyedIdentity
 from ._operators import register_operators
 from .bases import SpectralBasis, register_basis
@@ -473,14 +474,27 @@ def grid_for_wavelength(
     """Grid with at least `points_per_wavelength` points per `wavelength` on the
     longest circles (outer equator along theta1, the profile along theta2); odd sizes
     (what the time stepper needs) except even n2 on doubled profiles."""
+    check_positive("wavelength", wavelength)
+    check_positive("points_per_wavelength", points_per_wavelength)
     t = np.linspace(0, 2 * np.pi, 721)
     r, _, dr, dz, _, _ = surface.profile(t)
     len1 = 2 * np.pi * float(np.max(np.abs(r)))
     len2 = float(np.trapezoid(np.hypot(dr, dz), t))
     n1 = 2 * math.ceil(points_per_wavelength * len1 / wavelength / 2) + 1
     n2 = 2 * math.ceil(points_per_wavelength * len2 / wavelength / 2)
-    n2 += 0 if surface.cover == 2 else 1
-    return SurfaceOfRevolutionGrid(surface, max(n1, 5), max(n2, 4))
+    n2 = max(n2, 4) + (0 if surface.cover == 2 else 1)  # odd unless doubled
+    n1 = max(n1, 5)
+    if n1 * n2 > MAX_GRID_POINTS:
+        raise ValueError(
+            f"wavelength = {wavelength!r} with points_per_wavelength = "
+            f"{points_per_wavelength!r} needs a {n1} x {n2} grid (allowed: at most "
+            f"{MAX_GRID_POINTS:.3g} points; give a larger wavelength or fewer points)"
+        )
+    return SurfaceOfRevolutionGrid(surface, n1, n2)
+
+
+#: Largest grid :func:`grid_for_wavelength` builds (about 0.5 GB per field array).
+MAX_GRID_POINTS = 2**26
 
 
 __all__ = [

@@ -272,6 +272,7 @@ class Sphere(Spheroid):
     """Sphere of radius `R` as a (doubled) surface of revolution; theta2 = pi - colatitude."""
 
     def __init__(self, R: float):
+        R = check_positive("R", R)
         super().__init__(R, R)
         self.R = self.A
 

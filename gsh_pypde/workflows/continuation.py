@@ -51,6 +51,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
+import os
 import re
 import time
 import warnings
@@ -340,11 +341,18 @@ class ContinuationSpec:
             raise ValueError(f"ppw = {self.ppw!r} is out of range (allowed: ppw >= 4)")
         check_int("max_steps", self.max_steps, minimum=1)
         check_int("nev", self.nev, minimum=1)
+        if isinstance(self.start, (str, os.PathLike)):  # one name, not its characters
+            self.start = (self.start,)
         if not self.start:
             raise ValueError("start must name at least one pattern or file")
         self.start = tuple(str(s) for s in self.start)
         if self.p_range is not None:
-            lo, hi = (float(v) for v in self.p_range)
+            try:
+                lo, hi = (float(v) for v in self.p_range)
+            except (TypeError, ValueError):
+                raise ValueError(
+                    f"p_range must be a pair (lo, hi) with lo < hi, got {self.p_range!r}"
+                ) from None
             if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
                 raise ValueError(f"the range must be LO HI with LO < HI, got {self.p_range!r}")
             self.p_range = (lo, hi)

@@ -70,7 +70,7 @@ from ..solvers import (
     SpectralETDSolver,
 )
 from ..solvers.spectral import SPARSE_DEFAULT_SCHEME
-from ..tools.validation import check_choice, check_range, check_time_range
+from ..tools.validation import check_choice, check_int, check_range, check_time_range
 from ..trackers import SteadyStateTracker
 from .monitor import RunMonitor
 
@@ -717,6 +717,8 @@ def _info(solver: Any, info: dict[str, Any]) -> dict[str, Any]:
 
 def random_state(grid: Any, std: float, seed: int) -> pypde.ScalarField:
     """Seeded Gaussian noise of standard deviation ``std`` (units of h)."""
+    check_range("std", std, lo=0.0, lo_open=False)
+    check_int("seed", seed, minimum=0)
     state = pypde.ScalarField.random_normal(grid, std=std, rng=np.random.default_rng(seed))
     state.label = "u"
     return state
