@@ -567,10 +567,17 @@ def test_interpolation():
         ({"radius": 1.0, "lmax": -1}, "lmax"),
         ({"radius": 1.0, "lmax": 2.5}, "lmax"),
         ({"radius": 1.0, "lmax": True}, "lmax"),
+        # regression: lmax 0 built a grid whose solve failed with "low must be a
+        # lower-degree transform"; 10**6 raised numpy's MemoryError (3.6 TiB)
+        ({"radius": 1.0, "lmax": 0}, "lmax"),
+        ({"radius": 1.0, "lmax": 10**6}, "lmax"),
         ({"radius": 1.0, "lmax": 8, "nlat": 9}, "nlat"),
         ({"radius": 1.0, "lmax": 8, "nphi": 16}, "nphi"),
     ],
 )
 def test_grid_bad_input(kwargs, name):
-    with pytest.raises(ValueError, match=rf"`{name}` must be .*(>|finite)"):
+    # two wordings: the grid's checks (`name = value is out of range (allowed: ...)`,
+    # `name must be ... (allowed: ...)`) and the transforms' (`\`name\` must be > ...`)
+    pattern = rf"(`{name}` must be .*(>|finite))|({name}( = .*)? (is out of range|must be))"
+    with pytest.raises(ValueError, match=pattern):
         SphereSurfaceGrid(**kwargs)

@@ -51,9 +51,13 @@ import numpy as np
 from pde.grids.base import DimensionError, GridBase
 from pde.grids.coordinates import CoordinatesBase
 
+from ..tools.validation import check_int
 from ._identity import KeyedIdentity
 from ._operators import register_operators
 from .sht import SHT, make_sht, resize_coefficients
+
+#: Largest degree of a :class:`SphereSurfaceGrid` (see its constructor).
+MAX_LMAX = 4095
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -193,6 +197,9 @@ class SphereSurfaceGrid(KeyedIdentity, GridBase):
         backend: str | None = None,
     ):
         self.radius = _check_radius(radius)
+        # a GSH pattern needs degrees >= 2; above MAX_LMAX the product grids of one field
+        # outgrow a workstation's memory (lmax 4095 with dealias "2": 1 GB per array)
+        check_int("lmax", lmax, minimum=2, maximum=MAX_LMAX)
         # the SHT validates lmax, nlat and nphi and raises ValueError naming them
         self.sht: SHT = make_sht(lmax, nlat=nlat, nphi=nphi, geometry="F1", backend=backend)
         self.lmax = self.sht.lmax
