@@ -607,3 +607,20 @@ def test_spec_takes_one_start_name_and_checks_its_range():
     assert ContinuationSpec(start="hexagons").start == ("hexagons",)
     with pytest.raises(ValueError, match="p_range"):
         ContinuationSpec(p_range=3)
+
+
+def test_a_bad_start_claims_no_directory_and_unreadable_files_are_one_line(tmp_path, capsys):
+    """Regression: --from triangles wrote settings.json before failing, so the corrected
+    command into the same directory was refused ("other settings"); an unreadable file
+    gave a traceback (OSError from HDF5)."""
+    from gsh_pypde.cli import main
+
+    out = tmp_path / "c"
+    assert main(["continue", "--from", "triangles", "--out", str(out), "--quiet"]) == 2
+    assert not out.exists()
+    junk = tmp_path / "junk.h5"
+    junk.write_text("not a field")
+    assert main(["continue", "--from", str(junk), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "not a stored field" in err and "Traceback" not in err
+    assert not out.exists()

@@ -465,11 +465,28 @@ def _start_state(name: str, spec: ContinuationSpec, params: GSHParameters, p0: f
             at = spec.family(params).params(p0)
         grid = make_cell(at, spec.cell, ppw=spec.ppw)
         return grid, pattern_guess(name, grid, at)
+    state = _read_start(name)
+    return state.grid, np.asarray(state.data, dtype=float)
+
+
+def _read_start(name: str) -> Any:
+    """The stored field of a start that is not a pattern, or a one-line ValueError."""
     path = Path(name)
     if not path.is_file():
         raise ValueError(f"--from {name!r}: not a pattern ({', '.join(PATTERNS)}) and no such file")
-    state, _ = read_field(path)
-    return state.grid, np.asarray(state.data, dtype=float)
+    what = "a field.h5 of a planar, sphere or torus run, or a continuation's state"
+    try:
+        state, _ = read_field(path)
+        basis = basis_for_grid(state.grid)
+    except (OSError, KeyError, TypeError, ValueError) as err:
+        raise ValueError(
+            f"--from {name!r}: not a stored field this continuation can start from ({what}): {err}"
+        ) from None
+    if basis.eigenvalues is None:  # the steady solver needs a diagonal linear part
+        raise ValueError(
+            f"--from {name!r}: a field on a triangle mesh; continuation starts from {what}"
+        )
+    return state
 
 
 #: relaxation of a start that Newton alone does not bring to a pattern, in units of the
@@ -1074,6 +1091,9 @@ def run_continuation(
     """Compute the branches under a :class:`~gsh_pypde.workflows.monitor.RunMonitor`
     (SIGINT / SIGTERM / ``max_wall`` stop at the next step, with what was computed
     written) and write the files (module :func:`write_outputs`) if ``out`` is given."""
+    for name in spec.start:  # a bad start fails before the directory is claimed
+        if name not in PATTERNS:
+            _read_start(name)
     path = prepare_output_dir(out, create_parents=True) if out is not None else None
     if path is not None:
         _claim_output_dir(path, spec)

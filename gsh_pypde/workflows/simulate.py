@@ -574,8 +574,8 @@ def make_solver(eq: GSHPDE, grid: Any, options: SolverOptions) -> tuple[Any, dic
     except ValueError:
         basis = None
     if basis is None:
-        solver = pypde.ExplicitSolver(
-            eq, scheme="runge-kutta", adaptive=options.dt is None, tolerance=options.tolerance
+        solver = pypde.RungeKuttaSolver(
+            eq, adaptive=options.dt is None, tolerance=options.tolerance
         )
         info = {
             "name": "py-pde explicit Runge-Kutta" + (" (adaptive)" if options.dt is None else ""),
