@@ -287,3 +287,13 @@ def test_adaptive_run_stopped_between_a_step_and_its_trackers_keeps_every_row(tm
     run_scene(cfg, tmp_path / "b")
     rows = read_csv(tmp_path / "b" / "timeseries.csv")
     assert [r["t"] for r in rows] == pytest.approx([r["t"] for r in ref_rows], abs=1e-9)
+
+
+def test_bad_scene_leaves_no_output_directory(tmp_path, monkeypatch, capsys):
+    """Regression: the output directory was created before the scene was checked, so
+    every refused command left an empty directory (15 of them after a few typos)."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "--eta", "5", "--t-end", "10", "--quiet"]) == 2
+    assert main(["run", "--geometry", "sphere", "--eta", "0.3", "--out", "o", "--quiet"]) == 2
+    assert "eta" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []

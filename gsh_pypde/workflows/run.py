@@ -599,8 +599,9 @@ def run_scene(
     them, steps end on every tracker time, so that a movie's frames are at their times.
     """
     config = config or RunConfig()
-    out_dir = prepare_output_dir(out, create_parents=create_parents) if out is not None else None
+    # the scene and the grid first: bad input leaves no (empty) output directory behind
     params, grid, model, resolution, warns = _build(config)
+    out_dir = prepare_output_dir(out, create_parents=create_parents) if out is not None else None
     eq = GSHPDE(params, local_b=config.local_b)
     if config.local_b:
         model["terms"] = [t for t in model["terms"] if t != "b"] + ["b local (SI Eq. 33c)"]
