@@ -146,3 +146,12 @@ def test_spec_refuses_numbers_given_as_strings(field):
 
     with pytest.raises(ValueError, match=field):
         SweepSpec(**{field: "1"})
+
+
+def test_a_short_t_relax_alone_is_accepted():
+    """Regression: sweep --t-relax 50 failed with "t_min = 3000.0 must not exceed
+    t_relax = 50.0" although t_min was never given (its default now follows t_relax)."""
+    assert SweepSpec(t_relax=50.0).t_min == 50.0
+    assert SweepSpec().t_min == 3000.0
+    with pytest.raises(ValueError, match="t_min"):
+        SweepSpec(t_relax=50.0, t_min=100.0)

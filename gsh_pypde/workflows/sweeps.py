@@ -93,6 +93,10 @@ def default_sweep_values(kappa: float, c1: float = C1_DEFAULT) -> tuple[list[flo
     return up, up[::-1]
 
 
+#: Default shortest relaxation per value of a sweep (:attr:`SweepSpec.t_min`).
+T_MIN_DEFAULT = 3000.0
+
+
 @dataclass
 class SweepSpec:
     """A quasi-static sweep.
@@ -108,7 +112,8 @@ class SweepSpec:
             sphere only).
         t_relax: largest relaxation time per value.
         t_min: relaxation time before the steady-state stop may end a value (an
-            unstable state can look steady while its instability grows from the kick).
+            unstable state can look steady while its instability grows from the kick;
+            None: 3000, or t_relax if that is shorter).
         down_start: ``"labyrinth"`` (default) starts the down branch from noise relaxed
             at its first value, as the paper's simulations that start in the labyrinth
             phase; ``"continue"`` from the end of the up branch.
@@ -129,7 +134,7 @@ class SweepSpec:
     n: int | None = None
     lmax: int | None = None
     t_relax: float = 20000.0
-    t_min: float = 3000.0
+    t_min: float | None = None
     down_start: str = "labyrinth"
     steady_rtol: float = 1e-5
     kick: float = 1e-2
@@ -145,6 +150,8 @@ class SweepSpec:
         check_range("R_over_h", self.R_over_h, lo=1.0, hi=1.0 / KAPPA_MIN, hi_open=False)
         for name in ("kick", "noise", "steady_rtol"):
             check_range(name, getattr(self, name), lo=0.0, lo_open=False)
+        if self.t_min is None:
+            self.t_min = min(T_MIN_DEFAULT, float(self.t_relax))
         check_range("t_min", self.t_min, lo=0.0, lo_open=False)
         if self.t_min > self.t_relax:
             raise ValueError(
