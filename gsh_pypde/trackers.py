@@ -183,8 +183,11 @@ class EnergyTracker(_EnergyMixin, TrackerBase):
         return super().initialize(field, info)
 
     def handle(self, field: Any, t: float) -> None:
-        if not on_schedule(self, t):
-            return
+        if on_schedule(self, t):
+            self.record(field, t)
+
+    def record(self, field: Any, t: float) -> None:
+        """Append the row of ``field`` at ``t`` (off the schedule too: a run's last state)."""
         u = field.data
         u_min, u_max = float(np.min(u)), float(np.max(u))
         rms = math.sqrt(float(field.grid.integrate(u * u)) / field.grid.volume)

@@ -110,9 +110,19 @@ def test_time_limit_stops_cleanly_and_resumes(tmp_path, capsys):
     assert s["status"] == "time limit" and 0 < s["t_end"] < 1e7 and s["resume"]
     assert read_field(out / "checkpoint.h5")[1] == pytest.approx(s["t_end"])
     assert "to resume" in capsys.readouterr().err
+    # regression: the series ended at its last scheduled row, before the stop
+    rows = (out / "timeseries.csv").read_text().strip().splitlines()
+    assert float(rows[-1].split(",")[0]) == pytest.approx(s["t_end"])
     # resumed with another limit: it continues from where it stopped
     assert main([*argv, "--out", str(out), "--quiet"]) == 3
-    assert json.loads((out / "summary.json").read_text())["t_start"] == pytest.approx(s["t_end"])
+    s2 = json.loads((out / "summary.json").read_text())
+    assert s2["t_start"] == pytest.approx(s["t_end"])
+    # regression: the summary counted only the last leg (steps, wall time)
+    assert s2["legs"] == 2 and s2["this_leg"]["t_start"] == pytest.approx(s["t_end"])
+    assert s2["steps"] == s["steps"] + s2["this_leg"]["steps"]
+    assert s2["wall_time_s"] == pytest.approx(s["wall_time_s"] + s2["this_leg"]["wall_time_s"])
+    ts = [float(r.split(",")[0]) for r in (out / "timeseries.csv").read_text().splitlines()[1:]]
+    assert all(a < b for a, b in zip(ts, ts[1:], strict=False))  # one series, no repeats
 
 
 def test_sweep_stops_on_a_signal_and_records_only_finished_values(tmp_path):

@@ -43,6 +43,7 @@ from __future__ import annotations
 import csv
 import json
 import logging
+import math
 import os
 import signal
 import time
@@ -663,10 +664,16 @@ def run_scene(
                 exact_times=bool(extra),
                 on_solver=solver.append,
             )
+            # a run that stopped between two rows of its series ends it with its last
+            # state (the one field.h5 and the checkpoint hold)
+            last = energy.data[-1]["t"] if energy.data else last_row
+            if last is None or evo.t > last:
+                energy.record(evo.state, evo.t)
         else:
             _logger.info("already at t = %g >= t_end = %g: nothing to do", t_start, t_end)
             evo = _nothing_to_do(state, t_start)
         summary = _summary(config, params, eq, evo, model, resolution, warns, t_start, wall0, num)
+        _add_earlier_legs(summary, out_dir, t_start)
         rows = previous + energy.data
         if out_dir is not None:
             _write_outputs(out_dir, evo, summary, rows)
@@ -679,6 +686,28 @@ def run_scene(
     if evo.status not in ("finished", "steady"):
         _logger.error("%s: %s", evo.status, evo.message)
     return RunResult(status=evo.status, t=evo.t, state=evo.state, summary=summary, out=out_dir)
+
+
+def _add_earlier_legs(summary: dict[str, Any], out: Path | None, t_start: float) -> None:
+    """Steps and wall time of a resumed run over all its legs: the interrupted legs'
+    totals come from the summary they left (``this_leg`` keeps this call's own)."""
+    leg = {"t_start": t_start, "steps": summary["steps"], "wall_time_s": summary["wall_time_s"]}
+    summary["this_leg"] = leg
+    path = None if out is None or t_start <= 0 else out / _SUMMARY_FILE
+    if path is None or not path.is_file():
+        return
+    try:
+        before = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return
+    if before.get("status") == "finished" or not math.isclose(
+        float(before.get("t_end", -1.0)), t_start, rel_tol=1e-12, abs_tol=1e-12
+    ):
+        return  # not the leg this one continues
+    summary["legs"] = int(before.get("legs", 1)) + 1
+    if summary["steps"] is not None:
+        summary["steps"] += int(before.get("steps") or 0)
+    summary["wall_time_s"] += float(before.get("wall_time_s") or 0.0)
 
 
 def _extra_trackers(trackers: Sequence[Any], eq: GSHPDE) -> list[TrackerBase]:
