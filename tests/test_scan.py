@@ -446,3 +446,25 @@ def test_a_scan_stopped_at_once_is_not_recorded_as_finished(tmp_path, monkeypatc
         scan(ScanSpec(**TINY), tmp_path, executor=LocalExecutor(0), progress=False)
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["status"] == "interrupted" and summary["resume"] is True
+
+
+def test_a_point_that_ends_after_a_stop_request_is_kept(tmp_path, monkeypatch):
+    """Regression: a point that finished after Ctrl-C arrived was thrown away (the stop
+    was checked before the result was recorded), so an interrupted scan said "0 of 4
+    points done" although its first points had finished."""
+    import os
+    import signal
+
+    real = scan_mod.run_point
+
+    def run_point(task):
+        result = real(task)
+        os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C while this point was running
+        return result
+
+    monkeypatch.setattr(scan_mod, "run_point", run_point)
+    res = scan(ScanSpec(**TINY), tmp_path, executor=LocalExecutor(0), progress=False)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert res.status == "interrupted" and summary["status"] == "interrupted"
+    assert summary["done"] == 1 and len(res.rows) == 1
+    assert res.rows[0].status in ("finished", "steady")

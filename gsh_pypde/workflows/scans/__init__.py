@@ -338,16 +338,15 @@ def _collect(executor, todo, out, rows, outputs, bar, monitor) -> str:
     results = executor.map_unordered(point_func, todo)
     try:
         for task, result in results:
-            stop = monitor.check(0.0)
-            if not isinstance(result, BaseException) and result[0].status in STOPPED:
-                stop = stop or result[0].status
-            if stop:
+            cut = not isinstance(result, BaseException) and result[0].status in STOPPED
+            if not cut:  # a point that ended is kept, also when a stop came meanwhile
+                row = _record(task, result, out)
+                journal.append(row.to_dict())
+                rows[task["key"]] = row
+                outputs.update()
+                bar.update(row)
+            if monitor.check(0.0) or cut:
                 break
-            row = _record(task, result, out)
-            journal.append(row.to_dict())
-            rows[task["key"]] = row
-            outputs.update()
-            bar.update(row)
         else:
             return "finished"
     finally:
