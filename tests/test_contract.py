@@ -356,6 +356,7 @@ def test_progress_speaks_readable_units():
     assert format_duration(7900) == "2 h 11 min"
     assert format_duration(3 * 86400) == "3.0 days"
     assert format_duration(float("inf")) == "unknown"
+    assert format_duration(0.5) == "0.5 s"  # regression: a 0.5 s limit read "0 s"
 
 
 def test_progress_bar_reads_t_of_t_end(monkeypatch, capsys):

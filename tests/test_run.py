@@ -185,6 +185,12 @@ def test_bad_scene_files(tmp_path, capsys, text, match):
     assert status == 2 and match in err and len(err.strip().splitlines()) == 1
 
 
+def test_a_directory_given_as_scene_file_is_named_as_one(tmp_path, capsys):
+    """Regression: `gsh-pypde run /etc` said the scene file '/etc' did not exist."""
+    assert main(["run", str(tmp_path), "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    assert "is a directory, not a file" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize(
     ("argv", "match"),
     [

@@ -68,6 +68,8 @@ def format_duration(seconds: float) -> str:
     if not math.isfinite(seconds):
         return "unknown"
     s = max(0.0, seconds)
+    if s < 10:  # a limit of 0.5 s read "0 s"
+        return f"{s:.2g} s"
     if s < 60:
         return f"{s:.0f} s"
     if s < 3600:

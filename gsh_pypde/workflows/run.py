@@ -461,7 +461,8 @@ def load_scene_file(path: str | os.PathLike) -> dict[str, Any]:
     """
     p = Path(path)
     if not p.is_file():
-        raise ValueError(f"scene file {str(p)!r} does not exist")
+        what = "is a directory, not a file" if p.is_dir() else "does not exist"
+        raise ValueError(f"scene file {str(p)!r} {what}")
     try:
         with p.open("rb") as fh:
             data = tomllib.load(fh)

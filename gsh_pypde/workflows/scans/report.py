@@ -54,7 +54,8 @@ def format_table(rows: Sequence[ScanRow]) -> str:
             lines.append(f"{R:<14g}" + "".join(parts))
     if any(r["in_range"] is False for r in rows):
         lines.append("* outside the closed forms' range (a <= 0, far from onset, or Table 1 ")
-        lines.append("  beyond its validity): no prediction; the warnings column says which")
+        lines.append("  beyond its validity): the prediction shown is not to be trusted; the")
+        lines.append("  warnings column says why")
     return "\n".join(lines)
 
 
