@@ -534,3 +534,24 @@ def test_a_missing_mesh_file_says_so_without_meshio(tmp_path, monkeypatch):
     monkeypatch.setattr(mesh_io, "_meshio", no_meshio)
     with pytest.raises(ValueError, match="does not exist"):
         mesh_io.read_mesh(tmp_path / "nope.obj")
+
+
+def test_surface_runs_flag_curvature_beyond_the_expansion(tmp_path):
+    """Regression: a capsule of radius 2 h (wavelength 9 h) ran with validity 0 and
+    in_range true. The surface criterion equals the sphere's own validity measure on a
+    sphere (k1 = k2 = 1/R), and stays silent on a large one."""
+    from gsh_pypde import Sphere, SurfaceOfRevolutionGrid
+    from gsh_pypde.workflows.run import surface_curvature_note
+
+    planar = GSHParameters.from_dimensionless(eta=0.328, nu=0.5, sigma_e=1.0)
+    sphere16 = GSHParameters.from_dimensionless(eta=0.328, nu=0.5, kappa=1 / 16, sigma_e=1.0)
+    note = surface_curvature_note(planar, SurfaceOfRevolutionGrid(Sphere(16.0), 33, 64))
+    assert note is not None and f"= {sphere16.validity:.3g} >" in note
+    assert surface_curvature_note(planar, SurfaceOfRevolutionGrid(Sphere(80.0), 33, 64)) is None
+    cfg = RunConfig(
+        geometry="capsule", capsule_radius=2.0, capsule_length=4.0, t_end=5.0, steady_rtol=0,
+        scene={"eta": 0.328, "sigma_e": 1.0},
+    )  # fmt: skip
+    res = run_scene(cfg, tmp_path / "c", progress=False)
+    assert res.summary["regime"]["in_range"] is False
+    assert any("principal curvature" in n for n in res.summary["regime"]["notes"])

@@ -61,7 +61,13 @@ from .. import plotting
 from ..grids import MeshGrid, mesh_io
 from ..grids.mesh import MIN_VERTICES_PER_WAVELENGTH
 from ..morphology import analyze
-from ..parameters import SCENE_KEYS, CurvatureExpansionWarning, GSHParameters, params_from_scene
+from ..parameters import (
+    SCENE_KEYS,
+    VALIDITY_WARN,
+    CurvatureExpansionWarning,
+    GSHParameters,
+    params_from_scene,
+)
 from ..pde import GSHPDE
 from ..solvers.spectral import SPARSE_DEFAULT_SCHEME
 from ..tools.io import (
@@ -497,7 +503,7 @@ class _CheckpointTracker(TrackerBase):
         write_csv_atomic(self.out / _SERIES_FILE, self.series(), COLUMNS)
 
 
-def _build(config: RunConfig) -> tuple[GSHParameters, Any, dict, dict, list[str]]:
+def _build(config: RunConfig) -> tuple[GSHParameters, Any, dict, dict, list[str], list[str]]:
     """Parameters, grid, model and resolution; every warning logged once and returned."""
     num = config.settings()
     with warnings.catch_warnings(record=True) as caught:
@@ -519,11 +525,37 @@ def _build(config: RunConfig) -> tuple[GSHParameters, Any, dict, dict, list[str]
     )
     for w in warns:
         _logger.warning("warning: %s", w)
-    for note in params.regime:
+    notes = [*params.regime]
+    if config.geometry in SURFACE_GEOMETRIES:
+        note = surface_curvature_note(params, grid)
+        if note is not None:
+            notes.append(note)
+    for note in notes:
         _logger.warning("outside the closed forms' range: %s", note)
     _logger.info("model: %s", model["description"])
     _logger.info("resolution: %s", resolution["reason"])
-    return params, grid, model, resolution, warns
+    return params, grid, model, resolution, warns, notes
+
+
+def surface_curvature_note(params: GSHParameters, grid: Any) -> str | None:
+    r"""Why the curvature expansion fails on a surface, or None: the validity measure
+    :math:`12(1+\nu)\kappa^2\eta^{-4/3}` of the sphere (:attr:`GSHParameters.validity`)
+    with :math:`\kappa` the surface's largest principal curvature (times h) and
+    :math:`\eta^{-4/3} = k_c^{-4}`. A sphere's own scenes check their radius already."""
+    inv = grid.point_invariants()
+    r2, k = np.asarray(inv["R"], dtype=float), np.asarray(inv["K"], dtype=float)
+    # k1^2 + k2^2 = R and k1 k2 = K: the larger principal curvature squared
+    kmax2 = float(np.max(0.5 * (r2 + np.sqrt(np.maximum(r2 * r2 - 4.0 * k * k, 0.0)))))
+    nu = params.nu if params.nu is not None else 0.5
+    v = 12.0 * (1.0 + nu) * kmax2 / params.k_c**4
+    if v <= VALIDITY_WARN:
+        return None
+    return (
+        f"the surface's largest principal curvature h / r = {math.sqrt(kmax2):.3g} gives "
+        f"12(1+nu) kappa^2 eta^(-4/3) = {v:.3g} > {VALIDITY_WARN:g}: the curvature "
+        "expansion behind the GSH is unreliable there (a larger surface, or a smaller "
+        "wavelength)"
+    )
 
 
 def _resume(config: RunConfig, out: Path | None, grid: Any):
@@ -602,7 +634,7 @@ def run_scene(
     """
     config = config or RunConfig()
     # the scene and the grid first: bad input leaves no (empty) output directory behind
-    params, grid, model, resolution, warns = _build(config)
+    params, grid, model, resolution, warns, notes = _build(config)
     out_dir = prepare_output_dir(out, create_parents=create_parents) if out is not None else None
     eq = GSHPDE(params, local_b=config.local_b)
     if config.local_b:
@@ -675,6 +707,7 @@ def run_scene(
             evo = _nothing_to_do(state, t_start)
         summary = _summary(config, params, eq, evo, model, resolution, warns, t_start, wall0, num)
         _add_earlier_legs(summary, out_dir, t_start)
+        summary["regime"] = {"in_range": not notes, "notes": notes}
         rows = previous + energy.data
         if out_dir is not None:
             _write_outputs(out_dir, evo, summary, rows)
