@@ -59,7 +59,10 @@ def test_sweep_spec_fuzz(key, value):
     except TypeError as err:  # pragma: no cover
         pytest.fail(f"TypeError instead of ValueError for {key}={value!r}: {err}")
     else:
-        assert getattr(spec, key) == value
+        if key == "t_min" and value is None:  # None: the default, which follows t_relax
+            assert spec.t_min == min(3000.0, spec.t_relax)
+        else:
+            assert getattr(spec, key) == value
 
 
 @settings(max_examples=100, deadline=None)
