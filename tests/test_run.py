@@ -303,3 +303,13 @@ def test_bad_scene_leaves_no_output_directory(tmp_path, monkeypatch, capsys):
     assert main(["run", "--geometry", "sphere", "--eta", "0.3", "--out", "o", "--quiet"]) == 2
     assert "eta" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_finished_run_extended_counts_both_legs(tmp_path):
+    """The summary of a run extended to a later t_end counts the steps and wall time of
+    the finished leg too (a review found them dropped: only the new leg was counted)."""
+    cfg = {**SMALL, "steady_rtol": 0}
+    first = run_scene(RunConfig(**cfg, t_end=20.0), tmp_path, progress=False).summary
+    second = run_scene(RunConfig(**cfg, t_end=40.0), tmp_path, progress=False).summary
+    assert second["t_start"] == pytest.approx(20.0) and second["legs"] == 2
+    assert second["steps"] == first["steps"] + second["this_leg"]["steps"]

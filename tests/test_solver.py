@@ -531,6 +531,15 @@ def test_time_ranges_that_run_nothing_are_refused(t_range, rng):
         evolve(eq, state, t_range)
 
 
+def test_a_numpy_scalar_time_range_is_a_number(rng):
+    """py-pde reads t_range with float() first: a 0-d array or numpy scalar is T."""
+    eq = GSHPDE(PLANAR)
+    state = pde.ScalarField.random_normal(_box(PLANAR, 2, 16), 0.1, rng=rng)
+    for t_range in (np.array(2.0), np.float64(2.0)):
+        res = eq.solve(state, t_range, 1.0, None, solver="spectral_etd")
+        assert np.all(np.isfinite(res.data))
+
+
 def test_random_state_refuses_nan_and_negative_noise():
     """Regression: std = NaN returned a NaN field, std < 0 was accepted."""
     grid = _box(PLANAR, 2, 8)

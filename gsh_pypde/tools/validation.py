@@ -112,7 +112,14 @@ def check_choice(name: str, value: Any, allowed: Iterable[Any]) -> Any:
 def check_time_range(t_range: Any, name: str = "t_range") -> tuple[float, float]:
     """py-pde's time range: ``T`` (from 0) or ``(t_start, t_end)``, finite, with
     ``t_end >= t_start``; returned as a pair of floats."""
-    single = isinstance(t_range, (numbers.Real, str, bytes)) and not isinstance(t_range, bool)
+    if isinstance(t_range, (str, bytes, bool)):
+        single = True  # refused below, naming t_end
+    else:
+        try:  # as py-pde reads it: a number (also a numpy scalar or 0-d array) is T
+            float(t_range)
+            single = True
+        except (TypeError, ValueError):
+            single = False
     pair = (0.0, t_range) if single else t_range
     try:
         t0, t1 = pair

@@ -734,10 +734,8 @@ def _add_earlier_legs(summary: dict[str, Any], out: Path | None, t_start: float)
         before = json.loads(path.read_text())
     except (OSError, ValueError):
         return
-    if before.get("status") == "finished" or not math.isclose(
-        float(before.get("t_end", -1.0)), t_start, rel_tol=1e-12, abs_tol=1e-12
-    ):
-        return  # not the leg this one continues
+    if not math.isclose(float(before.get("t_end", -1.0)), t_start, rel_tol=1e-12, abs_tol=1e-12):
+        return  # not the leg this one continues (a finished one extended to a later t_end is)
     summary["legs"] = int(before.get("legs", 1)) + 1
     if summary["steps"] is not None:
         summary["steps"] += int(before.get("steps") or 0)
