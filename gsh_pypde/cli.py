@@ -29,6 +29,7 @@ from collections.abc import Callable, Sequence
 from typing import Any, NoReturn
 
 from . import theory
+from .geometries.base import OptionNotApplicable
 from .parameters import DEFAULT_SCENE, SCENE_KEYS, GSHParameters, params_from_scene
 from .tools.io import jsonable
 
@@ -221,29 +222,70 @@ def _add_params_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
+# ---------------------------------------------------------------------- geometry flags
+def _flag(name: str) -> str:
+    return "--" + name.replace("_", "-")
+
+
+_OPTION_TYPES = {"length": "_float", "float": "_float", "int": "_int", "path": "str"}
+
+
+def add_geometry_arguments(g: argparse._ArgumentGroup, geometries: Sequence[str]) -> None:
+    """``--geometry`` and one flag per option of the registered geometries (generated
+    from their options' dataclasses, :mod:`gsh_pypde.geometries`): every command that
+    runs a geometry gets the same flags; which applies is decided by the geometry."""
+    from .geometries import GEOMETRIES, all_options
+
+    g.add_argument(
+        "--geometry",
+        choices=tuple(geometries),
+        help="default planar; " + "; ".join(f"{n}: {GEOMETRIES[n].summary}" for n in geometries),
+    )
+    types = {"_float": _float, "_int": _int, "str": str}
+    for name, (f, owners) in all_options().items():
+        owners = [o for o in owners if o in geometries]
+        if not owners:
+            continue
+        specs = [next(x for x in _fields(o) if x.name == name) for o in owners]
+        counts = {s.metadata["count"] for s in specs}
+        helps: dict[str, list[str]] = {}
+        for o, s in zip(owners, specs, strict=True):
+            helps.setdefault(s.metadata["help"], []).append(o)
+        text = "; ".join(f"{', '.join(os_)}: {h}" for h, os_ in helps.items())
+        kw: dict[str, Any] = {"dest": name, "help": text}
+        kw["type"] = types[_OPTION_TYPES[f.metadata["kind"]]]
+        if counts != {None}:
+            kw["nargs"] = counts.pop() if len(counts) == 1 else "+"
+        metavars = {s.metadata["metavar"] for s in specs}
+        if kw.get("nargs") == "+":
+            kw["metavar"] = "L"
+        elif len(metavars) == 1 and None not in metavars:
+            kw["metavar"] = metavars.pop()
+        g.add_argument(_flag(name), **kw)
+
+
+def _fields(geometry: str) -> tuple[dataclasses.Field, ...]:
+    from .geometries import GEOMETRIES
+
+    return dataclasses.fields(GEOMETRIES[geometry].Options)
+
+
+def geometry_options_from_args(args: argparse.Namespace) -> dict[str, Any]:
+    """The geometry options given on the command line (flag dest = option name)."""
+    from .geometries import all_options
+
+    return {k: getattr(args, k) for k in all_options() if getattr(args, k, None) is not None}
+
+
+def _not_applicable(err: Any, command: str) -> str:
+    """The one line for an option given to a geometry that does not have it."""
+    return (
+        f"gsh-pypde {command}: error: {_flag(err.name)} does not apply to --geometry "
+        f"{err.geometry} ({err.where})"
+    )
+
+
 # ---------------------------------------------------------------------- run
-#: flags of ``run`` that set resolution, and the geometries they apply to
-_RESOLUTION_FLAGS = {
-    "size": ("--size", ("planar", "spherical-sym")),
-    "n": ("--n", ("planar", "spherical-sym")),
-    "lmax": ("--lmax", ("sphere",)),
-    "R1": ("--R1", ("torus", "torus-mesh")),
-    "R2": ("--R2", ("torus", "torus-mesh")),
-    "axes": ("--axes", ("ellipsoid",)),
-    "capsule_radius": ("--capsule-radius", ("capsule",)),
-    "capsule_length": ("--capsule-length", ("capsule",)),
-    "vertices_per_wavelength": (
-        "--vertices-per-wavelength",
-        ("ellipsoid", "capsule", "torus-mesh"),
-    ),
-    "mesh": ("--mesh", ("mesh",)),
-    "scale": ("--scale", ("mesh",)),
-}
-
-#: geometries whose curvature comes from the surface (no --kappa, --R-over-h, --radius)
-_SURFACE_GEOMETRIES = ("torus", "ellipsoid", "capsule", "torus-mesh", "mesh")
-
-
 def _add_output_arguments(
     g: argparse._ArgumentGroup, default: str, *, resumable: bool = True
 ) -> None:
@@ -266,53 +308,18 @@ def _add_run_arguments(p: argparse.ArgumentParser) -> None:
         "scene_file", nargs="?", help="TOML scene file (flags given as well override it)"
     )
     add_scene_arguments(p, raw=True)
-    g = p.add_argument_group("simulation")
-    g.add_argument(
-        "--geometry",
-        choices=("planar", "sphere", "torus", "spherical-sym", *_SURFACE_GEOMETRIES[1:]),
-        help="planar periodic patch (default), the surface of a sphere, a torus (--R1, "
-        "--R2; default Fig. S2 coefficients), py-pde's SphericalSymGrid (u(r) in a ball), "
-        "or a triangle mesh: an ellipsoid (--axes), a capsule (--capsule-radius, "
-        "--capsule-length), the torus as a mesh, or a closed mesh from a file (--mesh)",
-    )
-    g.add_argument("--R1", type=_float, help="torus major radius in units of h (default 80)")
-    g.add_argument("--R2", type=_float, help="torus minor radius in units of h (default 16)")
-    g.add_argument(
-        "--axes",
-        type=_float,
-        nargs=3,
-        metavar=("A", "B", "C"),
-        help="ellipsoid semi-axes along x, y, z in units of h (default 24 24 48)",
-    )
-    g.add_argument(
-        "--capsule-radius", dest="capsule_radius", type=_float, help="capsule radius (20 h)"
-    )
-    g.add_argument(
-        "--capsule-length",
-        dest="capsule_length",
-        type=_float,
-        help="capsule cylinder length (60 h)",
-    )
-    g.add_argument(
-        "--vertices-per-wavelength",
-        dest="vertices_per_wavelength",
-        type=_float,
-        metavar="V",
-        help="mesh resolution of the shapes, >= 6 (default 8; draft 6, high 12)",
-    )
-    g.add_argument("--mesh", metavar="FILE", help="closed triangle mesh (OBJ, STL, PLY, ...)")
-    g.add_argument("--scale", type=_float, help="mesh length unit in units of h (default 1)")
+    from .geometries import GEOMETRIES
+
+    g = p.add_argument_group("surface and resolution (each flag applies to the geometries named)")
+    add_geometry_arguments(g, list(GEOMETRIES))
     g.add_argument(
         "--local-b",
         dest="local_b",
         action="store_true",
-        help="torus and meshes: b from SI Eq. 33c at every point (default: the scene's b)",
+        help="surfaces (torus, spheroid, meshes): b from SI Eq. 33c at every point "
+        "(default: the scene's b)",
     )
-    g.add_argument("--size", type=_float, help="patch side (planar) / ball radius (spherical-sym)")
-    g.add_argument(
-        "--n", type=_int, help="points per side / radial points (default 8 per wavelength)"
-    )
-    g.add_argument("--lmax", type=_int, help="spherical harmonic degree (sphere)")
+    g = p.add_argument_group("simulation")
     g.add_argument(
         "--t-end", dest="t_end", type=_float, help="simulated time (default 2000; torus 20000)"
     )
@@ -404,41 +411,6 @@ def _picture_trackers(args: argparse.Namespace, config: Any, out: str) -> tuple[
     return factories, window
 
 
-def _check_resolution_flags(command: str, given: dict[str, Any]) -> None:
-    """--size and --lmax of sweep and scan: each applies to one geometry only."""
-    geometry = given.get("geometry", "planar")
-    for dest, flag, allowed in (("size", "--size", "planar"), ("lmax", "--lmax", "sphere")):
-        if dest in given and geometry != allowed:
-            raise UsageError(
-                f"gsh-pypde {command}: error: {flag} does not apply to --geometry {geometry} "
-                f"(it is for {allowed})"
-            )
-
-
-def _check_run_flags(args: argparse.Namespace, geometry: str) -> None:
-    """Flags that do not apply to the geometry are errors (exit 2, one line)."""
-    for dest, (flag, geometries) in _RESOLUTION_FLAGS.items():
-        if getattr(args, dest, None) is not None and geometry not in geometries:
-            raise UsageError(
-                f"gsh-pypde run: error: {flag} does not apply to --geometry {geometry} "
-                f"(it is for {', '.join(geometries)})"
-            )
-    if geometry in _SURFACE_GEOMETRIES:
-        given = [f for d, f in _CURVATURE_FLAGS.items() if getattr(args, d, None) is not None]
-        if given:
-            where = "--R1 and --R2" if geometry in ("torus", "torus-mesh") else "the shape"
-            verb = "does" if len(given) == 1 else "do"
-            raise UsageError(
-                f"gsh-pypde run: error: {', '.join(given)} {verb} not apply to --geometry "
-                f"{geometry} (its curvature comes from {where})"
-            )
-    elif getattr(args, "local_b", False):
-        raise UsageError(
-            f"gsh-pypde run: error: --local-b does not apply to --geometry {geometry} (it is "
-            f"for {', '.join(_SURFACE_GEOMETRIES)})"
-        )
-
-
 def _config_from_args(args: argparse.Namespace):
     from .workflows.run import RunConfig, load_scene_file
 
@@ -446,27 +418,9 @@ def _config_from_args(args: argparse.Namespace):
     scene = dict(settings.pop("scene", {}))
     scene.update(scene_from_args(args))
     settings["scene"] = scene
-    keys = (
-        "geometry",
-        "size",
-        "n",
-        "lmax",
-        "R1",
-        "R2",
-        *("axes", "capsule_radius", "capsule_length", "vertices_per_wavelength"),
-        *("mesh", "scale"),
-        "t_end",
-        "tolerance",
-        "dt",
-        "seed",
-        "noise",
-        "scheme",
-        "dealias",
-        "accuracy",
-        "max_wall",
-        "threads",
-    )
-    for key in keys:
+    settings.update(geometry_options_from_args(args))
+    keys = ("geometry", "t_end", "tolerance", "dt", "seed", "noise", "scheme", "dealias")
+    for key in (*keys, "accuracy", "max_wall", "threads"):
         if getattr(args, key, None) is not None:
             settings[key] = getattr(args, key)
     if args.dt is not None:
@@ -475,11 +429,7 @@ def _config_from_args(args: argparse.Namespace):
         settings["steady_rtol"] = 0.0
     if args.local_b:
         settings["local_b"] = True
-    _check_run_flags(args, settings.get("geometry", "planar"))
-    try:
-        return RunConfig(**settings)
-    except TypeError as err:  # wrong types from a scene file
-        raise ValueError(str(err)) from None
+    return RunConfig(**settings)
 
 
 def _report_stop(result: Any, what: str) -> None:
@@ -535,11 +485,11 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------- sweep
 def _add_sweep_arguments(p: argparse.ArgumentParser) -> None:
-    g = p.add_argument_group("scene")
-    g.add_argument("--eta", type=_float, help="moduli ratio 3 E_s / E_f (default 0.328)")
-    g.add_argument("--nu", type=_float, help="Poisson ratio (default 0.5)")
-    g.add_argument("--c1", type=_float, help="cubic stretching constant (default 0.0188)")
-    g.add_argument("--R-over-h", dest="R_over_h", type=_float, help="radius / thickness (40)")
+    from .geometries import GEOMETRIES
+
+    add_scene_arguments(p)
+    g = p.add_argument_group("surface and resolution (each flag applies to the geometries named)")
+    add_geometry_arguments(g, list(GEOMETRIES))
     g = p.add_argument_group("sweep")
     g.add_argument(
         "--up",
@@ -556,9 +506,6 @@ def _add_sweep_arguments(p: argparse.ArgumentParser) -> None:
         help="Sigma_e values going down (default: the same lines, downwards); a branch "
         "not given keeps its default",
     )
-    g.add_argument("--geometry", choices=("planar", "sphere"), help="default planar")
-    g.add_argument("--size", type=_float, help="planar patch side in units of h (planar)")
-    g.add_argument("--lmax", type=_int, help="spherical harmonic degree (sphere)")
     g.add_argument("--t-relax", dest="t_relax", type=_float, help="max relaxation per value")
     g.add_argument("--t-min", dest="t_min", type=_float, help="min relaxation per value")
     g.add_argument("--kick", type=_float, help="noise added before each value (h)")
@@ -570,35 +517,58 @@ def _add_sweep_arguments(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument("--tolerance", type=_float, help="solver tolerance (default 1e-4)")
     g.add_argument("--seed", type=_int, help="random seed")
-    _add_output_arguments(g, "runs/sweep-R<R/h>")
+    _add_output_arguments(g, "runs/sweep-R<R/h> (runs/sweep-<geometry> without R/h)")
+
+
+#: eta of a sweep whose scene gives no material (the paper's PDMS bilayer)
+DEFAULT_ETA = DEFAULT_SCENE["eta"]
+
+
+def _material_from_args(args: argparse.Namespace, command: str, geometry: str) -> dict:
+    """eta, nu, c1 and R_over_h of a sweep or scan from the run's scene flags (the
+    moduli or eta; kappa, R/h or radius and thickness); Sigma_e is what they vary."""
+    from .geometries import get_geometry
+
+    scene = scene_from_args(args)
+    if "sigma_e" in scene:
+        raise UsageError(
+            f"gsh-pypde {command}: error: --sigma-e does not apply: the {command} varies "
+            "Sigma_e (give its values with "
+            + ("--up / --down)" if command == "sweep" else "--sigma-e S [S ...])")
+        )
+    get_geometry(geometry).check_scene(scene)
+    if not scene:
+        return {}
+    material = {} if {"eta", "E_film", "E_substrate"} & set(scene) else {"eta": DEFAULT_ETA}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # reported when the values run
+        p = params_from_scene({**material, **scene, "sigma_e": 0.0})
+    out = {"eta": p.eta, "nu": p.nu, "c1": p.c1}
+    out = {k: v for k, v in out.items() if k in scene or k == "eta"}
+    if any(k in scene for k in ("kappa", "R_over_h", "radius")):
+        out["R_over_h"] = p.radius  # None: kappa 0, a flat film
+    return out
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    from .geometries import get_geometry
     from .workflows.sweeps import SweepSpec, sweep
 
-    keys = (
-        "eta",
-        "nu",
-        "c1",
-        "R_over_h",
-        "geometry",
-        "size",
-        "lmax",
-        "t_relax",
-        "t_min",
-        "kick",
-        "down_start",
-        "tolerance",
-        "seed",
-    )
-    kw: dict[str, Any] = {k: getattr(args, k) for k in keys if getattr(args, k) is not None}
+    geometry = args.geometry or "planar"
+    kw: dict[str, Any] = _material_from_args(args, "sweep", geometry)
+    if get_geometry(geometry).curvature == "surface":
+        kw["R_over_h"] = None  # the curvature comes from the surface
+    keys = ("t_relax", "t_min", "kick", "down_start", "tolerance", "seed")
+    kw.update({k: getattr(args, k) for k in keys if getattr(args, k) is not None})
+    kw["geometry"] = geometry
+    kw["geometry_options"] = geometry_options_from_args(args)
     if args.up is not None:
         kw["sigma_up"] = args.up
     if args.down is not None:
         kw["sigma_down"] = args.down
-    _check_resolution_flags("sweep", kw)
     spec = SweepSpec(**kw)
-    out = args.out or f"runs/sweep-R{spec.R_over_h:g}"
+    name = f"R{spec.R_over_h:g}" if spec.R_over_h is not None else spec.geometry
+    out = args.out or f"runs/sweep-{name}"
     result = sweep(
         spec, out, progress=not args.quiet, max_wall=args.max_wall, create_parents=not args.out
     )
@@ -612,8 +582,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             )
         )
     elif not args.quiet:
+        where = f"R/h = {spec.R_over_h:g}" if spec.R_over_h is not None else "no R/h"
         print(
-            f"sweep at R/h = {spec.R_over_h:g} ({result.status}): files in {out}/ "
+            f"sweep on {spec.geometry} at {where} ({result.status}): files in {out}/ "
             "(sweep.csv, bifurcation.png, summary.json)"
         )
         for key, th in result.thresholds.items():
@@ -626,7 +597,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                     f"({th['labels'][0]} -> {th['labels'][1]})"
                 )
             )
-            print(f"  {key:<28} {where:<58} analytic (Eq. 3) {th['analytic']:.4g}")
+            eq3 = "none" if th["analytic"] is None else f"{th['analytic']:.4g}"
+            print(f"  {key:<28} {where:<58} analytic (Eq. 3) {eq3}")
     _report_stop(result, "the sweep")
     return result.exit_code
 
@@ -637,7 +609,8 @@ def _list(values: Sequence[float]) -> str:
 
 
 def _add_scan_arguments(p: argparse.ArgumentParser) -> None:
-    from .workflows.scans import PATCH_WAVELENGTHS, SCAN_GEOMETRIES, default_spec
+    from .geometries import GEOMETRIES
+    from .workflows.scans import default_spec
 
     d = default_spec()
     g = p.add_argument_group("points (the product eta x R/h x Sigma_e)")
@@ -662,18 +635,9 @@ def _add_scan_arguments(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument("--nu", type=_float, help=f"Poisson ratio (default {d.nu:g})")
     g.add_argument("--c1", type=_float, help=f"cubic stretching constant (default {d.c1:g})")
+    g = p.add_argument_group("surface and resolution (each flag applies to the geometries named)")
+    add_geometry_arguments(g, list(GEOMETRIES))
     g = p.add_argument_group("simulation")
-    g.add_argument(
-        "--geometry",
-        choices=SCAN_GEOMETRIES,
-        help="planar patch with curvature-derived coefficients (default) or sphere",
-    )
-    g.add_argument(
-        "--size",
-        type=_float,
-        help=f"planar patch side in h (default {PATCH_WAVELENGTHS:g} wavelengths)",
-    )
-    g.add_argument("--lmax", type=_int, help="sphere degree (default from k_c R)")
     g.add_argument("--t-end", dest="t_end", type=_float, help=f"default {d.t_end:g}")
     g.add_argument("--tolerance", type=_float, help=f"solver tolerance (default {d.tolerance:g})")
     g.add_argument("--seed", type=_int, help="base seed; point i uses seed + i (default 0)")
@@ -687,24 +651,18 @@ def _add_scan_arguments(p: argparse.ArgumentParser) -> None:
 
 def cmd_scan(args: argparse.Namespace) -> int:
     """``gsh-pypde scan``: 0 if every point ran, 1 if some failed (ValueError: bad input)."""
+    from .geometries import get_geometry
     from .workflows.executors import make_executor
     from .workflows.scans import CSV, FIELDS, JOURNAL, PNG, default_spec, format_table, scan
 
-    keys = (
-        "R_over_h",
-        "sigma_e",
-        "eta",
-        "nu",
-        "c1",
-        "geometry",
-        "size",
-        "lmax",
-        "t_end",
-        "tolerance",
-        "seed",
-    )
+    keys = ("R_over_h", "sigma_e", "eta", "nu", "c1", "geometry", "t_end", "tolerance", "seed")
     changes = {k: getattr(args, k) for k in keys if getattr(args, k, None) is not None}
-    _check_resolution_flags("scan", changes)
+    geometry = changes.get("geometry", "planar")
+    if get_geometry(geometry).curvature == "surface":
+        if "R_over_h" in changes:
+            get_geometry(geometry).check_scene({"R_over_h": changes["R_over_h"][0]})
+        changes["R_over_h"] = None  # each point has the surface's own curvature
+    changes["geometry_options"] = geometry_options_from_args(args)
     spec = dataclasses.replace(default_spec(), **changes)
     out = args.out or "runs/scan"
     try:
@@ -978,6 +936,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args._run(args) or 0)
     except UsageError as err:
         print(str(err), file=sys.stderr)
+        return EXIT_USAGE
+    except OptionNotApplicable as err:
+        print(_not_applicable(err, getattr(args, "command", "")), file=sys.stderr)
         return EXIT_USAGE
     except ValueError as err:
         print(f"gsh-pypde {getattr(args, 'command', '')}: error: {err}", file=sys.stderr)

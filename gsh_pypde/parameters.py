@@ -462,32 +462,50 @@ class GSHParameters:
 
     @property
     def regime(self) -> tuple[str, ...]:
-        r"""Why the closed-form predictions do not hold for this scene (empty: they do).
+        """Why the closed-form predictions do not hold for this scene (empty: they do):
+        the sentences of :attr:`regime_notes`."""
+        return tuple(message for _, message in self.regime_notes)
 
-        Three conditions, each a sentence: :math:`a \le 0` (the uniform mode is unstable
-        too, :math:`1 - A \ge 1`: SI Eq. 75, Eq. 3 and Eq. 4 no longer apply);
-        :math:`1 - A >` :data:`EPSILON_WARN` (far from onset: the weakly nonlinear
-        expansion is qualitative at best); :attr:`validity` > :data:`VALIDITY_WARN`
-        (the truncated curvature expansion of Table 1 is unreliable).
+    @property
+    def regime_notes(self) -> tuple[tuple[str, str], ...]:
+        r"""The regime check, one ``(key, sentence)`` per reason (empty: in range).
+
+        The one check every command and the explorer use: :math:`a \le 0`
+        (``"uniform_unstable"``: the uniform mode is unstable too, :math:`1 - A \ge 1`:
+        SI Eq. 75, Eq. 3 and Eq. 4 no longer apply); :math:`1 - A >`
+        :data:`EPSILON_WARN` (``"far_from_onset"``: the weakly nonlinear expansion is
+        qualitative at best); :attr:`validity` > :data:`VALIDITY_WARN`
+        (``"curvature_expansion"``: the truncated curvature expansion of Table 1 is
+        unreliable); :math:`\eta >` :data:`ETA_WARN` (``"stiffness_ratio"``: the
+        substrate is not much softer than the film).
         """
         notes = []
         eps = 1.0 - self.normal_form.A
         if self.a <= 0:
-            notes.append(
+            notes.append((
+                "uniform_unstable",
                 f"a = {self.a:.3g} <= 0: the uniform mode is unstable too (1 - A = "
-                f"{eps:.3g} >= 1), so SI Eq. 75, Eq. 3 and Eq. 4 do not apply"
-            )
+                f"{eps:.3g} >= 1), so SI Eq. 75, Eq. 3 and Eq. 4 do not apply",
+            ))  # fmt: skip
         elif eps > EPSILON_WARN:
-            notes.append(
+            notes.append((
+                "far_from_onset",
                 f"1 - A = {eps:.3g} > {EPSILON_WARN:g}: far from onset, the weakly "
-                "nonlinear predictions are qualitative at best"
-            )
+                "nonlinear predictions are qualitative at best",
+            ))  # fmt: skip
         v = self.validity
         if v is not None and v > VALIDITY_WARN:
-            notes.append(
+            notes.append((
+                "curvature_expansion",
                 f"12(1+nu) kappa^2 eta^(-4/3) = {v:.3g} > {VALIDITY_WARN:g}: the truncated "
-                "curvature expansion of Table 1 is unreliable"
-            )
+                "curvature expansion of Table 1 is unreliable",
+            ))  # fmt: skip
+        if self.eta is not None and self.eta > ETA_WARN:
+            notes.append((
+                "stiffness_ratio",
+                f"eta = 3 E_s/E_f = {self.eta:.3g} > {ETA_WARN:g}: the substrate is not much "
+                "softer than the film; the stiff-film expansion is unreliable",
+            ))  # fmt: skip
         return tuple(notes)
 
     @property

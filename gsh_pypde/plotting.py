@@ -621,11 +621,14 @@ def plot_bifurcation(
     ``morphology`` list (marker fill: pattern colour) and ``label``.
     """
     fig, ax = _axes(ax, size=(8.4, 4.6))
-    b = theory.boundaries_eq3(kappa, c1)
-    bu = theory.Bu_star_leading(kappa, c1)
-    lo, hi = sigma_range or (2.0 * b["hexagon_onset"], 1.25 * b["bistable_labyrinth"])
-    _theory_curves(ax, b, bu, lo, hi)
-    _threshold_lines(ax, b, lo, hi)
+    if kappa:  # the closed forms need one curvature h / R > 0
+        b = theory.boundaries_eq3(kappa, c1)
+        bu = theory.Bu_star_leading(kappa, c1)
+        lo, hi = sigma_range or (2.0 * b["hexagon_onset"], 1.25 * b["bistable_labyrinth"])
+        _theory_curves(ax, b, bu, lo, hi)
+        _threshold_lines(ax, b, lo, hi)
+    else:
+        lo, hi = sigma_range or (-0.5, 8.0)
     for sweep in sweeps or ():
         _sweep_branch(ax, sweep)
     ax.set_xlim(lo, hi)
@@ -633,7 +636,8 @@ def plot_bifurcation(
     ax.set_xlabel(r"excess stress $\Sigma_e = \sigma/\sigma_c - 1$  (dimensionless)")
     ax.set_ylabel(r"amplitude $U = \max u - \min u$  [h]")
     _bifurcation_legend(ax, list(sweeps or ()))
-    ax.set_title(title or f"bifurcation diagram, $R/h$ = {1 / kappa:.4g} ($c_1$ = {c1:g})")
+    where = f"$R/h$ = {1 / kappa:.4g}" if kappa else "no single curvature: no closed forms"
+    ax.set_title(title or f"bifurcation diagram, {where} ($c_1$ = {c1:g})")
     return fig
 
 
@@ -686,9 +690,10 @@ def plot_run(state: Any, *, title: str | None = None, scene: Any = None):
     return fig
 
 
-def plot_sweep(rows: Sequence[Any], kappa: float, c1: float = C1_DEFAULT, *, ax=None):
+def plot_sweep(rows: Sequence[Any], kappa: float | None, c1: float = C1_DEFAULT, *, ax=None):
     """Fig. 4-style diagram of a stress sweep (rows with direction, sigma_e, amplitude
-    and morphology) with Eq. 4 and U_L overlaid."""
+    and morphology) with Eq. 4 and U_L overlaid (not without a curvature, ``kappa``
+    None or 0: a flat film or a surface whose curvature varies)."""
     get = (lambda r, k: r.get(k)) if rows and isinstance(rows[0], dict) else getattr
     sweeps = []
     for direction in ("up", "down"):
@@ -720,7 +725,10 @@ def _scan_label(row: dict[str, Any]) -> str:
 
 
 def plot_scan(rows: Sequence[Any], spec: Any) -> Figure:
-    """Fig. 3 style diagram of a scan (rows and its ScanSpec), one panel per eta."""
+    """Fig. 3 style diagram of a scan (rows and its ScanSpec), one panel per eta; on a
+    surface whose curvature varies (no R/h), the labels over Sigma_e and eta."""
+    if spec.R_over_h is None:
+        return _plot_surface_scan(rows, spec)
     etas = list(spec.eta)
     fig = new_figure(8.8 * len(etas), 4.8)
     axes = np.atleast_1d(fig.subplots(1, len(etas), squeeze=False)).ravel()
@@ -745,6 +753,46 @@ def plot_scan(rows: Sequence[Any], spec: Any) -> Figure:
         ax.set_xticks(list(spec.R_over_h), [f"{R:g}" for R in spec.R_over_h])
         ax.xaxis.set_minor_formatter(NullFormatter())
         ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    return fig
+
+
+def _plot_surface_scan(rows: Sequence[Any], spec: Any) -> Figure:
+    """Labels of a scan on a surface (no single curvature, so no Eq. 3 lines): Sigma_e
+    along x, eta along y, the marker in the colour of the simulated phase and the
+    per-region labels (where the surface has regions) beside it."""
+    fig = new_figure(8.8, 1.6 + 0.9 * len(spec.eta))
+    ax = fig.add_subplot()
+    for label in dict.fromkeys(_scan_label(r) for r in rows):
+        sel = [r for r in rows if _scan_label(r) == label]
+        ax.scatter(
+            [r["sigma_e"] for r in sel],
+            [r["eta"] for r in sel],
+            s=140,
+            c=PHASE_COLOURS.get(label, "grey"),
+            edgecolors="k",
+            label=label,
+            zorder=3,
+        )
+        for r in sel:
+            if r.get("regions"):
+                ax.annotate(
+                    r["regions"],
+                    (r["sigma_e"], r["eta"]),
+                    xytext=(0, 11),
+                    textcoords="offset points",
+                    ha="center",
+                    fontsize="x-small",
+                )
+    ax.set_xlabel(r"excess stress $\Sigma_e$")
+    ax.set_ylabel(r"$\eta = 3E_s/E_f$")
+    ax.set_yticks(list(spec.eta))
+    pad = 0.1 * max(max(spec.sigma_e) - min(spec.sigma_e), 1.0)
+    ax.set_xlim(min(spec.sigma_e) - pad, max(spec.sigma_e) + pad)
+    ax.set_title(
+        f"scan on {spec.geometry} (curvature from the surface; no Eq. 3 lines), "
+        f"t_end = {spec.t_end:g}"
+    )
+    ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return fig
 
 

@@ -38,6 +38,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .constants import C1_DEFAULT, C1_MAX, C1_MIN
+from .tools.validation import check_array
 from .tools.validation import check_range as _check_range
 from .tools.validation import check_real as _check_real
 
@@ -69,26 +70,6 @@ _STRIPES_STABLE = 4.0 / 3.0
 _HEX_UNSTABLE = 16.0 / 3.0
 
 
-def _arr(name: str, x, *, lo: float | None = None, lo_open: bool = False) -> np.ndarray:
-    try:
-        a = np.asarray(x, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number or array, got {x!r}") from None
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite, got {_show(a)}")
-    if lo is not None and np.any(a <= lo if lo_open else a < lo):
-        op = "<" if lo_open else "<="
-        raise ValueError(f"{name} = {_show(a)} is out of range (allowed: {lo:g} {op} {name})")
-    return a
-
-
-def _show(a: np.ndarray) -> str:
-    """A short text for a scalar or array in an error message."""
-    if a.ndim == 0:
-        return f"{float(a):g}"
-    return f"array of {a.size} values in [{np.nanmin(a):g}, {np.nanmax(a):g}]"
-
-
 def _out(a: np.ndarray):
     return float(a) if a.ndim == 0 else a
 
@@ -96,7 +77,7 @@ def _out(a: np.ndarray):
 # ---------------------------------------------------------------------- wavelength
 def planar_wavelength(eta):
     r"""Planar wrinkle wavelength in units of h, :math:`\lambda = 2\pi\eta^{-1/3}`."""
-    e = _arr("eta", eta, lo=0.0, lo_open=True)
+    e = check_array("eta", eta, lo=0.0, lo_open=True)
     return _out(2.0 * np.pi * e ** (-1.0 / 3.0))
 
 
@@ -108,7 +89,7 @@ def boundaries_eq3(kappa, c1: float = C1_DEFAULT) -> dict[str, float | np.ndarra
     which hexagons survive), ``hexagon_bistable`` :math:`\kappa^2/c_1^2` and
     ``bistable_labyrinth`` :math:`4\kappa^2/c_1^2`; ``flat`` is 0.
     """
-    k = _arr("kappa", kappa, lo=0.0)
+    k = check_array("kappa", kappa, lo=0.0)
     c1 = _check_range("c1", c1, lo=C1_MIN, hi=C1_MAX, lo_open=False, hi_open=False)
     r = k**2 / c1**2
     return {
@@ -209,14 +190,14 @@ def boundaries_normal_form(params: GSHParameters) -> dict[str, float]:
 # ---------------------------------------------------------------------- amplitudes
 def Bu_star_leading(kappa, c1: float = C1_DEFAULT):
     r"""Leading-order symmetry-breaking strength :math:`Bu_* \simeq 3\kappa/(4c_1)` (SI Eq. 81)."""
-    k = _arr("kappa", kappa, lo=0.0)
+    k = check_array("kappa", kappa, lo=0.0)
     c1 = _check_range("c1", c1, lo=C1_MIN, hi=C1_MAX, lo_open=False, hi_open=False)
     return _out(0.75 * k / c1)
 
 
 def hexagon_existence_threshold(Bu_star):
     r"""Lowest :math:`\Sigma_e` with a hexagon solution, :math:`-4(Bu_*)^2/45`."""
-    b = _arr("Bu_star", Bu_star)
+    b = check_array("Bu_star", Bu_star)
     return _out(-4.0 * b**2 / 45.0)
 
 
@@ -228,8 +209,8 @@ def hexagon_amplitude(sigma_e, Bu_star, *, branch: str = "stable"):
     :math:`Bu_* > 0` and :math:`\Sigma_e < 0`) the unstable one. Raises ValueError for
     :math:`\Sigma_e` below :func:`hexagon_existence_threshold`.
     """
-    s = _arr("sigma_e", sigma_e)
-    b = _arr("Bu_star", Bu_star, lo=0.0)
+    s = check_array("sigma_e", sigma_e)
+    b = check_array("Bu_star", Bu_star, lo=0.0)
     disc = b**2 + 45.0 * s / 4.0
     # the saddle node itself may come out a few ulp negative
     tol = 1e-12 * (b**2 + 45.0 * np.abs(s) / 4.0)
@@ -257,13 +238,13 @@ def U_hexagon(sigma_e, Bu_star, *, branch: str = "stable"):
 
 def U_labyrinth(sigma_e):
     r"""Peak-to-peak labyrinth (stripe) amplitude :math:`U_L = 2\sqrt{\Sigma_e}` (SI Eq. 80)."""
-    s = _arr("sigma_e", sigma_e, lo=0.0)
+    s = check_array("sigma_e", sigma_e, lo=0.0)
     return _out(2.0 * np.sqrt(s))
 
 
 def stripe_amplitude_planar(sigma_e):
     r"""Classical planar stripe amplitude :math:`\mathcal A_{el} = \sqrt{\Sigma_e}` (SI Eq. 67)."""
-    s = _arr("sigma_e", sigma_e, lo=0.0)
+    s = check_array("sigma_e", sigma_e, lo=0.0)
     return _out(np.sqrt(s))
 
 
@@ -272,7 +253,7 @@ def hexagon_amplitude_planar(sigma_e, nu: float):
 
     :math:`\mathcal A_{el} = 2\sqrt{\Sigma_e}/\sqrt{11 + 6\nu - 5\nu^2}`.
     """
-    s = _arr("sigma_e", sigma_e, lo=0.0)
+    s = check_array("sigma_e", sigma_e, lo=0.0)
     nu = _check_range("nu", nu, lo=-1.0, hi=0.5, hi_open=False)
     return _out(2.0 * np.sqrt(s) / math.sqrt(11.0 + 6.0 * nu - 5.0 * nu**2))
 

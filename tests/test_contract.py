@@ -274,7 +274,7 @@ def test_sweep_reports_curvature_warnings_once_and_records_them(tmp_path, caplog
     from gsh_pypde.workflows.sweeps import SweepSpec, sweep
 
     spec = SweepSpec(
-        eta=0.09, R_over_h=40, size=40, sigma_up=[0.5, 1.0], sigma_down=[1.0],
+        eta=0.09, R_over_h=40, geometry_options={"size": 40}, sigma_up=[0.5, 1.0], sigma_down=[1.0],
         t_relax=50, t_min=10,
     )  # fmt: skip
     with caplog.at_level("WARNING", logger="gsh_pypde"):

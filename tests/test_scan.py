@@ -422,7 +422,9 @@ def test_predictions_outside_their_range_are_marked(caplog):
     and the table 'lab / lab' like any prediction; only the CSV's warnings said so."""
     from gsh_pypde.workflows.scans.point import base_row
 
-    spec = ScanSpec(R_over_h=(40.0,), sigma_e=(1.0, 24.0), size=30.0, t_end=10.0)
+    spec = ScanSpec(
+        R_over_h=(40.0,), sigma_e=(1.0, 24.0), geometry_options={"size": 30.0}, t_end=10.0
+    )
     rows = []
     for task in spec.points():
         row = base_row(task)

@@ -14,7 +14,7 @@ from gsh_pypde.workflows.sweeps import SweepSpec, default_sweep_values, sweep, t
 # patch (about 27 x 31 h) keeps each value well under a second
 SMALL = {
     "R_over_h": 80.0,
-    "size": 30.0,
+    "geometry_options": {"size": 30.0},
     "sigma_up": [-0.05, 0.0, 0.3, 1.0, 3.0],
     "sigma_down": [3.0, 1.0, 0.3, 0.0, -0.05],
     "t_relax": 10000.0,
@@ -114,7 +114,10 @@ def test_default_values_straddle_the_loops():
     [
         (["--R-over-h", "0.5"], "R_over_h"),
         (["--t-relax", "-1"], "t_relax"),
-        (["--geometry", "torus"], "invalid choice"),
+        (["--geometry", "cube"], "invalid choice"),
+        (["--geometry", "sphere", "--size", "30"], "--size does not apply to --geometry sphere"),
+        (["--geometry", "torus", "--R-over-h", "40"], "--R-over-h does not apply"),
+        (["--sigma-e", "1"], "--sigma-e does not apply"),
         (["--eta", "4"], "eta"),
         (["--up", "-3"], "sigma_up"),
         (["--kick", "nan"], "kick"),

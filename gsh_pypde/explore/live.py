@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 from pde.trackers.base import FinishedSimulation, TrackerBase
 
+from ..tools.validation import check_int, check_range, check_real
 from ._core import (
     ACCURACY_PRESETS,
     GSHPDE,
@@ -71,14 +72,10 @@ LMAX_CAP = 128
 
 
 def _positive(name: str, value: Any, *, integer: bool = False, zero: bool = False) -> float:
-    ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-    ok = ok and (value >= 0 if zero else value > 0) and (not integer or int(value) == value)
-    if not ok:
-        kind = "integer" if integer else "number"
-        raise ValueError(
-            f"{name} = {value!r} is out of range (allowed: {kind} {name} {'>=' if zero else '>'} 0)"
-        )
-    return value
+    """A number > 0 (>= 0 with ``zero``; an integer with ``integer``)."""
+    if integer:
+        return check_int(name, value, minimum=0 if zero else 1)
+    return check_range(name, value, lo=0.0, lo_open=not zero)
 
 
 @dataclass(frozen=True)
@@ -372,9 +369,7 @@ class RampSettings:
 
     def __post_init__(self) -> None:
         for name in ("sigma_min", "sigma_max"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-                raise ValueError(f"{name} = {v!r} must be a finite number")
+            check_real(name, getattr(self, name))
         if not -1.0 <= self.sigma_min < self.sigma_max:
             raise ValueError(
                 f"sigma_min = {self.sigma_min!r}, sigma_max = {self.sigma_max!r} are out of "

@@ -8,12 +8,9 @@ a :class:`Readout`: the GSH coefficients (Table 1), the wavelength, the normal f
 criteria (SI Eq. 75), the Eq. 4 amplitudes, where the scene sits on the Fig. 3 diagram
 and the regime warnings:
 
-* ``curvature_expansion``: :math:`12(1+\nu)\kappa^2\eta^{-4/3}` above
-  :data:`~gsh_pypde.parameters.VALIDITY_WARN`; the truncated coefficients are unreliable;
-* ``uniform_unstable``: :math:`a \le 0`, i.e. :math:`1 - A \ge 1`: the uniform mode grows
-  too, the film takes a mean offset and Eq. 3 / Eq. 4 (weakly nonlinear) no longer apply;
-* ``stiffness_ratio``: :math:`\eta` above :data:`~gsh_pypde.parameters.ETA_WARN`, the
-  substrate is not much softer than the film.
+the regime check of :attr:`~gsh_pypde.parameters.GSHParameters.regime_notes`, the same
+every command uses (``uniform_unstable``, ``far_from_onset``, ``curvature_expansion``,
+``stiffness_ratio``).
 
 Nothing here imports a widget library: the explorer's callbacks call these functions,
 and tests call them directly.
@@ -31,8 +28,6 @@ from typing import Any
 from ._core import (
     C1_DEFAULT,
     DEFAULT_SCENE,
-    ETA_WARN,
-    VALIDITY_WARN,
     GSHParameters,
     theory,
 )
@@ -198,37 +193,10 @@ def diagram_region(scene: Scene) -> str:
     return f"{at}{'' if inside else ' (outside the plotted R/h range)'}: {where}"
 
 
-def _regime_warnings(scene: Scene, params: GSHParameters) -> list[RegimeWarning]:
-    out = []
-    v = params.validity
-    if v is not None and v > VALIDITY_WARN:
-        out.append(
-            RegimeWarning(
-                "curvature_expansion",
-                f"curvature correction 12(1+nu) kappa^2 eta^(-4/3) = {v:.3g} > "
-                f"{VALIDITY_WARN:g}: the Table 1 coefficients (an expansion in kappa) are "
-                "unreliable here; take a larger R/h or a stiffer substrate",
-            )
-        )
-    if params.a <= 0:
-        nf = params.normal_form
-        out.append(
-            RegimeWarning(
-                "uniform_unstable",
-                f"a = {params.a:.3g} <= 0 (1 - A = {nf.epsilon:.3g} >= 1): the uniform mode "
-                "is unstable too, the film takes a mean offset, and the weakly nonlinear "
-                "predictions (Eq. 3, Eq. 4) no longer apply",
-            )
-        )
-    if scene.eta > ETA_WARN:
-        out.append(
-            RegimeWarning(
-                "stiffness_ratio",
-                f"eta = 3 E_s/E_f = {scene.eta:.3g} > {ETA_WARN:g}: the substrate is not much "
-                "softer than the film; the stiff-film expansion is unreliable",
-            )
-        )
-    return out
+def _regime_warnings(params: GSHParameters) -> list[RegimeWarning]:
+    """The regime check of :attr:`GSHParameters.regime_notes` (the one every command
+    uses), as the read-out's warnings."""
+    return [RegimeWarning(key, message) for key, message in params.regime_notes]
 
 
 def compute_readout(scene: Scene) -> Readout:
@@ -254,7 +222,7 @@ def compute_readout(scene: Scene) -> Readout:
         U_hexagon=u_h,
         U_labyrinth=u_l,
         region=diagram_region(scene),
-        warnings=tuple(_regime_warnings(scene, params)),
+        warnings=tuple(_regime_warnings(params)),
     )
     _logger.debug("read-out: %s, phase %s", scene, readout.phase)
     return readout

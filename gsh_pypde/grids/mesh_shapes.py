@@ -44,26 +44,16 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from scipy.spatial import ConvexHull
 
+from ..tools.validation import check_int, check_positive
+
 if TYPE_CHECKING:
     from numpy.typing import NDArray
 
     Mesh = tuple[NDArray[np.float64], NDArray[np.int64]]
 
 
-def _positive(name: str, value: Any) -> float:
-    try:
-        val = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"`{name}` must be a finite real number > 0, got {value!r}") from None
-    if isinstance(value, bool) or not (math.isfinite(val) and val > 0):
-        raise ValueError(f"`{name}` must be a finite real number > 0, got {value!r}")
-    return val
-
-
 def _frequency(value: Any) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise ValueError(f"`frequency` must be an integer >= 1, got {value!r}")
-    return int(value)
+    return check_int("frequency", value, minimum=1)
 
 
 # -- curvature helpers ----------------------------------------------------------------------
@@ -223,7 +213,7 @@ def frequency_for_edge(edge_length: float, scale: float) -> int:
     The mean edge of the frequency-n geodesic unit sphere is ``c_n / n`` with c_n from
     1.0515 (n = 1) through 1.193 (n = 4) to 1.203 (n >= 16, measured).
     """
-    return max(1, math.ceil(1.2031 * scale / _positive("edge_length", edge_length)))
+    return max(1, math.ceil(1.2031 * scale / check_positive("edge_length", edge_length)))
 
 
 class Icosphere(Shape):
@@ -235,7 +225,7 @@ class Icosphere(Shape):
     """
 
     def __init__(self, radius: float, frequency: int):
-        self.radius = _positive("radius", radius)
+        self.radius = check_positive("radius", radius)
         self.frequency = _frequency(frequency)
 
     @classmethod
@@ -251,7 +241,7 @@ class Icosphere(Shape):
                 raise ValueError(f"`subdivisions` must lie in [0, 10], got {subdivisions!r}")
             frequency = 2 ** int(subdivisions)
         elif edge_length is not None:
-            frequency = frequency_for_edge(edge_length, _positive("radius", radius))
+            frequency = frequency_for_edge(edge_length, check_positive("radius", radius))
         return cls(radius, frequency)
 
     def mesh(self) -> Mesh:
@@ -276,7 +266,11 @@ class Ellipsoid(Shape):
     """Ellipsoid with semi-axes `A`, `B`, `C` along x, y, z: the scaled icosphere."""
 
     def __init__(self, A: float, B: float, C: float, frequency: int):
-        self.A, self.B, self.C = _positive("A", A), _positive("B", B), _positive("C", C)
+        self.A, self.B, self.C = (
+            check_positive("A", A),
+            check_positive("B", B),
+            check_positive("C", C),
+        )
         self.frequency = _frequency(frequency)
 
     @classmethod
@@ -285,7 +279,7 @@ class Ellipsoid(Shape):
         if (frequency is None) == (edge_length is None):
             raise ValueError("give exactly one of frequency or edge_length")
         if edge_length is not None:
-            scale = max(_positive("A", A), _positive("B", B), _positive("C", C))
+            scale = max(check_positive("A", A), check_positive("B", B), check_positive("C", C))
             frequency = frequency_for_edge(edge_length, scale)
         return cls(A, B, C, frequency)
 
@@ -325,10 +319,10 @@ class RingSpheroid(Ellipsoid):
     `edge_length` apart), one vertex at each pole (module docstring)."""
 
     def __init__(self, A: float, C: float, edge_length: float):
-        self.A = self.B = _positive("A", A)
-        self.C = _positive("C", C)
+        self.A = self.B = check_positive("A", A)
+        self.C = check_positive("C", C)
         self.frequency = None
-        self.edge_length = _positive("edge_length", edge_length)
+        self.edge_length = check_positive("edge_length", edge_length)
         if self.edge_length > 0.5 * min(self.A, self.C):
             raise ValueError(
                 f"`edge_length` must be <= {0.5 * min(self.A, self.C):g} (half the smaller "
@@ -425,10 +419,10 @@ class Torus(Shape):
     """
 
     def __init__(self, R1: float, R2: float, edge_length: float):
-        self.R1, self.R2 = _positive("R1", R1), _positive("R2", R2)
+        self.R1, self.R2 = check_positive("R1", R1), check_positive("R2", R2)
         if self.R2 >= self.R1:
             raise ValueError(f"need R2 < R1 for a ring torus, got R1 = {R1!r}, R2 = {R2!r}")
-        self.edge_length = _positive("edge_length", edge_length)
+        self.edge_length = check_positive("edge_length", edge_length)
         if self.edge_length > self.R2:
             raise ValueError(f"`edge_length` must be <= R2 = {self.R2}, got {edge_length!r}")
 
@@ -474,9 +468,9 @@ class Capsule(Shape):
     """Cylinder of `radius` r and `length` L (along z, centred), closed by hemispheres."""
 
     def __init__(self, radius: float, length: float, edge_length: float):
-        self.radius = _positive("radius", radius)
-        self.length = _positive("length", length)
-        self.edge_length = _positive("edge_length", edge_length)
+        self.radius = check_positive("radius", radius)
+        self.length = check_positive("length", length)
+        self.edge_length = check_positive("edge_length", edge_length)
         if self.edge_length > self.radius:
             raise ValueError(
                 f"`edge_length` must be <= radius = {self.radius}, got {edge_length!r}"

@@ -13,7 +13,10 @@ import operator
 from collections.abc import Iterable
 from typing import Any
 
+import numpy as np
+
 __all__ = [
+    "check_array",
     "check_choice",
     "check_int",
     "check_nonnegative",
@@ -133,3 +136,26 @@ def check_time_range(t_range: Any, name: str = "t_range") -> tuple[float, float]
     if t1 < t0:
         raise ValueError(f"{name} = {t_range!r} ends before it starts (allowed: t_start <= t_end)")
     return t0, t1
+
+
+def check_array(name: str, x: Any, *, lo: float | None = None, lo_open: bool = False) -> np.ndarray:
+    """A real number or array, finite, and ``>= lo`` (``> lo`` if ``lo_open``)."""
+    try:
+        a = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real number or array, got {x!r}") from None
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be finite, got {_show_values(a)}")
+    if lo is not None and np.any(a <= lo if lo_open else a < lo):
+        op = "<" if lo_open else "<="
+        raise ValueError(
+            f"{name} = {_show_values(a)} is out of range (allowed: {lo:g} {op} {name})"
+        )
+    return a
+
+
+def _show_values(a: np.ndarray) -> str:
+    """A short text for a scalar or array in an error message."""
+    if a.ndim == 0:
+        return f"{float(a):g}"
+    return f"array of {a.size} values in [{np.nanmin(a):g}, {np.nanmax(a):g}]"

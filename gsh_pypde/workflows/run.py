@@ -50,7 +50,7 @@ import time
 import tomllib
 import warnings
 from collections.abc import Sequence
-from dataclasses import InitVar, asdict, dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -58,12 +58,11 @@ import numpy as np
 from pde.trackers.base import TrackerBase
 
 from .. import plotting
+from ..geometries import Geometry, GeometryOptions, all_options, get_geometry, make_grid
 from ..grids import MeshGrid, mesh_io
-from ..grids.mesh import MIN_VERTICES_PER_WAVELENGTH
 from ..morphology import analyze
 from ..parameters import (
     SCENE_KEYS,
-    VALIDITY_WARN,
     CurvatureExpansionWarning,
     GSHParameters,
     params_from_scene,
@@ -91,25 +90,9 @@ from ..tools.validation import (
 )
 from ..trackers import COLUMNS, AnchoredInterrupts, EnergyTracker, on_schedule
 from .monitor import EXIT_CODES, RunMonitor
-from .simulate import (
-    DEFAULT_MESH_SCENE,
-    DEFAULT_T_END,
-    DEFAULT_TORUS,
-    GEOMETRIES,
-    GEOMETRY_OPTIONS,
-    MAX_LENGTH,
-    MESH_GEOMETRIES,
-    SURFACE_GEOMETRIES,
-    Evolution,
-    SolverOptions,
-    evolve,
-    make_grid,
-    preset,
-    random_state,
-)
+from .simulate import Evolution, SolverOptions, evolve, preset, random_state
 
 __all__ = [
-    "GEOMETRIES",
     "RunConfig",
     "RunResult",
     "default_out",
@@ -127,28 +110,21 @@ MAX_FIXED_STEPS = 1e8
 #: bound keeps squares and integrals of the initial field finite).
 MAX_NOISE = 1e3
 
-#: Default initial noise (standard deviation, units of h) per geometry; the torus of
-#: Fig. S2 starts from small noise (its patterns need t ~ 2e4 to form anyway).
-NOISE_DEFAULT: dict[str, float] = {"torus": 0.01, "torus-mesh": 0.01}
-NOISE_FALLBACK = 0.1
-
-#: the resolution settings of :data:`~.simulate.GEOMETRY_OPTIONS` (each applies to some
-#: geometries only)
-_RESOLUTION_OPTIONS = tuple(dict.fromkeys(k for opts in GEOMETRY_OPTIONS.values() for k in opts))
-
-#: settings of the mesh geometries and their defaults (left out of the identity when unset)
-_SURFACE_FIELDS: dict[str, Any] = {
-    "axes": None,
-    "capsule_radius": None,
-    "capsule_length": None,
-    "vertices_per_wavelength": None,
-    "mesh": None,
-    "scale": None,
+#: Settings of a run besides the scene and the geometry, with their defaults.
+_RUN_DEFAULTS: dict[str, Any] = {
     "local_b": False,
+    "t_end": None,
+    "tolerance": None,
+    "dt": None,
+    "seed": 0,
+    "noise": None,
+    "scheme": None,
+    "dealias": None,
+    "steady_rtol": 1e-5,
+    "accuracy": None,
+    "max_wall": None,
+    "threads": 1,
 }
-
-#: scene keys of material constants (a scene without them is given as raw coefficients)
-_MATERIAL_KEYS = {"eta", "E_film", "E_substrate", "sigma_e", "c1"}
 
 _CONFIG_FILE = "config.json"
 _CHECKPOINT_FILE = "checkpoint.h5"
@@ -163,40 +139,36 @@ _FILES = {
 }
 
 
-@dataclass
+@dataclass(init=False)
 class RunConfig:
     """Everything that defines a run.
 
+    ``RunConfig(geometry="sphere", lmax=63, eta=0.328, R_over_h=40, sigma_e=1)``: the
+    geometry's options (:mod:`gsh_pypde.geometries`, e.g. ``size`` and ``n`` of the patch,
+    ``lmax`` of the sphere, ``R1``/``R2`` of the torus, ``axes`` of the spheroid and the
+    ellipsoid, ``mesh`` and ``scale`` of a mesh file) and the scene keys
+    (:data:`~gsh_pypde.parameters.SCENE_KEYS`) may be given as keywords; they are stored
+    in :attr:`geometry_options` (checked by the geometry: an option of another geometry
+    is a ValueError naming the geometries that have it) and :attr:`scene`.
+
     Args:
         scene: scene dict for :func:`~gsh_pypde.parameters.params_from_scene` (empty:
-            the built-in default scene of the geometry). Scene keys may also be given
-            directly, ``RunConfig(eta=0.328, R_over_h=40, sigma_e=1, geometry="sphere")``.
-        geometry: one of :data:`~gsh_pypde.workflows.simulate.GEOMETRIES`.
-        size: patch side (planar) or ball radius (spherical-sym) in units of h.
-        n: points per side (planar) or radial points (spherical-sym).
-        lmax: spherical harmonic degree (sphere).
-        R1, R2: torus radii in units of h (default 80 and 16, Fig. S2; torus and
-            torus-mesh).
-        axes: semi-axes (A, B, C) of the ellipsoid in units of h (default 24, 24, 48).
-        capsule_radius, capsule_length: capsule radius and cylinder length in units of h
-            (default 20 and 60).
-        vertices_per_wavelength: mesh resolution of the shapes (default from the
-            preset: 6 draft, 8 standard, 12 high; at least
-            :data:`~gsh_pypde.grids.mesh.MIN_VERTICES_PER_WAVELENGTH`).
-        mesh: a closed triangle mesh file (geometry "mesh": OBJ, STL, PLY, OFF, VTU, ...).
-        scale: factor from the file's length unit to the film thickness h (default 1).
+            the built-in default scene of the geometry).
+        geometry: a name of :data:`~gsh_pypde.geometries.GEOMETRIES`.
+        geometry_options: the geometry's options (its ``Options`` dataclass or a dict).
         local_b: b from SI Eq. 33c at every point (the surface's curvature) instead of
-            the scene's constant b (torus and meshes; default False, b = 0 for raw
-            coefficients as in SI Fig. S2).
-        t_end: simulated time to reach (default per geometry, :data:`DEFAULT_T_END`).
+            the scene's constant b (geometries whose curvature comes from the surface;
+            default False, b = 0 for raw coefficients as in SI Fig. S2).
+        t_end: simulated time to reach (default: the geometry's).
         tolerance: local error tolerance of adaptive steps.
         dt: fixed time step instead of adaptive steps (not with ``tolerance``).
         seed: seed of the random initial state.
-        noise: standard deviation of the random initial state (units of h).
+        noise: standard deviation of the random initial state (units of h; default: the
+            geometry's).
         scheme: time stepper (``"etdrk2"`` or ``"etdrk4"``; ``"imex-ars222"`` on meshes,
             the only one there).
         dealias: dealiasing (``"none"``, ``"3/2"``, ``"2"``; default: the grid's best;
-            meshes have ``"none"`` only).
+            the torus, the spheroid, the ball and meshes have ``"none"`` only).
         steady_rtol: stop once the energy changed by less than this (relative) over the
             steady-state window; 0 disables the stop.
         accuracy: preset (``"draft"``, ``"standard"``, ``"high"``) for the resolution,
@@ -207,58 +179,55 @@ class RunConfig:
             (default 1); not part of the settings a resumed run must share.
     """
 
-    scene: dict[str, Any] = field(default_factory=dict)
-    geometry: str = "planar"
-    size: float | None = None
-    n: int | None = None
-    lmax: int | None = None
-    R1: float | None = None
-    R2: float | None = None
-    axes: tuple[float, float, float] | None = None
-    capsule_radius: float | None = None
-    capsule_length: float | None = None
-    vertices_per_wavelength: float | None = None
-    mesh: str | None = None
-    scale: float | None = None
-    local_b: bool = False
-    t_end: float | None = None
-    tolerance: float | None = None
-    dt: float | None = None
-    seed: int = 0
-    noise: float | None = None
-    scheme: str | None = None
-    dealias: str | None = None
-    steady_rtol: float = 1e-5
-    accuracy: str | None = None
-    max_wall: float | None = None
-    threads: int = 1
-    eta: InitVar[float | None] = None
-    E_film: InitVar[float | None] = None
-    E_substrate: InitVar[float | None] = None
-    nu: InitVar[float | None] = None
-    kappa: InitVar[float | None] = None
-    R_over_h: InitVar[float | None] = None
-    radius: InitVar[float | None] = None
-    thickness: InitVar[float | None] = None
-    sigma_e: InitVar[float | None] = None
-    c1: InitVar[float | None] = None
-    gamma0: InitVar[float | None] = None
-    gamma2: InitVar[float | None] = None
-    a: InitVar[float | None] = None
-    b: InitVar[float | None] = None
-    c: InitVar[float | None] = None
-    Gamma1: InitVar[float | None] = None
-    Gamma2: InitVar[float | None] = None
+    scene: dict[str, Any]
+    geometry: str
+    geometry_options: GeometryOptions
+    local_b: bool
+    t_end: float | None
+    tolerance: float | None
+    dt: float | None
+    seed: int
+    noise: float | None
+    scheme: str | None
+    dealias: str | None
+    steady_rtol: float
+    accuracy: str | None
+    max_wall: float | None
+    threads: int
 
-    def __post_init__(self, *scene_values: Any) -> None:
-        if not isinstance(self.scene, dict):
-            raise ValueError(f"scene must be a table of scene keys, got {self.scene!r}")
-        direct = {k: v for k, v in zip(SCENE_KEYS, scene_values, strict=True) if v is not None}
-        both = sorted(set(direct) & set(self.scene))
+    def __init__(
+        self,
+        scene: dict[str, Any] | None = None,
+        geometry: str = "planar",
+        geometry_options: GeometryOptions | dict[str, Any] | None = None,
+        **settings: Any,
+    ) -> None:
+        if scene is None:
+            scene = {}
+        if not isinstance(scene, dict):
+            raise ValueError(f"scene must be a table of scene keys, got {scene!r}")
+        self.geometry = get_geometry(geometry).name
+        geo = get_geometry(geometry)
+        direct = {k: settings.pop(k) for k in list(settings) if k in SCENE_KEYS}
+        direct = {k: v for k, v in direct.items() if v is not None}
+        both = sorted(set(direct) & set(scene))
         if both:
             raise ValueError(f"scene key(s) {', '.join(both)} given twice (scene= and directly)")
-        self.scene = {**self.scene, **direct}
-        check_choice("geometry", self.geometry, GEOMETRIES)
+        self.scene = {**scene, **direct}
+        options = {k: settings.pop(k) for k in list(settings) if k in all_options()}
+        unknown = sorted(set(settings) - set(_RUN_DEFAULTS))
+        if unknown:
+            raise ValueError(
+                f"unknown run setting(s) {', '.join(unknown)} (allowed: "
+                f"{', '.join(sorted({*_RUN_DEFAULTS, *all_options()}))} and the scene keys)"
+            )
+        self.geometry_options = _merge_options(geo, geometry_options, options)
+        for key, default in _RUN_DEFAULTS.items():
+            setattr(self, key, settings.get(key, default))
+        self._check()
+
+    def _check(self) -> None:
+        geo = get_geometry(self.geometry)
         for name, allowed in (
             ("accuracy", ("draft", "standard", "high")),
             ("scheme", ("etdrk2", "etdrk4", SPARSE_DEFAULT_SCHEME)),
@@ -266,18 +235,17 @@ class RunConfig:
         ):
             if getattr(self, name) is not None:
                 check_choice(name, getattr(self, name), allowed)
+        if not isinstance(self.local_b, bool):
+            raise ValueError(f"local_b must be True or False, got {self.local_b!r}")
         check_int("threads", self.threads, minimum=1)
         self._check_numbers()
-        self._check_options()
+        geo.check_scene(self.scene)
+        geo.check_run(scheme=self.scheme, dealias=self.dealias, local_b=self.local_b)
 
     def _check_numbers(self) -> None:
         for name in ("t_end", "dt", "max_wall"):
             if getattr(self, name) is not None:
                 check_positive(name, getattr(self, name))
-        for name in ("size", "R1", "R2", "capsule_radius", "capsule_length", "scale"):
-            if getattr(self, name) is not None:
-                check_range(name, getattr(self, name), lo=0.0, hi=MAX_LENGTH, hi_open=False)
-        self._check_mesh_numbers()
         if self.tolerance is not None and self.dt is not None:
             raise ValueError(
                 f"tolerance = {self.tolerance!r} and dt = {self.dt!r} exclude each other "
@@ -296,107 +264,37 @@ class RunConfig:
                 f"{self.end_time!r} (allowed: t_end / dt <= {MAX_FIXED_STEPS:.0e}; use a "
                 "larger dt or adaptive steps)"
             )
-        if self.n is not None:
-            check_int("n", self.n, minimum=4)
-        if self.lmax is not None:
-            check_int("lmax", self.lmax, minimum=2)
         check_int("seed", self.seed, minimum=0)
         if self.noise is not None:
             check_range("noise", self.noise, lo=0.0, lo_open=False, hi=MAX_NOISE, hi_open=False)
         check_nonnegative("steady_rtol", self.steady_rtol)
 
-    def _check_mesh_numbers(self) -> None:
-        if self.axes is not None:
-            axes = tuple(self.axes) if isinstance(self.axes, (list, tuple)) else (self.axes,)
-            if len(axes) != 3:
-                raise ValueError(f"axes must be three semi-axes A B C, got {self.axes!r}")
-            self.axes = tuple(
-                check_range("axes", x, lo=0.0, hi=MAX_LENGTH, hi_open=False) for x in axes
-            )
-        if self.vertices_per_wavelength is not None:
-            vpw = check_positive("vertices_per_wavelength", self.vertices_per_wavelength)
-            if vpw < MIN_VERTICES_PER_WAVELENGTH:
-                raise ValueError(
-                    f"vertices_per_wavelength = {vpw!r} is out of range (allowed: >= "
-                    f"{MIN_VERTICES_PER_WAVELENGTH:g}; below, the Laplacian misses the "
-                    "wavelength by more than 3 %)"
-                )
-        if self.mesh is not None:
-            if not isinstance(self.mesh, (str, os.PathLike)):
-                raise ValueError(f"mesh must be the path of a mesh file, got {self.mesh!r}")
-            self.mesh = os.fspath(self.mesh)
-        if not isinstance(self.local_b, bool):
-            raise ValueError(f"local_b must be True or False, got {self.local_b!r}")
-
-    def _check_options(self) -> None:
-        allowed = GEOMETRY_OPTIONS[self.geometry]
-        for name in _RESOLUTION_OPTIONS:
-            if getattr(self, name) is not None and name not in allowed:
-                raise ValueError(
-                    f"{name} does not apply to geometry {self.geometry!r} (its resolution "
-                    f"settings: {', '.join(allowed)})"
-                )
-        if self.R1 is not None and self.R2 is not None and self.R2 >= self.R1:
-            raise ValueError(
-                f"R2 = {self.R2!r} must be smaller than R1 = {self.R1!r} (a ring torus)"
-            )
-        if self.local_b and self.geometry not in SURFACE_GEOMETRIES:
-            raise ValueError(
-                f"local_b does not apply to geometry {self.geometry!r}: its b comes from the "
-                f"scene (allowed with: {', '.join(SURFACE_GEOMETRIES)})"
-            )
-        if self.geometry == "spherical-sym":  # py-pde's Runge-Kutta, no spectral basis
-            for name, given in (
-                ("scheme", self.scheme is not None),
-                ("dealias", self.dealias is not None),
-                ("threads", self.threads != 1),
-            ):
-                if given:
-                    raise ValueError(
-                        f"{name} does not apply to geometry 'spherical-sym' (it runs py-pde's "
-                        "Runge-Kutta on finite differences: no spectral scheme, "
-                        "dealiasing or transform threads)"
-                    )
-        mesh = self.geometry in MESH_GEOMETRIES
-        if self.scheme is not None and (self.scheme == SPARSE_DEFAULT_SCHEME) != mesh:
-            fits = SPARSE_DEFAULT_SCHEME if mesh else "etdrk2, etdrk4"
-            raise ValueError(
-                f"scheme {self.scheme!r} does not apply to geometry {self.geometry!r} "
-                f"(allowed: {fits})"
-            )
-        if mesh and self.dealias not in (None, "none"):
-            raise ValueError(
-                f"dealias {self.dealias!r} does not apply to a mesh (products are evaluated "
-                "at the vertices and face corners; allowed: none)"
-            )
+    @property
+    def geometry_entry(self) -> Geometry:
+        """The registry's entry of :attr:`geometry`."""
+        return get_geometry(self.geometry)
 
     @property
     def end_time(self) -> float:
         """The simulated time to reach (``t_end`` or the geometry's default)."""
-        return float(self.t_end if self.t_end is not None else DEFAULT_T_END[self.geometry])
+        return float(self.t_end if self.t_end is not None else self.geometry_entry.t_end)
 
     @property
     def initial_noise(self) -> float:
         """The standard deviation of the initial noise (``noise`` or the default)."""
-        return (
-            NOISE_DEFAULT.get(self.geometry, NOISE_FALLBACK) if self.noise is None else self.noise
-        )
+        return self.geometry_entry.noise if self.noise is None else self.noise
 
     def effective_scene(self) -> dict[str, Any]:
-        """The scene the run simulates. On the torus (spectral or mesh), raw coefficients
-        that are not given take the values of Fig. S2 (a scene of material constants is
-        used as it is); the other mesh shapes without a scene take Fig. S1's."""
-        if self.geometry in ("torus", "torus-mesh") and not set(self.scene) & _MATERIAL_KEYS:
-            return {**DEFAULT_TORUS["scene"], **self.scene}
-        if not self.scene and self.geometry in MESH_GEOMETRIES:
-            return dict(DEFAULT_MESH_SCENE)
-        return dict(self.scene)
+        """The scene the run simulates (:meth:`Geometry.effective_scene`: the geometry's
+        default scene when none is given, raw coefficients completed on the torus)."""
+        return self.geometry_entry.effective_scene(self.scene)
 
     def settings(self) -> dict[str, Any]:
         """Effective numerical settings: explicit fields, else the preset (standard)."""
         s = preset(self.accuracy or "standard")
-        if self.geometry in MESH_GEOMETRIES:
-            s["scheme"] = SPARSE_DEFAULT_SCHEME
+        schemes = self.geometry_entry.schemes
+        if s["scheme"] not in schemes:
+            s["scheme"] = schemes[0]
         for key in ("tolerance", "scheme"):
             if getattr(self, key) is not None:
                 s[key] = getattr(self, key)
@@ -405,19 +303,34 @@ class RunConfig:
         return s
 
     def identity(self) -> dict[str, Any]:
-        """The settings a resumed run must share (all but t_end, max_wall, threads).
+        """The settings a resumed run must share (all but t_end, max_wall, threads);
+        the geometry's options and local_b only where given."""
+        d = {"scene": dict(self.scene), "geometry": self.geometry}
+        d.update(self.geometry_options.given())
+        for key in _RUN_DEFAULTS:
+            if key in ("t_end", "max_wall", "threads") or (key == "local_b" and not self.local_b):
+                continue
+            d[key] = getattr(self, key)
+        return jsonable(d)
 
-        The settings only surfaces have (:data:`_SURFACE_FIELDS`) are left out while at
-        their defaults, so the identity of a planar, sphere or torus run is the same as
-        before they existed."""
-        d = asdict(self)
-        d.pop("t_end")
-        d.pop("max_wall")
-        d.pop("threads")
-        for key, default in _SURFACE_FIELDS.items():
-            if d[key] == default:
-                d.pop(key)
-        return d
+
+def _merge_options(
+    geo: Geometry, given: GeometryOptions | dict[str, Any] | None, direct: dict[str, Any]
+) -> GeometryOptions:
+    """The geometry's options from ``geometry_options=`` and options given as keywords."""
+    if isinstance(given, GeometryOptions):
+        opts = geo.options(given)
+        if not direct:
+            return opts
+        given = opts.to_dict()
+    given = {k: v for k, v in (given or {}).items() if v is not None}
+    direct = {k: v for k, v in direct.items() if v is not None}
+    both = sorted(set(given) & set(direct))
+    if both:
+        raise ValueError(
+            f"option(s) {', '.join(both)} given twice (geometry_options= and directly)"
+        )
+    return geo.options({**given, **direct})
 
 
 @dataclass
@@ -474,7 +387,7 @@ def load_scene_file(path: str | os.PathLike) -> dict[str, Any]:
             data = tomllib.load(fh)
     except tomllib.TOMLDecodeError as err:
         raise ValueError(f"scene file {str(p)!r} is not valid TOML: {err}") from None
-    allowed = {f for f in RunConfig.__dataclass_fields__ if f not in SCENE_KEYS}
+    allowed = {"scene", "geometry", *_RUN_DEFAULTS, *all_options()}
     unknown = sorted(set(data) - allowed)
     if unknown:
         raise ValueError(
@@ -515,7 +428,7 @@ def _build(config: RunConfig) -> tuple[GSHParameters, Any, dict, dict, list[str]
             ppw=num["ppw"],
             lmax_per_kR=num["lmax_per_kR"],
             vpw=num["vpw"],
-            **{k: getattr(config, k) for k in GEOMETRY_OPTIONS[config.geometry]},
+            **config.geometry_options.given(),
         )
     # the curvature-expansion warning is the regime's validity note: reported once, there
     warns = list(
@@ -525,37 +438,12 @@ def _build(config: RunConfig) -> tuple[GSHParameters, Any, dict, dict, list[str]
     )
     for w in warns:
         _logger.warning("warning: %s", w)
-    notes = [*params.regime]
-    if config.geometry in SURFACE_GEOMETRIES:
-        note = surface_curvature_note(params, grid)
-        if note is not None:
-            notes.append(note)
+    notes = [*params.regime, *config.geometry_entry.validity_notes(params, grid)]
     for note in notes:
         _logger.warning("outside the closed forms' range: %s", note)
     _logger.info("model: %s", model["description"])
     _logger.info("resolution: %s", resolution["reason"])
     return params, grid, model, resolution, warns, notes
-
-
-def surface_curvature_note(params: GSHParameters, grid: Any) -> str | None:
-    r"""Why the curvature expansion fails on a surface, or None: the validity measure
-    :math:`12(1+\nu)\kappa^2\eta^{-4/3}` of the sphere (:attr:`GSHParameters.validity`)
-    with :math:`\kappa` the surface's largest principal curvature (times h) and
-    :math:`\eta^{-4/3} = k_c^{-4}`. A sphere's own scenes check their radius already."""
-    inv = grid.point_invariants()
-    r2, k = np.asarray(inv["R"], dtype=float), np.asarray(inv["K"], dtype=float)
-    # k1^2 + k2^2 = R and k1 k2 = K: the larger principal curvature squared
-    kmax2 = float(np.max(0.5 * (r2 + np.sqrt(np.maximum(r2 * r2 - 4.0 * k * k, 0.0)))))
-    nu = params.nu if params.nu is not None else 0.5
-    v = 12.0 * (1.0 + nu) * kmax2 / params.k_c**4
-    if v <= VALIDITY_WARN:
-        return None
-    return (
-        f"the surface's largest principal curvature h / r = {math.sqrt(kmax2):.3g} gives "
-        f"12(1+nu) kappa^2 eta^(-4/3) = {v:.3g} > {VALIDITY_WARN:g}: the curvature "
-        "expansion behind the GSH is unreliable there (a larger surface, or a smaller "
-        "wavelength)"
-    )
 
 
 def _resume(config: RunConfig, out: Path | None, grid: Any):
@@ -584,9 +472,9 @@ def _read_series(path: Path) -> list[dict[str, float]]:
         return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(fh)]
 
 
-def _morphology(state: Any, params: GSHParameters) -> dict[str, Any]:
-    """The morphology of a 2D, torus or mesh field; a radial summary of a 1D field."""
-    if state.grid.num_axes == 1 and not isinstance(state.grid, MeshGrid):
+def _morphology(state: Any, params: GSHParameters, geometry: Geometry) -> dict[str, Any]:
+    """The geometry's morphology measure: the 2D pattern's, or a radial summary."""
+    if geometry.morphology == "radial":
         u = state.data
         return {
             "label": "radial profile",
@@ -808,7 +696,7 @@ def _summary(config, params, eq, evo, model, resolution, warns, t_start, wall0, 
         "seed": config.seed,
         "noise": config.initial_noise,
         "warnings": warns,
-        "morphology": _morphology(evo.state, params),
+        "morphology": _morphology(evo.state, params, config.geometry_entry),
         "resume": None,
     }
     if evo.status in ("interrupted", "terminated", "time limit"):

@@ -32,6 +32,7 @@ import logging
 import math
 import os
 import time
+import traceback
 import warnings
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, fields
@@ -42,6 +43,7 @@ import numpy as np
 
 from .. import plotting, theory
 from ..constants import C1_DEFAULT
+from ..geometries import get_geometry
 from ..morphology import analyze
 from ..parameters import KAPPA_MIN, CurvatureExpansionWarning, GSHParameters
 from ..pde import GSHPDE
@@ -70,6 +72,12 @@ __all__ = [
 ]
 
 _logger = logging.getLogger(__name__)
+
+
+#: Default stress values of a sweep whose scene has no curvature (a flat film, or a
+#: surface whose curvature varies): across the range where the Eq. 3 lines of R/h from
+#: 20 to 320 lie (:func:`~gsh_pypde.workflows.scans.default_spec`).
+FLAT_SWEEP_VALUES = (-0.1, 0.0, 0.1, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0)
 
 
 def default_sweep_values(kappa: float, c1: float = C1_DEFAULT) -> tuple[list[float], list[float]]:
@@ -103,13 +111,16 @@ class SweepSpec:
 
     Args:
         eta, nu, c1: material (see :meth:`GSHParameters.from_dimensionless`).
-        R_over_h: sphere radius over thickness (the curvature).
+        R_over_h: sphere radius over thickness (the curvature of the scene); None: a flat
+            film on the patch, and what a geometry whose curvature comes from its
+            surface (torus, spheroid, meshes) needs.
         sigma_up, sigma_down: stress values of the two branches; None: from
-            :func:`default_sweep_values`.
-        geometry: ``"planar"`` (patch with the curvature-derived coefficients; fast) or
-            ``"sphere"``.
-        size, n, lmax: resolution (None: from the physics; size and n planar only, lmax
-            sphere only).
+            :func:`default_sweep_values` (without R/h: :data:`FLAT_SWEEP_VALUES`).
+        geometry: a name of :data:`~gsh_pypde.geometries.GEOMETRIES` (default
+            ``"planar"``: the patch with the curvature-derived coefficients; fast).
+        geometry_options: the geometry's options (``size``, ``n`` of the patch, ``lmax``
+            of the sphere, ``R1``, ``R2`` of the torus, ...; None values: from the
+            physics), checked by the geometry.
         t_relax: largest relaxation time per value.
         t_min: relaxation time before the steady-state stop may end a value (an
             unstable state can look steady while its instability grows from the kick;
@@ -126,13 +137,11 @@ class SweepSpec:
     eta: float = 0.328
     nu: float = 0.5
     c1: float = C1_DEFAULT
-    R_over_h: float = 40.0
+    R_over_h: float | None = 40.0
     sigma_up: list[float] | None = None
     sigma_down: list[float] | None = None
     geometry: str = "planar"
-    size: float | None = None
-    n: int | None = None
-    lmax: int | None = None
+    geometry_options: dict[str, Any] = field(default_factory=dict)
     t_relax: float = 20000.0
     t_min: float | None = None
     down_start: str = "labyrinth"
@@ -143,11 +152,20 @@ class SweepSpec:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        check_choice("geometry", self.geometry, ("planar", "sphere"))
+        geo = get_geometry(self.geometry)
+        geo.check_workflow("sweep")
+        if not isinstance(self.geometry_options, dict):
+            raise ValueError(
+                f"geometry_options must be a dict of the geometry's options, got "
+                f"{self.geometry_options!r}"
+            )
+        self.geometry_options = geo.options(self.geometry_options).given()
         check_choice("down_start", self.down_start, ("labyrinth", "continue"))
         for name in ("t_relax", "tolerance"):
             check_range(name, getattr(self, name), lo=0.0)
-        check_range("R_over_h", self.R_over_h, lo=1.0, hi=1.0 / KAPPA_MIN, hi_open=False)
+        if self.R_over_h is not None:
+            check_range("R_over_h", self.R_over_h, lo=1.0, hi=1.0 / KAPPA_MIN, hi_open=False)
+            geo.check_scene({"R_over_h": self.R_over_h})
         for name in ("kick", "noise", "steady_rtol"):
             check_range(name, getattr(self, name), lo=0.0, lo_open=False)
         if self.t_min is None:
@@ -162,11 +180,12 @@ class SweepSpec:
         for name in ("eta", "nu", "c1"):
             if not is_number(getattr(self, name)):
                 raise ValueError(f"{name} = {getattr(self, name)!r} must be a finite number")
-        if self.geometry == "planar" and self.lmax is not None:
-            raise ValueError("lmax does not apply to geometry 'planar' (use size, n)")
-        if self.geometry == "sphere" and (self.size is not None or self.n is not None):
-            raise ValueError("size and n do not apply to geometry 'sphere' (use lmax)")
-        up, down = default_sweep_values(1.0 / self.R_over_h, self.c1)
+        if geo.needs_radius and self.R_over_h is None:
+            raise ValueError(f"geometry {geo.name!r} needs R_over_h (its radius)")
+        if self.kappa is None:
+            up, down = list(FLAT_SWEEP_VALUES), list(FLAT_SWEEP_VALUES[::-1])
+        else:
+            up, down = default_sweep_values(self.kappa, self.c1)
         self.sigma_up = up if self.sigma_up is None else self.sigma_up
         self.sigma_down = down if self.sigma_down is None else self.sigma_down
         for name in ("sigma_up", "sigma_down"):
@@ -183,12 +202,13 @@ class SweepSpec:
     def params(self, sigma_e: float) -> GSHParameters:
         """The scene at one stress value (warnings propagate to the caller)."""
         return GSHParameters.from_dimensionless(
-            eta=self.eta, nu=self.nu, kappa=1.0 / self.R_over_h, sigma_e=sigma_e, c1=self.c1
+            eta=self.eta, nu=self.nu, kappa=self.kappa, sigma_e=sigma_e, c1=self.c1
         )
 
     @property
-    def kappa(self) -> float:
-        return 1.0 / self.R_over_h
+    def kappa(self) -> float | None:
+        """h / R of the scene (None: no curvature in the scene)."""
+        return None if self.R_over_h is None else 1.0 / self.R_over_h
 
     def plan(self) -> list[tuple[str, float]]:
         """The (direction, Sigma_e) of every value, in order."""
@@ -216,6 +236,8 @@ class SweepRow:
     wall_time_s: float
     state: str
     warnings: list[str] = field(default_factory=list)
+    #: per-region morphology where the surface has regions (torus: inner / outer)
+    regions: str = ""
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> SweepRow:
@@ -240,6 +262,8 @@ class SweepResult:
 
     @property
     def exit_code(self) -> int:
+        if self.status == "failed":
+            return 1
         if self.status == "finished" and any(r.status == "diverged" for r in self.rows):
             return EXIT_CODES["diverged"]
         return EXIT_CODES.get(self.status, 0)
@@ -265,6 +289,33 @@ def _relax(spec: SweepSpec, eq: GSHPDE, state: Any, options: SolverOptions, moni
     return evo
 
 
+def _failed_row(i, direction, sigma, err: BaseException, warns, wall0) -> SweepRow:
+    """The row of a value whose relaxation raised: status 'failed', the traceback in
+    ``message`` (and in the log); the sweep stops there and a rerun retries it."""
+    trace = "".join(traceback.format_exception(type(err), err, err.__traceback__)).strip()
+    _logger.error("%s Sigma_e = %g failed:\n%s", direction, sigma, trace)
+    nan = math.nan
+    return SweepRow(
+        index=i,
+        direction=direction,
+        sigma_e=sigma,
+        amplitude=nan,
+        u_min=nan,
+        u_max=nan,
+        energy_density=nan,
+        morphology="failed",
+        hexagonal_share=nan,
+        n_dimples=0,
+        t_relaxed=nan,
+        status="failed",
+        message=trace,
+        steps=None,
+        wall_time_s=time.perf_counter() - wall0,
+        state="",
+        warnings=warns,
+    )
+
+
 def _row(i: int, direction: str, sigma: float, params, eq, evo, warns, wall0) -> SweepRow:
     # flat: below 5 % of the normal-form amplitude scale u* (a decaying remnant of the
     # kick is not a pattern)
@@ -287,8 +338,8 @@ def _row(i: int, direction: str, sigma: float, params, eq, evo, warns, wall0) ->
         u_max=float(np.max(u)),
         energy_density=energy / float(evo.state.grid.volume),
         morphology=res.label,
-        hexagonal_share=res.hexagonal_share,
-        n_dimples=res.n_dimples,
+        hexagonal_share=getattr(res, "hexagonal_share", math.nan),  # regional: per region
+        n_dimples=getattr(res, "n_dimples", 0),
         t_relaxed=evo.t,
         status=evo.status,
         message=evo.message,
@@ -296,6 +347,7 @@ def _row(i: int, direction: str, sigma: float, params, eq, evo, warns, wall0) ->
         wall_time_s=time.perf_counter() - wall0,
         state=f"{i:03d}_{direction}.h5",
         warnings=warns,
+        regions=getattr(res, "description", "") or "",
     )
 
 
@@ -336,17 +388,21 @@ def sweep(
         _check_spec(spec, out_dir)
         (out_dir / "states").mkdir(exist_ok=True)
         journal = Journal(out_dir / "sweep.jsonl")
-        done = [SweepRow.from_dict(r) for r in journal.rows()]
-    opts = {"lmax": spec.lmax} if spec.geometry == "sphere" else {"size": spec.size, "n": spec.n}
+        # a value that failed stopped the sweep: the rerun retries it
+        done = [SweepRow.from_dict(r) for r in journal.rows() if r.get("status") != "failed"]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # reported per value below
-        grid, model, resolution = make_grid(spec.params(spec.sigma_up[0]), spec.geometry, **opts)
-    _logger.info("sweep at R/h = %g: %s", spec.R_over_h, model["description"])
+        grid, model, resolution = make_grid(
+            spec.params(spec.sigma_up[0]), spec.geometry, **spec.geometry_options
+        )
+    where = "a flat film" if spec.R_over_h is None else f"R/h = {spec.R_over_h:g}"
+    _logger.info("sweep of %s: %s", where, model["description"])
     _logger.info("resolution: %s", resolution["reason"])
     monitor = monitor or RunMonitor(0.0, 1.0, max_wall=max_wall, cost_warning=False)
     with monitor:  # the files too: a signal while they are written waits for them
         rows, status = _run_plan(spec, grid, done, out_dir, journal, monitor, progress)
-        result = SweepResult(rows, thresholds(rows, spec.kappa, spec.c1), status, out_dir)
+        ok = [r for r in rows if r.status != "failed"]
+        result = SweepResult(rows, thresholds(ok, spec.kappa, spec.c1), status, out_dir)
         if out_dir is not None:
             _write_outputs(result, spec, out_dir)
     return result
@@ -375,7 +431,15 @@ def _run_plan(spec, grid, done, out_dir, journal, monitor, progress):
         state = state.copy()
         state.data += spec.kick * kick
         wall0 = time.perf_counter()
-        evo = _relax(spec, eq, state, options, monitor)
+        try:
+            evo = _relax(spec, eq, state, options, monitor)
+            row = _row(i, direction, sigma, params, eq, evo, warns, wall0)
+        except Exception as err:  # noqa: BLE001  (recorded with its traceback, then stop)
+            row = _failed_row(i, direction, sigma, err, warns, wall0)
+            rows.append(row)
+            if journal is not None:
+                journal.append(row.to_dict())
+            return rows, "failed"
         if evo.status in ("interrupted", "terminated", "time limit"):
             _logger.error(
                 "sweep stopped during %s Sigma_e = %g (%s): that value is not done; run "
@@ -386,7 +450,6 @@ def _run_plan(spec, grid, done, out_dir, journal, monitor, progress):
             )
             return rows, evo.status
         state = evo.state
-        row = _row(i, direction, sigma, params, eq, evo, warns, wall0)
         rows.append(row)
         if out_dir is not None:
             write_field(state, out_dir / "states" / row.state, evo.t)
@@ -424,23 +487,35 @@ def _write_outputs(result: SweepResult, spec: SweepSpec, out: Path) -> None:
     }
     write_json_atomic(out / "summary.json", summary)
     if result.rows:
-        fig = plotting.plot_sweep(result.rows, spec.kappa, spec.c1)
+        ok = [r for r in result.rows if r.status != "failed"]
+        fig = plotting.plot_sweep(ok, spec.kappa, spec.c1)
         write_figure(fig, out / "bifurcation.png")
 
 
-def thresholds(rows: Sequence[dict[str, Any]], kappa: float, c1: float) -> dict[str, Any]:
+_THRESHOLD_KEYS = (
+    "up_flat_to_hexagonal",
+    "up_hexagonal_to_labyrinth",
+    "down_labyrinth_to_hexagonal",
+    "down_hexagonal_to_flat",
+)
+
+
+def thresholds(rows: Sequence[dict[str, Any]], kappa: float | None, c1: float) -> dict[str, Any]:
     """Where the morphology changed on each branch, against the analytic thresholds.
 
     Each measured transition is the interval ``[before, after]`` of the two stress
     values between which the label changed ('hybrid' counts as the start of a change).
     """
-    loops = theory.hysteresis_loops(kappa, c1)
-    analytic = {
-        "up_flat_to_hexagonal": loops["onset"]["up"],
-        "up_hexagonal_to_labyrinth": loops["bistable"]["up"],
-        "down_labyrinth_to_hexagonal": loops["bistable"]["down"],
-        "down_hexagonal_to_flat": loops["onset"]["down"],
-    }
+    if kappa:
+        loops = theory.hysteresis_loops(kappa, c1)
+        analytic = {
+            "up_flat_to_hexagonal": loops["onset"]["up"],
+            "up_hexagonal_to_labyrinth": loops["bistable"]["up"],
+            "down_labyrinth_to_hexagonal": loops["bistable"]["down"],
+            "down_hexagonal_to_flat": loops["onset"]["down"],
+        }
+    else:  # no single curvature (flat film, torus, meshes): the closed forms say nothing
+        analytic = dict.fromkeys(_THRESHOLD_KEYS)
     out: dict[str, Any] = {}
     for direction in ("up", "down"):
         branch = [r for r in rows if r["direction"] == direction]

@@ -209,12 +209,12 @@ class _Progress:
                 else f"{row.morphology} ({row.status}, t = {row.t_end:.6g})"
             )
             _logger.info(
-                "[%d/%d, failed %d] eta = %g, R/h = %g, Sigma_e = %g: %s, Eq. 3: %s, %.3g s",
+                "[%d/%d, failed %d] eta = %g, R/h = %s, Sigma_e = %g: %s, Eq. 3: %s, %.3g s",
                 self.done,
                 self.total,
                 self.failed,
                 row.eta,
-                row.R_over_h,
+                "surface" if row.R_over_h is None else f"{row.R_over_h:g}",
                 row.sigma_e,
                 what,
                 row.phase_eq3

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
+import logging
 import time
+import traceback
 import warnings
 from typing import Any
 
+from ...geometries import get_geometry
 from ...morphology import analyze
 from ...parameters import GSHParameters
 from ...pde import GSHPDE
@@ -16,6 +19,8 @@ from ..simulate import SolverOptions, evolve, make_grid, random_state
 from .spec import COLUMNS, MORPHOLOGY_COLUMNS, PATCH_WAVELENGTHS
 
 __all__ = ["ScanRow", "run_point"]
+
+_logger = logging.getLogger(__name__)
 
 #: statuses of a point that stopped because the scan was asked to stop: not done
 STOPPED = ("interrupted", "terminated", "time limit")
@@ -37,6 +42,7 @@ ScanRow = dataclasses.make_dataclass(
 
 
 def _params(task: dict[str, Any]) -> GSHParameters:
+    """The point's scene (kappa None: the geometry's surface gives the curvature)."""
     return GSHParameters.from_dimensionless(
         eta=task["eta"],
         nu=task["nu"],
@@ -59,8 +65,9 @@ def base_row(task: dict[str, Any]) -> ScanRow:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # recorded when the point runs
             p = _params(task)
-        row.phase_eq3 = p.phase
-        row.phase_normal_form = p.phase_normal_form
+        if task["kappa"] is not None or get_geometry(task["geometry"]).curvature == "scene":
+            row.phase_eq3 = p.phase  # a curvature varying over the surface has none
+            row.phase_normal_form = p.phase_normal_form
         row.in_range = not p.regime  # False: the closed forms do not apply (warnings say why)
         row.wavelength = p.wavelength
     except ValueError:
@@ -69,16 +76,19 @@ def base_row(task: dict[str, Any]) -> ScanRow:
 
 
 def failed_row(task: dict[str, Any], err: BaseException) -> ScanRow:
-    """The row of a point that raised: status 'failed' with the error's first line."""
+    """The row of a point that raised: status 'failed', the error's first line in
+    ``error`` and its whole traceback in ``message`` (also logged)."""
     row = base_row(task)
     text = str(err).strip().splitlines()
     error = f"{type(err).__name__}: {text[0] if text else ''}".rstrip(": ")
+    trace = "".join(traceback.format_exception(type(err), err, err.__traceback__)).strip()
+    _logger.error("scan point %s failed:\n%s", task.get("key"), trace)
     if type(err).__name__ in ("BrokenProcessPool", "KilledWorker"):
         error += (
             " (a worker process died: out of memory, a crash, or, with local processes, "
             "a script that starts the scan without an `if __name__ == '__main__':` guard)"
         )
-    row.status, row.error, row.message = "failed", error, ""
+    row.status, row.error, row.message = "failed", error, trace
     return row
 
 
@@ -97,9 +107,9 @@ def run_point(task: dict[str, Any]) -> tuple[ScanRow, Any]:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         params = _params(task)
-        opts = {"lmax": task["lmax"]} if task["geometry"] == "sphere" else {}
-        if task["geometry"] == "planar":
-            opts["size"] = task["size"] or PATCH_WAVELENGTHS * params.wavelength
+        opts = dict(task["geometry_options"])
+        if task["geometry"] == "planar" and opts.get("size") is None:
+            opts["size"] = PATCH_WAVELENGTHS * params.wavelength
         grid, _, resolution = make_grid(params, task["geometry"], **opts)
         eq = GSHPDE(params)
         state = random_state(grid, task["noise"], task["seed"])
@@ -115,10 +125,11 @@ def run_point(task: dict[str, Any]) -> tuple[ScanRow, Any]:
         morph = analyze(evo.state, wavelength=params.wavelength).to_dict()
         energy = eq.energy(evo.state, method="spectral", dealias=evo.solver.get("dealias"))
     for k in MORPHOLOGY_COLUMNS:
-        setattr(row, k, morph[k])
+        setattr(row, k, morph.get(k))
     shape = "x".join(str(n) for n in grid.shape)
     notes = [str(w.message) for w in caught] + list(params.regime)
     row.morphology, row.energy = morph["label"], float(energy)
+    row.regions = morph.get("description") or ""
     row.energy_density = float(energy) / float(grid.volume)
     row.status, row.error, row.message = evo.status, "", evo.message
     row.t_end, row.steps = float(evo.t), evo.solver.get("steps")

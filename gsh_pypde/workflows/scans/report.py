@@ -6,7 +6,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from .point import ScanRow, run_point
-from .spec import SCAN_GEOMETRIES, ScanSpec
+from .spec import ScanSpec
 
 __all__ = ["compare_geometries", "format_table"]
 
@@ -32,7 +32,7 @@ def format_table(rows: Sequence[ScanRow]) -> str:
     lines = []
     for eta in sorted({r["eta"] for r in rows}):
         sel = [r for r in rows if r["eta"] == eta]
-        Rs = sorted({r["R_over_h"] for r in sel})
+        Rs = sorted({r["R_over_h"] for r in sel}, key=lambda R: -1.0 if R is None else R)
         ss = sorted({r["sigma_e"] for r in sel})
         cell = {(r["R_over_h"], r["sigma_e"]): r for r in sel}
         lines.append(f"eta = {eta:g}: simulated / Eq. 3")
@@ -51,7 +51,7 @@ def format_table(rows: Sequence[ScanRow]) -> str:
                 )
                 pred = _ABBREV.get(r["phase_eq3"], "?") + ("*" if r["in_range"] is False else "")
                 parts.append(f"{sim + ' / ' + pred:>12}")
-            lines.append(f"{R:<14g}" + "".join(parts))
+            lines.append(("surface" if R is None else f"{R:g}").ljust(14) + "".join(parts))
     if any(r["in_range"] is False for r in rows):
         lines.append("* outside the closed forms' range (a <= 0, far from onset, or Table 1 ")
         lines.append("  beyond its validity): the prediction shown is not to be trusted; the")
@@ -77,14 +77,13 @@ def compare_geometries(
     out = []
     for i, (R, s) in enumerate(points):
         res = {}
-        for geometry in SCAN_GEOMETRIES:
+        for geometry, options in (("planar", {"size": size}), ("sphere", {"lmax": lmax})):
             spec = ScanSpec(
                 R_over_h=(R,),
                 sigma_e=(s,),
                 eta=(eta,),
                 geometry=geometry,
-                size=size,
-                lmax=lmax,
+                geometry_options=options,
                 t_end=t_end,
                 seed=seed + i,
             )

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 import warnings
 from collections.abc import Iterable
 from typing import Any
@@ -11,8 +10,9 @@ from typing import Any
 import numpy as np
 
 from ...constants import C1_DEFAULT
+from ...geometries import GEOMETRIES, get_geometry
 from ...parameters import KAPPA_MIN, GSHParameters
-from ...tools.validation import check_choice, check_range, is_number
+from ...tools.validation import check_int, check_range, check_real, is_number
 
 __all__ = ["COLUMNS", "PATCH_WAVELENGTHS", "SCAN_GEOMETRIES", "ScanSpec", "default_spec"]
 
@@ -20,8 +20,8 @@ __all__ = ["COLUMNS", "PATCH_WAVELENGTHS", "SCAN_GEOMETRIES", "ScanSpec", "defau
 #: trades some statistics of the morphology for a factor ~2 in cost).
 PATCH_WAVELENGTHS = 8.0
 
-#: Geometries a scan can use.
-SCAN_GEOMETRIES = ("planar", "sphere")
+#: Geometries a scan can use: every registered one with a 2D pattern.
+SCAN_GEOMETRIES = tuple(n for n, g in GEOMETRIES.items() if g.morphology == "pattern")
 
 #: Columns of points.csv taken from the final state's morphology (its attributes).
 MORPHOLOGY_COLUMNS = (
@@ -57,6 +57,7 @@ COLUMNS = (
     "phase_normal_form",
     "in_range",
     "morphology",
+    "regions",
     *MORPHOLOGY_COLUMNS,
     "energy",
     "energy_density",
@@ -81,31 +82,15 @@ def _values(name: str, value: Any) -> tuple[float, ...]:
     seq = list(value) if isinstance(value, Iterable) else [value]
     if not seq:
         raise ValueError(f"{name} needs at least one value")
-    out = []
-    for v in seq:
-        if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating):
-            raise ValueError(f"{name} must be numbers, got {v!r}")
-        x = float(v)
-        if not math.isfinite(x):
-            raise ValueError(f"{name} must be finite, got {v!r}")
-        out.append(x)
+    out = [check_real(name, v) for v in seq]
     dup = sorted({x for x in out if out.count(x) > 1})
     if dup:
         raise ValueError(f"{name} has repeated values: {', '.join(f'{x:g}' for x in dup)}")
     return tuple(out)
 
 
-def _number(name: str, value: Any, *, lo: float, lo_open: bool = True) -> float:
-    ok = not isinstance(value, bool) and isinstance(value, int | float | np.integer | np.floating)
-    x = float(value) if ok else math.nan
-    if not (math.isfinite(x) and (x > lo if lo_open else x >= lo)):
-        rel = ">" if lo_open else ">="
-        raise ValueError(f"{name} = {value!r} is out of range (allowed: {name} {rel} {lo:g})")
-    return x
-
-
-def _key(eta: float, R: float, s: float) -> str:
-    return f"eta{eta:.12g}_Rh{R:.12g}_se{s:.12g}"
+def _key(eta: float, R: float | None, s: float) -> str:
+    return f"eta{eta:.12g}_Rh{'surface' if R is None else f'{R:.12g}'}_se{s:.12g}"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -113,17 +98,19 @@ class ScanSpec:
     """What a scan computes: the product ``eta x R_over_h x sigma_e`` and the settings.
 
     Args:
-        R_over_h: radii over film thickness (> 1); kappa = 1 / (R/h).
+        R_over_h: radii over film thickness (> 1); kappa = 1 / (R/h). None: no radius,
+            for the geometries whose curvature comes from their surface (torus, spheroid,
+            meshes: each point then has the surface of ``geometry_options``).
         sigma_e: excess stresses Sigma_e (-1 <= Sigma_e).
         eta: moduli ratios 3 E_s / E_f (default the paper's 0.328).
         nu: Poisson ratio.
         c1: cubic stretching constant.
-        geometry: ``'planar'`` (periodic patch with the curvature-derived coefficients;
-            fast, see the module docstring for what it costs) or ``'sphere'``.
-        size: planar patch side in units of h, rounded to whole hexagon cells; None:
-            :data:`PATCH_WAVELENGTHS` wavelengths of each point; planar only.
-        lmax: spherical-harmonic degree on the sphere; None: the preset's k_c R
-            multiple; sphere only.
+        geometry: a name of :data:`~gsh_pypde.geometries.GEOMETRIES` (default
+            ``'planar'``: the periodic patch with the curvature-derived coefficients; fast,
+            see the module docstring for what it costs).
+        geometry_options: the geometry's options, the same for every point (the patch's
+            ``size``: default :data:`PATCH_WAVELENGTHS` wavelengths of each point; the
+            sphere's ``lmax``: default the preset's k_c R multiple; ...).
         t_end: simulated time (long enough for patterns to form and coarsen: about
             1000 for the pattern to saturate at Sigma_e ~ 1).
         tolerance: error tolerance of the adaptive stepper.
@@ -137,14 +124,13 @@ class ScanSpec:
         ValueError: naming the parameter that is out of range.
     """
 
-    R_over_h: tuple[float, ...]
+    R_over_h: tuple[float, ...] | None
     sigma_e: tuple[float, ...]
     eta: tuple[float, ...] = (0.328,)
     nu: float = 0.5
     c1: float = C1_DEFAULT
     geometry: str = "planar"
-    size: float | None = None
-    lmax: int | None = None
+    geometry_options: dict[str, Any] = dataclasses.field(default_factory=dict)
     t_end: float = 3000.0
     tolerance: float = 1e-4
     seed: int = 0
@@ -153,32 +139,23 @@ class ScanSpec:
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        for name in ("R_over_h", "sigma_e", "eta"):
+        geo = get_geometry(self.geometry)
+        geo.check_workflow("scan")
+        self._check_radii(geo)
+        for name in ("sigma_e", "eta"):
             set_(self, name, _values(name, getattr(self, name)))
-        for R in self.R_over_h:
-            check_range("R_over_h", R, lo=1.0, hi=1.0 / KAPPA_MIN, hi_open=False)
-        check_choice("geometry", self.geometry, SCAN_GEOMETRIES)
-        if self.geometry == "sphere" and self.size is not None:
-            raise ValueError("size does not apply to geometry 'sphere' (use lmax)")
-        if self.geometry == "planar" and self.lmax is not None:
-            raise ValueError("lmax does not apply to geometry 'planar' (use size)")
-        if self.size is not None:
-            set_(self, "size", _number("size", self.size, lo=0.0))
-        if self.lmax is not None:
-            if isinstance(self.lmax, bool) or not isinstance(self.lmax, int | np.integer):
-                raise ValueError(f"lmax = {self.lmax!r} must be an integer >= 2")
-            if self.lmax < 2:
-                raise ValueError(f"lmax = {self.lmax!r} is out of range (allowed: lmax >= 2)")
-            set_(self, "lmax", int(self.lmax))
-        set_(self, "t_end", _number("t_end", self.t_end, lo=0.0))
+        if not isinstance(self.geometry_options, dict):
+            raise ValueError(
+                f"geometry_options must be a dict of the geometry's options, got "
+                f"{self.geometry_options!r}"
+            )
+        set_(self, "geometry_options", geo.options(self.geometry_options).given())
+        set_(self, "t_end", check_range("t_end", self.t_end, lo=0.0))
         set_(self, "tolerance", check_range("tolerance", self.tolerance, lo=0.0, hi=1.0))
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int | np.integer):
-            raise ValueError(f"seed = {self.seed!r} must be an integer >= 0")
-        if self.seed < 0:
-            raise ValueError(f"seed = {self.seed!r} is out of range (allowed: seed >= 0)")
-        set_(self, "seed", int(self.seed))
-        set_(self, "noise", _number("noise", self.noise, lo=0.0, lo_open=False))
-        set_(self, "steady_rtol", _number("steady_rtol", self.steady_rtol, lo=0.0, lo_open=False))
+        set_(self, "seed", check_int("seed", self.seed, minimum=0))
+        set_(self, "noise", check_range("noise", self.noise, lo=0.0, lo_open=False))
+        rtol = check_range("steady_rtol", self.steady_rtol, lo=0.0, lo_open=False)
+        set_(self, "steady_rtol", rtol)
         set_(self, "nu", float(self.nu) if _isnum(self.nu) else self.nu)
         set_(self, "c1", float(self.c1) if _isnum(self.c1) else self.c1)
         # every point must make valid parameters (the messages name the parameter);
@@ -186,25 +163,41 @@ class ScanSpec:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             for eta in self.eta:
-                for R in self.R_over_h:
+                for R in self.radii:
                     for s in self.sigma_e:
                         GSHParameters.from_dimensionless(
-                            eta=eta, nu=self.nu, kappa=1.0 / R, sigma_e=s, c1=self.c1
+                            eta=eta, nu=self.nu, kappa=_kappa(R), sigma_e=s, c1=self.c1
                         )
         keys = [p["key"] for p in self.points()]
         if len(set(keys)) != len(keys):
             raise ValueError("R_over_h, sigma_e or eta values agree to 12 digits")
 
+    def _check_radii(self, geo: Any) -> None:
+        if self.R_over_h is None:
+            if geo.needs_radius:
+                raise ValueError(f"geometry {geo.name!r} needs R_over_h (its radii)")
+            return
+        radii = _values("R_over_h", self.R_over_h)
+        for R in radii:
+            check_range("R_over_h", R, lo=1.0, hi=1.0 / KAPPA_MIN, hi_open=False)
+        geo.check_scene({"R_over_h": radii[0]})  # a surface takes no radius
+        object.__setattr__(self, "R_over_h", radii)
+
+    @property
+    def radii(self) -> tuple[float | None, ...]:
+        """The R/h values of the points (``(None,)``: the surface's own curvature)."""
+        return (None,) if self.R_over_h is None else self.R_over_h
+
     @property
     def n_points(self) -> int:
-        return len(self.eta) * len(self.R_over_h) * len(self.sigma_e)
+        return len(self.eta) * len(self.radii) * len(self.sigma_e)
 
     def points(self) -> list[dict[str, Any]]:
         """The tasks of the scan: one plain dict per point (picklable, JSON-ready)."""
         out = []
         i = 0
         for eta in self.eta:
-            for R in self.R_over_h:
+            for R in self.radii:
                 for s in self.sigma_e:
                     out.append(
                         {
@@ -212,13 +205,12 @@ class ScanSpec:
                             "key": _key(eta, R, s),
                             "eta": eta,
                             "R_over_h": R,
-                            "kappa": 1.0 / R,
+                            "kappa": _kappa(R),
                             "sigma_e": s,
                             "nu": self.nu,
                             "c1": self.c1,
                             "geometry": self.geometry,
-                            "size": self.size,
-                            "lmax": self.lmax,
+                            "geometry_options": dict(self.geometry_options),
                             "t_end": self.t_end,
                             "tolerance": self.tolerance,
                             "seed": self.seed + i,
@@ -232,7 +224,7 @@ class ScanSpec:
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
         for name in ("R_over_h", "sigma_e", "eta"):
-            d[name] = list(d[name])
+            d[name] = None if d[name] is None else list(d[name])
         return d
 
     @classmethod
@@ -242,6 +234,10 @@ class ScanSpec:
         if unknown:
             raise ValueError(f"unknown scan setting(s): {', '.join(unknown)}")
         return cls(**data)
+
+
+def _kappa(R: float | None) -> float | None:
+    return None if R is None else 1.0 / R
 
 
 def _isnum(x: Any) -> bool:

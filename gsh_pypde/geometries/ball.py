@@ -1,0 +1,65 @@
+"""py-pde's :class:`~pde.grids.SphericalSymGrid` (``"spherical-sym"``).
+
+A radially symmetric :math:`u(r)` in a *solid ball* of radius ``size``, with the
+three-dimensional radial Laplacian. It is not the curved film (py-pde has no grid for a
+sphere surface): it is the GSH equation in three space dimensions for radially symmetric
+states, run by the same solver and under the same run contract as every other geometry.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import pde as pypde
+
+from ..parameters import GSHParameters
+from .base import Built, Geometry, GeometryOptions, Numerics, option, register
+
+__all__ = ["BALL_WAVELENGTHS", "Ball"]
+
+#: Default ball radius of the spherical-sym geometry, in wavelengths.
+BALL_WAVELENGTHS = 6
+
+
+@dataclass(frozen=True)
+class BallOptions(GeometryOptions):
+    """Options of the ball."""
+
+    size: float | None = option(
+        help=f"ball radius in units of h (default {BALL_WAVELENGTHS} wavelengths)"
+    )
+    n: int | None = option(
+        help="radial grid points (default 8 per wavelength)", kind="int", minimum=4
+    )
+
+
+@register
+class Ball(Geometry):
+    """u(r) in a solid ball (module docstring)."""
+
+    name = "spherical-sym"
+    summary = "py-pde's SphericalSymGrid: u(r) in a solid ball, not the curved film"
+    Options = BallOptions
+    dealias = ("none",)
+    morphology = "radial"
+
+    def build(self, params: GSHParameters, options: BallOptions, numerics: Numerics) -> Built:
+        lam = params.wavelength
+        radius = BALL_WAVELENGTHS * lam if options.size is None else float(options.size)
+        n = options.n
+        n = max(8, math.ceil(numerics.ppw * radius / lam)) if n is None else int(n)
+        grid = pypde.SphericalSymGrid(radius=radius, shape=n)
+        description = (
+            "py-pde SphericalSymGrid: u(r) radially symmetric in a solid ball of radius "
+            f"{radius:.4g} h, with the 3D radial Laplacian -- not the curved film"
+        )
+        why = "given" if options.size is not None else f"{BALL_WAVELENGTHS} wavelengths"
+        resolution = {
+            "radius": radius,
+            "shape": [n],
+            "dr": radius / n,
+            "points_per_wavelength": n * lam / radius,
+            "reason": f"ball radius {radius:.4g} h ({why}), {n} radial points",
+        }
+        return Built(grid, description, resolution)

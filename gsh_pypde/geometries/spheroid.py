@@ -1,0 +1,59 @@
+r"""The spheroid of revolution (``"spheroid"``): prolate (C > A) or oblate (C < A).
+
+A closed surface with an equatorial radius A and a polar semi-axis C, discretised as a
+triangle mesh with the spheroid's analytic curvature tensor (the mesh machinery of
+:mod:`.meshes`; the spectral surface-of-revolution basis does not take a doubled
+profile). The general GSH of SI Eq. 33-34, raw coefficients without a radius (default
+those of SI Fig. S1), ``b`` constant or SI Eq. 33c at every vertex (``local_b``).
+
+This module is the whole of the geometry: its options, defaults and grid. It shows
+what a new surface needs to join every workflow (run, sweep, scan, the command line's
+flags and the figures).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..grids import mesh as mesh_grids
+from ..parameters import GSHParameters
+from .base import Built, GeometryOptions, Numerics, option, register
+from .meshes import _description, _MeshGeometry, _resolution, _vpw, _vpw_option
+
+__all__ = ["DEFAULT_SPHEROID_AXES", "Spheroid"]
+
+#: Default spheroid: prolate 2:1, equatorial radius 24 h and polar semi-axis 48 h
+#: (``|H|`` 0.083 at the poles, 0.026 at the equator, in the range of the torus of
+#: Fig. S2: 0.023 inner, 0.036 outer equator).
+DEFAULT_SPHEROID_AXES = (24.0, 48.0)
+
+
+@dataclass(frozen=True)
+class SpheroidOptions(GeometryOptions):
+    """Options of the spheroid of revolution."""
+
+    axes: tuple[float, ...] | None = option(
+        help="equatorial radius A and polar semi-axis C in units of h (default 24 48)",
+        count=2,
+        metavar=("A", "C"),
+    )
+    vertices_per_wavelength: float | None = _vpw_option()
+
+
+@register
+class Spheroid(_MeshGeometry):
+    """A spheroid of revolution (module docstring)."""
+
+    name = "spheroid"
+    summary = "a spheroid of revolution (--axes A C: prolate C > A, oblate C < A)"
+    Options = SpheroidOptions
+
+    def build(self, params: GSHParameters, options: SpheroidOptions, numerics: Numerics) -> Built:
+        A, C = options.axes or DEFAULT_SPHEROID_AXES
+        vpw, why = _vpw(options.vertices_per_wavelength, numerics)
+        grid = mesh_grids.ellipsoid(
+            A, A, C, wavelength=params.wavelength, vertices_per_wavelength=vpw
+        )
+        shape = "sphere" if A == C else ("prolate" if C > A else "oblate")
+        what = f"{shape} spheroid of revolution A = {A:g} h, C = {C:g} h"
+        return Built(grid, _description(grid, what), _resolution(grid, params, why))
