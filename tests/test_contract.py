@@ -202,10 +202,10 @@ def test_killed_twice_sweep_journal_resumes(tmp_path):
         (["run", "--geometry", "torus", "--R-over-h", "40"], "--R-over-h"),
         (["run", "--R1", "80"], "--R1"),
         (["sweep", "--geometry", "sphere", "--size", "30"], "--size"),
-        # regression: accepted and ignored (the summary named a scheme never used)
-        (["run", "--geometry", "spherical-sym", "--scheme", "etdrk4"], "scheme"),
+        # regression: accepted and ignored (the summary named a setting never used); the
+        # radial basis has products on its grid only
         (["run", "--geometry", "spherical-sym", "--dealias", "2"], "dealias"),
-        (["run", "--geometry", "spherical-sym", "--threads", "2"], "threads"),
+        (["run", "--geometry", "spherical-sym", "--scheme", "imex-ars222"], "scheme"),
     ],
 )
 def test_flags_that_do_not_apply_are_errors(tmp_path, capsys, argv, words):

@@ -5,7 +5,8 @@ py-pde grids for curved surfaces (:class:`SphereSurfaceGrid`,
 triangulated surface), the surfaces' geometry (:mod:`~gsh_pypde.grids.surfaces`), and
 one discretisation (:class:`~bases.SpectralBasis`) per grid (:class:`FourierBasis` for
 periodic planar patches, :class:`SphereBasis`, :class:`RevolutionBasis`,
-:class:`MeshBasis`), found with :func:`basis_for_grid`. Importing this package
+:class:`MeshBasis`, :class:`RadialBasis` for py-pde's SphericalSymGrid, u(r) in a
+solid ball), found with :func:`basis_for_grid`. Importing this package
 registers every basis and the grids' spectral operators with py-pde.
 
 .. autosummary::
@@ -20,6 +21,7 @@ registers every basis and the grids' spectral operators with py-pde.
    ~fourier.FourierBasis
    ~sphere_basis.SphereBasis
    ~revolution.RevolutionBasis
+   ~radial.RadialBasis
    ~sht.make_sht
    ~sht.make_dealiasing_sht
 """
@@ -38,6 +40,7 @@ from .fourier import FourierBasis, fft_size
 from .mesh import MeshBasis, MeshGrid, capsule, ellipsoid, icosphere
 from .mesh import from_file as mesh_from_file
 from .mesh import torus as torus_mesh
+from .radial import RadialBasis
 from .revolution import RevolutionBasis, SurfaceOfRevolutionGrid, grid_for_wavelength
 from .sht import (
     SHT,
@@ -71,6 +74,7 @@ __all__ = [
     "FourierBasis",
     "MeshBasis",
     "MeshGrid",
+    "RadialBasis",
     "RevolutionBasis",
     "ShtnsSHT",
     "SpectralBasis",

@@ -284,10 +284,14 @@ class SpectralETDSolver(SolverBase):
             f"GSH simulation diverged after t = {t:g}: {reason}. The last good state "
             f"(t = {t:g}) is attached as `err.state` (time `err.t`). Try {knob}, or more "
             f"resolution (grid {tuple(s.grid.shape)}, wavelength "
-            f"{self.pde.params.wavelength:.3g}); a higher dealias (now "
-            f"{self.info['dealias']!r}, allowed {', '.join(s.basis.supported_dealias)}) "
-            "helps when aliasing drives the blow-up."
+            f"{self.pde.params.wavelength:.3g})"
         )
+        if self.info["dealias"] != s.basis.best_dealias():
+            msg += (
+                f"; a higher dealias (now {self.info['dealias']!r}, allowed "
+                f"{', '.join(s.basis.supported_dealias)}) helps when aliasing drives the blow-up"
+            )
+        msg += "."
         return SimulationDivergedError(msg, t=t, state=good, reason=reason)
 
     @property

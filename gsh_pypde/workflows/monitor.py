@@ -1,9 +1,8 @@
 """Watching a run from outside: signals, a wall-time limit, progress and a cost estimate.
 
 :class:`RunMonitor` is polled after every step of the spectral solver (its
-``stop_check``) and, for py-pde's own solvers, by a tracker at fixed simulated times.
-It never changes how the solver steps (no extra tracker interrupts for the spectral
-solver), so a monitored run takes the same steps as an unmonitored one.
+``stop_check``). It never changes how the solver steps (no extra tracker interrupts),
+so a monitored run takes the same steps as an unmonitored one.
 
 * **Signals**: inside ``with monitor:`` SIGINT and SIGTERM do not raise; they ask the run
   to stop at the next step, which then ends with status ``"interrupted"`` and its
@@ -26,9 +25,6 @@ import signal
 import threading
 import time
 from typing import Any
-
-from pde.trackers.base import FinishedSimulation, TrackerBase
-from pde.trackers.interrupts import FixedInterrupts
 
 from ..tools.validation import check_positive
 
@@ -77,10 +73,6 @@ def format_duration(seconds: float) -> str:
     if s < 86400:
         return f"{int(s // 3600)} h {int(s % 3600 // 60)} min"
     return f"{s / 86400:.1f} days"
-
-
-class _StopRequested(FinishedSimulation):
-    """Raised by the monitor's tracker to end a py-pde solver's run."""
 
 
 class RunMonitor:
@@ -231,25 +223,3 @@ class RunMonitor:
         eta = format_duration(self.estimate_s) if self.estimate_s is not None else "..."
         self._bar.set_description_str(f"t = {t:.5g} of {self.t_end:g}, ETA {eta}", refresh=False)
         self._bar.refresh()
-
-    # -- py-pde solvers ---------------------------------------------------------------
-    def tracker(self, n_checks: int = 200) -> TrackerBase:
-        """A tracker polling :meth:`check` at ``n_checks`` fixed simulated times (for
-        solvers without a ``stop_check``)."""
-        times = [
-            self.t_start + (self.t_end - self.t_start) * (i + 1) / n_checks for i in range(n_checks)
-        ]
-        return _MonitorTracker(self, FixedInterrupts(times))
-
-
-class _MonitorTracker(TrackerBase):
-    name = "gsh_run_monitor"
-
-    def __init__(self, monitor: RunMonitor, interrupts: Any):
-        super().__init__(interrupts=interrupts)
-        self.monitor = monitor
-
-    def handle(self, field: Any, t: float) -> None:
-        why = self.monitor.check(t)
-        if why:
-            raise _StopRequested(why)

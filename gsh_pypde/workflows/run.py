@@ -345,18 +345,11 @@ class RunConfig:
                 f"local_b does not apply to geometry {self.geometry!r}: its b comes from the "
                 f"scene (allowed with: {', '.join(SURFACE_GEOMETRIES)})"
             )
-        if self.geometry == "spherical-sym":  # py-pde's Runge-Kutta, no spectral basis
-            for name, given in (
-                ("scheme", self.scheme is not None),
-                ("dealias", self.dealias is not None),
-                ("threads", self.threads != 1),
-            ):
-                if given:
-                    raise ValueError(
-                        f"{name} does not apply to geometry 'spherical-sym' (it runs py-pde's "
-                        "Runge-Kutta on finite differences: no spectral scheme, "
-                        "dealiasing or transform threads)"
-                    )
+        if self.geometry == "spherical-sym" and self.dealias not in (None, "none"):
+            raise ValueError(
+                f"dealias {self.dealias!r} does not apply to geometry 'spherical-sym' (a "
+                "product of sin(kr)/r modes is not a finite sum of them; allowed: none)"
+            )
         mesh = self.geometry in MESH_GEOMETRIES
         if self.scheme is not None and (self.scheme == SPARSE_DEFAULT_SCHEME) != mesh:
             fits = SPARSE_DEFAULT_SCHEME if mesh else "etdrk2, etdrk4"

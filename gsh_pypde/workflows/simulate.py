@@ -42,7 +42,12 @@ Geometries (:data:`GEOMETRIES`) and what they model:
     py-pde's SphericalSymGrid: a radially symmetric :math:`u(r)` in a *solid ball* of
     radius ``size``, with the three-dimensional radial Laplacian. It is not the curved
     film (py-pde has no grid for a sphere surface): it is the GSH equation in three
-    space dimensions for radially symmetric states, run with py-pde's explicit solver.
+    space dimensions for radially symmetric states. It runs on the same spectral solver,
+    step controller and blow-up guard as every other geometry, in the sine basis
+    :math:`\sin(k_n r)/r`, :math:`k_n = n\pi/R` (:class:`~gsh_pypde.grids.RadialBasis`),
+    with products on the grid (dealias ``"none"`` only). Its boundary conditions are
+    those of the basis: :math:`u = 0` and :math:`\Delta u = 0` at the ball's surface
+    (Dirichlet, where py-pde's default is Neumann), regular at the centre.
 """
 
 from __future__ import annotations
@@ -317,6 +322,7 @@ def _ball_grid(params: GSHParameters, opts: dict[str, Any], num: dict[str, Any])
         "dr": radius / n,
         "points_per_wavelength": n * lam / radius,
         "reason": f"ball radius {radius:.4g} h ({why}), {n} radial points",
+        "boundary": "u = 0 and Lap u = 0 at r = R (Dirichlet), regular at r = 0",
     }
     return grid, description, resolution
 
@@ -567,23 +573,11 @@ class SolverOptions:
     threads: int = 1
 
 
-def make_solver(eq: GSHPDE, grid: Any, options: SolverOptions) -> tuple[Any, dict[str, Any]]:
-    """The spectral ETD solver where the grid has a spectral basis, else py-pde's RK."""
-    try:
-        basis = basis_for_grid(grid)
-    except ValueError:
-        basis = None
-    if basis is None:
-        solver = pypde.RungeKuttaSolver(
-            eq, adaptive=options.dt is None, tolerance=options.tolerance
-        )
-        info = {
-            "name": "py-pde explicit Runge-Kutta" + (" (adaptive)" if options.dt is None else ""),
-            "why": f"{type(grid).__name__} has no spectral basis",
-            "tolerance": None if options.dt is not None else options.tolerance,
-            "dt": options.dt,
-        }
-        return solver, info
+def make_solver(
+    eq: GSHPDE, grid: Any, options: SolverOptions
+) -> tuple[SpectralETDSolver, dict[str, Any]]:
+    """The spectral solver on the grid's basis (ValueError for a grid without one)."""
+    basis = basis_for_grid(grid)
     dealias = basis.best_dealias() if options.dealias == "auto" else options.dealias
     sparse = basis.eigenvalues is None
     scheme = options.scheme or (SPARSE_DEFAULT_SCHEME if sparse else DEFAULT_SCHEME)
@@ -667,15 +661,12 @@ def evolve(
         steady = SteadyStateTracker(eq, rtol=steady_rtol, atol=1e-12, window=steady_window)
         trackers.append(steady)
     dt = options.dt
-    if isinstance(solver, SpectralETDSolver):
-        if not exact_times:  # tracker times need not shorten steps
-            solver.final_time = float(t_range[1])
-        if monitor is not None:
-            solver.stop_check = monitor.check
-        if resume and dt is None:  # adaptive steps continue where they stopped
-            solver.restore(resume)
-    elif monitor is not None:
-        trackers.append(monitor.tracker())
+    if not exact_times:  # tracker times need not shorten steps
+        solver.final_time = float(t_range[1])
+    if monitor is not None:
+        solver.stop_check = monitor.check
+    if resume and dt is None:  # adaptive steps continue where they stopped
+        solver.restore(resume)
     controller = pypde.Controller(solver, t_range=t_range, tracker=trackers)
     status, message = "finished", ""
     try:
@@ -694,8 +685,8 @@ def evolve(
     return Evolution(state=final, t=t, status=status, message=message, solver=_info(solver, info))
 
 
-def _info(solver: Any, info: dict[str, Any]) -> dict[str, Any]:
-    sinfo = getattr(solver, "info", {})
+def _info(solver: SpectralETDSolver, info: dict[str, Any]) -> dict[str, Any]:
+    sinfo = solver.info
     info["steps"] = sinfo.get("steps")
     info["rejected_steps"] = sinfo.get("rejected_steps")
     info["energy_rejections"] = sinfo.get("energy_rejections")
@@ -704,14 +695,13 @@ def _info(solver: Any, info: dict[str, Any]) -> dict[str, Any]:
         stats = stats.to_dict()
     if isinstance(stats, dict) and stats.get("count"):
         info.update(dt_mean=stats["mean"], dt_min=stats["min"], dt_max=stats["max"])
-    if isinstance(solver, SpectralETDSolver):
-        info["controller_state"] = solver.controller_state
-        info["basis"] = sinfo.get("basis")
-        info["transforms"] = sinfo.get("transforms")
-        info["rhs_evaluations"] = sinfo.get("rhs_evaluations")
-        factorizations = getattr(getattr(solver, "scheme_object", None), "factorizations", None)
-        if factorizations is not None:  # sparse schemes: one per step size used
-            info["factorizations"] = factorizations
+    info["controller_state"] = solver.controller_state
+    info["basis"] = sinfo.get("basis")
+    info["transforms"] = sinfo.get("transforms")
+    info["rhs_evaluations"] = sinfo.get("rhs_evaluations")
+    factorizations = getattr(getattr(solver, "scheme_object", None), "factorizations", None)
+    if factorizations is not None:  # sparse schemes: one per step size used
+        info["factorizations"] = factorizations
     return info
 
 
