@@ -24,7 +24,8 @@ b_{\alpha\beta}`,
 :class:`~gsh_pypde.parameters.GSHParameters`. How the curvature enters depends only on
 the grid, through its discretisation (:mod:`gsh_pypde.grids.bases`):
 
-**Constant curvature** (periodic planar patch, sphere surface, py-pde's 1D grids): on a
+**Constant curvature** (periodic planar patch, sphere surface, the solid ball of
+SphericalSymGrid, py-pde's other 1D grids): on a
 sphere of radius R, :math:`b_{\alpha\beta} = -a_{\alpha\beta}/R`, so
 :math:`B = -(1+\nu)a/R`, :math:`Q = (1+\nu)a/R^2`, and the curvature terms become the
 constants :math:`\Gamma_1 = (1+\nu)/(2R)`, :math:`\Gamma_2 = (1+\nu)/(2R^2)` of Table 1
@@ -89,7 +90,10 @@ projection acts on is represented exactly. That holds, measured by
   patches with every option (``"none"``, ``"3/2"``, ``"2"``: the uniform grid's
   trigonometric interpolation is an exact projection), the sphere with ``"3/2"`` and
   ``"2"`` (Gauss-Legendre product grids), the surface of revolution with ``"none"``
-  (antisymmetric Fourier derivatives, trapezoidal rule);
+  (antisymmetric Fourier derivatives, trapezoidal rule), the solid ball of
+  SphericalSymGrid with ``"none"`` (sine transforms of :math:`r u`, midpoint rule in
+  :math:`4\pi r^2 dr`: :mod:`gsh_pypde.grids.radial`; measured in
+  ``tests/test_radial.py``);
 * :meth:`GSHPDE.evolution_rate` (py-pde's finite differences) on CartesianGrid,
   PolarSymGrid and SphericalSymGrid with periodic, homogeneous Neumann or homogeneous
   Dirichlet conditions and ``bc_lap`` equal to ``bc`` (:meth:`energy` with
@@ -118,7 +122,10 @@ Grids and boundary conditions (py-pde's finite-difference grids)
   **not** the curved film (py-pde has no grid for the surface of a sphere: use
   :class:`~gsh_pypde.grids.SphereSurfaceGrid`): it is the GSH equation in three space
   dimensions, useful for radially symmetric localized states and, exactly, for the
-  linear growth of the eigenmodes :math:`\sin(kr)/r` (tested).
+  linear growth of the eigenmodes :math:`\sin(kr)/r` (tested). Its spectral
+  discretisation (:class:`~gsh_pypde.grids.RadialBasis`, what the spectral solver uses)
+  has :math:`u = \Delta u = 0` at the surface: ``bc={"value": 0}`` gives py-pde's
+  finite differences the same conditions (the default here is Neumann).
 
 The stiff :math:`\Delta^2` term limits explicit py-pde solvers to
 :math:`dt \lesssim dx^4/(8\gamma_2)` on 2D grids; :mod:`gsh_pypde.solvers` integrates the

@@ -408,9 +408,9 @@ def test_bad_grid_and_dt(rng):
         eq.solve(state, t_range=1, dt=0.0, solver="spectral_etd", tracker=None)
     for grid in (
         pde.CartesianGrid([[0, 8]] * 2, [8, 8], periodic=[True, False]),
-        pde.SphericalSymGrid(5, 8),
+        pde.SphericalSymGrid((1, 5), 8),  # a shell: the radial basis needs a full ball
     ):
-        with pytest.raises(ValueError, match="periodic|no spectral discretisation"):
+        with pytest.raises(ValueError, match="periodic|full ball"):
             eq.solve(pde.ScalarField(grid, 0.1), t_range=1, solver="spectral_etd", tracker=None)
     noisy = GSHPDE(PLANAR, noise=1e-6)
     with pytest.raises(ValueError, match="noise"):

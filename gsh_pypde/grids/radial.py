@@ -17,19 +17,26 @@ edge), and the biharmonic term is :math:`k_n^4` with these conditions. py-pde's 
 on this grid, and :class:`~gsh_pypde.pde.GSHPDE`'s (``"auto_periodic_neumann"``), is
 Neumann :math:`u'(R) = 0` instead: for the finite-difference rate of the same problem
 give ``GSHPDE(params, bc={"value": 0})`` (``bc_lap`` then defaults to the same).
+With a curvature term (:math:`\Gamma_1 \ne 0`) the solution is less smooth at the
+surface than the modes: there :math:`\Delta(u^2) = 2u'(R)^2 \ne 0`, which keeping
+:math:`u(R) = 0` must balance by :math:`\gamma_2\Delta^2 u(R) \ne 0`, while every mode
+has all even derivatives of :math:`r u` zero at R. The basis takes :math:`\Delta(u^2)`
+in the Galerkin sense (by Green's identity the mode coefficients of :math:`L(u^2)` are
+those of :math:`\Delta(u^2)`), so expansions converge in the mean, algebraically rather
+than spectrally near the surface.
 
 **Transforms.** py-pde's grid is cell-centred, :math:`r_j = (j + \tfrac12)\,\Delta r`,
 :math:`\Delta r = R/N`, and :math:`\sin(k_n r_j) = \sin(\pi n (2j+1)/2N)`: analysis
 and synthesis of :math:`v_j = r_j u_j` are a DST-II / DST-III pair (``scipy.fft.dst``,
-real transforms: the analysis with ``norm="forward"``, the synthesis unnormalised). The coefficients are the amplitudes :math:`c_n`
-of :math:`u = \sum_n c_n \sin(k_n r)/r`; all N modes are kept (the highest,
-:math:`v_j \propto (-1)^j`, is represented uniquely by the DST), so ``forward`` is the
-inverse of ``backward``.
+real transforms: the analysis with ``norm="forward"``, the synthesis unnormalised). The
+coefficients are the amplitudes :math:`c_n` of :math:`u = \sum_n c_n \sin(k_n r)/r`;
+all N modes are kept (the highest, :math:`v_j \propto (-1)^j`, is represented uniquely
+by the DST), so ``forward`` is the inverse of ``backward``.
 
 **Quadrature.** The ball's integral :math:`4\pi\int_0^R r^2 f\,dr` by the midpoint rule,
 weights :math:`V_j = 4\pi r_j^2 \Delta r`. In it the discrete Laplacian is symmetric
 (:math:`\sum_j V_j\, u_j (L w)_j = 4\pi\Delta r \sum_j v_j (D_2 \tilde v)_j` with the
-DST's symmetric second difference :math:`D_2`) and the modes are orthogonal,
+DST's second derivative :math:`D_2`, a symmetric matrix) and the modes are orthogonal,
 :math:`\sum_j V_j \phi_n \phi_m = 2\pi R\,\delta_{nm}` (:math:`4\pi R` for
 :math:`n = m = N`), so with products on the grid the GSH rate is the exact gradient of
 the discrete energy, as for a periodic patch. The domain's measure (``volume``) is the
