@@ -251,3 +251,23 @@ def test_spherical_sym_run_finishes_on_the_spectral_solver(tmp_path, capsys):
     # adaptive ETD steps change F by the local error ~ tolerance |F|: slack 1e-6 |F|
     assert np.max(np.diff(energy) / np.abs(energy[1:])) < 1e-6
     assert energy[-1] < energy[0]
+
+
+@pytest.mark.slow
+def test_spectral_run_agrees_with_pypde_finite_differences():
+    """The same run written twice: the spectral solver in the sine basis and py-pde's
+    adaptive Runge-Kutta on its finite differences with bc u(R) = 0 (the basis'
+    conditions), with the curvature terms. The difference at t = 100 falls at second
+    order in dr (measured 2.2 % and 0.51 % of the L2 norm at 48 and 96 points)."""
+    errors = []
+    for n in (N, 2 * N):
+        grid, basis, _ = _ball(n=n)
+        c = _smooth_coefficients(np.random.default_rng(3), n, amp=1.0)
+        state = pde.ScalarField(grid, basis.backward(c))
+        eq = GSHPDE(CURVED, bc={"value": 0})
+        spectral = eq.solve(state, t_range=100, solver=SpectralETDSolver, tolerance=1e-8)
+        fd = eq.solve(state, t_range=100, solver=pde.RungeKuttaSolver, tolerance=1e-8)
+        diff = spectral.data - fd.data
+        errors.append(math.sqrt(basis.integrate(diff**2) / basis.integrate(spectral.data**2)))
+    # second order: a factor of about 4 (3 allows the boundary's first-order closure)
+    assert errors[1] < errors[0] / 3 and errors[1] < 0.01, errors
