@@ -1,9 +1,14 @@
-"""py-pde's :class:`~pde.grids.SphericalSymGrid` (``"spherical-sym"``).
+r"""py-pde's :class:`~pde.grids.SphericalSymGrid` (``"spherical-sym"``).
 
 A radially symmetric :math:`u(r)` in a *solid ball* of radius ``size``, with the
 three-dimensional radial Laplacian. It is not the curved film (py-pde has no grid for a
 sphere surface): it is the GSH equation in three space dimensions for radially symmetric
-states, run by the same solver and under the same run contract as every other geometry.
+states, run by the same solver and under the same run contract as every other geometry,
+in the sine basis :math:`\sin(k_n r)/r`, :math:`k_n = n\pi/R`
+(:class:`~gsh_pypde.grids.RadialBasis`), with products on the grid (dealias ``"none"``
+only). Its boundary conditions are those of the basis: :math:`u = 0` and
+:math:`\Delta u = 0` at the ball's surface (Dirichlet, where py-pde's default is
+Neumann), regular at the centre.
 """
 
 from __future__ import annotations
@@ -61,5 +66,6 @@ class Ball(Geometry):
             "dr": radius / n,
             "points_per_wavelength": n * lam / radius,
             "reason": f"ball radius {radius:.4g} h ({why}), {n} radial points",
+            "boundary": "u = 0 and Lap u = 0 at r = R (Dirichlet), regular at r = 0",
         }
         return Built(grid, description, resolution)
