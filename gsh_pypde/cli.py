@@ -1,4 +1,5 @@
-"""Command line interface: ``gsh-pypde params | run | sweep | scan | demo | explore``.
+"""Command line interface: ``gsh-pypde params | run | sweep | scan | continue | demo |
+explore`` (``gsh-pypde --help`` lists every command).
 
 All argparse code of the package is here. The contract of every command:
 

@@ -61,7 +61,8 @@ transforms of :math:`u^2`), with the discrete energy, after integration by parts
         + \tfrac{a}{2} u^2 + \tfrac{b}{3} u^3 + \tfrac{c}{4} u^4
         - \tfrac{\Gamma_1}{2} u^2 L u - \tfrac{\Gamma_2}{8} u^2 L(u^2) \Big]_i .
 
-**Varying curvature** (torus and other surfaces of revolution): the general form of SI
+**Varying curvature** (torus and other surfaces of revolution, triangle meshes of any
+closed surface): the general form of SI
 Eq. 34 from the metric and curvature tensors of the grid, with :math:`\nu` of the
 parameters and :math:`b` constant or, with ``local_b=True``, SI Eq. 33c evaluated
 pointwise, :math:`b = -\tfrac32[(1-\nu)\mathcal S + 2\nu\mathcal H\mathcal R]`,
@@ -72,8 +73,9 @@ density :math:`f(u, \nabla u)` (everything but the :math:`\gamma_2` term) and it
 .. math::
     \partial_t u = -\gamma_2 \Delta^2 u - \partial_u f + \nabla_\alpha F^\alpha ,
 
-which is SI Eq. 34 term by term after expanding the divergences; the basis supplies the
-divergence in its discrete calculus (``weak_gradient``). The parameters' constant
+which is SI Eq. 34 term by term after expanding the divergences; the grid supplies the
+gradient and its adjoint, the divergence, in its discrete calculus (``gradient_terms``
+and ``gradient_terms_adjoint``). The parameters' constant
 :math:`\Gamma_1, \Gamma_2` are not used there: the geometry supplies the curvature terms
 (a parameter set with non-zero :math:`\Gamma_1` or :math:`\Gamma_2` is refused on such a
 grid, since it would be silently ignored).

@@ -128,7 +128,10 @@ class _EnergyMixin:
         # which py-pde's Controller does after initialising the trackers
         self._solver_info = (info or {}).get("solver", {}) or {}
         if self.method == "auto":
-            spectral = self._solver_info.get("laplacian") == "spectral"
+            # the solver's own discretisation (spectral or finite elements): its energy
+            spectral = str(self._solver_info.get("laplacian", "")).startswith(
+                ("basis", "spectral", "sparse")
+            )
             curved = hasattr(field.grid, "gradient_terms_adjoint")
             self._method = "spectral" if spectral or curved else "fd"
 

@@ -22,20 +22,19 @@ surface.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 from ..grids import mesh as mesh_grids
 from ..parameters import GSHParameters
-from .base import (
-    SPARSE_SCHEMES,
-    Built,
-    Geometry,
-    GeometryOptions,
-    Numerics,
-    option,
-    register,
+from ._mesh import (
+    VERTICES_PER_WAVELENGTH,
+    MeshGeometry,
+    mesh_description,
+    mesh_resolution,
+    vertices_per_wavelength,
+    vpw_option,
 )
-from .revolution import DEFAULT_MESH_SCENE, DEFAULT_TORUS, TorusOptions
+from .base import Built, GeometryOptions, Numerics, option, register
+from .revolution import DEFAULT_TORUS, TorusOptions
 
 __all__ = [
     "DEFAULT_CAPSULE",
@@ -47,67 +46,12 @@ __all__ = [
     "TorusMesh",
 ]
 
-#: Default mesh resolution: vertices per wavelength (wavelength over the mean edge).
-#: Measured on icospheres (benchmarks/mesh_ops.py --resolution): the Laplacian
-#: eigenvalue at the pattern's wavenumber is 3.8 % low at 8 (6.7 % at 6, 2.4 % at 10;
-#: about 2.4 / vpw^2), so the selected wavelength is 1.9 % short (3.4 %, 1.2 %).
-VERTICES_PER_WAVELENGTH = 8.0
-
 #: Default shapes: a prolate spheroid (2:1) and a capsule (units of h). Both have a
 #: strongly and a weakly curved region (spheroid: ``|H|`` 0.083 at the poles, 0.026 at
 #: the equator; capsule: 1/r on the caps, 1/(2r) on the cylinder), in the range of the
 #: torus of Fig. S2 (0.023 inner, 0.036 outer equator).
 DEFAULT_ELLIPSOID_AXES = (24.0, 24.0, 48.0)
 DEFAULT_CAPSULE = {"radius": 20.0, "length": 60.0}
-
-
-def _vpw_option() -> Any:
-    return option(
-        help=f"mesh resolution, >= {mesh_grids.MIN_VERTICES_PER_WAVELENGTH:g} vertices per "
-        "wavelength (default 8; draft 6, high 12)",
-        kind="float",
-        minimum=mesh_grids.MIN_VERTICES_PER_WAVELENGTH,
-        metavar="V",
-    )
-
-
-def _description(grid: Any, what: str) -> str:
-    curv = {"analytic": "analytic curvature", "quadric": "curvature from quadric fits"}.get(
-        grid.curvature_method, f"curvature: {grid.curvature_method}"
-    )
-    return (
-        f"{what} as a triangle mesh ({grid.num_vertices} vertices, P1 finite elements, "
-        f"{curv}): the general GSH (SI Eq. 33-34) with the curvature tensor of the surface"
-    )
-
-
-def _resolution(grid: Any, params: GSHParameters, why: str) -> dict[str, Any]:
-    grid.check_resolution(params.wavelength)
-    vpw = grid.vertices_per_wavelength(params.wavelength)
-    return {
-        "num_vertices": grid.num_vertices,
-        "num_faces": grid.num_faces,
-        "mean_edge": grid.mean_edge_length,
-        "vertices_per_wavelength": vpw,
-        "reason": f"{why}: {grid.num_vertices} vertices, mean edge "
-        f"{grid.mean_edge_length:.3g} h, {vpw:.3g} vertices per wavelength "
-        f"lambda = {params.wavelength:.4g} h",
-    }
-
-
-def _vpw(given: float | None, numerics: Numerics) -> tuple[float, str]:
-    if given is None:
-        return float(numerics.vpw), f"{numerics.vpw:g} vertices per wavelength (preset)"
-    return float(given), f"{given:g} vertices per wavelength (given)"
-
-
-class _MeshGeometry(Geometry):
-    """What every mesh geometry shares: surface curvature, the sparse implicit stepper."""
-
-    curvature = "surface"
-    default_scene = DEFAULT_MESH_SCENE
-    schemes = SPARSE_SCHEMES
-    dealias = ("none",)
 
 
 @dataclass(frozen=True)
@@ -119,11 +63,11 @@ class EllipsoidOptions(GeometryOptions):
         count=3,
         metavar=("A", "B", "C"),
     )
-    vertices_per_wavelength: float | None = _vpw_option()
+    vertices_per_wavelength: float | None = vpw_option()
 
 
 @register
-class Ellipsoid(_MeshGeometry):
+class Ellipsoid(MeshGeometry):
     """An ellipsoid (a spheroid or a sphere when axes agree) as a triangle mesh."""
 
     name = "ellipsoid"
@@ -132,14 +76,14 @@ class Ellipsoid(_MeshGeometry):
 
     def build(self, params: GSHParameters, options: EllipsoidOptions, numerics: Numerics) -> Built:
         A, B, C = options.axes or DEFAULT_ELLIPSOID_AXES
-        vpw, why = _vpw(options.vertices_per_wavelength, numerics)
+        vpw, why = vertices_per_wavelength(options.vertices_per_wavelength, numerics)
         grid = mesh_grids.ellipsoid(
             A, B, C, wavelength=params.wavelength, vertices_per_wavelength=vpw
         )
         what = (
             f"sphere R = {A:g} h" if A == B == C else f"ellipsoid A, B, C = {A:g}, {B:g}, {C:g} h"
         )
-        return Built(grid, _description(grid, what), _resolution(grid, params, why))
+        return Built(grid, mesh_description(grid, what), mesh_resolution(grid, params, why))
 
 
 @dataclass(frozen=True)
@@ -148,11 +92,11 @@ class CapsuleOptions(GeometryOptions):
 
     capsule_radius: float | None = option(help="capsule radius in units of h (default 20)")
     capsule_length: float | None = option(help="capsule cylinder length in units of h (default 60)")
-    vertices_per_wavelength: float | None = _vpw_option()
+    vertices_per_wavelength: float | None = vpw_option()
 
 
 @register
-class Capsule(_MeshGeometry):
+class Capsule(MeshGeometry):
     """A cylinder closed by hemispheres, as a triangle mesh."""
 
     name = "capsule"
@@ -162,23 +106,23 @@ class Capsule(_MeshGeometry):
     def build(self, params: GSHParameters, options: CapsuleOptions, numerics: Numerics) -> Built:
         r = options.capsule_radius or DEFAULT_CAPSULE["radius"]
         length = options.capsule_length or DEFAULT_CAPSULE["length"]
-        vpw, why = _vpw(options.vertices_per_wavelength, numerics)
+        vpw, why = vertices_per_wavelength(options.vertices_per_wavelength, numerics)
         grid = mesh_grids.capsule(
             r, length, wavelength=params.wavelength, vertices_per_wavelength=vpw
         )
         what = f"capsule (cylinder r = {r:g} h, length {length:g} h, hemispherical caps)"
-        return Built(grid, _description(grid, what), _resolution(grid, params, why))
+        return Built(grid, mesh_description(grid, what), mesh_resolution(grid, params, why))
 
 
 @dataclass(frozen=True)
 class TorusMeshOptions(TorusOptions):
     """Options of the torus as a mesh."""
 
-    vertices_per_wavelength: float | None = _vpw_option()
+    vertices_per_wavelength: float | None = vpw_option()
 
 
 @register
-class TorusMesh(_MeshGeometry):
+class TorusMesh(MeshGeometry):
     """The torus of radii R1 > R2 as a triangle mesh (default Fig. S2)."""
 
     name = "torus-mesh"
@@ -191,10 +135,10 @@ class TorusMesh(_MeshGeometry):
 
     def build(self, params: GSHParameters, options: TorusMeshOptions, numerics: Numerics) -> Built:
         R1, R2 = options.radii
-        vpw, why = _vpw(options.vertices_per_wavelength, numerics)
+        vpw, why = vertices_per_wavelength(options.vertices_per_wavelength, numerics)
         grid = mesh_grids.torus(R1, R2, wavelength=params.wavelength, vertices_per_wavelength=vpw)
         what = f"torus R1 = {R1:g} h, R2 = {R2:g} h"
-        return Built(grid, _description(grid, what), _resolution(grid, params, why))
+        return Built(grid, mesh_description(grid, what), mesh_resolution(grid, params, why))
 
 
 @dataclass(frozen=True)
@@ -210,7 +154,7 @@ class MeshFileOptions(GeometryOptions):
 
 
 @register
-class MeshFile(_MeshGeometry):
+class MeshFile(MeshGeometry):
     """Any closed triangle mesh from a file (curvature estimated by quadric fits)."""
 
     name = "mesh"
@@ -230,7 +174,7 @@ class MeshFile(_MeshGeometry):
         except ImportError as err:
             raise ValueError(f"{err} (the [mesh] extra: pip install 'gsh-pypde[mesh]')") from None
         try:
-            grid.check_resolution(params.wavelength)
+            grid.checkmesh_resolution(params.wavelength)
         except ValueError as err:
             raise ValueError(
                 f"{path}: {err}; refine the mesh, or give a smaller --scale if its lengths "
@@ -238,4 +182,4 @@ class MeshFile(_MeshGeometry):
             ) from None
         what = f"the mesh {str(path)!r} (lengths x {scale:g})"
         why = f"the file's mesh, scaled by {scale:g}"
-        return Built(grid, _description(grid, what), _resolution(grid, params, why))
+        return Built(grid, mesh_description(grid, what), mesh_resolution(grid, params, why))

@@ -2,7 +2,7 @@ r"""The spheroid of revolution (``"spheroid"``): prolate (C > A) or oblate (C < 
 
 A closed surface with an equatorial radius A and a polar semi-axis C, discretised as a
 triangle mesh with the spheroid's analytic curvature tensor (the mesh machinery of
-:mod:`.meshes`; the spectral surface-of-revolution basis does not take a doubled
+:mod:`.meshes`, :mod:`._mesh`; the spectral surface-of-revolution basis does not take a doubled
 profile). The general GSH of SI Eq. 33-34, raw coefficients without a radius (default
 those of SI Fig. S1), ``b`` constant or SI Eq. 33c at every vertex (``local_b``).
 
@@ -17,8 +17,14 @@ from dataclasses import dataclass
 
 from ..grids import mesh as mesh_grids
 from ..parameters import GSHParameters
+from ._mesh import (
+    MeshGeometry,
+    mesh_description,
+    mesh_resolution,
+    vertices_per_wavelength,
+    vpw_option,
+)
 from .base import Built, GeometryOptions, Numerics, option, register
-from .meshes import _description, _MeshGeometry, _resolution, _vpw, _vpw_option
 
 __all__ = ["DEFAULT_SPHEROID_AXES", "Spheroid"]
 
@@ -37,11 +43,11 @@ class SpheroidOptions(GeometryOptions):
         count=2,
         metavar=("A", "C"),
     )
-    vertices_per_wavelength: float | None = _vpw_option()
+    vertices_per_wavelength: float | None = vpw_option()
 
 
 @register
-class Spheroid(_MeshGeometry):
+class Spheroid(MeshGeometry):
     """A spheroid of revolution (module docstring)."""
 
     name = "spheroid"
@@ -50,10 +56,10 @@ class Spheroid(_MeshGeometry):
 
     def build(self, params: GSHParameters, options: SpheroidOptions, numerics: Numerics) -> Built:
         A, C = options.axes or DEFAULT_SPHEROID_AXES
-        vpw, why = _vpw(options.vertices_per_wavelength, numerics)
+        vpw, why = vertices_per_wavelength(options.vertices_per_wavelength, numerics)
         grid = mesh_grids.ellipsoid(
             A, A, C, wavelength=params.wavelength, vertices_per_wavelength=vpw
         )
         shape = "sphere" if A == C else ("prolate" if C > A else "oblate")
         what = f"{shape} spheroid of revolution A = {A:g} h, C = {C:g} h"
-        return Built(grid, _description(grid, what), _resolution(grid, params, why))
+        return Built(grid, mesh_description(grid, what), mesh_resolution(grid, params, why))

@@ -189,7 +189,8 @@ class SpectralETDSolver(SolverBase):
         self.final_time: float | None = None
         self._err_prev = 1.0
         self._restored: dict[str, float] | None = None
-        self.info.update(scheme=self.scheme or "auto", laplacian="spectral", tolerance=tol)
+        # "basis": the Laplacian of the grid's discretisation (named once it is built)
+        self.info.update(scheme=self.scheme or "auto", laplacian="basis", tolerance=tol)
         if self.dealias != "auto":
             self.info["dealias"] = self.dealias
 
@@ -218,6 +219,9 @@ class SpectralETDSolver(SolverBase):
         fine = basis.dealiased(dealias)
         self.info.update(
             basis=repr(basis),
+            laplacian="spectral (diagonal in the basis)"
+            if basis.eigenvalues is not None
+            else "sparse matrix (P1 finite elements, stiffness over lumped mass)",
             fine_shape=getattr(fine, "shape", None),
             fine_basis=repr(fine),
             amplitude_scale=u_scale,

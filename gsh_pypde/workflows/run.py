@@ -1,7 +1,8 @@
 """One simulation of a scene on any geometry, from a configuration to files on disk.
 
 :func:`run_scene` builds the parameters, the grid and the solver for a
-:class:`RunConfig` (planar patch, sphere, torus or py-pde's SphericalSymGrid), runs it
+:class:`RunConfig` on any geometry of the registry :mod:`gsh_pypde.geometries` (planar
+patch, sphere, py-pde's SphericalSymGrid, torus, spheroid, triangle meshes), runs it
 (energy and amplitude tracking, a steady-state stop, checkpoints, the
 :class:`~gsh_pypde.workflows.monitor.RunMonitor`) and writes into ``out``:
 

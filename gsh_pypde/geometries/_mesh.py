@@ -1,0 +1,68 @@
+"""What the geometries discretised by a triangle mesh share (no geometry is defined here):
+surface curvature, the sparse implicit stepper, the resolution option and rule."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ..grids import mesh as mesh_grids
+from ..parameters import GSHParameters
+from .base import SPARSE_SCHEMES, Geometry, Numerics, option
+from .revolution import DEFAULT_MESH_SCENE
+
+__all__ = ["VERTICES_PER_WAVELENGTH", "MeshGeometry", "mesh_description", "mesh_resolution"]
+
+#: Default mesh resolution: vertices per wavelength (wavelength over the mean edge).
+#: Measured on icospheres (benchmarks/mesh_ops.py --resolution): the Laplacian
+#: eigenvalue at the pattern's wavenumber is 3.8 % low at 8 (6.7 % at 6, 2.4 % at 10;
+#: about 2.4 / vpw^2), so the selected wavelength is 1.9 % short (3.4 %, 1.2 %).
+VERTICES_PER_WAVELENGTH = 8.0
+
+
+def vpw_option() -> Any:
+    return option(
+        help=f"mesh resolution, >= {mesh_grids.MIN_VERTICES_PER_WAVELENGTH:g} vertices per "
+        "wavelength (default 8; draft 6, high 12)",
+        kind="float",
+        minimum=mesh_grids.MIN_VERTICES_PER_WAVELENGTH,
+        metavar="V",
+    )
+
+
+def mesh_description(grid: Any, what: str) -> str:
+    curv = {"analytic": "analytic curvature", "quadric": "curvature from quadric fits"}.get(
+        grid.curvature_method, f"curvature: {grid.curvature_method}"
+    )
+    return (
+        f"{what} as a triangle mesh ({grid.num_vertices} vertices, P1 finite elements, "
+        f"{curv}): the general GSH (SI Eq. 33-34) with the curvature tensor of the surface"
+    )
+
+
+def mesh_resolution(grid: Any, params: GSHParameters, why: str) -> dict[str, Any]:
+    grid.check_resolution(params.wavelength)
+    vpw = grid.vertices_per_wavelength(params.wavelength)
+    return {
+        "num_vertices": grid.num_vertices,
+        "num_faces": grid.num_faces,
+        "mean_edge": grid.mean_edge_length,
+        "vertices_per_wavelength": vpw,
+        "reason": f"{why}: {grid.num_vertices} vertices, mean edge "
+        f"{grid.mean_edge_length:.3g} h, {vpw:.3g} vertices per wavelength "
+        f"lambda = {params.wavelength:.4g} h",
+    }
+
+
+def vertices_per_wavelength(given: float | None, numerics: Numerics) -> tuple[float, str]:
+    if given is None:
+        return float(numerics.vpw), f"{numerics.vpw:g} vertices per wavelength (preset)"
+    return float(given), f"{given:g} vertices per wavelength (given)"
+
+
+class MeshGeometry(Geometry):
+    """What every mesh geometry shares: surface curvature, the sparse implicit stepper."""
+
+    curvature = "surface"
+    default_scene = DEFAULT_MESH_SCENE
+    schemes = SPARSE_SCHEMES
+    dealias = ("none",)
