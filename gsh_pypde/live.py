@@ -5,7 +5,7 @@ its interrupts, also draws a frame: the field in the paper's colours (inward red
 outward blue, colour scale symmetric about u = 0; a sphere or a torus as a shaded 3D
 view, a planar patch as an image) beside the curves of the amplitude
 :math:`U = \max u - \min u` and the energy F against the simulated time, under a title
-with t, F and U (:class:`gsh_pypde.explore.frames.FrameRenderer`, the explorer's
+with t, F and U (:class:`gsh_pypde.plotting.frames.FrameRenderer`, the explorer's
 frames). Use it instead of py-pde's ``PlotTracker`` / ``"plot"`` for GSH runs::
 
     from gsh_pypde.live import LiveView
@@ -49,8 +49,8 @@ import numpy as np
 from matplotlib.figure import Figure
 from PIL import Image
 
-from .explore.frames import FrameRenderer, rgba_png
 from .pde import GSHPDE
+from .plotting.frames import FrameRenderer, rgba_png
 from .trackers import AnchoredInterrupts, EnergyTracker, on_schedule
 
 __all__ = [
@@ -347,7 +347,7 @@ class LiveView(EnergyTracker):
     Attributes:
         frames: number of frames drawn. last: RGBA array of the newest frame.
         data: the time series (as :class:`EnergyTracker`).
-        renderer: the :class:`~gsh_pypde.explore.frames.FrameRenderer`.
+        renderer: the :class:`~gsh_pypde.plotting.frames.FrameRenderer`.
     """
 
     name = "gsh_live"

@@ -1,4 +1,5 @@
-r"""Pictures of fields on curved surfaces as images: globe, equal-area map, torus.
+r"""Pictures of fields on curved surfaces as images: globe, equal-area map, surfaces of
+revolution (torus, spheroid).
 
 Each *view* precomputes, once, which point of the surface every pixel shows; a picture
 of grid data is then the field evaluated at those points, coloured, shaded and
@@ -11,9 +12,10 @@ antialiased:
 * :class:`MollweideMap`: the equal-area (Mollweide) map of a sphere field, the same
   way. Unlike a latitude-longitude map it keeps areas, so polar dimples stay round
   enough to read as dimples and not as stripes.
-* :class:`TorusView`: orthographic view of a torus, by ray marching to the surface
-  (exact signed distance) on a supersampled pixel grid; the field is resampled
-  spectrally (zero-padded FFT) on a fine grid and interpolated there (cubic).
+* :class:`RevolutionView`: orthographic view of a surface of revolution (torus,
+  spheroid), by ray marching to the surface (a distance bound per surface,
+  :class:`Meridian`) on a supersampled pixel grid; the field is resampled spectrally
+  (zero-padded FFT) on a fine grid and interpolated there (cubic).
 
 Shading (:func:`shade`) is Lambertian with a soft highlight, from one light at the
 upper left in front of the viewer; it darkens colours by at most ``1 - AMBIENT``.
@@ -26,19 +28,27 @@ here draws a figure.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from scipy import fft as sfft
 from scipy import ndimage
 
+from .grids.surfaces import Spheroid, Torus
+
 __all__ = [
     "AMBIENT",
     "GlobeView",
+    "MERIDIANS",
     "LatLonSampler",
+    "Meridian",
     "MollweideMap",
+    "RevolutionView",
     "TorusView",
     "fourier_upsample",
+    "meridian",
     "mollweide_forward",
     "shade",
     "view_basis",
@@ -282,17 +292,81 @@ def fourier_upsample(data: np.ndarray, factor: int) -> np.ndarray:
     return out
 
 
-class TorusView:
-    """Orthographic view of a field on a torus grid, shaded and antialiased.
+@dataclass(frozen=True)
+class Meridian:
+    r"""What the ray tracer needs of a surface of revolution, in the meridian half-plane
+    :math:`(\rho, z)`, :math:`\rho = \sqrt{x^2 + y^2} \ge 0`.
+
+    Attributes:
+        distance: signed distance bound to the profile (negative inside), 1-Lipschitz,
+            so that a ray may always advance by it without crossing the surface.
+        angle: profile parameter :math:`\theta_2` of a point on the surface (on a
+            doubled profile: the copy with :math:`r(\theta_2) \ge 0`).
+        radius: radius of a sphere about the origin that holds the surface.
+        scale: the smallest length of the surface (a ray hits within 1e-4 of it).
+    """
+
+    distance: Callable[[np.ndarray, np.ndarray], np.ndarray]
+    angle: Callable[[np.ndarray, np.ndarray], np.ndarray]
+    radius: float
+    scale: float
+
+
+def _torus_meridian(s: Torus) -> Meridian:
+    R1, R2 = float(s.R1), float(s.R2)
+    return Meridian(
+        distance=lambda rho, z: np.sqrt((rho - R1) ** 2 + z * z) - R2,  # exact
+        angle=lambda rho, z: np.mod(np.arctan2(z, rho - R1), 2 * np.pi),
+        radius=R1 + R2,
+        scale=R2,
+    )
+
+
+def _spheroid_meridian(s: Spheroid) -> Meridian:
+    # q = |(rho / A, z / C)| has gradient at most 1 / min(A, C): min(A, C) (q - 1) is a
+    # 1-Lipschitz function vanishing on the surface, hence a bound of the distance
+    A, C = float(s.A), float(s.C)
+    m = min(A, C)
+    return Meridian(
+        distance=lambda rho, z: m * (np.hypot(rho / A, z / C) - 1.0),
+        angle=lambda rho, z: np.arctan2(rho / A, -z / C),  # r = A sin t, z = -C cos t
+        radius=max(A, C),
+        scale=m,
+    )
+
+
+#: Surface classes the ray tracer knows (a subclass, e.g. Sphere, uses its parent's).
+MERIDIANS: dict[type, Callable[[Any], Meridian]] = {
+    Torus: _torus_meridian,
+    Spheroid: _spheroid_meridian,
+}
+
+
+def meridian(surface: Any) -> Meridian:
+    """The :class:`Meridian` of ``surface``; ValueError naming the known surfaces."""
+    for cls, make in MERIDIANS.items():
+        if isinstance(surface, cls):
+            return make(surface)
+    names = ", ".join(c.__name__ for c in MERIDIANS)
+    raise ValueError(f"no 3D view of a {type(surface).__name__} surface (allowed: {names})")
+
+
+class RevolutionView:
+    """Orthographic view of a field on a surface of revolution, shaded and antialiased.
 
     Args:
-        grid: a :class:`~gsh_pypde.grids.SurfaceOfRevolutionGrid` on a
-            :class:`~gsh_pypde.grids.Torus` (axis z; theta2 = 0 the outer equator).
-        npix: pixels across the picture (the height follows the torus' outline), >= 16.
+        grid: a :class:`~gsh_pypde.grids.SurfaceOfRevolutionGrid` (axis z) on a surface
+            in :data:`MERIDIANS`: a :class:`~gsh_pypde.grids.Torus` (theta2 = 0 the outer
+            equator), a :class:`~gsh_pypde.grids.Spheroid` or a sphere.
+        npix: pixels across the picture (the height follows the outline), >= 16.
         elev, azim: viewing direction in degrees; the default looks down at 45 deg, so
-            that the inner (saddle) side of the far half of the ring is in view.
+            that on a torus the inner (saddle) side of the far half of the ring is in view.
         supersample: rays per pixel along each side (antialiasing), >= 1.
         upsample: factor of the fine grid the field is resampled on, >= 1.
+
+    Rays are traced to the surface by sphere tracing with the surface's distance bound
+    (:class:`Meridian`); a hit gives ``(theta1, theta2)``, and the outward normal of
+    the profile there (:meth:`~gsh_pypde.grids.SurfaceOfRevolution.normal`) shades it.
     """
 
     def __init__(
@@ -306,16 +380,30 @@ class TorusView:
         upsample: int = 4,
     ):
         surface = getattr(grid, "surface", None)
-        if not (hasattr(surface, "R1") and hasattr(surface, "R2")):
-            raise ValueError(f"TorusView needs a torus grid, got {type(grid).__name__}")
+        self.meridian = meridian(surface)
         self.grid, self.npix = grid, _check_npix(npix)
         self.ss, self.upsample = int(supersample), int(upsample)
         if self.ss < 1 or self.upsample < 1:
             raise ValueError("supersample and upsample must be integers >= 1")
-        R1, R2 = float(surface.R1), float(surface.R2)
         e_r, e_u, d = view_basis(elev, azim)
-        # the outline of the torus on the screen, with 3 % room
-        t1, t2 = np.meshgrid(np.linspace(0, 2 * np.pi, 181), np.linspace(0, 2 * np.pi, 61))
+        X, Y = self._screen(surface, e_r, e_u)
+        r_b = self.meridian.radius
+        origin = X[..., None] * e_r + Y[..., None] * e_u + 3 * r_b * d
+        hit, p = self._march(origin.reshape(-1, 3), -d, self.meridian)
+        self.hit = hit.reshape(X.shape)  #: which sub-pixel rays meet the surface
+        theta1 = np.mod(np.arctan2(p[:, 1], p[:, 0]), 2 * np.pi)
+        theta2 = self.meridian.angle(np.hypot(p[:, 0], p[:, 1]), p[:, 2])
+        self.points = np.stack([theta1, theta2], axis=-1)  #: (theta1, theta2) of the hits
+        n = surface.normal(theta1, theta2)
+        self._normals = np.stack([n @ e_r, n @ e_u, n @ d], axis=-1)
+        (d1, d2) = grid.discretization
+        o1, o2 = grid.axes_coords[0][0], grid.axes_coords[1][0]
+        self._index = [(theta1 - o1) / d1 * self.upsample, (theta2 - o2) / d2 * self.upsample]
+
+    def _screen(self, surface: Any, e_r: np.ndarray, e_u: np.ndarray):
+        """Sub-pixel centres (X, Y) on the screen; sets extent and height."""
+        # the outline of the surface on the screen, with 3 % room
+        t1, t2 = np.meshgrid(np.linspace(0, 2 * np.pi, 181), np.linspace(0, 2 * np.pi, 121))
         pts = surface.embedding(t1, t2).reshape(-1, 3)
         half_w = 1.03 * np.max(np.abs(pts @ e_r))
         half_h = 1.03 * np.max(np.abs(pts @ e_u))
@@ -324,32 +412,19 @@ class TorusView:
         nx, ny = self.npix * self.ss, self.height * self.ss
         x = ((np.arange(nx) + 0.5) / nx * 2 - 1) * half_w
         y = (1 - (np.arange(ny) + 0.5) / ny * 2) * half_h
-        X, Y = np.meshgrid(x, y)
-        origin = X[..., None] * e_r + Y[..., None] * e_u + 3 * (R1 + R2) * d
-        hit, p = self._march(origin.reshape(-1, 3), -d, R1, R2)
-        self.hit = hit.reshape(ny, nx)  #: which sub-pixel rays meet the torus
-        rho = np.hypot(p[:, 0], p[:, 1])
-        theta1 = np.mod(np.arctan2(p[:, 1], p[:, 0]), 2 * np.pi)
-        theta2 = np.mod(np.arctan2(p[:, 2], rho - R1), 2 * np.pi)
-        self.points = np.stack([theta1, theta2], axis=-1)  #: (theta1, theta2) of the hits
-        centre = np.stack([R1 * p[:, 0] / rho, R1 * p[:, 1] / rho, np.zeros_like(rho)], -1)
-        n = (p - centre) / R2
-        self._normals = np.stack([n @ e_r, n @ e_u, n @ d], axis=-1)
-        (d1, d2) = grid.discretization
-        o1, o2 = grid.axes_coords[0][0], grid.axes_coords[1][0]
-        self._index = [(theta1 - o1) / d1 * self.upsample, (theta2 - o2) / d2 * self.upsample]
+        return np.meshgrid(x, y)
 
     @staticmethod
-    def _march(origin: np.ndarray, direction: np.ndarray, R1: float, R2: float):
+    def _march(origin: np.ndarray, direction: np.ndarray, mer: Meridian):
         """Sphere tracing along ``origin + s direction``: (hit mask, hit points).
 
-        The rays start where they enter the bounding sphere of radius R1 + R2 about the
-        centre (``origin`` lies at distance ``3 (R1 + R2)`` from it, on the screen plane
-        through ``3 (R1 + R2) d``) and stop where they leave it; a ray hits when its
-        distance to the surface is below 1e-4 R2 (far below a pixel).
+        The rays start where they enter the bounding sphere of radius ``mer.radius``
+        about the centre (``origin`` lies at distance ``3 mer.radius`` from it, on the
+        screen plane) and stop where they leave it; a ray hits when its distance bound
+        to the surface is below ``1e-4 mer.scale`` (far below a pixel).
         """
         n = origin.shape[0]
-        r_b, dist0 = R1 + R2, 3 * (R1 + R2)
+        r_b, dist0 = mer.radius, 3 * mer.radius
         # squared distance of each ray from the centre line (orthographic: all parallel)
         off2 = np.sum(origin * origin, axis=1) - dist0**2
         inside = off2 < r_b**2
@@ -358,16 +433,15 @@ class TorusView:
         s_exit = dist0 + half
         hit = np.zeros(n, dtype=bool)
         active = np.flatnonzero(inside)
-        eps = 1e-4 * R2
+        eps = 1e-4 * mer.scale
         ox, oy, oz = (np.ascontiguousarray(origin[active, k]) for k in range(3))
         sa, se = s[active], s_exit[active]
         dx, dy, dz = direction
-        for _ in range(200):
+        for _ in range(400):
             if active.size == 0:
                 break
             px, py, pz = ox + sa * dx, oy + sa * dy, oz + sa * dz
-            rho = np.sqrt(px * px + py * py) - R1
-            dist = np.sqrt(rho * rho + pz * pz) - R2
+            dist = mer.distance(np.sqrt(px * px + py * py), pz)
             done = dist < eps
             hit[active[done]] = True
             s[active[done]] = sa[done]
@@ -387,7 +461,7 @@ class TorusView:
         return arr.reshape(self.height, ss, self.npix, ss, *arr.shape[2:]).mean(axis=(1, 3))
 
     def image(self, data: np.ndarray) -> np.ndarray:
-        """Field values per pixel (mean over its rays that meet the torus), NaN where none."""
+        """Field values per pixel (mean over its rays that meet the surface), NaN where none."""
         vals = np.zeros(self.hit.shape)
         vals[self.hit] = self._values(data)
         cover = self._pool(self.hit.astype(float))
@@ -407,3 +481,7 @@ class TorusView:
             out[..., :3] = np.where(cover[..., None] > 0, self._pool(sub) / cover[..., None], 0)
         out[..., 3] = cover
         return out
+
+
+#: The view of a torus (kept under its first name).
+TorusView = RevolutionView

@@ -16,6 +16,7 @@ from gsh_pypde import GSHParameters, plotting
 from gsh_pypde.grids import SphereSurfaceGrid, Torus
 from gsh_pypde.grids.revolution import SurfaceOfRevolutionGrid
 from gsh_pypde.rendering import AMBIENT, GlobeView, MollweideMap, TorusView, mollweide_forward
+from gsh_pypde.plotting import surfaces
 from gsh_pypde.tools.io import write_figure
 
 CMAP = matplotlib.colormaps[plotting.WRINKLE_CMAP]
@@ -129,7 +130,7 @@ def test_sphere_map_from_arrays_and_its_errors():
 
 
 def test_torus_view_shows_the_surface(monkeypatch):
-    monkeypatch.setattr(plotting, "TORUS_NPIX", 240)  # the default 760 takes ~3 s to trace
+    monkeypatch.setattr(surfaces, "REVOLUTION_NPIX", 240)  # the default 760 takes ~3 s to trace
     field = _torus_field()
     grid = field.grid
     top = TorusView(grid, npix=200, elev=90.0, supersample=2)
@@ -144,7 +145,7 @@ def test_torus_view_shows_the_surface(monkeypatch):
     fig = plotting.plot_run(field, title="t = 0", scene={"gamma0": -0.079, "a": 0.017, "c": 0.075})
     assert "torus $R_1$ = 80, $R_2$ = 16" in fig.get_suptitle()
     view_ax, map_ax, cbar_ax = fig.axes
-    assert view_ax.get_images()[0].get_array().shape[1] == plotting.TORUS_NPIX
+    assert view_ax.get_images()[0].get_array().shape[1] == surfaces.REVOLUTION_NPIX
     assert map_ax.get_xlabel().startswith(r"$\theta_1$ around the axis [deg]")
     assert [t.get_text() for t in map_ax.get_yticklabels()][2] == "180 inner"
     assert map_ax.get_aspect() == pytest.approx(16.0 / 80.0)  # to scale on the tube's centre

@@ -27,7 +27,6 @@ from ..plotting import (
     plot_bifurcation,
     plot_phase_diagram,
 )
-from ..rendering import GlobeView, TorusView
 from ..workflows.simulate import (
     ACCURACY_PRESETS,
     SolverOptions,
@@ -48,10 +47,8 @@ __all__ = [
     "WRINKLE_CMAP",
     "CurvatureExpansionWarning",
     "GSHParameters",
-    "GlobeView",
     "SolverOptions",
     "StiffnessRatioWarning",
-    "TorusView",
     "U_LABEL",
     "UnderResolvedWarning",
     "analyze_morphology",

@@ -22,6 +22,7 @@ registers every basis and the grids' spectral operators with py-pde.
    ~revolution.RevolutionBasis
    ~sht.make_sht
    ~sht.make_dealiasing_sht
+   ~views.grid_view
 """
 
 from __future__ import annotations
@@ -62,9 +63,11 @@ from .surfaces import (
     laplace_beltrami_christoffel,
     surface_from_state,
 )
+from .views import GRID_VIEWS, grid_view
 
 __all__ = [
     "DEALIAS_OPTIONS",
+    "GRID_VIEWS",
     "SHT",
     "SURFACES",
     "Ducc0SHT",
@@ -89,6 +92,7 @@ __all__ = [
     "ellipsoid",
     "fft_size",
     "grid_for_wavelength",
+    "grid_view",
     "icosphere",
     "laplace_beltrami",
     "laplace_beltrami_christoffel",
