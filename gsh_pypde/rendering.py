@@ -391,6 +391,7 @@ class RevolutionView:
         origin = X[..., None] * e_r + Y[..., None] * e_u + 3 * r_b * d
         hit, p = self._march(origin.reshape(-1, 3), -d, self.meridian)
         self.hit = hit.reshape(X.shape)  #: which sub-pixel rays meet the surface
+        self.cartesian = p  #: where they meet it (x, y, z)
         theta1 = np.mod(np.arctan2(p[:, 1], p[:, 0]), 2 * np.pi)
         theta2 = self.meridian.angle(np.hypot(p[:, 0], p[:, 1]), p[:, 2])
         self.points = np.stack([theta1, theta2], axis=-1)  #: (theta1, theta2) of the hits

@@ -148,8 +148,10 @@ def sphere_random_waves(nlat, rng, sharp=3.0):
 
 
 class DuckSphereGrid:
-    """Stand-in for gsh_pypde.grids.sphere.SphereSurfaceGrid (only what is duck-typed)."""
+    """Stand-in for gsh_pypde.grids.sphere.SphereSurfaceGrid with a phi offset; declares
+    its view as a grid class outside the package does (gsh_pypde.grids.grid_view)."""
 
+    GRID_VIEW = "sphere"
     axes = ["theta", "phi"]
 
     def __init__(self, nlat, nphi, radius, phi_offset=0.0):
@@ -404,7 +406,7 @@ def test_icosahedral_dimples_on_sphere():
 
 
 def test_sphere_duck_typed_grid_with_phi_offset():
-    """A ScalarField-like object whose grid has axes ['theta', 'phi'] and a radius."""
+    """A ScalarField-like object whose grid declares the sphere view and has a radius."""
     points = icosadeltahedron(4)
     grid = DuckSphereGrid(96, 192, R_SPHERE * 0.8, phi_offset=0.5)  # cell-centred phi
     *_, xyz = sphere_grid(96, 192, phi_offset=0.5)
@@ -420,7 +422,7 @@ def test_sphere_duck_typed_grid_with_phi_offset():
 
 
 def test_sphere_surface_grid_field():
-    """The package's own sphere grid, if it is available, is recognised by duck typing."""
+    """The package's own sphere grid is recognised by its class."""
     sphere = pytest.importorskip("gsh_pypde.grids.sphere")
     pde = pytest.importorskip("pde")
     grid = sphere.SphereSurfaceGrid(R_SPHERE, 126)  # 128 x 254 points
@@ -523,3 +525,65 @@ def test_morphology_tracker_follows_a_run():
     pde.Controller(SpectralETDSolver(GSHPDE(p)), t_range=6000, tracker=[tracker]).run(state)
     assert tracker.labels[0] == "flat" and tracker.labels[-1] == "hexagonal"
     assert tracker.history[-1]["t"] == pytest.approx(6000)
+
+
+# ----------------------------------------------------------------- spheroid of revolution
+def _spheroid_H(A, C, t):
+    """|H| of the spheroid r = A sin t, z = -C cos t (closed form of its two principal
+    curvatures: C / (A sqrt(D)) along the parallels, A C / D^(3/2) along the meridians,
+    D = A^2 cos^2 t + C^2 sin^2 t)."""
+    D = A * A * np.cos(t) ** 2 + C * C * np.sin(t) ** 2
+    return 0.5 * (C / (A * np.sqrt(D)) + A * C / D**1.5)
+
+
+@pytest.mark.parametrize("A, C", [(40.0, 56.0), (56.0, 40.0)], ids=["prolate", "oblate"])
+def test_spheroid_regions_are_poles_and_equator_by_curvature(A, C):
+    from gsh_pypde.grids import Spheroid, SurfaceOfRevolutionGrid
+    from gsh_pypde.morphology.regional import revolution_regions
+
+    grid = SurfaceOfRevolutionGrid(Spheroid(A, C), 9, 64)
+    regions = revolution_regions(grid)
+    assert list(regions) == ["poles", "equator"]
+    t2 = grid.axes_coords[1]
+    H = _spheroid_H(A, C, t2)
+    mid = 0.5 * (H.min() + H.max())
+    # poles: the more curved half of a prolate spheroid, the flatter half of an oblate
+    expect = H > mid if C > A else H < mid
+    np.testing.assert_array_equal(regions["poles"][0], expect)
+    assert np.all(regions["poles"] == ~regions["equator"])
+    # a sphere of revolution is one region
+    sphere = SurfaceOfRevolutionGrid(Spheroid(A, A), 9, 16)
+    assert list(revolution_regions(sphere)) == ["all"]
+
+
+def test_spheroid_field_is_classified_as_a_surface():
+    """Regression: a spheroid of revolution got the torus' inner / outer regions
+    (cos theta2 < 0) and counted every dimple twice (once on each copy of its doubled
+    profile)."""
+    pde = pytest.importorskip("pde")
+    from gsh_pypde.grids import Spheroid, grid_for_wavelength
+
+    A, C = 40.0, 56.0
+    surface = Spheroid(A, C)
+    grid = grid_for_wavelength(surface, LAM, points_per_wavelength=8)
+    xyz = np.stack(grid.cartesian_coordinates(), axis=-1)
+    sites = icosadeltahedron(4) * np.array([A, A, C])  # 162 sites, about 1.3 LAM apart
+    u = np.zeros(grid.shape)
+    for p in sites:
+        u -= np.exp(-np.sum((xyz - p) ** 2, axis=-1) / (2 * (LAM / 4) ** 2))
+    res = analyze(pde.ScalarField(grid, u), wavelength=LAM)
+    assert res.geometry == "spheroid" and set(res.regions) == {"poles", "equator"}
+    assert res.label == "hexagonal" and res.description == "poles: hexagonal, equator: hexagonal"
+    assert sum(r["dimples"] for r in res.regions.values()) == len(sites)
+    assert all(r["valleys"] == 0 for r in res.regions.values())
+    # the regions tile the surface: their areas add up to the grid's (round-off) and to
+    # the exact area up to the midpoint rule's second-order error at the poles, where the
+    # area element |r| has a kink (measured 1.8e-5 at n2 = 270; bound d2^2 / 12 = 4.5e-5)
+    total = sum(r["area"] for r in res.regions.values())
+    assert total == pytest.approx(grid.volume, rel=1e-12)
+    assert total == pytest.approx(surface.area, rel=grid.discretization[1] ** 2 / 12)
+    # rings of latitude are stripes: labyrinth with stripe order in both regions
+    stripes = analyze(pde.ScalarField(grid, np.cos(K * xyz[..., 2])), wavelength=LAM)
+    assert stripes.label == "labyrinth"
+    for region in stripes.regions.values():
+        assert region["label"] == "labyrinth" and region["stripe_coherence"] > 0.99

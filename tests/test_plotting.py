@@ -13,10 +13,26 @@ from matplotlib import colors
 from matplotlib.image import imread
 
 from gsh_pypde import GSHParameters, plotting
-from gsh_pypde.grids import SphereSurfaceGrid, Torus
+from gsh_pypde.grids import (
+    GRID_VIEWS,
+    Sphere,
+    SphereSurfaceGrid,
+    Spheroid,
+    Torus,
+    grid_view,
+    icosphere,
+)
 from gsh_pypde.grids.revolution import SurfaceOfRevolutionGrid
-from gsh_pypde.rendering import AMBIENT, GlobeView, MollweideMap, TorusView, mollweide_forward
 from gsh_pypde.plotting import surfaces
+from gsh_pypde.plotting.frames import FrameRenderer
+from gsh_pypde.rendering import (
+    AMBIENT,
+    GlobeView,
+    MollweideMap,
+    RevolutionView,
+    TorusView,
+    mollweide_forward,
+)
 from gsh_pypde.tools.io import write_figure
 
 CMAP = matplotlib.colormaps[plotting.WRINKLE_CMAP]
@@ -199,3 +215,109 @@ def test_bifurcation_diagram_colours_arrows_and_thresholds():
     legend = [t.get_text() for t in ax.get_legend().get_texts()]
     assert r"simulation, $\Sigma_e$ decreasing" in legend and "pattern: labyrinth" in legend
     assert ax.get_ylabel() == r"amplitude $U = \max u - \min u$  [h]"
+
+
+# ------------------------------------------------------------------ grid views, spheroid
+def _spheroid_field(A: float = 20.0, C: float = 32.0, n1: int = 41, n2: int = 40):
+    grid = SurfaceOfRevolutionGrid(Spheroid(A, C), n1, n2)
+    _, _, z = grid.cartesian_coordinates()
+    return pde.ScalarField(grid, z / C)  # = -cos(theta2): -1 at the south pole
+
+
+def test_grid_view_names_each_grid_kind():
+    cases = {
+        "planar": pde.CartesianGrid([[0, 10], [0, 20]], [8, 16], periodic=True),
+        "sphere": SphereSurfaceGrid(radius=40.0, lmax=8),
+        "ball": pde.SphericalSymGrid(10.0, 16),
+        "mesh": icosphere(10.0, 1),
+    }
+    for view, grid in cases.items():
+        assert grid_view(grid) == view
+    for surface in (Torus(80.0, 16.0), Spheroid(20.0, 32.0), Spheroid(32.0, 20.0), Sphere(20.0)):
+        assert grid_view(SurfaceOfRevolutionGrid(surface, 9, 8)) == "revolution"
+    # every view has a figure of a run
+    assert set(surfaces.RUN_FIGURES) == set(GRID_VIEWS)
+
+
+@pytest.mark.parametrize(
+    "grid",
+    [
+        pde.PolarSymGrid(5.0, 8),
+        pde.CylindricalSymGrid(5.0, [0, 5], 8),
+        pde.CartesianGrid([[0, 1]], 8),
+        pde.CartesianGrid([[0, 1]] * 3, 4),
+        object(),
+    ],
+    ids=lambda g: type(g).__name__,
+)
+def test_grid_view_refuses_other_grids(grid):
+    with pytest.raises(ValueError, match="unsupported grid") as err:
+        grid_view(grid)
+    for allowed in ("CartesianGrid", "SphereSurfaceGrid", "SurfaceOfRevolutionGrid", "MeshGrid"):
+        assert allowed in str(err.value)
+
+
+def test_grid_view_of_a_grid_class_that_declares_it():
+    class Declared:
+        GRID_VIEW = "sphere"
+
+    class Wrong:
+        GRID_VIEW = "globe"
+
+    assert grid_view(Declared()) == "sphere"
+    with pytest.raises(ValueError, match="'globe' is not a view"):
+        grid_view(Wrong())
+
+
+def test_spheroid_is_drawn_as_a_3d_surface(monkeypatch):
+    """Regression: a spheroid of revolution was drawn as a flat image of its grid data."""
+    monkeypatch.setattr(surfaces, "REVOLUTION_NPIX", 200)
+    A, C = 20.0, 32.0
+    field = _spheroid_field(A, C)
+    fig = plotting.plot_run(field, title="t = 0", scene=SCENE)
+    assert "prolate spheroid $A$ = 20, $C$ = 32" in fig.get_suptitle()
+    view_ax, map_ax, cbar_ax = fig.axes
+    rgba = view_ax.get_images()[0].get_array()
+    assert rgba.ndim == 3 and rgba.shape[1:] == (200, 4)  # a rendered picture, not u data
+    assert rgba[0, 0, 3] == 0 and rgba[rgba.shape[0] // 2, 100, 3] == 1  # body opaque
+    assert [t.get_text() for t in map_ax.get_yticklabels()][2] == "90 equator"
+    assert cbar_ax.get_ylabel() == plotting.U_LABEL
+    grid = field.grid
+    # seen from the side the outline is the ellipse of semi-axes A and C; from above
+    # the disk of radius A (orthographic projections of the spheroid)
+    for elev, exact in ((0.0, math.pi * A * C), (90.0, math.pi * A * A)):
+        view = RevolutionView(grid, npix=200, elev=elev)
+        x0, x1, y0, y1 = view.extent
+        covered = view._pool(view.hit.astype(float)).sum() * (x1 - x0) * (y1 - y0)
+        # pixel edges: the outline is resolved to a fraction of a pixel
+        assert covered / (view.npix * view.height) == pytest.approx(exact, rel=0.01)
+    # the rays stop on the spheroid: q = |(rho / A, z / C)| = 1 within the tracer's
+    # tolerance (distance bound min(A, C) (q - 1) < 1e-4 min(A, C)), approached from outside
+    view = RevolutionView(grid, npix=120)
+    p = view.cartesian
+    q = np.hypot(np.hypot(p[:, 0], p[:, 1]) / A, p[:, 2] / C)
+    assert np.all(q >= 1.0) and np.all(q - 1.0 < 1e-4)
+    # their (theta1, theta2) name the same points (to the distance q - 1 times C), and
+    # the field there is -cos(theta2) (exact field)
+    on_surface = Spheroid(A, C).embedding(view.points[:, 0], view.points[:, 1])
+    assert np.max(np.linalg.norm(on_surface - p, axis=1)) < 1e-4 * C
+    np.testing.assert_allclose(view._values(field.data), -np.cos(view.points[:, 1]), atol=1e-6)
+
+
+def test_other_surfaces_of_revolution_are_refused_by_the_view():
+    grid = SurfaceOfRevolutionGrid(Spheroid(20.0, 32.0), 9, 8)
+    grid.surface = object()  # what the tracer sees of an unknown surface
+    with pytest.raises(ValueError, match="allowed: Torus, Spheroid"):
+        RevolutionView(grid, npix=32)
+    with pytest.raises(ValueError, match="planar patch"):
+        plotting.plot_field(_spheroid_field())
+
+
+def test_live_frames_of_a_spheroid_show_the_surface():
+    """Regression: the frame renderer called a spheroid of revolution "planar"."""
+    renderer = FrameRenderer(_spheroid_field().grid, dpi=40)
+    assert renderer.kind == "revolution" and isinstance(renderer.view, RevolutionView)
+    rgba = renderer.draw(_spheroid_field().data, t=0.0, energy=0.0, amplitude=2.0)
+    assert rgba.shape[-1] == 4 and rgba.dtype == np.uint8
+    with pytest.raises(ValueError, match="no live picture"):
+        FrameRenderer(pde.SphericalSymGrid(10.0, 16))

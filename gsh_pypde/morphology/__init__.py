@@ -7,9 +7,10 @@ The input is the normal displacement :math:`u` (positive outward) on
   ``(dx, dy)``; axis 0 is x, axis 1 is y, cell-centred, periodic in both);
 * the surface of a sphere: a 2D array on the ``(theta, phi)`` grid plus ``radius``
   (colatitudes cell-centred, :math:`\theta_j = (j + 1/2)\pi/n_\theta`; azimuths uniform
-  and periodic), or a ScalarField whose grid has axes ``['theta', 'phi']`` and an
-  attribute ``radius`` (such as ``gsh_pypde.grids.sphere.SphereSurfaceGrid``; detected by
-  duck typing, nothing is imported).
+  and periodic), or a ScalarField on a :class:`~gsh_pypde.grids.SphereSurfaceGrid`.
+
+Which kind of grid a field lies on is decided by :func:`gsh_pypde.grids.grid_view`
+(by class).
 
 All shape criteria use the fluctuation :math:`v = u - \langle u\rangle` (area-weighted
 mean), so a uniform contraction of the film does not change the morphology.
@@ -113,8 +114,8 @@ measured) and may come out as 'hybrid'; saturated ones (soft sign) and relaxed
 Swift-Hohenberg labyrinths are well inside (share < 0.15). A warning is issued when
 the wavelength is resolved by fewer than 4 grid points.
 
-Surfaces of varying curvature (a field on a
-:class:`~gsh_pypde.grids.SurfaceOfRevolutionGrid`, e.g. the torus) are analysed by region
+Surfaces of revolution (a field on a :class:`~gsh_pypde.grids.SurfaceOfRevolutionGrid`:
+the torus, inner and outer side; a spheroid, poles and equator) are analysed by region
 instead: :func:`analyze` returns a :class:`~.regional.RegionalMorphology` (see
 :mod:`gsh_pypde.morphology.regional`). A field on a triangle mesh
 (:class:`~gsh_pypde.grids.MeshGrid`) gets the ring test on the surface, geodesic
@@ -123,7 +124,7 @@ Delaunay neighbours and regions by curvature: a :class:`~.mesh.MeshMorphology` (
 
 The package is split along its seams: :mod:`~.result` (the result and the thresholds),
 :mod:`~.geometry` (the planar and sphere adapters), :mod:`~.detection` (the criteria),
-:mod:`~.regional` (regions of a torus), :mod:`~.mesh` (triangle meshes).
+:mod:`~.regional` (regions of surfaces of revolution), :mod:`~.mesh` (triangle meshes).
 
 .. autosummary::
    :nosignatures:

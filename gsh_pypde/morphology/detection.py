@@ -10,6 +10,7 @@ import warnings
 
 import numpy as np
 
+from ..grids.views import grid_view
 from ..tools.validation import check_positive
 from .geometry import prepare
 from .mesh import MeshMorphology, mesh_morphology
@@ -195,8 +196,8 @@ def analyze(
 
     Args:
         field_or_array: a py-pde ScalarField (periodic 2D CartesianGrid, sphere surface
-            grid, surface of revolution such as the torus, or triangle mesh) or a 2D
-            array.
+            grid, surface of revolution such as the torus or a spheroid, or triangle
+            mesh: the kind is :func:`gsh_pypde.grids.grid_view`) or a 2D array.
         grid: grid of a plain array (instead of spacing/radius).
         spacing: dx or (dx, dy) of a periodic planar patch given as an array.
         radius: sphere radius R of an array on the (theta, phi) grid.
@@ -215,9 +216,10 @@ def analyze(
             Cartesian grid, neither spacing nor radius for an array, ...).
     """
     g = getattr(field_or_array, "grid", grid)
-    if hasattr(g, "faces") and hasattr(g, "vertex_weights"):  # a triangle mesh
+    view = None if g is None else grid_view(g)
+    if view == "mesh":
         return mesh_morphology(field_or_array, grid, wavelength, flat_threshold=flat_threshold)
-    if hasattr(g, "surface") and hasattr(g, "geometry_1d"):  # varying curvature
+    if view == "revolution":  # regions of different curvature
         if wavelength is None:
             raise ValueError("a field on a surface of revolution needs wavelength= to analyse")
         return regional_morphology(field_or_array, grid, wavelength, flat_threshold=flat_threshold)

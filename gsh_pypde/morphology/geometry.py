@@ -14,6 +14,7 @@ import ducc0
 import numpy as np
 from scipy import ndimage, spatial
 
+from ..grids.views import grid_view
 from ..tools.validation import check_positive
 from .result import RING_POINTS
 
@@ -314,16 +315,16 @@ def prepare(obj, grid, spacing, radius):
             raise ValueError("give either a grid or spacing/radius, not both")
         if tuple(grid.shape) != data.shape:
             raise ValueError(f"data shape {data.shape} does not match grid {grid.shape}")
-        axes = list(getattr(grid, "axes", []))
-        g_radius = getattr(grid, "radius", None)
-        if axes == ["theta", "phi"] and g_radius is not None:
+        view = grid_view(grid)
+        if view == "sphere":
             theta = np.asarray(grid.axes_coords[0], dtype=float)
             phi = np.asarray(grid.axes_coords[1], dtype=float)
             expected = (np.arange(len(theta)) + 0.5) * np.pi / len(theta)
             if not np.allclose(theta, expected, rtol=0, atol=1e-9):
                 raise ValueError("the sphere grid must have cell-centred colatitudes in (0, pi)")
-            return data, _Sphere(data.shape, check_positive("radius", g_radius), phi0=phi[0])
-        if axes == ["x", "y"]:
+            radius = check_positive("radius", grid.radius)
+            return data, _Sphere(data.shape, radius, phi0=phi[0])
+        if view == "planar":
             if not all(grid.periodic):
                 raise ValueError(
                     "only periodic Cartesian grids are supported (the spectrum, the "
@@ -332,8 +333,8 @@ def prepare(obj, grid, spacing, radius):
             origin = [b[0] for b in grid.axes_bounds]
             return data, _Plane(data.shape, grid.discretization, origin)
         raise ValueError(
-            f"unsupported grid {type(grid).__name__} with axes {axes}: expected a periodic "
-            "2D CartesianGrid or a sphere surface grid (axes ['theta', 'phi'], radius)"
+            f"unsupported grid {type(grid).__name__} (a {view!r} grid) for this analysis: "
+            "expected a periodic 2D CartesianGrid or a SphereSurfaceGrid"
         )
 
     if spacing is not None and radius is not None:

@@ -95,6 +95,7 @@ import scipy.sparse.linalg as spla
 from scipy import spatial
 from scipy.sparse.csgraph import connected_components, dijkstra
 
+from ..grids.views import grid_view
 from ..tools.io import jsonable
 from .regional import (
     COHERENCE_SIGMA,
@@ -103,6 +104,7 @@ from .regional import (
     HEX_FRACTION,
     LAB_FRACTION,
     LEVEL_FRACTION,
+    curvature_regions,
 )
 from .result import (
     DEPTH_MIN,
@@ -133,9 +135,6 @@ RING_NORMAL_COS = 0.5
 VORONOI_REACH = 1.0
 #: implicit heat steps of the structure-tensor smoothing
 SMOOTH_STEPS = 4
-#: default regions: K < 0 on more than this area share, or ``|H|`` varying by more than
-#: this fraction of its largest value
-REGION_SHARE = 0.05
 
 
 @dataclass(frozen=True)
@@ -358,16 +357,7 @@ def mesh_stripe_coherence(
 def default_regions(grid: Any) -> dict[str, np.ndarray]:
     """Regions by curvature (module docstring): K sign, halves of ``|H|``, or one region."""
     inv = grid.curvature_invariants()
-    m = grid.vertex_weights
-    K, absH = inv["K"], np.abs(inv["H"])
-    saddle = K < -1e-8 * float(np.abs(K).max())  # round-off of K = 0 is not a saddle
-    if np.sum(m[saddle]) > REGION_SHARE * np.sum(m):
-        return {"K < 0": saddle, "K > 0": ~saddle}
-    lo, hi = float(absH.min()), float(absH.max())
-    if hi - lo > REGION_SHARE * hi:
-        high = absH > 0.5 * (lo + hi)
-        return {"low |H|": ~high, "high |H|": high}
-    return {"all": np.ones(grid.num_vertices, dtype=bool)}
+    return curvature_regions(inv["K"], inv["H"], grid.vertex_weights)
 
 
 def _regions(grid: Any, regions: Any) -> dict[str, np.ndarray]:
@@ -487,7 +477,7 @@ def mesh_morphology(
     if hasattr(u, "grid") and hasattr(u, "data"):
         grid = u.grid if grid is None else grid
         u = u.data
-    if grid is None or not hasattr(grid, "faces"):
+    if grid is None or grid_view(grid) != "mesh":
         raise ValueError("mesh_morphology needs a field on a MeshGrid (or values and grid=)")
     u = np.asarray(u, dtype=float)
     if u.shape != (grid.num_vertices,) or not np.all(np.isfinite(u)):

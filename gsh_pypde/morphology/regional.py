@@ -1,14 +1,24 @@
-r"""Regional morphology on surfaces of varying curvature (the torus of SI Fig. S2).
+r"""Regional morphology on surfaces of revolution (the torus of SI Fig. S2, spheroids).
 
-On a torus the curvature differs between the inner saddle region
-(:math:`\cos\theta_2 < 0`, :math:`\mathcal K < 0`) and the outer region
-(:math:`\cos\theta_2 > 0`, :math:`\mathcal K > 0`), and so may the pattern. Two measures
-per region, both reported because neither alone reads the whole Fig. S2 sequence:
+Where the curvature varies, so may the pattern. The regions follow the curvature, by
+the rule the meshes use too (:func:`curvature_regions`): where the Gaussian curvature
+changes sign (a torus) the inner saddle region (:math:`\cos\theta_2 < 0`,
+:math:`\mathcal K < 0`) and the outer region (:math:`\mathcal K > 0`); else, where the
+mean curvature varies by more than 5 % (a spheroid), its halves split at the middle of
+the range of :math:`|\mathcal H|`, named ``"poles"`` and ``"equator"`` (the poles are
+the more curved half of a prolate spheroid, the flatter half of an oblate one); a
+sphere is one region, ``"all"``. On a doubled profile (sphere, spheroid) the measures
+are taken on the first copy, :math:`\theta_2 \in (0, \pi)`, which covers the surface
+once; its components are joined across each pole (the points of the ring next to a
+pole lie within a cell of each other).
+
+Two measures per region, both reported because neither alone reads the whole Fig. S2
+sequence:
 
 **Isolated dimples** (a heuristic, stated here so the numbers can be judged): the
 inward set :math:`\{u < \ell\}` with :math:`\ell = 0.35\, u_{min}` (:math:`u_{min}` the
-0.1 % quantile of u) is split into connected components (periodic in both angles).
-A component with area below :math:`0.6\lambda^2` is a *dimple* (isolated inward
+0.1 % quantile of u) is split into connected components (periodic in both angles on a
+torus). A component with area below :math:`0.6\lambda^2` is a *dimple* (isolated inward
 dimple of a hexagonal pattern), a larger one a *valley* (elongated, labyrinth-like).
 Per region: the number of dimples per :math:`\lambda^2` of surface (a dimple counts
 in the region holding most of its area), the fraction of the region's inward area that
@@ -41,7 +51,14 @@ from scipy import ndimage
 
 from ..tools.io import jsonable
 
-__all__ = ["RegionalMorphology", "regional_morphology", "stripe_coherence"]
+__all__ = [
+    "REGION_SHARE",
+    "RegionalMorphology",
+    "curvature_regions",
+    "regional_morphology",
+    "revolution_regions",
+    "stripe_coherence",
+]
 
 #: thresholds of the regional labels and measures (module docstring)
 LEVEL_FRACTION = 0.35
@@ -50,6 +67,9 @@ HEX_FRACTION = 0.9
 LAB_FRACTION = 0.3
 FLAT_RATIO = 1e-2  # / wavelength
 COHERENCE_SIGMA = 0.5  # / wavelength
+#: regions by curvature: K < 0 on more than this area share, or ``|H|`` varying by more
+#: than this fraction of its largest value (:func:`curvature_regions`)
+REGION_SHARE = 0.05
 
 
 @dataclass(frozen=True)
@@ -81,8 +101,13 @@ class RegionalMorphology:
         return jsonable(asdict(self))
 
 
-def _label_periodic(mask: np.ndarray) -> tuple[np.ndarray, int]:
-    """Connected components (4-neighbour) of a mask periodic in both axes."""
+def _label_chart(mask: np.ndarray, *, poles: bool) -> tuple[np.ndarray, int]:
+    """Connected components (4-neighbour) of a mask on a (theta1, theta2) chart.
+
+    Periodic in theta1; in theta2 periodic (``poles=False``, a torus) or bounded by two
+    polar rings (``poles=True``, one copy of a doubled profile), where the points of a
+    ring, all within a cell of the pole, are joined across it.
+    """
     lab, n = ndimage.label(mask)
     parent = np.arange(n + 1)
 
@@ -92,12 +117,20 @@ def _label_periodic(mask: np.ndarray) -> tuple[np.ndarray, int]:
             i = parent[i]
         return i
 
-    for a_edge, b_edge in ((lab[0], lab[-1]), (lab[:, 0], lab[:, -1])):
+    def union(a: int, b: int) -> None:
+        ra, rb = find(a), find(b)
+        if ra != rb:
+            parent[max(ra, rb)] = min(ra, rb)
+
+    edges = [(lab[0], lab[-1])] if poles else [(lab[0], lab[-1]), (lab[:, 0], lab[:, -1])]
+    for a_edge, b_edge in edges:
         for la, lb in zip(a_edge, b_edge, strict=True):
             if la and lb:
-                ra, rb = find(la), find(lb)
-                if ra != rb:
-                    parent[max(ra, rb)] = min(ra, rb)
+                union(la, lb)
+    for ring in (lab[:, 0], lab[:, -1]) if poles else ():
+        found = ring[ring > 0]
+        for other in found[1:]:
+            union(int(found[0]), int(other))
     roots = np.array([find(i) for i in range(n + 1)])
     uniq, inv = np.unique(roots, return_inverse=True)
     return inv[lab], len(uniq) - 1
@@ -132,6 +165,39 @@ def stripe_coherence(u: np.ndarray, grid: Any, wavelength: float) -> np.ndarray:
     return out
 
 
+def curvature_regions(K: np.ndarray, H: np.ndarray, weights: np.ndarray) -> dict[str, np.ndarray]:
+    """Regions by curvature (the rule of the module docstring): ``"K < 0"`` and
+    ``"K > 0"`` where K changes sign on more than :data:`REGION_SHARE` of the area
+    (``weights``), else ``"low |H|"`` and ``"high |H|"`` split at the middle of the range
+    of ``|H|`` if it varies by more than :data:`REGION_SHARE` of its largest value, else
+    one region ``"all"``. Masks of the shape of ``K``."""
+    absH = np.abs(H)
+    saddle = K < -1e-8 * float(np.abs(K).max())  # round-off of K = 0 is not a saddle
+    if np.sum(weights[saddle]) > REGION_SHARE * np.sum(weights):
+        return {"K < 0": saddle, "K > 0": ~saddle}
+    lo, hi = float(absH.min()), float(absH.max())
+    if hi - lo > REGION_SHARE * hi:
+        high = absH > 0.5 * (lo + hi)
+        return {"low |H|": ~high, "high |H|": high}
+    return {"all": np.ones(np.shape(K), dtype=bool)}
+
+
+def revolution_regions(grid: Any) -> dict[str, np.ndarray]:
+    """Regions by curvature of a surface of revolution grid (:func:`curvature_regions`
+    along the profile), as masks over the grid, named for the surface: a torus'
+    ``"inner"`` (K < 0) and ``"outer"`` side, a spheroid's ``"poles"`` and
+    ``"equator"``, one region ``"all"`` on a sphere."""
+    geo = grid.geometry_1d
+    w = grid.cell_volume_data[1]
+    regions = curvature_regions(geo.gaussian_curvature, geo.mean_curvature, w)
+    if "K < 0" in regions:
+        regions = {"inner": regions["K < 0"], "outer": regions["K > 0"]}
+    elif "high |H|" in regions:  # theta2 = 0 is a pole (the profile's first point)
+        high, low = regions["high |H|"], regions["low |H|"]
+        regions = {"poles": high, "equator": low} if high[0] else {"poles": low, "equator": high}
+    return {k: np.broadcast_to(m[None, :], grid.shape) for k, m in regions.items()}
+
+
 def _region_label(frac: float, amp: float, flat: float) -> str:
     if amp < flat:
         return "flat"
@@ -142,6 +208,72 @@ def _region_label(frac: float, amp: float, flat: float) -> str:
     )
 
 
+class _Chart:
+    """The grid points that cover the surface once, with their true areas.
+
+    On a torus the whole grid; on a doubled profile (sphere, spheroid, ``cover = 2``)
+    the first copy, theta2 in (0, pi), whose cell areas are ``cover`` times the grid's
+    (which shares each point's area between its two copies).
+    """
+
+    def __init__(self, grid: Any):
+        cover = int(getattr(grid.surface, "cover", 1))
+        self.poles = cover == 2
+        self.rows = slice(0, grid.shape[1] // cover)
+        self.area = cover * np.outer(*grid.cell_volume_data)[:, self.rows]
+
+    def __call__(self, a: np.ndarray) -> np.ndarray:
+        return np.asarray(a)[:, self.rows]
+
+
+def _inward_components(u: np.ndarray, chart: _Chart, regions: dict, lam2: float) -> dict:
+    """Components of the inward set: labels, per component its region and whether it
+    is a dimple, the dimple mask and the inward minima (module docstring)."""
+    umin = float(np.quantile(u, 0.001))
+    level = LEVEL_FRACTION * umin
+    if umin >= -1e-6:
+        none = np.zeros(0, dtype=bool)
+        empty = np.zeros(u.shape, dtype=bool)
+        return {"level": level, "lab": np.zeros(u.shape, dtype=int), "region": np.zeros(0, int),
+                "is_dimple": none, "dimple_px": empty, "minima": empty}  # fmt: skip
+    lab, n = _label_chart(u < level, poles=chart.poles)
+    idx = np.arange(1, n + 1)
+    comp_area = ndimage.sum(chart.area, lab, index=idx)
+    in_region = [ndimage.sum(chart.area * m, lab, index=idx) for m in regions.values()]
+    is_dimple = comp_area < DIMPLE_AREA * lam2
+    mode = ("wrap", "nearest") if chart.poles else "wrap"
+    minima = (ndimage.minimum_filter(u, size=3, mode=mode) == u) & (u < level)
+    return {
+        "level": level,
+        "lab": lab,
+        "region": np.argmax(np.reshape(in_region, (len(regions), n)), axis=0),  # most area
+        "is_dimple": is_dimple,
+        "dimple_px": np.concatenate([[False], is_dimple])[lab],  # label 0: not inward
+        "minima": minima,
+    }
+
+
+def _region_measures(u, area, reg, sel, comps, coherence, lam2, flat) -> dict[str, Any]:
+    """The measures and label of one region (mask ``reg``; ``sel``: its components)."""
+    reg_area = float(np.sum(area[reg]))
+    inward = float(np.sum(area[reg & (comps["lab"] > 0)]))
+    dimple = float(np.sum(area[reg & comps["dimple_px"]]))
+    amp = float(np.ptp(u[reg])) if np.any(reg) else 0.0
+    frac = dimple / inward if inward > 0 else math.nan
+    is_dimple = comps["is_dimple"]
+    return {
+        "area": reg_area,
+        "dimples": int(np.sum(sel & is_dimple)),
+        "valleys": int(np.sum(sel & ~is_dimple)),
+        "dimples_per_lambda2": float(np.sum(sel & is_dimple)) * lam2 / reg_area,
+        "dimple_area_fraction": frac,
+        "minima_per_lambda2": float(np.sum(comps["minima"] & reg)) * lam2 / reg_area,
+        "stripe_coherence": float(np.sum(coherence[reg] * area[reg]) / reg_area),
+        "amplitude": amp,
+        "label": _region_label(frac, amp, flat),
+    }
+
+
 def regional_morphology(
     u: np.ndarray | Any,
     grid: Any = None,
@@ -149,11 +281,12 @@ def regional_morphology(
     *,
     flat_threshold: float | None = None,
 ) -> RegionalMorphology:
-    """Inner/outer morphology of a field on a torus grid (module docstring).
+    """Morphology per region of a field on a surface of revolution (module docstring):
+    inner / outer on a torus, poles / equator on a spheroid, one region on a sphere.
 
     Args:
-        u: a ScalarField on a :class:`~gsh_pypde.grids.SurfaceOfRevolutionGrid` on a torus,
-            or its data with ``grid``.
+        u: a ScalarField on a :class:`~gsh_pypde.grids.SurfaceOfRevolutionGrid`, or its
+            data with ``grid``.
         grid: the grid of plain data.
         wavelength: the pattern wavelength (e.g. ``params.wavelength``); required.
         flat_threshold: amplitude below which a region is flat (default 1e-2 wavelength).
@@ -164,53 +297,28 @@ def regional_morphology(
     if grid is None or wavelength is None:
         raise ValueError("regional_morphology needs the grid and the wavelength")
     u = np.asarray(u, dtype=float)
-    area = np.outer(*grid.cell_volume_data)
-    inner = np.broadcast_to(np.cos(grid.axes_coords[1]) < 0, u.shape)
+    chart = _Chart(grid)
+    regions = {k: chart(m) for k, m in revolution_regions(grid).items()}
+    coherence = chart(stripe_coherence(u, grid, wavelength))
+    u = chart(u)
     lam2 = wavelength**2
     flat = FLAT_RATIO * wavelength if flat_threshold is None else float(flat_threshold)
-    umin = float(np.quantile(u, 0.001))
-    level = LEVEL_FRACTION * umin
-    coherence = stripe_coherence(u, grid, wavelength)
-    if umin < -1e-6:
-        lab, n = _label_periodic(u < level)
-        idx = np.arange(1, n + 1)
-        comp_area = ndimage.sum(area, lab, index=idx)
-        is_inner = ndimage.sum(area * inner, lab, index=idx) > 0.5 * comp_area
-        is_dimple = comp_area < DIMPLE_AREA * lam2
-        dimple_px = np.concatenate([[False], is_dimple])[lab]  # label 0: not inward
-        minima = ndimage.minimum_filter(u, size=3, mode="wrap") == u
-        minima &= u < level
-    else:
-        is_inner = is_dimple = np.zeros(0, dtype=bool)
-        dimple_px = minima = np.zeros(u.shape, dtype=bool)
-        lab = np.zeros(u.shape, dtype=int)
-    regions: dict[str, dict[str, Any]] = {}
-    for name, sel, reg in (("inner", is_inner, inner), ("outer", ~is_inner, ~inner)):
-        reg_area = float(np.sum(area[reg]))
-        inward = float(np.sum(area[reg & (lab > 0)]))
-        dimple = float(np.sum(area[reg & dimple_px]))
-        amp = float(np.ptp(u[reg])) if np.any(reg) else 0.0
-        frac = dimple / inward if inward > 0 else math.nan
-        regions[name] = {
-            "area": reg_area,
-            "dimples": int(np.sum(sel & is_dimple)),
-            "valleys": int(np.sum(sel & ~is_dimple)),
-            "dimples_per_lambda2": float(np.sum(sel & is_dimple)) * lam2 / reg_area,
-            "dimple_area_fraction": frac,
-            "minima_per_lambda2": float(np.sum(minima & reg)) * lam2 / reg_area,
-            "stripe_coherence": float(np.sum(coherence[reg] * area[reg]) / reg_area),
-            "amplitude": amp,
-            "label": _region_label(frac, amp, flat),
-        }
-    labels = {r["label"] for r in regions.values()}
+    comps = _inward_components(u, chart, regions, lam2)
+    measures = {
+        name: _region_measures(
+            u, chart.area, reg, comps["region"] == i, comps, coherence, lam2, flat
+        )
+        for i, (name, reg) in enumerate(regions.items())
+    }
+    labels = {r["label"] for r in measures.values()}
     return RegionalMorphology(
         label=labels.pop() if len(labels) == 1 else "hybrid",
-        description=", ".join(f"{k}: {v['label']}" for k, v in regions.items()),
-        geometry=type(getattr(grid, "surface", grid)).__name__.lower(),
+        description=", ".join(f"{k}: {v['label']}" for k, v in measures.items()),
+        geometry=type(grid.surface).__name__.lower(),
         amplitude=float(np.ptp(u)),
         u_min=float(u.min()),
         u_max=float(u.max()),
         wavelength=float(wavelength),
-        level=level,
-        regions=regions,
+        level=comps["level"],
+        regions=measures,
     )
