@@ -13,9 +13,10 @@ antialiased:
   way. Unlike a latitude-longitude map it keeps areas, so polar dimples stay round
   enough to read as dimples and not as stripes.
 * :class:`RevolutionView`: orthographic view of a surface of revolution (torus,
-  spheroid), by ray marching to the surface (a distance bound per surface,
-  :class:`Meridian`) on a supersampled pixel grid; the field is resampled spectrally
-  (zero-padded FFT) on a fine grid and interpolated there (cubic).
+  spheroid), by tracing rays to the surface (per surface, :class:`Meridian`: sphere
+  tracing on the torus, a closed form on a spheroid) on a supersampled pixel grid; the
+  field is resampled spectrally (zero-padded FFT) on a fine grid and interpolated there
+  (cubic).
 
 Shading (:func:`shade`) is Lambertian with a soft highlight, from one light at the
 upper left in front of the viewer; it darkens colours by at most ``1 - AMBIENT``.
@@ -37,6 +38,7 @@ from scipy import fft as sfft
 from scipy import ndimage
 
 from .grids.surfaces import Spheroid, Torus
+from .grids.views import grid_view
 
 __all__ = [
     "AMBIENT",
@@ -51,6 +53,7 @@ __all__ = [
     "meridian",
     "mollweide_forward",
     "shade",
+    "sphere_trace",
     "view_basis",
 ]
 
@@ -292,46 +295,97 @@ def fourier_upsample(data: np.ndarray, factor: int) -> np.ndarray:
     return out
 
 
+def sphere_trace(
+    origin: np.ndarray,
+    direction: np.ndarray,
+    distance: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    radius: float,
+    eps: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Sphere tracing of parallel rays ``origin + s direction``: (hit mask, hit points).
+
+    ``distance(rho, z)`` is a signed distance bound to the surface (1-Lipschitz, so a ray
+    may always advance by it); the rays start where they enter the sphere of ``radius``
+    about the centre (``origin`` lies at distance ``3 radius`` from it, on the screen
+    plane) and stop where they leave it; a ray hits when its bound is below ``eps``.
+    """
+    n = origin.shape[0]
+    dist0 = 3 * radius
+    # squared distance of each ray from the centre line (orthographic: all parallel)
+    off2 = np.sum(origin * origin, axis=1) - dist0**2
+    half = np.sqrt(np.clip(radius**2 - off2, 0.0, None))
+    s, s_exit = dist0 - half, dist0 + half
+    hit = np.zeros(n, dtype=bool)
+    active = np.flatnonzero(off2 < radius**2)
+    ox, oy, oz = (np.ascontiguousarray(origin[active, k]) for k in range(3))
+    sa, se = s[active], s_exit[active]
+    dx, dy, dz = direction
+    for _ in range(200):
+        if active.size == 0:
+            break
+        px, py, pz = ox + sa * dx, oy + sa * dy, oz + sa * dz
+        dist = distance(np.sqrt(px * px + py * py), pz)
+        done = dist < eps
+        hit[active[done]] = True
+        s[active[done]] = sa[done]
+        keep = ~done & (sa + dist < se)
+        active, sa, se = active[keep], (sa + dist)[keep], se[keep]
+        ox, oy, oz = ox[keep], oy[keep], oz[keep]
+    return hit, origin[hit] + s[hit, None] * direction
+
+
 @dataclass(frozen=True)
 class Meridian:
-    r"""What the ray tracer needs of a surface of revolution, in the meridian half-plane
-    :math:`(\rho, z)`, :math:`\rho = \sqrt{x^2 + y^2} \ge 0`.
+    r"""What the ray tracer needs of a surface of revolution about the z axis.
 
     Attributes:
-        distance: signed distance bound to the profile (negative inside), 1-Lipschitz,
-            so that a ray may always advance by it without crossing the surface.
-        angle: profile parameter :math:`\theta_2` of a point on the surface (on a
-            doubled profile: the copy with :math:`r(\theta_2) \ge 0`).
+        trace: ``trace(origin, direction)`` of parallel rays: (hit mask, first hit
+            points) (e.g. :func:`sphere_trace`, or a closed form).
+        angle: profile parameter :math:`\theta_2` of a surface point from
+            :math:`(\rho, z)`, :math:`\rho = \sqrt{x^2 + y^2}` (on a doubled profile:
+            the copy with :math:`r(\theta_2) \ge 0`).
         radius: radius of a sphere about the origin that holds the surface.
-        scale: the smallest length of the surface (a ray hits within 1e-4 of it).
     """
 
-    distance: Callable[[np.ndarray, np.ndarray], np.ndarray]
+    trace: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
     angle: Callable[[np.ndarray, np.ndarray], np.ndarray]
     radius: float
-    scale: float
 
 
 def _torus_meridian(s: Torus) -> Meridian:
     R1, R2 = float(s.R1), float(s.R2)
+
+    def distance(rho: np.ndarray, z: np.ndarray) -> np.ndarray:
+        return np.sqrt((rho - R1) ** 2 + z * z) - R2  # exact signed distance
+
+    def trace(origin: np.ndarray, direction: np.ndarray):
+        # a hit within 1e-4 R2 of the surface: far below a pixel
+        return sphere_trace(origin, direction, distance, R1 + R2, 1e-4 * R2)
+
     return Meridian(
-        distance=lambda rho, z: np.sqrt((rho - R1) ** 2 + z * z) - R2,  # exact
+        trace=trace,
         angle=lambda rho, z: np.mod(np.arctan2(z, rho - R1), 2 * np.pi),
         radius=R1 + R2,
-        scale=R2,
     )
 
 
 def _spheroid_meridian(s: Spheroid) -> Meridian:
-    # q = |(rho / A, z / C)| has gradient at most 1 / min(A, C): min(A, C) (q - 1) is a
-    # 1-Lipschitz function vanishing on the surface, hence a bound of the distance
     A, C = float(s.A), float(s.C)
-    m = min(A, C)
+    scale = np.array([A, A, C])
+
+    def trace(origin: np.ndarray, direction: np.ndarray):
+        # |o' + t d'| = 1 in coordinates scaled by the axes: the nearer root
+        o, d = origin / scale, np.asarray(direction) / scale
+        a, b, c = d @ d, o @ d, np.sum(o * o, axis=1) - 1.0
+        disc = b * b - a * c
+        hit = disc >= 0
+        t = (-b[hit] - np.sqrt(disc[hit])) / a
+        return hit, origin[hit] + t[:, None] * direction
+
     return Meridian(
-        distance=lambda rho, z: m * (np.hypot(rho / A, z / C) - 1.0),
+        trace=trace,
         angle=lambda rho, z: np.arctan2(rho / A, -z / C),  # r = A sin t, z = -C cos t
         radius=max(A, C),
-        scale=m,
     )
 
 
@@ -358,15 +412,18 @@ class RevolutionView:
         grid: a :class:`~gsh_pypde.grids.SurfaceOfRevolutionGrid` (axis z) on a surface
             in :data:`MERIDIANS`: a :class:`~gsh_pypde.grids.Torus` (theta2 = 0 the outer
             equator), a :class:`~gsh_pypde.grids.Spheroid` or a sphere.
-        npix: pixels across the picture (the height follows the outline), >= 16.
+        npix: pixels along the longer side of the picture, >= 16 (the other side
+            follows the outline; :attr:`npix` is then the width, :attr:`height` the
+            height).
         elev, azim: viewing direction in degrees; the default looks down at 45 deg, so
             that on a torus the inner (saddle) side of the far half of the ring is in view.
         supersample: rays per pixel along each side (antialiasing), >= 1.
         upsample: factor of the fine grid the field is resampled on, >= 1.
 
-    Rays are traced to the surface by sphere tracing with the surface's distance bound
-    (:class:`Meridian`); a hit gives ``(theta1, theta2)``, and the outward normal of
-    the profile there (:meth:`~gsh_pypde.grids.SurfaceOfRevolution.normal`) shades it.
+    Rays are traced to the surface as its :class:`Meridian` says (the torus by sphere
+    tracing with its exact distance, a spheroid in closed form); a hit gives
+    ``(theta1, theta2)``, and the outward normal of the profile there
+    (:meth:`~gsh_pypde.grids.SurfaceOfRevolution.normal`) shades it.
     """
 
     def __init__(
@@ -379,7 +436,11 @@ class RevolutionView:
         supersample: int = 2,
         upsample: int = 4,
     ):
-        surface = getattr(grid, "surface", None)
+        if grid_view(grid) != "revolution":
+            raise ValueError(
+                f"RevolutionView needs a SurfaceOfRevolutionGrid, got {type(grid).__name__}"
+            )
+        surface = grid.surface
         self.meridian = meridian(surface)
         self.grid, self.npix = grid, _check_npix(npix)
         self.ss, self.upsample = int(supersample), int(upsample)
@@ -389,7 +450,7 @@ class RevolutionView:
         X, Y = self._screen(surface, e_r, e_u)
         r_b = self.meridian.radius
         origin = X[..., None] * e_r + Y[..., None] * e_u + 3 * r_b * d
-        hit, p = self._march(origin.reshape(-1, 3), -d, self.meridian)
+        hit, p = self.meridian.trace(origin.reshape(-1, 3), -d)
         self.hit = hit.reshape(X.shape)  #: which sub-pixel rays meet the surface
         self.cartesian = p  #: where they meet it (x, y, z)
         theta1 = np.mod(np.arctan2(p[:, 1], p[:, 0]), 2 * np.pi)
@@ -408,49 +469,15 @@ class RevolutionView:
         pts = surface.embedding(t1, t2).reshape(-1, 3)
         half_w = 1.03 * np.max(np.abs(pts @ e_r))
         half_h = 1.03 * np.max(np.abs(pts @ e_u))
-        self.height = max(8, round(self.npix * half_h / half_w))
+        if half_h > half_w:  # a tall body: npix rows, fewer columns
+            self.npix, self.height = max(8, round(self.npix * half_w / half_h)), self.npix
+        else:
+            self.height = max(8, round(self.npix * half_h / half_w))
         self.extent = (-half_w, half_w, -half_h, half_h)
         nx, ny = self.npix * self.ss, self.height * self.ss
         x = ((np.arange(nx) + 0.5) / nx * 2 - 1) * half_w
         y = (1 - (np.arange(ny) + 0.5) / ny * 2) * half_h
         return np.meshgrid(x, y)
-
-    @staticmethod
-    def _march(origin: np.ndarray, direction: np.ndarray, mer: Meridian):
-        """Sphere tracing along ``origin + s direction``: (hit mask, hit points).
-
-        The rays start where they enter the bounding sphere of radius ``mer.radius``
-        about the centre (``origin`` lies at distance ``3 mer.radius`` from it, on the
-        screen plane) and stop where they leave it; a ray hits when its distance bound
-        to the surface is below ``1e-4 mer.scale`` (far below a pixel).
-        """
-        n = origin.shape[0]
-        r_b, dist0 = mer.radius, 3 * mer.radius
-        # squared distance of each ray from the centre line (orthographic: all parallel)
-        off2 = np.sum(origin * origin, axis=1) - dist0**2
-        inside = off2 < r_b**2
-        half = np.sqrt(np.clip(r_b**2 - off2, 0.0, None))
-        s = dist0 - half
-        s_exit = dist0 + half
-        hit = np.zeros(n, dtype=bool)
-        active = np.flatnonzero(inside)
-        eps = 1e-4 * mer.scale
-        ox, oy, oz = (np.ascontiguousarray(origin[active, k]) for k in range(3))
-        sa, se = s[active], s_exit[active]
-        dx, dy, dz = direction
-        for _ in range(400):
-            if active.size == 0:
-                break
-            px, py, pz = ox + sa * dx, oy + sa * dy, oz + sa * dz
-            dist = mer.distance(np.sqrt(px * px + py * py), pz)
-            done = dist < eps
-            hit[active[done]] = True
-            s[active[done]] = sa[done]
-            keep = ~done & (sa + dist < se)
-            active, sa, se = active[keep], (sa + dist)[keep], se[keep]
-            ox, oy, oz = ox[keep], oy[keep], oz[keep]
-        points = origin[hit] + s[hit, None] * direction
-        return hit, points
 
     def _values(self, data: np.ndarray) -> np.ndarray:
         fine = fourier_upsample(data, self.upsample)

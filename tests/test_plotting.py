@@ -278,8 +278,10 @@ def test_spheroid_is_drawn_as_a_3d_surface(monkeypatch):
     assert "prolate spheroid $A$ = 20, $C$ = 32" in fig.get_suptitle()
     view_ax, map_ax, cbar_ax = fig.axes
     rgba = view_ax.get_images()[0].get_array()
-    assert rgba.ndim == 3 and rgba.shape[1:] == (200, 4)  # a rendered picture, not u data
-    assert rgba[0, 0, 3] == 0 and rgba[rgba.shape[0] // 2, 100, 3] == 1  # body opaque
+    # a rendered picture (not the u data): RGBA, 200 pixels along the longer side
+    assert rgba.ndim == 3 and rgba.shape[2] == 4 and max(rgba.shape[:2]) == 200
+    mid = tuple(n // 2 for n in rgba.shape[:2])
+    assert rgba[0, 0, 3] == 0 and rgba[mid][3] == 1  # transparent corner, opaque body
     assert [t.get_text() for t in map_ax.get_yticklabels()][2] == "90 equator"
     assert cbar_ax.get_ylabel() == plotting.U_LABEL
     grid = field.grid
@@ -291,16 +293,15 @@ def test_spheroid_is_drawn_as_a_3d_surface(monkeypatch):
         covered = view._pool(view.hit.astype(float)).sum() * (x1 - x0) * (y1 - y0)
         # pixel edges: the outline is resolved to a fraction of a pixel
         assert covered / (view.npix * view.height) == pytest.approx(exact, rel=0.01)
-    # the rays stop on the spheroid: q = |(rho / A, z / C)| = 1 within the tracer's
-    # tolerance (distance bound min(A, C) (q - 1) < 1e-4 min(A, C)), approached from outside
+    # the rays meet the spheroid: q = |(rho / A, z / C)| = 1 (closed-form intersection,
+    # round-off only), and their (theta1, theta2) name the same points; the field
+    # there is -cos(theta2) (exact field; 1e-6: cubic interpolation on the 4x finer grid)
     view = RevolutionView(grid, npix=120)
     p = view.cartesian
     q = np.hypot(np.hypot(p[:, 0], p[:, 1]) / A, p[:, 2] / C)
-    assert np.all(q >= 1.0) and np.all(q - 1.0 < 1e-4)
-    # their (theta1, theta2) name the same points (to the distance q - 1 times C), and
-    # the field there is -cos(theta2) (exact field)
+    np.testing.assert_allclose(q, 1.0, atol=1e-12)
     on_surface = Spheroid(A, C).embedding(view.points[:, 0], view.points[:, 1])
-    assert np.max(np.linalg.norm(on_surface - p, axis=1)) < 1e-4 * C
+    np.testing.assert_allclose(on_surface, p, atol=1e-10 * C)
     np.testing.assert_allclose(view._values(field.data), -np.cos(view.points[:, 1]), atol=1e-6)
 
 
