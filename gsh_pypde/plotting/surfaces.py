@@ -338,10 +338,11 @@ def plot_revolution_3d(
     ax.set_aspect("equal")
     ax.set_axis_off()
     plane = "its plane" if torus else "its equator"
+    sep = " " if torus else "\n"  # a compact body's panel is narrow: two lines
     ax.text(
         0.5,
         0.0,
-        f"{surface_label(grid.surface, units=' h')}, seen from {elev:g} deg above {plane}",
+        f"{surface_label(grid.surface, units=' h')},{sep}seen from {elev:g} deg above {plane}",
         transform=ax.transAxes,
         ha="center",
         va="top",
