@@ -24,6 +24,7 @@ registers every basis and the grids' spectral operators with py-pde.
    ~radial.RadialBasis
    ~sht.make_sht
    ~sht.make_dealiasing_sht
+   ~views.grid_view
 """
 
 from __future__ import annotations
@@ -65,9 +66,11 @@ from .surfaces import (
     laplace_beltrami_christoffel,
     surface_from_state,
 )
+from .views import GRID_VIEWS, grid_view
 
 __all__ = [
     "DEALIAS_OPTIONS",
+    "GRID_VIEWS",
     "SHT",
     "SURFACES",
     "Ducc0SHT",
@@ -93,6 +96,7 @@ __all__ = [
     "ellipsoid",
     "fft_size",
     "grid_for_wavelength",
+    "grid_view",
     "icosphere",
     "laplace_beltrami",
     "laplace_beltrami_christoffel",
