@@ -343,6 +343,12 @@ def _add_run_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--dealias", choices=("none", "3/2", "2"), help="dealiasing rule")
     g.add_argument("--threads", type=_int, help="threads of the FFTs / SHTs (default 1)")
     g.add_argument(
+        "--force",
+        action="store_true",
+        help="run a grid more than 4 times finer than the standard resolution (refused "
+        "otherwise: it costs time and memory without changing the result)",
+    )
+    g.add_argument(
         "--no-steady", action="store_true", help="run to --t-end even once the energy is steady"
     )
     _add_output_arguments(g, "runs/<geometry>-<hash of the settings>")
@@ -430,6 +436,8 @@ def _config_from_args(args: argparse.Namespace):
         settings["steady_rtol"] = 0.0
     if args.local_b:
         settings["local_b"] = True
+    if args.force:
+        settings["force"] = True
     return RunConfig(**settings)
 
 

@@ -50,6 +50,7 @@ from .base import (
     register,
     surface_curvature_note,
 )
+from .cost import check_footprint
 from .meshes import DEFAULT_CAPSULE, DEFAULT_ELLIPSOID_AXES, VERTICES_PER_WAVELENGTH
 from .patch import PATCH_WAVELENGTHS, POINTS_PER_WAVELENGTH, choose_planar_grid
 from .revolution import DEFAULT_MESH_SCENE, DEFAULT_TORUS
@@ -77,6 +78,7 @@ __all__ = [
     "OptionNotApplicable",
     "UnderResolvedWarning",
     "all_options",
+    "check_footprint",
     "choose_planar_grid",
     "geometry_names",
     "get_geometry",
@@ -107,6 +109,7 @@ def make_grid(
     ppw: float = POINTS_PER_WAVELENGTH,
     lmax_per_kR: float = LMAX_PER_KR,
     vpw: float = VERTICES_PER_WAVELENGTH,
+    force: bool = False,
     **options: Any,
 ) -> tuple[Any, dict[str, Any], dict[str, Any]]:
     """py-pde grid for a geometry, with a description of the model and the resolution.
@@ -117,6 +120,9 @@ def make_grid(
         ppw: points per wavelength (patch, torus, spheroid, ball) by default.
         lmax_per_kR: sphere degree in units of k_c R by default.
         vpw: vertices per wavelength of the mesh shapes by default.
+        force: build a grid more than 4 times finer than the standard resolution
+            (refused otherwise, :func:`~.cost.check_footprint`); a grid that needs more
+            memory than the machine has is refused regardless, before any allocation.
         options: the geometry's options (its ``Options`` dataclass); None values mean
             "default". An option of another geometry raises
             :class:`OptionNotApplicable`, and so does a mesh too coarse for the wavelength
@@ -130,7 +136,9 @@ def make_grid(
     """
     geo = get_geometry(geometry)
     opts = geo.options(options)
-    built = geo.build(params, opts, Numerics(ppw=ppw, lmax_per_kR=lmax_per_kR, vpw=vpw))
+    numerics = Numerics(ppw=ppw, lmax_per_kR=lmax_per_kR, vpw=vpw)
+    check_footprint(geo, params, opts, numerics, force=force)
+    built = geo.build(params, opts, numerics)
     ppw_res = built.resolution.get("points_per_wavelength")
     if ppw_res is not None and ppw_res < MIN_POINTS_PER_WAVELENGTH:
         warnings.warn(

@@ -3,14 +3,23 @@ surface curvature, the sparse implicit stepper, the resolution option and rule."
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from ..grids import mesh as mesh_grids
 from ..parameters import GSHParameters
-from .base import SPARSE_SCHEMES, Geometry, Numerics, option
+from .base import SPARSE_SCHEMES, Footprint, Geometry, Numerics, option
+from .cost import BYTES_PER_POINT
 from .revolution import DEFAULT_MESH_SCENE
 
-__all__ = ["VERTICES_PER_WAVELENGTH", "MeshGeometry", "mesh_description", "mesh_resolution"]
+__all__ = [
+    "VERTICES_PER_WAVELENGTH",
+    "MeshGeometry",
+    "mesh_description",
+    "mesh_footprint",
+    "mesh_resolution",
+    "ellipsoid_area",
+]
 
 #: Default mesh resolution: vertices per wavelength (wavelength over the mean edge).
 #: Measured on icospheres (benchmarks/mesh_ops.py --resolution): the Laplacian
@@ -66,3 +75,30 @@ class MeshGeometry(Geometry):
     default_scene = DEFAULT_MESH_SCENE
     schemes = SPARSE_SCHEMES
     dealias = ("none",)
+
+
+def mesh_footprint(
+    area: float, params: GSHParameters, given_vpw: float | None, numerics: Numerics
+) -> Footprint:
+    """The cost of meshing a surface of this area: a triangulation of mean edge
+    l = wavelength / vpw has about area / (sqrt(3)/2 l^2) vertices (two equilateral
+    triangles per vertex)."""
+    vpw, _ = vertices_per_wavelength(given_vpw, numerics)
+    edge = params.wavelength / vpw
+    n = int(area / (0.5 * math.sqrt(3.0) * edge * edge)) + 1
+    return Footprint(
+        points=n,
+        bytes=BYTES_PER_POINT["mesh"] * n,
+        resolution=vpw,
+        finest=4.0 * VERTICES_PER_WAVELENGTH,
+        flag="vertices_per_wavelength",
+        measure="vertices per wavelength",
+    )
+
+
+def ellipsoid_area(A: float, B: float, C: float) -> float:
+    """Surface area of an ellipsoid, Knud Thomsen's formula (within 1.1 %, enough for
+    a cost estimate)."""
+    p = 1.6075
+    mean = ((A * B) ** p + (A * C) ** p + (B * C) ** p) / 3.0
+    return 4.0 * math.pi * mean ** (1.0 / p)

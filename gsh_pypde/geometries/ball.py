@@ -19,7 +19,8 @@ from dataclasses import dataclass
 import pde as pypde
 
 from ..parameters import GSHParameters
-from .base import Built, Geometry, GeometryOptions, Numerics, option, register
+from .base import Built, Footprint, Geometry, GeometryOptions, Numerics, option, register
+from .cost import BYTES_PER_POINT
 
 __all__ = ["BALL_WAVELENGTHS", "Ball"]
 
@@ -49,11 +50,27 @@ class Ball(Geometry):
     dealias = ("none",)
     morphology = "radial"
 
-    def build(self, params: GSHParameters, options: BallOptions, numerics: Numerics) -> Built:
+    @staticmethod
+    def _size(params: GSHParameters, options: BallOptions, numerics: Numerics):
         lam = params.wavelength
         radius = BALL_WAVELENGTHS * lam if options.size is None else float(options.size)
         n = options.n
-        n = max(8, math.ceil(numerics.ppw * radius / lam)) if n is None else int(n)
+        return radius, (max(8, math.ceil(numerics.ppw * radius / lam)) if n is None else n)
+
+    def footprint(self, params: GSHParameters, options: BallOptions, numerics: Numerics):
+        radius, n = self._size(params, options, numerics)
+        return Footprint(
+            points=n,
+            bytes=BYTES_PER_POINT["patch"] * n,
+            resolution=n * params.wavelength / radius,
+            finest=4.0 * 8.0,
+            flag="n" if options.n is not None else "size",
+            measure="points per wavelength",
+        )
+
+    def build(self, params: GSHParameters, options: BallOptions, numerics: Numerics) -> Built:
+        lam = params.wavelength
+        radius, n = self._size(params, options, numerics)
         grid = pypde.SphericalSymGrid(radius=radius, shape=n)
         description = (
             "py-pde SphericalSymGrid: u(r) radially symmetric in a solid ball of radius "

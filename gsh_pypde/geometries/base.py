@@ -169,6 +169,29 @@ class Numerics:
     vpw: float
 
 
+@dataclass(frozen=True)
+class Footprint:
+    """What a grid will cost, known before it is built (:meth:`Geometry.footprint`).
+
+    Attributes:
+        points: values of the state (grid points or mesh vertices).
+        bytes: memory of a run on it, estimated (module :mod:`.cost` says how).
+        resolution: its resolution in the geometry's own measure (points or vertices
+            per wavelength, lmax in units of k_c R).
+        finest: the finest resolution that is useful in that measure (4 times the
+            standard preset's); finer is refused unless forced.
+        flag: the option that sets the resolution, for the messages.
+        measure: the resolution measure's name, for the messages.
+    """
+
+    points: int
+    bytes: float
+    resolution: float
+    finest: float
+    flag: str
+    measure: str
+
+
 @dataclass
 class Built:
     """What :meth:`Geometry.build` returns: the grid, a sentence on what it models and
@@ -268,6 +291,13 @@ class Geometry(ABC):
                 f"a {workflow} records the pattern's label at every point, and geometry "
                 f"{self.name!r} has no 2D pattern ({self.summary}); use run"
             )
+
+    def footprint(
+        self, params: GSHParameters, options: GeometryOptions, numerics: Numerics
+    ) -> Footprint | None:
+        """The cost of the grid before it is built (None: known only once built, e.g. a
+        mesh read from a file, whose size the file bounds)."""
+        return None
 
     @abstractmethod
     def build(self, params: GSHParameters, options: GeometryOptions, numerics: Numerics) -> Built:

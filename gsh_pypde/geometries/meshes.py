@@ -21,6 +21,7 @@ surface.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from ..grids import mesh as mesh_grids
@@ -28,7 +29,9 @@ from ..parameters import GSHParameters
 from ._mesh import (
     VERTICES_PER_WAVELENGTH,
     MeshGeometry,
+    ellipsoid_area,
     mesh_description,
+    mesh_footprint,
     mesh_resolution,
     vertices_per_wavelength,
     vpw_option,
@@ -74,6 +77,10 @@ class Ellipsoid(MeshGeometry):
     summary = "an ellipsoid as a triangle mesh (--axes A B C; a sphere when equal)"
     Options = EllipsoidOptions
 
+    def footprint(self, params: GSHParameters, options: EllipsoidOptions, numerics: Numerics):
+        area = ellipsoid_area(*(options.axes or DEFAULT_ELLIPSOID_AXES))
+        return mesh_footprint(area, params, options.vertices_per_wavelength, numerics)
+
     def build(self, params: GSHParameters, options: EllipsoidOptions, numerics: Numerics) -> Built:
         A, B, C = options.axes or DEFAULT_ELLIPSOID_AXES
         vpw, why = vertices_per_wavelength(options.vertices_per_wavelength, numerics)
@@ -102,6 +109,12 @@ class Capsule(MeshGeometry):
     name = "capsule"
     summary = "a capsule as a triangle mesh (--capsule-radius, --capsule-length)"
     Options = CapsuleOptions
+
+    def footprint(self, params: GSHParameters, options: CapsuleOptions, numerics: Numerics):
+        r = options.capsule_radius or DEFAULT_CAPSULE["radius"]
+        length = options.capsule_length or DEFAULT_CAPSULE["length"]
+        area = 4.0 * math.pi * r * r + 2.0 * math.pi * r * length
+        return mesh_footprint(area, params, options.vertices_per_wavelength, numerics)
 
     def build(self, params: GSHParameters, options: CapsuleOptions, numerics: Numerics) -> Built:
         r = options.capsule_radius or DEFAULT_CAPSULE["radius"]
@@ -132,6 +145,11 @@ class TorusMesh(MeshGeometry):
     noise = 0.01
     default_scene = DEFAULT_TORUS["scene"]
     fill_raw = True
+
+    def footprint(self, params: GSHParameters, options: TorusMeshOptions, numerics: Numerics):
+        R1, R2 = options.radii
+        area = 4.0 * math.pi**2 * R1 * R2
+        return mesh_footprint(area, params, options.vertices_per_wavelength, numerics)
 
     def build(self, params: GSHParameters, options: TorusMeshOptions, numerics: Numerics) -> Built:
         R1, R2 = options.radii

@@ -23,7 +23,8 @@ import pde as pypde
 
 from ..grids import fft_size
 from ..parameters import GSHParameters
-from .base import Built, Geometry, GeometryOptions, Numerics, option, register
+from .base import Built, Footprint, Geometry, GeometryOptions, Numerics, option, register
+from .cost import BYTES_PER_POINT
 
 __all__ = ["PATCH_WAVELENGTHS", "POINTS_PER_WAVELENGTH", "Planar", "choose_planar_grid"]
 
@@ -99,6 +100,19 @@ class Planar(Geometry):
     name = "planar"
     summary = "periodic planar patch (flat metric; with R/h, a sphere's coefficients)"
     Options = PatchOptions
+
+    def footprint(
+        self, params: GSHParameters, options: PatchOptions, numerics: Numerics
+    ) -> Footprint:
+        (Lx, _), (nx, ny), _ = choose_planar_grid(params, options.size, options.n, ppw=numerics.ppw)
+        return Footprint(
+            points=nx * ny,
+            bytes=BYTES_PER_POINT["patch"] * nx * ny,
+            resolution=nx * params.wavelength / Lx,
+            finest=4.0 * POINTS_PER_WAVELENGTH,
+            flag="n" if options.n is not None else "size",
+            measure="points per wavelength",
+        )
 
     def build(self, params: GSHParameters, options: PatchOptions, numerics: Numerics) -> Built:
         (Lx, Ly), (nx, ny), reason = choose_planar_grid(

@@ -13,8 +13,10 @@ from typing import Any
 
 from ..grids import Torus as TorusSurface
 from ..grids import grid_for_wavelength
+from ..grids.revolution import grid_shape_for_wavelength
 from ..parameters import GSHParameters
-from .base import Built, Geometry, GeometryOptions, Numerics, option, register
+from .base import Built, Footprint, Geometry, GeometryOptions, Numerics, option, register
+from .cost import BYTES_PER_POINT
 
 __all__ = ["DEFAULT_MESH_SCENE", "DEFAULT_TORUS", "Torus"]
 
@@ -73,6 +75,21 @@ class Torus(Geometry):
     default_scene = DEFAULT_TORUS["scene"]
     fill_raw = True
     dealias = ("none",)
+
+    def footprint(self, params: GSHParameters, options: TorusOptions, numerics: Numerics):
+        n1, n2 = grid_shape_for_wavelength(
+            TorusSurface(*options.radii), params.wavelength, points_per_wavelength=numerics.ppw
+        )
+        # the grid's arrays, and the basis' per-mode eigenvectors (and their transposes)
+        eigenvectors = 16.0 * (n1 // 2 + 1) * n2 * n2
+        return Footprint(
+            points=n1 * n2,
+            bytes=BYTES_PER_POINT["patch"] * n1 * n2 + eigenvectors,
+            resolution=numerics.ppw,
+            finest=4.0 * 8.0,
+            flag="R1, R2",
+            measure="points per wavelength",
+        )
 
     def build(self, params: GSHParameters, options: TorusOptions, numerics: Numerics) -> Built:
         R1, R2 = options.radii

@@ -8,7 +8,8 @@ from dataclasses import dataclass
 
 from ..grids import SphereSurfaceGrid
 from ..parameters import GSHParameters
-from .base import Built, Geometry, GeometryOptions, Numerics, option, register
+from .base import Built, Footprint, Geometry, GeometryOptions, Numerics, option, register
+from .cost import BYTES_PER_POINT
 
 __all__ = ["LMAX_PER_KR", "MIN_LMAX_PER_KR", "Sphere", "UnderResolvedWarning"]
 
@@ -49,29 +50,48 @@ class Sphere(Geometry):
     Options = SphereOptions
     needs_radius = True
 
-    def build(self, params: GSHParameters, options: SphereOptions, numerics: Numerics) -> Built:
+    @staticmethod
+    def _degree(params: GSHParameters, options: SphereOptions, numerics: Numerics):
+        """``(lmax, k_c R, reason)`` for the scene and the options."""
         if params.radius is None:
             raise ValueError(
                 "geometry 'sphere' needs a radius: give R/h (--R-over-h, or --kappa, or "
                 "--radius with --thickness)"
             )
-        R = params.radius
-        kR = params.k_c * R
+        kR = params.k_c * params.radius
         lmax = options.lmax
-        if lmax is None:
-            lmax = max(8, math.ceil(numerics.lmax_per_kR * kR))
-            if lmax > LMAX_MAX:
-                raise ValueError(
-                    f"R/h = {R:.4g} needs lmax = {lmax} = {numerics.lmax_per_kR:g} k_c R "
-                    f"(allowed: lmax <= {LMAX_MAX}): give a smaller R/h, or the accuracy "
-                    "preset 'draft' or an explicit lmax"
-                )
-            reason = (
-                f"lmax = {lmax} = {numerics.lmax_per_kR:g} k_c R (k_c R = {kR:.4g} is the "
-                "degree of the most unstable harmonic)"
+        if lmax is not None:
+            return lmax, kR, f"lmax = {lmax} given ({lmax / kR:.3g} k_c R)"
+        lmax = max(8, math.ceil(numerics.lmax_per_kR * kR))
+        if lmax > LMAX_MAX:
+            raise ValueError(
+                f"R_over_h = {params.radius:.4g} needs lmax = {lmax} = "
+                f"{numerics.lmax_per_kR:g} k_c R (allowed: lmax <= {LMAX_MAX}): give a "
+                "smaller R/h, or the accuracy preset 'draft' or an explicit lmax"
             )
-        else:
-            reason = f"lmax = {lmax} given ({lmax / kR:.3g} k_c R)"
+        reason = (
+            f"lmax = {lmax} = {numerics.lmax_per_kR:g} k_c R (k_c R = {kR:.4g} is the "
+            "degree of the most unstable harmonic)"
+        )
+        return lmax, kR, reason
+
+    def footprint(
+        self, params: GSHParameters, options: SphereOptions, numerics: Numerics
+    ) -> Footprint:
+        lmax, kR, _ = self._degree(params, options, numerics)
+        points = (lmax + 2) * (2 * lmax + 2)
+        return Footprint(
+            points=points,
+            bytes=BYTES_PER_POINT["sphere"] * points,
+            resolution=lmax / kR,
+            finest=4.0 * LMAX_PER_KR,
+            flag="lmax" if options.lmax is not None else "R_over_h",
+            measure="k_c R (lmax / k_c R)",
+        )
+
+    def build(self, params: GSHParameters, options: SphereOptions, numerics: Numerics) -> Built:
+        lmax, kR, reason = self._degree(params, options, numerics)
+        R = params.radius
         grid = SphereSurfaceGrid(radius=R, lmax=lmax)
         if lmax < MIN_LMAX_PER_KR * kR:
             warnings.warn(

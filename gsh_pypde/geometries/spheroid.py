@@ -19,7 +19,9 @@ from ..grids import mesh as mesh_grids
 from ..parameters import GSHParameters
 from ._mesh import (
     MeshGeometry,
+    ellipsoid_area,
     mesh_description,
+    mesh_footprint,
     mesh_resolution,
     vertices_per_wavelength,
     vpw_option,
@@ -53,6 +55,12 @@ class Spheroid(MeshGeometry):
     name = "spheroid"
     summary = "a spheroid of revolution (--axes A C: prolate C > A, oblate C < A)"
     Options = SpheroidOptions
+
+    def footprint(self, params: GSHParameters, options: SpheroidOptions, numerics: Numerics):
+        A, C = options.axes or DEFAULT_SPHEROID_AXES
+        return mesh_footprint(
+            ellipsoid_area(A, A, C), params, options.vertices_per_wavelength, numerics
+        )
 
     def build(self, params: GSHParameters, options: SpheroidOptions, numerics: Numerics) -> Built:
         A, C = options.axes or DEFAULT_SPHEROID_AXES

@@ -474,6 +474,16 @@ def grid_for_wavelength(
     """Grid with at least `points_per_wavelength` points per `wavelength` on the
     longest circles (outer equator along theta1, the profile along theta2); odd sizes
     (what the time stepper needs) except even n2 on doubled profiles."""
+    n1, n2 = grid_shape_for_wavelength(
+        surface, wavelength, points_per_wavelength=points_per_wavelength
+    )
+    return SurfaceOfRevolutionGrid(surface, n1, n2)
+
+
+def grid_shape_for_wavelength(
+    surface: SurfaceOfRevolution, wavelength: float, *, points_per_wavelength: float = 8.0
+) -> tuple[int, int]:
+    """``(n1, n2)`` of :func:`grid_for_wavelength`, without building the grid."""
     check_positive("wavelength", wavelength)
     check_positive("points_per_wavelength", points_per_wavelength)
     t = np.linspace(0, 2 * np.pi, 721)
@@ -490,7 +500,7 @@ def grid_for_wavelength(
             f"{points_per_wavelength!r} needs a {n1} x {n2} grid (allowed: at most "
             f"{MAX_GRID_POINTS:.3g} points; give a larger wavelength or fewer points)"
         )
-    return SurfaceOfRevolutionGrid(surface, n1, n2)
+    return n1, n2
 
 
 #: Largest grid :func:`grid_for_wavelength` builds (about 0.5 GB per field array).
@@ -503,4 +513,5 @@ __all__ = [
     "RevolutionCoordinates",
     "SurfaceOfRevolutionGrid",
     "grid_for_wavelength",
+    "grid_shape_for_wavelength",
 ]

@@ -125,7 +125,11 @@ _RUN_DEFAULTS: dict[str, Any] = {
     "accuracy": None,
     "max_wall": None,
     "threads": 1,
+    "force": False,
 }
+
+#: settings a resumed run need not share
+_NOT_IDENTITY = ("t_end", "max_wall", "threads", "force")
 
 _CONFIG_FILE = "config.json"
 _CHECKPOINT_FILE = "checkpoint.h5"
@@ -178,6 +182,9 @@ class RunConfig:
             of the settings a resumed run must share.
         threads: threads of the transforms (FFTs, spherical harmonic transforms), >= 1
             (default 1); not part of the settings a resumed run must share.
+        force: run a grid more than 4 times finer than the standard resolution (refused
+            otherwise: :func:`gsh_pypde.geometries.check_footprint`); not part of the
+            settings a resumed run must share.
     """
 
     scene: dict[str, Any]
@@ -195,6 +202,7 @@ class RunConfig:
     accuracy: str | None
     max_wall: float | None
     threads: int
+    force: bool
 
     def __init__(
         self,
@@ -236,8 +244,9 @@ class RunConfig:
         ):
             if getattr(self, name) is not None:
                 check_choice(name, getattr(self, name), allowed)
-        if not isinstance(self.local_b, bool):
-            raise ValueError(f"local_b must be True or False, got {self.local_b!r}")
+        for name in ("local_b", "force"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
         check_int("threads", self.threads, minimum=1)
         self._check_numbers()
         geo.check_scene(self.scene)
@@ -309,7 +318,7 @@ class RunConfig:
         d = {"scene": dict(self.scene), "geometry": self.geometry}
         d.update(self.geometry_options.given())
         for key in _RUN_DEFAULTS:
-            if key in ("t_end", "max_wall", "threads") or (key == "local_b" and not self.local_b):
+            if key in _NOT_IDENTITY or (key == "local_b" and not self.local_b):
                 continue
             d[key] = getattr(self, key)
         return jsonable(d)
@@ -429,6 +438,7 @@ def _build(config: RunConfig) -> tuple[GSHParameters, Any, dict, dict, list[str]
             ppw=num["ppw"],
             lmax_per_kR=num["lmax_per_kR"],
             vpw=num["vpw"],
+            force=config.force,
             **config.geometry_options.given(),
         )
     # the curvature-expansion warning is the regime's validity note: reported once, there

@@ -381,6 +381,12 @@ def sweep(
     there and an interrupted sweep resumes. ``progress`` logs one line per value.
     """
     spec = spec or SweepSpec()
+    # the grid first: a grid refused (too fine, too large) leaves no directory behind
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # reported per value below
+        grid, model, resolution = make_grid(
+            spec.params(spec.sigma_up[0]), spec.geometry, **spec.geometry_options
+        )
     out_dir = prepare_output_dir(out, create_parents=create_parents) if out is not None else None
     journal = None
     done: list[SweepRow] = []
@@ -390,11 +396,6 @@ def sweep(
         journal = Journal(out_dir / "sweep.jsonl")
         # a value that failed stopped the sweep: the rerun retries it
         done = [SweepRow.from_dict(r) for r in journal.rows() if r.get("status") != "failed"]
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # reported per value below
-        grid, model, resolution = make_grid(
-            spec.params(spec.sigma_up[0]), spec.geometry, **spec.geometry_options
-        )
     where = "a flat film" if spec.R_over_h is None else f"R/h = {spec.R_over_h:g}"
     _logger.info("sweep of %s: %s", where, model["description"])
     _logger.info("resolution: %s", resolution["reason"])
