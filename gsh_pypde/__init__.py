@@ -16,7 +16,8 @@ Layers, each knowing only those below it:
   exponential schemes, IMEX on meshes) for every basis, and steady states with their
   continuation and stability (:mod:`~gsh_pypde.solvers.steady`);
 * :mod:`~gsh_pypde.trackers`, :mod:`~gsh_pypde.morphology`, :mod:`~gsh_pypde.plotting`;
-* :mod:`~gsh_pypde.workflows` (run, sweep, scan, continuation) and :mod:`~gsh_pypde.cli`.
+* :mod:`~gsh_pypde.workflows` (run, sweep, scan, continuation), the named scenes of
+  :mod:`~gsh_pypde.presets`, and :mod:`~gsh_pypde.cli`.
 
 The workflows, the morphology analysis and the plots are loaded on first use, so that
 ``import gsh_pypde`` stays fast.
@@ -87,6 +88,11 @@ _LAZY = {
     "newton": "gsh_pypde.solvers.steady",
     "continue_branch": "gsh_pypde.solvers.steady",
     "stability": "gsh_pypde.solvers.steady",
+    "Preset": "gsh_pypde.presets",
+    "apply_preset": "gsh_pypde.presets",
+    "get_preset": "gsh_pypde.presets",
+    "list_presets": "gsh_pypde.presets",
+    "presets": "gsh_pypde.presets",
 }
 
 __all__ = [
@@ -102,6 +108,7 @@ __all__ = [
     "MorphologyResult",
     "MorphologyTracker",
     "NormalForm",
+    "Preset",
     "RegionalMorphology",
     "RevolutionBasis",
     "RunConfig",
@@ -124,17 +131,21 @@ __all__ = [
     "Torus",
     "__version__",
     "analyze",
+    "apply_preset",
     "basis_for_grid",
     "capsule",
     "classify",
     "continue_branch",
     "ellipsoid",
+    "get_preset",
     "grids",
     "icosphere",
+    "list_presets",
     "morphology",
     "newton",
     "params_from_scene",
     "plotting",
+    "presets",
     "regional_morphology",
     "run_continuation",
     "run_scene",
