@@ -1,4 +1,4 @@
-"""Command line interface: ``gsh-pypde params | run | sweep | scan | demo | explore``.
+"""Command line interface: ``gsh-pypde params | run | sweep | scan | demo | presets | explore``.
 
 All argparse code of the package is here. The contract of every command:
 
@@ -32,7 +32,13 @@ from . import theory
 from .parameters import DEFAULT_SCENE, SCENE_KEYS, GSHParameters, params_from_scene
 from .tools.io import jsonable
 
-__all__ = ["add_scene_arguments", "build_parser", "main", "scene_from_args"]
+__all__ = [
+    "add_preset_argument",
+    "add_scene_arguments",
+    "build_parser",
+    "main",
+    "scene_from_args",
+]
 
 EXIT_USAGE = 2
 
@@ -134,6 +140,55 @@ def _params(scene: dict[str, Any]) -> tuple[GSHParameters, list[str]]:
     return params, [str(w.message) for w in caught]
 
 
+# ---------------------------------------------------------------------- presets
+def add_preset_argument(parser: argparse.ArgumentParser) -> None:
+    """``--preset NAME``: a named scene of :mod:`gsh_pypde.presets`."""
+    parser.add_argument(
+        "--preset",
+        metavar="NAME",
+        help="start from a named scene (gsh-pypde presets lists them); flags given as "
+        "well override its settings",
+    )
+
+
+def _preset_scene(args: argparse.Namespace) -> dict[str, Any]:
+    """The scene of ``--preset`` with the scene flags given merged over it."""
+    from .presets import apply_preset
+
+    merged = apply_preset(args.preset, scene_from_args(args))
+    return {k: v for k, v in merged.items() if k in SCENE_KEYS}
+
+
+def _preset_line(name: str) -> str:
+    from .presets import get_preset
+
+    p = get_preset(name)
+    return f"preset {p.name} ({p.settings['geometry']}; a run ends {p.expect}): {p.description}"
+
+
+def _add_presets_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="print a JSON list of the presets (name, description, expect, what, checked, "
+        "settings, short_settings)",
+    )
+
+
+def cmd_presets(args: argparse.Namespace) -> int:
+    """``gsh-pypde presets``: one line per preset, or the JSON list."""
+    from .presets import list_presets
+
+    presets = list_presets()
+    if args.json:
+        print(json.dumps(jsonable([p.to_dict() for p in presets]), indent=2))
+        return 0
+    width = max(len(p.name) for p in presets)
+    for p in presets:
+        print(f"{p.name:<{width}}  {p.expect:<9}  {p.description}")
+    return 0
+
+
 # ---------------------------------------------------------------------- params
 def _fmt(x: Any) -> str:
     if x is None:
@@ -202,13 +257,17 @@ def format_params(params: GSHParameters) -> str:
 
 
 def cmd_params(args: argparse.Namespace) -> int:
-    params, warns = _params(scene_from_args(args))
+    scene = _preset_scene(args) if args.preset else scene_from_args(args)
+    params, warns = _params(scene)
     if args.json:
         out = params.to_dict()
         out["warnings"] = warns
+        out["preset"] = args.preset
         print(json.dumps(jsonable(out), indent=2))
         return 0
-    if not scene_from_args(args):
+    if args.preset:
+        print(_preset_line(args.preset))
+    elif not scene:
         print("default scene: " + ", ".join(f"{k} = {v:g}" for k, v in DEFAULT_SCENE.items()))
     print(format_params(params))
     for w in warns:
@@ -218,6 +277,7 @@ def cmd_params(args: argparse.Namespace) -> int:
 
 def _add_params_arguments(p: argparse.ArgumentParser) -> None:
     add_scene_arguments(p, raw=True)
+    add_preset_argument(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -734,7 +794,8 @@ def cmd_scan(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------- demo
 def _add_demo_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", default="gsh-demo", help="output directory (default gsh-demo)")
+    p.add_argument("--out", help="output directory (default gsh-demo; with --preset gsh-demo-NAME)")
+    add_preset_argument(p)
     p.add_argument(
         "--max-wall",
         dest="max_wall",
@@ -749,6 +810,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
     """A sphere R/h = 40 (eta 0.328, Sigma_e 1) from noise to hexagons, with a figure."""
     from .workflows.run import RunConfig, run_scene
 
+    if args.preset:
+        return _demo_preset(args)
+    args.out = args.out or "gsh-demo"
     _logger.info("demo: a stiff film on a sphere R/h = 40, eta = 3 E_s/E_f = 0.328, Sigma_e = 1")
     config = RunConfig(geometry="sphere", t_end=3000.0, max_wall=args.max_wall)
     result = run_scene(
@@ -763,6 +827,34 @@ def cmd_demo(args: argparse.Namespace) -> int:
         f"u_min = {s['u_min']:.3g}, u_max = {s['u_max']:.3g}"
     )
     print(f"figure: {args.out}/field.png (red inward, blue outward); data in {args.out}/")
+    _report_stop(result, "the demo")
+    return result.exit_code
+
+
+def _demo_preset(args: argparse.Namespace) -> int:
+    """``demo --preset NAME``: the preset's run, its figure and what it should show."""
+    from .presets import apply_preset, get_preset
+    from .workflows.run import RunConfig, run_scene
+
+    preset = get_preset(args.preset)
+    out = args.out or f"gsh-demo-{preset.name}"
+    _logger.info("demo: %s", _preset_line(preset.name))
+    _logger.info("what it shows: %s", preset.what)
+    config = RunConfig(**apply_preset(preset.name, {"max_wall": args.max_wall}))
+    result = run_scene(
+        config, out, progress=sys.stderr.isatty() and not args.quiet, create_parents=False
+    )
+    s = result.summary
+    morph = s.get("morphology", {})
+    label = morph.get("label")
+    seen = morph.get("description") or label
+    verdict = "as expected" if label == preset.expect else f"expected {preset.expect}"
+    print(
+        f"{s['status']}: t = {s['t_end']:.6g} in {s['wall_time_s']:.3g} s; morphology "
+        f"{seen} ({verdict}; Eq. 3 predicts {s['parameters']['phase']}); "
+        f"U = {s['amplitude']:.3g} h, u_min = {s['u_min']:.3g}, u_max = {s['u_max']:.3g}"
+    )
+    print(f"figure: {out}/field.png (red inward, blue outward); data in {out}/")
     _report_stop(result, "the demo")
     return result.exit_code
 
@@ -933,6 +1025,11 @@ COMMANDS: dict[
         "simulate wrinkling on a sphere from noise to hexagons and write a figure",
         _add_demo_arguments,
         cmd_demo,
+    ),
+    "presets": (
+        "the named scenes of the paper's figures, with what each shows",
+        _add_presets_arguments,
+        cmd_presets,
     ),
     "explore": (
         "the interactive explorer (sliders, live runs, stress ramps) as a local web app",
