@@ -8,6 +8,8 @@ At build time this file writes:
 
 * ``docs/_generated/cli.md``: the ``--help`` text of every ``gsh-pypde`` command, from
   :func:`gsh_pypde.cli.build_parser`;
+* ``docs/_generated/presets.md``: every preset of :mod:`gsh_pypde.presets`, with what it
+  shows and what was measured;
 * ``docs/tutorials/NN_*.ipynb``: every tutorial (a jupytext percent script in
   ``tutorials/``) executed as a notebook in its small ``GSH_TUTORIAL_FAST=1`` mode
   (:func:`gsh_pypde.tools.notebooks.execute_script`, about two minutes in all on two
@@ -140,6 +142,30 @@ def write_cli_reference() -> None:
     _write_if_changed(GENERATED / "cli.md", "\n".join(parts))
 
 
+def write_presets_reference() -> None:
+    """``_generated/presets.md``: one section per preset, from the registry."""
+    from gsh_pypde.presets import list_presets
+
+    parts = []
+    for p in list_presets():
+        settings = ", ".join(f"{k} = {v!r}" for k, v in p.settings.items())
+        short = ", ".join(f"{k} = {v!r}" for k, v in p.short_settings.items())
+        parts += [
+            f"### `{p.name}`: ends {p.expect}",
+            "",
+            f"*{p.description}*",
+            "",
+            p.what,
+            "",
+            f"* settings: `{settings}`",
+            f"* checked: {p.checked}",
+        ]
+        if short:
+            parts.append(f"* short check (the tests): `{short}`")
+        parts += [f"* try it: `gsh-pypde demo --preset {p.name}`", ""]
+    _write_if_changed(GENERATED / "presets.md", "\n".join(parts))
+
+
 def copy_mathjax() -> None:
     """MathJax into ``_generated/static/mathjax`` (once), from jupyter-server-mathjax."""
     target = GENERATED / "static" / "mathjax"
@@ -219,5 +245,6 @@ def _placeholder(path: Path) -> None:
 
 
 write_cli_reference()
+write_presets_reference()
 copy_mathjax()
 run_tutorials()

@@ -281,3 +281,17 @@ def test_cli_demo_runs_the_preset(tmp_path, capsys):
     s = json.loads((out_dir / "summary.json").read_text())
     assert s["morphology"]["label"] == "labyrinth" and s["parameters"]["kappa"] == 0
     assert s["t_end"] == get_preset("flat-film").settings["t_end"]
+
+
+def test_module_table_lists_every_preset_with_its_label():
+    """The table in the presets module's docstring follows the registry."""
+    import gsh_pypde.presets as module
+
+    rows = {
+        line.split()[0]: line.split()
+        for line in module.__doc__.splitlines()
+        if line.split() and line.split()[0] in PRESETS
+    }
+    assert set(rows) == set(PRESETS)
+    for name, words in rows.items():
+        assert get_preset(name).expect in words, name
