@@ -165,6 +165,32 @@ def test_slider_callbacks_update_readout_and_diagram(widgets):
         ex.set_scene(E_film=1.0)
 
 
+def test_preset_dropdown_fills_the_sliders(widgets):
+    from gsh_pypde.presets import get_preset
+
+    ex = widgets.Explorer()
+    names = [v for _, v in ex.preset.options if v]
+    assert {"flat-film", "sphere-r40", "bistable", "fig1d", "fig1e", "fig1f"} <= set(names)
+    assert "fig-s1" not in names and "fig-s2a" not in names  # raw coefficients, torus
+    ex.preset.value = "fig1e"  # as if picked in the browser
+    s = ex.readout.scene
+    # the caption's moduli and radii; the sliders round to 10 digits
+    assert s.eta == pytest.approx(3 * 29 / 2100, rel=1e-9)
+    assert s.R_over_h == pytest.approx(20 / 0.14, rel=1e-9)
+    assert s.sigma_e == get_preset("fig1e").settings["sigma_e"] and not s.planar
+    assert ex.readout.phase == "bistable" and ex.geometry.value == "sphere"
+    assert ex.t_end.value == get_preset("fig1e").settings["t_end"]
+    assert "fig1e" in ex.status.value and "hybrid" in ex.status.value
+    ex.preset.value = "flat-film"
+    assert ex.planar.value and ex.geometry.value == "planar"
+    assert ex.readout.scene.kappa == 0 and ex.readout.phase == "labyrinth"
+    ex.preset.value = "stress-labyrinth"  # back on the sphere
+    assert not ex.planar.value and ex.readout.scene.R_over_h == 40.0
+    assert ex.readout.phase == "labyrinth" and ex.readout.scene.sigma_e == 8.0
+    with pytest.raises(ValueError, match="fig-s1.*allowed: flat-film"):
+        ex.apply_preset("fig-s1")
+
+
 def test_explorer_run_shows_frames_and_stops(widgets):
     ex = widgets.Explorer(settings=RunSettings(frames=8))
     placeholder = ex.frame_image.value

@@ -18,6 +18,7 @@ from ..parameters import (
     CurvatureExpansionWarning,
     GSHParameters,
     StiffnessRatioWarning,
+    params_from_scene,
 )
 from ..pde import GSHPDE
 from ..plotting import (
@@ -27,6 +28,7 @@ from ..plotting import (
     plot_bifurcation,
     plot_phase_diagram,
 )
+from ..presets import Preset, get_preset, list_presets
 from ..rendering import GlobeView, TorusView
 from ..workflows.simulate import (
     ACCURACY_PRESETS,
@@ -44,6 +46,7 @@ __all__ = [
     "ETA_WARN",
     "GSHPDE",
     "PHASE_COLOURS",
+    "Preset",
     "VALIDITY_WARN",
     "WRINKLE_CMAP",
     "CurvatureExpansionWarning",
@@ -56,7 +59,10 @@ __all__ = [
     "UnderResolvedWarning",
     "analyze_morphology",
     "evolve",
+    "get_preset",
+    "list_presets",
     "make_grid",
+    "params_from_scene",
     "plot_bifurcation",
     "plot_phase_diagram",
     "random_state",

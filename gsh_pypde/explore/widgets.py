@@ -19,16 +19,18 @@ from __future__ import annotations
 
 import logging
 import time
+import warnings
 from collections.abc import Callable
 from typing import Any
 
 import ipywidgets as w
 
+from ._core import Preset, get_preset, list_presets, params_from_scene
 from .frames import DiagramRenderer, FrameRenderer, RampRenderer, placeholder_png
 from .live import Frame, LiveRun, RampPoint, RampSettings, RunSettings, StressRamp
 from .readout import Readout, Scene, compute_readout, readout_html
 
-__all__ = ["Explorer", "explorer"]
+__all__ = ["Explorer", "explorer", "preset_controls"]
 
 _logger = logging.getLogger(__name__)
 
@@ -85,6 +87,42 @@ R_CHOICES = (
 )
 
 
+def _fits_sliders(preset: Preset) -> bool:
+    """A preset of material constants on a sphere or a planar patch (raw coefficients
+    and the torus have no sliders here)."""
+    material = {"eta", "E_film"} & set(preset.scene)
+    return preset.settings["geometry"] in ("sphere", "planar") and bool(material)
+
+
+def preset_controls(name: str) -> dict[str, Any]:
+    """What the explorer's controls show for a preset: ``scene`` (the slider fields
+    eta, nu, R_over_h, sigma_e and planar), ``geometry`` and ``t_end``. ValueError for
+    an unknown preset or one the sliders cannot set (raw coefficients, the torus)."""
+    preset = get_preset(name)
+    if not _fits_sliders(preset):
+        fits = ", ".join(p.name for p in list_presets() if _fits_sliders(p))
+        raise ValueError(
+            f"preset {name!r} ({preset.settings['geometry']}, raw coefficients or a "
+            f"surface) cannot be set with the explorer's sliders (allowed: {fits})"
+        )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the read-out reports the scene's regime
+        params = params_from_scene(preset.scene)
+    scene: dict[str, Any] = {
+        "eta": params.eta,
+        "nu": params.nu,
+        "sigma_e": params.sigma_e,
+        "planar": not params.kappa,
+    }
+    if params.kappa:
+        scene["R_over_h"] = 1.0 / params.kappa
+    return {
+        "scene": scene,
+        "geometry": preset.settings["geometry"],
+        "t_end": preset.settings.get("t_end"),
+    }
+
+
 def _choices(values: tuple[float, ...], current: float) -> list[tuple[str, float]]:
     """Slider options (label, value), with the current value added if it is not listed."""
     vals = sorted({float(v) for v in values} | {float(current)})
@@ -127,6 +165,7 @@ class Explorer:
         self._diagram = DiagramRenderer(c1=scene.c1)
         self._c1 = scene.c1
         self._build_controls(scene)
+        self._build_preset_control()
         self._build_run_controls()
         self._build_outputs()
         self.widget = self._layout()
@@ -171,6 +210,36 @@ class Explorer:
         self.planar = w.Checkbox(value=scene.planar, description="planar film (kappa = 0)")
         for widget in (*self.sliders.values(), self.planar):
             widget.observe(self.update, names="value")
+
+    def _build_preset_control(self) -> None:
+        options = [("choose a preset (scenes of the paper)", "")]
+        options += [
+            (f"{p.name}: {p.description}", p.name) for p in list_presets() if _fits_sliders(p)
+        ]
+        self.preset = w.Dropdown(
+            options=options, value="", description="preset", style=_DESC, layout=_WIDE
+        )
+        self.preset.add_class("gsh-preset")
+        self.preset.observe(
+            lambda change: change.new and self.apply_preset(change.new), names="value"
+        )
+
+    def apply_preset(self, name: str) -> None:
+        """Fill the sliders, the geometry and the simulated time from a preset
+        (:mod:`gsh_pypde.presets`); the status line says what it shows."""
+        controls = preset_controls(name)
+        scene = controls["scene"]
+        for key in ("eta", "R_over_h"):  # the experiments' values join the slider's
+            slider = self.sliders[key]
+            values = tuple(v for _, v in slider.options)
+            if key in scene and scene[key] not in values:
+                slider.options = _choices(values, scene[key])
+        self.set_scene(**scene)
+        self.geometry.value = controls["geometry"]
+        if controls["t_end"] is not None:
+            self.t_end.value = min(max(controls["t_end"], self.t_end.min), self.t_end.max)
+        preset = get_preset(name)
+        self.status.value = f"preset {name} (a run ends {preset.expect}): {preset.what}"
 
     def _build_run_controls(self) -> None:
         self.geometry = w.ToggleButtons(
@@ -246,6 +315,7 @@ class Explorer:
     def _layout(self) -> w.Widget:
         controls = w.VBox(
             [
+                self.preset,
                 *self.sliders.values(),
                 self.planar,
                 self.geometry,
