@@ -17,8 +17,8 @@ The settings are plain keyword arguments of ``RunConfig``, limited to
 also has ``short_settings``: changes of ``t_end``, ``lmax``, ``size`` or ``noise`` only
 (:data:`SHORT_KEYS`), so the short run simulates the same equation on the same surface,
 shorter or more coarsely. The test suite runs every preset in its short form and checks
-that it ends in ``expect`` (``fig-s2b`` only among the slow tests: its pattern needs the
-paper's t = 20000); each preset's ``checked`` says what was measured, at which time and
+that it ends in ``expect`` (``fig-s2b`` among the slow tests only: its pattern needs the
+paper's t = 20000, 50 s); each preset's ``checked`` says what was measured, at which time and
 resolution, and how long it took (wall times on a 2-core machine shared with other
 jobs, so they vary by a factor of about 3).
 
@@ -207,7 +207,14 @@ _ALL = (
         description="sphere R/h 40, eta 0.328, Sigma_e 3.6 (bistable band): hexagons and "
         "labyrinths side by side",
         expect="hybrid",
-        settings={"geometry": "sphere", **_FIG4, "R_over_h": 40.0, "sigma_e": 3.6, "t_end": 2000.0},
+        settings={
+            "geometry": "sphere",
+            **_FIG4,
+            "R_over_h": 40.0,
+            "sigma_e": 3.6,
+            "t_end": 2000.0,
+            "seed": 0,  # which domains form depends on the start (measured: seeds 0-3)
+        },
         what="Inside the bistable band of Eq. 3 (1.77 < Sigma_e < 7.07 at R/h = 40) both "
         "hexagons and labyrinths are stable: from noise, domains of each form and stay "
         "side by side, the coexistence of Fig. 1b, e and the middle of the Fig. 1g-i "
@@ -260,6 +267,7 @@ _ALL = (
             "thickness": 0.14,
             "sigma_e": 0.45,
             "t_end": 20000.0,
+            "seed": 0,  # which domains form depends on the start
         },
         short_settings={"t_end": 10000.0},
         what="The soft substrate of Fig. 1e (eta = 0.041, R/h = 142.9), in the bistable "
@@ -349,6 +357,7 @@ _ALL = (
             "R1": 80.0,
             "R2": 16.0,
             "t_end": 20000.0,
+            "seed": 0,  # where the inner stripes form depends on the start
         },
         what="The torus of SI Fig. S2b, slightly above fig-s2a's stress: stripes and "
         "labyrinths form first in the inner saddle region (K < 0) while the outer region "
@@ -356,7 +365,7 @@ _ALL = (
         "along the surface. It needs the paper's t = 20000: at t = 6000 the inner "
         "stripes have not formed yet, so there is no short form.",
         checked="hybrid at t = 20000, grid 531 x 91: inner region hybrid (dimple area "
-        "fraction 0.60), outer hexagonal (0.98), U = 0.68 h, 50 s.",
+        "fraction 0.60), outer hexagonal (0.98), U = 0.68 h, 28-50 s.",
     ),
 )
 

@@ -59,20 +59,20 @@ def test_preset_ends_in_its_expected_morphology(name):
     if preset.expect == "hexagonal" and "inward" in morph:
         # the paper: hexagons on a curved film always buckle inward
         assert morph["inward"] is True
-    if preset.settings["geometry"] == "torus" and preset.expect == "hexagonal":
-        assert {r["label"] for r in morph["regions"].values()} == {"hexagonal"}
+    if preset.settings["geometry"] == "torus":
+        _check_torus_regions(preset, morph["regions"])
 
 
-@pytest.mark.slow
-def test_fig_s2b_labyrinths_form_in_the_inner_region_first():
-    """SI Fig. S2b: inner saddle region not hexagonal, outer region hexagonal."""
-    morph = _run(get_preset("fig-s2b")).summary["morphology"]
-    assert morph["regions"]["outer"]["label"] == "hexagonal"
-    assert morph["regions"]["inner"]["label"] in ("hybrid", "labyrinth")
-    assert (
-        morph["regions"]["inner"]["dimple_area_fraction"]
-        < morph["regions"]["outer"]["dimple_area_fraction"]
-    )
+def _check_torus_regions(preset: Preset, regions: dict) -> None:
+    """SI Fig. S2: hexagons in both regions (S2a); labyrinths first in the inner saddle
+    region while the outer region keeps its hexagons (S2b)."""
+    if preset.expect == "hexagonal":
+        assert {r["label"] for r in regions.values()} == {"hexagonal"}
+    else:
+        assert regions["outer"]["label"] == "hexagonal"
+        assert regions["inner"]["label"] in ("hybrid", "labyrinth")
+        inner, outer = (regions[k]["dimple_area_fraction"] for k in ("inner", "outer"))
+        assert inner < outer
 
 
 # ---------------------------------------------------------------------- the scenes
