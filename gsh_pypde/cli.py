@@ -141,12 +141,13 @@ def _params(scene: dict[str, Any]) -> tuple[GSHParameters, list[str]]:
 
 
 # ---------------------------------------------------------------------- presets
-def add_preset_argument(parser: argparse.ArgumentParser) -> None:
+def add_preset_argument(parser: argparse.ArgumentParser, *, help: str | None = None) -> None:
     """``--preset NAME``: a named scene of :mod:`gsh_pypde.presets`."""
     parser.add_argument(
         "--preset",
         metavar="NAME",
-        help="start from a named scene (gsh-pypde presets lists them); flags given as "
+        help=help
+        or "start from a named scene (gsh-pypde presets lists them); flags given as "
         "well override its settings",
     )
 
@@ -795,7 +796,9 @@ def cmd_scan(args: argparse.Namespace) -> int:
 # ---------------------------------------------------------------------- demo
 def _add_demo_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", help="output directory (default gsh-demo; with --preset gsh-demo-NAME)")
-    add_preset_argument(p)
+    add_preset_argument(
+        p, help="run a named scene instead (gsh-pypde presets lists them, with what each shows)"
+    )
     p.add_argument(
         "--max-wall",
         dest="max_wall",
