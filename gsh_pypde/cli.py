@@ -1,5 +1,5 @@
 """Command line interface: ``gsh-pypde params | run | sweep | scan | continue | demo |
-explore`` (``gsh-pypde --help`` lists every command).
+presets | explore`` (``gsh-pypde --help`` lists every command).
 
 All argparse code of the package is here. The contract of every command:
 
@@ -34,7 +34,13 @@ from .geometries.base import OptionNotApplicable
 from .parameters import DEFAULT_SCENE, SCENE_KEYS, GSHParameters, params_from_scene
 from .tools.io import jsonable
 
-__all__ = ["add_scene_arguments", "build_parser", "main", "scene_from_args"]
+__all__ = [
+    "add_preset_argument",
+    "add_scene_arguments",
+    "build_parser",
+    "main",
+    "scene_from_args",
+]
 
 EXIT_USAGE = 2
 
@@ -136,6 +142,56 @@ def _params(scene: dict[str, Any]) -> tuple[GSHParameters, list[str]]:
     return params, [str(w.message) for w in caught]
 
 
+# ---------------------------------------------------------------------- presets
+def add_preset_argument(parser: argparse.ArgumentParser, *, help: str | None = None) -> None:
+    """``--preset NAME``: a named scene of :mod:`gsh_pypde.presets`."""
+    parser.add_argument(
+        "--preset",
+        metavar="NAME",
+        help=help
+        or "start from a named scene (gsh-pypde presets lists them); flags given as "
+        "well override its settings",
+    )
+
+
+def _preset_scene(args: argparse.Namespace) -> dict[str, Any]:
+    """The scene of ``--preset`` with the scene flags given merged over it."""
+    from .presets import apply_preset
+
+    merged = apply_preset(args.preset, scene_from_args(args))
+    return {k: v for k, v in merged.items() if k in SCENE_KEYS}
+
+
+def _preset_line(name: str) -> str:
+    from .presets import get_preset
+
+    p = get_preset(name)
+    return f"preset {p.name} ({p.settings['geometry']}; a run ends {p.expect}): {p.description}"
+
+
+def _add_presets_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="print a JSON list of the presets (name, description, expect, what, checked, "
+        "settings, short_settings)",
+    )
+
+
+def cmd_presets(args: argparse.Namespace) -> int:
+    """``gsh-pypde presets``: one line per preset, or the JSON list."""
+    from .presets import list_presets
+
+    presets = list_presets()
+    if args.json:
+        print(json.dumps(jsonable([p.to_dict() for p in presets]), indent=2))
+        return 0
+    width = max(len(p.name) for p in presets)
+    for p in presets:
+        print(f"{p.name:<{width}}  {p.expect:<9}  {p.description}")
+    return 0
+
+
 # ---------------------------------------------------------------------- params
 def _fmt(x: Any) -> str:
     if x is None:
@@ -204,13 +260,17 @@ def format_params(params: GSHParameters) -> str:
 
 
 def cmd_params(args: argparse.Namespace) -> int:
-    params, warns = _params(scene_from_args(args))
+    scene = _preset_scene(args) if args.preset else scene_from_args(args)
+    params, warns = _params(scene)
     if args.json:
         out = params.to_dict()
         out["warnings"] = warns
+        out["preset"] = args.preset
         print(json.dumps(jsonable(out), indent=2))
         return 0
-    if not scene_from_args(args):
+    if args.preset:
+        print(_preset_line(args.preset))
+    elif not scene:
         print("default scene: " + ", ".join(f"{k} = {v:g}" for k, v in DEFAULT_SCENE.items()))
     print(format_params(params))
     for w in warns:
@@ -220,6 +280,7 @@ def cmd_params(args: argparse.Namespace) -> int:
 
 def _add_params_arguments(p: argparse.ArgumentParser) -> None:
     add_scene_arguments(p, raw=True)
+    add_preset_argument(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -309,6 +370,7 @@ def _add_run_arguments(p: argparse.ArgumentParser) -> None:
         "scene_file", nargs="?", help="TOML scene file (flags given as well override it)"
     )
     add_scene_arguments(p, raw=True)
+    add_preset_argument(p)
     from .geometries import GEOMETRIES
 
     g = p.add_argument_group("surface and resolution (each flag applies to the geometries named)")
@@ -438,6 +500,10 @@ def _config_from_args(args: argparse.Namespace):
         settings["local_b"] = True
     if args.force:
         settings["force"] = True
+    if args.preset is not None:
+        from .presets import apply_preset
+
+        settings = apply_preset(args.preset, settings)  # what is given wins
     return RunConfig(**settings)
 
 
@@ -497,6 +563,9 @@ def _add_sweep_arguments(p: argparse.ArgumentParser) -> None:
     from .geometries import GEOMETRIES
 
     add_scene_arguments(p)
+    add_preset_argument(
+        p, help="sweep the material and surface of a named scene (its Sigma_e is what varies)"
+    )
     g = p.add_argument_group("surface and resolution (each flag applies to the geometries named)")
     add_geometry_arguments(g, list(GEOMETRIES))
     g = p.add_argument_group("sweep")
@@ -533,18 +602,40 @@ def _add_sweep_arguments(p: argparse.ArgumentParser) -> None:
 DEFAULT_ETA = DEFAULT_SCENE["eta"]
 
 
-def _material_from_args(args: argparse.Namespace, command: str, geometry: str) -> dict:
-    """eta, nu, c1 and R_over_h of a sweep or scan from the run's scene flags (the
-    moduli or eta; kappa, R/h or radius and thickness); Sigma_e is what they vary."""
-    from .geometries import get_geometry
+def _sweep_scene(args: argparse.Namespace, command: str) -> tuple[str, dict, dict]:
+    """``(geometry, scene, geometry options)`` of a sweep from its flags and --preset
+    (flags win); Sigma_e is what a sweep varies, so a preset's is dropped."""
+    from .geometries import all_options
 
     scene = scene_from_args(args)
     if "sigma_e" in scene:
         raise UsageError(
             f"gsh-pypde {command}: error: --sigma-e does not apply: the {command} varies "
-            "Sigma_e (give its values with "
-            + ("--up / --down)" if command == "sweep" else "--sigma-e S [S ...])")
+            "Sigma_e (give its values with --up / --down)"
         )
+    geometry, options = args.geometry or "planar", geometry_options_from_args(args)
+    if getattr(args, "preset", None):
+        from .presets import apply_preset
+
+        merged = apply_preset(args.preset, {**scene, **options, "geometry": args.geometry})
+        geometry = merged.pop("geometry")
+        scene = {k: merged[k] for k in SCENE_KEYS if k in merged and k != "sigma_e"}
+        options = {k: merged[k] for k in all_options() if k in merged}
+        raw = sorted({"gamma0", "a", "b", "c", "Gamma1", "Gamma2", "gamma2"} & set(scene))
+        if raw:
+            raise UsageError(
+                f"gsh-pypde {command}: error: preset {args.preset} gives raw coefficients "
+                f"({', '.join(raw)}): a {command} varies Sigma_e of a scene of material "
+                "constants"
+            )
+    return geometry, scene, options
+
+
+def _material_from_args(scene: dict[str, Any], geometry: str) -> dict:
+    """eta, nu, c1 and R_over_h of a sweep from the run's scene keys (the moduli or
+    eta; kappa, R/h or radius and thickness)."""
+    from .geometries import get_geometry
+
     get_geometry(geometry).check_scene(scene)
     if not scene:
         return {}
@@ -563,14 +654,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from .geometries import get_geometry
     from .workflows.sweeps import SweepSpec, sweep
 
-    geometry = args.geometry or "planar"
-    kw: dict[str, Any] = _material_from_args(args, "sweep", geometry)
+    geometry, scene, options = _sweep_scene(args, "sweep")
+    kw: dict[str, Any] = _material_from_args(scene, geometry)
     if get_geometry(geometry).curvature == "surface":
         kw["R_over_h"] = None  # the curvature comes from the surface
     keys = ("t_relax", "t_min", "kick", "down_start", "tolerance", "seed")
     kw.update({k: getattr(args, k) for k in keys if getattr(args, k) is not None})
     kw["geometry"] = geometry
-    kw["geometry_options"] = geometry_options_from_args(args)
+    kw["geometry_options"] = options
     if args.up is not None:
         kw["sigma_up"] = args.up
     if args.down is not None:
@@ -701,7 +792,10 @@ def cmd_scan(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------- demo
 def _add_demo_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", default="gsh-demo", help="output directory (default gsh-demo)")
+    p.add_argument("--out", help="output directory (default gsh-demo; with --preset gsh-demo-NAME)")
+    add_preset_argument(
+        p, help="run a named scene instead (gsh-pypde presets lists them, with what each shows)"
+    )
     p.add_argument(
         "--max-wall",
         dest="max_wall",
@@ -716,6 +810,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
     """A sphere R/h = 40 (eta 0.328, Sigma_e 1) from noise to hexagons, with a figure."""
     from .workflows.run import RunConfig, run_scene
 
+    if args.preset:
+        return _demo_preset(args)
+    args.out = args.out or "gsh-demo"
     _logger.info("demo: a stiff film on a sphere R/h = 40, eta = 3 E_s/E_f = 0.328, Sigma_e = 1")
     config = RunConfig(geometry="sphere", t_end=3000.0, max_wall=args.max_wall)
     result = run_scene(
@@ -734,11 +831,40 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return result.exit_code
 
 
+def _demo_preset(args: argparse.Namespace) -> int:
+    """``demo --preset NAME``: the preset's run, its figure and what it should show."""
+    from .presets import apply_preset, get_preset
+    from .workflows.run import RunConfig, run_scene
+
+    preset = get_preset(args.preset)
+    out = args.out or f"gsh-demo-{preset.name}"
+    _logger.info("demo: %s", _preset_line(preset.name))
+    _logger.info("what it shows: %s", preset.what)
+    config = RunConfig(**apply_preset(preset.name, {"max_wall": args.max_wall}))
+    result = run_scene(
+        config, out, progress=sys.stderr.isatty() and not args.quiet, create_parents=False
+    )
+    s = result.summary
+    morph = s.get("morphology", {})
+    label = morph.get("label")
+    seen = morph.get("description") or label
+    verdict = "as expected" if label == preset.expect else f"expected {preset.expect}"
+    print(
+        f"{s['status']}: t = {s['t_end']:.6g} in {s['wall_time_s']:.3g} s; morphology "
+        f"{seen} ({verdict}; Eq. 3 predicts {s['parameters']['phase']}); "
+        f"U = {s['amplitude']:.3g} h, u_min = {s['u_min']:.3g}, u_max = {s['u_max']:.3g}"
+    )
+    print(f"figure: {out}/field.png (red inward, blue outward); data in {out}/")
+    _report_stop(result, "the demo")
+    return result.exit_code
+
+
 # ---------------------------------------------------------------------- explore
 def _add_explore_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
     p.add_argument("--port", type=_int, help="port (default: a free one)")
     p.add_argument("--open", action="store_true", help="open the page in the default browser")
+    add_preset_argument(p, help="open with a named scene (a sphere or patch of material constants)")
     p.add_argument("--quiet", action="store_true", help="only warnings and errors")
 
 
@@ -754,7 +880,11 @@ def cmd_explore(args: argparse.Namespace) -> int:
         )
     from .explore.server import serve
 
-    serve(args.host, args.port, open_browser=args.open)  # logs the address
+    if args.preset is not None:
+        from .explore.widgets import preset_controls
+
+        preset_controls(args.preset)  # one line if the sliders cannot show it
+    serve(args.host, args.port, open_browser=args.open, preset=args.preset)  # logs the address
     return 0
 
 
@@ -900,6 +1030,11 @@ COMMANDS: dict[
         "simulate wrinkling on a sphere from noise to hexagons and write a figure",
         _add_demo_arguments,
         cmd_demo,
+    ),
+    "presets": (
+        "the named scenes of the paper's figures, with what each shows",
+        _add_presets_arguments,
+        cmd_presets,
     ),
     "explore": (
         "the interactive explorer (sliders, live runs, stress ramps) as a local web app",

@@ -149,8 +149,15 @@ def _voila_command(notebook: Path, host: str, port: int) -> list[str]:
     ]
 
 
-def _environment() -> dict[str, str]:
+#: environment variable through which ``gsh-pypde explore --preset NAME`` tells the
+#: explorer notebook's kernel which preset to show first
+PRESET_ENV = "GSH_EXPLORER_PRESET"
+
+
+def _environment(preset: str | None = None) -> dict[str, str]:
     env = dict(os.environ)
+    if preset is not None:
+        env[PRESET_ENV] = preset
     # the kernel spec runs "python": make it this interpreter
     env["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), env.get("PATH", "")])
     env.setdefault("MPLBACKEND", "Agg")
@@ -164,6 +171,7 @@ def start(
     *,
     notebook: str | Path | None = None,
     timeout: float = 60.0,
+    preset: str | None = None,
 ) -> ExplorerServer:
     """Start Voila on the explorer notebook and wait until it answers.
 
@@ -172,6 +180,7 @@ def start(
         port: TCP port, 1-65535; None picks a free one.
         notebook: notebook to serve (default: the package's explorer notebook).
         timeout: seconds to wait for the server, > 0.
+        preset: a preset the page opens with (:mod:`gsh_pypde.presets`).
 
     Raises:
         ValueError: bad port or timeout. ModuleNotFoundError: Voila is not installed
@@ -198,7 +207,7 @@ def start(
         stdout=log,
         stderr=subprocess.STDOUT,
         stdin=subprocess.DEVNULL,
-        env=_environment(),
+        env=_environment(preset),
         start_new_session=True,
     )
     server = ExplorerServer(url, host, port, proc, log_path, log)
@@ -227,6 +236,7 @@ def serve(
     notebook: str | Path | None = None,
     on_ready: Callable[[str], None] | None = None,
     timeout: float = 60.0,
+    preset: str | None = None,
 ) -> str:
     """Run the explorer web app until interrupted (Ctrl-C); returns its address.
 
@@ -235,7 +245,7 @@ def serve(
     ``open_browser``, then blocks until KeyboardInterrupt or until Voila exits, and
     stops the server.
     """
-    server = start(host, port, notebook=notebook, timeout=timeout)
+    server = start(host, port, notebook=notebook, timeout=timeout, preset=preset)
     try:
         _logger.info("the GSH explorer is running at %s (Ctrl-C to stop)", server.url)
         if on_ready is not None:
