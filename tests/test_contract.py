@@ -442,7 +442,7 @@ def test_huge_values_are_refused_not_overflowed(argv, word, tmp_path, capsys):
 
 def test_make_grid_refuses_huge_lengths():
     from gsh_pypde import GSHParameters
-    from gsh_pypde.workflows.simulate import MAX_LENGTH, make_grid
+    from gsh_pypde.geometries import MAX_LENGTH, make_grid
 
     p = GSHParameters.from_dimensionless(eta=0.328, sigma_e=1.0)
     with pytest.raises(ValueError, match="size"):

@@ -381,7 +381,7 @@ def test_mesh_figure_colours_and_run_dispatch():
 def test_mesh_lengths_above_max_length_refused():
     """RunConfig and make_grid refuse mesh lengths above MAX_LENGTH with the parameter's
     name (regression: only size, R1 and R2 were checked), before any file is read."""
-    from gsh_pypde.workflows.simulate import MAX_LENGTH, make_grid
+    from gsh_pypde.geometries import MAX_LENGTH, make_grid
 
     params = GSHParameters.from_coefficients(gamma0=-0.08, a=0.0151, c=0.0095)
     huge = 10 * MAX_LENGTH
@@ -541,7 +541,7 @@ def test_surface_runs_flag_curvature_beyond_the_expansion(tmp_path):
     in_range true. The surface criterion equals the sphere's own validity measure on a
     sphere (k1 = k2 = 1/R), and stays silent on a large one."""
     from gsh_pypde import Sphere, SurfaceOfRevolutionGrid
-    from gsh_pypde.workflows.run import surface_curvature_note
+    from gsh_pypde.geometries import surface_curvature_note
 
     planar = GSHParameters.from_dimensionless(eta=0.328, nu=0.5, sigma_e=1.0)
     sphere16 = GSHParameters.from_dimensionless(eta=0.328, nu=0.5, kappa=1 / 16, sigma_e=1.0)

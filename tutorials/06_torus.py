@@ -37,9 +37,9 @@ from pathlib import Path
 
 import numpy as np
 
+from gsh_pypde.geometries import DEFAULT_TORUS
 from gsh_pypde.grids import SurfaceOfRevolutionGrid, Torus
 from gsh_pypde.workflows import RunConfig, run_scene
-from gsh_pypde.workflows.simulate import DEFAULT_TORUS
 
 FAST = os.environ.get("GSH_TUTORIAL_FAST") == "1"
 FULL = os.environ.get("GSH_TUTORIAL_FULL") == "1" and not FAST

@@ -42,10 +42,10 @@ from pathlib import Path
 import numpy as np
 
 from gsh_pypde import GSHParameters
+from gsh_pypde.geometries import DEFAULT_CAPSULE, DEFAULT_ELLIPSOID_AXES
 from gsh_pypde.grids import mesh as mesh_grids
 from gsh_pypde.morphology.mesh import mesh_morphology
 from gsh_pypde.workflows import RunConfig, run_scene
-from gsh_pypde.workflows.simulate import DEFAULT_CAPSULE, DEFAULT_ELLIPSOID_AXES
 
 FAST = os.environ.get("GSH_TUTORIAL_FAST") == "1"
 FULL = os.environ.get("GSH_TUTORIAL_FULL") == "1" and not FAST

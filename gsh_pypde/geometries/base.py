@@ -279,10 +279,8 @@ class Geometry(ABC):
             )
         if local_b and self.curvature != "surface":
             owners = [g.name for g in GEOMETRIES.values() if g.curvature == "surface"]
-            raise ValueError(
-                f"local_b does not apply to geometry {self.name!r}: its b comes from the "
-                f"scene (allowed with: {', '.join(owners)})"
-            )
+            why = f"the b of {self.name!r} comes from the scene"
+            raise OptionNotApplicable("local_b", self.name, owners, why)
 
     def check_workflow(self, workflow: str) -> None:
         """ValueError (one line, why) when a workflow cannot run on this geometry."""
