@@ -39,7 +39,9 @@ def test_run_config_fuzz(key, value):
     except TypeError as err:  # pragma: no cover - a type slipped through validation
         pytest.fail(f"TypeError instead of ValueError for {key}={value!r}: {err}")
     else:
-        assert getattr(config, key) == value
+        # the geometry's options are kept in geometry_options (the registry's dataclass)
+        where = config.geometry_options if key in ("size", "n") else config
+        assert getattr(where, key) == value
 
 
 @settings(max_examples=150, deadline=None)

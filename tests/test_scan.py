@@ -30,7 +30,12 @@ from gsh_pypde.workflows.simulate import LMAX_PER_KR
 
 # 2 x 2 points on patches of about 3 wavelengths (32 x 30 grid), t_end 400: about 1 s
 # for the four points, and the four outcomes differ (hexagons, hybrids, labyrinth).
-TINY = {"R_over_h": (20.0, 320.0), "sigma_e": (0.5, 4.0), "size": 30.0, "t_end": 400.0}
+TINY = {
+    "R_over_h": (20.0, 320.0),
+    "sigma_e": (0.5, 4.0),
+    "geometry_options": {"size": 30.0},
+    "t_end": 400.0,
+}
 
 # Columns that must agree between executors: everything but the wall time.
 NUMERIC = ("amplitude", "u_min", "u_max", "energy", "energy_density", "hexagonal_share")
@@ -110,8 +115,11 @@ def test_dask_bad_address_is_a_value_error():
         ({"t_end": -1.0}, "t_end"),
         ({"tolerance": 2.0}, "tolerance"),
         ({"seed": -1}, "seed"),
-        ({"lmax": 1}, "lmax"),
-        ({"size": 0.0}, "size"),
+        ({"geometry_options": {"lmax": 1}}, "lmax"),
+        ({"geometry_options": {"size": 0.0}}, "size"),
+        ({"geometry_options": {"lmax": 16}}, "lmax does not apply to geometry 'planar'"),
+        ({"geometry": "spherical-sym"}, "no 2D pattern"),
+        ({"geometry": "torus"}, "R_over_h does not apply to geometry 'torus'"),
     ],
 )
 def test_spec_rejects_bad_values(change, name):
