@@ -30,6 +30,13 @@ Every basis provides
   products of two (``"3/2"``) or three (``"2"``) retained fields are exact, or ``self``
   for ``"none"``; with ``pad(coeffs, fine)``, ``truncate(coeffs_fine, fine)`` and
   ``project(values_fine, fine)``. ``supported_dealias`` lists the options a basis has.
+* ``symmetry_generators(coeffs) -> [(name, coeffs of the generator)]``: the continuous
+  symmetries of the surface that the basis represents exactly, as infinitesimal
+  generators acting on a state (translations of a periodic patch :math:`\partial_{x_i}`,
+  rotations of a sphere, the rotation about the axis of a surface of revolution). The
+  steady-state solver fixes them by phase conditions. The default is none: a
+  triangulated surface breaks every continuous symmetry (a mesh of a sphere pins a
+  pattern weakly to its vertices), so its zero modes are only nearly zero.
 
 The curvature enters in one of two ways, and ``calculus`` says which:
 
@@ -199,6 +206,11 @@ class SpectralBasis(ABC):
         """:math:`L^2` product of the fields with these coefficients (polarisation of
         :meth:`norm`; a basis may do it directly)."""
         return 0.25 * self.volume * (self.norm(c1 + c2) ** 2 - self.norm(c1 - c2) ** 2)
+
+    def symmetry_generators(self, coeffs: np.ndarray) -> list[tuple[str, np.ndarray]]:
+        """Generators of the surface's continuous symmetries at the state ``coeffs``,
+        each ``(name, coefficients of L u)`` (module docstring); none by default."""
+        return []
 
     def mean(self, values: np.ndarray) -> float:
         """Domain average of grid values."""

@@ -156,6 +156,22 @@ class FourierBasis(SpectralBasis):
         # |u(x)| <= sum_k |c_k| (with the rfft multiplicity): no transform needed
         return float(np.sum(self._mult * np.abs(coeffs)))
 
+    def symmetry_generators(self, coeffs: np.ndarray) -> list[tuple[str, np.ndarray]]:
+        """Translations of the periodic patch: :math:`\\partial_{x_i} u = i k_i c`, one per
+        axis (the Nyquist mode, which the basis drops, gets k = 0)."""
+        out = []
+        ndim = len(self.shape)
+        for i, (n, length) in enumerate(zip(self.shape, self.lengths, strict=True)):
+            last = i == ndim - 1
+            m = np.arange(n // 2 + 1, dtype=float) if last else np.fft.fftfreq(n, 1.0 / n)
+            if n % 2 == 0:
+                m[n // 2] = 0.0
+            shape = [1] * ndim
+            shape[i] = m.size
+            k = (2 * np.pi / length) * m.reshape(shape)
+            out.append((f"translation x{i + 1}", 1j * k * coeffs))
+        return out
+
     # -- dealiasing ---------------------------------------------------------------
     def dealiased(self, dealias: str) -> FourierBasis:
         order = DEALIAS_OPTIONS[parse_dealias(dealias)]

@@ -462,6 +462,12 @@ class RevolutionBasis(SpectralBasis):
         re = c1.real * c2.real + c1.imag * c2.imag
         return float(np.sum(self._norm_w * re)) * self.volume
 
+    def symmetry_generators(self, coeffs: np.ndarray) -> list[tuple[str, np.ndarray]]:
+        """Rotation about the axis: :math:`\\partial_{\\theta_1} u = i m c` (the basis
+        is a Fourier series in the azimuth theta1 times eigenvectors along the profile)."""
+        m = np.asarray(self.grid.wavenumbers1, dtype=float)[:, None]
+        return [("rotation about the axis", 1j * m * coeffs)]
+
 
 @register_basis(SurfaceOfRevolutionGrid)
 def _revolution_factory(grid: Any) -> SpectralBasis:

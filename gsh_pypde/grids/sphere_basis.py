@@ -158,6 +158,33 @@ class SphereBasis(SpectralBasis):
         c = self._coefficients(coeffs)
         return float(_degree_bound(c, self._ell, self._mult, self._ymax))
 
+    def symmetry_generators(self, coeffs: np.ndarray) -> list[tuple[str, np.ndarray]]:
+        r"""Rotations of the sphere: :math:`\partial_\phi u = i m a_{lm}` about z and
+        :math:`\tfrac{i}{2}(L_+ + L_-)u`, :math:`\tfrac12(L_+ - L_-)u` about x and y, with
+        :math:`L_\pm Y_{lm} = \sqrt{(l \mp m)(l \pm m + 1)}\,Y_{l,m\pm1}` (Condon-Shortley;
+        :math:`a_{l,-1} = -\bar a_{l1}` for a real field)."""
+        ell = np.asarray(self.sht.ell)
+        m = np.asarray(self.sht.m)
+        a = np.asarray(coeffs)
+        L = self.lmax
+
+        def idx(l_: np.ndarray, m_: np.ndarray) -> np.ndarray:
+            return m_ * (2 * L + 1 - m_) // 2 + l_
+
+        up = np.zeros_like(a)  # L_+ u
+        down = np.zeros_like(a)  # L_- u
+        s1 = m >= 1
+        up[s1] = np.sqrt((ell[s1] - m[s1] + 1.0) * (ell[s1] + m[s1])) * a[idx(ell[s1], m[s1] - 1)]
+        s0 = (m == 0) & (ell >= 1)  # a_{l,-1} = -conj(a_{l,1})
+        up[s0] = -np.sqrt(ell[s0] * (ell[s0] + 1.0)) * np.conj(a[idx(ell[s0], np.ones_like(m[s0]))])
+        sd = m + 1 <= ell
+        down[sd] = np.sqrt((ell[sd] + m[sd] + 1.0) * (ell[sd] - m[sd])) * a[idx(ell[sd], m[sd] + 1)]
+        return [
+            ("rotation x", 0.5j * (up + down)),
+            ("rotation y", 0.5 * (up - down)),
+            ("rotation z", 1j * m * a),
+        ]
+
     # -- dealiasing ---------------------------------------------------------------
     def dealiased(self, dealias: str) -> SpectralBasis:
         name = parse_dealias(dealias)
