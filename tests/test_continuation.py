@@ -26,6 +26,7 @@ import pytest
 from gsh_pypde import GSHParameters
 from gsh_pypde.cli import build_parser, main
 from gsh_pypde.grids import SphereSurfaceGrid, SurfaceOfRevolutionGrid, Torus
+from gsh_pypde.grids import mesh as gm
 from gsh_pypde.grids.bases import basis_for_grid
 from gsh_pypde.pde import GSHPDE
 from gsh_pypde.plotting import plot_continuation
@@ -207,6 +208,70 @@ def test_sphere_steady_state_and_its_three_rotation_modes():
     # |J t| / a_c at an exact solution: 1.9e-9 measured (the Newton tolerance)
     assert max(st.symmetry_residuals) < 1e-7
     assert st.residual < 1e-5  # LOBPCG residual tolerance 1e-6 a_c, with a margin
+
+
+@pytest.fixture(scope="module")
+def mesh_steady_state():
+    """A steady state on a small icosphere mesh (R = 8 h, 492 vertices, 6.6 vertices per
+    wavelength), Newton from the end of a time-stepped run, and its problem."""
+    params = GSHParameters.from_coefficients(gamma0=-0.08, a=0.0151, c=0.0095, nu=0.5)
+    grid = gm.ellipsoid(8.0, 8.0, 8.0, frequency=7)
+    start = pde.ScalarField(grid, 0.1 * np.random.default_rng(1).standard_normal(grid.shape))
+    # t = 2000 leaves a relative rate of about 2e-5 (measured): in Newton's basin
+    evo = evolve(GSHPDE(params), start, (0.0, 2000.0), SolverOptions())
+    problem = SteadyProblem(basis_for_grid(grid), ParameterFamily.coefficient(params, "a"))
+    y0 = problem.space.pack(problem.basis.forward(evo.state.data))
+    return params, grid, problem, y0, newton(problem, y0, params.a)
+
+
+def test_mesh_newton_reaches_a_steady_state(mesh_steady_state):
+    """Newton-Krylov with the sparse linear part as preconditioner: the rate of the
+    independent general-form evaluation (GSHPDE.evolution_rate: the Laplace-Beltrami
+    operator applied twice, not the assembled linear matrix) vanishes at the result."""
+    params, grid, problem, y0, res = mesh_steady_state
+    assert res.converged and res.iterations <= 6, res.history
+    u = problem.space.values(res.y)
+    rate = GSHPDE(params).evolution_rate(pde.ScalarField(grid, u)).data
+    basis = problem.basis
+    rel = basis.norm(rate) / (params.a_c * basis.norm(u))
+    assert rel < 1e-8  # Newton tolerance 1e-9, with round-off of the two evaluations
+    assert np.ptp(u) > 1.0  # a pattern, not the flat film
+    assert problem.generators(res.y, params.a, exact_only=True)[1].shape[1] == 0  # none
+    # the flat film's leading rate by shift-invert Lanczos = the largest eigenvalue
+    lam = problem.model(params.a)["lam"].toarray()
+    assert problem.max_linear_rate(params.a) == pytest.approx(
+        float(np.max(np.linalg.eigvalsh(lam))), rel=1e-8, abs=1e-12
+    )  # Lanczos to its default tolerance (machine precision) on an isolated eigenvalue
+
+
+def test_mesh_stability_against_finite_difference_jacobian(mesh_steady_state):
+    """The largest eigenvalues of the Jacobian at the mesh steady state (LOBPCG, matrix-
+    free, preconditioned by the sparse factorisation) against the eigenvalues of a dense
+    Jacobian assembled by central differences of GSHPDE.evolution_rate in vertex values
+    (similar to the symmetric one in real coordinates: the same eigenvalues)."""
+    params, grid, problem, _, res = mesh_steady_state
+    eq = GSHPDE(params)
+    u = problem.space.values(res.y)
+    n, h = u.size, 1e-5 * max(1.0, float(np.max(np.abs(u))))
+    jac = np.empty((n, n))
+    for j in range(n):
+        e = np.zeros(n)
+        e[j] = h
+        plus = eq.evolution_rate(pde.ScalarField(grid, u + e)).data
+        minus = eq.evolution_rate(pde.ScalarField(grid, u - e)).data
+        jac[:, j] = (plus - minus) / (2 * h)
+    fd = np.sort(np.linalg.eigvals(jac).real)[::-1]
+    st = stability(problem, res.y, params.a, method="lobpcg", nev=6)
+    assert st.symmetry_modes == [] and st.complete
+    # measured 1.5e-8 a_c for both: the h^2 truncation of the two central-difference
+    # Jacobians (the assembled one unchanged from h = 1e-4 to 1e-5); LOBPCG's residual
+    # tolerance 1e-6 a_c gives eigenvalues to about its square over the gap. Before the
+    # difference step followed the largest vertex value, the diagonal was off by 1.5e-6.
+    tol = 1e-7 * params.a_c
+    assert np.allclose(st.eigenvalues[:6], fd[:6], rtol=0, atol=tol), (st.eigenvalues, fd[:6])
+    dense = stability(problem, res.y, params.a, method="dense")
+    assert dense.asymmetry < 1e-9  # a gradient flow: J symmetric in real coords (9e-12)
+    assert np.allclose(dense.eigenvalues[:6], fd[:6], rtol=0, atol=tol)
 
 
 # ---------------------------------------------------------------------- physics

@@ -168,12 +168,23 @@ class SteadyProblem:
 
     def jvp(self, y: np.ndarray, p: float, v: np.ndarray) -> np.ndarray:
         """J(y; p) v: exact linear part plus a central difference of N."""
-        nv = float(np.linalg.norm(v))
+        nv = self._size(v)
         if nv == 0.0:
             return np.zeros_like(v)
-        h = JVP_STEP * (1.0 + float(np.linalg.norm(y))) / nv
+        h = JVP_STEP * (1.0 + self._size(y)) / nv
         dn = (self.nonlinear(y + h * v, p) - self.nonlinear(y - h * v, p)) / (2.0 * h)
         return self.linear(v, p) + dn
+
+    def _size(self, y: np.ndarray) -> float:
+        """The size that sets the difference step of :meth:`jvp`: the rms (Euclidean norm
+        of y) in the spectral bases, whose unit vectors are smooth modes; the largest
+        vertex value on a mesh, whose unit vectors are spikes at one vertex (the cubic
+        terms' h^2 error grows with the cube of the largest value: with the rms, a spike
+        of value sqrt(V/m_j) shifted the dense Jacobian's diagonal by 1e-6 a_c on a
+        492-vertex sphere, measured)."""
+        if self.sparse:
+            return float(np.max(np.abs(self.space.unpack(y)), initial=0.0))
+        return float(np.linalg.norm(y))
 
     def dparam(self, y: np.ndarray, p: float) -> np.ndarray:
         """dF/dp at fixed y (central difference; one-sided at the family's bounds)."""
