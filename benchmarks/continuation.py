@@ -37,14 +37,13 @@ for _var in ("OMP_NUM_THREADS", "NUMBA_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MK
 import numpy as np  # noqa: E402
 import scipy  # noqa: E402
 
+from gsh_pypde.cli import format_continuation, format_thresholds_table  # noqa: E402
 from gsh_pypde.plotting import plot_threshold_diagram  # noqa: E402
 from gsh_pypde.tools.io import write_figure  # noqa: E402
 from gsh_pypde.workflows.continuation import (  # noqa: E402
     ContinuationSpec,
     compute_branches,
     figure,
-    format_result,
-    format_thresholds_table,
     thresholds_table,
 )
 from gsh_pypde.workflows.sweeps import SweepSpec, sweep  # noqa: E402
@@ -70,7 +69,7 @@ def machine() -> str:
 def fig4() -> dict:
     spec = ContinuationSpec(scene={"eta": 0.328, "R_over_h": 40.0})
     result, wall, cpu = timed(compute_branches, spec)
-    print(format_result(result))
+    print(format_continuation(result))
     RESULTS.mkdir(exist_ok=True)
     write_figure(figure(result), RESULTS / "continuation_fig4.png")
     n = sum(len(b.points) for b in result.branches.values())

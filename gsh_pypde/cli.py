@@ -875,7 +875,7 @@ def _continue_spec(args: argparse.Namespace):
 
 def cmd_continue(args: argparse.Namespace) -> int:
     """``gsh-pypde continue``: branches, stability, special points, a Fig. 4 diagram."""
-    from .workflows.continuation import default_out, format_result, run_continuation, summary
+    from .workflows.continuation import default_out, run_continuation, summary
 
     spec = _continue_spec(args)
     params, warns = _params(spec.scene)
@@ -893,7 +893,7 @@ def cmd_continue(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(jsonable(summary(result)), indent=2))
     elif not args.quiet:
-        print(format_result(result))  # the files written are logged
+        print(format_continuation(result))  # the files written are logged
     if result.status in ("interrupted", "terminated", "time limit"):
         print(
             f"the continuation stopped ({result.status}); the branches computed so far are "
@@ -901,6 +901,87 @@ def cmd_continue(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     return result.exit_code
+
+
+def _gsh_cell(row: dict[str, Any], key: str) -> str:
+    """The full-GSH entry of a table cell: the value, '>HI' (stable to the end of the
+    range), 'bp X' (the stable segment ends at a branch point, not a fold), 'never'."""
+    v = row.get(f"gsh_{key}")
+    if v is not None:
+        return f"{v:.4g}"
+    kind, at = row.get(f"gsh_{key}_kind"), row.get(f"gsh_{key}_at")
+    if at is not None:
+        return f"bp {at:.3g}"
+    if kind == "none" and key == "hexagon_upper":
+        return f">{row['sigma_range'][1]:.3g}"
+    if kind == "none" and key == "hexagon_fold":
+        return f"<{row['sigma_range'][0]:.3g}"
+    return "never"
+
+
+def format_thresholds_table(rows: list[dict[str, Any]]) -> str:
+    """Plain-text table: each threshold as full GSH | Eq. 3 | normal form (SI Eq. 75, full
+    coefficients) | normal form with the resonant coupling."""
+    cols = ("full GSH", "Eq. 3", "NF", "resonant")
+    titles = ("hexagons -> flat (fold)", "stripes -> hexagons", "hexagons -> stripes")
+    width = 11 * len(cols)
+    lines = [f"{'R/h':>6} | " + " | ".join(f"{t:^{width}}" for t in titles)]
+    lines.append(f"{'':>6} | " + " | ".join("".join(f"{c:>11}" for c in cols) for _ in titles))
+    for r in rows:
+        cells = []
+        for key in ("hexagon_fold", "stripe_lower", "hexagon_upper"):
+            vals = [_gsh_cell(r, key)] + [
+                f"{r[f'{s}_{key}']:.4g}" for s in ("eq3", "normal_form", "resonant")
+            ]
+            cells.append("".join(f"{v:>11}" for v in vals))
+        lines.append(f"{r['R_over_h']:6g} | " + " | ".join(cells))
+    again = [
+        f"R/h = {r['R_over_h']:g}: {r['gsh_hexagon_restable']:.4g} to "
+        + (f"{r['gsh_hexagon_upper2']:.4g}" if r.get("gsh_hexagon_upper2") else "the end")
+        for r in rows
+        if r.get("gsh_hexagon_restable") is not None
+    ]
+    if again:
+        lines.append("full GSH hexagons stable again (second window): " + "; ".join(again))
+    return "\n".join(lines)
+
+
+def format_continuation(result: Any) -> str:
+    """Human-readable report: branches, special points, thresholds against the closed
+    forms, and what the domain admits."""
+    name = "Sigma_e" if result.spec.parameter == "sigma_e" else "R/h"
+    lines = [
+        f"continuation in {name} over {result.p_range[0]:.4g} .. {result.p_range[1]:.4g} "
+        f"from {result.p_start:g} ({result.status}, {result.wall_time:.3g} s)"
+    ]
+    for key, b in result.branches.items():
+        arr = b.arrays()
+        worst = f"{max(arr['residual']):.2g}" if b.points else "-"
+        lines.append(f"{key}: {len(b.points)} points, max Newton residual {worst}; {b.status}")
+        for sp in b.special:
+            if sp.kind != "end":
+                lines.append(f"  {sp.kind:<13} {name} = {sp.p:<10.6g} U = {sp.U:.4g} h  {sp.note}")
+        lines.append(f"  domain: {result.perturbations.get(key, '')}")
+    th = result.thresholds
+    closed = result.closed_forms()
+    labels = {
+        "hexagon_fold": "hexagons -> flat (down)",
+        "flat": "flat -> pattern (up)",
+        "stripe_lower": "stripes -> hexagons (down)",
+        "hexagon_upper": "hexagons -> stripes (up)",
+    }
+    lines.append(f"{'threshold':<28} {'full GSH':>10} {'Eq. 3':>9} {'NF':>9} {'resonant':>9}")
+    for key, label in labels.items():
+        t = th.get(key)
+        if t is None:
+            continue
+        v = "none" if t["value"] is None else f"{t['value']:.4g}"
+        ref = [closed.get(s, {}).get(key) for s in ("eq3", "normal_form", "resonant")]
+        refs = " ".join(f"{r:9.4g}" if r is not None else f"{'-':>9}" for r in ref)
+        lines.append(
+            f"{label:<28} {v:>10} {refs}" + ("" if t["value"] is not None else f"  ({t['note']})")
+        )
+    return "\n".join(lines)
 
 
 # ---------------------------------------------------------------------- parser

@@ -28,6 +28,13 @@ Amplitudes (units of h): hexagons :math:`u_H = \mathcal{A}[\cos k_c x +
 .. math:: U_H = \tfrac35\left[Bu_* + \sqrt{(Bu_*)^2 + 45\Sigma_e/4}\right],
 
 labyrinths (locally stripes) :math:`U_L = 2\sqrt{\Sigma_e}` (SI Eq. 80).
+
+**The full GSH's resonant coupling** (:func:`resonant_normal_form`): SI Eq. 75 with the
+coupling the hexagon triad actually sees, :math:`b + \tfrac32\Gamma_1 k_c^2` and
+:math:`c + \tfrac23\Gamma_2 k_c^2`, the amplitudes it gives
+(:func:`resonant_amplitudes`), and all three closed forms side by side as thresholds in
+:math:`\Sigma_e` (:func:`closed_form_thresholds`), the references of the continuation
+(:mod:`gsh_pypde.workflows.continuation`).
 """
 
 from __future__ import annotations
@@ -45,6 +52,9 @@ if TYPE_CHECKING:
     from .parameters import GSHParameters
 
 __all__ = [
+    "closed_form_thresholds",
+    "resonant_amplitudes",
+    "resonant_normal_form",
     "planar_wavelength",
     "boundaries_eq3",
     "phase_eq3",
@@ -312,3 +322,82 @@ def hysteresis_loops(kappa: float, c1: float = C1_DEFAULT) -> dict[str, dict[str
             "down": float(b["hexagon_bistable"]),
         },
     }
+
+
+# ---------------------------------------------------------------------- full GSH coupling
+def resonant_normal_form(params: GSHParameters) -> dict[str, float]:
+    r"""SI Eq. 75 with the coupling of the full GSH's three-wave resonance.
+
+    Projecting the rate onto the modes of a hexagon triad :math:`|{\bf k}_j| = k_c`,
+    :math:`{\bf k}_1 + {\bf k}_2 + {\bf k}_3 = 0`, gives the amplitude equations
+    :math:`\dot A_1 = \mu A_1 - 2\beta \bar A_2 \bar A_3 - 3c'(|A_1|^2 + 2|A_2|^2 +
+    2|A_3|^2) A_1` with :math:`\mu = a_c - a`, :math:`\beta = b + \tfrac32\Gamma_1 k_c^2`
+    (the :math:`\Gamma_1` term projects with :math:`-3k_c^2` on the resonant product,
+    not with the plane-wave average :math:`-2k_c^2`) and :math:`c' = c + \tfrac23\Gamma_2
+    k_c^2` (the :math:`\Gamma_2` term resonates like the cubic one). Slaved harmonics
+    (the mean, :math:`\sqrt3 k_c`, :math:`2k_c`) are left out, as in SI Eq. 75. With
+    :math:`m = \beta^2/c'`: hexagons exist above :math:`\mu = -m/15` (their fold),
+    stripes are stable above :math:`4m/3`, hexagons up to :math:`16m/3`. Each
+    :math:`\mu` is one :math:`\Sigma_e` since :math:`a` is linear in it.
+
+    Returns ``beta``, ``c_prime`` and the thresholds in :math:`\Sigma_e` under the keys
+    of :func:`~gsh_pypde.boundaries_eq3` (``hexagon_onset`` is the fold).
+    """
+    if params.a2_tilde is None or params.sigma_e is None:
+        raise ValueError("resonant_normal_form needs parameters built from material constants")
+    k2 = params.k_c**2
+    beta = params.b + 1.5 * params.Gamma1 * k2
+    cp = params.c + (2.0 / 3.0) * params.Gamma2 * k2
+    a2 = params.a2_tilde
+    a0 = params.a - a2 * params.sigma_e
+    m = beta * beta / cp
+
+    def sigma_at(mu: float) -> float:
+        return (mu - params.a_c + a0) / (-a2)
+
+    return {
+        "beta": beta,
+        "c_prime": cp,
+        "hexagon_onset": sigma_at(-m / 15.0),
+        "flat": sigma_at(0.0),
+        "hexagon_bistable": sigma_at(4.0 * m / 3.0),
+        "bistable_labyrinth": sigma_at(16.0 * m / 3.0),
+    }
+
+
+def resonant_amplitudes(params: GSHParameters, sigma_e: np.ndarray) -> dict[str, np.ndarray]:
+    r"""U of hexagons (stable and unstable root) and stripes from the amplitude equations
+    of :func:`resonant_normal_form`: :math:`U_H = 9|R|`, :math:`15c'R^2 - 2\beta|R| - \mu
+    = 0`; :math:`U_S = 4\sqrt{\mu/(3c')}`; NaN where a branch does not exist."""
+    nf = resonant_normal_form(params)
+    beta, cp = nf["beta"], nf["c_prime"]
+    s = np.asarray(sigma_e, dtype=float)
+    mu = params.a_c - (params.a + params.a2_tilde * (s - params.sigma_e))
+    disc = beta * beta + 15.0 * cp * mu
+    root = np.sqrt(np.where(disc >= 0, disc, np.nan))
+    lower = np.where(mu <= 0, 9.0 * (beta - root) / (15.0 * cp), np.nan)
+    return {
+        "hexagons": 9.0 * (beta + root) / (15.0 * cp),
+        "hexagons_unstable": lower,
+        "stripes": 4.0 * np.sqrt(np.where(mu >= 0, mu, np.nan) / (3.0 * cp)),
+    }
+
+
+def closed_form_thresholds(params: GSHParameters) -> dict[str, dict[str, float]]:
+    """Eq. 3, SI Eq. 75 with the full coefficients, and with the resonant coupling, each
+    as {hexagon_fold, flat, stripe_lower, hexagon_upper} in Sigma_e."""
+    rename = {
+        "hexagon_onset": "hexagon_fold",
+        "flat": "flat",
+        "hexagon_bistable": "stripe_lower",
+        "bistable_labyrinth": "hexagon_upper",
+    }
+    out = {}
+    sources = {
+        "eq3": boundaries_eq3(params.kappa or 0.0, params.c1),
+        "normal_form": boundaries_normal_form(params),
+        "resonant": resonant_normal_form(params),
+    }
+    for name, b in sources.items():
+        out[name] = {new: float(b[old]) for old, new in rename.items()}
+    return out

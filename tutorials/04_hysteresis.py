@@ -229,16 +229,13 @@ if __name__ == "__main__":
 # stability going up. The same is `gsh-pypde continue --R-over-h 40 --eta 0.328`.
 
 # %%
-from gsh_pypde.workflows.continuation import (  # noqa: E402  (a self-contained section)
-    ContinuationSpec,
-    compute_branches,
-    format_result,
-)
+from gsh_pypde.cli import format_continuation  # noqa: E402  (a self-contained section)
+from gsh_pypde.workflows.continuation import ContinuationSpec, compute_branches  # noqa: E402
 
 t0 = time.perf_counter()
 cont = compute_branches(ContinuationSpec(scene={"eta": ETA, "R_over_h": 40.0, "sigma_e": 1.0}))
 print(f"continuation at R/h = 40 in {time.perf_counter() - t0:.1f} s")
-print(format_result(cont))
+print(format_continuation(cont))
 th = cont.thresholds
 fold40 = th["hexagon_fold"]["value"]
 upper40 = th["hexagon_upper"]["value"]

@@ -32,9 +32,13 @@ Thresholds (:func:`thresholds`)
     Where hexagons that lost stability are stable again further up: ``hexagon_restable``
     and the end of that segment, ``hexagon_upper2``.
 
-Closed forms for comparison (:func:`closed_form_thresholds`): main-text Eq. 3, SI
-Eq. 75 with the full coefficients (:func:`gsh_pypde.theory.boundaries_normal_form`), and
-SI Eq. 75 with the resonant coupling of the hexagon triad (:func:`resonant_normal_form`).
+Closed forms for comparison (:func:`gsh_pypde.theory.closed_form_thresholds`): main-text
+Eq. 3, SI Eq. 75 with the full coefficients (:func:`gsh_pypde.theory.boundaries_normal_form`),
+and SI Eq. 75 with the resonant coupling of the hexagon triad
+(:func:`gsh_pypde.theory.resonant_normal_form`).
+
+Files (:mod:`gsh_pypde.workflows.continuation_files`): :func:`run_continuation` computes
+and writes; the text for the terminal is the command line's (``gsh-pypde continue``).
 
 Resolution and cost (R/h = 40, default range, measured): at :data:`DEFAULT_PPW` = 8
 points per wavelength (a 16 x 10 grid, 135 real unknowns) the fold and the stripes'
@@ -62,7 +66,7 @@ from typing import Any
 import numpy as np
 import pde as pypde
 
-from .. import plotting, theory
+from .. import theory
 from ..grids.bases import basis_for_grid
 from ..grids.fourier import fft_size
 from ..parameters import VALIDITY_WARN, GSHParameters, params_from_scene
@@ -76,32 +80,33 @@ from ..solvers.steady import (
     continue_branch,
     newton,
 )
-from ..tools.io import (
-    claim_output_dir,
-    jsonable,
-    prepare_output_dir,
-    read_field,
-    settings_digest,
-    write_csv_atomic,
-    write_field,
-    write_figure,
-    write_json_atomic,
-)
+from ..theory import closed_form_thresholds, resonant_amplitudes, resonant_normal_form
+from ..tools.io import jsonable, prepare_output_dir, read_field
 from ..tools.validation import check_choice, check_int, check_positive
+from .continuation_files import (
+    BRANCH_COLUMNS,
+    SETTINGS_FILE,
+    claim_continuation_dir,
+    default_out,
+    figure,
+    summary,
+    write_outputs,
+)
 from .monitor import EXIT_CODES, RunMonitor
 from .simulate import SolverOptions, evolve
 
 __all__ = [
+    "BRANCH_COLUMNS",
+    "SETTINGS_FILE",
     "ContinuationResult",
     "ContinuationSpec",
     "PATTERNS",
     "cell_perturbations",
     "closed_form_thresholds",
     "compute_branches",
+    "default_out",
     "extend_hexagons",
     "figure",
-    "format_result",
-    "format_thresholds_table",
     "hexagon_cell",
     "make_cell",
     "parse_cell",
@@ -128,85 +133,6 @@ DEFAULT_PPW = 8.0
 DEFAULT_SIGMA_MAX = 40.0
 #: parameters a continuation can follow
 PARAMETERS = ("sigma_e", "R_over_h")
-
-
-# ---------------------------------------------------------------------- closed forms
-def resonant_normal_form(params: GSHParameters) -> dict[str, float]:
-    r"""SI Eq. 75 with the coupling of the full GSH's three-wave resonance.
-
-    Projecting the rate onto the modes of a hexagon triad :math:`|{\bf k}_j| = k_c`,
-    :math:`{\bf k}_1 + {\bf k}_2 + {\bf k}_3 = 0`, gives the amplitude equations
-    :math:`\dot A_1 = \mu A_1 - 2\beta \bar A_2 \bar A_3 - 3c'(|A_1|^2 + 2|A_2|^2 +
-    2|A_3|^2) A_1` with :math:`\mu = a_c - a`, :math:`\beta = b + \tfrac32\Gamma_1 k_c^2`
-    (the :math:`\Gamma_1` term projects with :math:`-3k_c^2` on the resonant product,
-    not with the plane-wave average :math:`-2k_c^2`) and :math:`c' = c + \tfrac23\Gamma_2
-    k_c^2` (the :math:`\Gamma_2` term resonates like the cubic one). Slaved harmonics
-    (the mean, :math:`\sqrt3 k_c`, :math:`2k_c`) are left out, as in SI Eq. 75. With
-    :math:`m = \beta^2/c'`: hexagons exist above :math:`\mu = -m/15` (their fold),
-    stripes are stable above :math:`4m/3`, hexagons up to :math:`16m/3`. Each
-    :math:`\mu` is one :math:`\Sigma_e` since :math:`a` is linear in it.
-
-    Returns ``beta``, ``c_prime`` and the thresholds in :math:`\Sigma_e` under the keys
-    of :func:`~gsh_pypde.theory.boundaries_eq3` (``hexagon_onset`` is the fold).
-    """
-    if params.a2_tilde is None or params.sigma_e is None:
-        raise ValueError("resonant_normal_form needs parameters built from material constants")
-    k2 = params.k_c**2
-    beta = params.b + 1.5 * params.Gamma1 * k2
-    cp = params.c + (2.0 / 3.0) * params.Gamma2 * k2
-    a2 = params.a2_tilde
-    a0 = params.a - a2 * params.sigma_e
-    m = beta * beta / cp
-
-    def sigma_at(mu: float) -> float:
-        return (mu - params.a_c + a0) / (-a2)
-
-    return {
-        "beta": beta,
-        "c_prime": cp,
-        "hexagon_onset": sigma_at(-m / 15.0),
-        "flat": sigma_at(0.0),
-        "hexagon_bistable": sigma_at(4.0 * m / 3.0),
-        "bistable_labyrinth": sigma_at(16.0 * m / 3.0),
-    }
-
-
-def resonant_amplitudes(params: GSHParameters, sigma_e: np.ndarray) -> dict[str, np.ndarray]:
-    r"""U of hexagons (stable and unstable root) and stripes from the amplitude equations
-    of :func:`resonant_normal_form`: :math:`U_H = 9|R|`, :math:`15c'R^2 - 2\beta|R| - \mu
-    = 0`; :math:`U_S = 4\sqrt{\mu/(3c')}`; NaN where a branch does not exist."""
-    nf = resonant_normal_form(params)
-    beta, cp = nf["beta"], nf["c_prime"]
-    s = np.asarray(sigma_e, dtype=float)
-    mu = params.a_c - (params.a + params.a2_tilde * (s - params.sigma_e))
-    disc = beta * beta + 15.0 * cp * mu
-    root = np.sqrt(np.where(disc >= 0, disc, np.nan))
-    lower = np.where(mu <= 0, 9.0 * (beta - root) / (15.0 * cp), np.nan)
-    return {
-        "hexagons": 9.0 * (beta + root) / (15.0 * cp),
-        "hexagons_unstable": lower,
-        "stripes": 4.0 * np.sqrt(np.where(mu >= 0, mu, np.nan) / (3.0 * cp)),
-    }
-
-
-def closed_form_thresholds(params: GSHParameters) -> dict[str, dict[str, float]]:
-    """Eq. 3, SI Eq. 75 with the full coefficients, and with the resonant coupling, each
-    as {hexagon_fold, flat, stripe_lower, hexagon_upper} in Sigma_e."""
-    rename = {
-        "hexagon_onset": "hexagon_fold",
-        "flat": "flat",
-        "hexagon_bistable": "stripe_lower",
-        "bistable_labyrinth": "hexagon_upper",
-    }
-    out = {}
-    sources = {
-        "eq3": theory.boundaries_eq3(params.kappa or 0.0, params.c1),
-        "normal_form": theory.boundaries_normal_form(params),
-        "resonant": resonant_normal_form(params),
-    }
-    for name, b in sources.items():
-        out[name] = {new: float(b[old]) for old, new in rename.items()}
-    return out
 
 
 # ---------------------------------------------------------------------- cells
@@ -824,242 +750,6 @@ def extend_hexagons(result: ContinuationResult, p_max: float) -> None:
     result.p_range = (result.p_range[0], float(p_max))
 
 
-def _gsh_cell(row: dict[str, Any], key: str) -> str:
-    """The full-GSH entry of a table cell: the value, '>HI' (stable to the end of the
-    range), 'bp X' (the stable segment ends at a branch point, not a fold), 'never'."""
-    v = row.get(f"gsh_{key}")
-    if v is not None:
-        return f"{v:.4g}"
-    kind, at = row.get(f"gsh_{key}_kind"), row.get(f"gsh_{key}_at")
-    if at is not None:
-        return f"bp {at:.3g}"
-    if kind == "none" and key == "hexagon_upper":
-        return f">{row['sigma_range'][1]:.3g}"
-    if kind == "none" and key == "hexagon_fold":
-        return f"<{row['sigma_range'][0]:.3g}"
-    return "never"
-
-
-def format_thresholds_table(rows: list[dict[str, Any]]) -> str:
-    """Plain-text table: each threshold as full GSH | Eq. 3 | normal form (SI Eq. 75, full
-    coefficients) | normal form with the resonant coupling."""
-    cols = ("full GSH", "Eq. 3", "NF", "resonant")
-    titles = ("hexagons -> flat (fold)", "stripes -> hexagons", "hexagons -> stripes")
-    width = 11 * len(cols)
-    lines = [f"{'R/h':>6} | " + " | ".join(f"{t:^{width}}" for t in titles)]
-    lines.append(f"{'':>6} | " + " | ".join("".join(f"{c:>11}" for c in cols) for _ in titles))
-    for r in rows:
-        cells = []
-        for key in ("hexagon_fold", "stripe_lower", "hexagon_upper"):
-            vals = [_gsh_cell(r, key)] + [
-                f"{r[f'{s}_{key}']:.4g}" for s in ("eq3", "normal_form", "resonant")
-            ]
-            cells.append("".join(f"{v:>11}" for v in vals))
-        lines.append(f"{r['R_over_h']:6g} | " + " | ".join(cells))
-    again = [
-        f"R/h = {r['R_over_h']:g}: {r['gsh_hexagon_restable']:.4g} to "
-        + (f"{r['gsh_hexagon_upper2']:.4g}" if r.get("gsh_hexagon_upper2") else "the end")
-        for r in rows
-        if r.get("gsh_hexagon_restable") is not None
-    ]
-    if again:
-        lines.append("full GSH hexagons stable again (second window): " + "; ".join(again))
-    return "\n".join(lines)
-
-
-# ---------------------------------------------------------------------- files
-#: columns of the per-branch CSV files
-BRANCH_COLUMNS = (
-    "index",
-    "p",
-    "U",
-    "u_min",
-    "u_max",
-    "mean",
-    "energy_density",
-    "stable",
-    "n_unstable",
-    "leading_eigenvalue",
-    "residual",
-)
-
-
-def _figure_data(result: ContinuationResult) -> dict[str, Any]:
-    """Plain arrays and special points for :func:`gsh_pypde.plotting.plot_continuation`."""
-    branches = {name: _with_flat_ends(b) for name, b in result.branches.items()}
-    special = [
-        {"branch": name, **sp.to_dict()}
-        for name, b in result.branches.items()
-        for sp in b.special
-        if sp.kind != "end"
-    ]
-    flat = result.flat.get("p")
-    curves = {}
-    if result.spec.parameter == "sigma_e" and result.params.kappa:
-        s = np.linspace(*result.p_range, 400)
-        amp = resonant_amplitudes(result.params, s)
-        curves = {"resonant normal form": {"p": s, **amp}}
-    return {"branches": branches, "special": special, "flat": flat, "curves": curves}
-
-
-def _with_flat_ends(branch: Branch) -> dict[str, np.ndarray]:
-    """Arrays p, U, stable with the points where the branch meets u = 0 added at its ends
-    (for drawing: the branch is followed until a step away from the flat film)."""
-    arr = branch.arrays()
-    p, U, st = list(arr["p"]), list(arr["U"]), list(arr["stable"])
-    last = len(branch.points) - 1
-    for sp in branch.special:
-        if sp.kind != "flat" or not p:
-            continue
-        if sp.index == 0:
-            p, U, st = [sp.p, *p], [0.0, *U], [st[0], *st]
-        elif sp.index == last:
-            p, U, st = [*p, sp.p], [*U, 0.0], [*st, st[-1]]
-    return {"p": np.array(p), "U": np.array(U), "stable": np.array(st, dtype=bool)}
-
-
-def figure(result: ContinuationResult):
-    """The Fig. 4-style diagram of a result (a matplotlib Figure)."""
-    data = _figure_data(result)
-    params = result.params
-    title = (
-        f"continuation, R/h = {params.radius:g}, eta = {params.eta:g} ({result.spec.cell} cell)"
-        if params.radius
-        else f"continuation, planar, eta = {params.eta:g}"
-    )
-    return plotting.plot_continuation(
-        data["branches"],
-        special=data["special"],
-        flat=data["flat"],
-        kappa=params.kappa if result.spec.parameter == "sigma_e" else None,
-        c1=params.c1,
-        curves=data["curves"],
-        parameter=result.spec.parameter,
-        title=title,
-    )
-
-
-def summary(result: ContinuationResult) -> dict[str, Any]:
-    """Everything but the arrays, JSON-ready."""
-    branches = {}
-    for name, b in result.branches.items():
-        arr = b.arrays()
-        stabs = [q.stability for q in b.points if q.stability is not None]
-        branches[name] = {
-            "status": result.halves.get(name, {}),
-            "points": len(b.points),
-            "wall_time_s": b.wall_time,
-            "rate_evaluations": b.evaluations,
-            "max_newton_residual": float(np.max(arr["residual"])) if b.points else None,
-            "max_symmetry_residual": max(
-                (max(s.symmetry_residuals, default=0.0) for s in stabs), default=None
-            ),
-            "max_eigen_residual": max((s.residual for s in stabs), default=None),
-            "symmetry_modes": stabs[0].symmetry_modes if stabs else [],
-            "perturbations": result.perturbations.get(name),
-            "special_points": [sp.to_dict() for sp in b.special],
-        }
-    return {
-        "status": result.status,
-        "message": result.message,
-        "parameter": result.spec.parameter,
-        "range": list(result.p_range),
-        "start": result.p_start,
-        "cell": result.spec.cell,
-        "ppw": result.spec.ppw,
-        "wall_time_s": result.wall_time,
-        "parameters": result.params.to_dict(),
-        "branches": branches,
-        "flat": result.flat,
-        "thresholds": result.thresholds,
-        "closed_forms": result.closed_forms(),
-        "newton_tolerance": ContinuationSettings().newton_tol,
-    }
-
-
-def write_outputs(result: ContinuationResult, out: Path) -> list[str]:
-    """``branches.json``, ``branch_<name>.csv``, ``special_points.csv``, ``states/*.h5``,
-    ``summary.json`` and ``bifurcation.png`` into ``out``; returns the file names."""
-    files = []
-    arrays = {name: b.arrays() for name, b in result.branches.items()}
-    write_json_atomic(
-        out / "branches.json",
-        {
-            name: {
-                ("sigma_e" if k == "p" and result.spec.parameter == "sigma_e" else k): v
-                for k, v in arr.items()
-            }
-            for name, arr in arrays.items()
-        },
-    )
-    files.append("branches.json")
-    for name, arr in arrays.items():
-        rows = [
-            {"index": i, **{k: arr[k][i] for k in BRANCH_COLUMNS[1:]}} for i in range(arr["p"].size)
-        ]
-        write_csv_atomic(out / f"branch_{name}.csv", rows, BRANCH_COLUMNS)
-        files.append(f"branch_{name}.csv")
-    files += _write_special(result, out)
-    write_json_atomic(out / "summary.json", summary(result))
-    files.append("summary.json")
-    if any(b.points for b in result.branches.values()):
-        write_figure(figure(result), out / "bifurcation.png")
-        files.append("bifurcation.png")
-    return files
-
-
-def _write_special(result: ContinuationResult, out: Path) -> list[str]:
-    states = out / "states"
-    rows = []
-    for name, b in result.branches.items():
-        grid, problem = result.grids[name], result.problems[name]
-        for k, sp in enumerate(b.special):
-            row = {
-                "branch": name,
-                "kind": sp.kind,
-                "p": sp.p,
-                "U": sp.U,
-                "located": sp.located,
-                "note": sp.note,
-                "file": "",
-            }
-            if sp.point is not None and sp.kind != "flat":
-                states.mkdir(exist_ok=True)
-                fname = f"{name}_{k:02d}_{sp.kind.replace(' ', '_')}.h5"
-                state = pypde.ScalarField(grid, problem.space.values(sp.point.y), label="u")
-                write_field(
-                    state,
-                    states / fname,
-                    0.0,
-                    {result.spec.parameter: sp.point.p, "U": sp.point.info["U"]},
-                )
-                row["file"] = f"states/{fname}"
-            rows.append(row)
-    write_csv_atomic(
-        out / "special_points.csv", rows, ("branch", "kind", "p", "U", "located", "note", "file")
-    )
-    return ["special_points.csv"] + (["states/"] if states.is_dir() else [])
-
-
-#: the settings of the continuation whose files a directory holds
-SETTINGS_FILE = "settings.json"
-
-
-def default_out(spec: ContinuationSpec, root: str | Path = "runs") -> Path:
-    """``runs/continue-R<R/h>-<hash of the settings>`` (``continue-planar-...`` without a
-    radius): one directory per distinct continuation."""
-    params = spec.params()
-    where = f"R{params.radius:g}" if params.radius else "planar"
-    return Path(root) / f"continue-{where}-{settings_digest(spec.identity())}"
-
-
-def _claim_output_dir(path: Path, spec: ContinuationSpec) -> None:
-    """Refuse a directory that holds other results; record these settings in it. A
-    continuation does not resume: the same settings are computed again and their files
-    replaced."""
-    claim_output_dir(path, SETTINGS_FILE, "continuation", spec.identity())
-
-
 def _warn_outside_expansion(spec: ContinuationSpec) -> None:
     """Log when a continuation in R/h reaches radii where Table 1's expansion is beyond
     its validity (the scene's own warnings are the caller's)."""
@@ -1096,7 +786,7 @@ def run_continuation(
             _read_start(name)
     path = prepare_output_dir(out, create_parents=True) if out is not None else None
     if path is not None:
-        _claim_output_dir(path, spec)
+        claim_continuation_dir(path, spec)
     _warn_outside_expansion(spec)
     total = len(spec.start) * 2 * spec.max_steps
     monitor = RunMonitor(
@@ -1108,41 +798,3 @@ def run_continuation(
             files = write_outputs(result, path)
             _logger.info("files in %s: %s", path, " ".join(files))
     return result
-
-
-def format_result(result: ContinuationResult) -> str:
-    """Human-readable report: branches, special points, thresholds against the closed
-    forms, and what the domain admits."""
-    name = "Sigma_e" if result.spec.parameter == "sigma_e" else "R/h"
-    lines = [
-        f"continuation in {name} over {result.p_range[0]:.4g} .. {result.p_range[1]:.4g} "
-        f"from {result.p_start:g} ({result.status}, {result.wall_time:.3g} s)"
-    ]
-    for key, b in result.branches.items():
-        arr = b.arrays()
-        worst = f"{np.max(arr['residual']):.2g}" if b.points else "-"
-        lines.append(f"{key}: {len(b.points)} points, max Newton residual {worst}; {b.status}")
-        for sp in b.special:
-            if sp.kind != "end":
-                lines.append(f"  {sp.kind:<13} {name} = {sp.p:<10.6g} U = {sp.U:.4g} h  {sp.note}")
-        lines.append(f"  domain: {result.perturbations.get(key, '')}")
-    th = result.thresholds
-    closed = result.closed_forms()
-    labels = {
-        "hexagon_fold": "hexagons -> flat (down)",
-        "flat": "flat -> pattern (up)",
-        "stripe_lower": "stripes -> hexagons (down)",
-        "hexagon_upper": "hexagons -> stripes (up)",
-    }
-    lines.append(f"{'threshold':<28} {'full GSH':>10} {'Eq. 3':>9} {'NF':>9} {'resonant':>9}")
-    for key, label in labels.items():
-        t = th.get(key)
-        if t is None:
-            continue
-        v = "none" if t["value"] is None else f"{t['value']:.4g}"
-        ref = [closed.get(s, {}).get(key) for s in ("eq3", "normal_form", "resonant")]
-        refs = " ".join(f"{r:9.4g}" if r is not None else f"{'-':>9}" for r in ref)
-        lines.append(
-            f"{label:<28} {v:>10} {refs}" + ("" if t["value"] is not None else f"  ({t['note']})")
-        )
-    return "\n".join(lines)

@@ -1,0 +1,232 @@
+"""The files of a continuation: branch tables, special points and their states, the summary
+and the bifurcation diagram.
+
+What :func:`~gsh_pypde.workflows.continuation.run_continuation` writes into its output
+directory (:func:`write_outputs`), the JSON summary (:func:`summary`, also what
+``continue --json`` prints) and the Fig. 4-style figure (:func:`figure`). Nothing here
+computes a branch: everything is read from a
+:class:`~gsh_pypde.workflows.continuation.ContinuationResult`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pde as pypde
+
+from .. import plotting, theory
+from ..solvers.steady import Branch, ContinuationSettings
+from ..tools.io import (
+    claim_output_dir,
+    settings_digest,
+    write_csv_atomic,
+    write_field,
+    write_figure,
+    write_json_atomic,
+)
+
+if TYPE_CHECKING:
+    from .continuation import ContinuationResult, ContinuationSpec
+
+__all__ = [
+    "BRANCH_COLUMNS",
+    "SETTINGS_FILE",
+    "claim_continuation_dir",
+    "default_out",
+    "figure",
+    "summary",
+    "write_outputs",
+]
+
+#: columns of the per-branch CSV files
+BRANCH_COLUMNS = (
+    "index",
+    "p",
+    "U",
+    "u_min",
+    "u_max",
+    "mean",
+    "energy_density",
+    "stable",
+    "n_unstable",
+    "leading_eigenvalue",
+    "residual",
+)
+
+
+def _figure_data(result: ContinuationResult) -> dict[str, Any]:
+    """Plain arrays and special points for :func:`gsh_pypde.plotting.plot_continuation`."""
+    branches = {name: _with_flat_ends(b) for name, b in result.branches.items()}
+    special = [
+        {"branch": name, **sp.to_dict()}
+        for name, b in result.branches.items()
+        for sp in b.special
+        if sp.kind != "end"
+    ]
+    flat = result.flat.get("p")
+    curves = {}
+    if result.spec.parameter == "sigma_e" and result.params.kappa:
+        s = np.linspace(*result.p_range, 400)
+        amp = theory.resonant_amplitudes(result.params, s)
+        curves = {"resonant normal form": {"p": s, **amp}}
+    return {"branches": branches, "special": special, "flat": flat, "curves": curves}
+
+
+def _with_flat_ends(branch: Branch) -> dict[str, np.ndarray]:
+    """Arrays p, U, stable with the points where the branch meets u = 0 added at its ends
+    (for drawing: the branch is followed until a step away from the flat film)."""
+    arr = branch.arrays()
+    p, U, st = list(arr["p"]), list(arr["U"]), list(arr["stable"])
+    last = len(branch.points) - 1
+    for sp in branch.special:
+        if sp.kind != "flat" or not p:
+            continue
+        if sp.index == 0:
+            p, U, st = [sp.p, *p], [0.0, *U], [st[0], *st]
+        elif sp.index == last:
+            p, U, st = [*p, sp.p], [*U, 0.0], [*st, st[-1]]
+    return {"p": np.array(p), "U": np.array(U), "stable": np.array(st, dtype=bool)}
+
+
+def figure(result: ContinuationResult):
+    """The Fig. 4-style diagram of a result (a matplotlib Figure)."""
+    data = _figure_data(result)
+    params = result.params
+    title = (
+        f"continuation, R/h = {params.radius:g}, eta = {params.eta:g} ({result.spec.cell} cell)"
+        if params.radius
+        else f"continuation, planar, eta = {params.eta:g}"
+    )
+    return plotting.plot_continuation(
+        data["branches"],
+        special=data["special"],
+        flat=data["flat"],
+        kappa=params.kappa if result.spec.parameter == "sigma_e" else None,
+        c1=params.c1,
+        curves=data["curves"],
+        parameter=result.spec.parameter,
+        title=title,
+    )
+
+
+def summary(result: ContinuationResult) -> dict[str, Any]:
+    """Everything but the arrays, JSON-ready."""
+    branches = {}
+    for name, b in result.branches.items():
+        arr = b.arrays()
+        stabs = [q.stability for q in b.points if q.stability is not None]
+        branches[name] = {
+            "status": result.halves.get(name, {}),
+            "points": len(b.points),
+            "wall_time_s": b.wall_time,
+            "rate_evaluations": b.evaluations,
+            "max_newton_residual": float(np.max(arr["residual"])) if b.points else None,
+            "max_symmetry_residual": max(
+                (max(s.symmetry_residuals, default=0.0) for s in stabs), default=None
+            ),
+            "max_eigen_residual": max((s.residual for s in stabs), default=None),
+            "symmetry_modes": stabs[0].symmetry_modes if stabs else [],
+            "perturbations": result.perturbations.get(name),
+            "special_points": [sp.to_dict() for sp in b.special],
+        }
+    return {
+        "status": result.status,
+        "message": result.message,
+        "parameter": result.spec.parameter,
+        "range": list(result.p_range),
+        "start": result.p_start,
+        "cell": result.spec.cell,
+        "ppw": result.spec.ppw,
+        "wall_time_s": result.wall_time,
+        "parameters": result.params.to_dict(),
+        "branches": branches,
+        "flat": result.flat,
+        "thresholds": result.thresholds,
+        "closed_forms": result.closed_forms(),
+        "newton_tolerance": ContinuationSettings().newton_tol,
+    }
+
+
+def write_outputs(result: ContinuationResult, out: Path) -> list[str]:
+    """``branches.json``, ``branch_<name>.csv``, ``special_points.csv``, ``states/*.h5``,
+    ``summary.json`` and ``bifurcation.png`` into ``out``; returns the file names."""
+    files = []
+    arrays = {name: b.arrays() for name, b in result.branches.items()}
+    write_json_atomic(
+        out / "branches.json",
+        {
+            name: {
+                ("sigma_e" if k == "p" and result.spec.parameter == "sigma_e" else k): v
+                for k, v in arr.items()
+            }
+            for name, arr in arrays.items()
+        },
+    )
+    files.append("branches.json")
+    for name, arr in arrays.items():
+        rows = [
+            {"index": i, **{k: arr[k][i] for k in BRANCH_COLUMNS[1:]}} for i in range(arr["p"].size)
+        ]
+        write_csv_atomic(out / f"branch_{name}.csv", rows, BRANCH_COLUMNS)
+        files.append(f"branch_{name}.csv")
+    files += _write_special(result, out)
+    write_json_atomic(out / "summary.json", summary(result))
+    files.append("summary.json")
+    if any(b.points for b in result.branches.values()):
+        write_figure(figure(result), out / "bifurcation.png")
+        files.append("bifurcation.png")
+    return files
+
+
+def _write_special(result: ContinuationResult, out: Path) -> list[str]:
+    states = out / "states"
+    rows = []
+    for name, b in result.branches.items():
+        grid, problem = result.grids[name], result.problems[name]
+        for k, sp in enumerate(b.special):
+            row = {
+                "branch": name,
+                "kind": sp.kind,
+                "p": sp.p,
+                "U": sp.U,
+                "located": sp.located,
+                "note": sp.note,
+                "file": "",
+            }
+            if sp.point is not None and sp.kind != "flat":
+                states.mkdir(exist_ok=True)
+                fname = f"{name}_{k:02d}_{sp.kind.replace(' ', '_')}.h5"
+                state = pypde.ScalarField(grid, problem.space.values(sp.point.y), label="u")
+                write_field(
+                    state,
+                    states / fname,
+                    0.0,
+                    {result.spec.parameter: sp.point.p, "U": sp.point.info["U"]},
+                )
+                row["file"] = f"states/{fname}"
+            rows.append(row)
+    write_csv_atomic(
+        out / "special_points.csv", rows, ("branch", "kind", "p", "U", "located", "note", "file")
+    )
+    return ["special_points.csv"] + (["states/"] if states.is_dir() else [])
+
+
+#: the settings of the continuation whose files a directory holds
+SETTINGS_FILE = "settings.json"
+
+
+def default_out(spec: ContinuationSpec, root: str | Path = "runs") -> Path:
+    """``runs/continue-R<R/h>-<hash of the settings>`` (``continue-planar-...`` without a
+    radius): one directory per distinct continuation."""
+    params = spec.params()
+    where = f"R{params.radius:g}" if params.radius else "planar"
+    return Path(root) / f"continue-{where}-{settings_digest(spec.identity())}"
+
+
+def claim_continuation_dir(path: Path, spec: ContinuationSpec) -> None:
+    """Refuse a directory that holds other results; record these settings in it. A
+    continuation does not resume: the same settings are computed again and their files
+    replaced."""
+    claim_output_dir(path, SETTINGS_FILE, "continuation", spec.identity())
