@@ -793,7 +793,7 @@ def cmd_explore(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------- continue
 def _add_continue_arguments(p: argparse.ArgumentParser) -> None:
-    add_scene_arguments(p)
+    add_scene_arguments(p, raw=True)  # exact --a, --c: no prefix match with --c1, --cell
     g = p.add_argument_group("continuation")
     g.add_argument(
         "--from",
@@ -821,6 +821,15 @@ def _add_continue_arguments(p: argparse.ArgumentParser) -> None:
         metavar=("LO", "HI"),
         help="continue in R/h over LO..HI instead (Sigma_e fixed by --sigma-e)",
     )
+    rng.add_argument(
+        "--mu-range",
+        dest="mu_range",
+        type=_float,
+        nargs=2,
+        metavar=("LO", "HI"),
+        help="continue in mu = a_c - a over LO..HI (the default for raw coefficients "
+        "--gamma0 --a --c ...; larger mu forces more)",
+    )
     g.add_argument(
         "--cell",
         help="domain: MxN hexagon cells (default 1x1; larger cells admit more "
@@ -843,6 +852,14 @@ def _add_continue_arguments(p: argparse.ArgumentParser) -> None:
     _add_output_arguments(g, "runs/continue-R<R/h>-<hash of the settings>", resumable=False)
 
 
+#: the range flags of ``continue``: flag, destination, continuation parameter
+_CONTINUE_RANGES = (
+    ("--sigma-e-range", "sigma_range", "sigma_e"),
+    ("--R-over-h-range", "R_range", "R_over_h"),
+    ("--mu-range", "mu_range", "mu"),
+)
+
+
 def _continue_spec(args: argparse.Namespace):
     from .workflows.continuation import ContinuationSpec
 
@@ -857,13 +874,13 @@ def _continue_spec(args: argparse.Namespace):
     if args.ppw is not None and args.ppw < 4:
         raise ValueError(f"--ppw = {args.ppw:g} is out of range (allowed: --ppw >= 4)")
     kw: dict[str, Any] = {"scene": scene_from_args(args)}
-    for flag, dest in (("--sigma-e-range", "sigma_range"), ("--R-over-h-range", "R_range")):
+    for flag, dest, parameter in _CONTINUE_RANGES:
         value = getattr(args, dest)
         if value is not None:
             if not value[0] < value[1]:
                 raise ValueError(f"{flag} LO HI needs LO < HI, got {value[0]:g} {value[1]:g}")
             kw["p_range"] = tuple(value)
-            kw["parameter"] = "sigma_e" if dest == "sigma_range" else "R_over_h"
+            kw["parameter"] = parameter
     if args.start:
         kw["start"] = tuple(args.start)
     for key in ("cell", "ppw", "ds_max", "max_steps", "nev"):
@@ -949,7 +966,7 @@ def format_thresholds_table(rows: list[dict[str, Any]]) -> str:
 def format_continuation(result: Any) -> str:
     """Human-readable report: branches, special points, thresholds against the closed
     forms, and what the domain admits."""
-    name = "Sigma_e" if result.spec.parameter == "sigma_e" else "R/h"
+    name = {"sigma_e": "Sigma_e", "R_over_h": "R/h", "mu": "mu"}[result.spec.parameter]
     lines = [
         f"continuation in {name} over {result.p_range[0]:.4g} .. {result.p_range[1]:.4g} "
         f"from {result.p_start:g} ({result.status}, {result.wall_time:.3g} s)"

@@ -54,6 +54,7 @@ if TYPE_CHECKING:
 __all__ = [
     "closed_form_thresholds",
     "resonant_amplitudes",
+    "resonant_coupling",
     "resonant_normal_form",
     "planar_wavelength",
     "boundaries_eq3",
@@ -325,6 +326,14 @@ def hysteresis_loops(kappa: float, c1: float = C1_DEFAULT) -> dict[str, dict[str
 
 
 # ---------------------------------------------------------------------- full GSH coupling
+def resonant_coupling(params: GSHParameters) -> tuple[float, float]:
+    r"""The hexagon triad's quadratic and cubic coupling in the full GSH,
+    :math:`\beta = b + \tfrac32\Gamma_1 k_c^2` and :math:`c' = c + \tfrac23\Gamma_2 k_c^2`
+    (:func:`resonant_normal_form`); any parameters, raw coefficients included."""
+    k2 = params.k_c**2
+    return params.b + 1.5 * params.Gamma1 * k2, params.c + (2.0 / 3.0) * params.Gamma2 * k2
+
+
 def resonant_normal_form(params: GSHParameters) -> dict[str, float]:
     r"""SI Eq. 75 with the coupling of the full GSH's three-wave resonance.
 
@@ -345,9 +354,7 @@ def resonant_normal_form(params: GSHParameters) -> dict[str, float]:
     """
     if params.a2_tilde is None or params.sigma_e is None:
         raise ValueError("resonant_normal_form needs parameters built from material constants")
-    k2 = params.k_c**2
-    beta = params.b + 1.5 * params.Gamma1 * k2
-    cp = params.c + (2.0 / 3.0) * params.Gamma2 * k2
+    beta, cp = resonant_coupling(params)
     a2 = params.a2_tilde
     a0 = params.a - a2 * params.sigma_e
     m = beta * beta / cp

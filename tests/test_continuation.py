@@ -40,6 +40,7 @@ from gsh_pypde.solvers.steady import (
     stability,
     symmetry_generators,
 )
+from gsh_pypde.tools.io import write_field
 from gsh_pypde.workflows.continuation import (
     ContinuationSpec,
     compute_branches,
@@ -454,6 +455,59 @@ def test_cli_continue_writes_branches(tmp_path, capsys):
     assert json.loads((out / "branches.json").read_text()) == data  # untouched
     assert main(argv) == 0  # the same settings are computed again (no resume)
     capsys.readouterr()
+
+
+def test_cli_continue_takes_raw_coefficients(tmp_path, capsys):
+    """Regression (issue 25): ``continue --gamma0 .. --a .. --c ..`` failed with
+    "ambiguous option: --c could match --c1, --cell". Raw coefficients are continued in
+    mu = a_c - a; on a planar cell the flat film loses stability at mu = 0 exactly (the
+    cell holds the k_c modes: A = 1 at a = a_c)."""
+    out = tmp_path / "raw"
+    argv = ["continue", "--gamma0", "-0.08", "--a", "0.0151", "--c", "0.0095", "--b", "0.01"]
+    argv += ["--from", "stripes", "--max-steps", "3", "--no-locate", "--out", str(out)]
+    assert main([*argv, "--json", "--quiet"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["parameter"] == "mu" and s["status"] == "finished"
+    params = GSHParameters.from_coefficients(gamma0=-0.08, a=0.0151, c=0.0095, b=0.01)
+    assert s["start"] == pytest.approx(params.a_c - params.a, rel=1e-12)
+    assert abs(s["flat"]["p"]) < 1e-12 * params.a_c  # bisection to round-off
+    assert s["branches"]["stripes"]["max_newton_residual"] < s["newton_tolerance"]
+    # a continuation in Sigma_e needs material constants: one line, exit 2
+    assert main([*argv, "--sigma-e-range", "0", "1", "--quiet"]) == 2
+    assert "mu = a_c - a" in capsys.readouterr().err
+
+
+def test_cli_continue_from_a_mesh_field(tmp_path, capsys, mesh_steady_state):
+    """``continue --from FIELD.h5`` on a triangle mesh (refused before): the branch from
+    a run's end state, and the flat film's threshold against the largest eigenvalue of
+    the assembled gamma0 L - gamma2 L^2 (dense, independent of the shift-invert Lanczos
+    the workflow uses)."""
+    params, grid, problem, y0, _ = mesh_steady_state
+    path = tmp_path / "field.h5"
+    write_field(pde.ScalarField(grid, problem.space.values(y0)), path, 2000.0)
+    out = tmp_path / "c"
+    raw = ["--gamma0", "-0.08", "--a", "0.0151", "--c", "0.0095", "--nu", "0.5"]
+    argv = ["continue", "--from", str(path), *raw, "--max-steps", "2", "--nev", "2"]
+    assert main([*argv, "--no-locate", "--out", str(out), "--json", "--quiet"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    b = s["branches"]["field"]
+    assert s["status"] == "finished" and b["points"] == 5 and b["symmetry_modes"] == []
+    assert b["max_newton_residual"] < s["newton_tolerance"]
+    assert "keeps no continuous symmetry" in b["perturbations"]
+    lap = grid.laplacian.toarray()
+    m = np.sqrt(grid.vertex_weights)
+    sym = m[:, None] * (-0.08 * lap - params.gamma2 * lap @ lap) / m[None, :]  # symmetric
+    top = float(np.max(np.linalg.eigvalsh(0.5 * (sym + sym.T))))
+    # mu_flat = a_c - (largest rate of the a-free part); bisection and Lanczos both
+    # to round-off: 1e-9 relative to a_c leaves room for the conditioning of L^2
+    assert s["flat"]["p"] == pytest.approx(params.a_c - top, abs=1e-9 * params.a_c)
+    assert (out / "bifurcation.png").is_file() and (out / "branch_field.csv").is_file()
+    # a radius (constant curvature terms) or a continuation in R/h: one line, exit 2
+    mat = ["continue", "--from", str(path), "--eta", "0.328", "--quiet"]
+    assert main([*mat, "--R-over-h-range", "20", "60"]) == 2
+    assert "whose curvature is its geometry's" in capsys.readouterr().err
+    assert main([*mat, "--R-over-h", "40"]) == 2
+    assert "give the scene without --R-over-h" in capsys.readouterr().err
 
 
 def test_continuation_output_directories_follow_the_settings(tmp_path, capsys):

@@ -132,7 +132,7 @@ DEFAULT_PPW = 8.0
 #: 1x1 cell lose stability at 33.7, measured; Table 1 is far from valid there anyway)
 DEFAULT_SIGMA_MAX = 40.0
 #: parameters a continuation can follow
-PARAMETERS = ("sigma_e", "R_over_h")
+PARAMETERS = ("sigma_e", "R_over_h", "mu")
 
 
 # ---------------------------------------------------------------------- cells
@@ -198,17 +198,24 @@ def cell_perturbations(grid: Any, params: GSHParameters) -> str:
             "modulations longer than the domain (Eckhaus, zigzag) and no other "
             "wavelengths or orientations; a larger --cell admits more"
         )
+    if basis_for_grid(grid).eigenvalues is None:
+        return (
+            f"every perturbation the {type(grid).__name__} resolves (its vertex values); a "
+            "mesh keeps no continuous symmetry, so the rotation modes of a closed surface "
+            "are not excluded: they appear as eigenvalues of the size of the pinning to "
+            "the vertices"
+        )
     return f"every perturbation the {type(grid).__name__} resolves (its whole basis)"
 
 
 def pattern_guess(kind: str, grid: pypde.CartesianGrid, params: GSHParameters) -> np.ndarray:
     r"""Grid values of ideal hexagons (inward dimples, SI Eq. 71 with A < 0) or stripes
-    along x at wavenumber k_c, amplitudes from :func:`resonant_normal_form` (at the
+    along x at wavenumber k_c, amplitudes from the resonant amplitude equations
+    (:func:`~gsh_pypde.theory.resonant_normal_form`; at the
     fold where the hexagons do not exist)."""
     check_choice("pattern", kind, PATTERNS)
     k = params.k_c
-    nf = resonant_normal_form(params)
-    beta, cp = nf["beta"], nf["c_prime"]
+    beta, cp = theory.resonant_coupling(params)
     mu = params.a_c - params.a
     x = grid.cell_coords[..., 0]
     if kind == "stripes":
@@ -229,13 +236,17 @@ class ContinuationSpec:
     """What to continue, where, and how finely.
 
     Args:
-        scene: the scene (keys of :func:`~gsh_pypde.parameters.params_from_scene`,
-            material constants; empty: the default scene, R/h = 40, eta 0.328).
+        scene: the scene (keys of :func:`~gsh_pypde.parameters.params_from_scene`:
+            material constants or raw coefficients; empty: the default scene, R/h = 40,
+            eta 0.328).
         start: patterns (:data:`PATTERNS`) and/or paths of stored states.
-        parameter: ``"sigma_e"`` or ``"R_over_h"``.
+        parameter: ``"sigma_e"``, ``"R_over_h"`` or ``"mu"`` (:math:`a_c - a`, for raw
+            coefficients: larger values force more); None: ``"mu"`` for a scene of raw
+            coefficients, else ``"sigma_e"``.
         p_range: (lo, hi) of the parameter; None: from the closed forms (Sigma_e: three
             times below the resonant hexagon fold, at least -1, to twice the larger
-            upper threshold, at most :data:`DEFAULT_SIGMA_MAX`; R/h: 20 to 1000).
+            upper threshold, at most :data:`DEFAULT_SIGMA_MAX`; R/h: 20 to 1000; mu:
+            :func:`_default_mu_range`).
         p_start: where the branches start (None: the scene's value; a scene without
             one starts at Sigma_e = 1, or half the upper end of the range if that is
             smaller).
@@ -249,7 +260,7 @@ class ContinuationSpec:
 
     scene: dict[str, Any] = field(default_factory=dict)
     start: tuple[str, ...] = PATTERNS
-    parameter: str = "sigma_e"
+    parameter: str | None = None
     p_range: tuple[float, float] | None = None
     p_start: float | None = None
     cell: str = "1x1"
@@ -260,6 +271,9 @@ class ContinuationSpec:
     locate: bool = True
 
     def __post_init__(self) -> None:
+        if self.parameter is None:  # raw coefficients are continued in mu
+            raw = any(k in (self.scene or {}) for k in ("gamma0", "a", "c", "gamma2"))
+            self.parameter = "mu" if raw else "sigma_e"
         check_choice("parameter", self.parameter, PARAMETERS)
         parse_cell(self.cell)
         check_positive("ppw", self.ppw)
@@ -291,20 +305,24 @@ class ContinuationSpec:
         return jsonable(dataclasses.asdict(self))
 
     def params(self) -> GSHParameters:
-        """The scene's parameters (material constants required)."""
+        """The scene's parameters: material constants for a continuation in Sigma_e or
+        R/h, any scene (raw coefficients included) for one in mu."""
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # the caller logs the scene's warnings
             params = params_from_scene(self.scene or None)
-        if params.eta is None:
+        if params.eta is None and self.parameter != "mu":
             raise ValueError(
-                "continuation needs a scene of material constants (--eta, --nu, --c1, "
-                "--R-over-h ...), not raw coefficients"
+                f"a continuation in {self.parameter} needs a scene of material constants "
+                "(--eta, --nu, --c1, --R-over-h ...); a scene of raw coefficients (--gamma0, "
+                "--a, --c ...) is continued in mu = a_c - a (--mu-range)"
             )
         return params
 
     def family(self, params: GSHParameters) -> ParameterFamily:
         if self.parameter == "sigma_e":
             return ParameterFamily.sigma_e(params)
+        if self.parameter == "mu":
+            return ParameterFamily.growth_rate(params)
         return ParameterFamily.R_over_h(params)
 
     def resolved_range(self, params: GSHParameters) -> tuple[float, float]:
@@ -312,21 +330,15 @@ class ContinuationSpec:
             lo, hi = self.p_range
         elif self.parameter == "R_over_h":
             lo, hi = 20.0, 1000.0
+        elif self.parameter == "mu":
+            lo, hi = _default_mu_range(params)
         else:
-            if not params.kappa:
-                lo, hi = -0.5, 4.0
-            else:
-                res = resonant_normal_form(params)
-                eq3 = theory.boundaries_eq3(params.kappa, params.c1)
-                lo = max(-1.0, 3.0 * min(res["hexagon_onset"], float(eq3["hexagon_onset"])))
-                hi = 2.0 * max(res["bistable_labyrinth"], float(eq3["bistable_labyrinth"]))
-                hi = min(hi, DEFAULT_SIGMA_MAX)
-        bounds = (-1.0, 1e6) if self.parameter == "sigma_e" else (1.0, 1e12)
+            lo, hi = _default_sigma_range(params)
+        bounds = _BOUNDS[self.parameter]
         if lo < bounds[0] or hi > bounds[1]:
-            flag = "--sigma-e-range" if self.parameter == "sigma_e" else "--R-over-h-range"
             raise ValueError(
-                f"{flag} = ({lo:g}, {hi:g}) is out of range (allowed: {bounds[0]:g} <= LO < "
-                f"HI <= {bounds[1]:g})"
+                f"{_FLAGS[self.parameter][0]} = ({lo:g}, {hi:g}) is out of range (allowed: "
+                f"{bounds[0]:g} <= LO < HI <= {bounds[1]:g})"
             )
         return float(lo), float(hi)
 
@@ -335,17 +347,56 @@ class ContinuationSpec:
             p0 = float(self.p_start)
         elif self.parameter == "R_over_h":
             p0 = float(params.radius) if params.radius else 40.0
+        elif self.parameter == "mu":
+            p0 = params.a_c - params.a
         elif self.scene.get("sigma_e") is not None:
             p0 = float(params.sigma_e)
         else:
             p0 = min(1.0, 0.5 * p_range[1]) if p_range[1] > 0 else 0.5 * sum(p_range)
         if not p_range[0] < p0 < p_range[1]:
-            flag = "--sigma-e" if self.parameter == "sigma_e" else "--R-over-h"
+            flag = _FLAGS[self.parameter][1]
+            value = f"{params.a:g} (mu = a_c - a = {p0:g})" if self.parameter == "mu" else f"{p0:g}"
             raise ValueError(
-                f"{flag} = {p0:g} (the start) must lie inside the range "
+                f"{flag} = {value} (the start) must lie inside the range "
                 f"({p_range[0]:g}, {p_range[1]:g})"
             )
         return p0
+
+
+#: the command-line flags of each parameter: its range, its start
+_FLAGS = {
+    "sigma_e": ("--sigma-e-range", "--sigma-e"),
+    "R_over_h": ("--R-over-h-range", "--R-over-h"),
+    "mu": ("--mu-range", "--a"),
+}
+#: the values each parameter may take
+_BOUNDS = {"sigma_e": (-1.0, 1e6), "R_over_h": (1.0, 1e12), "mu": (-1e6, 1e6)}
+
+
+def _default_sigma_range(params: GSHParameters) -> tuple[float, float]:
+    """Three times below the lower closed-form hexagon fold (at least -1) to twice the
+    larger upper threshold (at most :data:`DEFAULT_SIGMA_MAX`); -0.5 to 4 when planar."""
+    if not params.kappa:
+        return -0.5, 4.0
+    res = resonant_normal_form(params)
+    eq3 = theory.boundaries_eq3(params.kappa, params.c1)
+    lo = max(-1.0, 3.0 * min(res["hexagon_onset"], float(eq3["hexagon_onset"])))
+    hi = 2.0 * max(res["bistable_labyrinth"], float(eq3["bistable_labyrinth"]))
+    return lo, min(hi, DEFAULT_SIGMA_MAX)
+
+
+def _default_mu_range(params: GSHParameters) -> tuple[float, float]:
+    r"""The thresholds of the resonant amplitude equations in :math:`\mu = a_c - a`
+    (hexagon fold :math:`-m/15`, upper end :math:`16m/3`, :math:`m = \beta^2/c'`) with the
+    margins of :func:`_default_sigma_range`, at least :math:`-a_c/4` to :math:`2a_c`
+    (where :math:`\beta = 0`), and wide enough to hold the scene's own mu."""
+    beta, cp = theory.resonant_coupling(params)
+    m = beta * beta / cp
+    a_c = params.a_c
+    mu0 = a_c - params.a
+    lo = min(-max(0.2 * m, 0.25 * a_c), mu0 - 0.25 * a_c)
+    hi = max(32.0 * m / 3.0, 2.0 * a_c, mu0 + a_c)
+    return lo, hi
 
 
 @dataclass
@@ -392,6 +443,7 @@ def _start_state(name: str, spec: ContinuationSpec, params: GSHParameters, p0: f
         grid = make_cell(at, spec.cell, ppw=spec.ppw)
         return grid, pattern_guess(name, grid, at)
     state = _read_start(name)
+    _check_start_scene(name, state.grid, spec, params)
     return state.grid, np.asarray(state.data, dtype=float)
 
 
@@ -400,19 +452,35 @@ def _read_start(name: str) -> Any:
     path = Path(name)
     if not path.is_file():
         raise ValueError(f"--from {name!r}: not a pattern ({', '.join(PATTERNS)}) and no such file")
-    what = "a field.h5 of a planar, sphere or torus run, or a continuation's state"
+    what = "a field.h5 of a run on any surface, or a continuation's state"
     try:
         state, _ = read_field(path)
-        basis = basis_for_grid(state.grid)
+        basis_for_grid(state.grid)
     except (OSError, KeyError, TypeError, ValueError) as err:
         raise ValueError(
             f"--from {name!r}: not a stored field this continuation can start from ({what}): {err}"
         ) from None
-    if basis.eigenvalues is None:  # the steady solver needs a diagonal linear part
-        raise ValueError(
-            f"--from {name!r}: a field on a triangle mesh; continuation starts from {what}"
-        )
     return state
+
+
+def _check_start_scene(name: str, grid: Any, spec: ContinuationSpec, params: GSHParameters):
+    """A surface of varying curvature (a torus, a mesh) takes its curvature terms from
+    its geometry: refuse a scene that carries constant ones (a radius) and a
+    continuation in R/h, with one line each."""
+    if basis_for_grid(grid).calculus is None:
+        return
+    surface = type(grid).__name__
+    if spec.parameter == "R_over_h":
+        raise ValueError(
+            f"--R-over-h-range: --from {name!r} is on a {surface}, whose curvature is its "
+            "geometry's; continue it in Sigma_e (material constants without a radius) or in "
+            "mu (raw coefficients)"
+        )
+    if params.Gamma1 != 0.0 or params.Gamma2 != 0.0:
+        raise ValueError(
+            f"--from {name!r} is on a {surface}, whose geometry gives the curvature terms: "
+            "give the scene without --R-over-h / --kappa / --radius"
+        )
 
 
 #: relaxation of a start that Newton alone does not bring to a pattern, in units of the
@@ -482,7 +550,7 @@ def _flat_threshold(problem: SteadyProblem, p_range: tuple[float, float]) -> dic
     lo, hi = p_range
 
     def top(p: float) -> float:
-        return float(np.max(problem.model(p)["lam"]))
+        return problem.max_linear_rate(p)
 
     f_lo, f_hi = top(lo), top(hi)
     out: dict[str, Any] = {"stable_at_lo": f_lo < 0, "stable_at_hi": f_hi < 0, "p": None}
@@ -781,9 +849,11 @@ def run_continuation(
     """Compute the branches under a :class:`~gsh_pypde.workflows.monitor.RunMonitor`
     (SIGINT / SIGTERM / ``max_wall`` stop at the next step, with what was computed
     written) and write the files (module :func:`write_outputs`) if ``out`` is given."""
-    for name in spec.start:  # a bad start fails before the directory is claimed
+    params = spec.params()  # a bad scene, range or start fails before the directory is claimed
+    spec.resolved_start(params, spec.resolved_range(params))
+    for name in spec.start:
         if name not in PATTERNS:
-            _read_start(name)
+            _check_start_scene(name, _read_start(name).grid, spec, params)
     path = prepare_output_dir(out, create_parents=True) if out is not None else None
     if path is not None:
         claim_continuation_dir(path, spec)

@@ -94,21 +94,35 @@ def figure(result: ContinuationResult):
     """The Fig. 4-style diagram of a result (a matplotlib Figure)."""
     data = _figure_data(result)
     params = result.params
-    title = (
-        f"continuation, R/h = {params.radius:g}, eta = {params.eta:g} ({result.spec.cell} cell)"
-        if params.radius
-        else f"continuation, planar, eta = {params.eta:g}"
-    )
+    parameter = result.spec.parameter
     return plotting.plot_continuation(
         data["branches"],
         special=data["special"],
         flat=data["flat"],
-        kappa=params.kappa if result.spec.parameter == "sigma_e" else None,
+        kappa=params.kappa if parameter == "sigma_e" else None,
         c1=params.c1,
         curves=data["curves"],
-        parameter=result.spec.parameter,
-        title=title,
+        parameter="mu = a_c - a" if parameter == "mu" else parameter,
+        title=_title(result),
     )
+
+
+def _title(result: ContinuationResult) -> str:
+    """``continuation, <surface>, <scene>``: the cell (planar or R/h) or the stored
+    surface, the material constant or the raw coefficients."""
+    params = result.params
+    grid = next(iter(result.grids.values()), None)
+    if grid is not None and not isinstance(grid, pypde.CartesianGrid):
+        where = f"on a {type(grid).__name__}"
+    elif params.radius:
+        where = f"R/h = {params.radius:g} ({result.spec.cell} cell)"
+    else:
+        where = f"planar ({result.spec.cell} cell)"
+    if params.eta is not None:
+        scene = f"eta = {params.eta:g}"
+    else:
+        scene = f"gamma0 = {params.gamma0:g}, c = {params.c:g}, b = {params.b:g}"
+    return f"continuation, {where}, {scene}"
 
 
 def summary(result: ContinuationResult) -> dict[str, Any]:

@@ -77,6 +77,19 @@ class ParameterFamily:
         return cls("R_over_h", params, (1.0, 1e12))
 
     @classmethod
+    def growth_rate(cls, base: GSHParameters) -> ParameterFamily:
+        r"""The scene of ``base`` (raw coefficients) at other values of
+        :math:`\mu = a_c - a`, the planar linear growth rate of the fastest mode: the
+        coefficient a continued so that larger values force more, as with
+        :math:`\Sigma_e` (:math:`a = a_c - \mu`, the other coefficients fixed)."""
+        a_c = base.a_c
+
+        def params(mu: float) -> GSHParameters:
+            return dataclasses.replace(base, a=a_c - mu)
+
+        return cls("mu", params)
+
+    @classmethod
     def coefficient(cls, base: GSHParameters, name: str = "a") -> ParameterFamily:
         """One raw coefficient of ``base`` varied, the others fixed (scenes given as
         coefficients, e.g. the torus of SI Fig. S2)."""
