@@ -21,7 +21,15 @@ Domains (``cell``)
     ``"stripe"``: one stripe wavelength on a periodic line (stripes only; only
     perturbations that keep the stripe's direction and period).
     ``--from FILE``: any state written by :func:`~gsh_pypde.tools.io.write_field` (a
-    time-stepped run on a patch, a sphere or a torus) on its own grid.
+    time-stepped run on a patch, a sphere, a torus or a triangle mesh) on its own grid.
+    On a torus or a mesh the geometry gives the curvature terms: the scene has no
+    radius, and the continuation is in Sigma_e (material constants) or mu (raw
+    coefficients), not R/h. A mesh keeps no continuous symmetry (no phase conditions).
+
+Parameters: ``sigma_e`` and ``R_over_h`` for scenes of material constants; ``mu`` =
+:math:`a_c - a` for scenes of raw coefficients (``continue --gamma0 .. --a .. --c ..``):
+the coefficient a continued so that, as with :math:`\Sigma_e`, larger values force more
+and the thresholds keep their meaning (``mu = 0``: the planar onset).
 
 Thresholds (:func:`thresholds`)
     ``hexagon_fold`` (hexagons -> flat going down: the fold that ends the stable hexagon
