@@ -36,11 +36,11 @@ TINY: dict[str, dict] = {
     "planar": {"options": {"size": 18.0, "n": 16}, "R_over_h": 40.0},
     "sphere": {"options": {"lmax": 16}, "R_over_h": 10.0},
     "spherical-sym": {"options": {"size": 18.0, "n": 16}, "R_over_h": None},
-    "torus": {"options": {"R1": 20.0, "R2": 7.0}},
+    "torus": {"options": {"R1": 14.0, "R2": 5.0}},
     "spheroid": {"options": {"axes": (9.0, 13.0)}},
     "ellipsoid": {"options": {"axes": (9.0, 9.0, 12.0)}},
     "capsule": {"options": {"capsule_radius": 7.0, "capsule_length": 8.0}},
-    "torus-mesh": {"options": {"R1": 20.0, "R2": 7.0}},
+    "torus-mesh": {"options": {"R1": 14.0, "R2": 5.0}},
     "mesh": {"options": {"scale": 1.0}},
 }
 
@@ -233,3 +233,37 @@ def test_spheroid_joins_by_one_module():
         assert max(K) == pytest.approx(max(C**2 / A**4, 1 / C**2), rel=1e-9)
         assert min(K) == pytest.approx(min(C**2 / A**4, 1 / C**2), rel=1e-9)
         assert resolution["vertices_per_wavelength"] >= 7.5
+
+
+#: the continuation from a tiny run's end state: the two tori take 25-45 s each (slow).
+#: The run starts from noise 0.1 (not the tori's default 0.01): from 0.01 the pattern of
+#: the small torus mesh has not formed by t = 300 and Newton-Krylov fails from the
+#: growing state (relative residual 0.62 after 20 steps, measured; the command then
+#: exits 1 with the summary's status 'failed').
+CONTINUE_CASES = [
+    pytest.param(n, marks=pytest.mark.slow) if n in ("torus", "torus-mesh") else n
+    for n in GEOMETRIES
+]
+
+
+@pytest.mark.parametrize("name", CONTINUE_CASES)
+def test_continue_on_every_geometry(name, tmp_path, capsys, request):
+    """A short branch of steady states from a run's end state, on every geometry: the
+    continuation takes the grid (and basis) of the field it starts from."""
+    path = request.getfixturevalue("mesh_file") if name == "mesh" else None
+    config = RunConfig(
+        geometry=name, **_options(name, path), **_scene(name), t_end=300.0, noise=0.1,
+        accuracy="draft",
+    )  # fmt: skip
+    run_scene(config, tmp_path / "run")
+    R = TINY[name].get("R_over_h")
+    argv = ["continue", "--from", str(tmp_path / "run" / "field.h5"), "--eta", "0.328"]
+    argv += ["--sigma-e", "1.0"]  # the run's stress: where the branch starts
+    argv += [] if R is None else ["--R-over-h", str(R)]
+    argv += ["--sigma-e-range", "0.9", "1.1", "--max-steps", "2", "--nev", "2", "--no-locate"]
+    status = main([*argv, "--out", str(tmp_path / "cont"), "--quiet", "--json"])
+    out, err = capsys.readouterr()
+    summary = json.loads((tmp_path / "cont" / "summary.json").read_text())
+    assert status == 0, err
+    branch = json.loads(out)["branches"]["field"]
+    assert branch["points"] >= 2 and summary["status"] != "failed"

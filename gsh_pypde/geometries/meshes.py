@@ -192,7 +192,7 @@ class MeshFile(MeshGeometry):
         except ImportError as err:
             raise ValueError(f"{err} (the [mesh] extra: pip install 'gsh-pypde[mesh]')") from None
         try:
-            grid.checkmesh_resolution(params.wavelength)
+            grid.check_resolution(params.wavelength)
         except ValueError as err:
             raise ValueError(
                 f"{path}: {err}; refine the mesh, or give a smaller --scale if its lengths "
