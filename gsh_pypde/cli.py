@@ -903,6 +903,76 @@ def cmd_continue(args: argparse.Namespace) -> int:
     return result.exit_code
 
 
+# ---------------------------------------------------------------------- fit-c1
+def _add_fit_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "observations",
+        metavar="OBSERVATIONS.csv",
+        help="header R_over_h,sigma_e,eta,phase (optional nu); phase hexagonal, bistable "
+        "or labyrinth",
+    )
+    p.add_argument(
+        "--model", default="eq3", help="boundaries to fit: eq3 (main-text Eq. 3, the default)"
+    )
+    p.add_argument(
+        "--level", type=_float, default=0.95, help="confidence level of the interval (0.95)"
+    )
+    p.add_argument(
+        "--plot",
+        metavar="PATH",
+        help="figure of the fit (default: <OBSERVATIONS>_fit_c1.png beside the CSV, or "
+        "fit_c1.png in --out)",
+    )
+    p.add_argument("--no-plot", dest="no_plot", action="store_true", help="draw no figure")
+    p.add_argument("--out", metavar="DIR", help="write the figure and fit_c1.json into DIR")
+    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    p.add_argument("--quiet", action="store_true", help="only warnings and errors")
+
+
+def cmd_fit_c1(args: argparse.Namespace) -> int:
+    """``gsh-pypde fit-c1``: c1 with its interval and the misclassified rows."""
+    from pathlib import Path
+
+    from . import fitting
+    from .tools.io import prepare_output_dir, write_figure, write_json_atomic
+
+    fitting.check_fit_model(args.model)  # before the file: refused whatever it holds
+    result = fitting.fit_c1(
+        fitting.read_observations(args.observations), level=args.level, model=args.model
+    )
+    out = prepare_output_dir(args.out) if args.out else None
+    csv_path = Path(args.observations)
+    figure = None
+    if not args.no_plot:
+        default = out / "fit_c1.png" if out else csv_path.with_name(f"{csv_path.stem}_fit_c1.png")
+        figure = Path(args.plot) if args.plot else default
+        try:
+            write_figure(fitting.plot_fit_c1(result), figure)
+        except OSError as err:
+            raise ValueError(f"cannot write the figure {str(figure)!r}: {err.strerror}") from None
+    record = {**result.to_dict(), "figure": None if figure is None else str(figure)}
+    if out is not None:
+        write_json_atomic(out / "fit_c1.json", record)
+    if args.json:
+        print(json.dumps(jsonable(record), indent=2))
+    elif not args.quiet:
+        lo, hi = (f"{e:.4g}" if e is not None else "unbounded" for e in result.interval)
+        print(
+            f"c1 = {result.c1:.4g} ({result.level:.0%} interval {lo} .. {hi}; {result.method}; "
+            f"boundary width {result.width:.3g} in ln Sigma_e)"
+        )
+        wrong = result.misclassified
+        print(f"{len(wrong)} of {len(result.observations)} rows misclassified by Eq. 3 at c1:")
+        for o, predicted in wrong:
+            print(
+                f"  line {o.row}: R/h = {o.R_over_h:g}, Sigma_e = {o.sigma_e:g}, "
+                f"eta = {o.eta:g}: observed {o.phase}, Eq. 3 {predicted}"
+            )
+        if figure is not None:
+            print(f"figure: {figure}")
+    return 0
+
+
 # ---------------------------------------------------------------------- parser
 #: Sub-commands: name -> (help, function adding arguments, function running it).
 COMMANDS: dict[
@@ -945,6 +1015,7 @@ COMMANDS: dict[
         _add_continue_arguments,
         cmd_continue,
     ),
+    "fit-c1": ("fit c1 of Eq. 3 to observed phases (CSV)", _add_fit_arguments, cmd_fit_c1),
 }
 
 
