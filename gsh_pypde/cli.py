@@ -958,8 +958,8 @@ def cmd_fit_c1(args: argparse.Namespace) -> int:
     elif not args.quiet:
         lo, hi = (f"{e:.4g}" if e is not None else "unbounded" for e in result.interval)
         print(
-            f"c1 = {result.c1:.4g} ({result.level:.0%} interval {lo} .. {hi}; {result.method}; "
-            f"boundary width {result.width:.3g} in ln Sigma_e)"
+            f"c1 = {result.c1:.4g}, {result.level:.0%} interval {lo} .. {hi}; boundary "
+            f"width {result.width:.3g} in ln Sigma_e\nmethod: {result.method}"
         )
         wrong = result.misclassified
         print(f"{len(wrong)} of {len(result.observations)} rows misclassified by Eq. 3 at c1:")

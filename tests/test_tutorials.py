@@ -83,6 +83,10 @@ def test_02_material_to_gsh(tmp_path):
     # the re-derived normal form: A = 1 exactly at the planar onset (printed in 6 digits)
     assert float(res["A_planar_onset"]) == pytest.approx(1.0, abs=1e-6)
     assert (tmp_path / "figures" / "02_phase_diagram.png").is_file()
+    # c1 fitted to observations generated at 0.0188: inside its own 95 % interval
+    lo, hi = (float(x) for x in res["c1_interval"].split(","))
+    assert lo < float(res["c1_fit"]) < hi and lo <= 0.0188 <= hi
+    assert (tmp_path / "figures" / "02_fit_c1.png").is_file()
 
 
 def test_03_patterns_on_a_sphere(tmp_path):

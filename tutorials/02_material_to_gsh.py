@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gsh_pypde import GSHParameters, theory
+from gsh_pypde import GSHParameters, fit_c1, theory
 from gsh_pypde.parameters import VALIDITY_WARN
 
 FAST = os.environ.get("GSH_TUTORIAL_FAST") == "1"  # nothing here is slow; kept for symmetry
@@ -164,6 +164,56 @@ for name, p in params.items():
     )
 
 
+# %% [markdown]
+# ## Fitting c1 to your own observations
+#
+# The paper fixed its one free constant, $c_1 = 0.0188 \pm 0.0002$, by matching Eq. 3 to
+# the phases observed on many samples (Fig. 3). With new materials you may want to do the
+# same. `gsh_pypde.fit_c1` (and `gsh-pypde fit-c1 OBSERVATIONS.csv` on the command line)
+# takes rows of $(R/h, \Sigma_e, \eta, \text{phase})$ and returns $c_1$ with a
+# confidence interval (maximum likelihood of a logistic classifier about the two lines,
+# with a profile-likelihood interval) and the rows that Eq. 3 labels otherwise.
+#
+# Here we make such a data set: 80 samples with $R/h$ between 20 and 400, each labelled
+# by Eq. 3 at $c_1 = 0.0188$ from its true stress, but recorded with the stress
+# estimated to 15 % (a log-normal error), as an amplitude measurement would give it.
+# Rows recorded close to a line may then sit on its wrong side.
+
+# %%
+C1_TRUE = 0.0188
+rng = np.random.default_rng(3)
+R_obs = np.exp(rng.uniform(np.log(20.0), np.log(400.0), 80))
+sigma_true = np.exp(rng.uniform(np.log(0.01), np.log(20.0), 80))
+observations = [
+    {
+        "R_over_h": r,
+        "sigma_e": s * np.exp(0.15 * rng.standard_normal()),  # the recorded stress
+        "eta": 0.328,
+        "phase": theory.phase_eq3(s, 1.0 / r, C1_TRUE),  # the phase of the true stress
+    }
+    for r, s in zip(R_obs, sigma_true, strict=True)
+]
+fit = fit_c1(observations)
+lo, hi = fit.interval
+# a normal error of standard deviation 0.15 in ln Sigma_e acts like a logistic one of
+# width about 0.15 / 1.7 = 0.09
+print(
+    f"c1 = {fit.c1:.4f}, 95 % interval {lo:.4f} .. {hi:.4f} (true {C1_TRUE}); "
+    f"boundary width {fit.width:.2f} in ln Sigma_e"
+)
+for obs, predicted in fit.misclassified:
+    print(
+        f"  row {obs.row}: R/h = {obs.R_over_h:.0f}, Sigma_e = {obs.sigma_e:.3g}: "
+        f"observed {obs.phase}, Eq. 3 at the fitted c1 says {predicted}"
+    )
+
+# %% [markdown]
+# The same from a file: write the rows as CSV with the header
+# `R_over_h,sigma_e,eta,phase` (a `nu` column is optional) and run
+# `gsh-pypde fit-c1 observations.csv` (add `--json` for a machine-readable result); it
+# draws the figure below next to the file.
+
+
 # %%
 def plot_phase_diagram_with_samples(path=None):
     """Fig. 3-style phase diagram with the three samples at the assumed stress."""
@@ -185,6 +235,18 @@ def plot_phase_diagram_with_samples(path=None):
     if path is not None:
         fig.savefig(path, bbox_inches="tight")
     show(fig)  # inline in a notebook
+    return fig
+
+
+def plot_fit(path=None):
+    """The generated observations on the phase diagram with the fitted lines."""
+    from gsh_pypde import plot_fit_c1
+    from gsh_pypde.plotting import show
+
+    fig = plot_fit_c1(fit)
+    if path is not None:
+        fig.savefig(path, bbox_inches="tight")
+    show(fig)
     return fig
 
 
@@ -219,14 +281,18 @@ if __name__ == "__main__":
     FIGDIR.mkdir(parents=True, exist_ok=True)
     plot_phase_diagram_with_samples(FIGDIR / "02_phase_diagram.png")
     plot_validity(FIGDIR / "02_validity.png")
+    plot_fit(FIGDIR / "02_fit_c1.png")
 
 # %% [markdown]
 # ## The key result
 #
 # The phases predicted (Eq. 3) for samples d, e, f at $\Sigma_e = 0.4$; they match the
-# observations of Fig. 1d-f.
+# observations of Fig. 1d-f. And $c_1$ fitted to the generated observations, with its
+# interval, which should contain the $c_1 = 0.0188$ the data were made with.
 
 # %%
 phases = ",".join(params[n].phase for n in SAMPLES)
 print(f"RESULT: phases = {phases}")
 print(f"RESULT: A_planar_onset = {onset.normal_form.A:.6f}")
+print(f"RESULT: c1_fit = {fit.c1:.6f}")
+print(f"RESULT: c1_interval = {lo:.6f},{hi:.6f}")
