@@ -27,21 +27,34 @@ with :math:`\sigma` the logistic function: hexagonal with probability :math:`1 -
 \sigma(z/w)`, labyrinth with :math:`\sigma((z-\ln4)/w)`, bistable with the difference.
 The width :math:`w` is fitted with :math:`c_1`. Distances are measured in
 :math:`\ln\Sigma_e` because the errors of a stress estimated from an amplitude are
-relative, and because the lines span three decades of :math:`\Sigma_e` over
+relative, and because the lines span more than two decades of :math:`\Sigma_e` over
 :math:`R/h = 20` to 400: a width in :math:`\Sigma_e` itself would let the strongly
 curved samples decide alone. Every row counts by how far, in this sense, it lies on the
-wrong side of a line, which a count of misclassified rows does not see.
+wrong side of a line, which a count of misclassified rows does not see. Only
+:math:`\Sigma_e > 0` is accepted: a pattern formed from a nearly flat film has been
+compressed past onset, and the hexagons that Eq. 3 allows down to
+:math:`-\kappa^2/(20c_1^2)` survive there only on the way down (Fig. 4b).
 
 **The interval: profile likelihood.** The confidence set at ``level`` is the set of
 :math:`c_1` with :math:`2[\ln L_{\max} - \max_w \ln L(c_1, w)] \le
-\chi^2_1(\text{level})` (Wilks' theorem). It follows the likelihood where it is not a
-parabola: near the step of a boundary it is asymmetric, and for observations that some
-range of :math:`c_1` classifies without a single error, :math:`w` goes to its floor
-:data:`WIDTH_MIN` and the interval becomes that range (its ends within about
-:data:`WIDTH_MIN` in :math:`\ln c_1`), where a curvature (Wald) interval would be
-meaningless. A bootstrap would cost a thousand fits and, on nearly separable labels,
-resample the same few boundary rows into a lumpy distribution. The coverage of the
-interval is checked in ``tests/test_fitting.py``.
+\chi^2_1(\text{level})` (Wilks' theorem). It follows the likelihood where that is not a
+parabola (near the step of a line it is asymmetric), and it has a plain meaning: a row
+on the wrong side of a line has probability at most 1/2 at any width, so no :math:`c_1`
+in the interval misclassifies more than :math:`(\chi^2_1/2 - \ln L_{\max})/\ln 2` rows.
+For observations that some range of :math:`c_1` labels without error, :math:`w` goes
+to its floor :data:`WIDTH_MIN`, :math:`\ln L_{\max}` to 0, and the interval is that
+range widened to the :math:`c_1` that misclassify at most two rows, where a curvature
+(Wald) interval would be meaningless. A bootstrap would cost a thousand fits and, on
+nearly separable labels, resample the same few boundary rows into a lumpy distribution.
+
+Coverage of the 95 % interval, measured with labels drawn from the model itself (R/h
+log-uniform over 20-400, :math:`\Sigma_e` over 0.005-30, c1 = 0.0188; number of data
+sets in brackets): 300 rows at w = 0.1: 95 % (60); 200 rows at w = 0.2: 97 % (100);
+60 rows at w = 0.3: 94 % (100); 150 rows at w = 0.1: 90 % (100); 60 rows at w = 0.1:
+89 % (400). The last two have only some 3-8 rows within 2w of a line: the width is then
+underestimated (median 0.06 for w = 0.1) and the interval is too narrow. The 99 %
+interval covered 96 % (200) there, so with few rows near the lines ask for
+``level=0.99`` to get about 95 %.
 
 The rows that Eq. 3 at the fitted :math:`c_1` assigns to another phase
 (:func:`gsh_pypde.theory.phase_eq3`) are reported as misclassified.
@@ -385,11 +398,6 @@ class FitC1Result:
         """Rows whose curvature correction 12 (1+nu) kappa^2 eta^(-4/3) exceeds
         :data:`~gsh_pypde.parameters.VALIDITY_WARN`: Table 1 is not reliable there."""
         return tuple(o for o in self.observations if o.validity > VALIDITY_WARN)
-
-    def boundaries(self, R_over_h) -> dict[str, Any]:
-        """The Eq. 3 boundaries at the fitted c1 (:func:`gsh_pypde.theory.boundaries_eq3`)."""
-        kappa = 1.0 / np.asarray(R_over_h, dtype=float)
-        return theory.boundaries_eq3(kappa, self.c1)
 
     def to_dict(self) -> dict[str, Any]:
         """The result as plain JSON types."""
