@@ -324,6 +324,11 @@ def _theta_grid(y: np.ndarray) -> np.ndarray:
     (z = 0 at ln c1 = -y/2, z = ln 4 at (ln 4 - y)/2), within [C1_MIN, C1_MAX]."""
     lo = max(float(np.min(-y / 2.0)) - _THETA_MARGIN, math.log(C1_MIN))
     hi = min(float(np.max((_LN4 - y) / 2.0)) + _THETA_MARGIN, math.log(C1_MAX))
+    if hi <= lo:
+        raise ValueError(
+            f"the observations put every Eq. 3 line at c1 outside {C1_MIN:g} <= c1 <= "
+            f"{C1_MAX:g} (check the units of R_over_h and sigma_e)"
+        )
     return np.linspace(lo, hi, _THETA_GRID)
 
 

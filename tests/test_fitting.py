@@ -79,6 +79,28 @@ def test_fit_recovers_c1_within_its_interval(rng, c1):
     assert 0 < len(result.misclassified) < 0.2 * 300
 
 
+def test_fit_of_stresses_recorded_with_an_error(rng):
+    """Labels from the true stress, Sigma_e recorded with a log-normal error of 15 %
+    (how an amplitude measurement blurs the lines): not the fit's own logistic model.
+    A normal error of standard deviation s acts like a logistic one of width s / 1.702
+    (the probit-logit scaling)."""
+    R, S = _draw(rng, 600)
+    rows = [
+        {
+            "R_over_h": r,
+            "sigma_e": s * math.exp(0.15 * rng.standard_normal()),
+            "eta": 0.328,
+            "phase": theory.phase_eq3(s, 1.0 / r, 0.03),
+        }
+        for r, s in zip(R, S, strict=True)
+    ]
+    result = fit_c1(rows)
+    assert result.interval[0] <= 0.03 <= result.interval[1]
+    # some 60 rows lie near a line; the fitted width scattered by a factor 0.4-1.4 about
+    # 0.15 / 1.702 over six data sets of 300 rows: a factor 2 either way
+    assert 0.5 < result.width / (0.15 / 1.702) < 2.0
+
+
 def test_interval_shrinks_with_more_data(rng):
     small = fit_c1(eq3_observations(rng, 40, 0.0188))
     large = fit_c1(eq3_observations(rng, 400, 0.0188))
@@ -263,6 +285,16 @@ def test_a_missing_file_is_one_line(tmp_path):
 def test_one_sided_observations_are_refused(phase, side):
     rows = [{"R_over_h": r, "sigma_e": 1.0, "eta": 0.3, "phase": phase} for r in (30, 60)]
     with pytest.raises(ValueError, match=f"all 2 observations are {phase}: .* from {side}"):
+        fit_c1(rows)
+
+
+def test_observations_far_outside_the_range_of_c1_are_refused():
+    # R/h 2 and Sigma_e 1e-6: the hexagonal line passes at c1 = 1/(2 sqrt(1e-6)) = 500
+    rows = [
+        {"R_over_h": 2.0, "sigma_e": 1e-6, "eta": 0.3, "phase": p}
+        for p in ("bistable", "labyrinth")
+    ]
+    with pytest.raises(ValueError, match="every Eq. 3 line at c1 outside"):
         fit_c1(rows)
 
 
