@@ -23,7 +23,7 @@ Modules, by concern (everything is re-exported here):
 
 from __future__ import annotations
 
-from .diagrams import THRESHOLDS, plot_bifurcation, plot_phase_diagram
+from .diagrams import THRESHOLDS, plot_bifurcation, plot_fit_c1, plot_phase_diagram
 from .style import (
     DIRECTION_STYLES,
     FIGURE_DPI,
@@ -54,6 +54,7 @@ from .surfaces import (
 from .workflow_figures import plot_continuation, plot_scan, plot_sweep, plot_threshold_diagram
 
 __all__ = [
+    "plot_fit_c1",
     "DIRECTION_STYLES",
     "FIGURE_DPI",
     "GLOBE_NPIX",

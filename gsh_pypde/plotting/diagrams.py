@@ -8,18 +8,27 @@ sweep directions in :data:`~.style.DIRECTION_STYLES`.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.collections import PathCollection
 from matplotlib.lines import Line2D
+from matplotlib.ticker import NullFormatter
 
 from .. import theory
 from ..constants import C1_DEFAULT
 from .style import DIRECTION_STYLES, PHASE_COLOURS, axes_or_new
 
-__all__ = ["THRESHOLDS", "plot_bifurcation", "plot_phase_diagram"]
+if TYPE_CHECKING:
+    from ..fitting import FitC1Result
+
+#: Above this ratio of the largest to the smallest observed Sigma_e the figure's
+#: stress axis is logarithmic (the Eq. 3 lines then appear as straight lines).
+LOG_SIGMA_RATIO = 30.0
+
+__all__ = ["THRESHOLDS", "plot_bifurcation", "plot_fit_c1", "plot_phase_diagram"]
 
 
 def plot_phase_diagram(
@@ -219,3 +228,68 @@ def plot_bifurcation(
     where = f"$R/h$ = {1 / kappa:.4g}" if kappa else "no single curvature: no closed forms"
     ax.set_title(title or f"bifurcation diagram, {where} ($c_1$ = {c1:g})")
     return fig
+
+
+def plot_fit_c1(result: FitC1Result, ax=None):
+    """The observations on the Fig. 3 phase diagram (Sigma_e against R/h) with the
+    Eq. 3 lines at the fitted c1 (:func:`gsh_pypde.plotting.plot_phase_diagram`), the
+    band the lines sweep over the confidence interval, and the misclassified rows
+    ringed. Draws on ``ax`` or a new Figure, which it returns."""
+    obs = result.observations
+    r = np.array([o.R_over_h for o in obs])
+    s = np.array([o.sigma_e for o in obs])
+    lo, hi = result.interval
+    fig = plot_phase_diagram(
+        c1=result.c1,
+        R_over_h=(float(r.min()) / 1.5, float(r.max()) * 1.5),
+        sigma_max=float(s.max()) * 1.3,
+        points=[{"R_over_h": o.R_over_h, "sigma_e": o.sigma_e, "morphology": o.phase} for o in obs],
+        ax=ax,
+        title=_fit_title(result),
+    )
+    ax = ax if ax is not None else fig.axes[0]
+    if lo is not None and hi is not None:
+        rr = np.geomspace(float(r.min()) / 1.5, float(r.max()) * 1.5, 200)
+        b_lo, b_hi = theory.boundaries_eq3(1 / rr, hi), theory.boundaries_eq3(1 / rr, lo)
+        for i, key in enumerate(("hexagon_bistable", "bistable_labyrinth")):
+            label = f"lines for c1 in the {result.level:.0%} interval" if i == 0 else None
+            ax.fill_between(rr, b_lo[key], b_hi[key], color="0.5", alpha=0.3, lw=0, label=label)
+    wrong = result.misclassified
+    if wrong:
+        ax.scatter(
+            [o.R_over_h for o, _ in wrong],
+            [o.sigma_e for o, _ in wrong],
+            s=160,
+            facecolors="none",
+            edgecolors="k",
+            linewidths=1.5,
+            label=f"misclassified by Eq. 3 ({len(wrong)})",
+            zorder=4,
+        )
+    if float(s.max()) > LOG_SIGMA_RATIO * float(s.min()):
+        ax.set_yscale("log")
+        ax.set_ylim(float(s.min()) / 2.0, float(s.max()) * 2.0)
+        for line in ax.lines:  # the hysteresis limit is negative: not on a log axis
+            if np.all(np.asarray(line.get_ydata(), dtype=float) <= 0):
+                line.set_label("_nolegend_")
+    _radius_ticks(ax)
+    ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    return fig
+
+
+def _radius_ticks(ax) -> None:
+    """Ticks at 1, 2, 5 times powers of ten of R/h, no minor labels (the range of the
+    observations is often less than a decade)."""
+    lo, hi = ax.get_xlim()
+    decades = range(math.floor(math.log10(lo)), math.ceil(math.log10(hi)) + 1)
+    ticks = [m * 10.0**d for d in decades for m in (1, 2, 5) if lo <= m * 10.0**d <= hi]
+    ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
+    ax.xaxis.set_minor_formatter(NullFormatter())
+
+
+def _fit_title(result: FitC1Result) -> str:
+    lo, hi = (f"{e:.4g}" if e is not None else "unbounded" for e in result.interval)
+    return (
+        f"c1 = {result.c1:.4g} ({result.level:.0%} interval {lo} .. {hi}), "
+        f"{len(result.observations)} observations, {len(result.misclassified)} misclassified"
+    )
