@@ -513,6 +513,3 @@ def _log_result(result: FitC1Result) -> None:
             len(result.observations),
             VALIDITY_WARN,
         )
-
-
-# ---------------------------------------------------------------------- the figure
