@@ -616,6 +616,49 @@ def _curvature_ratio(radius: float, thickness: float, *, planar_hint: bool = Fal
     return thickness / R
 
 
+def _scene_kappa(scene: dict[str, Any]) -> float | None:
+    """h / R of a scene (None: planar), from kappa, R_over_h or radius and thickness."""
+    curv = [k for k in ("kappa", "R_over_h", "radius") if k in scene]
+    if len(curv) > 1:
+        raise ValueError(
+            f"give the curvature once: kappa, R_over_h or radius+thickness (got {curv})"
+        )
+    radius_phys = scene.get("radius")
+    thickness = scene.get("thickness")
+    if radius_phys is not None and thickness is None:
+        raise ValueError("radius needs thickness (same units) to give R/h")
+    kappa: float | None = None
+    if "kappa" in scene:
+        kappa = _check_range("kappa", scene["kappa"], lo=0.0, hi=1.0, lo_open=False)
+    elif "R_over_h" in scene:
+        kappa = 1.0 / _check_range("R_over_h", scene["R_over_h"], lo=1.0)
+    elif radius_phys is not None:
+        kappa = _curvature_ratio(radius_phys, _check_range("thickness", thickness, lo=0.0))
+
+    return kappa
+
+
+def _from_moduli(
+    scene: dict[str, Any], kappa: float | None, *, nu: float, sigma_e: float, c1: float
+) -> GSHParameters:
+    """The parameters of a scene given by the two moduli (and, optionally, h)."""
+    thickness = scene.get("thickness")
+    if "E_film" not in scene or "E_substrate" not in scene:
+        raise ValueError("E_film and E_substrate must be given together")
+    E_f = _check_range("E_film", scene["E_film"], lo=0.0)
+    E_s = _check_range("E_substrate", scene["E_substrate"], lo=0.0)
+    if E_s >= E_f:
+        raise ValueError(
+            f"E_substrate = {scene['E_substrate']!r} must be smaller than E_film = "
+            f"{scene['E_film']!r} (allowed: 0 < E_substrate < E_film)"
+        )
+    params = GSHParameters.from_dimensionless(
+        eta=3.0 * E_s / E_f, nu=nu, kappa=kappa or 0.0, sigma_e=sigma_e, c1=c1
+    )
+    h = None if thickness is None else _check_range("thickness", thickness, lo=0.0)
+    return dataclasses.replace(params, E_film=E_f, E_substrate=E_s, thickness=h)
+
+
 def params_from_scene(scene: dict[str, Any] | None = None) -> GSHParameters:
     """Build :class:`GSHParameters` from a flat scene description.
 
@@ -640,24 +683,7 @@ def params_from_scene(scene: dict[str, Any] | None = None) -> GSHParameters:
             f"unknown scene key(s) {', '.join(unknown)} (allowed: {', '.join(SCENE_KEYS)})"
         )
 
-    # curvature --------------------------------------------------------------
-    curv = [k for k in ("kappa", "R_over_h", "radius") if k in scene]
-    if len(curv) > 1:
-        raise ValueError(
-            f"give the curvature once: kappa, R_over_h or radius+thickness (got {curv})"
-        )
-    radius_phys = scene.get("radius")
-    thickness = scene.get("thickness")
-    if radius_phys is not None and thickness is None:
-        raise ValueError("radius needs thickness (same units) to give R/h")
-    kappa: float | None = None
-    if "kappa" in scene:
-        kappa = _check_range("kappa", scene["kappa"], lo=0.0, hi=1.0, lo_open=False)
-    elif "R_over_h" in scene:
-        kappa = 1.0 / _check_range("R_over_h", scene["R_over_h"], lo=1.0)
-    elif radius_phys is not None:
-        kappa = _curvature_ratio(radius_phys, _check_range("thickness", thickness, lo=0.0))
-
+    kappa = _scene_kappa(scene)
     coeffs = {k: scene[k] for k in _COEFF_KEYS if k in scene}
     material = [k for k in ("eta", "E_film", "E_substrate", "sigma_e", "c1") if k in scene]
     if coeffs:
@@ -678,20 +704,7 @@ def params_from_scene(scene: dict[str, Any] | None = None) -> GSHParameters:
     sigma_e = scene.get("sigma_e", 0.0)
     c1 = scene.get("c1", C1_DEFAULT)
     if "E_film" in scene or "E_substrate" in scene:
-        if "E_film" not in scene or "E_substrate" not in scene:
-            raise ValueError("E_film and E_substrate must be given together")
-        E_f = _check_range("E_film", scene["E_film"], lo=0.0)
-        E_s = _check_range("E_substrate", scene["E_substrate"], lo=0.0)
-        if E_s >= E_f:
-            raise ValueError(
-                f"E_substrate = {scene['E_substrate']!r} must be smaller than E_film = "
-                f"{scene['E_film']!r} (allowed: 0 < E_substrate < E_film)"
-            )
-        params = GSHParameters.from_dimensionless(
-            eta=3.0 * E_s / E_f, nu=nu, kappa=kappa or 0.0, sigma_e=sigma_e, c1=c1
-        )
-        h = None if thickness is None else _check_range("thickness", thickness, lo=0.0)
-        return dataclasses.replace(params, E_film=E_f, E_substrate=E_s, thickness=h)
+        return _from_moduli(scene, kappa, nu=nu, sigma_e=sigma_e, c1=c1)
     if "eta" not in scene:
         raise ValueError("the scene needs eta (or E_film and E_substrate) or raw coefficients")
     return GSHParameters.from_dimensionless(
