@@ -267,3 +267,22 @@ def test_continue_on_every_geometry(name, tmp_path, capsys, request):
     assert status == 0, err
     branch = json.loads(out)["branches"]["field"]
     assert branch["points"] >= 2 and summary["status"] != "failed"
+
+
+def test_spheroid_is_drawn_and_classified_as_a_surface():
+    """The spheroid geometry's fields are drawn in 3D (not as an image of their data)
+    and classified per curvature region, with no code for it outside its module."""
+    import numpy as np
+    import pde
+
+    from gsh_pypde import analyze, plotting
+
+    p = GSHParameters.from_coefficients(gamma0=-0.08, a=0.0151, c=0.0095, nu=0.5)
+    grid, _, _ = make_grid(p, "spheroid", axes=(12.0, 20.0))
+    x = grid.cell_coords if hasattr(grid, "cell_coords") else None
+    assert x is not None
+    u = pde.ScalarField(grid, np.cos(p.k_c * x[:, 2]))  # rings of latitude: stripes
+    fig = plotting.plot_run(u, title="rings")
+    assert any(ax.name == "3d" for ax in fig.axes)
+    result = analyze(u, wavelength=p.wavelength)
+    assert "|H|" in result.description and result.label == "labyrinth"
