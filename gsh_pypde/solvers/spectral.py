@@ -137,6 +137,9 @@ class SpectralETDSolver(SolverBase):
         stop_check: None, or a callable ``stop_check(t)`` polled after every step; when
             it returns a reason (a string) the stepper stops with
             :class:`~gsh_pypde.solvers.control.SimulationInterrupted`.
+        step_hook: None, or a callable ``step_hook(t, state)`` called after every
+            accepted step with the time and a function returning the state (a new
+            field, built only when called), e.g. to write wall-clock checkpoints.
         final_time: None (default: every segment the controller asks for, e.g. up to a
             tracker's time, ends exactly there), or the end of the whole run: adaptive
             steps may then pass the end of a segment by less than one step (the
@@ -186,6 +189,7 @@ class SpectralETDSolver(SolverBase):
         self.energy_check = bool(energy_check)
         self.threads = check_int("threads", threads, minimum=1)
         self.stop_check: Callable[[float], str | None] | None = None
+        self.step_hook: Callable[[float, Callable[[], ScalarField]], None] | None = None
         self.final_time: float | None = None
         self._err_prev = 1.0
         self._restored: dict[str, float] | None = None
@@ -302,6 +306,8 @@ class SpectralETDSolver(SolverBase):
 
     def _interrupt(self, s: _Setup, state: ScalarField, c: np.ndarray, t: float) -> None:
         """Raise SimulationInterrupted if the stop check asks for it (state stored)."""
+        if self.step_hook is not None:
+            self.step_hook(t, lambda: ScalarField(s.grid, s.basis.backward(c), label=state.label))
         if self.stop_check is None:
             return
         why = self.stop_check(t)

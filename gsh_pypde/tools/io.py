@@ -12,17 +12,39 @@
 * :class:`Journal`: an append-only JSON-lines log, flushed and fsynced row by row; on
   opening, a last line cut short by a kill is removed, so the next row starts on a line
   of its own.
+* :class:`DirectoryLock`: one writer per output directory (an exclusive ``flock`` on a
+  hidden lock file holding the writer's PID); a second command is refused at once.
+* :class:`Generation` and :func:`recover_output_dir`: files that belong together are
+  written as one generation (staged, fsynced, renamed, then ``manifest.json``), so that
+  after a kill at any instant the directory holds the previous generation or the new
+  one, never a mix; :func:`recover_output_dir` completes a commit a kill cut short and
+  removes the temporary files of writes that were cut short.
+* :func:`read_json_record`, :func:`read_csv_rows`, :func:`read_field`: files read back,
+  with one-line ValueErrors naming a damaged file and what to do about it.
+* :class:`CannotWriteError` and :func:`writes_to`: a full disk or a permission error
+  while writing becomes one error naming the directory (exit status 4).
+* :func:`write_point`: the fault-injection hook of the tests (environment variable
+  :data:`FAULT_ENV`), called at every write point.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
+import errno
+import fcntl
 import hashlib
+import io
+import itertools
 import json
+import logging
 import math
 import os
-from collections.abc import Iterable, Sequence
+import re
+import shutil
+import signal
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -31,19 +53,33 @@ import numpy as np
 from pde import ScalarField
 
 __all__ = [
+    "FAULT_ENV",
+    "LOCK_FILE",
+    "MANIFEST",
+    "CannotWriteError",
+    "DirectoryLock",
+    "Generation",
     "Journal",
     "claim_output_dir",
     "jsonable",
     "prepare_output_dir",
+    "read_csv_rows",
     "read_field",
     "read_field_attrs",
+    "read_json_record",
+    "read_manifest",
+    "recover_output_dir",
     "settings_digest",
     "write_csv_atomic",
     "write_field",
     "write_figure",
     "write_json_atomic",
+    "write_point",
     "write_text_atomic",
+    "writes_to",
 ]
+
+_logger = logging.getLogger(__name__)
 
 #: HDF5 attribute holding the simulated time of a stored field.
 TIME_ATTRIBUTE = "gsh_t"
@@ -75,16 +111,88 @@ def jsonable(obj: Any) -> Any:
     return str(obj)
 
 
+# ---------------------------------------------------------------------- write points
+#: Fault injection for tests: ``"kill@N"`` kills this process with SIGKILL at its Nth
+#: write point, ``"enospc@N"`` raises "No space left on device" there, ``"eacces@N"``
+#: "Permission denied". Write points are counted from 1 per process
+#: (:func:`reset_write_points` restarts the count).
+FAULT_ENV = "GSH_PYPDE_FAULT"
+
+_write_counter = itertools.count(1)
+_FAULTS = {"enospc": errno.ENOSPC, "eacces": errno.EACCES}
+
+
+def reset_write_points() -> None:
+    """Count write points from 1 again (for a test's forked child process)."""
+    global _write_counter
+    _write_counter = itertools.count(1)
+
+
+def write_point(label: str) -> int:
+    """One write point passed (a file written, renamed or a record committed): its
+    number. Under :data:`FAULT_ENV` the chosen point kills the process or raises."""
+    n = next(_write_counter)
+    spec = os.environ.get(FAULT_ENV)
+    if spec:
+        action, _, at = spec.partition("@")
+        if at.strip().isdigit() and int(at) == n:
+            if action == "kill":
+                os.kill(os.getpid(), signal.SIGKILL)
+            code = _FAULTS.get(action, errno.EIO)
+            raise OSError(code, f"{os.strerror(code)} (injected at write point {n}: {label})")
+    return n
+
+
+# ---------------------------------------------------------------------- atomic writes
+#: temporary files of this module: ``.<name>.tmp<pid>[<suffix>]``
+_TMP_PATTERN = re.compile(r"^\..+\.tmp\d+(\.\w+)?$")
+
+
 def _tmp_path(path: Path) -> Path:
-    return path.with_name(f".{path.name}.tmp{os.getpid()}")
+    return path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
+
+
+def _fsync_dir(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _fsync_file(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+@contextlib.contextmanager
+def _atomic(path: str | os.PathLike) -> Iterator[Path]:
+    """Yield a temporary path next to ``path``; on success it is fsynced and moved
+    onto ``path``, on failure removed."""
+    path = Path(path)
+    tmp = _tmp_path(path)
+    try:
+        yield tmp
+        _fsync_file(tmp)
+        write_point(f"wrote {path.name}")
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def _write_bytes(fh_path: Path, data: bytes) -> None:
+    with open(fh_path, "wb") as fh:
+        fh.write(data)
 
 
 def write_text_atomic(path: str | os.PathLike, text: str) -> None:
-    """Write ``text`` to ``path`` atomically."""
-    path = Path(path)
-    tmp = _tmp_path(path)
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    """Write ``text`` to ``path`` atomically (temporary file, fsync, rename)."""
+    with _atomic(path) as tmp:
+        _write_bytes(tmp, text.encode())
 
 
 def settings_digest(settings: Any) -> str:
@@ -103,58 +211,120 @@ def write_csv_atomic(
     path: str | os.PathLike, rows: Iterable[dict[str, Any]], columns: Sequence[str]
 ) -> None:
     """Write rows (dicts) as CSV with a header; missing or None values are empty."""
-    path = Path(path)
-    tmp = _tmp_path(path)
-    with tmp.open("w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(columns), extrasaction="ignore")
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({c: "" if row.get(c) is None else row.get(c) for c in columns})
-    os.replace(tmp, path)
+    buf = io.StringIO(newline="")
+    writer = csv.DictWriter(buf, fieldnames=list(columns), extrasaction="ignore")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({c: "" if row.get(c) is None else row.get(c) for c in columns})
+    write_text_atomic(path, buf.getvalue())
 
 
 def write_figure(fig: Any, path: str | os.PathLike, *, dpi: float | str = "figure") -> None:
     """Save a matplotlib figure atomically (format from the suffix of ``path``), at the
     figure's own dpi unless ``dpi`` is given."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
-    fig.savefig(tmp, dpi=dpi, bbox_inches="tight")
-    os.replace(tmp, path)
+    buf = io.BytesIO()
+    fig.savefig(buf, format=Path(path).suffix.lstrip(".") or "png", dpi=dpi, bbox_inches="tight")
+    with _atomic(path) as tmp:
+        _write_bytes(tmp, buf.getvalue())
 
 
 def write_field(
     state: Any, path: str | os.PathLike, t: float, attrs: dict[str, float] | None = None
 ) -> None:
     """Write a py-pde field with its time (HDF5 attribute ``gsh_t``) and optional
-    numeric attributes (stored as ``gsh_<name>``), atomically."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}.h5")
-    state.to_file(str(tmp))
-    with h5py.File(tmp, "a") as fh:
+    numeric attributes (stored as ``gsh_<name>``), atomically.
+
+    The HDF5 file is built in memory and written as bytes, so that a full disk gives an
+    ordinary OSError (the HDF5 library itself does not always survive one)."""
+    buf = io.BytesIO()
+    with h5py.File(buf, "w") as fh:
+        state._write_hdf_dataset(fh)  # what ScalarField.to_file writes
         fh.attrs[TIME_ATTRIBUTE] = float(t)
         for key, value in (attrs or {}).items():
             fh.attrs[f"gsh_{key}"] = float(value)
-    os.replace(tmp, path)
+    with _atomic(path) as tmp:
+        _write_bytes(tmp, buf.getvalue())
+
+
+# ---------------------------------------------------------------------- reading back
+def damaged(path: str | os.PathLike, what: str, fix: str | None = None) -> ValueError:
+    """The one-line error of a damaged file: which, what is wrong, what to do."""
+    advice = fix or "move it away, or delete the directory to start afresh"
+    return ValueError(f"{str(path)!r} is damaged ({what}): {advice}")
 
 
 def read_field(path: str | os.PathLike) -> tuple[Any, float]:
-    """Read a field written by :func:`write_field`: ``(ScalarField, t)``."""
-    state = ScalarField.from_file(str(path))
-    with h5py.File(path, "r") as fh:
-        t = float(fh.attrs.get(TIME_ATTRIBUTE, 0.0))
+    """Read a field written by :func:`write_field`: ``(ScalarField, t)``.
+
+    ValueError naming the file when it is missing, truncated or not such a field."""
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"the field file {str(p)!r} does not exist")
+    try:
+        state = ScalarField.from_file(str(p))
+        with h5py.File(p, "r") as fh:
+            t = float(fh.attrs.get(TIME_ATTRIBUTE, 0.0))
+    except Exception as err:  # noqa: BLE001 - h5py and py-pde raise many kinds
+        raise damaged(p, f"not a readable field file: {_first_line(err)}") from None
+    if not isinstance(state, ScalarField) or not math.isfinite(t):
+        raise damaged(p, "not a scalar field with a finite time")
     return state, t
 
 
 def read_field_attrs(path: str | os.PathLike) -> dict[str, float]:
     """The numeric attributes given to :func:`write_field` (without the ``gsh_`` prefix)."""
-    with h5py.File(path, "r") as fh:
-        return {
-            k[4:]: float(v)
-            for k, v in fh.attrs.items()
-            if k.startswith("gsh_") and k != TIME_ATTRIBUTE
-        }
+    try:
+        with h5py.File(path, "r") as fh:
+            return {
+                k[4:]: float(v)
+                for k, v in fh.attrs.items()
+                if k.startswith("gsh_") and k != TIME_ATTRIBUTE
+            }
+    except Exception as err:  # noqa: BLE001 - h5py raises many kinds
+        raise damaged(path, f"not a readable field file: {_first_line(err)}") from None
 
 
+def _first_line(err: BaseException) -> str:
+    text = str(err).strip().splitlines()
+    return f"{type(err).__name__}: {text[0]}" if text else type(err).__name__
+
+
+def read_json_record(path: str | os.PathLike, fix: str | None = None) -> dict[str, Any]:
+    """A JSON object from ``path``; ValueError naming the file when it is not one."""
+    p = Path(path)
+    try:
+        obj = json.loads(p.read_bytes().decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise damaged(p, f"not JSON: {_first_line(err)}", fix) from None
+    if not isinstance(obj, dict):
+        raise damaged(p, f"a JSON {type(obj).__name__}, not an object", fix)
+    return obj
+
+
+def read_csv_rows(
+    path: str | os.PathLike, columns: Sequence[str], fix: str | None = None
+) -> list[dict[str, float]]:
+    """Rows of a numeric CSV file with at least ``columns`` (empty cells: nan);
+    ValueError naming the file, the line and the column of a bad cell."""
+    p = Path(path)
+    try:
+        text = p.read_bytes().decode("utf-8")
+    except UnicodeDecodeError:
+        raise damaged(p, "not a text file", fix) from None
+    reader = csv.DictReader(io.StringIO(text, newline=""))
+    missing = [c for c in columns if c not in (reader.fieldnames or [])]
+    if missing:
+        raise damaged(p, f"no column(s) {', '.join(missing)} in its header", fix)
+    rows = []
+    for row in reader:
+        try:
+            rows.append({k: float(v) if v != "" else math.nan for k, v in row.items()})
+        except (TypeError, ValueError):
+            raise damaged(p, f"line {reader.line_num} is not a row of numbers", fix) from None
+    return rows
+
+
+# ---------------------------------------------------------------------- directories
 def prepare_output_dir(path: str | os.PathLike, *, create_parents: bool = False) -> Path:
     """Create (or accept) an output directory; ValueError with one line otherwise.
 
@@ -162,7 +332,14 @@ def prepare_output_dir(path: str | os.PathLike, *, create_parents: bool = False)
     unless ``create_parents``, a path whose parent directory does not exist (a typo
     there would otherwise scatter runs into new directories).
     """
+    if not isinstance(path, (str, os.PathLike)):
+        raise ValueError(f"out must be a directory path (a str or Path), got {path!r}")
     out = Path(path)
+    if out.is_symlink() and not out.exists():
+        raise ValueError(
+            f"the output path {str(out)!r} is a symbolic link to {os.readlink(out)!r}, which "
+            "does not exist (create its target, or choose another path)"
+        )
     if out.exists() and not out.is_dir():
         raise ValueError(f"the output path {str(out)!r} is a file, not a directory")
     if not out.exists():
@@ -204,14 +381,11 @@ def claim_output_dir(
     path = out / name
     mine = jsonable(settings)
     if path.is_file():
-        try:
-            old = json.loads(path.read_text())
-            old_kind, old_settings = old["kind"], old["settings"]
-        except (json.JSONDecodeError, KeyError, TypeError):
-            raise ValueError(
-                f"{str(path)!r} is not a {kind} record of this version (or not one at "
-                "all); choose another output directory"
-            ) from None
+        fix = "move it away, or choose another output directory"
+        old = read_json_record(path, fix)
+        if "kind" not in old or "settings" not in old:
+            raise damaged(path, f"not a {kind} record of this version", fix)
+        old_kind, old_settings = old["kind"], old["settings"]
         if old_kind != kind:
             raise ValueError(
                 f"{str(out)!r} holds a {old_kind}, not a {kind}; choose another output directory"
@@ -240,6 +414,240 @@ def claim_output_dir(
     return old
 
 
+# ---------------------------------------------------------------------- one writer
+#: The lock file of an output directory (hidden: :func:`claim_output_dir` ignores it).
+LOCK_FILE = ".gsh-pypde.lock"
+
+
+class DirectoryLock:
+    """One writer per output directory: an exclusive ``fcntl.flock`` on ``LOCK_FILE``.
+
+    Args:
+        out: the directory (it must exist).
+
+    Entering takes the lock or raises ValueError at once, naming the PID that holds it.
+    The kernel releases a flock when its holder dies, so the lock of a killed command
+    is taken over by the next one (the file only records the PID for the message).
+    Leaving removes the lock file and releases the lock. Two locks on one directory
+    exclude each other also within one process (each opens the file anew).
+    """
+
+    def __init__(self, out: str | os.PathLike):
+        self.out = Path(out)
+        self.path = self.out / LOCK_FILE
+        self._fd: int | None = None
+
+    def acquire(self) -> None:
+        while True:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                holder = os.pread(fd, 32, 0).decode(errors="replace").strip()
+                os.close(fd)
+                who = f"PID {holder}" if holder.isdigit() else "another process"
+                raise ValueError(
+                    f"the output directory {str(self.out)!r} is in use by another command "
+                    f"({who}); wait until it ends, or choose another output directory"
+                ) from None
+            try:  # its previous holder may have removed the file between open and flock
+                st, mine = os.stat(self.path), os.fstat(fd)
+                same = (st.st_dev, st.st_ino) == (mine.st_dev, mine.st_ino)
+            except FileNotFoundError:
+                same = False
+            if same:
+                break
+            os.close(fd)
+        old = os.pread(fd, 32, 0).decode(errors="replace").strip()
+        if old:
+            _logger.info("%s: took over the lock of PID %s, which has ended", self.out, old)
+        with contextlib.suppress(OSError):  # a full disk: the lock holds all the same
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        self._fd = fd
+
+    def release(self) -> None:
+        if self._fd is None:
+            return
+        with contextlib.suppress(OSError):
+            os.unlink(self.path)
+        os.close(self._fd)
+        self._fd = None
+
+    def __enter__(self) -> DirectoryLock:
+        self.acquire()
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.release()
+
+
+# ---------------------------------------------------------------------- generations
+#: The record of the current generation of an output directory, written last.
+MANIFEST = "manifest.json"
+_PENDING = ".manifest.pending.json"
+_STAGING = ".staging-"
+_stage_counter = itertools.count()
+
+
+def read_manifest(out: str | os.PathLike) -> dict[str, Any]:
+    """The manifest of ``out`` (empty before the first generation)."""
+    path = Path(out) / MANIFEST
+    return read_json_record(path) if path.is_file() else {}
+
+
+class Generation:
+    """Files written together: all of them or none become the directory's current state.
+
+    Usage::
+
+        with Generation(out, remove=["summary.json"]) as gen:
+            write_field(state, gen.path("checkpoint.h5"), t)
+            write_csv_atomic(gen.path("timeseries.csv"), rows, columns)
+            gen.commit({"t": t})
+
+    Files are written (and fsynced) into a hidden staging directory. :meth:`commit`
+    writes the pending record (the commit point), moves the files into place, removes
+    the files of ``remove`` (outputs of an earlier generation that the new one makes
+    stale), writes :data:`MANIFEST` with the generation's number, files and ``record``,
+    and then drops the pending record. A kill before the commit point leaves the old
+    generation (the staging directory is removed by :func:`recover_output_dir`); a kill
+    after it is completed by :func:`recover_output_dir`. Leaving the block with an
+    exception before the commit removes the staged files.
+    """
+
+    def __init__(self, out: str | os.PathLike, *, remove: Sequence[str] = ()):
+        self.out = Path(out)
+        self.staging = self.out / f"{_STAGING}{os.getpid()}-{next(_stage_counter)}"
+        self.remove = list(remove)
+        self._names: list[str] = []
+        self._committed = False
+
+    def __enter__(self) -> Generation:
+        self.staging.mkdir()
+        return self
+
+    def path(self, name: str) -> Path:
+        """Where to write the file ``name`` of this generation (a plain file name)."""
+        if Path(name).name != name:
+            raise ValueError(f"a generation holds plain file names, got {name!r}")
+        self._names.append(name)
+        return self.staging / name
+
+    def commit(self, record: dict[str, Any] | None = None) -> int:
+        """Make the staged files the current generation; its number."""
+        number = int(read_manifest(self.out).get("generation", 0)) + 1
+        files = [n for n in dict.fromkeys(self._names) if (self.staging / n).is_file()]
+        pending = {
+            "generation": number,
+            "staging": self.staging.name,
+            "files": files,
+            "remove": [n for n in self.remove if n not in files],
+            "record": jsonable(record or {}),
+        }
+        _fsync_dir(self.staging)
+        write_json_atomic(self.out / _PENDING, pending)
+        _fsync_dir(self.out)
+        self._committed = True
+        _apply(self.out, pending)
+        return number
+
+    def __exit__(self, exc_type: Any, *exc: Any) -> None:
+        if not self._committed:
+            shutil.rmtree(self.staging, ignore_errors=True)
+
+
+def _apply(out: Path, pending: dict[str, Any]) -> None:
+    """Move a pending generation into place (again, after a kill: each step is
+    idempotent) and write its manifest."""
+    staging = out / str(pending["staging"])
+    for name in pending["files"]:
+        if (staging / name).is_file():
+            os.replace(staging / name, out / name)
+            write_point(f"moved {name}")
+    for name in pending["remove"]:
+        (out / name).unlink(missing_ok=True)
+    _fsync_dir(out)
+    manifest = {
+        "generation": pending["generation"],
+        "files": pending["files"],
+        **pending["record"],
+    }
+    write_json_atomic(out / MANIFEST, manifest)
+    (out / _PENDING).unlink(missing_ok=True)
+    shutil.rmtree(staging, ignore_errors=True)
+
+
+def recover_output_dir(out: str | os.PathLike) -> None:
+    """Complete a generation whose commit a kill cut short, drop staged files that were
+    never committed and the temporary files of writes cut short (here and one level of
+    subdirectories). Call it holding the directory's :class:`DirectoryLock`."""
+    out = Path(out)
+    pending = out / _PENDING
+    if pending.is_file():
+        try:
+            record = read_json_record(pending)
+            _apply(out, record)
+            _logger.info("%s: completed generation %s (a kill cut its commit short)",
+                         out, record["generation"])  # fmt: skip
+        except (ValueError, KeyError, TypeError):
+            # a pending record is written atomically; one that cannot be read is
+            # not a commit point: the old generation stands
+            pending.unlink(missing_ok=True)
+    for p in [out, *(d for d in out.iterdir() if d.is_dir() and not d.is_symlink())]:
+        for f in p.iterdir():
+            if f.name.startswith(_STAGING) and f.is_dir():
+                shutil.rmtree(f, ignore_errors=True)
+            elif _TMP_PATTERN.match(f.name) and f.is_file():
+                f.unlink(missing_ok=True)
+
+
+# ---------------------------------------------------------------------- cannot write
+#: errno values that mean "this directory cannot take the files" (full disk, quota,
+#: permissions, a read-only file system, a file too large, an I/O error)
+WRITE_ERRNOS = frozenset(
+    {errno.ENOSPC, errno.EDQUOT, errno.EACCES, errno.EPERM, errno.EROFS, errno.EFBIG, errno.EIO}
+)
+
+
+class CannotWriteError(OSError):
+    """A command could not write its files (full disk, permissions): exit status 4.
+
+    The output directory keeps its last complete generation; the message names the
+    directory and what to do."""
+
+
+def is_write_error(err: BaseException) -> bool:
+    """Whether ``err`` is an OSError of :data:`WRITE_ERRNOS` (h5py's included)."""
+    if isinstance(err, CannotWriteError):
+        return True
+    if not isinstance(err, OSError):
+        return False
+    if err.errno in WRITE_ERRNOS:
+        return True
+    text = str(err)  # h5py puts the errno into its message only
+    return any(f"errno = {code}," in text for code in WRITE_ERRNOS)
+
+
+@contextlib.contextmanager
+def writes_to(out: Path | None, what: str = "the command") -> Iterator[None]:
+    """Turn a write error in the block into one :class:`CannotWriteError` naming ``out``
+    (other errors pass through)."""
+    try:
+        yield
+    except OSError as err:
+        if out is None or isinstance(err, CannotWriteError) or not is_write_error(err):
+            raise
+        reason = err.strerror or _first_line(err)
+        where = f" ({Path(err.filename).name})" if err.filename else ""
+        raise CannotWriteError(
+            err.errno,
+            f"cannot write in {str(out)!r}{where}: {reason}; {what} stopped and the directory "
+            "keeps its last complete state: free space (or fix the permissions) and run the "
+            "same command again to resume",
+        ) from None
+
+
 class Journal:
     """Append-only JSON-lines file of result rows (dicts).
 
@@ -248,7 +656,8 @@ class Journal:
 
     Opening repairs a file whose last line was cut short by a kill: the partial line is
     truncated away, so that it neither hides the rows after it nor gets the next row
-    glued to it. :meth:`rows` skips lines that are not JSON objects.
+    glued to it. :meth:`rows` skips lines that are not JSON objects (also bytes that
+    are not text).
     """
 
     def __init__(self, path: str | os.PathLike):
@@ -268,21 +677,31 @@ class Journal:
         """All complete rows, in file order."""
         if not self.path.is_file():
             return []
-        out = []
-        for line in self.path.read_text().splitlines():
+        out, skipped = [], 0
+        for line in self.path.read_bytes().splitlines():
             if not line.strip():
                 continue
             try:
-                row = json.loads(line)
-            except json.JSONDecodeError:
-                continue
+                row = json.loads(line.decode("utf-8"))
+            except (UnicodeDecodeError, json.JSONDecodeError):
+                row = None
             if isinstance(row, dict):
                 out.append(row)
+            else:
+                skipped += 1
+        if skipped:
+            _logger.warning(
+                "%s: %d line(s) that are not rows were skipped (their results run again)",
+                self.path,
+                skipped,
+            )
         return out
 
     def append(self, row: dict[str, Any]) -> None:
         """Append one row and force it to disk."""
+        line = json.dumps(jsonable(row), allow_nan=False) + "\n"
         with self.path.open("a") as fh:
-            fh.write(json.dumps(jsonable(row), allow_nan=False) + "\n")
+            fh.write(line)
             fh.flush()
             os.fsync(fh.fileno())
+        write_point(f"appended to {self.path.name}")

@@ -40,8 +40,6 @@ the command line.
 
 from __future__ import annotations
 
-import csv
-import json
 import logging
 import math
 import os
@@ -71,16 +69,23 @@ from ..parameters import (
 from ..pde import GSHPDE
 from ..solvers.spectral import SPARSE_DEFAULT_SCHEME
 from ..tools.io import (
+    DirectoryLock,
+    Generation,
     claim_output_dir,
+    damaged,
     jsonable,
     prepare_output_dir,
+    read_csv_rows,
     read_field,
     read_field_attrs,
+    read_json_record,
+    recover_output_dir,
     settings_digest,
     write_csv_atomic,
     write_field,
     write_figure,
     write_json_atomic,
+    writes_to,
 )
 from ..tools.validation import (
     check_choice,
@@ -104,6 +109,7 @@ from .simulate import (
     SolverOptions,
     evolve,
     make_grid,
+    make_solver,
     preset,
     random_state,
 )
@@ -154,6 +160,12 @@ _CONFIG_FILE = "config.json"
 _CHECKPOINT_FILE = "checkpoint.h5"
 _SERIES_FILE = "timeseries.csv"
 _SUMMARY_FILE = "summary.json"
+#: outputs of a finished (or stopped) leg that a newer checkpoint makes stale
+_LEG_OUTPUTS = (_SUMMARY_FILE, "field.h5", "field.png", "field.vtu")
+#: the run's totals over its legs, kept in the checkpoint's attributes
+_TOTALS = ("steps", "wall_time_s", "legs")
+#: Default wall-clock interval of checkpoints (:attr:`RunConfig.checkpoint_every`), s.
+CHECKPOINT_EVERY = 180.0
 _FILES = {
     "summary": _SUMMARY_FILE,
     "field": "field.h5",
@@ -205,6 +217,9 @@ class RunConfig:
             of the settings a resumed run must share.
         threads: threads of the transforms (FFTs, spherical harmonic transforms), >= 1
             (default 1); not part of the settings a resumed run must share.
+        checkpoint_every: wall-clock seconds between checkpoints, besides the one every
+            t_end / 50 of simulated time (default :data:`CHECKPOINT_EVERY`); not part of
+            the settings a resumed run must share.
     """
 
     scene: dict[str, Any] = field(default_factory=dict)
@@ -232,6 +247,7 @@ class RunConfig:
     accuracy: str | None = None
     max_wall: float | None = None
     threads: int = 1
+    checkpoint_every: float | None = None
     eta: InitVar[float | None] = None
     E_film: InitVar[float | None] = None
     E_substrate: InitVar[float | None] = None
@@ -271,7 +287,7 @@ class RunConfig:
         self._check_options()
 
     def _check_numbers(self) -> None:
-        for name in ("t_end", "dt", "max_wall"):
+        for name in ("t_end", "dt", "max_wall", "checkpoint_every"):
             if getattr(self, name) is not None:
                 check_positive(name, getattr(self, name))
         for name in ("size", "R1", "R2", "capsule_radius", "capsule_length", "scale"):
@@ -405,7 +421,8 @@ class RunConfig:
         return s
 
     def identity(self) -> dict[str, Any]:
-        """The settings a resumed run must share (all but t_end, max_wall, threads).
+        """The settings a resumed run must share (all but t_end, max_wall, threads and
+        checkpoint_every).
 
         The settings only surfaces have (:data:`_SURFACE_FIELDS`) are left out while at
         their defaults, so the identity of a planar, sphere or torus run is the same as
@@ -414,6 +431,7 @@ class RunConfig:
         d.pop("t_end")
         d.pop("max_wall")
         d.pop("threads")
+        d.pop("checkpoint_every")
         for key, default in _SURFACE_FIELDS.items():
             if d[key] == default:
                 d.pop(key)
@@ -488,19 +506,32 @@ def load_scene_file(path: str | os.PathLike) -> dict[str, Any]:
 
 # ---------------------------------------------------------------------- pieces
 class _CheckpointTracker(TrackerBase):
-    """Stores the state, the step controller and the series so far."""
+    """Stores the state, the step controller, the run's totals and the series so far,
+    as one generation, at its interrupts and (:meth:`on_step`, called after every step
+    by the spectral solver) once ``every`` wall-clock seconds have passed."""
 
     name = "gsh_checkpoint"
 
-    def __init__(self, out: Path, series: list, solver_state: Any, interrupts: Any):
+    def __init__(self, out: Path, series: Any, attrs: Any, interrupts: Any, every: float):
         super().__init__(interrupts=interrupts)
-        self.out, self.series, self.solver_state = out, series, solver_state
+        self.out, self.series, self.attrs, self.every = out, series, attrs, every
+        self._last = time.monotonic()
 
     def handle(self, field: Any, t: float) -> None:
-        if not on_schedule(self, t):
-            return
-        write_field(field, self.out / _CHECKPOINT_FILE, t, self.solver_state())
-        write_csv_atomic(self.out / _SERIES_FILE, self.series(), COLUMNS)
+        if on_schedule(self, t):
+            self.write(field, t)
+
+    def on_step(self, t: float, state: Any) -> None:
+        if time.monotonic() - self._last >= self.every:
+            self.write(state(), t)
+
+    def write(self, field: Any, t: float) -> None:
+        # the outputs of an earlier leg (its summary, field, figure) are stale now
+        with Generation(self.out, remove=_LEG_OUTPUTS) as gen:
+            write_field(field, gen.path(_CHECKPOINT_FILE), t, self.attrs())
+            write_csv_atomic(gen.path(_SERIES_FILE), self.series(), COLUMNS)
+            gen.commit({"t": t, "status": "running"})
+        self._last = time.monotonic()
 
 
 def _build(config: RunConfig) -> tuple[GSHParameters, Any, dict, dict, list[str], list[str]]:
@@ -559,29 +590,31 @@ def surface_curvature_note(params: GSHParameters, grid: Any) -> str | None:
 
 
 def _resume(config: RunConfig, out: Path | None, grid: Any):
-    """``(state, t_start, previous rows, controller state)`` from a checkpoint, if any."""
+    """``(state, t_start, previous rows, controller state, totals)`` from a checkpoint,
+    if any (totals: steps, wall time and legs of the run so far)."""
     if out is None:
-        return None, 0.0, [], None
-    state, t_start, rows, ctrl = None, 0.0, [], None
+        return None, 0.0, [], None, {}
+    state, t_start, rows, ctrl, totals = None, 0.0, [], None, {}
     extra = {"t_end": config.end_time}  # a later t_end continues the same run
     if claim_output_dir(out, _CONFIG_FILE, "run", config.identity(), extra) is not None:
         ck = out / _CHECKPOINT_FILE
         if ck.is_file():
             state, t_start = read_field(ck)
-            ctrl = read_field_attrs(ck) or None
+            ctrl = read_field_attrs(ck)
+            totals = {k: ctrl.pop(k) for k in _TOTALS if k in ctrl}
+            ctrl = ctrl or None
             # the row at t_start itself is kept: the resumed series goes on after it
             rows = [r for r in _read_series(out / _SERIES_FILE) if r["t"] <= t_start]
             _logger.info("resuming from t = %g (%s)", t_start, ck)
             if state.grid != grid:
-                raise ValueError(f"the checkpoint in {str(out)!r} does not match the grid")
-    return state, t_start, rows, ctrl
+                raise damaged(ck, "its grid is not the grid of these settings")
+    return state, t_start, rows, ctrl, totals
 
 
 def _read_series(path: Path) -> list[dict[str, float]]:
     if not path.is_file():
         return []
-    with path.open(newline="") as fh:
-        return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(fh)]
+    return read_csv_rows(path, COLUMNS)
 
 
 def _morphology(state: Any, params: GSHParameters) -> dict[str, Any]:
@@ -620,8 +653,11 @@ def run_scene(
     """Run one scene; write its files to ``out`` (None: keep everything in memory).
 
     Resumes from ``out/checkpoint.h5`` when ``out/config.json`` holds the same settings.
-    Raises ValueError for bad settings or an unusable ``out``; a blow-up, a signal or
-    the time limit do not raise but end with their status (module docstring).
+    Raises ValueError for bad settings or an unusable ``out`` (also one that another
+    command is writing), :class:`~gsh_pypde.tools.io.CannotWriteError` when the files
+    cannot be written (a full disk: the directory keeps its last complete state); a
+    blow-up, a signal or the time limit do not raise but end with their status (module
+    docstring).
     ``monitor`` may be given to control the run from outside (e.g. a test asking it to
     stop); otherwise one is made with ``config.max_wall`` and ``progress``.
     ``create_parents=False`` refuses an ``out`` whose parent directory does not exist (the
@@ -632,14 +668,29 @@ def run_scene(
     steps pass the times of the run's own series and checkpoints (fewer steps); with
     them, steps end on every tracker time, so that a movie's frames are at their times.
     """
-    config = config or RunConfig()
+    if config is None:
+        config = RunConfig()
+    if not isinstance(config, RunConfig):
+        raise ValueError(f"config must be a RunConfig, got {type(config).__name__} {config!r}")
+    if monitor is not None and not isinstance(monitor, RunMonitor):
+        raise ValueError(f"monitor must be a RunMonitor, got {type(monitor).__name__}")
     # the scene and the grid first: bad input leaves no (empty) output directory behind
-    params, grid, model, resolution, warns, notes = _build(config)
-    out_dir = prepare_output_dir(out, create_parents=create_parents) if out is not None else None
+    built = _build(config)
+    if out is None:
+        return _run(config, None, built, progress, monitor, trackers)
+    out_dir = prepare_output_dir(out, create_parents=create_parents)
+    with DirectoryLock(out_dir), writes_to(out_dir, "the run"):
+        recover_output_dir(out_dir)
+        return _run(config, out_dir, built, progress, monitor, trackers)
+
+
+def _run(config, out_dir, built, progress, monitor, trackers) -> RunResult:
+    """:func:`run_scene` after the checks, holding the output directory."""
+    params, grid, model, resolution, warns, notes = built
     eq = GSHPDE(params, local_b=config.local_b)
     if config.local_b:
         model["terms"] = [t for t in model["terms"] if t != "b"] + ["b local (SI Eq. 33c)"]
-    state, t_start, previous, ctrl = _resume(config, out_dir, grid)
+    state, t_start, previous, ctrl, totals = _resume(config, out_dir, grid)
     if state is None:
         state = random_state(grid, config.initial_noise, config.seed)
     done = _finished_summary(out_dir, t_start, config.end_time)
@@ -660,15 +711,17 @@ def run_scene(
     extra = _extra_trackers(trackers, eq)
     trackers = [energy, *extra]
     solver: list[Any] = []  # filled by evolve: checkpoints save its step controller
+    wall0 = time.perf_counter()
+    checkpoints = None
     if out_dir is not None:
-        trackers.append(
-            _CheckpointTracker(
-                out_dir,
-                lambda: previous + energy.data,
-                lambda: getattr(solver[0], "controller_state", {}) if solver else {},
-                AnchoredInterrupts(t_end / 50, include_start=False),
-            )
+        checkpoints = _CheckpointTracker(
+            out_dir,
+            lambda: previous + energy.data,
+            lambda: _checkpoint_attrs(solver, totals, wall0),
+            AnchoredInterrupts(t_end / 50, include_start=False),
+            every=CHECKPOINT_EVERY if config.checkpoint_every is None else config.checkpoint_every,
         )
+        trackers.append(checkpoints)
     if monitor is None:
         monitor = RunMonitor(
             t_start,
@@ -678,7 +731,12 @@ def run_scene(
             what_to_change="max_wall (--max-wall SECONDS, resumable), a smaller t_end, "
             "accuracy 'draft', or a larger R/h",
         )
-    wall0 = time.perf_counter()
+
+    def on_solver(new: Any) -> None:
+        solver.append(new)
+        if checkpoints is not None and hasattr(new, "step_hook"):
+            new.step_hook = checkpoints.on_step  # the wall-clock checkpoints
+
     # the files are written under the monitor too: a signal while they are written
     # waits until they are complete instead of cutting summary.json away
     with monitor:
@@ -695,7 +753,7 @@ def run_scene(
                 # the series and checkpoints take the times reached; extra trackers
                 # (movie frames, live views, the caller's) get their exact times
                 exact_times=bool(extra),
-                on_solver=solver.append,
+                on_solver=on_solver,
             )
             # a run that stopped between two rows of its series ends it with its last
             # state (the one field.h5 and the checkpoint hold)
@@ -704,9 +762,9 @@ def run_scene(
                 energy.record(evo.state, evo.t)
         else:
             _logger.info("already at t = %g >= t_end = %g: nothing to do", t_start, t_end)
-            evo = _nothing_to_do(state, t_start)
+            evo = _nothing_to_do(eq, state, t_start, options, ctrl)
         summary = _summary(config, params, eq, evo, model, resolution, warns, t_start, wall0, num)
-        _add_earlier_legs(summary, out_dir, t_start)
+        _add_earlier_legs(summary, totals, ran=t_start < t_end)
         summary["regime"] = {"in_range": not notes, "notes": notes}
         rows = previous + energy.data
         if out_dir is not None:
@@ -722,24 +780,36 @@ def run_scene(
     return RunResult(status=evo.status, t=evo.t, state=evo.state, summary=summary, out=out_dir)
 
 
-def _add_earlier_legs(summary: dict[str, Any], out: Path | None, t_start: float) -> None:
-    """Steps and wall time of a resumed run over all its legs: the interrupted legs'
-    totals come from the summary they left (``this_leg`` keeps this call's own)."""
-    leg = {"t_start": t_start, "steps": summary["steps"], "wall_time_s": summary["wall_time_s"]}
+def _checkpoint_attrs(solver: list, totals: dict[str, float], wall0: float) -> dict[str, float]:
+    """The checkpoint's attributes: the step controller and the run's totals so far."""
+    current = solver[0] if solver else None
+    ctrl = dict(getattr(current, "controller_state", None) or {})
+    steps = (getattr(current, "info", {}) or {}).get("steps") or 0
+    return {
+        **ctrl,
+        "steps": totals.get("steps", 0) + steps,
+        "wall_time_s": totals.get("wall_time_s", 0.0) + time.perf_counter() - wall0,
+        "legs": totals.get("legs", 0) + 1,
+    }
+
+
+def _add_earlier_legs(summary: dict[str, Any], totals: dict[str, float], *, ran: bool) -> None:
+    """Steps and wall time of a resumed run over all its legs: the earlier legs' totals
+    come from the checkpoint it resumed from (written with the state, so a kill cannot
+    lose them); ``this_leg`` keeps this call's own. ``ran``: this call took steps."""
+    leg = {
+        "t_start": summary["t_start"],
+        "steps": summary["steps"],
+        "wall_time_s": summary["wall_time_s"],
+    }
     summary["this_leg"] = leg
-    path = None if out is None or t_start <= 0 else out / _SUMMARY_FILE
-    if path is None or not path.is_file():
+    if not totals:
         return
-    try:
-        before = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return
-    if not math.isclose(float(before.get("t_end", -1.0)), t_start, rel_tol=1e-12, abs_tol=1e-12):
-        return  # not the leg this one continues (a finished one extended to a later t_end is)
-    summary["legs"] = int(before.get("legs", 1)) + 1
-    if summary["steps"] is not None:
-        summary["steps"] += int(before.get("steps") or 0)
-    summary["wall_time_s"] += float(before.get("wall_time_s") or 0.0)
+    legs = int(totals.get("legs", 1)) + (1 if ran else 0)
+    if legs > 1:
+        summary["legs"] = legs
+    summary["steps"] = int(totals.get("steps", 0)) + int(summary["steps"] or 0)
+    summary["wall_time_s"] += float(totals.get("wall_time_s", 0.0))
 
 
 def _extra_trackers(trackers: Sequence[Any], eq: GSHPDE) -> list[TrackerBase]:
@@ -760,23 +830,26 @@ def _finished_summary(out: Path | None, t_start: float, t_end: float) -> dict | 
     path = None if out is None else out / _SUMMARY_FILE
     if path is None or t_start < t_end or not path.is_file():
         return None
-    try:
-        old = json.loads(path.read_text())
-    except json.JSONDecodeError:
-        return None
+    old = read_json_record(path, "move it away (the run then writes it again)")
     ok = old.get("status") in ("finished", "steady") and old.get("t_end") == t_start
     return old if ok else None
 
 
-def _nothing_to_do(state: Any, t: float) -> Evolution:
-    return Evolution(state=state, t=t, status="finished", message="already at t_end")
+def _nothing_to_do(eq: GSHPDE, state: Any, t: float, options: SolverOptions, ctrl) -> Evolution:
+    """The evolution of a run already at its end: no steps, the solver's description
+    (its dealiasing decides how the energy is evaluated, as for the run itself) and the
+    step controller of the checkpoint (kept for an extension to a later t_end)."""
+    _, info = make_solver(eq, state.grid, options)
+    info["steps"] = 0
+    info["controller_state"] = ctrl
+    return Evolution(state=state, t=t, status="finished", message="already at t_end", solver=info)
 
 
 def _summary(config, params, eq, evo, model, resolution, warns, t_start, wall0, num) -> dict:
     u = evo.state.data
     solver = dict(evo.solver)
     ctrl = solver.pop("controller_state", None)
-    dealias = solver.get("dealias")
+    dealias = solver.get("dealias")  # None: py-pde's own solver on finite differences
     energy = eq.energy(evo.state, method="spectral" if dealias else "fd", dealias=dealias)
     summary: dict[str, Any] = {
         "status": evo.status,
@@ -830,14 +903,23 @@ def _write_vtu(state: Any, path: Path) -> bool:
 
 
 def _write_outputs(out: Path, evo: Any, summary: dict[str, Any], rows: list) -> None:
-    write_field(evo.state, out / "field.h5", evo.t)
-    if evo.status != "diverged":
-        ctrl = evo.solver.get("controller_state") or {}
-        write_field(evo.state, out / _CHECKPOINT_FILE, evo.t, ctrl)
-    write_csv_atomic(out / _SERIES_FILE, rows, COLUMNS)
-    fig = plotting.plot_run(evo.state, title=_title(summary), scene=summary["parameters"])
-    write_figure(fig, out / "field.png")
-    summary["files"] = dict(_FILES)
-    if isinstance(evo.state.grid, MeshGrid) and _write_vtu(evo.state, out / "field.vtu"):
-        summary["files"]["vtu"] = "field.vtu"
-    write_json_atomic(out / _SUMMARY_FILE, summary)
+    """All files of the run's end as one generation (:class:`~gsh_pypde.tools.io.Generation`):
+    after a kill the directory holds them all or the previous checkpoint's files."""
+    with Generation(out) as gen:
+        write_field(evo.state, gen.path("field.h5"), evo.t)
+        if evo.status != "diverged":  # a blow-up keeps the checkpoint before it
+            totals = {
+                "steps": summary["steps"] or 0,
+                "wall_time_s": summary["wall_time_s"],
+                "legs": summary.get("legs", 1),
+            }
+            ctrl = evo.solver.get("controller_state") or {}
+            write_field(evo.state, gen.path(_CHECKPOINT_FILE), evo.t, {**ctrl, **totals})
+        write_csv_atomic(gen.path(_SERIES_FILE), rows, COLUMNS)
+        fig = plotting.plot_run(evo.state, title=_title(summary), scene=summary["parameters"])
+        write_figure(fig, gen.path("field.png"))
+        summary["files"] = dict(_FILES)
+        if isinstance(evo.state.grid, MeshGrid) and _write_vtu(evo.state, gen.path("field.vtu")):
+            summary["files"]["vtu"] = "field.vtu"
+        write_json_atomic(gen.path(_SUMMARY_FILE), summary)
+        gen.commit({"t": evo.t, "status": evo.status})

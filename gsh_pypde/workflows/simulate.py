@@ -687,7 +687,9 @@ def evolve(
             status = "steady"
             message = f"energy steady (rtol {steady_rtol:g}) at t = {t:g}"
     except SimulationDivergedError as err:
-        status, message, final, t = "diverged", str(err), err.state, float(err.t)
+        # the run keeps the last good state itself: no `err.state` for its users
+        message = str(err).replace(" is attached as `err.state` (time `err.t`)", " is kept")
+        status, final, t = "diverged", err.state, float(err.t)
     except SimulationInterrupted as err:
         status = monitor.status if monitor is not None and monitor.status else "interrupted"
         message, final, t = str(err), err.state, float(err.t)
