@@ -23,14 +23,16 @@ import dataclasses
 import json
 import logging
 import math
+import signal
 import sys
+import threading
 import warnings
 from collections.abc import Callable, Sequence
 from typing import Any, NoReturn
 
 from . import theory
 from .parameters import DEFAULT_SCENE, SCENE_KEYS, GSHParameters, params_from_scene
-from .tools.io import jsonable
+from .tools.io import CannotWriteError, is_write_error, jsonable
 
 __all__ = ["add_scene_arguments", "build_parser", "main", "scene_from_args"]
 
@@ -337,6 +339,13 @@ def _add_run_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--no-steady", action="store_true", help="run to --t-end even once the energy is steady"
     )
+    g.add_argument(
+        "--checkpoint-every",
+        dest="checkpoint_every",
+        type=_float,
+        metavar="SECONDS",
+        help="also checkpoint after this much wall time (default 180)",
+    )
     _add_output_arguments(g, "runs/<geometry>-<hash of the settings>")
     v = p.add_argument_group("pictures while it runs")
     v.add_argument(
@@ -465,6 +474,7 @@ def _config_from_args(args: argparse.Namespace):
         "accuracy",
         "max_wall",
         "threads",
+        "checkpoint_every",
     )
     for key in keys:
         if getattr(args, key, None) is not None:
@@ -965,8 +975,31 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _Terminated(Exception):
+    """SIGTERM before a run's monitor took over the signals."""
+
+
+def _stop_at_once(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt if signum == signal.SIGINT else _Terminated
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``gsh-pypde`` console script; returns the exit status."""
+    if threading.current_thread() is not threading.main_thread():
+        return _main(argv)
+    # from here on a signal ends the command with one line; a run's monitor takes the
+    # signals over while it runs (it stops at the next step and checkpoints)
+    previous = {sig: signal.signal(sig, _stop_at_once) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        return _main(argv)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    from .workflows.monitor import EXIT_CODES
+
     parser = build_parser()
     args = None
     try:
@@ -982,17 +1015,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as err:
         print(f"gsh-pypde {getattr(args, 'command', '')}: error: {err}", file=sys.stderr)
         return EXIT_USAGE
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, _Terminated) as err:
+        name = "Ctrl-C" if isinstance(err, KeyboardInterrupt) else "SIGTERM"
         print(
-            "gsh-pypde: stopped at once by Ctrl-C (before the run started, or a second "
+            f"gsh-pypde: stopped at once by {name} (before the run started, or a second "
             "Ctrl-C): nothing saved since the last checkpoint; run the same command again "
             "to resume",
             file=sys.stderr,
         )
-        return 130
+        return EXIT_CODES["interrupted" if name == "Ctrl-C" else "terminated"]
     except BrokenPipeError:  # output piped into e.g. `head`
         sys.stderr.close()
         return 0
+    except OSError as err:  # a full disk, permissions: one line, exit 4
+        if not is_write_error(err):
+            raise
+        what = str(err) if isinstance(err, CannotWriteError) else f"cannot write: {err}"
+        print(f"gsh-pypde {getattr(args, 'command', '')}: error: {what}", file=sys.stderr)
+        return EXIT_CODES["cannot write"]
 
 
 if __name__ == "__main__":  # pragma: no cover

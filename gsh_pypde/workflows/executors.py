@@ -1,13 +1,15 @@
 """Run independent tasks in parallel, locally or on a Dask cluster, with one interface.
 
 Every executor offers :meth:`Executor.map_unordered`, which calls ``func(item)`` for each
-item and yields ``(item, result)`` pairs as they finish. An exception raised by a task
-is *yielded* in place of its result (never raised), so that the caller can record a
-failed task and carry on with the others. Which executor ran a task does not change its
-result: the tasks run in single-threaded worker processes (no shared state, no
-thread-count dependent reductions), so the arithmetic is the same up to last-bit
-differences of numpy's alignment-dependent SIMD reductions (measured: equal or 1 ulp
-apart).
+item and yields ``(item, result)`` pairs as they finish. While tasks run it polls
+``should_stop()`` every :data:`POLL_S` seconds (a signal, a wall-time limit): when it
+returns true the tasks still queued or running are cancelled and the iteration ends.
+An exception raised by a task is *yielded* in place of its result (never raised), so
+that the caller can record a failed task and carry on with the others. Which executor
+ran a task does not change its result: the tasks run in single-threaded worker
+processes (no shared state, no thread-count dependent reductions), so the arithmetic is
+the same up to last-bit differences of numpy's alignment-dependent SIMD reductions
+(measured: equal or 1 ulp apart).
 
 :class:`LocalExecutor`
     ``workers`` processes of a :class:`concurrent.futures.ProcessPoolExecutor` started
@@ -41,17 +43,32 @@ import contextlib
 import multiprocessing
 import os
 import signal
+import time
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
 __all__ = [
+    "NO_WORKERS_S",
+    "POLL_S",
     "SINGLE_THREAD_ENV",
     "DaskExecutor",
     "Executor",
     "LocalExecutor",
+    "NoWorkersError",
     "make_executor",
     "set_single_thread_env",
 ]
+
+#: How often a running map polls its ``should_stop`` (seconds): stops within this.
+POLL_S = 0.2
+#: A Dask cluster without workers for this long (seconds) ends the map with
+#: :class:`NoWorkersError` (a nanny restarts a killed worker within about a second).
+NO_WORKERS_S = 5.0
+
+
+class NoWorkersError(RuntimeError):
+    """The Dask cluster has no workers left: the tasks cannot run."""
+
 
 #: Environment of a worker process: one thread for every numerical library.
 SINGLE_THREAD_ENV = {
@@ -100,6 +117,16 @@ def _single_threaded_call(func: Callable[[Any], Any], item: Any) -> Any:
     return func(item)
 
 
+def _abandon(pool: Any) -> None:
+    """Shut a pool down without waiting: drop its queued tasks, terminate its workers
+    (their running tasks are lost)."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        with contextlib.suppress(Exception):
+            proc.terminate()
+
+
 class Executor:
     """Interface: ``map_unordered(func, items)`` yields ``(item, result_or_exception)``.
 
@@ -112,7 +139,10 @@ class Executor:
     description: str = "executor"
 
     def map_unordered(
-        self, func: Callable[[Any], Any], items: Iterable[Any]
+        self,
+        func: Callable[[Any], Any],
+        items: Iterable[Any],
+        should_stop: Callable[[], bool] | None = None,
     ) -> Iterator[tuple[Any, Any]]:
         raise NotImplementedError
 
@@ -151,23 +181,27 @@ class LocalExecutor(Executor):
             "serial, in-process" if workers <= 1 else f"{workers} local processes (spawn)"
         )
 
-    def map_unordered(self, func, items):
+    def map_unordered(self, func, items, should_stop=None):
         items = list(items)
+        stop = should_stop or (lambda: False)
         if self.workers <= 1:
-            yield from self._serial(func, items)
+            yield from self._serial(func, items, stop)
         else:
-            yield from self._parallel(func, items)
+            yield from self._parallel(func, items, stop)
 
     @staticmethod
-    def _serial(func, items):
+    def _serial(func, items, stop):
+        # a task running here polls the process's RunMonitor itself
         for item in items:
+            if stop():
+                return
             try:
                 result = func(item)
             except Exception as err:  # noqa: BLE001 - reported to the caller per task
                 result = err
             yield item, result
 
-    def _parallel(self, func, items):
+    def _parallel(self, func, items, stop):
         from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
         if not items:
@@ -183,16 +217,21 @@ class LocalExecutor(Executor):
             with _environment(SINGLE_THREAD_ENV):
                 pending = {pool.submit(_single_threaded_call, func, it): it for it in items}
             while pending:
-                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                done, _ = wait(pending, timeout=POLL_S, return_when=FIRST_COMPLETED)
                 for fut in done:
                     item = pending.pop(fut)
                     err = fut.exception()
                     yield item, (err if err is not None else fut.result())
+                if pending and stop():
+                    break
         except BaseException:
             # the consumer stopped early (GeneratorExit) or was interrupted: drop the
             # queued tasks and do not wait for the running ones
-            pool.shutdown(wait=False, cancel_futures=True)
+            _abandon(pool)
             raise
+        if pending:  # stopped: the running tasks are abandoned
+            _abandon(pool)
+            return
         pool.shutdown(wait=True)
 
 
@@ -240,31 +279,58 @@ class DaskExecutor(Executor):
             f"({len(nthreads)} workers, {self.workers} threads)"
         )
 
-    def map_unordered(self, func, items):
-        from distributed import as_completed
-
+    def map_unordered(self, func, items, should_stop=None):
         items = list(items)
         if not items:
             return
+        stop = should_stop or (lambda: False)
         futures = {
             self.client.submit(_single_threaded_call, func, it, pure=False): i
             for i, it in enumerate(items)
         }
+        pending = dict(futures)
+        no_workers_since: float | None = None
         try:
-            for fut in as_completed(list(futures)):
-                item = items[futures[fut]]
-                if fut.status == "error":
-                    yield item, fut.exception()
-                elif fut.status == "cancelled":
-                    yield item, RuntimeError("the Dask task was cancelled")
-                else:
-                    try:
-                        result = fut.result()
-                    except Exception as err:  # noqa: BLE001 - e.g. a lost worker
-                        result = err
-                    yield item, result
+            while pending:
+                done = [f for f in pending if f.done()]
+                if not done:
+                    if stop():
+                        return
+                    no_workers_since = self._check_workers(no_workers_since, len(pending))
+                    time.sleep(POLL_S)
+                    continue
+                for fut in done:
+                    yield items[pending.pop(fut)], self._outcome(fut)
         finally:
             self.client.cancel(list(futures))
+
+    def _check_workers(self, since: float | None, waiting: int) -> float | None:
+        """When the cluster has had no workers for :data:`NO_WORKERS_S`: raise."""
+        now = time.monotonic()
+        if since is not None and now - since < 1.0:
+            return since  # the scheduler is asked at most once a second
+        if self.client.nthreads():
+            return None
+        if since is None:
+            return now
+        if now - since >= NO_WORKERS_S:
+            raise NoWorkersError(
+                f"the Dask cluster at {self.client.scheduler.address} has had no workers for "
+                f"{NO_WORKERS_S:g} s: {waiting} task(s) cannot run (start workers and run "
+                "the same command again)"
+            )
+        return since
+
+    @staticmethod
+    def _outcome(fut: Any) -> Any:
+        if fut.status == "error":
+            return fut.exception()
+        if fut.status == "cancelled":
+            return RuntimeError("the Dask task was cancelled")
+        try:
+            return fut.result()
+        except Exception as err:  # noqa: BLE001 - e.g. a lost worker
+            return err
 
     def close(self) -> None:
         if self._owns_client:

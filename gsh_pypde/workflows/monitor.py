@@ -52,12 +52,16 @@ ABSURD_SECONDS = 3600.0
 #: mesh run that took 70 s had reached t = 4.7 of 20000 after 11 s
 WARN_SECONDS = 30.0
 
-#: exit status of the commands by run status (2 is bad input, see the CLI)
+#: exit status of the commands by run status (2 is bad input, see the CLI); "cannot
+#: write": a full disk or a permission error stopped the command (the directory keeps
+#: its last complete state); "no workers": a Dask cluster lost all its workers
 EXIT_CODES = {
     "finished": 0,
     "steady": 0,
     "diverged": 1,
     "time limit": 3,
+    "cannot write": 4,
+    "no workers": 5,
     "interrupted": 130,
     "terminated": 143,
 }

@@ -46,15 +46,20 @@ from ..morphology import analyze
 from ..parameters import KAPPA_MIN, CurvatureExpansionWarning, GSHParameters
 from ..pde import GSHPDE
 from ..tools.io import (
+    DirectoryLock,
+    Generation,
     Journal,
     claim_output_dir,
+    damaged,
     jsonable,
     prepare_output_dir,
     read_field,
+    recover_output_dir,
     write_csv_atomic,
     write_field,
     write_figure,
     write_json_atomic,
+    writes_to,
 )
 from ..tools.validation import check_choice, check_int, check_range, is_number
 from .monitor import EXIT_CODES, RunMonitor
@@ -327,16 +332,45 @@ def sweep(
 
     With ``out`` the journal, states, ``sweep.csv`` and ``bifurcation.png`` are written
     there and an interrupted sweep resumes. ``progress`` logs one line per value.
+    Raises ValueError for a bad spec or an unusable ``out`` (also one that another
+    command is writing), :class:`~gsh_pypde.tools.io.CannotWriteError` when the files
+    cannot be written (the values done so far are kept).
     """
-    spec = spec or SweepSpec()
-    out_dir = prepare_output_dir(out, create_parents=create_parents) if out is not None else None
+    spec = SweepSpec() if spec is None else spec
+    if not isinstance(spec, SweepSpec):
+        raise ValueError(f"spec must be a SweepSpec, got {type(spec).__name__} {spec!r}")
+    if monitor is not None and not isinstance(monitor, RunMonitor):
+        raise ValueError(f"monitor must be a RunMonitor, got {type(monitor).__name__}")
+    if out is None:
+        return _sweep(spec, None, progress, max_wall, monitor)
+    out_dir = prepare_output_dir(out, create_parents=create_parents)
+    with DirectoryLock(out_dir), writes_to(out_dir, "the sweep"):
+        recover_output_dir(out_dir)
+        return _sweep(spec, out_dir, progress, max_wall, monitor)
+
+
+def _done_rows(journal: Journal, plan: list[tuple[str, float]]) -> list[SweepRow]:
+    """The values a journal holds; ValueError naming it when its rows are not the first
+    values of the ``plan``, in order."""
+    try:
+        done = [SweepRow.from_dict(r) for r in journal.rows()]
+    except TypeError:
+        raise damaged(journal.path, "a row lacks fields of a sweep value") from None
+    expected = [(i, *step) for i, step in enumerate(plan)][: len(done)]
+    if len(done) > len(plan) or [(r.index, r.direction, r.sigma_e) for r in done] != expected:
+        raise damaged(journal.path, "its rows are not the first values of this sweep, in order")
+    return done
+
+
+def _sweep(spec: SweepSpec, out_dir: Path | None, progress, max_wall, monitor) -> SweepResult:
+    """:func:`sweep` holding its output directory (if any)."""
     journal = None
     done: list[SweepRow] = []
     if out_dir is not None:
         _check_spec(spec, out_dir)
         (out_dir / "states").mkdir(exist_ok=True)
         journal = Journal(out_dir / "sweep.jsonl")
-        done = [SweepRow.from_dict(r) for r in journal.rows()]
+        done = _done_rows(journal, spec.plan())
     opts = {"lmax": spec.lmax} if spec.geometry == "sphere" else {"size": spec.size, "n": spec.n}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # reported per value below
@@ -413,8 +447,7 @@ _CSV_COLUMNS = [f.name for f in fields(SweepRow) if f.name not in ("message", "w
 
 
 def _write_outputs(result: SweepResult, spec: SweepSpec, out: Path) -> None:
-    write_csv_atomic(out / "sweep.csv", [r.to_dict() for r in result.rows], _CSV_COLUMNS)
-    write_json_atomic(out / "thresholds.json", result.thresholds)
+    """The sweep's CSV, thresholds, summary and figure as one generation."""
     summary = {
         "status": result.status,
         "values_done": len(result.rows),
@@ -422,10 +455,15 @@ def _write_outputs(result: SweepResult, spec: SweepSpec, out: Path) -> None:
         "warnings": sorted({w for r in result.rows for w in r.warnings}),
         "thresholds": result.thresholds,
     }
-    write_json_atomic(out / "summary.json", summary)
-    if result.rows:
-        fig = plotting.plot_sweep(result.rows, spec.kappa, spec.c1)
-        write_figure(fig, out / "bifurcation.png")
+    with Generation(out) as gen:
+        rows = [r.to_dict() for r in result.rows]
+        write_csv_atomic(gen.path("sweep.csv"), rows, _CSV_COLUMNS)
+        write_json_atomic(gen.path("thresholds.json"), result.thresholds)
+        write_json_atomic(gen.path("summary.json"), summary)
+        if result.rows:
+            fig = plotting.plot_sweep(result.rows, spec.kappa, spec.c1)
+            write_figure(fig, gen.path("bifurcation.png"))
+        gen.commit({"status": result.status, "values_done": len(result.rows)})
 
 
 def thresholds(rows: Sequence[dict[str, Any]], kappa: float, c1: float) -> dict[str, Any]:

@@ -122,8 +122,17 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ...tools.io import Journal, prepare_output_dir, write_field, write_json_atomic
-from ..executors import Executor, make_executor
+from ...tools.io import (
+    DirectoryLock,
+    Journal,
+    is_write_error,
+    prepare_output_dir,
+    recover_output_dir,
+    write_field,
+    write_json_atomic,
+    writes_to,
+)
+from ..executors import Executor, NoWorkersError, make_executor
 from ..monitor import EXIT_CODES, RunMonitor
 from .persistence import CSV, FIELDS, JOURNAL, PNG, Outputs, check_spec, read_journal, sorted_rows
 from .point import STOPPED, ScanRow, failed_row, run_point
@@ -237,6 +246,8 @@ def _record(task: dict[str, Any], result: Any, out: Path) -> ScanRow:
         name = f"{FIELDS}/{task['key']}.h5"
         write_field(state, out / name, row.t_end)
     except Exception as err:  # noqa: BLE001 - a bad result fails this point only
+        if is_write_error(err):  # ... but a full disk stops the scan
+            raise
         return failed_row(task, err)
     row.field = name
     return row
@@ -266,14 +277,30 @@ def scan(
             :class:`~gsh_pypde.workflows.executors.LocalExecutor` with one process per
             CPU (created and closed here; an executor passed in is not closed).
         progress: a tqdm bar on a terminal, otherwise one log line per finished point.
-        max_wall: stop starting and collecting points after this many seconds.
+        max_wall: stop starting and collecting points after this many seconds (the
+            running points are stopped too).
 
     Raises:
-        ValueError: ``out_dir`` holds a scan of another spec, or cannot be used.
+        ValueError: ``out_dir`` holds a scan of another spec, cannot be used, or another
+            command is writing it.
+        CannotWriteError: the files cannot be written (a full disk); the points done so
+            far are kept.
     """
     if not isinstance(spec, ScanSpec):
         raise ValueError(f"spec must be a ScanSpec, got {type(spec).__name__}")
+    if executor is not None and not isinstance(executor, Executor):
+        raise ValueError(
+            "executor must be an Executor (LocalExecutor(workers), DaskExecutor(address) or "
+            f"make_executor(...)), got {type(executor).__name__} {executor!r}"
+        )
     out = prepare_output_dir(out_dir, create_parents=create_parents)
+    with DirectoryLock(out), writes_to(out, "the scan"):
+        recover_output_dir(out)
+        return _scan(spec, out, executor, progress, max_wall)
+
+
+def _scan(spec, out, executor, progress, max_wall) -> ScanResult:
+    """:func:`scan` holding its directory."""
     check_spec(spec, out)
     (out / FIELDS).mkdir(exist_ok=True)
     old = read_journal(out / JOURNAL)
@@ -297,27 +324,23 @@ def scan(
     monitor = RunMonitor(0.0, 1.0, max_wall=max_wall, cost_warning=False)
     status = "interrupted"  # until _collect returns (a second Ctrl-C raises through)
     bar, outputs = _Progress(len(tasks), len(rows), progress), Outputs(rows, spec, out)
+    writable = True
     with monitor:  # the files too: a signal while they are written waits for them
         try:
             status = _collect(executor, todo, out, rows, outputs, bar, monitor)
+        except NoWorkersError as err:
+            status, monitor.reason = "no workers", str(err)
+        except BaseException as err:
+            writable = not is_write_error(err)
+            if not writable:
+                _stop_workers()
+            raise
         finally:
             bar.close()
             if own:
                 executor.close()
-            if outputs.stale:  # also after an interruption: the files show what is done
-                outputs.update(final=True)
-            failed = sum(r.status == "failed" for r in rows.values())
-            write_json_atomic(
-                out / SUMMARY,
-                {
-                    "status": status,
-                    "message": monitor.reason or "",
-                    "points": len(tasks),
-                    "done": len(rows),
-                    "failed": failed,
-                    "resume": status != "finished" or failed > 0,
-                },
-            )
+            if writable:  # also after an interruption: the files show what is done
+                _finish(out, outputs, rows, status, monitor.reason or "", len(tasks))
     if status != "finished":
         _logger.error(
             "scan stopped (%s): %d of %d points done; run the same command again to resume",
@@ -328,6 +351,24 @@ def scan(
     return ScanResult(sorted_rows(rows.values()), status, out, len(tasks))
 
 
+def _finish(out: Path, outputs: Outputs, rows, status: str, reason: str, total: int) -> None:
+    """The scan's CSV, figure and summary.json after its last point."""
+    if outputs.stale:
+        outputs.update(final=True)
+    failed = sum(r.status == "failed" for r in rows.values())
+    write_json_atomic(
+        out / SUMMARY,
+        {
+            "status": status,
+            "message": reason,
+            "points": total,
+            "done": len(rows),
+            "failed": failed,
+            "resume": status != "finished" or failed > 0,
+        },
+    )
+
+
 def _collect(executor, todo, out, rows, outputs, bar, monitor) -> str:
     """Run the points and record them until done or the monitor asks to stop."""
     if not todo:
@@ -335,7 +376,10 @@ def _collect(executor, todo, out, rows, outputs, bar, monitor) -> str:
     journal = Journal(out / JOURNAL)
     # module attribute looked up here, so tests can patch run_point
     point_func = globals()["run_point"]
-    results = executor.map_unordered(point_func, todo)
+    results = executor.map_unordered(
+        point_func, todo, should_stop=lambda: monitor.check(0.0) is not None
+    )
+    stopped = False
     try:
         for task, result in results:
             cut = not isinstance(result, BaseException) and result[0].status in STOPPED
@@ -346,10 +390,11 @@ def _collect(executor, todo, out, rows, outputs, bar, monitor) -> str:
                 outputs.update()
                 bar.update(row)
             if monitor.check(0.0) or cut:
+                stopped = True
                 break
-        else:
-            return "finished"
     finally:
         results.close()
+    if not stopped and monitor.status is None:  # the executor ends early on a stop too
+        return "finished"
     _stop_workers()
     return monitor.status or "interrupted"
