@@ -594,7 +594,8 @@ def recover_output_dir(out: str | os.PathLike) -> None:
             # a pending record is written atomically; one that cannot be read is
             # not a commit point: the old generation stands
             pending.unlink(missing_ok=True)
-    for p in [out, *(d for d in out.iterdir() if d.is_dir() and not d.is_symlink())]:
+    subdirs = [d for d in out.iterdir() if d.is_dir() and not d.name.startswith(_STAGING)]
+    for p in [out, *(d for d in subdirs if not d.is_symlink())]:
         for f in p.iterdir():
             if f.name.startswith(_STAGING) and f.is_dir():
                 shutil.rmtree(f, ignore_errors=True)

@@ -492,6 +492,8 @@ def load_scene_file(path: str | os.PathLike) -> dict[str, Any]:
             data = tomllib.load(fh)
     except tomllib.TOMLDecodeError as err:
         raise ValueError(f"scene file {str(p)!r} is not valid TOML: {err}") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"scene file {str(p)!r} is not a text file (TOML is UTF-8 text)") from None
     allowed = {f for f in RunConfig.__dataclass_fields__ if f not in SCENE_KEYS}
     unknown = sorted(set(data) - allowed)
     if unknown:
