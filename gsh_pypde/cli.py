@@ -1017,10 +1017,10 @@ def _main(argv: Sequence[str] | None) -> int:
         return EXIT_USAGE
     except (KeyboardInterrupt, _Terminated) as err:
         name = "Ctrl-C" if isinstance(err, KeyboardInterrupt) else "SIGTERM"
+        when = "before the run started" + (", or a second Ctrl-C" if name == "Ctrl-C" else "")
         print(
-            f"gsh-pypde: stopped at once by {name} (before the run started, or a second "
-            "Ctrl-C): nothing saved since the last checkpoint; run the same command again "
-            "to resume",
+            f"gsh-pypde: stopped at once by {name} ({when}): nothing saved since the last "
+            "checkpoint; run the same command again to resume",
             file=sys.stderr,
         )
         return EXIT_CODES["interrupted" if name == "Ctrl-C" else "terminated"]

@@ -295,6 +295,31 @@ def test_two_api_runs_with_different_seeds_on_one_directory(tmp_path):
         assert not (out / LOCK_FILE).exists()
 
 
+def test_every_workflow_takes_the_one_lock(tmp_path):
+    """run (and demo), sweep, scan and continue refuse a directory another command holds."""
+    from gsh_pypde.workflows.continuation import ContinuationSpec, run_continuation
+
+    calls = {
+        "run": lambda out: run_scene(RunConfig(**TINY), out),
+        "sweep": lambda out: sweep(SweepSpec(**SWEEP), out, progress=False),
+        "scan": lambda out: scan(
+            ScanSpec(R_over_h=(40.0,), sigma_e=(1.0,)),
+            out,
+            executor=LocalExecutor(0),
+            progress=False,
+        ),  # fmt: skip
+        "continue": lambda out: run_continuation(
+            ContinuationSpec(scene={"eta": 0.328, "R_over_h": 40}, p_range=(0.8, 1.5)), out
+        ),
+    }
+    for name, call in calls.items():
+        out = tmp_path / name
+        out.mkdir()
+        with DirectoryLock(out), pytest.raises(ValueError, match="in use by another command"):
+            call(out)
+        assert sorted(p.name for p in out.iterdir()) == [], name  # nothing written
+
+
 def _cli_in_child(argv, barrier, log: Path) -> int:
     fd = os.open(log, os.O_WRONLY | os.O_CREAT | os.O_TRUNC)
     os.dup2(fd, 2)
@@ -367,8 +392,8 @@ def test_sigterm_in_start_up_is_one_line(tmp_path):
 
 def test_a_parallel_scan_stops_at_max_wall_while_points_run(tmp_path):
     """Regression: scans looked at --max-wall (and Ctrl-C) only when a point finished:
-    28-42 s late. Points here take about a minute each; the limit is 6 s."""
-    spec = ScanSpec(R_over_h=(40.0,), sigma_e=(1.0, 2.0), size=30.0, t_end=2e5, steady_rtol=0)
+    28-42 s late. Points here take about 100 s each; the limit is 6 s."""
+    spec = ScanSpec(R_over_h=(40.0,), sigma_e=(8.0, 9.0), size=60.0, t_end=2e5, steady_rtol=0)
     wall0 = time.monotonic()
     res = scan(spec, tmp_path / "s", executor=LocalExecutor(2), progress=False, max_wall=6.0)
     elapsed = time.monotonic() - wall0

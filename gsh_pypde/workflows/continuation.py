@@ -48,6 +48,7 @@ point. The cost is dominated by the dense Jacobian (n products, see
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import logging
 import math
@@ -77,10 +78,12 @@ from ..solvers.steady import (
     newton,
 )
 from ..tools.io import (
+    DirectoryLock,
     claim_output_dir,
     jsonable,
     prepare_output_dir,
     read_field,
+    recover_output_dir,
     settings_digest,
     write_csv_atomic,
     write_field,
@@ -1095,8 +1098,15 @@ def run_continuation(
         if name not in PATTERNS:
             _read_start(name)
     path = prepare_output_dir(out, create_parents=True) if out is not None else None
-    if path is not None:
-        _claim_output_dir(path, spec)
+    with DirectoryLock(path) if path is not None else contextlib.nullcontext():
+        if path is not None:
+            recover_output_dir(path)
+            _claim_output_dir(path, spec)
+        return _run_continuation(spec, path, progress, max_wall)
+
+
+def _run_continuation(spec, path: Path | None, progress: bool, max_wall) -> ContinuationResult:
+    """:func:`run_continuation` holding its output directory (if any)."""
     _warn_outside_expansion(spec)
     total = len(spec.start) * 2 * spec.max_steps
     monitor = RunMonitor(

@@ -19,9 +19,20 @@
     on a mesh, when meshio is installed: the mesh with u and the mean and Gaussian
     curvature H, K as vertex data, for ParaView;
 ``checkpoint.h5`` and ``config.json``
-    the last stored state (with the step controller's state); running the same
-    configuration into the same directory resumes from it (a longer ``t_end`` extends a
-    finished run); a directory holding a run with other settings is refused.
+    the last stored state (with the step controller's state and the run's totals of
+    steps, wall time and legs), written every ``t_end / 50`` of simulated time and every
+    ``checkpoint_every`` seconds of wall time; running the same configuration into the
+    same directory resumes from it (a longer ``t_end`` extends a finished run); a
+    directory holding a run with other settings is refused;
+``manifest.json``
+    the generation the files belong to: a checkpoint writes ``checkpoint.h5`` and
+    ``timeseries.csv`` (and removes the outputs of an earlier leg), the end of a run all
+    of the files above, each time as one
+    :class:`~gsh_pypde.tools.io.Generation`, so that a kill at any instant leaves the
+    previous generation or the new one.
+
+One command at a time writes a directory (:class:`~gsh_pypde.tools.io.DirectoryLock`);
+a second one is refused at once.
 
 The run contract, the same for every geometry and for sweeps and scans:
 

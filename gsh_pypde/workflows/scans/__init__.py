@@ -30,8 +30,9 @@ Files in ``out_dir``
     ``pde.ScalarField.from_file`` read it back), written by the process that runs the
     scan, so Dask workers need no shared file system.
 ``summary.json``
-    the status ('finished', 'interrupted', 'terminated', 'time limit'), the number of
-    points, of those done and of those failed, and whether to run again (``resume``).
+    the status ('finished', 'interrupted', 'terminated', 'time limit', 'no workers': a
+    Dask cluster without workers), the number of points, of those done and of those
+    failed, and whether to run again (``resume``).
 ``phase_diagram.png``
     Fig. 3 style: the Eq. 3 boundaries and the simulated labels, one panel per eta;
     redrawn as points finish (at most every :data:`PLOT_INTERVAL_S` seconds, a drawing
