@@ -182,6 +182,25 @@ def test_wall_clock_checkpoints(tmp_path):
     assert res.summary["t_start"] == t and res.status == "interrupted"
 
 
+@pytest.mark.parametrize("point", [12, 40])
+def test_a_resume_from_a_wall_clock_checkpoint_gives_the_straight_run(point, straight, tmp_path):
+    """A checkpoint after every step (mid-way between the series' times) resumes to the
+    same steps, energy and series as the run without interruption."""
+    ref_out, ref, _ = straight
+    out = tmp_path / "r"
+    cfg = RunConfig(**TINY, checkpoint_every=1e-6)
+
+    def child():
+        os.environ[FAULT_ENV] = f"kill@{point}"
+        run_scene(cfg, out)
+
+    assert _in_child(child) == -signal.SIGKILL
+    res = run_scene(cfg, out)
+    assert res.summary["t_start"] > 0 and res.summary["steps"] == ref.summary["steps"]
+    assert res.summary["energy"] == pytest.approx(ref.summary["energy"], rel=ROUND_OFF)
+    assert [r["t"] for r in _series(out)] == [r["t"] for r in _series(ref_out)]
+
+
 def test_checkpoint_every_on_the_command_line(tmp_path, capsys):
     assert main(["run", *CLI_TINY, "--checkpoint-every", "0", "--out", str(tmp_path / "r")]) == 2
     assert "checkpoint_every" in capsys.readouterr().err

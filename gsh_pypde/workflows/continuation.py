@@ -1100,8 +1100,8 @@ def run_continuation(
     path = prepare_output_dir(out, create_parents=True) if out is not None else None
     with DirectoryLock(path) if path is not None else contextlib.nullcontext():
         if path is not None:
-            recover_output_dir(path)
             _claim_output_dir(path, spec)
+            recover_output_dir(path)  # after the claim: only in a directory of its own
         return _run_continuation(spec, path, progress, max_wall)
 
 

@@ -610,6 +610,7 @@ def _resume(config: RunConfig, out: Path | None, grid: Any):
     state, t_start, rows, ctrl, totals = None, 0.0, [], None, {}
     extra = {"t_end": config.end_time}  # a later t_end continues the same run
     if claim_output_dir(out, _CONFIG_FILE, "run", config.identity(), extra) is not None:
+        recover_output_dir(out)  # only in a directory of this run: nobody else's files
         ck = out / _CHECKPOINT_FILE
         if ck.is_file():
             state, t_start = read_field(ck)
@@ -693,7 +694,6 @@ def run_scene(
         return _run(config, None, built, progress, monitor, trackers)
     out_dir = prepare_output_dir(out, create_parents=create_parents)
     with DirectoryLock(out_dir), writes_to(out_dir, "the run"):
-        recover_output_dir(out_dir)
         return _run(config, out_dir, built, progress, monitor, trackers)
 
 
@@ -735,15 +735,7 @@ def _run(config, out_dir, built, progress, monitor, trackers) -> RunResult:
             every=CHECKPOINT_EVERY if config.checkpoint_every is None else config.checkpoint_every,
         )
         trackers.append(checkpoints)
-    if monitor is None:
-        monitor = RunMonitor(
-            t_start,
-            t_end,
-            max_wall=config.max_wall,
-            progress=progress,
-            what_to_change="max_wall (--max-wall SECONDS, resumable), a smaller t_end, "
-            "accuracy 'draft', or a larger R/h",
-        )
+    monitor = monitor or _default_monitor(config, t_start, progress)
 
     def on_solver(new: Any) -> None:
         solver.append(new)
@@ -782,15 +774,31 @@ def _run(config, out_dir, built, progress, monitor, trackers) -> RunResult:
         rows = previous + energy.data
         if out_dir is not None:
             _write_outputs(out_dir, evo, summary, rows)
-        if monitor.signal is not None and evo.status in ("finished", "steady"):
-            _logger.warning(
-                "%s arrived after the run had %s: its files are complete",
-                signal.Signals(monitor.signal).name,
-                evo.status,
-            )
+    _log_end(monitor, evo)
+    return RunResult(status=evo.status, t=evo.t, state=evo.state, summary=summary, out=out_dir)
+
+
+def _log_end(monitor: RunMonitor, evo: Evolution) -> None:
+    """A signal that came after the last step, and why a run did not finish."""
+    if monitor.signal is not None and evo.status in ("finished", "steady"):
+        _logger.warning(
+            "%s arrived after the run had %s: its files are complete",
+            signal.Signals(monitor.signal).name,
+            evo.status,
+        )
     if evo.status not in ("finished", "steady"):
         _logger.error("%s: %s", evo.status, evo.message)
-    return RunResult(status=evo.status, t=evo.t, state=evo.state, summary=summary, out=out_dir)
+
+
+def _default_monitor(config: RunConfig, t_start: float, progress: bool) -> RunMonitor:
+    return RunMonitor(
+        t_start,
+        config.end_time,
+        max_wall=config.max_wall,
+        progress=progress,
+        what_to_change="max_wall (--max-wall SECONDS, resumable), a smaller t_end, "
+        "accuracy 'draft', or a larger R/h",
+    )
 
 
 def _checkpoint_attrs(solver: list, totals: dict[str, float], wall0: float) -> dict[str, float]:

@@ -345,7 +345,6 @@ def sweep(
         return _sweep(spec, None, progress, max_wall, monitor)
     out_dir = prepare_output_dir(out, create_parents=create_parents)
     with DirectoryLock(out_dir), writes_to(out_dir, "the sweep"):
-        recover_output_dir(out_dir)
         return _sweep(spec, out_dir, progress, max_wall, monitor)
 
 
@@ -368,6 +367,7 @@ def _sweep(spec: SweepSpec, out_dir: Path | None, progress, max_wall, monitor) -
     done: list[SweepRow] = []
     if out_dir is not None:
         _check_spec(spec, out_dir)
+        recover_output_dir(out_dir)  # after the claim: only in a directory of this sweep
         (out_dir / "states").mkdir(exist_ok=True)
         journal = Journal(out_dir / "sweep.jsonl")
         done = _done_rows(journal, spec.plan())

@@ -296,13 +296,13 @@ def scan(
         )
     out = prepare_output_dir(out_dir, create_parents=create_parents)
     with DirectoryLock(out), writes_to(out, "the scan"):
-        recover_output_dir(out)
         return _scan(spec, out, executor, progress, max_wall)
 
 
 def _scan(spec, out, executor, progress, max_wall) -> ScanResult:
     """:func:`scan` holding its directory."""
     check_spec(spec, out)
+    recover_output_dir(out)  # after the claim: only in a directory of this scan
     (out / FIELDS).mkdir(exist_ok=True)
     old = read_journal(out / JOURNAL)
     tasks = spec.points()
