@@ -543,8 +543,12 @@ def test_a_dask_scan_without_workers_says_so_and_stops(tmp_path):
             th.start()
             th.join(timeout=NO_WORKERS_S + 30)
             assert not th.is_alive(), "the scan hangs"
-    res = box["res"]
-    assert res.status == "no workers" and res.exit_code == EXIT_CODES["no workers"]
-    assert time.monotonic() - wall0 < NO_WORKERS_S + 20
-    summary = json.loads((tmp_path / "s" / "summary.json").read_text())
-    assert "no workers" in summary["message"]
+            res = box["res"]
+            assert res.status == "no workers" and res.exit_code == EXIT_CODES["no workers"]
+            assert time.monotonic() - wall0 < NO_WORKERS_S + 20
+            summary = json.loads((tmp_path / "s" / "summary.json").read_text())
+            assert "no workers" in summary["message"]
+            # a stop request (here the time limit, as Ctrl-C) is seen while tasks wait
+            wall0 = time.monotonic()
+            res = scan(spec, tmp_path / "t", executor=ex, progress=False, max_wall=1.0)
+            assert res.status == "time limit" and time.monotonic() - wall0 < 1.0 + 2.0
