@@ -279,10 +279,11 @@ def test_spheroid_is_drawn_and_classified_as_a_surface():
 
     p = GSHParameters.from_coefficients(gamma0=-0.08, a=0.0151, c=0.0095, nu=0.5)
     grid, _, _ = make_grid(p, "spheroid", axes=(12.0, 20.0))
-    x = grid.cell_coords if hasattr(grid, "cell_coords") else None
-    assert x is not None
-    u = pde.ScalarField(grid, np.cos(p.k_c * x[:, 2]))  # rings of latitude: stripes
+    z = grid.vertices[:, 2]
+    u = pde.ScalarField(grid, np.cos(p.k_c * z))  # rings of latitude: stripes
     fig = plotting.plot_run(u, title="rings")
     assert any(ax.name == "3d" for ax in fig.axes)
     result = analyze(u, wavelength=p.wavelength)
-    assert "|H|" in result.description and result.label == "labyrinth"
+    # the rings are stripes around the equator (low |H|); near the poles (high |H|) the
+    # cosine of z hardly varies over the cap, so that region reads as flat
+    assert result.description.startswith("low |H|: labyrinth")

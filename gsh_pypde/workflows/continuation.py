@@ -60,6 +60,7 @@ point. The cost is dominated by the dense Jacobian (n products, see
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import logging
 import math
@@ -89,7 +90,7 @@ from ..solvers.steady import (
     newton,
 )
 from ..theory import closed_form_thresholds, resonant_amplitudes, resonant_normal_form
-from ..tools.io import jsonable, prepare_output_dir, read_field
+from ..tools.io import DirectoryLock, jsonable, prepare_output_dir, read_field, recover_output_dir
 from ..tools.validation import check_choice, check_int, check_positive
 from .continuation_files import (
     BRANCH_COLUMNS,
@@ -863,8 +864,15 @@ def run_continuation(
         if name not in PATTERNS:
             _check_start_scene(name, _read_start(name).grid, spec, params)
     path = prepare_output_dir(out, create_parents=True) if out is not None else None
-    if path is not None:
-        claim_continuation_dir(path, spec)
+    with DirectoryLock(path) if path is not None else contextlib.nullcontext():
+        if path is not None:
+            claim_continuation_dir(path, spec)
+            recover_output_dir(path)  # after the claim: only in a directory of its own
+        return _run_continuation(spec, path, progress, max_wall)
+
+
+def _run_continuation(spec, path: Path | None, progress: bool, max_wall) -> ContinuationResult:
+    """:func:`run_continuation` holding its output directory (if any)."""
     _warn_outside_expansion(spec)
     total = len(spec.start) * 2 * spec.max_steps
     monitor = RunMonitor(

@@ -48,15 +48,20 @@ from ..morphology import analyze
 from ..parameters import KAPPA_MIN, CurvatureExpansionWarning, GSHParameters
 from ..pde import GSHPDE
 from ..tools.io import (
+    DirectoryLock,
+    Generation,
     Journal,
     claim_output_dir,
+    damaged,
     jsonable,
     prepare_output_dir,
     read_field,
+    recover_output_dir,
     write_csv_atomic,
     write_field,
     write_figure,
     write_json_atomic,
+    writes_to,
 )
 from ..tools.validation import check_choice, check_int, check_range, is_number
 from .monitor import EXIT_CODES, RunMonitor
@@ -379,23 +384,51 @@ def sweep(
 
     With ``out`` the journal, states, ``sweep.csv`` and ``bifurcation.png`` are written
     there and an interrupted sweep resumes. ``progress`` logs one line per value.
+    Raises ValueError for a bad spec or an unusable ``out`` (also one that another
+    command is writing), :class:`~gsh_pypde.tools.io.CannotWriteError` when the files
+    cannot be written (the values done so far are kept).
     """
-    spec = spec or SweepSpec()
+    spec = SweepSpec() if spec is None else spec
+    if not isinstance(spec, SweepSpec):
+        raise ValueError(f"spec must be a SweepSpec, got {type(spec).__name__} {spec!r}")
+    if monitor is not None and not isinstance(monitor, RunMonitor):
+        raise ValueError(f"monitor must be a RunMonitor, got {type(monitor).__name__}")
     # the grid first: a grid refused (too fine, too large) leaves no directory behind
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # reported per value below
-        grid, model, resolution = make_grid(
-            spec.params(spec.sigma_up[0]), spec.geometry, **spec.geometry_options
-        )
-    out_dir = prepare_output_dir(out, create_parents=create_parents) if out is not None else None
+        built = make_grid(spec.params(spec.sigma_up[0]), spec.geometry, **spec.geometry_options)
+    if out is None:
+        return _sweep(spec, None, progress, max_wall, monitor, built)
+    out_dir = prepare_output_dir(out, create_parents=create_parents)
+    with DirectoryLock(out_dir), writes_to(out_dir, "the sweep"):
+        return _sweep(spec, out_dir, progress, max_wall, monitor, built)
+
+
+def _done_rows(journal: Journal, plan: list[tuple[str, float]]) -> list[SweepRow]:
+    """The values a journal holds; ValueError naming it when its rows are not the first
+    values of the ``plan``, in order. A value that failed stopped the sweep: it is not
+    done, and the rerun retries it."""
+    try:
+        done = [SweepRow.from_dict(r) for r in journal.rows() if r.get("status") != "failed"]
+    except TypeError:
+        raise damaged(journal.path, "a row lacks fields of a sweep value") from None
+    expected = [(i, *step) for i, step in enumerate(plan)][: len(done)]
+    if len(done) > len(plan) or [(r.index, r.direction, r.sigma_e) for r in done] != expected:
+        raise damaged(journal.path, "its rows are not the first values of this sweep, in order")
+    return done
+
+
+def _sweep(spec: SweepSpec, out_dir: Path | None, progress, max_wall, monitor, built):
+    """:func:`sweep` holding its output directory (if any), on the grid ``built``."""
+    grid, model, resolution = built
     journal = None
     done: list[SweepRow] = []
     if out_dir is not None:
         _check_spec(spec, out_dir)
+        recover_output_dir(out_dir)  # after the claim: only in a directory of this sweep
         (out_dir / "states").mkdir(exist_ok=True)
         journal = Journal(out_dir / "sweep.jsonl")
-        # a value that failed stopped the sweep: the rerun retries it
-        done = [SweepRow.from_dict(r) for r in journal.rows() if r.get("status") != "failed"]
+        done = _done_rows(journal, spec.plan())
     where = "a flat film" if spec.R_over_h is None else f"R/h = {spec.R_over_h:g}"
     _logger.info("sweep of %s: %s", where, model["description"])
     _logger.info("resolution: %s", resolution["reason"])
@@ -477,8 +510,7 @@ _CSV_COLUMNS = [f.name for f in fields(SweepRow) if f.name not in ("message", "w
 
 
 def _write_outputs(result: SweepResult, spec: SweepSpec, out: Path) -> None:
-    write_csv_atomic(out / "sweep.csv", [r.to_dict() for r in result.rows], _CSV_COLUMNS)
-    write_json_atomic(out / "thresholds.json", result.thresholds)
+    """The sweep's CSV, thresholds, summary and figure as one generation."""
     summary = {
         "status": result.status,
         "values_done": len(result.rows),
@@ -486,11 +518,16 @@ def _write_outputs(result: SweepResult, spec: SweepSpec, out: Path) -> None:
         "warnings": sorted({w for r in result.rows for w in r.warnings}),
         "thresholds": result.thresholds,
     }
-    write_json_atomic(out / "summary.json", summary)
-    if result.rows:
-        ok = [r for r in result.rows if r.status != "failed"]
-        fig = plotting.plot_sweep(ok, spec.kappa, spec.c1)
-        write_figure(fig, out / "bifurcation.png")
+    with Generation(out) as gen:
+        rows = [r.to_dict() for r in result.rows]
+        write_csv_atomic(gen.path("sweep.csv"), rows, _CSV_COLUMNS)
+        write_json_atomic(gen.path("thresholds.json"), result.thresholds)
+        write_json_atomic(gen.path("summary.json"), summary)
+        if result.rows:
+            ok = [r for r in result.rows if r.status != "failed"]
+            fig = plotting.plot_sweep(ok, spec.kappa, spec.c1)
+            write_figure(fig, gen.path("bifurcation.png"))
+        gen.commit({"status": result.status, "values_done": len(result.rows)})
 
 
 _THRESHOLD_KEYS = (
