@@ -32,9 +32,9 @@ from collections.abc import Callable, Sequence
 from typing import Any, NoReturn
 
 from . import theory
-from .geometries.base import OptionNotApplicable
 from .parameters import DEFAULT_SCENE, SCENE_KEYS, GSHParameters, params_from_scene
 from .tools.io import CannotWriteError, is_write_error, jsonable
+from .tools.validation import OptionNotApplicable
 
 __all__ = [
     "add_preset_argument",
@@ -1268,12 +1268,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             signal.signal(sig, handler)
 
 
-def _main(argv: Sequence[str] | None) -> int:
-    from .workflows.monitor import EXIT_CODES
+#: exit statuses of the command line (:data:`gsh_pypde.workflows.monitor.EXIT_CODES`,
+#: checked equal by the tests; here so that no workflow need be imported to exit)
+_EXIT = {"interrupted": 130, "terminated": 143, "cannot write": 4}
 
-    parser = build_parser()
+
+def _main(argv: Sequence[str] | None) -> int:
     args = None
     try:
+        parser = build_parser()  # imports the geometries: a signal here is handled too
         args = parser.parse_args(argv)
         if args.command is None:
             parser.print_help()
@@ -1297,7 +1300,7 @@ def _main(argv: Sequence[str] | None) -> int:
             "checkpoint; run the same command again to resume",
             file=sys.stderr,
         )
-        return EXIT_CODES["interrupted" if name == "Ctrl-C" else "terminated"]
+        return _EXIT["interrupted" if name == "Ctrl-C" else "terminated"]
     except BrokenPipeError:  # output piped into e.g. `head`
         sys.stderr.close()
         return 0
@@ -1306,7 +1309,7 @@ def _main(argv: Sequence[str] | None) -> int:
             raise
         what = str(err) if isinstance(err, CannotWriteError) else f"cannot write: {err}"
         print(f"gsh-pypde {getattr(args, 'command', '')}: error: {what}", file=sys.stderr)
-        return EXIT_CODES["cannot write"]
+        return _EXIT["cannot write"]
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -142,3 +142,12 @@ def test_demo_main_job(tmp_path, capsys):
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["morphology"]["inward"] and s["u_min"] < -1.5 * s["u_max"]
     assert (tmp_path / "field.png").stat().st_size > 10_000
+
+
+def test_exit_statuses_of_main_match_the_contract():
+    """main's own exit statuses (kept there so that exiting imports no workflow) are
+    those of the run contract."""
+    from gsh_pypde.cli import _EXIT
+    from gsh_pypde.workflows.monitor import EXIT_CODES
+
+    assert all(EXIT_CODES[k] == v for k, v in _EXIT.items())

@@ -31,7 +31,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..parameters import VALIDITY_WARN, GSHParameters
-from ..tools.validation import check_choice, check_int, check_range
+from ..tools.validation import OptionNotApplicable, check_choice, check_int, check_range
 
 __all__ = [
     "GEOMETRIES",
@@ -56,26 +56,6 @@ CURVATURE_KEYS = ("kappa", "R_over_h", "radius")
 #: Time steppers of the spectral bases and of the meshes' sparse linear part.
 SPECTRAL_SCHEMES = ("etdrk2", "etdrk4")
 SPARSE_SCHEMES = ("imex-ars222",)
-
-
-class OptionNotApplicable(ValueError):
-    """A setting given to a geometry that does not have it.
-
-    Attributes:
-        name: the setting (attribute name, e.g. ``"lmax"``).
-        geometry: the geometry it was given to.
-        owners: the geometries that have it.
-    """
-
-    def __init__(self, name: str, geometry: str, owners: list[str], why: str = ""):
-        self.name, self.geometry, self.owners, self.why = name, geometry, owners, why
-        super().__init__(f"{name} does not apply to geometry {geometry!r} ({self.where})")
-
-    @property
-    def where(self) -> str:
-        """Which geometries have it, and why not this one."""
-        where = f"it is for {', '.join(self.owners)}" if self.owners else "no geometry has it"
-        return f"{where}{': ' if self.why else ''}{self.why}"
 
 
 def option(

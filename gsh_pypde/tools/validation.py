@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 __all__ = [
+    "OptionNotApplicable",
     "check_array",
     "check_choice",
     "check_int",
@@ -159,3 +160,23 @@ def _show_values(a: np.ndarray) -> str:
     if a.ndim == 0:
         return f"{float(a):g}"
     return f"array of {a.size} values in [{np.nanmin(a):g}, {np.nanmax(a):g}]"
+
+
+class OptionNotApplicable(ValueError):
+    """A setting given to a geometry that does not have it.
+
+    Attributes:
+        name: the setting (attribute name, e.g. ``"lmax"``).
+        geometry: the geometry it was given to.
+        owners: the geometries that have it.
+    """
+
+    def __init__(self, name: str, geometry: str, owners: list[str], why: str = ""):
+        self.name, self.geometry, self.owners, self.why = name, geometry, owners, why
+        super().__init__(f"{name} does not apply to geometry {geometry!r} ({self.where})")
+
+    @property
+    def where(self) -> str:
+        """Which geometries have it, and why not this one."""
+        where = f"it is for {', '.join(self.owners)}" if self.owners else "no geometry has it"
+        return f"{where}{': ' if self.why else ''}{self.why}"
