@@ -19,8 +19,8 @@ Layers, each knowing only those below it:
 * :mod:`~gsh_pypde.workflows` (run, sweep, scan, continuation), the named scenes of
   :mod:`~gsh_pypde.presets`, and :mod:`~gsh_pypde.cli`.
 
-Every name is loaded on first use, so that ``import gsh_pypde`` loads no numerical
-library (the command line installs its signal handlers before it does).
+The workflows, the morphology analysis and the plots are loaded on first use, so that
+``import gsh_pypde`` stays fast.
 """
 
 from __future__ import annotations
@@ -28,46 +28,45 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+from . import grids, solvers, theory, tools
 from .constants import C1_DEFAULT
+from .grids import (
+    FourierBasis,
+    MeshBasis,
+    MeshGrid,
+    RadialBasis,
+    RevolutionBasis,
+    Sphere,
+    SphereBasis,
+    SphereSurfaceGrid,
+    Spheroid,
+    SurfaceOfRevolutionGrid,
+    Torus,
+    basis_for_grid,
+    capsule,
+    ellipsoid,
+    icosphere,
+)
+from .parameters import (
+    CurvatureExpansionWarning,
+    GSHParameters,
+    NormalForm,
+    StiffnessRatioWarning,
+    params_from_scene,
+)
+from .pde import GSHPDE
+from .solvers import (
+    SimulationDivergedError,
+    SimulationInterrupted,
+    SpectralETDSolver,
+    StepController,
+)
+from .trackers import EnergyTracker, MorphologyTracker, SteadyStateTracker
 
 __version__ = "0.2.0"
 
-#: names loaded on first use (the whole public API: ``import gsh_pypde`` loads no
-#: numerical library, so that the command line handles Ctrl-C from its first line):
-#: name -> module
+#: names loaded on first use: name -> module
 _LAZY = {
-    "grids": "gsh_pypde.grids",
-    "solvers": "gsh_pypde.solvers",
-    "theory": "gsh_pypde.theory",
-    "tools": "gsh_pypde.tools",
-    "FourierBasis": "gsh_pypde.grids",
-    "MeshBasis": "gsh_pypde.grids",
-    "MeshGrid": "gsh_pypde.grids",
-    "RadialBasis": "gsh_pypde.grids",
-    "RevolutionBasis": "gsh_pypde.grids",
-    "Sphere": "gsh_pypde.grids",
-    "SphereBasis": "gsh_pypde.grids",
-    "SphereSurfaceGrid": "gsh_pypde.grids",
-    "Spheroid": "gsh_pypde.grids",
-    "SurfaceOfRevolutionGrid": "gsh_pypde.grids",
-    "Torus": "gsh_pypde.grids",
-    "basis_for_grid": "gsh_pypde.grids",
-    "capsule": "gsh_pypde.grids",
-    "ellipsoid": "gsh_pypde.grids",
-    "icosphere": "gsh_pypde.grids",
-    "CurvatureExpansionWarning": "gsh_pypde.parameters",
-    "GSHParameters": "gsh_pypde.parameters",
-    "NormalForm": "gsh_pypde.parameters",
-    "StiffnessRatioWarning": "gsh_pypde.parameters",
-    "params_from_scene": "gsh_pypde.parameters",
-    "SimulationDivergedError": "gsh_pypde.solvers",
-    "SimulationInterrupted": "gsh_pypde.solvers",
-    "SpectralETDSolver": "gsh_pypde.solvers",
-    "StepController": "gsh_pypde.solvers",
-    "GSHPDE": "gsh_pypde.pde",
-    "EnergyTracker": "gsh_pypde.trackers",
-    "MorphologyTracker": "gsh_pypde.trackers",
-    "SteadyStateTracker": "gsh_pypde.trackers",
     "analyze": "gsh_pypde.morphology",
     "classify": "gsh_pypde.morphology",
     "regional_morphology": "gsh_pypde.morphology",
@@ -175,7 +174,7 @@ __all__ = [
 
 
 def __getattr__(name: str) -> Any:
-    """Load the public API on first use."""
+    """Load the workflows, the morphology analysis and the plots on first use."""
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'gsh_pypde' has no attribute {name!r}")

@@ -2,6 +2,6 @@
 
 import sys
 
-from ._console import main
+from .cli import main
 
 sys.exit(main())

@@ -150,6 +150,7 @@ from pde.pdes.base import SDEBase, expr_prod
 
 from . import _pointwise, density
 from .grids.bases import SpectralBasis, basis_for_grid, parse_dealias
+from .grids.views import grid_view
 from .parameters import GSHParameters
 from .tools.validation import check_choice, check_nonnegative, check_time_range
 
@@ -637,9 +638,26 @@ class GSHPDE(SDEBase):
         return energy_general
 
     # ------------------------------------------------------------------ py-pde rates
-    def _check_state(self, state: Any) -> None:
+    def check_state(self, state: Any) -> None:
+        """ValueError unless ``state`` is a real ScalarField on a grid these parameters
+        describe (on a sphere surface: of the parameters' radius R/h)."""
         if not isinstance(state, ScalarField):
             raise ValueError(f"state must be a ScalarField, got {type(state).__name__}")
+        if np.iscomplexobj(state.data):
+            raise ValueError(
+                "state holds complex values: the displacement u is real (give state.real)"
+            )
+        R = self.params.radius
+        try:
+            view = grid_view(state.grid)
+        except ValueError:
+            return
+        if view == "sphere" and R is not None and not np.isclose(state.grid.radius, R, rtol=1e-9):
+            raise ValueError(
+                f"the parameters are those of a sphere of R/h = {R:.6g}, but the grid is a "
+                f"sphere of radius {state.grid.radius:.6g} h: build the grid with radius="
+                f"{R:.6g}, or the parameters with that radius"
+            )
 
     def _general_calculus(self, grid: GridBase) -> Any:
         """The grid itself if it has a varying curvature (it provides the general form's
@@ -653,7 +671,7 @@ class GSHPDE(SDEBase):
         py-pde 0.59, which has no numpy Laplacian) and this PDE's boundary conditions.
         Varying curvature: the general form with the grid's spectral calculus.
         """
-        self._check_state(state)
+        self.check_state(state)
         grid = state.grid
         calc = self._general_calculus(grid)
         if calc is not None:
@@ -687,7 +705,7 @@ class GSHPDE(SDEBase):
         removed at build time (closure constants for numba). Grids of varying curvature
         run on py-pde's ``numpy`` backend only.
         """
-        self._check_state(state)
+        self.check_state(state)
         grid = state.grid
         calc = self._general_calculus(grid)
         if calc is not None:
@@ -762,7 +780,7 @@ class GSHPDE(SDEBase):
         Returns:
             float: :math:`F_h` (units of :math:`h^2` times the coefficient units).
         """
-        self._check_state(state)
+        self.check_state(state)
         method = check_choice("method", method, ("auto", "fd", "spectral"))
         basis = self._basis_or_none(state.grid) if method != "fd" else None
         if method == "spectral" and basis is None:

@@ -55,3 +55,26 @@ def test_import_is_light():
 def test_unknown_attribute_is_an_attribute_error():
     with pytest.raises(AttributeError, match="no attribute"):
         gsh_pypde.nonexistent  # noqa: B018
+
+
+def test_solve_refuses_a_complex_field_and_a_sphere_of_another_radius():
+    """Regression: parameters of R/h = 40 ran on a sphere grid of radius 80 without a
+    word, and a complex field failed with a TypeError deep in the transforms."""
+    import numpy as np
+    import pde
+    import pytest
+
+    from gsh_pypde import GSHPDE, GSHParameters, SphereSurfaceGrid
+
+    p = GSHParameters.from_dimensionless(eta=0.328, kappa=1 / 40, sigma_e=1.0)
+    far = pde.ScalarField(SphereSurfaceGrid(radius=80, lmax=16), 0.0)
+    with pytest.raises(ValueError, match="R/h = 40, but the grid is a sphere of radius 80"):
+        GSHPDE(p).solve(far, t_range=1.0, solver="spectral_etd", tracker=None)
+    grid = SphereSurfaceGrid(radius=40, lmax=16)
+    with pytest.raises(ValueError, match="complex values"):
+        GSHPDE(p).solve(
+            pde.ScalarField(grid, np.zeros(grid.shape, complex)),
+            t_range=1.0,
+            solver="spectral_etd",
+            tracker=None,
+        )

@@ -151,3 +151,23 @@ def test_exit_statuses_of_main_match_the_contract():
     from gsh_pypde.workflows.monitor import EXIT_CODES
 
     assert all(EXIT_CODES[k] == v for k, v in _EXIT.items())
+
+
+def test_ctrl_c_while_the_command_starts_is_one_line(tmp_path):
+    """Regression: Ctrl-C while py-pde, numba and SciPy were being imported (the first
+    seconds of every command) printed a KeyboardInterrupt traceback. The console script
+    handles signals before it imports the package. The import takes over a second here,
+    so a signal after 0.5 s arrives during it."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    code = "import sys; from gsh_pypde_console import main; sys.exit(main())"
+    argv = [sys.executable, "-c", code, "run", "--out", str(tmp_path / "o"), "--quiet"]
+    proc = subprocess.Popen(argv, stderr=subprocess.PIPE, text=True)
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "Traceback" not in err, err
+    assert len(err.strip().splitlines()) == 1 and "Ctrl-C" in err

@@ -200,6 +200,7 @@ class SpectralETDSolver(SolverBase):
 
     # ------------------------------------------------------------------ building
     def _setup(self, state: ScalarField, adaptive: bool) -> _Setup:
+        self.pde.check_state(state)
         grid = state.grid
         basis = basis_for_grid(grid)
         dealias = basis.best_dealias() if self.dealias == "auto" else self.dealias

@@ -1,6 +1,10 @@
-"""The ``gsh-pypde`` console script: signals handled before the package's numerical
-libraries are imported (which takes a few seconds), so that Ctrl-C or SIGTERM while the
-command starts ends it with one line, never a traceback."""
+"""The ``gsh-pypde`` console script: signals handled before :mod:`gsh_pypde` and its
+numerical libraries are imported (which takes a few seconds), so that Ctrl-C or SIGTERM
+while the command starts ends it with one line, never a traceback.
+
+A package of its own because importing any module of :mod:`gsh_pypde` first imports the
+package, and with it py-pde, numba and SciPy.
+"""
 
 from __future__ import annotations
 
@@ -22,6 +26,6 @@ def main() -> int:
     """Install the start-up handlers, then import and run the command line."""
     for sig in _STATUS:
         signal.signal(sig, _stopped_while_starting)
-    from .cli import main as cli_main  # the numerical libraries load here
+    from gsh_pypde.cli import main as cli_main  # the numerical libraries load here
 
     return cli_main()
