@@ -313,3 +313,12 @@ def test_a_finished_run_extended_counts_both_legs(tmp_path):
     second = run_scene(RunConfig(**cfg, t_end=40.0), tmp_path, progress=False).summary
     assert second["t_start"] == pytest.approx(20.0) and second["legs"] == 2
     assert second["steps"] == first["steps"] + second["this_leg"]["steps"]
+
+
+def test_a_patch_smaller_than_one_cell_says_it_was_rounded_up():
+    """Regression: --size 0.001 said 'about the given 0.001 h' for an 18 h patch."""
+    from gsh_pypde import GSHParameters
+
+    p = GSHParameters.from_dimensionless(eta=0.328, sigma_e=1.0)
+    (Lx, _), _, reason = choose_planar_grid(p, 0.001, None)
+    assert Lx > 10 and "rounded up to one hexagon cell" in reason

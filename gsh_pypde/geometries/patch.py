@@ -62,6 +62,8 @@ def choose_planar_grid(
         why_size = f"about the given {size:.4g} h"
     mx = max(1, round(size / cell_x))
     my = max(1, round(size / cell_y))
+    if size < 0.5 * min(cell_x, cell_y):
+        why_size = f"the given {size:.4g} h rounded up to one hexagon cell of the wavelength"
     Lx, Ly = mx * cell_x, my * cell_y
     if n is None:
         nx = fft_size(math.ceil(ppw * Lx / lam))
