@@ -17,6 +17,9 @@ import math
 import os
 import re
 import shutil
+import signal
+import subprocess
+import sys
 import tempfile
 import time
 import urllib.parse
@@ -361,6 +364,66 @@ def test_serve_reports_the_address_and_stops_on_interrupt():
     url = serve(on_ready=ready, timeout=60)
     assert seen == [url] and url.startswith("http://127.0.0.1:")
     assert not _answers(url)  # and gone after the interrupt
+
+
+def _children(pid: int) -> list[int]:
+    """PIDs of the direct children of ``pid`` (from /proc)."""
+    kids = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:  # the process ended while we looked
+            continue
+        if int(fields[1]) == pid:
+            kids.append(int(stat.parent.name))
+    return kids
+
+
+def _group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+@needs_voila
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc (Linux)")
+@pytest.mark.parametrize(
+    "signum", [signal.SIGTERM, pytest.param(signal.SIGHUP, marks=pytest.mark.slow)]
+)
+def test_explore_command_stops_its_server_on_sigterm_and_sighup(signum):
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "gsh_pypde", "explore"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env=env,
+        cwd=Path(__file__).parents[1],
+        start_new_session=True,
+    )
+    voila = None
+    try:
+        lines = []
+        for line in proc.stdout:  # the command ends (EOF) if the server does not come up
+            lines.append(line)
+            if "running at http://" in line:
+                break
+        assert lines and "running at http://" in lines[-1], "".join(lines)
+        (voila,) = _children(proc.pid)  # Voila, leader of its own process group
+        assert os.getpgid(voila) == voila
+        proc.send_signal(signum)  # what `kill` or a closed terminal does
+        assert proc.wait(timeout=30) == 0
+        deadline = time.monotonic() + 10  # killpg is asynchronous: let the kernel reap
+        while _group_alive(voila) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not _group_alive(voila), "Voila or its kernels outlived the command"
+    finally:  # a failing run must not leave servers behind
+        for group in (proc.pid, voila):
+            if group is not None and _group_alive(group):
+                os.killpg(group, signal.SIGKILL)
+        proc.wait()
 
 
 # ---------------------------------------------------------------------- browser

@@ -4,7 +4,9 @@
 notebook shipped with the package (``explorer.ipynb``, one cell that displays
 :func:`gsh_pypde.explore.explorer`), reports the address, optionally opens a browser,
 and blocks until interrupted. :func:`start` and :meth:`ExplorerServer.stop` are the
-non-blocking pieces (used by the tests). Voila runs as a child process in its own
+non-blocking pieces (used by the tests). :func:`serve` stops the server the same way
+on Ctrl-C (SIGINT), on SIGTERM (``kill``, a service manager) and on SIGHUP (the terminal
+was closed). Voila runs as a child process in its own
 process group, with the same Python interpreter, so the notebook's kernel imports the
 same gsh-pypde; stopping the server ends that group (Voila and its kernels).
 
@@ -23,6 +25,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import webbrowser
 from collections.abc import Callable
@@ -211,21 +214,60 @@ def start(
         start_new_session=True,
     )
     server = ExplorerServer(url, host, port, proc, log_path, log)
+    try:
+        _wait_until_up(server, timeout)
+    except BaseException:  # also an interrupt while waiting: no Voila left behind
+        server.stop()
+        raise
+    _logger.debug("explorer server up at %s (log: %s)", url, log_path)
+    return server
+
+
+def _wait_until_up(server: ExplorerServer, timeout: float) -> None:
+    """Poll the server until it answers; RuntimeError with its log if it exits or
+    does not answer within ``timeout`` seconds."""
+    proc = server.process
     deadline = time.monotonic() + timeout
-    while not _responds(host, port):
+    while not _responds(server.host, server.port):
         if proc.poll() is not None or time.monotonic() > deadline:
             why = "exited" if proc.poll() is not None else f"did not answer within {timeout:g} s"
             server.stop()
             tail = server.log_tail()
             raise RuntimeError(f"the explorer server {why}; its log ends with:\n{tail}")
         time.sleep(0.2)
-    _logger.debug("explorer server up at %s (log: %s)", url, log_path)
-    return server
 
 
 def stop(server: ExplorerServer) -> None:
     """Stop a server returned by :func:`start`."""
     server.stop()
+
+
+#: Signals that end :func:`serve` like Ctrl-C does (SIGINT is Python's KeyboardInterrupt).
+STOP_SIGNALS = tuple(
+    getattr(signal, name) for name in ("SIGTERM", "SIGHUP") if hasattr(signal, name)
+)
+
+
+def _interrupt(signum: int, _frame: object) -> None:
+    _logger.info("received %s", signal.Signals(signum).name)
+    raise KeyboardInterrupt
+
+
+class _StopSignals:
+    """While active, SIGTERM and SIGHUP raise KeyboardInterrupt in the main thread (so
+    that :func:`serve` stops its Voila child); the previous handlers come back after.
+    Outside the main thread (where Python cannot set handlers) it does nothing."""
+
+    def __enter__(self) -> _StopSignals:
+        self._old: dict[int, object] = {}
+        if threading.current_thread() is threading.main_thread():
+            for sig in STOP_SIGNALS:
+                self._old[sig] = signal.signal(sig, _interrupt)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, handler in self._old.items():
+            signal.signal(sig, handler)
 
 
 def serve(
@@ -242,9 +284,14 @@ def serve(
 
     Starts the server (:func:`start`), logs the address at INFO level and passes it to
     ``on_ready`` (the command line prints it there), opens it in the default browser if
-    ``open_browser``, then blocks until KeyboardInterrupt or until Voila exits, and
-    stops the server.
+    ``open_browser``, then blocks until KeyboardInterrupt (Ctrl-C, and in the main
+    thread also SIGTERM and SIGHUP) or until Voila exits, and stops the server.
     """
+    with _StopSignals():
+        return _serve(host, port, open_browser, notebook, on_ready, timeout, preset)
+
+
+def _serve(host, port, open_browser, notebook, on_ready, timeout, preset) -> str:
     server = start(host, port, notebook=notebook, timeout=timeout, preset=preset)
     try:
         _logger.info("the GSH explorer is running at %s (Ctrl-C to stop)", server.url)
