@@ -29,6 +29,13 @@ or ``run_scene(config, trackers=[functools.partial(LiveView, interrupts=100)])``
 a :class:`MovieFile` or any object with ``show(rgba)`` and ``close()``
     e.g. :class:`MovieFile`, which writes an MP4 or GIF (:func:`movie_view`).
 
+Colour scale: a live frame's scale follows the field as it grows (see
+:class:`~gsh_pypde.plotting.frames.FrameRenderer`); ``vmax=`` fixes it, and
+``fixed_scale=True`` (the default of :func:`movie_view`) keeps every frame's field until
+the run ends and then draws them all on one scale, that of the largest field of the
+run, so that a colour means the same displacement in every frame of a movie. The
+caption of a movie names the surface and the scene (:func:`scene_caption`).
+
 The library never calls ``pyplot`` or ``matplotlib.use``: the window is made from the
 backend's ``FigureCanvas.new_manager``.
 """
@@ -50,7 +57,7 @@ from matplotlib.figure import Figure
 from PIL import Image
 
 from .pde import GSHPDE
-from .plotting.frames import FrameRenderer, rgba_png
+from .plotting.frames import FrameRenderer, colour_limit, rgba_png
 from .trackers import AnchoredInterrupts, EnergyTracker, on_schedule
 
 __all__ = [
@@ -61,6 +68,7 @@ __all__ = [
     "NotebookDisplay",
     "WindowDisplay",
     "movie_view",
+    "scene_caption",
 ]
 
 _logger = logging.getLogger(__name__)
@@ -331,6 +339,24 @@ class _TrackerTimeFilter(logging.Filter):
 _PDE_CONTROLLER_LOGGER = logging.getLogger("pde.solvers.controller")
 
 
+def _g(x: float) -> str:
+    return f"{x:.4g}"
+
+
+def scene_caption(params: Any, kind: str | None = None) -> str:
+    """The scene in a few words: the surface (``kind``, a
+    :func:`gsh_pypde.grids.grid_view` name) and the material, curvature and stress, or
+    the raw coefficients of parameters not built from a material."""
+    if getattr(params, "eta", None) is not None:
+        curv = "kappa = 0" if not params.kappa else f"R/h = {_g(1 / params.kappa)}"
+        what = f"eta = {_g(params.eta)}, nu = {_g(params.nu)}, {curv}, "
+        what += f"Sigma_e = {_g(params.sigma_e)}"
+    else:
+        what = f"gamma0 = {_g(params.gamma0)}, a = {_g(params.a)}, b = {_g(params.b)}"
+    surface = {"planar": "planar patch", "revolution": "surface of revolution"}.get(kind, kind)
+    return f"{surface}: {what}" if surface else what
+
+
 class LiveView(EnergyTracker):
     """Energy tracker that also draws each interrupt's state (see the module docstring).
 
@@ -341,7 +367,13 @@ class LiveView(EnergyTracker):
             or an object with ``show(rgba)`` and ``close()`` (e.g. :class:`MovieFile`).
         t_span: simulated time of the whole run (x range of the curves; None: grows).
         dpi: resolution of the frames (8.4 x 3.6 inches: 1008 x 432 pixels at 120).
-        caption: text after t, F and U in each frame's title (e.g. the scene).
+        caption: text after t, F and U in each frame's title (e.g. the scene;
+            ``"scene"``: :func:`scene_caption` of the equation on the run's surface).
+        vmax: fixed colour limit in units of h, > 0 (None: see ``fixed_scale``).
+        fixed_scale: keep the frames until the run ends and draw them all on the scale
+            of the largest field of the run (the display gets them only then; memory:
+            one copy of the field per frame). False: each frame is shown at once, its
+            scale following the field.
         method, dealias: energy discretisation, see :class:`EnergyTracker`.
 
     Attributes:
@@ -361,15 +393,22 @@ class LiveView(EnergyTracker):
         t_span: float | None = None,
         dpi: float = 120.0,
         caption: str = "",
+        vmax: float | None = None,
+        fixed_scale: bool = False,
         method: str = "auto",
         dealias: Any = None,
     ):
         super().__init__(pde, interrupts, method=method, dealias=dealias)
         if not (isinstance(dpi, int | float) and 20 <= dpi <= 400):
             raise ValueError(f"dpi = {dpi!r} is out of range (allowed: 20 <= dpi <= 400)")
+        if vmax is not None and not (isinstance(vmax, int | float) and 0 < vmax < math.inf):
+            raise ValueError(f"vmax = {vmax!r} is out of range (allowed: vmax > 0, or None)")
         self.dpi = float(dpi)
         self.t_span = t_span
         self.caption = caption
+        self.vmax = vmax
+        self.fixed_scale = bool(fixed_scale) and vmax is None
+        self._kept: list[tuple[np.ndarray, float, int]] = []
         self.display = _make_display(display, (round(8.4 * dpi), round(3.6 * dpi)))
         self.renderer: FrameRenderer | None = None
         self.frames = 0
@@ -385,16 +424,28 @@ class LiveView(EnergyTracker):
             return
         super().handle(field, t)
         if self.renderer is None or self.renderer.grid != field.grid:
-            self.renderer = FrameRenderer(field.grid, t_span=self.t_span, dpi=self.dpi)
-        row = self.data[-1]
-        history = [(r["t"], r["amplitude"], r["energy"]) for r in self.data]
+            self.renderer = FrameRenderer(
+                field.grid, t_span=self.t_span, dpi=self.dpi, vmax=self.vmax
+            )
+        if self.fixed_scale:  # drawn in finalize, on the scale of the whole run
+            self._kept.append((np.array(field.data, copy=True), t, len(self.data)))
+        else:
+            self._draw(field.data, t, len(self.data))
+
+    def _draw(self, data: np.ndarray, t: float, rows: int) -> None:
+        """Draw the frame of ``data`` at ``t``, the ``rows``-th row of the series."""
+        row = self.data[rows - 1]
+        history = [(r["t"], r["amplitude"], r["energy"]) for r in self.data[:rows]]
+        caption = self.caption
+        if caption == "scene":
+            caption = scene_caption(self.pde.params, self.renderer.kind)
         rgba = self.renderer.draw(
-            field.data,
+            data,
             t=t,
             energy=row["energy"],
             amplitude=row["amplitude"],
             history=history,
-            caption=self.caption,
+            caption=caption,
         )
         self.last = np.array(rgba, copy=True)
         self.frames += 1
@@ -403,6 +454,11 @@ class LiveView(EnergyTracker):
 
     def finalize(self, info: Any = None) -> None:
         super().finalize(info)
+        if self._kept:
+            self.renderer.vmax = colour_limit([data for data, _, _ in self._kept])
+            for data, t, rows in self._kept:
+                self._draw(data, t, rows)
+            self._kept = []
         if self.display is not None:
             self.display.close()
         quiet = getattr(self, "_quiet", None)
@@ -412,24 +468,28 @@ class LiveView(EnergyTracker):
 
 def movie_view(
     pde: GSHPDE,
-    movie: MovieFile | str | os.PathLike,
+    movie: Any,
     *,
     t_end: float,
     frames: int = 60,
     fps: float = 10.0,
     **kwargs: Any,
 ) -> LiveView:
-    """A :class:`LiveView` writing a movie (a :class:`MovieFile`, or a file name made
-    into one at ``fps``): frames at the fixed simulated times ``k t_end / frames``,
+    """A :class:`LiveView` writing a movie (a :class:`MovieFile` or another display
+    with ``show(rgba)`` and ``close()``, or a file name made into a MovieFile at ``fps``): frames at the fixed simulated times ``k t_end / frames``,
     k = 0 .. frames (anchored: a resumed run keeps the same times; py-pde handles a
     tracker up to half a time step before its time), so a run from 0 to ``t_end`` gives
-    ``frames + 1`` frames, fewer when it stops early (e.g. steady). Other keywords go to
+    ``frames + 1`` frames, fewer when it stops early (e.g. steady). The frames share
+    one colour scale (``fixed_scale``, unless ``vmax`` is given) and their caption
+    names the surface and the scene (``caption="scene"``). Other keywords go to
     :class:`LiveView`."""
     if isinstance(frames, bool) or int(frames) != frames or frames < 1:
         raise ValueError(f"frames = {frames!r} is out of range (allowed: integer frames >= 1)")
     if not (isinstance(t_end, int | float) and math.isfinite(t_end) and t_end > 0):
         raise ValueError(f"t_end = {t_end!r} is out of range (allowed: t_end > 0)")
-    if not isinstance(movie, MovieFile):
+    if isinstance(movie, str | os.PathLike):
         movie = MovieFile(movie, fps=fps)
     kwargs.setdefault("t_span", t_end)
+    kwargs.setdefault("fixed_scale", True)
+    kwargs.setdefault("caption", "scene")
     return LiveView(pde, AnchoredInterrupts(t_end / int(frames)), display=movie, **kwargs)

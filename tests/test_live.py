@@ -166,3 +166,40 @@ def test_mp4_movie_from_the_command_line_decodes(tmp_path):
     assert meta["size"] == (1008, 432)  # 8.4 x 3.6 in at 120 dpi
     assert all(f.size == 1008 * 432 * 3 for f in decoded)
     assert main([*args, "--movie", str(tmp_path / "m.avi")]) == 2  # refused before running
+
+
+def test_movie_frames_share_one_colour_scale_and_name_the_scene():
+    grid, _, _ = make_grid(PARAMS, "planar", size=35.6, n=32)
+    eq = GSHPDE(PARAMS)
+    shown = []
+
+    class Collect:  # a display that keeps the colour limit of each frame it is given
+        def show(self, rgba):
+            shown.append((view.renderer.mappable.get_clim(), view.renderer.title.get_text()))
+
+        def close(self):
+            pass
+
+    view = movie_view(eq, Collect(), t_end=600.0, frames=4, dpi=30)
+    evo = _run(grid, view, t_end=600.0)
+    # the noise decays, then the pattern grows: U changes by more than a factor 2
+    # between frames, so a scale following the field would change (steps of <= 26 %)
+    amplitudes = [r["amplitude"] for r in view.data]
+    assert max(amplitudes) > 2 * min(amplitudes)
+    assert len(shown) == 5 and view.frames == 5
+    limits = {clim for clim, _ in shown}
+    assert len(limits) == 1, limits  # one scale for the whole movie
+    ((lo, hi),) = limits
+    big = np.abs(evo.state.data).max()
+    # the limit holds the largest field and is its max|u| rounded up by at most 26 %
+    # (the E10 series of FrameRenderer), so the colours stay saturated
+    assert lo == -hi and big <= hi <= 1.26 * big
+    for k, (_, title) in enumerate(shown):
+        assert title.startswith(f"t = {150 * k:.0f} ")  # the frames in time order
+        assert "planar patch: eta = 0.328, nu = 0.5, R/h = 40, Sigma_e = 1" in title
+    # a live view (not a movie) still follows the field
+    follow = LiveView(eq, interrupts=150.0, display="none", dpi=30)
+    _run(grid, follow, t_end=600.0)
+    assert follow.renderer.mappable.get_clim()[1] == hi  # the same end state, same limit
+    with pytest.raises(ValueError, match="vmax"):
+        LiveView(eq, display="none", vmax=-1.0)

@@ -36,6 +36,7 @@ __all__ = [
     "FrameRenderer",
     "GlobeProjection",
     "agg_figure",
+    "colour_limit",
     "figure_png",
     "placeholder_png",
     "rgba_png",
@@ -90,6 +91,12 @@ def _nice_range(lo: float, hi: float) -> tuple[float, float]:
     return (-_nice_ceiling(-lo) if lo < 0 else 0.0), (_nice_ceiling(hi) if hi > 0 else 0.0)
 
 
+def colour_limit(fields: Sequence[np.ndarray]) -> float:
+    """One colour limit for several fields (a movie, panels side by side): the largest
+    :math:`\\max|u|` rounded up as a frame's own limit is (see :class:`FrameRenderer`)."""
+    return _nice_ceiling(max((symmetric_limit(u) for u in fields), default=1.0))
+
+
 class FrameRenderer:
     r"""Live frame: the field in the paper's colours, and U(t), F(t) beside it.
 
@@ -101,6 +108,9 @@ class FrameRenderer:
         npix: pixels across the globe view on a sphere (default: the panel's height in
             pixels, 2.9 dpi); the view of a surface of revolution is 1.25 times wider.
         blit: redraw only what changed when the limits stay (False: whole figure).
+        vmax: fixed colour limit, > 0 (None: follows each frame's data, as below); an
+            attribute that may be changed between frames (:func:`colour_limit` gives
+            one for a whole movie or for panels side by side).
 
     The colour scale is symmetric about u = 0 with the limit :math:`\max|u|` rounded up
     to the E10 series 1, 1.25, 1.6, 2, 2.5, ... (at most 26 % above :math:`\max|u|`), so
@@ -118,8 +128,12 @@ class FrameRenderer:
         dpi: float = 80.0,
         npix: int | None = None,
         blit: bool = True,
+        vmax: float | None = None,
     ):
+        if vmax is not None and not (math.isfinite(vmax) and vmax > 0):
+            raise ValueError(f"vmax = {vmax!r} is out of range (allowed: vmax > 0, or None)")
         self.grid = grid
+        self.vmax = vmax
         self.blit = blit
         self.t_span = t_span
         self.kind = grid_view(grid)
@@ -199,7 +213,7 @@ class FrameRenderer:
         return (self.view.height, self.view.npix)
 
     def _wanted_limits(self, data: np.ndarray, h: np.ndarray | None) -> tuple:
-        vmax = _nice_ceiling(symmetric_limit(data))
+        vmax = _nice_ceiling(symmetric_limit(data)) if self.vmax is None else float(self.vmax)
         if h is None or not len(h):
             return (vmax, None, None, None)
         t_hi = float(h[:, 0].max())
