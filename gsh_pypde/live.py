@@ -476,8 +476,9 @@ def movie_view(
     **kwargs: Any,
 ) -> LiveView:
     """A :class:`LiveView` writing a movie (a :class:`MovieFile` or another display
-    with ``show(rgba)`` and ``close()``, or a file name made into a MovieFile at ``fps``): frames at the fixed simulated times ``k t_end / frames``,
-    k = 0 .. frames (anchored: a resumed run keeps the same times; py-pde handles a
+    with ``show(rgba)`` and ``close()``, or a file name made into a MovieFile at
+    ``fps``): frames at the fixed simulated times ``k t_end / frames``, k = 0 .. frames
+    (anchored: a resumed run keeps the same times; py-pde handles a
     tracker up to half a time step before its time), so a run from 0 to ``t_end`` gives
     ``frames + 1`` frames, fewer when it stops early (e.g. steady). The frames share
     one colour scale (``fixed_scale``, unless ``vmax`` is given) and their caption
