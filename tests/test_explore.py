@@ -127,6 +127,70 @@ def test_invalid_scenes_name_the_parameter():
         RampSettings(sigma_min=1.0, sigma_max=0.5)
 
 
+# ---------------------------------------------------------------------- run against theory
+def _patch_field(fun, lengths, shape):
+    """A ScalarField of fun(x, y) on a periodic patch, sampled at the cell centres."""
+    from pde import CartesianGrid, ScalarField
+
+    grid = CartesianGrid([[0.0, lengths[0]], [0.0, lengths[1]]], list(shape), periodic=True)
+    x, y = grid.cell_coords[..., 0], grid.cell_coords[..., 1]
+    x0, y0 = grid.cell_coords[0, 0]  # a crest on the first cell centre: exact extrema
+    return ScalarField(grid, fun(x - x0, y - y0))
+
+
+def test_comparison_measures_a_known_stripe_pattern():
+    from gsh_pypde.explore.compare import compare_run, comparison_text
+
+    # stripes of wavelength 7 h and peak-to-peak 3 h on a flat film whose theory
+    # wavelength is 2 pi eta^(-1/3) = 9.11 h: the measurement must see the 7
+    lam0, U0 = 7.0, 3.0
+    state = _patch_field(
+        lambda x, y: 0.5 * U0 * np.cos(2 * np.pi * x / lam0), (10 * lam0, 8 * lam0), (140, 112)
+    )
+    readout = compute_readout(Scene(eta=0.328, planar=True, sigma_e=(U0 / 2) ** 2))
+    c = compare_run(readout, state)
+    # one Fourier mode exactly on a bin of the patch: the spectrum peak is exact
+    assert c.wavelength == pytest.approx(lam0, rel=1e-9)
+    assert c.wavelength_planar == pytest.approx(2 * np.pi * 0.328 ** (-1 / 3), rel=1e-12)
+    assert c.wavelength_theory == pytest.approx(c.wavelength_planar, rel=1e-12)  # kappa = 0
+    assert c.wavelength_ratio == pytest.approx(lam0 / c.wavelength_planar, rel=1e-9)
+    assert c.label == "labyrinth" and c.phase == "labyrinth" and c.phase_agrees
+    # 14 points per wavelength sample crest and trough exactly: U = 3 to round-off, and
+    # U_L = 2 sqrt(Sigma_e) = 3 by the choice of Sigma_e
+    assert c.amplitude == pytest.approx(U0, rel=1e-12)
+    assert c.amplitude_formula.startswith("U_L") and c.amplitude_ratio == pytest.approx(1.0)
+    text = comparison_text(c)
+    law = 2 * np.pi * 0.328 ** (-1 / 3)
+    assert "measured 7 +- " in text and f"2 pi eta^(-1/3) = {law:.3g} h" in text, text
+    assert "as Eq. 3 predicts" in text
+
+
+def test_comparison_of_inward_hexagons_against_eq4_and_a_disagreement():
+    from gsh_pypde.explore.compare import compare_run
+
+    readout = compute_readout(Scene(R_over_h=40.0, sigma_e=1.0))  # hexagonal by Eq. 3
+    lam = readout.params.wavelength  # 2 pi / k_c with the curvature-corrected gamma's
+    k = 2 * np.pi / lam
+    A = -readout.U_hexagon / 4.5  # U_H = (9/2) |A| (Eq. 4), dimples inward (A < 0)
+
+    def hexagons(x, y):
+        return A * (np.cos(k * x) + 2 * np.cos(k * x / 2) * np.cos(np.sqrt(3) * k * y / 2))
+
+    # 4 x 5 cells of the hexagon lattice (periods 2 lam in x, 2 lam / sqrt(3) in y)
+    state = _patch_field(hexagons, (8 * lam, 10 * lam / np.sqrt(3)), (128, 92))
+    c = compare_run(readout, state)
+    assert c.label == "hexagonal" and c.inward and c.phase_agrees
+    # three modes of |k| = k_c: the azimuthal average peaks within one bin of k_c
+    assert abs(c.wavelength - lam) <= c.wavelength_resolution
+    assert c.amplitude_formula == "U_H (Eq. 4)"
+    # the dimple is sampled exactly; the bumps of the 16-points-per-lam grid within
+    # 1 - cos(pi / 16) = 2 % of their height (a third of U)
+    assert c.amplitude_ratio == pytest.approx(1.0, abs=0.01)
+    # the same field read against a labyrinth scene: the verdict says they differ
+    c = compare_run(compute_readout(Scene(R_over_h=40.0, sigma_e=9.0)), state)
+    assert not c.phase_agrees and "where Eq. 3 predicts labyrinth" in c.verdict
+
+
 # ---------------------------------------------------------------------- the widgets
 def _has_module(name: str) -> bool:
     return importlib.util.find_spec(name) is not None
