@@ -221,10 +221,11 @@ def test_slider_callbacks_update_readout_and_diagram(widgets):
     assert ex.readout.scene.R_over_h == pytest.approx(20.0, rel=1e-9)
     hb20, _ = _thresholds(1 / 20)
     assert ex.readout.scene.sigma_e < hb20 and ex.readout.phase == "hexagonal"
-    ex.planar.value = True
+    ex.film.value = "flat"
     assert ex.sliders["R_over_h"].disabled and ex.readout.scene.kappa == 0
     assert ex.readout.phase == "labyrinth"
     ex.set_scene(planar=False, sigma_e=1.0, eta=0.328)
+    assert ex.film.value == "sphere"
     assert ex.readout.phase == "hexagonal"
     with pytest.raises(ValueError, match="sigma_e"):
         ex.set_scene(sigma_e=20.0)
@@ -245,20 +246,50 @@ def test_preset_dropdown_fills_the_sliders(widgets):
     assert s.eta == pytest.approx(3 * 29 / 2100, rel=1e-9)
     assert s.R_over_h == pytest.approx(20 / 0.14, rel=1e-9)
     assert s.sigma_e == get_preset("fig1e").settings["sigma_e"] and not s.planar
-    assert ex.readout.phase == "bistable" and ex.geometry.value == "sphere"
+    assert ex.readout.phase == "bistable" and ex.film.value == "sphere"
     assert ex.t_end.value == get_preset("fig1e").settings["t_end"]
     assert "fig1e" in ex.status.value and "hybrid" in ex.status.value
     ex.preset.value = "flat-film"
-    assert ex.planar.value and ex.geometry.value == "planar"
+    assert ex.film.value == "flat" and ex._run_settings().geometry == "planar"
     assert ex.readout.scene.kappa == 0 and ex.readout.phase == "labyrinth"
     ex.preset.value = "stress-labyrinth"  # back on the sphere
-    assert not ex.planar.value and ex.readout.scene.R_over_h == 40.0
+    assert ex.film.value == "sphere" and ex.readout.scene.R_over_h == 40.0
     assert ex.readout.phase == "labyrinth" and ex.readout.scene.sigma_e == 8.0
     with pytest.raises(ValueError, match="fig-s1.*allowed: flat-film"):
         ex.apply_preset("fig-s1")
 
 
-def test_explorer_run_shows_frames_and_stops(widgets):
+def test_film_choice_is_one_control_and_the_readout_names_the_run(widgets):
+    ex = widgets.Explorer()
+
+    def simulated() -> str:
+        return ex.readout_html.value.split("a run simulates:</b>")[1]
+
+    assert ex.film.value == "sphere" and "whole sphere R/h = 40" in simulated()
+    assert ex._run_settings().geometry == "sphere"
+    # curved-film coefficients on a flat patch: the theory of R/h = 40 (hexagons at
+    # Sigma_e = 1, b != 0), run on a planar patch
+    ex.film.value = "patch"
+    assert ex.readout.scene.kappa == pytest.approx(1 / 40) and ex.readout.phase == "hexagonal"
+    assert ex.readout.params.b != 0 and not ex.sliders["R_over_h"].disabled
+    assert ex._run_settings().geometry == "planar" and "flat periodic patch" in simulated()
+    # the flat film: kappa = 0 in the theory and in the run, whatever the R/h slider says
+    ex.film.value = "flat"
+    assert ex.readout.scene.kappa == 0 and ex.readout.params.b == 0
+    assert ex.sliders["R_over_h"].disabled and ex._run_settings().geometry == "planar"
+    assert "kappa = 0" in simulated()
+    # a sphere too fine to watch is refused, not silently replaced by a patch
+    ex.set_scene(R_over_h=500, film="sphere")
+    assert "cannot run: R/h = 500 is out of range" in simulated(), simulated()
+    assert ex.run() is None and ex.worker is None
+    assert "cannot run" in ex.status.value and "patch" in ex.status.value
+    with pytest.raises(ValueError, match="film = 'torus'.*allowed: flat, patch, sphere"):
+        ex.set_scene(film="torus")
+
+
+def test_explorer_run_shows_frames_compares_and_stops(widgets):
+    from gsh_pypde.plotting import PHASE_COLOURS
+
     ex = widgets.Explorer(settings=RunSettings(frames=8))
     placeholder = ex.frame_image.value
     ex.t_end.value = 200.0
@@ -268,6 +299,16 @@ def test_explorer_run_shows_frames_and_stops(widgets):
     assert ex.frame_image.value != placeholder and ex.frame_image.value[:4] == b"\x89PNG"
     assert ex.timings["first_frame"] is not None
     assert ex.status.value.startswith("finished")
+    # after the run: the end state against the theory, in the status and on Fig. 3
+    c = ex.comparison
+    assert c is not None and c.phase == "hexagonal"
+    assert c.wavelength_theory == pytest.approx(ex.readout.params.wavelength)
+    assert "simulation against theory" in ex.status.value
+    assert f"data-label='{c.label}'" in ex.status.value
+    marker = ex._diagram.marker
+    assert marker.get_markerfacecolor() == PHASE_COLOURS[c.label]
+    ex.set_scene(sigma_e=2.0)  # another scene: the marker is the scene's again
+    assert marker.get_markerfacecolor() == "tab:orange"
     # Stop ends a long run at its next frame
     ex.t_end.value = 1e5
     worker = ex.run()
@@ -279,12 +320,76 @@ def test_explorer_run_shows_frames_and_stops(widgets):
     assert worker.status == "stopped" and worker.frames[-1].t < 1e5
 
 
-def test_explorer_ramp_draws_points(widgets):
-    ex = widgets.Explorer(ramp=RampSettings(sigma_min=-0.2, sigma_max=0.2, step=0.2, t_relax=50))
+def test_side_by_side_runs_flat_film_and_sphere_on_one_scale(widgets):
+    ex = widgets.Explorer(settings=RunSettings(frames=4))
+    ex.t_end.value = 200.0
+    worker = ex.side_by_side()
+    assert ex.wait(timeout=90), "the side-by-side run did not finish"
+    assert worker.status == "finished", worker.message
+    runs = worker.runs
+    # the same material and stress: kappa = 0 on a patch, R/h = 40 on the sphere
+    assert (
+        runs["flat"].simulation.geometry == "planar" and runs["flat"].simulation.params.kappa == 0
+    )
+    assert runs["sphere"].simulation.geometry == "sphere"
+    for name in ("eta", "nu", "sigma_e"):
+        assert getattr(runs["flat"].simulation.params, name) == getattr(ex.readout.params, name)
+    assert ex.pair_box.layout.display is None and ex.frame_image.layout.display == "none"
+    pngs = [ex.pair_images[n].value for n in ("flat", "sphere")]
+    assert all(png[:4] == b"\x89PNG" for png in pngs) and pngs[0] != pngs[1]
+    # one colour scale: both panels' colour bars end at the limit of the larger field
+    limits = {ex._pair[n]["renderer"].mappable.get_clim() for n in ("flat", "sphere")}
+    assert len(limits) == 1
+    ((lo, hi),) = limits
+    biggest = max(np.abs(r.final_state.data).max() for r in runs.values())
+    assert lo == -hi and biggest <= hi <= 1.26 * biggest  # E10 rounding: at most 26 % up
+    assert set(ex.comparison) == {"flat", "sphere"}
+    assert ex.comparison["flat"].phase == "labyrinth"  # Sigma_e = 1 > 0 on a flat film
+    assert ex.comparison["sphere"].phase == "hexagonal"
+    assert "flat: simulation against theory" in ex.status.value
+
+
+def test_explorer_ramp_colours_points_by_measured_phase(widgets):
+    from gsh_pypde.explore.compare import WHY_THRESHOLDS_DIFFER
+    from gsh_pypde.plotting import PHASE_COLOURS
+
+    ramp = RampSettings(sigma_min=-0.2, sigma_max=0.2, step=0.2, t_relax=50, reverse=True)
+    ex = widgets.Explorer(ramp=ramp)
     worker = ex.ramp()
     assert ex.wait(timeout=60) and worker.status == "finished", worker.message
-    assert [p.direction for p in worker.points] == ["up"] * 3 + ["down"] * 2
+    # reverse: from the top down, then back up
+    assert [p.direction for p in worker.points] == ["down"] * 3 + ["up"] * 2
+    assert [p.sigma_e for p in worker.points] == pytest.approx([0.2, 0.0, -0.2, 0.0, 0.2])
     assert ex.ramp_image.value[:4] == b"\x89PNG" and ex.ramp_image.layout.display is None
+    assert all(p.label in ("flat", "hexagonal", "labyrinth", "hybrid") for p in worker.points)
+    # each point is filled with its measured phase's colour, whatever its direction
+    from matplotlib.colors import to_rgba
+
+    r = ex._ramp_renderer
+    for direction in ("up", "down"):
+        labels = [p.label for p in worker.points if p.direction == direction]
+        faces = r.points[direction].get_facecolors()
+        assert [tuple(f) for f in faces] == [to_rgba(PHASE_COLOURS[x]) for x in labels]
+    assert r.loops_drawn == 2  # the onset loop's two jumps lie in [-0.2, 0.2]
+    assert WHY_THRESHOLDS_DIFFER in ex.ramp_note.value.replace("&#x27;", "'")
+    assert "theory" in ex.ramp_note.value
+
+
+def test_ramp_points_are_coloured_by_phase_not_by_branch():
+    from matplotlib.colors import to_rgba
+
+    from gsh_pypde.explore.frames import RampRenderer
+    from gsh_pypde.explore.live import RampPoint
+    from gsh_pypde.plotting import PHASE_COLOURS
+
+    r = RampRenderer(kappa=1 / 40, c1=C1, sigma_range=(-1.0, 10.0))
+    assert r.loops_drawn == 4  # onset (0, -kappa^2/20c1^2) and bistable (hb, bl) jumps
+    # hexagons on the way down, where a branch colouring would paint them as labyrinths
+    points = [RampPoint("down", s, 3.0, -2.0, 1.0, 0.0, "hexagonal") for s in (2.0, 1.0)]
+    points.append(RampPoint("down", 0.5, 2.0, -1.0, 1.0, 0.0, None))  # not measured
+    r.render(points)
+    faces = [tuple(f) for f in r.points["down"].get_facecolors()]
+    assert faces == [to_rgba(PHASE_COLOURS["hexagonal"])] * 2 + [to_rgba("white")]
 
 
 # ---------------------------------------------------------------------- simulations

@@ -22,6 +22,7 @@ from ..parameters import (
 )
 from ..pde import GSHPDE
 from ..plotting import (
+    DIRECTION_STYLES,
     PHASE_COLOURS,
     U_LABEL,
     WRINKLE_CMAP,
@@ -42,6 +43,7 @@ __all__ = [
     "ACCURACY_PRESETS",
     "C1_DEFAULT",
     "DEFAULT_SCENE",
+    "DIRECTION_STYLES",
     "ETA_WARN",
     "GSHPDE",
     "PHASE_COLOURS",

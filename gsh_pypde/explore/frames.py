@@ -2,8 +2,10 @@ r"""Pictures of the explorer as PNG bytes: live frames, the Fig. 3 diagram, the 
 
 The live frames are :class:`gsh_pypde.plotting.frames.FrameRenderer` (shared with the
 live view and movies of :mod:`gsh_pypde.live`); here are the explorer's own pictures:
-the Fig. 3 phase diagram with the scene marked (:class:`DiagramRenderer`) and a stress
-ramp drawn point by point (:class:`RampRenderer`). Every picture is drawn on its own
+the Fig. 3 phase diagram with the scene marked (:class:`DiagramRenderer`; after a run
+the marker takes the colour of the measured phase) and a stress ramp drawn point by
+point, each point in the colour of its measured phase, over the theory's hysteresis
+loops (:class:`RampRenderer`). Every picture is drawn on its own
 matplotlib :class:`~matplotlib.figure.Figure` with an Agg canvas (no pyplot, no backend
 switching) and kept between updates.
 """
@@ -14,16 +16,24 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from matplotlib.lines import Line2D
 
 from ..plotting.frames import (
     FrameRenderer,
     GlobeProjection,
     agg_figure,
+    colour_limit,
     figure_png,
     placeholder_png,
     rgba_png,
 )
-from ._core import PHASE_COLOURS, plot_bifurcation, plot_phase_diagram, theory
+from ._core import (
+    DIRECTION_STYLES,
+    PHASE_COLOURS,
+    plot_bifurcation,
+    plot_phase_diagram,
+    theory,
+)
 from .readout import DIAGRAM_R_RANGE, Scene
 
 __all__ = [
@@ -31,7 +41,9 @@ __all__ = [
     "FrameRenderer",
     "GlobeProjection",
     "RampRenderer",
+    "colour_limit",
     "figure_png",
+    "theory_loops",
     "placeholder_png",
     "rgba_png",
 ]
@@ -79,8 +91,9 @@ class DiagramRenderer:
         for name, x, y in labels:
             self.ax.text(x, y, name, fontsize="small", color="0.25", ha="center")
 
-    def render(self, scene: Scene) -> bytes:
-        """PNG of the diagram with the marker at (R/h, Sigma_e) of ``scene``."""
+    def render(self, scene: Scene, measured: str | None = None) -> bytes:
+        """PNG of the diagram with the marker at (R/h, Sigma_e) of ``scene``: orange,
+        or filled with the colour of the ``measured`` phase of a run of that scene."""
         if scene.c1 != self.c1:
             self._draw(scene.c1)
         r0, r1 = DIAGRAM_R_RANGE
@@ -90,17 +103,53 @@ class DiagramRenderer:
             x, style, note = min(max(scene.R_over_h, r0), r1), "o", ""
         self.marker.set_data([x], [scene.sigma_e])
         self.marker.set_marker(style)
+        self.marker.set_markerfacecolor(PHASE_COLOURS.get(measured, "tab:orange"))
+        if measured is not None:
+            note = f"{note}; " * bool(note) + f"marker: measured {measured}"
         self.note.set_text(note)
         self.ax.set_ylim(min(self.y0, scene.sigma_e - 0.2), max(3.0, 1.15 * scene.sigma_e))
         return figure_png(self.fig)
 
 
+def theory_loops(ax: Any, kappa: float, c1: float, lo: float, hi: float) -> int:
+    """Draw the two hysteresis loops of Eq. 4 (:func:`gsh_pypde.theory.hysteresis_loops`)
+    as arrows of the jumps: at onset, flat -> hexagons at 0 going up and hexagons ->
+    flat at -kappa^2/(20 c1^2) going down; across the bistable band, hexagons ->
+    labyrinths at 4 kappa^2/c1^2 going up and back at kappa^2/c1^2 going down. Only the
+    jumps inside [lo, hi] are drawn; returns their number."""
+    loops = theory.hysteresis_loops(kappa, c1)
+    bu = theory.Bu_star_leading(kappa, c1)
+
+    def u_h(s: float) -> float:
+        return float(theory.U_hexagon(s, bu))
+
+    on, bi = loops["onset"], loops["bistable"]
+    jumps = [  # (Sigma_e, U from, U to, direction)
+        (on["up"], 0.0, on["height"], "up"),
+        (on["down"], u_h(on["down"]), 0.0, "down"),
+        (bi["up"], u_h(bi["up"]), float(theory.U_labyrinth(bi["up"])), "up"),
+        (bi["down"], float(theory.U_labyrinth(bi["down"])), u_h(bi["down"]), "down"),
+    ]
+    drawn = 0
+    for s, u0, u1, direction in jumps:
+        if not lo <= s <= hi:
+            continue
+        colour = DIRECTION_STYLES[direction]["color"]
+        arrow = {"arrowstyle": "-|>", "color": colour, "lw": 2.5, "alpha": 0.45}
+        ax.annotate("", xy=(s, u1), xytext=(s, u0), arrowprops=arrow, zorder=2)
+        drawn += 1
+    return drawn
+
+
 class RampRenderer:
     """U against Sigma_e of a stress ramp, point by point, over the theory curves.
 
-    The theory (Eq. 4 hexagons, U_L = 2 sqrt(Sigma_e), the flat film; Fig. 4 style via
-    :func:`gsh_pypde.plotting.plot_bifurcation`) is drawn once; each new point only
-    extends the two simulation lines (stress up: blue circles, down: red squares).
+    The theory (Eq. 4 hexagons, U_L = 2 sqrt(Sigma_e), the flat film, Fig. 4 style via
+    :func:`gsh_pypde.plotting.plot_bifurcation`, and the jumps of its two hysteresis
+    loops, :func:`theory_loops`) is drawn once; each new point only extends the two
+    simulation branches: stress up and down in the direction colours and markers of
+    :data:`~gsh_pypde.plotting.DIRECTION_STYLES`, each point filled with the colour of
+    its measured phase (:data:`~gsh_pypde.plotting.PHASE_COLOURS`; white: not measured).
     """
 
     def __init__(self, *, kappa: float, c1: float, sigma_range: tuple[float, float], dpi=80.0):
@@ -109,6 +158,7 @@ class RampRenderer:
         self.fig = agg_figure(6.0, 3.9, dpi)
         ax = self.ax = self.fig.add_axes((0.12, 0.13, 0.85, 0.78))
         theory_hi = max(hi, 0.1)  # the theory curves need some Sigma_e > 0
+        self.loops_drawn = 0
         if kappa > 0:
             plot_bifurcation(
                 kappa,
@@ -117,24 +167,54 @@ class RampRenderer:
                 ax=ax,
                 title=f"stress ramp, R/h = {1 / kappa:.4g}",
             )
+            self.loops_drawn = theory_loops(ax, kappa, c1, lo, hi)
         else:
             self._planar(ax, lo, theory_hi)
-        self.lines = {
-            "up": ax.plot([], [], "o-", color="tab:blue", ms=4, label="simulation, stress up")[0],
-            "down": ax.plot([], [], "s-", color="tab:red", ms=4, label="simulation, stress down")[
-                0
-            ],
-        }
+        self.lines, self.points = {}, {}
+        for direction, style in DIRECTION_STYLES.items():
+            (self.lines[direction],) = ax.plot([], [], ls=style["ls"], color=style["color"], lw=1)
+            self.points[direction] = ax.scatter(
+                [], [], marker=style["marker"], edgecolors=style["color"], s=40, zorder=4
+            )
         ax.set_xlim(lo, hi)
         self.y_top = ax.get_ylim()[1]
-        ax.legend(fontsize="small", loc="upper left")
+        theory_handles = ax.get_legend_handles_labels()[0]
+        if self.loops_drawn:
+            theory_handles.append(
+                Line2D([], [], color="0.4", lw=2.5, alpha=0.45, label="Eq. 4 loops (jumps)")
+            )
+        ax.legend(
+            handles=[*theory_handles, *self._legend_handles()],
+            fontsize="xx-small",
+            loc="upper left",
+            ncol=2,
+        )
+
+    @staticmethod
+    def _legend_handles() -> list[Line2D]:
+        handles = [
+            Line2D([], [], ls=st["ls"], marker=st["marker"], color=st["color"], mfc="white",
+                   label=f"simulation, {st['text']}")
+            for st in DIRECTION_STYLES.values()
+        ]  # fmt: skip
+        handles += [
+            Line2D([], [], ls="", marker="o", mfc=PHASE_COLOURS[name], mec="0.3",
+                   label=f"measured {name}")
+            for name in ("flat", "hexagonal", "hybrid", "labyrinth")
+        ]  # fmt: skip
+        return handles
 
     def render(self, points: Sequence[Any]) -> bytes:
-        """PNG of the ramp so far; ``points`` have sigma_e, amplitude, direction."""
+        """PNG of the ramp so far; ``points`` have sigma_e, amplitude, direction and
+        label (the measured phase, or None)."""
         top = self.y_top
         for direction, line in self.lines.items():
             sel = [p for p in points if p.direction == direction]
-            line.set_data([p.sigma_e for p in sel], [p.amplitude for p in sel])
+            xy = np.array([[p.sigma_e, p.amplitude] for p in sel]).reshape(-1, 2)
+            line.set_data(xy[:, 0], xy[:, 1])
+            self.points[direction].set_offsets(xy)
+            faces = [PHASE_COLOURS.get(getattr(p, "label", None), "white") for p in sel]
+            self.points[direction].set_facecolors(faces)
             top = max([top, *(1.1 * p.amplitude for p in sel)])
         self.ax.set_ylim(top=top)
         return figure_png(self.fig)

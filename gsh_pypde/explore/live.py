@@ -15,8 +15,9 @@ about 2 % in the energy density). A sphere whose resolution would need
 planar patch with the sphere's coefficients instead, and the run says so.
 
 Stress ramp: :math:`\Sigma_e` goes up from ``sigma_min`` to ``sigma_max`` in steps and
-back down; at each step the state of the previous one relaxes for ``t_relax`` and the
-peak-to-peak amplitude :math:`U = \max u - \min u` is recorded. Before each step a small
+back down (or, reversed, down first); at each step the state of the previous one relaxes
+for ``t_relax`` and the peak-to-peak amplitude :math:`U = \max u - \min u` and the
+measured morphology are recorded. Before each step a small
 Gaussian perturbation of standard deviation ``kick`` (film imperfections) is added, so
 that a flat film that has become unstable can leave the flat state within a step. With
 a finite ``t_relax`` the jump on the way up comes later than the linear threshold
@@ -38,18 +39,20 @@ from typing import Any
 import numpy as np
 from pde.trackers.base import FinishedSimulation, TrackerBase
 
-from ..tools.validation import check_int, check_range, check_real
+from ..tools.validation import check_choice, check_int, check_range, check_real
 from ._core import (
     ACCURACY_PRESETS,
     GSHPDE,
     GSHParameters,
     SolverOptions,
+    analyze_morphology,
     evolve,
     make_grid,
     random_state,
 )
 
 __all__ = [
+    "FILMS",
     "GEOMETRIES",
     "LMAX_CAP",
     "Frame",
@@ -59,7 +62,11 @@ __all__ = [
     "RunSettings",
     "Simulation",
     "StressRamp",
+    "SideBySide",
     "build_simulation",
+    "describe_film",
+    "film_settings",
+    "plan_simulation",
 ]
 
 _logger = logging.getLogger(__name__)
@@ -90,7 +97,10 @@ class RunSettings:
             tolerance, scheme, dealiasing).
         noise: standard deviation of the random initial state (units of h), >= 0.
         seed: seed of the initial state.
-        lmax_cap: largest sphere lmax run live (above: a planar patch), >= 8.
+        lmax_cap: largest sphere lmax run live, >= 8.
+        fallback: above ``lmax_cap``, simulate a planar patch with the sphere's
+            coefficients and say so (True), or refuse with a ValueError (False: what
+            the explorer does, so that the run is what its controls say).
     """
 
     geometry: str = "sphere"
@@ -100,6 +110,7 @@ class RunSettings:
     noise: float = 0.1
     seed: int = 0
     lmax_cap: int = LMAX_CAP
+    fallback: bool = True
 
     def __post_init__(self) -> None:
         if self.geometry not in GEOMETRIES:
@@ -118,6 +129,7 @@ class RunSettings:
             raise ValueError(f"seed = {self.seed!r} must be an integer")
         if not isinstance(self.lmax_cap, int) or self.lmax_cap < 8:
             raise ValueError(f"lmax_cap = {self.lmax_cap!r} is out of range (allowed: >= 8)")
+        check_choice("fallback", self.fallback, (True, False))
 
 
 @dataclass
@@ -133,26 +145,86 @@ class Simulation:
     notes: list[str] = field(default_factory=list)
 
 
+#: The explorer's one choice of what is simulated: name -> (button label, whether the
+#: theory is that of a flat film (kappa = 0), geometry of the run).
+FILMS = {
+    "flat": ("flat film (kappa = 0)", True, "planar"),
+    "patch": ("curved-film coefficients on a flat patch", False, "planar"),
+    "sphere": ("sphere", False, "sphere"),
+}
+
+
+def film_settings(film: str, settings: RunSettings) -> RunSettings:
+    """``settings`` for the explorer's choice ``film`` (a key of :data:`FILMS`): its
+    geometry, and no fallback (what the choice says is what runs)."""
+    check_choice("film", film, tuple(FILMS))
+    return dataclasses.replace(settings, geometry=FILMS[film][2], fallback=False)
+
+
+def describe_film(film: str, params: GSHParameters, settings: RunSettings) -> str:
+    """What a run of ``params`` for the explorer's choice ``film`` simulates, a
+    sentence (or why it cannot run)."""
+    try:
+        geometry, lmax, _ = plan_simulation(params, film_settings(film, settings))
+    except ValueError as err:
+        return f"cannot run: {err}"
+    if film == "flat":
+        return (
+            "a flat film (kappa = 0) on a periodic planar patch: the planar theory "
+            "(b = Gamma1 = Gamma2 = 0, no curvature anywhere)"
+        )
+    if film == "patch":
+        return (
+            f"a flat periodic patch with the coefficients of a film curved to R/h = "
+            f"{params.radius:.4g}: the curvature enters only through the coefficients "
+            "(b, Gamma1, Gamma2 and the shifts of gamma0 and a); the film itself is flat"
+        )
+    return f"the whole sphere R/h = {params.radius:.4g} (spherical harmonics up to lmax = {lmax})"
+
+
 def _sphere_lmax(params: GSHParameters, lmax_per_kR: float) -> int:
     return max(8, math.ceil(lmax_per_kR * params.k_c * params.radius))
 
 
-def build_simulation(params: GSHParameters, settings: RunSettings) -> Simulation:
-    """Grid, equation and solver options for ``params`` under ``settings``."""
+def plan_simulation(
+    params: GSHParameters, settings: RunSettings
+) -> tuple[str, int | None, list[str]]:
+    """What :func:`build_simulation` will simulate, without building it: the geometry
+    (``"sphere"`` or ``"planar"``), the sphere's lmax (None on a patch) and the notes
+    saying why it differs from ``settings.geometry``. ValueError where the sphere is too
+    fine to watch and ``settings.fallback`` is False."""
     pre = ACCURACY_PRESETS[settings.accuracy]
     notes: list[str] = []
     geometry = settings.geometry
     if geometry == "sphere" and params.radius is None:
+        if not settings.fallback:
+            raise ValueError("a flat film (kappa = 0) has no sphere to simulate")
         geometry = "planar"
         notes.append("a planar film has no sphere: simulating a planar patch")
-    if geometry == "sphere":
-        lmax = _sphere_lmax(params, pre["lmax_per_kR"])
-        if lmax > settings.lmax_cap:
-            geometry = "planar"
-            notes.append(
-                f"the sphere R/h = {params.radius:.4g} needs lmax = {lmax} > {settings.lmax_cap} "
-                "(too slow to watch): simulating a planar patch with the sphere's coefficients"
-            )
+    if geometry != "sphere":
+        return geometry, None, notes
+    lmax = _sphere_lmax(params, pre["lmax_per_kR"])
+    if lmax <= settings.lmax_cap:
+        return geometry, lmax, notes
+    largest = math.floor(settings.lmax_cap / (pre["lmax_per_kR"] * params.k_c))
+    if not settings.fallback:
+        raise ValueError(
+            f"R/h = {params.radius:.4g} is out of range for a live sphere (it needs "
+            f"lmax = {lmax} > {settings.lmax_cap}; allowed: R/h up to about {largest} for this "
+            "material): choose the curved-film coefficients on a patch instead"
+        )
+    notes.append(
+        f"the sphere R/h = {params.radius:.4g} needs lmax = {lmax} > {settings.lmax_cap} "
+        "(too slow to watch): simulating a planar patch with the sphere's coefficients"
+    )
+    return "planar", None, notes
+
+
+def build_simulation(params: GSHParameters, settings: RunSettings) -> Simulation:
+    """Grid, equation and solver options for ``params`` under ``settings``
+    (:func:`plan_simulation` says which geometry)."""
+    pre = ACCURACY_PRESETS[settings.accuracy]
+    geometry, lmax, notes = plan_simulation(params, settings)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         if geometry == "sphere":
@@ -359,6 +431,9 @@ class RampSettings:
         t_relax: simulated time of relaxation at each step, > 0.
         kick: standard deviation (units of h) of the perturbation added before each
             step, >= 0 (see the module docstring).
+        reverse: start at ``sigma_max`` and go down, then back up (the first step
+            then relaxes for ``FIRST_RELAX`` times ``t_relax``, so that the pattern
+            that the ramp starts from has formed).
     """
 
     sigma_min: float = -1.0
@@ -366,6 +441,10 @@ class RampSettings:
     step: float = 0.1
     t_relax: float = 300.0
     kick: float = 0.01
+    reverse: bool = False
+
+    #: relaxation of a reverse ramp's first step, in units of t_relax
+    FIRST_RELAX = 4
 
     def __post_init__(self) -> None:
         for name in ("sigma_min", "sigma_max"):
@@ -378,17 +457,26 @@ class RampSettings:
         _positive("step", self.step)
         _positive("t_relax", self.t_relax)
         _positive("kick", self.kick, zero=True)
+        check_choice("reverse", self.reverse, (True, False))
 
     def schedule(self) -> list[tuple[str, float]]:
-        """The (direction, Sigma_e) steps: up including both ends, then down."""
+        """The (direction, Sigma_e) steps: up including both ends, then down (reverse:
+        down including both ends, then up)."""
         n = max(1, round((self.sigma_max - self.sigma_min) / self.step))
         up = [self.sigma_min + (self.sigma_max - self.sigma_min) * i / n for i in range(n + 1)]
+        if self.reverse:
+            return [("down", s) for s in reversed(up)] + [("up", s) for s in up[1:]]
         return [("up", s) for s in up] + [("down", s) for s in reversed(up[:-1])]
+
+    def relax_time(self, index: int) -> float:
+        """Simulated time of relaxation at step ``index`` of the schedule."""
+        return self.t_relax * (self.FIRST_RELAX if self.reverse and index == 0 else 1)
 
 
 @dataclass(frozen=True)
 class RampPoint:
-    """One relaxed step of a stress ramp."""
+    """One relaxed step of a stress ramp; ``label`` is its measured morphology
+    (:func:`gsh_pypde.morphology.analyze`; None if it could not be measured)."""
 
     direction: str
     sigma_e: float
@@ -396,6 +484,18 @@ class RampPoint:
     u_min: float
     u_max: float
     t: float
+    label: str | None = None
+
+
+def _measured_label(state: Any, params: GSHParameters) -> str | None:
+    """The morphology label of ``state`` (None if the analysis cannot tell)."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # a coarse live grid: the label is indicative
+            return analyze_morphology(state, wavelength=params.wavelength).label
+    except ValueError as err:
+        _logger.info("ramp point not classified: %s", err)
+        return None
 
 
 class StressRamp(_Worker):
@@ -443,11 +543,13 @@ class StressRamp(_Worker):
         state = random_state(sim.grid, ramp.kick, self.settings.seed)
         t = 0.0
         stopper = _WatchTracker(None, self._stop, interrupts=ramp.t_relax / 10)
-        for direction, sigma in ramp.schedule():
-            eq = GSHPDE(self._params_at(sigma))
+        for index, (direction, sigma) in enumerate(ramp.schedule()):
+            params = self._params_at(sigma)
+            eq = GSHPDE(params)
             if ramp.kick > 0:
                 state.data += rng.normal(0.0, ramp.kick, state.data.shape)
-            result = evolve(eq, state, (t, t + ramp.t_relax), sim.options, trackers=[stopper])
+            t_next = t + ramp.relax_time(index)
+            result = evolve(eq, state, (t, t_next), sim.options, trackers=[stopper])
             state, t = result.state, result.t
             if result.status == "diverged":
                 self.status, self.message = "diverged", result.message
@@ -456,8 +558,111 @@ class StressRamp(_Worker):
                 self.status, self.message = "stopped", f"at Sigma_e = {sigma:.3g}"
                 return
             frame = self._frame(len(self.points), state, t, eq, sim.options.dealias)
-            point = RampPoint(direction, sigma, frame.amplitude, frame.u_min, frame.u_max, t)
+            label = _measured_label(state, params)
+            point = RampPoint(direction, sigma, frame.amplitude, frame.u_min, frame.u_max, t, label)
             self.points.append(point)
             if self.on_point is not None:
                 self.on_point(point, frame)
         self.status, self.message = "finished", f"stress ramp of {len(self.points)} steps"
+
+
+class SideBySide:
+    """The same material as a flat film (a planar patch, kappa = 0) and on a sphere,
+    relaxed at the same time from random states of the same noise, frame by frame.
+
+    Args:
+        flat, sphere: the GSH parameters of the two panels (same material and stress;
+            ``flat`` with kappa = 0, ``sphere`` with the sphere's curvature).
+        settings: simulated time, frames, accuracy and initial state of both (its
+            geometry is set per panel).
+        on_frame: called with the panel name (``"flat"`` or ``"sphere"``) and each
+            :class:`Frame` (in that panel's thread).
+        on_done: called with this object when both runs have ended.
+
+    Attributes:
+        runs: the two :class:`LiveRun` by panel name. status, message: as for
+            :class:`LiveRun` (``"finished"`` only if both finished).
+    """
+
+    PANELS = ("flat", "sphere")
+
+    def __init__(
+        self,
+        flat: GSHParameters,
+        sphere: GSHParameters,
+        settings: RunSettings = RunSettings(),  # noqa: B008 - frozen dataclass
+        *,
+        on_frame: Callable[[str, Frame], None] | None = None,
+        on_done: Callable[[Any], None] | None = None,
+    ):
+        if flat.kappa or not sphere.kappa:
+            raise ValueError("side by side needs a flat film (kappa = 0) and a sphere (kappa > 0)")
+        self.settings = settings
+        self.on_frame = on_frame
+        self.on_done = on_done
+        self._lock = threading.Lock()
+        self._ended = 0
+        geometry = {"flat": "planar", "sphere": "sphere"}
+        self.runs = {
+            name: LiveRun(
+                params,
+                dataclasses.replace(settings, geometry=geometry[name]),
+                on_frame=self._forward(name),
+                on_done=self._one_done,
+            )
+            for name, params in zip(self.PANELS, (flat, sphere), strict=True)
+        }
+
+    def _forward(self, name: str) -> Callable[[Frame], None]:
+        def forward(frame: Frame) -> None:
+            if self.on_frame is not None:
+                self.on_frame(name, frame)
+
+        return forward
+
+    def _one_done(self, _run: LiveRun) -> None:
+        with self._lock:
+            self._ended += 1
+            last = self._ended == len(self.runs)
+        if last and self.on_done is not None:
+            self.on_done(self)
+
+    @property
+    def description(self) -> str:
+        """What the two panels simulate."""
+        return "; ".join(f"{n}: {r.simulation.description}" for n, r in self.runs.items())
+
+    @property
+    def status(self) -> str:
+        """``"finished"`` if both finished, else the first other status."""
+        states = [r.status for r in self.runs.values()]
+        return next((s for s in states if s != "finished"), "finished")
+
+    @property
+    def message(self) -> str:
+        """How each run ended."""
+        return "; ".join(f"{n} {r.status} {r.message}".strip() for n, r in self.runs.items())
+
+    @property
+    def running(self) -> bool:
+        """Whether either run is going on."""
+        return any(r.running for r in self.runs.values())
+
+    def start(self) -> None:
+        """Start both runs, each in a background thread."""
+        for run in self.runs.values():
+            run.start()
+
+    def run(self) -> None:
+        """Both runs one after the other in the calling thread (for scripts and tests)."""
+        for run in self.runs.values():
+            run.run()
+
+    def stop(self) -> None:
+        """Ask both runs to stop at their next frame."""
+        for run in self.runs.values():
+            run.stop()
+
+    def join(self, timeout: float | None = None) -> bool:
+        """Wait for both runs (``timeout`` for each); True if both have finished."""
+        return all([r.join(timeout) for r in self.runs.values()])

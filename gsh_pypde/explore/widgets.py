@@ -1,10 +1,15 @@
 r"""The explorer's user interface on ipywidgets (Jupyter, JupyterLab and Voila).
 
-:class:`Explorer` is the controller: its sliders set a
+:class:`Explorer` is the controller: its sliders and its one choice of what is
+simulated (:data:`~gsh_pypde.explore.live.FILMS`: a flat film, a flat patch with the
+coefficients of a curved film, or the sphere) set a
 :class:`~gsh_pypde.explore.readout.Scene`, every change calls :meth:`Explorer.update`,
-which recomputes the read-out (:func:`~gsh_pypde.explore.readout.compute_readout`) and
-moves the marker on the Fig. 3 diagram; the buttons call :meth:`Explorer.run`,
-:meth:`Explorer.ramp` and :meth:`Explorer.stop`. Simulations run in a background thread
+which recomputes the read-out (:func:`~gsh_pypde.explore.readout.compute_readout`, and
+a line naming what a run simulates) and moves the marker on the Fig. 3 diagram; the
+buttons call :meth:`Explorer.run`, :meth:`Explorer.side_by_side`,
+:meth:`Explorer.ramp` and :meth:`Explorer.stop`. After every run the status shows the
+end state measured against the theory (:mod:`gsh_pypde.explore.compare`) and the Fig. 3
+marker takes the colour of the measured phase. Simulations run in a background thread
 (:mod:`gsh_pypde.explore.live`) and their frames arrive as PNG images, so the kernel
 stays free for the sliders and the Stop button. All of it can be driven from code, which
 is how it is tested::
@@ -17,8 +22,10 @@ is how it is tested::
 
 from __future__ import annotations
 
+import html
 import logging
 import os
+import threading
 import time
 import warnings
 from collections.abc import Callable
@@ -27,8 +34,20 @@ from typing import Any
 import ipywidgets as w
 
 from ._core import Preset, get_preset, list_presets, params_from_scene
-from .frames import DiagramRenderer, FrameRenderer, RampRenderer, placeholder_png
-from .live import Frame, LiveRun, RampPoint, RampSettings, RunSettings, StressRamp
+from .compare import WHY_THRESHOLDS_DIFFER, compare_run, comparison_html, theory_docs_link
+from .frames import DiagramRenderer, FrameRenderer, RampRenderer, colour_limit, placeholder_png
+from .live import (
+    FILMS,
+    Frame,
+    LiveRun,
+    RampPoint,
+    RampSettings,
+    RunSettings,
+    SideBySide,
+    StressRamp,
+    describe_film,
+    film_settings,
+)
 from .readout import Readout, Scene, compute_readout, readout_html
 
 __all__ = ["Explorer", "explorer", "preset_controls"]
@@ -97,7 +116,8 @@ def _fits_sliders(preset: Preset) -> bool:
 
 def preset_controls(name: str) -> dict[str, Any]:
     """What the explorer's controls show for a preset: ``scene`` (the slider fields
-    eta, nu, R_over_h, sigma_e and planar), ``geometry`` and ``t_end``. ValueError for
+    eta, nu, R_over_h, sigma_e and planar), ``film`` (the key of
+    :data:`~gsh_pypde.explore.live.FILMS`), ``geometry`` and ``t_end``. ValueError for
     an unknown preset or one the sliders cannot set (raw coefficients, the torus)."""
     preset = get_preset(name)
     if not _fits_sliders(preset):
@@ -117,9 +137,12 @@ def preset_controls(name: str) -> dict[str, Any]:
     }
     if params.kappa:
         scene["R_over_h"] = 1.0 / params.kappa
+    geometry = preset.settings["geometry"]
+    film = "flat" if not params.kappa else ("sphere" if geometry == "sphere" else "patch")
     return {
         "scene": scene,
-        "geometry": preset.settings["geometry"],
+        "film": film,
+        "geometry": geometry,
         "t_end": preset.settings.get("t_end"),
     }
 
@@ -131,19 +154,25 @@ def _choices(values: tuple[float, ...], current: float) -> list[tuple[str, float
 
 
 class Explorer:
-    """Sliders, read-out, Fig. 3 marker, live simulation and stress ramp.
+    """Sliders, read-out, Fig. 3 marker, live simulation, side by side and stress ramp.
 
     Args:
         scene: initial scene (default: the paper's Fig. 4 sphere, R/h = 40,
             eta = 0.328, nu = 0.5, Sigma_e = 1).
-        settings: how live runs simulate (:class:`~gsh_pypde.explore.live.RunSettings`).
+        settings: how live runs simulate (:class:`~gsh_pypde.explore.live.RunSettings`;
+            its geometry is set by the choice of what is simulated).
         ramp: stress ramp schedule (:class:`~gsh_pypde.explore.live.RampSettings`).
 
     Attributes:
         widget: the ipywidgets box to display.
+        film: the one choice of what is simulated (keys of
+            :data:`~gsh_pypde.explore.live.FILMS`: ``"flat"``, ``"patch"``, ``"sphere"``).
         readout: the :class:`~gsh_pypde.explore.readout.Readout` of the current scene
             (None while the sliders give an invalid scene).
-        worker: the current or last :class:`LiveRun` / :class:`StressRamp`.
+        comparison: the :class:`~gsh_pypde.explore.compare.RunComparison` of the last
+            run (by panel name ``"flat"`` / ``"sphere"`` after a side-by-side run).
+        worker: the current or last :class:`LiveRun` / :class:`SideBySide` /
+            :class:`StressRamp`.
         frame_hooks: callables receiving each :class:`Frame` after it is shown.
         timings: ``first_frame`` (s from :meth:`run` to the first frame on screen) and
             ``frames`` ((simulated t, wall s) of each frame shown).
@@ -155,17 +184,23 @@ class Explorer:
         *,
         settings: RunSettings | None = None,
         ramp: RampSettings | None = None,
+        film: str | None = None,
     ):
         scene = scene or Scene()
         self.settings = settings or RunSettings()
         self.ramp_settings = ramp or RampSettings()
         self.readout: Readout | None = None
-        self.worker: LiveRun | StressRamp | None = None
+        self.comparison: Any = None
+        self.worker: LiveRun | SideBySide | StressRamp | None = None
         self.frame_hooks: list[Callable[[Frame], None]] = []
         self.timings: dict[str, Any] = {}
+        self._measured: tuple[Scene, str] | None = None
         self._diagram = DiagramRenderer(c1=scene.c1)
         self._c1 = scene.c1
-        self._build_controls(scene)
+        if film is None:
+            film = "flat" if scene.planar else self.settings.geometry
+            film = "patch" if film == "planar" else film
+        self._build_controls(scene, film)
         self._build_preset_control()
         self._build_run_controls()
         self._build_outputs()
@@ -173,7 +208,7 @@ class Explorer:
         self.update()
 
     # ------------------------------------------------------------------ building
-    def _build_controls(self, scene: Scene) -> None:
+    def _build_controls(self, scene: Scene, film: str) -> None:
         common = {"continuous_update": True, "style": _DESC, "layout": _WIDE}
         self.sliders: dict[str, w.ValueWidget] = {
             "eta": w.SelectionSlider(
@@ -208,8 +243,19 @@ class Explorer:
             ),
         }
         self.sliders["sigma_e"].add_class("gsh-sigma")
-        self.planar = w.Checkbox(value=scene.planar, description="planar film (kappa = 0)")
-        for widget in (*self.sliders.values(), self.planar):
+        self.film = w.ToggleButtons(
+            options=[(label, key) for key, (label, _, _) in FILMS.items()],
+            value=film,
+            description="simulate",
+            style={**_DESC, "button_width": "auto"},
+            tooltips=[
+                "the planar theory: kappa = 0, a flat periodic patch",
+                "a flat periodic patch with the coefficients of a film curved to R/h",
+                "the whole sphere of radius R/h",
+            ],
+        )
+        self.film.add_class("gsh-film")
+        for widget in (*self.sliders.values(), self.film):
             widget.observe(self.update, names="value")
 
     def _build_preset_control(self) -> None:
@@ -226,8 +272,8 @@ class Explorer:
         )
 
     def apply_preset(self, name: str) -> None:
-        """Fill the sliders, the geometry and the simulated time from a preset
-        (:mod:`gsh_pypde.presets`); the status line says what it shows."""
+        """Fill the sliders, the choice of what is simulated and the simulated time from
+        a preset (:mod:`gsh_pypde.presets`); the status line says what it shows."""
         controls = preset_controls(name)
         scene = controls["scene"]
         for key in ("eta", "R_over_h"):  # the experiments' values join the slider's
@@ -235,20 +281,14 @@ class Explorer:
             values = tuple(v for _, v in slider.options)
             if key in scene and scene[key] not in values:
                 slider.options = _choices(values, scene[key])
-        self.set_scene(**scene)
-        self.geometry.value = controls["geometry"]
+        scene.pop("planar")  # the film choice says it
+        self.set_scene(film=controls["film"], **scene)
         if controls["t_end"] is not None:
             self.t_end.value = min(max(controls["t_end"], self.t_end.min), self.t_end.max)
         preset = get_preset(name)
         self.status.value = f"preset {name} (a run ends {preset.expect}): {preset.what}"
 
     def _build_run_controls(self) -> None:
-        self.geometry = w.ToggleButtons(
-            options=[("sphere", "sphere"), ("planar patch", "planar")],
-            value=self.settings.geometry,
-            description="simulate on",
-            style=_DESC,
-        )
         self.t_end = w.BoundedFloatText(
             value=self.settings.t_end,
             min=10,
@@ -259,14 +299,28 @@ class Explorer:
             layout=_WIDE,
         )
         self.run_button = w.Button(description="Run", button_style="success", icon="play")
+        self.pair_button = w.Button(
+            description="Flat film | sphere",
+            button_style="primary",
+            tooltip="the same material as a flat film and on the sphere, side by side",
+        )
         self.stop_button = w.Button(description="Stop", button_style="danger", icon="stop")
         self.ramp_button = w.Button(description="Stress ramp", button_style="info")
-        self.run_button.add_class("gsh-run")
-        self.stop_button.add_class("gsh-stop")
+        for button, name in (
+            (self.run_button, "gsh-run"),
+            (self.pair_button, "gsh-pair"),
+            (self.stop_button, "gsh-stop"),
+            (self.ramp_button, "gsh-ramp-button"),
+        ):
+            button.add_class(name)
         self.stop_button.disabled = True
         self.run_button.on_click(self.run)
+        self.pair_button.on_click(self.side_by_side)
         self.stop_button.on_click(self.stop)
         self.ramp_button.on_click(self.ramp)
+        self._build_ramp_controls()
+
+    def _build_ramp_controls(self) -> None:
         r = self.ramp_settings
         self.ramp_range = w.FloatRangeSlider(
             value=(r.sigma_min, r.sigma_max),
@@ -278,23 +332,15 @@ class Explorer:
             style=_DESC,
             layout=_WIDE,
         )
+        text = {"style": _DESC, "layout": _WIDE}
         self.ramp_step = w.BoundedFloatText(
-            value=r.step,
-            min=0.01,
-            max=5.0,
-            step=0.05,
-            description="ramp step",
-            style=_DESC,
-            layout=_WIDE,
+            value=r.step, min=0.01, max=5.0, step=0.05, description="ramp step", **text
         )
         self.ramp_relax = w.BoundedFloatText(
-            value=r.t_relax,
-            min=10,
-            max=1e4,
-            step=50,
-            description="relax per step",
-            style=_DESC,
-            layout=_WIDE,
+            value=r.t_relax, min=10, max=1e4, step=50, description="relax per step", **text
+        )
+        self.ramp_reverse = w.Checkbox(
+            value=r.reverse, description="reverse ramp (from the top down, then up)"
         )
 
     def _build_outputs(self) -> None:
@@ -308,8 +354,17 @@ class Explorer:
             layout=w.Layout(width="672px"),
         )
         self.frame_image.add_class("gsh-frame")
+        self.pair_images = {}
+        for name in SideBySide.PANELS:
+            image = w.Image(format="png", layout=w.Layout(width="560px"))
+            image.add_class(f"gsh-pair-{name}")
+            self.pair_images[name] = image
+        self.pair_box = w.HBox(list(self.pair_images.values()), layout=w.Layout(display="none"))
+        self.pair_box.add_class("gsh-pair-panels")
         self.ramp_image = w.Image(format="png", layout=w.Layout(width="480px", display="none"))
         self.ramp_image.add_class("gsh-ramp")
+        self.ramp_note = w.HTML(layout=w.Layout(width="480px", display="none"))
+        self.ramp_note.add_class("gsh-ramp-note")
         self.status = w.HTML(value="ready")
         self.status.add_class("gsh-status")
 
@@ -318,29 +373,33 @@ class Explorer:
             [
                 self.preset,
                 *self.sliders.values(),
-                self.planar,
-                self.geometry,
+                self.film,
                 self.t_end,
-                w.HBox([self.run_button, self.stop_button, self.ramp_button]),
+                w.HBox([self.run_button, self.pair_button, self.stop_button]),
+                self.ramp_button,
                 self.ramp_range,
                 self.ramp_step,
                 self.ramp_relax,
+                self.ramp_reverse,
             ],
             layout=w.Layout(width="420px"),
         )
         title = w.HTML(
             "<h3>Wrinkling of a stiff film on a soft substrate: GSH explorer</h3>"
             "Move the sliders: the theory read-out and the marker on the Fig. 3 diagram "
-            "follow at once. <b>Run</b> simulates the scene live; <b>Stress ramp</b> steps "
-            "Sigma_e up and down and draws the amplitude point by point over the theory."
+            "follow at once. <b>Run</b> simulates the scene live and then measures it "
+            "against the theory; <b>Flat film | sphere</b> runs the same material on a "
+            "flat film and on the sphere side by side; <b>Stress ramp</b> steps Sigma_e "
+            "up and down and draws the amplitude point by point over the theory."
         )
         return w.VBox(
             [
                 title,
                 w.HBox([controls, self.readout_html]),
                 w.HBox([self.diagram_image, self.frame_image]),
+                self.pair_box,
                 self.status,
-                self.ramp_image,
+                w.HBox([self.ramp_image, self.ramp_note]),
             ]
         )
 
@@ -355,20 +414,22 @@ class Explorer:
         """The scene the sliders describe (ValueError if they give an invalid one)."""
         # the browser sends slider positions as binary floating point: round off the noise
         s = {k: round(float(v.value), 10) for k, v in self.sliders.items()}
-        return Scene(planar=bool(self.planar.value), c1=self._c1, **s)
+        return Scene(planar=FILMS[self.film.value][1], c1=self._c1, **s)
 
     def set_scene(self, **values: Any) -> None:
-        """Set sliders by scene field name (eta, nu, R_over_h, sigma_e, planar).
+        """Set controls by scene field name (eta, nu, R_over_h, sigma_e), ``film`` (a
+        key of :data:`~gsh_pypde.explore.live.FILMS`) or ``planar`` (True: the flat
+        film; False: the sphere unless a curved film is already chosen).
 
-        Each change runs the same callback as moving the slider by hand. A value
+        Each change runs the same callback as moving the control by hand. A value
         outside a slider's range raises ValueError naming the field and the range.
         """
         for key, value in values.items():
-            if key == "planar":
-                self.planar.value = bool(value)
+            if key in ("film", "planar"):
+                self._set_film(key, value)
                 continue
             if key not in self.sliders:
-                allowed = ", ".join([*self.sliders, "planar"])
+                allowed = ", ".join([*self.sliders, "film", "planar"])
                 raise ValueError(f"unknown scene field {key!r} (allowed: {allowed})")
             slider = self.sliders[key]
             if isinstance(slider, w.SelectionSlider):
@@ -382,9 +443,19 @@ class Explorer:
                 )
             slider.value = value
 
+    def _set_film(self, key: str, value: Any) -> None:
+        if key == "planar":
+            value = "flat" if value else ("sphere" if self.film.value == "flat" else None)
+            if value is None:
+                return
+        if value not in FILMS:
+            raise ValueError(f"film = {value!r} is not a choice (allowed: {', '.join(FILMS)})")
+        self.film.value = value
+
     def update(self, change: Any = None) -> Readout | None:
-        """Recompute the read-out and the Fig. 3 marker from the sliders."""
-        self.sliders["R_over_h"].disabled = bool(self.planar.value)
+        """Recompute the read-out, the line naming what a run simulates and the Fig. 3
+        marker from the controls."""
+        self.sliders["R_over_h"].disabled = FILMS[self.film.value][1]
         try:
             scene = self.scene
             readout = compute_readout(scene)
@@ -393,15 +464,18 @@ class Explorer:
             self.readout_html.value = f"<div style='color:#b00000'>invalid scene: {err}</div>"
             return None
         self.readout = readout
-        self.readout_html.value = readout_html(readout)
-        self.diagram_image.value = self._diagram.render(scene)
+        simulated = describe_film(self.film.value, readout.params, self._run_settings())
+        self.readout_html.value = readout_html(readout) + (
+            f"<div class='gsh-simulated'><b>a run simulates:</b> {html.escape(simulated)}</div>"
+        )
+        measured = self._measured[1] if self._measured and self._measured[0] == scene else None
+        self.diagram_image.value = self._diagram.render(scene, measured=measured)
         return readout
 
     # ------------------------------------------------------------------ runs
-    def _run_settings(self) -> RunSettings:
+    def _run_settings(self, film: str | None = None) -> RunSettings:
         s = self.settings
-        return RunSettings(
-            geometry=self.geometry.value,
+        base = RunSettings(
             t_end=float(self.t_end.value),
             frames=s.frames,
             accuracy=s.accuracy,
@@ -409,71 +483,131 @@ class Explorer:
             seed=s.seed,
             lmax_cap=s.lmax_cap,
         )
+        return film_settings(film or self.film.value, base)
 
-    def _begin(self, worker: LiveRun | StressRamp, t_span: float) -> None:
+    def _prepare(self) -> None:
+        """Stop a running simulation and clear the last measurement."""
         self.stop()
         if self.worker is not None and not self.worker.join(timeout=5.0):
             _logger.warning("the previous run did not stop within 5 s")
+        self.comparison = None
+        self._t_run = time.perf_counter()
+        self.timings = {"first_frame": None, "frames": []}
+
+    def _begin(self, worker: Any, description: str, notes: list[str]) -> None:
         self.worker = worker
-        self._renderer = FrameRenderer(worker.simulation.grid, t_span=t_span)
-        self._history: list[tuple[float, float, float]] = []
         self.stop_button.disabled = False
-        notes = "; ".join(worker.simulation.notes)
-        self.status.value = f"running: {worker.simulation.description}" + (
-            f" ({notes})" if notes else ""
+        note = "; ".join(notes)
+        self.status.value = f"running: {html.escape(description)}" + (
+            f" ({html.escape(note)})" if note else ""
         )
         worker.start()
+
+    def _refuse(self, what: str, err: Exception) -> None:
+        self.status.value = (
+            f"<span style='color:#b00000'>cannot {what}: {html.escape(str(err))}</span>"
+        )
 
     def run(self, _button: Any = None) -> LiveRun | None:
         """Start a live relaxation of the current scene (stops a running one)."""
         if self.readout is None:
             self.status.value = "cannot run: the scene is invalid"
             return None
-        self._t_run = time.perf_counter()
-        self.timings = {"first_frame": None, "frames": []}
-        worker = LiveRun(
-            self.readout.params,
-            self._run_settings(),
-            on_frame=self._current_only(self._show_frame),
-            on_done=self._done,
-        )
-        self._begin(worker, worker.settings.t_end)
+        self._prepare()
+        self._run_readout = self.readout
+        try:
+            worker = LiveRun(
+                self.readout.params,
+                self._run_settings(),
+                on_frame=self._current_only(self._show_frame),
+                on_done=self._done,
+            )
+        except ValueError as err:
+            self._refuse("run", err)
+            return None
+        self._show_single()
+        self._renderer = FrameRenderer(worker.simulation.grid, t_span=worker.settings.t_end)
+        self._history: list[tuple[float, float, float]] = []
+        self._begin(worker, worker.simulation.description, worker.simulation.notes)
         return worker
+
+    def side_by_side(self, _button: Any = None) -> SideBySide | None:
+        """Run the current material as a flat film and on the sphere of the R/h
+        slider, side by side, on one colour scale (stops a running simulation)."""
+        if self.readout is None:
+            self.status.value = "cannot run: the scene is invalid"
+            return None
+        self._prepare()
+        scenes = {"flat": self.scene.with_(planar=True), "sphere": self.scene.with_(planar=False)}
+        self._pair_readouts = {k: compute_readout(v) for k, v in scenes.items()}
+        try:
+            worker = SideBySide(
+                self._pair_readouts["flat"].params,
+                self._pair_readouts["sphere"].params,
+                self._run_settings("sphere"),
+                on_frame=self._current_only(self._show_pair_frame),
+                on_done=self._done,
+            )
+        except ValueError as err:
+            self._refuse("run side by side", err)
+            return None
+        t_end = worker.settings.t_end
+        self._pair = {
+            name: {
+                "renderer": FrameRenderer(run.simulation.grid, t_span=t_end, dpi=66),
+                "history": [],
+                "frame": None,
+            }
+            for name, run in worker.runs.items()
+        }
+        self._pair_lock = threading.Lock()
+        self._show_pair()
+        self._begin(worker, worker.description, [])
+        return worker
+
+    def _ramp_settings(self) -> RampSettings:
+        lo, hi = self.ramp_range.value
+        return RampSettings(
+            sigma_min=float(lo),
+            sigma_max=float(hi),
+            step=float(self.ramp_step.value),
+            t_relax=float(self.ramp_relax.value),
+            kick=self.ramp_settings.kick,
+            reverse=bool(self.ramp_reverse.value),
+        )
 
     def ramp(self, _button: Any = None) -> StressRamp | None:
         """Start a stress ramp of the current material and curvature."""
         if self.readout is None:
             self.status.value = "cannot run: the scene is invalid"
             return None
-        lo, hi = self.ramp_range.value
         try:
-            ramp = RampSettings(
-                sigma_min=float(lo),
-                sigma_max=float(hi),
-                step=float(self.ramp_step.value),
-                t_relax=float(self.ramp_relax.value),
-                kick=self.ramp_settings.kick,
+            ramp = self._ramp_settings()
+            self._prepare()
+            worker = StressRamp(
+                self.readout.params,
+                self._run_settings(),
+                ramp,
+                on_point=self._current_only(self._show_point),
+                on_done=self._done,
             )
         except ValueError as err:
-            self.status.value = f"cannot ramp: {err}"
+            self._refuse("ramp", err)
             return None
-        self._t_run = time.perf_counter()
-        self.timings = {"first_frame": None, "frames": []}
-        worker = StressRamp(
-            self.readout.params,
-            self._run_settings(),
-            ramp,
-            on_point=self._current_only(self._show_point),
-            on_done=self._done,
-        )
+        self._run_readout = self.readout
         self._ramp_renderer = RampRenderer(
             kappa=self.readout.scene.kappa,
             c1=self._c1,
             sigma_range=(ramp.sigma_min, ramp.sigma_max),
         )
         self.ramp_image.value = self._ramp_renderer.render([])
-        self.ramp_image.layout.display = None
-        self._begin(worker, len(ramp.schedule()) * ramp.t_relax)
+        self.ramp_note.value = _ramp_note()
+        self.ramp_image.layout.display = self.ramp_note.layout.display = None
+        self._show_single()
+        t_span = sum(ramp.relax_time(i) for i in range(len(ramp.schedule())))
+        self._renderer = FrameRenderer(worker.simulation.grid, t_span=t_span)
+        self._history = []
+        self._begin(worker, worker.simulation.description, worker.simulation.notes)
         return worker
 
     def stop(self, _button: Any = None) -> None:
@@ -484,6 +618,16 @@ class Explorer:
     def wait(self, timeout: float | None = None) -> bool:
         """Block until the current run has ended; True if it has."""
         return True if self.worker is None else self.worker.join(timeout)
+
+    def _show_single(self) -> None:
+        self.frame_image.layout.display = None
+        self.pair_box.layout.display = "none"
+
+    def _show_pair(self) -> None:
+        for name, image in self.pair_images.items():
+            image.value = placeholder_png(f"{name}: starting", dpi=66)
+        self.pair_box.layout.display = None
+        self.frame_image.layout.display = "none"
 
     # ------------------------------------------------------------------ callbacks
     def _current_only(self, show: Callable[..., None]) -> Callable[..., None]:
@@ -498,6 +642,12 @@ class Explorer:
 
         return guarded
 
+    def _timing(self, frame: Frame) -> None:
+        wall = time.perf_counter() - self._t_run
+        if self.timings.get("first_frame") is None:
+            self.timings["first_frame"] = wall
+        self.timings["frames"].append((frame.t, wall))
+
     def _show_frame(self, frame: Frame, caption: str = "") -> None:
         self._history.append((frame.t, frame.amplitude, frame.energy))
         self.frame_image.value = self._renderer.render(
@@ -508,16 +658,46 @@ class Explorer:
             history=self._history,
             caption=caption,
         )
-        wall = time.perf_counter() - self._t_run
-        if self.timings.get("first_frame") is None:
-            self.timings["first_frame"] = wall
-        self.timings["frames"].append((frame.t, wall))
+        self._timing(frame)
         if isinstance(self.worker, LiveRun):
             total = self.worker.settings.t_end
             self.status.value = (
-                f"running: {self.worker.simulation.description}; t = {frame.t:.0f} of "
-                f"{total:.0f} (frame {frame.index + 1})"
+                f"running: {html.escape(self.worker.simulation.description)}; t = "
+                f"{frame.t:.0f} of {total:.0f} (frame {frame.index + 1})"
             )
+        for hook in self.frame_hooks:
+            hook(frame)
+
+    def _draw_panel(self, name: str) -> None:
+        panel = self._pair[name]
+        frame = panel["frame"]
+        caption = "flat film (kappa = 0)" if name == "flat" else "sphere"
+        self.pair_images[name].value = panel["renderer"].render(
+            frame.data,
+            t=frame.t,
+            energy=frame.energy,
+            amplitude=frame.amplitude,
+            history=panel["history"],
+            caption=caption,
+        )
+
+    def _show_pair_frame(self, name: str, frame: Frame) -> None:
+        """One panel's frame; both panels share one colour limit, so when it changes
+        the other panel is drawn again on the new scale."""
+        with self._pair_lock:
+            panel = self._pair[name]
+            panel["frame"] = frame
+            panel["history"].append((frame.t, frame.amplitude, frame.energy))
+            shown = [p["frame"].data for p in self._pair.values() if p["frame"] is not None]
+            vmax = colour_limit(shown)
+            changed = [n for n, p in self._pair.items() if p["renderer"].vmax != vmax]
+            for n in self._pair:
+                self._pair[n]["renderer"].vmax = vmax
+            for n in {name, *changed}:
+                if self._pair[n]["frame"] is not None:
+                    self._draw_panel(n)
+            self._timing(frame)
+            self.status.value = f"running side by side: {name} at t = {frame.t:.0f}"
         for hook in self.frame_hooks:
             hook(frame)
 
@@ -526,14 +706,56 @@ class Explorer:
         self.ramp_image.value = self._ramp_renderer.render(self.worker.points)
         self.status.value = (
             f"stress ramp ({point.direction}): Sigma_e = {point.sigma_e:.2f}, "
-            f"U = {point.amplitude:.3g} h, step {len(self.worker.points)} of "
-            f"{len(self.worker.ramp.schedule())}"
+            f"U = {point.amplitude:.3g} h, measured {point.label or '?'}, step "
+            f"{len(self.worker.points)} of {len(self.worker.ramp.schedule())}"
         )
 
-    def _done(self, worker: LiveRun | StressRamp) -> None:
-        if worker is self.worker:
-            self.stop_button.disabled = True
-            self.status.value = f"{worker.status}: {worker.message}"
+    def _done(self, worker: Any) -> None:
+        if worker is not self.worker:
+            return
+        self.stop_button.disabled = True
+        head = f"{worker.status}: {html.escape(worker.message)}"
+        try:
+            tables = self._measure(worker)
+        except Exception as err:  # the run's result stays on screen: say what failed
+            _logger.exception("post-run comparison failed")
+            tables = f"<div>no comparison: {html.escape(str(err))}</div>"
+        self.status.value = head + tables
+
+    def _measure(self, worker: Any) -> str:
+        """Measure the end state(s) against the theory; the HTML for the status."""
+        if isinstance(worker, SideBySide):
+            self.comparison = {
+                name: compare_run(self._pair_readouts[name], run.final_state)
+                for name, run in worker.runs.items()
+                if run.final_state is not None
+            }
+            return (
+                "<div style='display:flex;gap:2em'>"
+                + "".join(
+                    comparison_html(c, f"{name}: simulation against theory")
+                    for name, c in self.comparison.items()
+                )
+                + "</div>"
+            )
+        if isinstance(worker, LiveRun) and worker.final_state is not None:
+            self.comparison = compare_run(self._run_readout, worker.final_state)
+            self._measured = (self._run_readout.scene, self.comparison.label)
+            if self.readout is not None and self.readout.scene == self._run_readout.scene:
+                self.diagram_image.value = self._diagram.render(
+                    self._run_readout.scene, measured=self.comparison.label
+                )
+            return comparison_html(self.comparison)
+        return ""
+
+
+def _ramp_note() -> str:
+    """Why the simulated loop is not the Eq. 4 loop, with the link to the docs."""
+    return (
+        "<div style='font-size:small'>Points are filled with the colour of the measured "
+        "phase; the translucent arrows are the jumps of the Eq. 4 loops. "
+        f"{html.escape(WHY_THRESHOLDS_DIFFER)} See {theory_docs_link()}.</div>"
+    )
 
 
 def explorer(*, preset: str | None = None, **scene: Any) -> Explorer:
