@@ -467,6 +467,25 @@ def test_frames_use_the_paper_colours():
     assert rgba[0, 0] > rgba[0, 2] and rgba[1, 2] > rgba[1, 0]  # inward red, outward blue
 
 
+def test_wavelength_rulers_are_true_to_scale():
+    from gsh_pypde.explore.frames import draw_rulers
+
+    params, _ = Scene().params()
+    grid, _, _ = make_grid(params, "planar")
+    fr = FrameRenderer(grid)
+    u = np.sin(grid.cell_coords[..., 0])
+    plain = fr.render(u, t=0.0, energy=0.0, amplitude=2.0)
+    assert draw_rulers(fr, [(7.0, "measured 7 h", "black"), (9.0, "theory", "green")]) == 2
+    bars = fr.ax_field.lines[-2:]
+    # in the patch's own units (h): the bars are as long as the wavelengths they show
+    assert [np.ptp(b.get_xdata()) for b in bars] == pytest.approx([7.0, 9.0], rel=1e-12)
+    assert fr.render(u, t=0.0, energy=0.0, amplitude=2.0) != plain  # drawn over the field
+    sphere = FrameRenderer(SphereSurfaceGrid(radius=40.0, lmax=16), npix=40)
+    assert draw_rulers(sphere, [(8.0, "8 h", "black")]) == 1
+    # the view has the radius 1: a length L at the disc's centre is L / R across
+    assert np.ptp(sphere.ax_field.lines[-1].get_xdata()) == pytest.approx(8.0 / 40.0)
+
+
 def test_blitted_frames_equal_fully_drawn_ones(rng):
     from matplotlib.image import imread
 

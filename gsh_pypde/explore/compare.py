@@ -202,7 +202,9 @@ def _rows(c: RunComparison) -> list[tuple[str, str]]:
     )
     if c.wavelength_ratio is not None:
         lam += f"; ratio {c.wavelength_ratio:.3f}"
-    direction = {True: ", inward dimples", False: ", outward bumps"}.get(c.inward, "")
+    direction = ""
+    if c.label in ("hexagonal", "hybrid"):  # dimples or bumps mean something there
+        direction = {True: ", inward dimples", False: ", outward bumps"}.get(c.inward, "")
     phase = (
         f"{c.label}{direction} against {c.phase} (Eq. 3) / {c.phase_normal_form} "
         f"(SI Eq. 75): {'agrees' if c.phase_agrees else 'differs'}"

@@ -42,6 +42,7 @@ __all__ = [
     "GlobeProjection",
     "RampRenderer",
     "colour_limit",
+    "draw_rulers",
     "figure_png",
     "theory_loops",
     "placeholder_png",
@@ -109,6 +110,41 @@ class DiagramRenderer:
         self.note.set_text(note)
         self.ax.set_ylim(min(self.y0, scene.sigma_e - 0.2), max(3.0, 1.15 * scene.sigma_e))
         return figure_png(self.fig)
+
+
+def draw_rulers(renderer: FrameRenderer, rulers: Sequence[tuple[float, str, str]]) -> int:
+    """Draw scale bars on the field panel of a live frame: ``(length in h, label,
+    colour)`` each, one below the other, from the lower left corner of a planar patch
+    or through the centre of the sphere's view (where the orthographic view is true to
+    scale). The next :meth:`FrameRenderer.render` draws them over the field. Returns how many
+    were drawn (a surface of revolution gets none: its scale varies)."""
+    ax = renderer.ax_field
+    if renderer.kind == "planar":
+        (x0, x1), (y0, y1) = renderer.grid.axes_bounds
+        scale, start, y = 1.0, x0 + 0.05 * (x1 - x0), y0 + 0.12 * (y1 - y0)
+        dy = 0.07 * (y1 - y0)
+    elif renderer.kind == "sphere":
+        scale, start, y, dy = 1.0 / renderer.grid.radius, 0.0, -0.05, -0.12
+    else:
+        return 0
+    for k, (length, label, colour) in enumerate(rulers):
+        yk = y - k * dy if renderer.kind == "planar" else y + k * dy
+        xs = (start, start + length * scale)
+        if renderer.kind == "sphere":  # centred on the middle of the disc
+            xs = (-0.5 * length * scale, 0.5 * length * scale)
+        (line,) = ax.plot(xs, (yk, yk), "-", color=colour, lw=3, solid_capstyle="butt")
+        text = ax.text(
+            xs[1],
+            yk,
+            f" {label}",
+            color=colour,
+            va="center",
+            fontsize="x-small",
+            bbox={"facecolor": "white", "alpha": 0.8, "lw": 0, "pad": 1},
+        )
+        renderer.add_overlay(line)
+        renderer.add_overlay(text)
+    return len(rulers)
 
 
 def theory_loops(ax: Any, kappa: float, c1: float, lo: float, hi: float) -> int:

@@ -35,7 +35,14 @@ import ipywidgets as w
 
 from ._core import Preset, get_preset, list_presets, params_from_scene
 from .compare import WHY_THRESHOLDS_DIFFER, compare_run, comparison_html, theory_docs_link
-from .frames import DiagramRenderer, FrameRenderer, RampRenderer, colour_limit, placeholder_png
+from .frames import (
+    DiagramRenderer,
+    FrameRenderer,
+    RampRenderer,
+    colour_limit,
+    draw_rulers,
+    placeholder_png,
+)
 from .live import (
     FILMS,
     Frame,
@@ -745,8 +752,29 @@ class Explorer:
                 self.diagram_image.value = self._diagram.render(
                     self._run_readout.scene, measured=self.comparison.label
                 )
+            self._show_rulers(worker, self.comparison)
             return comparison_html(self.comparison)
         return ""
+
+    def _show_rulers(self, worker: LiveRun, c: Any) -> None:
+        """The last frame again, with the measured and the predicted wavelength drawn
+        on the pattern as scale bars."""
+        if c.wavelength is None or not worker.frames:
+            return
+        rulers = [
+            (c.wavelength, f"measured {c.wavelength:.3g} h", "black"),
+            (c.wavelength_theory, f"2 pi/k_c = {c.wavelength_theory:.3g} h", "darkgreen"),
+        ]
+        if draw_rulers(self._renderer, rulers):
+            last = worker.frames[-1]
+            self.frame_image.value = self._renderer.render(
+                last.data,
+                t=last.t,
+                energy=last.energy,
+                amplitude=last.amplitude,
+                history=self._history,
+                caption="wavelength: measured (black) and predicted (green)",
+            )
 
 
 def _ramp_note() -> str:

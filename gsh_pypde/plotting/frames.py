@@ -181,6 +181,12 @@ class FrameRenderer:
         self._background: Any = None
         self.full_draws = 0  #: how many frames drew the whole figure
 
+    def add_overlay(self, artist: Any) -> None:
+        """Draw ``artist`` (of the field panel, e.g. a scale bar) over the field in
+        every frame from the next one on."""
+        artist.set_animated(True)
+        self._dynamic = (*self._dynamic, (self.ax_field, artist))
+
     def _field_axes(self) -> None:
         if self.view is not None:
             x0, x1, y0, y1 = self.view.extent
