@@ -347,6 +347,11 @@ def test_side_by_side_runs_flat_film_and_sphere_on_one_scale(widgets):
     assert ex.comparison["flat"].phase == "labyrinth"  # Sigma_e = 1 > 0 on a flat film
     assert ex.comparison["sphere"].phase == "hexagonal"
     assert "flat: simulation against theory" in ex.status.value
+    from gsh_pypde.plotting import PHASE_COLOURS
+
+    # the controls show the sphere's scene: its marker on Fig. 3 takes the measured phase
+    label = ex.comparison["sphere"].label
+    assert ex._diagram.marker.get_markerfacecolor() == PHASE_COLOURS[label]
 
 
 def test_explorer_ramp_colours_points_by_measured_phase(widgets):
@@ -512,6 +517,18 @@ def test_notebook_is_shipped_and_displays_the_explorer():
     code = "".join("".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "code")
     assert "from gsh_pypde.explore import explorer" in code and "explorer()" in code
     assert nb["metadata"]["kernelspec"]["name"] == "python3"
+
+
+def test_server_kernel_imports_this_gsh_pypde():
+    import gsh_pypde
+    from gsh_pypde.explore import server
+
+    # the kernel must show this package's explorer, also from a source tree that is
+    # not the installed one (a regression: the kernel imported the installed copy)
+    root = server._environment()["PYTHONPATH"].split(os.pathsep)[0]
+    assert (Path(root) / "gsh_pypde" / "__init__.py").resolve() == Path(
+        gsh_pypde.__file__
+    ).resolve()
 
 
 def test_server_arguments_are_checked():
@@ -736,6 +753,18 @@ def test_browser_explorer_draws_and_follows_the_slider():
         driver.find_element(By.CSS_SELECTOR, ".gsh-stop").click()
         wait.until(lambda d: status(d).startswith(("stopped", "finished")))
         assert status(driver).startswith("stopped"), status(driver)  # Stop ended the run
+
+        # side by side: the flat film and the sphere, both drawn, then measured
+        driver.find_element(By.CSS_SELECTOR, ".gsh-pair").click()
+        wait.until(lambda d: "sphere: simulation against theory" in status(d))
+        for name in ("flat", "sphere"):
+            panel = driver.find_element(By.CSS_SELECTOR, f".gsh-pair-{name}")
+            px = _crop(driver, panel)[:, : int(0.43 * panel.rect["width"])]
+            red = (px[..., 0] - px[..., 2] > 0.2).mean()
+            blue = (px[..., 2] - px[..., 0] > 0.2).mean()
+            assert min(red, blue) > 0.005, (name, red, blue)  # a pattern, not a blank
+        assert "flat: simulation against theory" in status(driver)
+        _save(driver, "explore_browser_side_by_side.png")
 
         # drag the Sigma_e slider to its right end (10 > 4 kappa^2/c1^2 = 7.07)
         handle = driver.find_element(By.CSS_SELECTOR, ".gsh-sigma .noUi-handle")

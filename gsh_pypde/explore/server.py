@@ -40,6 +40,9 @@ _logger = logging.getLogger(__name__)
 #: File name of the explorer notebook inside the package.
 NOTEBOOK = "explorer.ipynb"
 
+#: The directory holding this gsh_pypde package (on the kernel's PYTHONPATH).
+_PACKAGE_ROOT = str(Path(__file__).resolve().parents[2])
+
 #: A path that Voila serves without starting a kernel: polled until the server is up.
 _PROBE = "/voila/static/"
 
@@ -163,6 +166,8 @@ def _environment(preset: str | None = None) -> dict[str, str]:
         env[PRESET_ENV] = preset
     # the kernel spec runs "python": make it this interpreter
     env["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), env.get("PATH", "")])
+    # and let it import this gsh_pypde (also from a source tree that is not installed)
+    env["PYTHONPATH"] = os.pathsep.join([_PACKAGE_ROOT, *filter(None, [env.get("PYTHONPATH")])])
     env.setdefault("MPLBACKEND", "Agg")
     env.setdefault("OMP_NUM_THREADS", "1")
     return env

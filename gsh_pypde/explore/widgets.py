@@ -737,24 +737,26 @@ class Explorer:
                 for name, run in worker.runs.items()
                 if run.final_state is not None
             }
-            return (
-                "<div style='display:flex;gap:2em'>"
-                + "".join(
-                    comparison_html(c, f"{name}: simulation against theory")
-                    for name, c in self.comparison.items()
-                )
-                + "</div>"
+            for name, c in self.comparison.items():
+                self._mark(self._pair_readouts[name].scene, c.label)
+            tables = "".join(
+                comparison_html(c, f"{name}: simulation against theory")
+                for name, c in self.comparison.items()
             )
+            return f"<div style='display:flex;gap:2em'>{tables}</div>"
         if isinstance(worker, LiveRun) and worker.final_state is not None:
             self.comparison = compare_run(self._run_readout, worker.final_state)
-            self._measured = (self._run_readout.scene, self.comparison.label)
-            if self.readout is not None and self.readout.scene == self._run_readout.scene:
-                self.diagram_image.value = self._diagram.render(
-                    self._run_readout.scene, measured=self.comparison.label
-                )
+            self._mark(self._run_readout.scene, self.comparison.label)
             self._show_rulers(worker, self.comparison)
             return comparison_html(self.comparison)
         return ""
+
+    def _mark(self, scene: Scene, label: str) -> None:
+        """Colour the Fig. 3 marker by the phase measured on ``scene`` while the
+        controls show that scene."""
+        if self.readout is not None and self.readout.scene == scene:
+            self._measured = (scene, label)
+            self.diagram_image.value = self._diagram.render(scene, measured=label)
 
     def _show_rulers(self, worker: LiveRun, c: Any) -> None:
         """The last frame again, with the measured and the predicted wavelength drawn
