@@ -5,12 +5,15 @@ In a notebook (``pip install "gsh-pypde[notebook]"``)::
     from gsh_pypde.explore import explorer
     explorer()
 
-shows sliders for the material (eta, nu), the curvature (R/h or planar) and the excess
-stress Sigma_e, a theory read-out that follows them at once (coefficients, wavelength,
-normal form, predicted phase, the scene's place on the Fig. 3 diagram, regime warnings),
-and buttons that run a small live simulation (sphere or planar patch, in the paper's
-colours with simulated time, energy and amplitude) or a stress ramp that draws a
-hysteresis loop point by point.
+shows sliders for the material (eta, nu), the curvature (R/h) and the excess stress
+Sigma_e, one choice of what is simulated (a flat film, the coefficients of a curved film
+on a flat patch, or the sphere), a theory read-out that follows them at once
+(coefficients, wavelength, normal form, predicted phase, the scene's place on the Fig. 3
+diagram, regime warnings, what a run simulates), and buttons that run a small live
+simulation (in the paper's colours with simulated time, energy and amplitude), the
+same material as a flat film and on the sphere side by side, or a stress ramp that draws
+a hysteresis loop point by point. After every run the end state is measured against the
+theory (wavelength, morphology, amplitude).
 
 Without Jupyter, :func:`serve` (``gsh-pypde explore``) starts a local web app, Voila
 serving the same explorer.
@@ -18,6 +21,7 @@ serving the same explorer.
 Modules:
 
 * :mod:`~gsh_pypde.explore.readout`: the read-out as pure functions (no widgets);
+* :mod:`~gsh_pypde.explore.compare`: a run's end state against the theory (pure);
 * :mod:`~gsh_pypde.explore.live`: the simulations in a background thread;
 * :mod:`~gsh_pypde.explore.frames`: the pictures (PNG via matplotlib's Agg);
 * :mod:`~gsh_pypde.explore.widgets`: the ipywidgets interface (imported on first use of
@@ -29,7 +33,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from .live import LiveRun, RampSettings, RunSettings, StressRamp
+from .compare import RunComparison, compare_run, comparison_text
+from .live import LiveRun, RampSettings, RunSettings, SideBySide, StressRamp
 from .readout import Readout, Scene, compute_readout, readout_html, readout_text
 from .server import ExplorerServer, notebook_path, serve, start, stop
 
@@ -39,9 +44,13 @@ __all__ = [
     "LiveRun",
     "RampSettings",
     "Readout",
+    "RunComparison",
     "RunSettings",
     "Scene",
+    "SideBySide",
     "StressRamp",
+    "compare_run",
+    "comparison_text",
     "compute_readout",
     "explorer",
     "notebook_path",
