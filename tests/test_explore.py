@@ -9,6 +9,7 @@ message when Chromium, its driver, Selenium or Voila is missing.
 
 from __future__ import annotations
 
+import html
 import http.client
 import importlib.util
 import io
@@ -285,6 +286,35 @@ def test_film_choice_is_one_control_and_the_readout_names_the_run(widgets):
     assert "cannot run" in ex.status.value and "patch" in ex.status.value
     with pytest.raises(ValueError, match="film = 'torus'.*allowed: flat, patch, sphere"):
         ex.set_scene(film="torus")
+
+
+def test_invalid_input_is_shown_and_blocks_the_buttons(widgets):
+    ex = widgets.Explorer()
+    ex.t_end.value = -5.0  # as typed in the browser
+    assert ex.t_end.value == -5.0  # kept, not silently reverted
+    assert "simulated time = -5 is out of range (allowed: 10 to 100000)" in ex.status.value
+    assert ex.run_button.disabled and ex.pair_button.disabled and ex.ramp_button.disabled
+    assert ex.t_end.layout.border  # the field is framed
+    assert ex.run() is None and ex.side_by_side() is None and ex.worker is None
+    ex.ramp_step.value = 0.0
+    assert "ramp step = 0 is out of range" in ex.status.value and "simulated" in ex.status.value
+    ex.t_end.value, ex.ramp_step.value = 200.0, 0.1
+    assert not ex.run_button.disabled and ex.status.value == "ready" and not ex.t_end.layout.border
+
+
+def test_every_symbol_shown_has_a_glossary_entry(widgets):
+    from gsh_pypde.explore.readout import GLOSSARY
+
+    ex = widgets.Explorer()
+    rows = re.findall(r"<th [^>]*title='([^']*)'>([^<]*)</th>", ex.readout_html.value)
+    assert len(rows) == 7  # scene, coefficients, wavelength, normal form, phase, amplitude, Fig. 3
+    for title, name in rows:
+        title, name = html.unescape(title), html.unescape(name)
+        assert title == GLOSSARY[name] and len(title) > len(name) + 20, name
+    normal_form = GLOSSARY["normal form"]
+    assert "A = a / a_c" in normal_form and "u*" in normal_form and " B " in normal_form
+    for key, slider in ex.sliders.items():
+        assert slider.tooltip == GLOSSARY[key]  # no title="null" on the labels
 
 
 def test_explorer_run_shows_frames_compares_and_stops(widgets):

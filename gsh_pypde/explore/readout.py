@@ -34,6 +34,7 @@ from ._core import (
 
 __all__ = [
     "DIAGRAM_R_RANGE",
+    "GLOSSARY",
     "Readout",
     "RegimeWarning",
     "Scene",
@@ -47,6 +48,36 @@ _logger = logging.getLogger(__name__)
 
 #: R/h range of the Fig. 3 diagram drawn by the explorer.
 DIAGRAM_R_RANGE = (10.0, 1000.0)
+
+#: What each symbol of the explorer means: the tooltips of the controls (by scene
+#: field) and of the read-out's rows (by row name). Lengths in film thickness h.
+GLOSSARY = {
+    "eta": "eta = 3 E_s / E_f: stiffness of the substrate over that of the film "
+    "(E_s, E_f: Young's moduli); a stiffer substrate gives shorter wrinkles",
+    "nu": "nu: Poisson ratio of the film (0.5: incompressible)",
+    "R_over_h": "R / h: radius of the sphere over the film thickness; the curvature is "
+    "kappa = h / R (0 for a flat film)",
+    "sigma_e": "Sigma_e = sigma / sigma_c - 1: excess compressive stress, how far the "
+    "film's stress is above the flat film's wrinkling threshold sigma_c",
+    "scene": "the material (eta, nu), the curvature (R/h) and the stress (Sigma_e)",
+    "coefficients": "the GSH equation du/dt = gamma0 Lap u - gamma2 Lap^2 u - a u - b u^2 "
+    "- c u^3 + Gamma1 [|grad u|^2 + 2 u Lap u] + Gamma2 [u |grad u|^2 + u^2 Lap u] "
+    "(Table 1; gamma2 = 1/12, the film's bending stiffness): b, Gamma1 and Gamma2 come "
+    "from the curvature and are 0 on a flat film",
+    "wavelength": "lambda = 2 pi / k_c with k_c = sqrt(|gamma0| / (2 gamma2)): the "
+    "wrinkle spacing that grows fastest; 2 pi eta^(-1/3) h on a flat film; k_c R = "
+    "2 pi R / lambda: the number of wrinkles around a great circle",
+    "normal form": "the equation rescaled to dphi/dT = -2 Lap phi - Lap^2 phi - A phi - "
+    "B phi^2 - phi^3 with u = u* phi: A = a / a_c (wrinkles for A < 1; 1 - A is the "
+    "distance from onset), B the quadratic term that curvature adds and that favours "
+    "hexagons, u* the unit of displacement",
+    "predicted phase": "the pattern the theory predicts: main-text Eq. 3 (leading order "
+    "in the curvature) and the normal-form criteria of SI Eq. 75 with the full "
+    "coefficients",
+    "amplitude": "U = max u - min u (peak to peak): Eq. 4 for hexagons (U_H), "
+    "2 sqrt(Sigma_e) for labyrinths (U_L)",
+    "Fig. 3": "where the scene lies on the paper's phase diagram (Sigma_e against R/h)",
+}
 
 
 @dataclass(frozen=True)
@@ -284,9 +315,11 @@ def readout_text(r: Readout) -> str:
 
 
 def readout_html(r: Readout) -> str:
-    """The read-out as an HTML table with the warnings below it (for an HTML widget)."""
+    """The read-out as an HTML table with the warnings below it (for an HTML widget);
+    each row's name carries its :data:`GLOSSARY` entry as a tooltip."""
     cells = "".join(
-        f"<tr><th style='text-align:left;padding-right:1em'>{html.escape(k)}</th>"
+        f"<tr><th style='text-align:left;padding-right:1em' "
+        f"title='{html.escape(GLOSSARY.get(k, k))}'>{html.escape(k)}</th>"
         f"<td>{html.escape(val)}</td></tr>"
         for k, val in _rows(r)
     )

@@ -55,7 +55,7 @@ from .live import (
     describe_film,
     film_settings,
 )
-from .readout import Readout, Scene, compute_readout, readout_html
+from .readout import GLOSSARY, Readout, Scene, compute_readout, readout_html
 
 __all__ = ["Explorer", "explorer", "preset_controls"]
 
@@ -112,6 +112,14 @@ R_CHOICES = (
     700,
     1000,
 )
+
+
+#: The explorer's number inputs: attribute -> (description, smallest, largest value).
+NUMBER_INPUTS = {
+    "t_end": ("simulated time", 10.0, 1e5),
+    "ramp_step": ("ramp step", 0.01, 5.0),
+    "ramp_relax": ("relax per step", 10.0, 1e4),
+}
 
 
 def _fits_sliders(preset: Preset) -> bool:
@@ -250,6 +258,8 @@ class Explorer:
             ),
         }
         self.sliders["sigma_e"].add_class("gsh-sigma")
+        for key, slider in self.sliders.items():
+            slider.tooltip = GLOSSARY[key]
         self.film = w.ToggleButtons(
             options=[(label, key) for key, (label, _, _) in FILMS.items()],
             value=film,
@@ -261,6 +271,7 @@ class Explorer:
                 "the whole sphere of radius R/h",
             ],
         )
+        self.film.tooltip = "what a run simulates (the read-out's last line repeats it)"
         self.film.add_class("gsh-film")
         for widget in (*self.sliders.values(), self.film):
             widget.observe(self.update, names="value")
@@ -291,20 +302,13 @@ class Explorer:
         scene.pop("planar")  # the film choice says it
         self.set_scene(film=controls["film"], **scene)
         if controls["t_end"] is not None:
-            self.t_end.value = min(max(controls["t_end"], self.t_end.min), self.t_end.max)
+            _, lo, hi = NUMBER_INPUTS["t_end"]
+            self.t_end.value = min(max(controls["t_end"], lo), hi)
         preset = get_preset(name)
         self.status.value = f"preset {name} (a run ends {preset.expect}): {preset.what}"
 
     def _build_run_controls(self) -> None:
-        self.t_end = w.BoundedFloatText(
-            value=self.settings.t_end,
-            min=10,
-            max=1e5,
-            step=100,
-            description="simulated time",
-            style=_DESC,
-            layout=_WIDE,
-        )
+        self.t_end = self._number_input("t_end", self.settings.t_end, 100)
         self.run_button = w.Button(description="Run", button_style="success", icon="play")
         self.pair_button = w.Button(
             description="Flat film | sphere",
@@ -339,16 +343,53 @@ class Explorer:
             style=_DESC,
             layout=_WIDE,
         )
-        text = {"style": _DESC, "layout": _WIDE}
-        self.ramp_step = w.BoundedFloatText(
-            value=r.step, min=0.01, max=5.0, step=0.05, description="ramp step", **text
-        )
-        self.ramp_relax = w.BoundedFloatText(
-            value=r.t_relax, min=10, max=1e4, step=50, description="relax per step", **text
-        )
+        self.ramp_step = self._number_input("ramp_step", r.step, 0.05)
+        self.ramp_relax = self._number_input("ramp_relax", r.t_relax, 50)
         self.ramp_reverse = w.Checkbox(
             value=r.reverse, description="reverse ramp (from the top down, then up)"
         )
+
+    def _number_input(self, name: str, value: float, step: float) -> w.FloatText:
+        """A number field that keeps what was typed; a value out of range is shown as
+        an error and blocks the buttons until it is fixed (:meth:`check_inputs`)."""
+        text, lo, hi = NUMBER_INPUTS[name]
+        field = w.FloatText(
+            value=value,
+            step=step,
+            description=text,
+            tooltip=f"{text}: from {lo:g} to {hi:g}",
+            style=_DESC,
+            layout=w.Layout(width="400px"),
+        )
+        field.add_class(f"gsh-{name.replace('_', '-')}")
+        field.observe(lambda _change: self.check_inputs(), names="value")
+        return field
+
+    def check_inputs(self) -> list[str]:
+        """The errors of the number inputs (empty if all are in range); each is shown
+        in the status, its field framed in red, and the buttons wait until it is fixed."""
+        errors = []
+        for name, (text, lo, hi) in NUMBER_INPUTS.items():
+            field = getattr(self, name, None)
+            if field is None:  # still building
+                continue
+            ok = lo <= field.value <= hi
+            field.layout.border = None if ok else "2px solid #b00000"
+            if not ok:
+                errors.append(
+                    f"{text} = {field.value:g} is out of range (allowed: {lo:g} to {hi:g})"
+                )
+        for button in (self.run_button, self.pair_button, self.ramp_button):
+            button.disabled = bool(errors)
+        if errors:
+            self.status.value = (
+                "<span class='gsh-input-error' style='color:#b00000'>invalid input: "
+                + html.escape("; ".join(errors))
+                + "</span>"
+            )
+        elif "gsh-input-error" in self.status.value:
+            self.status.value = "ready"
+        return errors
 
     def _build_outputs(self) -> None:
         self.readout_html = w.HTML(layout=w.Layout(width="720px"))
@@ -492,6 +533,15 @@ class Explorer:
         )
         return film_settings(film or self.film.value, base)
 
+    def _can_run(self) -> bool:
+        """Whether the scene and the number inputs are valid (else the status says why)."""
+        if self.check_inputs():
+            return False
+        if self.readout is None:
+            self.status.value = "cannot run: the scene is invalid"
+            return False
+        return True
+
     def _prepare(self) -> None:
         """Stop a running simulation and clear the last measurement."""
         self.stop()
@@ -517,8 +567,7 @@ class Explorer:
 
     def run(self, _button: Any = None) -> LiveRun | None:
         """Start a live relaxation of the current scene (stops a running one)."""
-        if self.readout is None:
-            self.status.value = "cannot run: the scene is invalid"
+        if not self._can_run():
             return None
         self._prepare()
         self._run_readout = self.readout
@@ -541,8 +590,7 @@ class Explorer:
     def side_by_side(self, _button: Any = None) -> SideBySide | None:
         """Run the current material as a flat film and on the sphere of the R/h
         slider, side by side, on one colour scale (stops a running simulation)."""
-        if self.readout is None:
-            self.status.value = "cannot run: the scene is invalid"
+        if not self._can_run():
             return None
         self._prepare()
         scenes = {"flat": self.scene.with_(planar=True), "sphere": self.scene.with_(planar=False)}
@@ -585,8 +633,7 @@ class Explorer:
 
     def ramp(self, _button: Any = None) -> StressRamp | None:
         """Start a stress ramp of the current material and curvature."""
-        if self.readout is None:
-            self.status.value = "cannot run: the scene is invalid"
+        if not self._can_run():
             return None
         try:
             ramp = self._ramp_settings()
