@@ -302,6 +302,24 @@ def test_invalid_input_is_shown_and_blocks_the_buttons(widgets):
     assert not ex.run_button.disabled and ex.status.value == "ready" and not ex.t_end.layout.border
 
 
+def _png_width(png: bytes) -> int:
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    return int.from_bytes(png[16:20], "big")  # the IHDR chunk's width
+
+
+def test_presentation_mode_draws_larger(widgets):
+    ex = widgets.Explorer()
+    small = _png_width(ex.diagram_image.value)
+    ex.present.value = True  # as if ticked in the browser
+    scale = widgets.PRESENTATION_SCALE
+    # the figure is redrawn at scale x the resolution: its pixels scale, text included
+    assert _png_width(ex.diagram_image.value) == pytest.approx(scale * small, abs=1)
+    assert ex.diagram_image.layout.width == f"{432 * scale:.0f}px"
+    assert f"font-size:{100 * scale:.0f}%" in ex.readout_html.value
+    ex.presentation(False)
+    assert _png_width(ex.diagram_image.value) == small and not ex.present.value
+
+
 def test_every_symbol_shown_has_a_glossary_entry(widgets):
     from gsh_pypde.explore.readout import GLOSSARY
 

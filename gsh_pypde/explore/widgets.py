@@ -114,6 +114,9 @@ R_CHOICES = (
 )
 
 
+#: How much larger presentation mode draws the pictures and the read-out.
+PRESENTATION_SCALE = 1.6
+
 #: The explorer's number inputs: attribute -> (description, smallest, largest value).
 NUMBER_INPUTS = {
     "t_end": ("simulated time", 10.0, 1e5),
@@ -210,6 +213,7 @@ class Explorer:
         self.frame_hooks: list[Callable[[Frame], None]] = []
         self.timings: dict[str, Any] = {}
         self._measured: tuple[Scene, str] | None = None
+        self._scale = 1.0  # presentation mode: PRESENTATION_SCALE
         self._diagram = DiagramRenderer(c1=scene.c1)
         self._c1 = scene.c1
         if film is None:
@@ -407,7 +411,9 @@ class Explorer:
             image = w.Image(format="png", layout=w.Layout(width="560px"))
             image.add_class(f"gsh-pair-{name}")
             self.pair_images[name] = image
-        self.pair_box = w.HBox(list(self.pair_images.values()), layout=w.Layout(display="none"))
+        self.pair_box = w.HBox(
+            list(self.pair_images.values()), layout=w.Layout(display="none", flex_flow="row wrap")
+        )
         self.pair_box.add_class("gsh-pair-panels")
         self.ramp_image = w.Image(format="png", layout=w.Layout(width="480px", display="none"))
         self.ramp_image.add_class("gsh-ramp")
@@ -415,6 +421,28 @@ class Explorer:
         self.ramp_note.add_class("gsh-ramp-note")
         self.status = w.HTML(value="ready")
         self.status.add_class("gsh-status")
+        self.present = w.Checkbox(
+            value=False, description="presentation mode (large pictures and text)"
+        )
+        self.present.add_class("gsh-present")
+        self.present.observe(lambda change: self.presentation(change.new), names="value")
+
+    #: widths in pixels of the pictures at scale 1 (presentation mode multiplies them)
+    _WIDTHS = {"diagram_image": 432, "frame_image": 672, "ramp_image": 480, "ramp_note": 480}
+
+    def presentation(self, on: bool = True) -> None:
+        """Presentation mode: pictures and read-out :data:`PRESENTATION_SCALE` times
+        larger (text included, for a projector); the pictures are drawn again at the
+        larger resolution from the next frame on."""
+        self._scale = PRESENTATION_SCALE if on else 1.0
+        self.present.value = bool(on)
+        for name, width in self._WIDTHS.items():
+            getattr(self, name).layout.width = f"{width * self._scale:.0f}px"
+        for image in self.pair_images.values():
+            image.layout.width = f"{560 * self._scale:.0f}px"
+        self.readout_html.layout.width = f"{720 * self._scale:.0f}px"
+        self._diagram = DiagramRenderer(c1=self._c1, dpi=80.0 * self._scale)
+        self.update()
 
     def _layout(self) -> w.Widget:
         controls = w.VBox(
@@ -440,14 +468,19 @@ class Explorer:
             "flat film and on the sphere side by side; <b>Stress ramp</b> steps Sigma_e "
             "up and down and draws the amplitude point by point over the theory."
         )
+
+        def wrap() -> w.Layout:  # presentation mode: the panels wrap
+            return w.Layout(flex_flow="row wrap")
+
         return w.VBox(
             [
                 title,
-                w.HBox([controls, self.readout_html]),
-                w.HBox([self.diagram_image, self.frame_image]),
+                self.present,
+                w.HBox([controls, self.readout_html], layout=wrap()),
+                w.HBox([self.diagram_image, self.frame_image], layout=wrap()),
                 self.pair_box,
                 self.status,
-                w.HBox([self.ramp_image, self.ramp_note]),
+                w.HBox([self.ramp_image, self.ramp_note], layout=wrap()),
             ]
         )
 
@@ -513,8 +546,10 @@ class Explorer:
             return None
         self.readout = readout
         simulated = describe_film(self.film.value, readout.params, self._run_settings())
-        self.readout_html.value = readout_html(readout) + (
+        self.readout_html.value = (
+            f"<div style='font-size:{100 * self._scale:.0f}%'>{readout_html(readout)}"
             f"<div class='gsh-simulated'><b>a run simulates:</b> {html.escape(simulated)}</div>"
+            "</div>"
         )
         measured = self._measured[1] if self._measured and self._measured[0] == scene else None
         self.diagram_image.value = self._diagram.render(scene, measured=measured)
@@ -582,7 +617,9 @@ class Explorer:
             self._refuse("run", err)
             return None
         self._show_single()
-        self._renderer = FrameRenderer(worker.simulation.grid, t_span=worker.settings.t_end)
+        self._renderer = FrameRenderer(
+            worker.simulation.grid, t_span=worker.settings.t_end, dpi=80 * self._scale
+        )
         self._history: list[tuple[float, float, float]] = []
         self._begin(worker, worker.simulation.description, worker.simulation.notes)
         return worker
@@ -609,7 +646,7 @@ class Explorer:
         t_end = worker.settings.t_end
         self._pair = {
             name: {
-                "renderer": FrameRenderer(run.simulation.grid, t_span=t_end, dpi=66),
+                "renderer": FrameRenderer(run.simulation.grid, t_span=t_end, dpi=66 * self._scale),
                 "history": [],
                 "frame": None,
             }
@@ -653,13 +690,14 @@ class Explorer:
             kappa=self.readout.scene.kappa,
             c1=self._c1,
             sigma_range=(ramp.sigma_min, ramp.sigma_max),
+            dpi=80 * self._scale,
         )
         self.ramp_image.value = self._ramp_renderer.render([])
         self.ramp_note.value = _ramp_note()
         self.ramp_image.layout.display = self.ramp_note.layout.display = None
         self._show_single()
         t_span = sum(ramp.relax_time(i) for i in range(len(ramp.schedule())))
-        self._renderer = FrameRenderer(worker.simulation.grid, t_span=t_span)
+        self._renderer = FrameRenderer(worker.simulation.grid, t_span=t_span, dpi=80 * self._scale)
         self._history = []
         self._begin(worker, worker.simulation.description, worker.simulation.notes)
         return worker
