@@ -335,6 +335,29 @@ def test_every_symbol_shown_has_a_glossary_entry(widgets):
         assert slider.tooltip == GLOSSARY[key]  # no title="null" on the labels
 
 
+def _check_exports(ex, n_frames: int) -> None:
+    """The page's save links hold the frame and Fig. 3 as shown, and the run as a movie
+    of every frame shown."""
+    import base64
+
+    links = re.findall(r"<a download='([^']*)' href='data:[^;]*;base64,([^']*)'>", ex.export.value)
+    files = {name: base64.b64decode(data) for name, data in links}
+    assert files["gsh-frame.png"] == ex.frame_image.value
+    assert files["gsh-fig3.png"] == ex.diagram_image.value
+    (movie,) = [n for n in files if n.startswith("gsh-run.")]
+    path = Path(tempfile.mkdtemp(prefix="gsh-export-")) / movie
+    path.write_bytes(files[movie])
+    if movie.endswith(".gif"):
+        from PIL import Image
+
+        with Image.open(path) as im:
+            assert im.n_frames == n_frames
+    else:
+        import imageio_ffmpeg
+
+        assert sum(1 for _ in imageio_ffmpeg.read_frames(str(path))) - 1 == n_frames  # + meta
+
+
 def test_explorer_run_shows_frames_compares_and_stops(widgets):
     from gsh_pypde.plotting import PHASE_COLOURS
 
@@ -355,6 +378,7 @@ def test_explorer_run_shows_frames_compares_and_stops(widgets):
     assert f"data-label='{c.label}'" in ex.status.value
     marker = ex._diagram.marker
     assert marker.get_markerfacecolor() == PHASE_COLOURS[c.label]
+    _check_exports(ex, n_frames=len(ex.timings["frames"]))
     ex.set_scene(sigma_e=2.0)  # another scene: the marker is the scene's again
     assert marker.get_markerfacecolor() == "tab:orange"
     # Stop ends a long run at its next frame

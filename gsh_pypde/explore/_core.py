@@ -1,14 +1,15 @@
 """The parts of gsh-pypde the explorer builds on, imported in one place.
 
 The explorer uses only public routes of the package: parameters and theory for the
-read-out, the plotting conventions and surface views, the grid and run helpers of the
-workflows, the equation and the morphology analysis. Should any of them move, only this
-module changes.
+read-out, the plotting conventions and surface views, the movie writer, the grid and run
+helpers of the workflows, the equation and the morphology analysis. Should any of them
+move, only this module changes.
 """
 
 from __future__ import annotations
 
 from .. import theory
+from ..live import MovieFile
 from ..morphology import analyze as analyze_morphology
 from ..parameters import (
     C1_DEFAULT,
@@ -52,6 +53,7 @@ __all__ = [
     "WRINKLE_CMAP",
     "CurvatureExpansionWarning",
     "GSHParameters",
+    "MovieFile",
     "SolverOptions",
     "StiffnessRatioWarning",
     "U_LABEL",

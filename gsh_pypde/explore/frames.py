@@ -12,11 +12,18 @@ switching) and kept between updates.
 
 from __future__ import annotations
 
+import base64
+import html
+import importlib.util
+import io
+import tempfile
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from matplotlib.lines import Line2D
+from PIL import Image
 
 from ..plotting.frames import (
     FrameRenderer,
@@ -30,6 +37,7 @@ from ..plotting.frames import (
 from ._core import (
     DIRECTION_STYLES,
     PHASE_COLOURS,
+    MovieFile,
     plot_bifurcation,
     plot_phase_diagram,
     theory,
@@ -42,8 +50,10 @@ __all__ = [
     "GlobeProjection",
     "RampRenderer",
     "colour_limit",
+    "download_links",
     "draw_rulers",
     "figure_png",
+    "movie_from_pngs",
     "theory_loops",
     "placeholder_png",
     "rgba_png",
@@ -145,6 +155,32 @@ def draw_rulers(renderer: FrameRenderer, rulers: Sequence[tuple[float, str, str]
         renderer.add_overlay(line)
         renderer.add_overlay(text)
     return len(rulers)
+
+
+def movie_from_pngs(pngs: Sequence[bytes], *, fps: float = 8.0) -> tuple[bytes, str]:
+    """The frames (PNG bytes of one size) as a movie: MP4 when imageio-ffmpeg (the
+    ``movie`` extra) is installed, else GIF; returns (bytes, file suffix)."""
+    suffix = "mp4" if importlib.util.find_spec("imageio_ffmpeg") else "gif"
+    with tempfile.TemporaryDirectory(prefix="gsh-movie-") as folder:
+        path = Path(folder) / f"run.{suffix}"
+        movie = MovieFile(path, fps=fps)
+        for png in pngs:
+            with Image.open(io.BytesIO(png)) as im:
+                movie.show(np.asarray(im.convert("RGB")))
+        movie.close()
+        return path.read_bytes(), suffix
+
+
+def download_links(files: dict[str, tuple[str, bytes]]) -> str:
+    """HTML download links: ``{text: (file name, bytes)}`` as data URLs (the page
+    saves them without a server round trip)."""
+    kinds = {"png": "image/png", "mp4": "video/mp4", "gif": "image/gif"}
+    links = []
+    for text, (name, data) in files.items():
+        kind = kinds.get(name.rsplit(".", 1)[-1], "application/octet-stream")
+        url = f"data:{kind};base64,{base64.b64encode(data).decode('ascii')}"
+        links.append(f"<a download='{html.escape(name)}' href='{url}'>{html.escape(text)}</a>")
+    return "save: " + " | ".join(links) if links else ""
 
 
 def theory_loops(ax: Any, kappa: float, c1: float, lo: float, hi: float) -> int:

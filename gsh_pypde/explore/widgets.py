@@ -40,7 +40,9 @@ from .frames import (
     FrameRenderer,
     RampRenderer,
     colour_limit,
+    download_links,
     draw_rulers,
+    movie_from_pngs,
     placeholder_png,
 )
 from .live import (
@@ -421,6 +423,8 @@ class Explorer:
         self.ramp_note.add_class("gsh-ramp-note")
         self.status = w.HTML(value="ready")
         self.status.add_class("gsh-status")
+        self.export = w.HTML(value="")
+        self.export.add_class("gsh-export")
         self.present = w.Checkbox(
             value=False, description="presentation mode (large pictures and text)"
         )
@@ -480,6 +484,7 @@ class Explorer:
                 w.HBox([self.diagram_image, self.frame_image], layout=wrap()),
                 self.pair_box,
                 self.status,
+                self.export,
                 w.HBox([self.ramp_image, self.ramp_note], layout=wrap()),
             ]
         )
@@ -583,6 +588,8 @@ class Explorer:
         if self.worker is not None and not self.worker.join(timeout=5.0):
             _logger.warning("the previous run did not stop within 5 s")
         self.comparison = None
+        self._pngs: list[bytes] = []  # the frames of a single run, for its movie
+        self.export.value = ""
         self._t_run = time.perf_counter()
         self.timings = {"first_frame": None, "frames": []}
 
@@ -750,6 +757,7 @@ class Explorer:
             history=self._history,
             caption=caption,
         )
+        self._pngs.append(self.frame_image.value)
         self._timing(frame)
         if isinstance(self.worker, LiveRun):
             total = self.worker.settings.t_end
@@ -813,6 +821,27 @@ class Explorer:
             _logger.exception("post-run comparison failed")
             tables = f"<div>no comparison: {html.escape(str(err))}</div>"
         self.status.value = head + tables
+        try:
+            self.export.value = download_links(self._exports(worker))
+        except Exception as err:  # e.g. no movie writer: the pictures stay on the page
+            _logger.exception("export failed")
+            self.export.value = f"no export: {html.escape(str(err))}"
+
+    def _exports(self, worker: Any) -> dict[str, tuple[str, bytes]]:
+        """The pictures of the finished run to save: the frame(s), Fig. 3, the ramp and
+        the run as a movie (MP4 with the movie extra, else GIF)."""
+        files = {"Fig. 3 (PNG)": ("gsh-fig3.png", self.diagram_image.value)}
+        if isinstance(worker, SideBySide):
+            for name, image in self.pair_images.items():
+                files[f"{name} panel (PNG)"] = (f"gsh-{name}.png", image.value)
+            return files
+        files["frame (PNG)"] = ("gsh-frame.png", self.frame_image.value)
+        if isinstance(worker, StressRamp):
+            files["ramp (PNG)"] = ("gsh-ramp.png", self.ramp_image.value)
+        if len(self._pngs) > 1:
+            data, suffix = movie_from_pngs(self._pngs)
+            files[f"run ({suffix.upper()})"] = (f"gsh-run.{suffix}", data)
+        return files
 
     def _measure(self, worker: Any) -> str:
         """Measure the end state(s) against the theory; the HTML for the status."""
