@@ -266,16 +266,12 @@ class Explorer:
         self.sliders["sigma_e"].add_class("gsh-sigma")
         for key, slider in self.sliders.items():
             slider.tooltip = GLOSSARY[key]
-        self.film = w.ToggleButtons(
+        self.film = w.RadioButtons(
             options=[(label, key) for key, (label, _, _) in FILMS.items()],
             value=film,
             description="simulate",
-            style={**_DESC, "button_width": "auto"},
-            tooltips=[
-                "the planar theory: kappa = 0, a flat periodic patch",
-                "a flat periodic patch with the coefficients of a film curved to R/h",
-                "the whole sphere of radius R/h",
-            ],
+            style=_DESC,
+            layout=_WIDE,
         )
         self.film.tooltip = "what a run simulates (the read-out's last line repeats it)"
         self.film.add_class("gsh-film")
@@ -352,7 +348,10 @@ class Explorer:
         self.ramp_step = self._number_input("ramp_step", r.step, 0.05)
         self.ramp_relax = self._number_input("ramp_relax", r.t_relax, 50)
         self.ramp_reverse = w.Checkbox(
-            value=r.reverse, description="reverse ramp (from the top down, then up)"
+            value=r.reverse,
+            description="reverse ramp (from the top down, then up)",
+            indent=False,
+            layout=w.Layout(width="auto"),
         )
 
     def _number_input(self, name: str, value: float, step: float) -> w.FloatText:
@@ -426,7 +425,10 @@ class Explorer:
         self.export = w.HTML(value="")
         self.export.add_class("gsh-export")
         self.present = w.Checkbox(
-            value=False, description="presentation mode (large pictures and text)"
+            value=False,
+            description="presentation mode (large pictures and text)",
+            indent=False,
+            layout=w.Layout(width="auto"),
         )
         self.present.add_class("gsh-present")
         self.present.observe(lambda change: self.presentation(change.new), names="value")
