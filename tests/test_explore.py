@@ -831,9 +831,13 @@ def test_browser_explorer_draws_and_follows_the_slider():
         wait.until(lambda d: "sphere: simulation against theory" in status(d))
         for name in ("flat", "sphere"):
             panel = driver.find_element(By.CSS_SELECTOR, f".gsh-pair-{name}")
-            px = _crop(driver, panel)[:, : int(0.43 * panel.rect["width"])]
-            red = (px[..., 0] - px[..., 2] > 0.2).mean()
-            blue = (px[..., 2] - px[..., 0] > 0.2).mean()
+            driver.execute_script("arguments[0].scrollIntoView()", panel)
+            px = _crop(driver, panel)
+            px = px[:, : int(0.43 * px.shape[1])]  # the field only, not its colour bar
+            # on one colour scale the sphere's bumps (+U/3) are pale beside its dimples
+            # (-2U/3): count any clear tint, 0.1 of the red-blue difference
+            red = (px[..., 0] - px[..., 2] > 0.1).mean()
+            blue = (px[..., 2] - px[..., 0] > 0.1).mean()
             assert min(red, blue) > 0.005, (name, red, blue)  # a pattern, not a blank
         assert "flat: simulation against theory" in status(driver)
         _save(driver, "explore_browser_side_by_side.png")
