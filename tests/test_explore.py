@@ -286,6 +286,10 @@ def test_film_choice_is_one_control_and_the_readout_names_the_run(widgets):
     assert "cannot run" in ex.status.value and "patch" in ex.status.value
     with pytest.raises(ValueError, match="film = 'torus'.*allowed: flat, patch, sphere"):
         ex.set_scene(film="torus")
+    patch = widgets.explorer(film="patch")  # the notebook entry point says the same
+    assert patch.film.value == "patch" and patch.readout.scene.kappa == pytest.approx(1 / 40)
+    with pytest.raises(ValueError, match="contradicts film = 'sphere'"):
+        widgets.explorer(film="sphere", planar=True)
 
 
 def test_invalid_input_is_shown_and_blocks_the_buttons(widgets):

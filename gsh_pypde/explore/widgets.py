@@ -904,14 +904,22 @@ def _ramp_note() -> str:
     )
 
 
-def explorer(*, preset: str | None = None, **scene: Any) -> Explorer:
+def explorer(*, preset: str | None = None, film: str | None = None, **scene: Any) -> Explorer:
     """An :class:`Explorer` for a scene given by field names (eta, nu, R_over_h,
-    sigma_e, planar, c1), or for a preset (:mod:`gsh_pypde.presets`; without either,
-    the preset named by the environment variable ``GSH_EXPLORER_PRESET``, which
-    ``gsh-pypde explore --preset NAME`` sets); the default is the paper's Fig. 4 sphere."""
-    if preset is None and not scene:
+    sigma_e, planar, c1) and what is simulated (``film``: a key of
+    :data:`~gsh_pypde.explore.live.FILMS`), or for a preset (:mod:`gsh_pypde.presets`;
+    without either, the preset named by the environment variable ``GSH_EXPLORER_PRESET``,
+    which ``gsh-pypde explore --preset NAME`` sets); the default is the paper's Fig. 4
+    sphere."""
+    if preset is None and not scene and film is None:
         preset = os.environ.get("GSH_EXPLORER_PRESET") or None
-    ex = Explorer(Scene(**scene))
+    if film is not None and film not in FILMS:
+        raise ValueError(f"film = {film!r} is not a choice (allowed: {', '.join(FILMS)})")
+    if film is not None:
+        scene.setdefault("planar", FILMS[film][1])
+        if scene["planar"] != FILMS[film][1]:
+            raise ValueError(f"planar = {scene['planar']!r} contradicts film = {film!r}")
+    ex = Explorer(Scene(**scene), film=film)
     if preset is not None:
         ex.apply_preset(preset)
     return ex
