@@ -287,3 +287,79 @@ def test_spheroid_is_drawn_and_classified_as_a_surface():
     # the rings are stripes around the equator (low |H|); near the poles (high |H|) the
     # cosine of z hardly varies over the cap, so that region reads as flat
     assert result.description.startswith("low |H|: labyrinth")
+
+
+# ---------------------------------------------------------------------- one regime check
+@pytest.mark.parametrize("eta", [0.05, 0.328, 1.5])
+@pytest.mark.parametrize("R_over_h", [10.0, 40.0, 400.0])
+@pytest.mark.parametrize("sigma_e", [-0.5, 1.0, 2.0, 30.0])
+def test_the_regime_is_one_check(eta, R_over_h, sigma_e):
+    """The explorer, params and run read the regime from GSHParameters.regime_notes:
+    the same reasons for every scene (regression: at Sigma_e 2, R/h 40 the run warned
+    and the explorer was silent, at eta 1.5 the reverse)."""
+    import warnings
+
+    from gsh_pypde.cli import format_params
+    from gsh_pypde.explore.readout import Scene, compute_readout
+    from gsh_pypde.workflows.run import _build
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        scene = {"eta": eta, "R_over_h": R_over_h, "sigma_e": sigma_e}
+        p = GSHParameters.from_dimensionless(eta=eta, kappa=1 / R_over_h, sigma_e=sigma_e)
+        readout = compute_readout(Scene(eta=eta, R_over_h=R_over_h, sigma_e=sigma_e))
+        config = RunConfig(**scene, geometry="planar", n=16, size=20.0)
+        _, _, _, _, _, notes = _build(config)
+    keys = [k for k, _ in p.regime_notes]
+    assert list(readout.warning_keys) == keys
+    assert [w.message for w in readout.warnings] == list(p.regime) == notes
+    text = format_params(p)
+    assert all(note in text for note in p.regime)
+
+
+# ---------------------------------------------------------------------- failed points
+def test_a_failed_scan_point_keeps_and_logs_its_traceback(tmp_path, monkeypatch, caplog):
+    """Regression: a failed scan point kept only the first line of its exception and
+    logged no traceback."""
+    from gsh_pypde.workflows.scans import point
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("grid builder broke\nsecond line")
+
+    monkeypatch.setattr(point, "make_grid", broken)
+    spec = ScanSpec(R_over_h=(40.0,), sigma_e=(1.0,), t_end=5.0)
+    with caplog.at_level("ERROR", logger="gsh_pypde"):
+        res = scan(spec, tmp_path, executor=LocalExecutor(workers=0), progress=False)
+    row = res.rows[0]
+    assert row.status == "failed" and row.error == "RuntimeError: grid builder broke"
+    assert "Traceback" in row.message and "in broken" in row.message
+    assert "in broken" in caplog.text
+    journal = [json.loads(line) for line in (tmp_path / "points.jsonl").read_text().splitlines()]
+    assert "in broken" in journal[-1]["message"]
+
+
+def test_a_failed_sweep_value_keeps_its_traceback_and_is_retried(tmp_path, monkeypatch):
+    """A value whose relaxation raises is recorded with its traceback (journal and log),
+    stops the sweep with exit status 1, and the rerun retries it."""
+    from gsh_pypde.workflows import sweeps
+
+    spec = SweepSpec(
+        geometry_options={"size": 18.0, "n": 16}, sigma_up=[0.5, 1.0], sigma_down=[1.0],
+        t_relax=10.0, t_min=5.0,
+    )  # fmt: skip
+    relax, calls = sweeps._relax, []
+
+    def broken(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise RuntimeError("solver broke")
+        return relax(*args, **kwargs)
+
+    monkeypatch.setattr(sweeps, "_relax", broken)
+    res = sweep(spec, tmp_path, progress=False)
+    assert res.status == "failed" and res.exit_code == 1
+    last = json.loads((tmp_path / "sweep.jsonl").read_text().splitlines()[-1])
+    assert last["status"] == "failed" and "in broken" in last["message"]
+    monkeypatch.setattr(sweeps, "_relax", relax)
+    again = sweep(spec, tmp_path, progress=False)
+    assert again.status == "finished" and [r.status for r in again.rows] == ["finished"] * 3
