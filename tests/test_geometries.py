@@ -58,7 +58,9 @@ def mesh_file(tmp_path_factory):
     from gsh_pypde.grids import mesh as mesh_grids
 
     path = tmp_path_factory.mktemp("mesh") / "sphere.obj"
-    grid = mesh_grids.icosphere(10.0, wavelength=8.98, vertices_per_wavelength=7.0)
+    grid = mesh_grids.icosphere(
+        10.0, wavelength=8.98, vertices_per_wavelength=8.0
+    )  # above the local floor 7.2
     grid.write(path, {})
     return str(path)
 

@@ -4,6 +4,7 @@ surface curvature, the sparse implicit stepper, the resolution option and rule."
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Any
 
 from ..grids import mesh as mesh_grids
@@ -21,6 +22,13 @@ __all__ = [
     "ellipsoid_area",
 ]
 
+#: Suggested smoothing radius (wavelengths) of the curvature of a noisy file mesh:
+#: on a sphere R 30 with a radial jitter of 0.05 h, the fit over 0.75 wavelengths
+#: leaves H 2.9 % scattered and 0.95 % biased (the quadric misses the sphere's
+#: quartic term over the ball), 0.5 wavelengths 9.4 % scattered
+#: (tests/test_mesh.py).
+CURVATURE_RADIUS = 0.75
+
 #: Default mesh resolution: vertices per wavelength (wavelength over the mean edge).
 #: Measured on icospheres (benchmarks/mesh_ops.py --resolution): the Laplacian
 #: eigenvalue at the pattern's wavenumber is 3.8 % low at 8 (6.7 % at 6, 2.4 % at 10;
@@ -31,7 +39,8 @@ VERTICES_PER_WAVELENGTH = 8.0
 def vpw_option() -> Any:
     return option(
         help=f"mesh resolution, >= {mesh_grids.MIN_VERTICES_PER_WAVELENGTH:g} vertices per "
-        "wavelength (default 8; draft 6, high 12)",
+        "wavelength (default 8; draft 6, high 12; below 8 a warning: the coarsest "
+        "region then has fewer than 7.2, where patterns may differ)",
         kind="float",
         minimum=mesh_grids.MIN_VERTICES_PER_WAVELENGTH,
         metavar="V",
@@ -49,17 +58,70 @@ def mesh_description(grid: Any, what: str) -> str:
 
 
 def mesh_resolution(grid: Any, params: GSHParameters, why: str) -> dict[str, Any]:
-    grid.check_resolution(params.wavelength)
+    """The resolution of a mesh for the summary: mean and coarsest-region vertices per
+    wavelength (refused below the floor), face quality and, for curvature not known
+    analytically, its quality (:meth:`~gsh_pypde.grids.MeshGrid.curvature_quality`);
+    slivers, very obtuse faces and noisy curvature are warned about."""
+    try:  # a file mesh was refused before (MeshFile.build); a shape's was chosen
+        grid.check_resolution(params.wavelength)
+    except ValueError as err:
+        warnings.warn(
+            f"{err}: below the floor chosen from SI Fig. S1, where an icosphere at 6 "
+            "vertices per wavelength formed a hybrid instead of hexagons; use 8 or more "
+            "(--vertices-per-wavelength, accuracy 'standard')",
+            stacklevel=2,
+        )
     vpw = grid.vertices_per_wavelength(params.wavelength)
-    return {
+    local = float(grid.local_vertices_per_wavelength(params.wavelength).min())
+    faces = grid.face_quality()
+    _warn_faces(faces)
+    out = {
         "num_vertices": grid.num_vertices,
         "num_faces": grid.num_faces,
         "mean_edge": grid.mean_edge_length,
         "vertices_per_wavelength": vpw,
+        "min_local_vertices_per_wavelength": local,
+        "faces": faces,
         "reason": f"{why}: {grid.num_vertices} vertices, mean edge "
         f"{grid.mean_edge_length:.3g} h, {vpw:.3g} vertices per wavelength "
-        f"lambda = {params.wavelength:.4g} h",
+        f"lambda = {params.wavelength:.4g} h ({local:.3g} in the coarsest region)",
     }
+    if grid.curvature_method != "analytic":
+        out["curvature_quality"] = quality = grid.curvature_quality(params.wavelength)
+        _warn_curvature(quality)
+    return out
+
+
+def _warn_faces(faces: dict[str, Any]) -> None:
+    if faces["slivers"] or faces["obtuse"]:
+        warnings.warn(
+            f"{faces['slivers']} sliver faces (smallest angle < {mesh_grids.SLIVER_ANGLE:g} "
+            f"deg; worst {faces['min_angle']:.3g} deg, face {faces['worst_sliver']}) and "
+            f"{faces['obtuse']} very obtuse faces (angle > {mesh_grids.OBTUSE_ANGLE:g} deg; "
+            f"worst {faces['max_angle']:.4g} deg, face {faces['worst_obtuse']}): the "
+            "Laplacian's cotangent weights are large there; remesh for even triangles",
+            stacklevel=3,
+        )
+
+
+def _warn_curvature(q: dict[str, Any]) -> None:
+    bounds = (
+        ("H_scatter", mesh_grids.MAX_H_SCATTER, "scatter of H"),
+        ("K_scatter", mesh_grids.MAX_K_SCATTER, "scatter of K"),
+        ("K_sign_flips", mesh_grids.MAX_K_FLIPS, "share of K sign flips"),
+    )
+    bad = [
+        f"{what} {100 * q[key]:.3g} % > {100 * bound:g} %"
+        for key, bound, what in bounds
+        if q[key] > bound
+    ]
+    if bad:
+        warnings.warn(
+            f"noisy curvature ({q['method']}): {', '.join(bad)} about its average over "
+            f"{q['radius']:.3g} h; smooth it with --curvature-radius 0.75 (a fit over 0.75 "
+            "wavelengths), or supply H and K as point data of the file",
+            stacklevel=3,
+        )
 
 
 def vertices_per_wavelength(given: float | None, numerics: Numerics) -> tuple[float, str]:

@@ -11,10 +11,15 @@ and ``b`` constant or SI Eq. 33c at every vertex (``local_b``).
 
 Resolution: the shapes are meshed with ``vertices_per_wavelength`` vertices per
 wavelength (wavelength over the mean edge; default from the accuracy preset, 8 for
-"standard"); a file mesh must have at least
-:data:`~gsh_pypde.grids.mesh.MIN_VERTICES_PER_WAVELENGTH` (6: the Laplacian eigenvalue at
-the wavenumber is then 6.7 % low and the selected wavelength 3.4 % short, measured), else
-it is refused. Time steps: IMEX ARS(2,2,2) with the sparse linear part implicit
+"standard", at least 8); every mesh must have at least
+:data:`~gsh_pypde.grids.mesh.MIN_LOCAL_VERTICES_PER_WAVELENGTH` (7.2) in its coarsest
+region (not only on average: chosen from what forms in SI Fig. S1), else it is refused
+(a file mesh can be subdivided with ``refine``). Slivers, very obtuse faces and noisy
+estimated curvature (scatter of H and K, share of K sign flips, in the summary's
+resolution) are warned about; ``curvature_radius`` smooths the estimate, and point data
+``H``, ``K`` in the file are used instead of it (this package's sign: H = -1/R on a sphere).
+Vertices at the same position are merged (STL soups), closer ones with ``weld``.
+Time steps: IMEX ARS(2,2,2) with the sparse linear part implicit
 (:mod:`gsh_pypde.solvers.imex`), in the same solver and step controller as every other
 surface.
 """
@@ -27,6 +32,7 @@ from dataclasses import dataclass
 from ..grids import mesh as mesh_grids
 from ..parameters import GSHParameters
 from ._mesh import (
+    CURVATURE_RADIUS,
     VERTICES_PER_WAVELENGTH,
     MeshGeometry,
     ellipsoid_area,
@@ -169,6 +175,28 @@ class MeshFileOptions(GeometryOptions):
         metavar="FILE",
     )
     scale: float | None = option(help="the file's length unit in units of h (default 1)")
+    weld: float | None = option(
+        help="merge vertices closer than TOL (units of h, after --scale) to close a "
+        "triangle soup (default: only exactly coincident ones, always merged)",
+        kind="float",
+        minimum=0.0,
+        metavar="TOL",
+    )
+    refine: int | None = option(
+        help="subdivide every triangle into 4, N times (edges halved; new vertices on "
+        "the surface through the vertex normals), for a mesh too coarse somewhere",
+        kind="int",
+        minimum=0,
+        maximum=4,
+        metavar="N",
+    )
+    curvature_radius: float | None = option(
+        help="estimate the curvature by fits over this radius in wavelengths (smoothing a "
+        f"noisy mesh; e.g. {CURVATURE_RADIUS:g}) instead of each vertex's 2-ring",
+        kind="float",
+        minimum=0.05,
+        metavar="W",
+    )
 
 
 @register
@@ -187,17 +215,28 @@ class MeshFile(MeshGeometry):
                 "PLY, OFF, VTU or another format meshio reads)"
             )
         scale = 1.0 if options.scale is None else float(options.scale)
+        radius = options.curvature_radius
         try:
-            grid = mesh_grids.from_file(path, scale=scale)
+            grid = mesh_grids.from_file(
+                path,
+                scale=scale,
+                weld=options.weld or 0.0,
+                refine=options.refine or 0,
+                fit_radius=None if radius is None else radius * params.wavelength,
+            )
         except ImportError as err:
             raise ValueError(f"{err} (the [mesh] extra: pip install 'gsh-pypde[mesh]')") from None
+        except ValueError as err:
+            raise ValueError(f"{path}: {str(err).replace('(weld=TOL)', '(--weld TOL)')}") from None
         try:
-            grid.checkmesh_resolution(params.wavelength)
+            grid.check_resolution(params.wavelength)
         except ValueError as err:
             raise ValueError(
-                f"{path}: {err}; refine the mesh, or give a smaller --scale if its lengths "
-                "are not in units of the film thickness"
+                f"{path}: {err}; refine it (--refine 1 halves every edge), or give a smaller "
+                "--scale if its lengths are not in units of the film thickness"
             ) from None
         what = f"the mesh {str(path)!r} (lengths x {scale:g})"
-        why = f"the file's mesh, scaled by {scale:g}"
+        why = f"the file's mesh, scaled by {scale:g}" + (
+            f", refined {options.refine} times" if options.refine else ""
+        )
         return Built(grid, mesh_description(grid, what), mesh_resolution(grid, params, why))

@@ -61,6 +61,7 @@ import scipy.sparse as sp
 from pde.grids.base import GridBase
 from pde.grids.coordinates import CoordinatesBase
 
+from ..tools.validation import check_int, check_nonnegative, check_range
 from . import mesh_geometry as geo
 from . import mesh_io, mesh_kernels
 from ._identity import KeyedIdentity
@@ -83,20 +84,54 @@ if TYPE_CHECKING:
 
 _logger = logging.getLogger(__name__)
 
-#: Fewest vertices per wavelength (wavelength / mean edge length) accepted by
-#: :meth:`MeshGrid.check_resolution`. Measured on icospheres with Voronoi weights
+#: Fewest vertices per wavelength in the coarsest region of a mesh (wavelength over
+#: :func:`~.mesh_geometry.local_edge_length`, the RMS edge length over a vertex's
+#: 2-ring) accepted by :meth:`MeshGrid.check_resolution`. Chosen from what forms in SI
+#: Fig. S1 (R/h = 80, t = 3000) from noise: an icosphere at 8 vertices per wavelength
+#: (mean edge) forms inward hexagons as the spectral sphere does (790 dimples against
+#: 835, tests/test_mesh_workflow.py), one at 6 a hybrid (696 dimples, 40 % six-fold).
+#: The coarsest region of the 8 icosphere has 7.29 vertices per wavelength (the 6
+#: one: 5.49; icosphere edges vary by 7 %), so the floor is 7.2; 7 was not measured.
+#: The eigenvalue error of the Laplacian at the wavenumber is 2.4 / vpw^2 relative
+#: (``benchmarks/mesh_ops.py --resolution``): 3.8 % at 8, 6.7 % at 6.
+MIN_LOCAL_VERTICES_PER_WAVELENGTH = 7.2
+
+#: Fewest vertices per wavelength (wavelength / mean edge length) a generated shape may
+#: be meshed with (the "draft" preset). Measured on icospheres with Voronoi weights
 #: (``python benchmarks/mesh_ops.py --resolution``): the Laplacian eigenvalue at
 #: wavenumber k is too small by 0.06 (k h)^2 = 2.4 / vpw^2 relative (h the mean edge,
 #: vpw = 2 pi / (k h)): 9.4 % at 5, 6.7 % at 6, 3.8 % at 8, 2.4 % at 10 vertices per
-#: wavelength. A relative eigenvalue error e makes the selected wavelength e/2 too
-#: short, so 6 vertices per wavelength give wavelengths 3.4 % short (8: 1.9 %).
+#: wavelength; the wavelength is e/2 short for an eigenvalue error e. Below
+#: :data:`MIN_LOCAL_VERTICES_PER_WAVELENGTH` the pattern itself may differ (SI Fig. S1 at
+#: 6: hybrid instead of hexagonal), which a run on such a shape warns about; every
+#: built-in shape at 8 is above that floor everywhere (coarsest regions: icosphere 7.29,
+#: capsule 7.60, torus 7.66, spheroid 7.64).
 MIN_VERTICES_PER_WAVELENGTH = 6.0
+
+#: Smallest angle (degrees) below which a face counts as a sliver, and largest above
+#: which it counts as very obtuse (both reported; the cotangent weights of the
+#: stiffness grow as 1/angle there: a sliver of area 1e-5 of the mean raised the
+#: initial energy of a run from 55.7 to 2.2e7).
+SLIVER_ANGLE, OBTUSE_ANGLE = 5.0, 160.0
+
+#: Bounds of the curvature quality (:meth:`MeshGrid.curvature_quality`) above which a
+#: warning names the measure: the scatter of H about its average over a ball of
+#: :data:`QUALITY_RADIUS` wavelengths, relative to the RMS curvature (5 %: the local b
+#: of SI Eq. 33c is cubic in the curvature, so 5 % in H is about 15 % in b; a sphere with
+#: a radial jitter of 0.05 h had 87 % and a local b 3.6 times too large on average),
+#: the same of K relative to the mean square curvature (10 %, twice H's: K is
+#: quadratic), and the share of the area where K has the opposite sign of its
+#: average (1 %: a smooth surface flips only on its parabolic lines).
+MAX_H_SCATTER, MAX_K_SCATTER, MAX_K_FLIPS = 0.05, 0.10, 0.01
+
+#: Radius, in wavelengths, of the ball over which the curvature quality averages H, K
+QUALITY_RADIUS = 0.5
 
 #: Largest compressed size of vertex arrays kept inside ``MeshGrid.state`` (bytes).
 INLINE_STATE_BYTES = 48_000
 
 #: Ways to obtain the curvature tensor (``MeshGrid(curvature=...)``).
-CURVATURE_METHODS = ("analytic", "quadric", "rusinkiewicz")
+CURVATURE_METHODS = ("analytic", "quadric", "rusinkiewicz", "supplied")
 
 _ARRAY_MESHES: weakref.WeakValueDictionary[str, MeshGrid] = weakref.WeakValueDictionary()
 
@@ -170,6 +205,13 @@ class MeshGrid(KeyedIdentity, GridBase):
             0.14 % of l(l+1)/R^2 at 642 ... 40,962 vertices), with barycentric ones it
             does not (max 13-15 % near the icosahedron's edges at any resolution, RMS
             falling at first order only); eigenvalues converge at second order either way.
+        fit_radius: estimated curvature only: fit each vertex's quadric to every vertex
+            within this distance (units of h) instead of its 2-ring, a smoothing for
+            noisy meshes (:func:`~.mesh_geometry.estimate_curvature_quadric`)
+        supplied: per-vertex ``{"H": ..., "K": ...}`` given with the mesh (e.g. point
+            data of its file; this package's sign, H = -1/R on a sphere): used instead
+            of the estimate (``curvature="supplied"``), with the principal directions of
+            the quadric fits
 
     Raises:
         ValueError: for an open, non-manifold, inconsistently oriented or degenerate mesh
@@ -187,12 +229,24 @@ class MeshGrid(KeyedIdentity, GridBase):
         source: dict[str, Any] | None = None,
         curvature: str | None = None,
         lumping: str = "voronoi",
+        fit_radius: float | None = None,
+        supplied: dict[str, Any] | None = None,
     ):
         verts, tri = geo.validate_mesh(vertices, faces)
         if surface is not None and not isinstance(surface, Shape):
             raise ValueError(f"`surface` must be a mesh_shapes.Shape, got {surface!r}")
+        if fit_radius is not None:
+            fit_radius = check_range("fit_radius", fit_radius, lo=0.0, hi=1e8, hi_open=False)
+        self.fit_radius = fit_radius
+        self.supplied = _checked_supplied(supplied, len(verts))
         if curvature is None:
-            curvature = "analytic" if surface is not None else "quadric"
+            curvature = (
+                "analytic"
+                if surface is not None
+                else ("supplied" if self.supplied is not None else "quadric")
+            )
+        if curvature == "supplied" and self.supplied is None:
+            raise ValueError("curvature='supplied' needs `supplied` = {'H': ..., 'K': ...}")
         curvature = "quadric" if curvature == "estimated" else curvature
         if curvature not in CURVATURE_METHODS:
             raise ValueError(
@@ -244,25 +298,47 @@ class MeshGrid(KeyedIdentity, GridBase):
 
     @classmethod
     def from_file(
-        cls, path: str | Path, scale: float = 1.0, *, lumping: str = "voronoi"
+        cls,
+        path: str | Path,
+        scale: float = 1.0,
+        *,
+        lumping: str = "voronoi",
+        weld: float = 0.0,
+        refine: int = 0,
+        fit_radius: float | None = None,
     ) -> MeshGrid:
         """Mesh from a file meshio reads (OBJ, STL, PLY, OFF, VTU, ...), times `scale`.
 
         Lengths in the file times `scale` must be in units of the film thickness.
-        Curvature is estimated by quadric fits (``curvature="quadric"``).
+        Vertices at the same position are merged (triangle soups such as STL files),
+        and with ``weld > 0`` also those closer than `weld` (units of h); each merge is
+        logged. ``refine`` 1-to-4 subdivisions (:func:`~.mesh_geometry.subdivide`)
+        halve every edge that many times. Curvature: the file's point data ``H`` and
+        ``K`` if it has both (this package's sign: H = -1/R on a sphere with outward
+        normals; ``curvature="supplied"``), else estimated by quadric fits (over
+        `fit_radius` if given).
         """
         scale_f = float(scale)
         if not (math.isfinite(scale_f) and scale_f > 0):
             raise ValueError(f"`scale` must be a finite number > 0, got {scale!r}")
+        weld = check_nonnegative("weld", weld)
+        refine = check_int("refine", refine, minimum=0, maximum=4)
         path = Path(path).resolve()
-        verts, faces = mesh_io.read_mesh(path)
+        verts, faces, data = mesh_io.read_mesh_data(path)
+        verts, faces, supplied = _welded(verts * scale_f, faces, data, weld, path.name)
+        for _ in range(refine):
+            verts, faces, supplied = _refined(verts, faces, supplied, fit_radius)
         source = {
             "kind": "file",
             "path": str(path),
             "scale": scale_f,
             "sha256": mesh_io.file_checksum(path),
+            "weld": weld,
+            "refine": refine,
         }
-        return cls(verts * scale_f, faces, source=source, lumping=lumping)
+        return cls(
+            verts, faces, source=source, lumping=lumping, fit_radius=fit_radius, supplied=supplied
+        )
 
     # -- identity and storage -----------------------------------------------------------
 
@@ -278,11 +354,16 @@ class MeshGrid(KeyedIdentity, GridBase):
     def state(self) -> dict[str, Any]:
         """dict: how to rebuild the grid (module docstring), without large arrays"""
         state: dict[str, Any] = {"curvature": self.curvature_method, "lumping": self.lumping}
+        if self.fit_radius is not None:
+            state["fit_radius"] = self.fit_radius
         kind = self.source["kind"]
         if kind == "shape":
             state["shape"] = self.surface.state
         elif kind == "file":
             state["file"] = {k: self.source[k] for k in ("path", "scale", "sha256")}
+            state["file"].update(
+                {k: self.source[k] for k in ("weld", "refine") if self.source.get(k)}
+            )
         else:
             state["arrays"] = self._inline_arrays()
         state["num_vertices"] = self.num_vertices
@@ -302,13 +383,14 @@ class MeshGrid(KeyedIdentity, GridBase):
         state.pop("class", None)
         curv, lump = state.pop("curvature", None), state.pop("lumping", "voronoi")
         num, faces_sha = state.pop("num_vertices", None), state.pop("faces_sha256", None)
+        fit = state.pop("fit_radius", None)
         if "shape" in state:
             shape = shape_from_state(state.pop("shape"))
             grid = cls.from_shape(shape, curvature=curv, lumping=lump)
         elif "file" in state:
-            grid = _grid_from_file_state(state.pop("file"), lump)
+            grid = _grid_from_file_state(state.pop("file"), lump, fit)
         elif "arrays" in state:
-            grid = _grid_from_arrays_state(state.pop("arrays"), lump)
+            grid = _grid_from_arrays_state(state.pop("arrays"), lump, fit)
         else:
             raise ValueError(
                 f"a MeshGrid state needs 'shape', 'file' or 'arrays', got {list(state)}"
@@ -329,6 +411,8 @@ class MeshGrid(KeyedIdentity, GridBase):
             "source": self.source,
             "curvature": self.curvature_method,
             "lumping": self.lumping,
+            "fit_radius": self.fit_radius,
+            "supplied": self.supplied,
         }
         return (_rebuild, (args, kw))
 
@@ -340,7 +424,8 @@ class MeshGrid(KeyedIdentity, GridBase):
         )
 
     def _key(self) -> tuple:
-        return (self._arrays_sha, self.curvature_method, self.lumping)
+        supplied = None if self.supplied is None else _sha(self.supplied["H"], self.supplied["K"])
+        return (self._arrays_sha, self.curvature_method, self.lumping, self.fit_radius, supplied)
 
     def compatible_with(self, other: GridBase) -> bool:
         """Whether `other` is a mesh grid with the same vertices and faces."""
@@ -357,10 +442,17 @@ class MeshGrid(KeyedIdentity, GridBase):
             )
         return grid
 
-    def write(self, path: str | Path, fields) -> None:
+    def write(self, path: str | Path, fields, *, wavelength: float | None = None) -> None:
         """Write fields (ScalarField, list, or dict name -> vertex values) for ParaView:
-        ``.vtu`` (or any meshio format with point data, e.g. ``.ply``)."""
-        mesh_io.write_fields(path, self, fields)
+        ``.vtu`` (or any meshio format with point data, e.g. ``.ply``). Added: the
+        regional edge length ``edge_length`` (units of h) and, given the `wavelength`,
+        the map ``vertices_per_wavelength``; VTU files also get the field data
+        ``H_sign`` = -1: H here is -1/R on a sphere (outward normals), the opposite of
+        ParaView's and pyvista's curvature filters."""
+        extra = {"edge_length": self.local_edge_lengths}
+        if wavelength is not None:
+            extra["vertices_per_wavelength"] = self.local_vertices_per_wavelength(wavelength)
+        mesh_io.write_fields(path, self, fields, extra=extra)
 
     # -- sizes and geometry -------------------------------------------------------------
 
@@ -406,14 +498,16 @@ class MeshGrid(KeyedIdentity, GridBase):
         Max's weights for ``curvature="rusinkiewicz"``)"""
         if self.curvature_method == "analytic":
             return self.surface.normal(self.vertices)
-        if self.curvature_method == "quadric":
+        if self.curvature_method in ("quadric", "supplied"):
             return self._quadric[1]
         return geo.vertex_normals_max(self.vertices, self.faces)
 
     @cached_property
     def _quadric(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         start = geo.vertex_normals_max(self.vertices, self.faces)
-        return geo.estimate_curvature_quadric(self.vertices, self.faces, start)
+        return geo.estimate_curvature_quadric(
+            self.vertices, self.faces, start, radius=self.fit_radius
+        )
 
     def cartesian_coordinates(self) -> tuple[NDArray, NDArray, NDArray]:
         """x, y, z of the vertices."""
@@ -423,17 +517,86 @@ class MeshGrid(KeyedIdentity, GridBase):
         """`wavelength` over the mean edge length."""
         return float(wavelength) / self.mean_edge_length
 
+    @cached_property
+    def local_edge_lengths(self) -> NDArray[np.float64]:
+        """ndarray: regional edge length at each vertex
+        (:func:`~.mesh_geometry.local_edge_length`)"""
+        return geo.local_edge_length(self.vertices, self.faces)
+
+    def local_vertices_per_wavelength(self, wavelength: float) -> NDArray[np.float64]:
+        """`wavelength` over the regional edge length, at every vertex (the map written
+        to VTU files as ``vertices_per_wavelength``)."""
+        return float(wavelength) / self.local_edge_lengths
+
     def check_resolution(
-        self, wavelength: float, minimum: float = MIN_VERTICES_PER_WAVELENGTH
+        self, wavelength: float, minimum: float = MIN_LOCAL_VERTICES_PER_WAVELENGTH
     ) -> None:
-        """Raise ValueError if the mesh has fewer than `minimum` vertices per `wavelength`."""
-        vpw = self.vertices_per_wavelength(wavelength)
-        if not vpw >= minimum:
+        """Raise ValueError if the coarsest region has fewer than `minimum` vertices per
+        `wavelength` (:meth:`local_vertices_per_wavelength`, not the mean)."""
+        local = self.local_vertices_per_wavelength(wavelength)
+        worst = int(np.argmin(local))
+        if not local[worst] >= minimum:
+            where = ", ".join(f"{x:.4g}" for x in self.vertices[worst])
+            share = float(self.vertex_weights[local < minimum].sum() / self.volume)
             raise ValueError(
-                f"mesh too coarse: {vpw:.2f} vertices per wavelength {float(wavelength):.4g} "
-                f"(mean edge {self.mean_edge_length:.4g}); need >= {minimum} "
-                f"(edge_length <= {float(wavelength) / minimum:.4g})"
+                f"mesh too coarse: {local[worst]:.2f} vertices per wavelength "
+                f"{float(wavelength):.4g} in its coarsest region (near vertex {worst} at "
+                f"({where}); mean {self.vertices_per_wavelength(wavelength):.2f}, "
+                f"{100 * share:.0f} % of the area below), need >= {minimum:g} everywhere "
+                f"(edges <= {float(wavelength) / minimum:.4g})"
             )
+
+    def face_quality(self) -> dict[str, Any]:
+        """Slivers (smallest angle below :data:`SLIVER_ANGLE`) and very obtuse faces
+        (largest angle above :data:`OBTUSE_ANGLE`): counts, the extreme angles and the
+        worst face of each, and the smallest face area over the mean."""
+        ang = geo.face_angles(self.vertices, self.faces)
+        lo, hi = ang.min(axis=1), ang.max(axis=1)
+        return {
+            "min_angle": float(lo.min()),
+            "max_angle": float(hi.max()),
+            "slivers": int((lo < SLIVER_ANGLE).sum()),
+            "worst_sliver": int(np.argmin(lo)),
+            "obtuse": int((hi > OBTUSE_ANGLE).sum()),
+            "worst_obtuse": int(np.argmax(hi)),
+            "min_area_ratio": float(self.face_areas.min() / self.face_areas.mean()),
+        }
+
+    def curvature_quality(self, wavelength: float) -> dict[str, Any]:
+        r"""How noisy the vertex curvature is: the scatter of H and K about their
+        area-weighted average over a ball of :data:`QUALITY_RADIUS` wavelengths (the
+        smoothed surface), relative to the RMS curvature of the average,
+        :math:`s^2 = \langle(k_1^2 + k_2^2)/2\rangle = \langle 2\bar H^2 - \bar K\rangle`
+        (at least :math:`\langle\bar H^2\rangle`: noise inflates the averaged K), and to
+        :math:`s^2`, and the share of the area where K has the opposite sign of its
+        average (only where that average exceeds 10 % of :math:`s^2`)."""
+        inv = self.curvature_invariants()
+        values = np.stack([inv["H"], inv["K"]], axis=1)
+        radius = QUALITY_RADIUS * float(wavelength)
+        avg = geo.ball_average(
+            self.vertices, self.vertex_normals, values, self.vertex_weights, radius
+        )
+        m = self.vertex_weights / self.volume
+        h2 = float(np.dot(m, avg[:, 0] ** 2))
+        scale2 = max(2.0 * h2 - float(np.dot(m, avg[:, 1])), h2)
+        dH, dK = inv["H"] - avg[:, 0], inv["K"] - avg[:, 1]
+        firm = np.abs(avg[:, 1]) > 0.1 * scale2
+        flips = firm & (inv["K"] * avg[:, 1] < 0)
+        return {
+            "method": self.curvature_method,
+            "fit_radius": self.fit_radius,
+            "radius": radius,
+            "H_scatter": math.sqrt(float(np.dot(m, dH * dH)) / scale2),
+            "K_scatter": math.sqrt(float(np.dot(m, dK * dK))) / scale2,
+            "K_sign_flips": float(m[flips].sum()),
+        }
+
+    def random_normal(self, std: float, seed: int) -> NDArray[np.float64]:
+        """Gaussian noise of `std` at the vertices, a function of their positions only
+        (:func:`~.mesh_geometry.spatial_noise` on a lattice of half the mean edge): the
+        same surface with its vertices in another order gets the same values."""
+        spacing = 0.5 * self.mean_edge_length
+        return float(std) * geo.spatial_noise(self.vertices, spacing, int(seed))
 
     # -- operators ----------------------------------------------------------------------
 
@@ -482,6 +645,9 @@ class MeshGrid(KeyedIdentity, GridBase):
             curv = self.surface.curvature(self.vertices)[1]
         elif self.curvature_method == "quadric":
             curv = self._quadric[0]
+        elif self.curvature_method == "supplied":
+            fit, normals = self._quadric
+            curv = geo.with_invariants(fit, normals, self.supplied["H"], self.supplied["K"])
         else:
             curv = geo.estimate_curvature(
                 self.vertices, self.faces, self.face_areas, self.face_normals, self.vertex_normals
@@ -673,16 +839,71 @@ def _rebuild(args, kwargs) -> MeshGrid:
     return MeshGrid(*args, **kwargs)
 
 
-def _grid_from_file_state(spec: dict[str, Any], lumping: str) -> MeshGrid:
+def _grid_from_file_state(spec: dict[str, Any], lumping: str, fit_radius) -> MeshGrid:
     path = Path(spec["path"])
     if not path.is_file():
         raise ValueError(f"the mesh file {str(path)!r} of this grid no longer exists")
     if mesh_io.file_checksum(path) != spec["sha256"]:
         raise ValueError(f"the mesh file {str(path)!r} has changed since the field was stored")
-    return MeshGrid.from_file(path, scale=spec["scale"], lumping=lumping)
+    return MeshGrid.from_file(
+        path,
+        scale=spec["scale"],
+        lumping=lumping,
+        weld=spec.get("weld", 0.0),
+        refine=spec.get("refine", 0),
+        fit_radius=fit_radius,
+    )
 
 
-def _grid_from_arrays_state(spec: dict[str, Any], lumping: str) -> MeshGrid:
+def _checked_supplied(supplied: dict[str, Any] | None, n: int) -> dict[str, Any] | None:
+    """Per-vertex H and K (finite, one value per vertex), read-only copies."""
+    if supplied is None:
+        return None
+    if set(supplied) != {"H", "K"}:
+        raise ValueError(f"`supplied` must hold 'H' and 'K', got {sorted(supplied)}")
+    out = {}
+    for name, values in supplied.items():
+        arr = np.array(values, dtype=float).reshape(-1)
+        if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+            raise ValueError(f"supplied {name} must be {n} finite values, one per vertex")
+        arr.flags.writeable = False
+        out[name] = arr
+    return out
+
+
+def _welded(verts, faces, data: dict[str, Any], tol: float, name: str):
+    """Vertices merged (:func:`~.mesh_geometry.weld_vertices`) and the file's H, K."""
+    n0 = len(verts)
+    verts, faces, first = geo.weld_vertices(verts, faces, 0.0)
+    if tol > 0:
+        verts, faces, again = geo.weld_vertices(verts, faces, tol)
+        first = first[again]
+    if len(verts) < n0:
+        _logger.info(
+            "%s: welded %d vertices into %d (%s)",
+            name,
+            n0,
+            len(verts),
+            f"closer than {tol:g} h" if tol > 0 else "exactly coincident",
+        )
+    if "H" in data and "K" in data:
+        return verts, faces, {"H": data["H"][first], "K": data["K"][first]}
+    return verts, faces, None
+
+
+def _refined(verts, faces, supplied, fit_radius):
+    """One subdivision; new vertices on the PN cubic of the fitted normals, supplied
+    H, K interpolated linearly along the edges."""
+    verts, faces = geo.validate_mesh(verts, faces)
+    start = geo.vertex_normals_max(verts, faces)
+    normals = geo.estimate_curvature_quadric(verts, faces, start, radius=fit_radius)[1]
+    verts, faces, edges = geo.subdivide(verts, faces, normals)
+    if supplied is not None:
+        supplied = {k: np.concatenate([v, v[edges].mean(axis=1)]) for k, v in supplied.items()}
+    return verts, faces, supplied
+
+
+def _grid_from_arrays_state(spec: dict[str, Any], lumping: str, fit_radius) -> MeshGrid:
     if "sha256" in spec:
         grid = _ARRAY_MESHES.get(spec["sha256"])
         if grid is None:
@@ -690,11 +911,11 @@ def _grid_from_arrays_state(spec: dict[str, Any], lumping: str) -> MeshGrid:
                 "this mesh was built from arrays too large for the stored state and is not "
                 "in memory: store meshes with MeshGrid.write_mesh(path) and from_file(path)"
             )
-        return MeshGrid(grid.vertices, grid.faces, lumping=lumping)
+        return MeshGrid(grid.vertices, grid.faces, lumping=lumping, fit_radius=fit_radius)
     nf = spec["num_faces"]
     faces = _decode(spec["faces"], np.int32, (nf, 3)).astype(np.int64)
     verts = _decode(spec["vertices"], np.float64, (-1, 3))
-    return MeshGrid(verts, faces, lumping=lumping)
+    return MeshGrid(verts, faces, lumping=lumping, fit_radius=fit_radius)
 
 
 # -- shapes ---------------------------------------------------------------------------------
@@ -823,9 +1044,10 @@ def capsule(
     return MeshGrid.from_shape(shape, curvature=curvature, lumping=lumping)
 
 
-def from_file(path: str | Path, scale: float = 1.0, *, lumping: str = "voronoi") -> MeshGrid:
-    """:meth:`MeshGrid.from_file`."""
-    return MeshGrid.from_file(path, scale=scale, lumping=lumping)
+def from_file(path: str | Path, scale: float = 1.0, **kwargs) -> MeshGrid:
+    """:meth:`MeshGrid.from_file` (keywords ``lumping``, ``weld``, ``refine``,
+    ``fit_radius``)."""
+    return MeshGrid.from_file(path, scale=scale, **kwargs)
 
 
 # -- py-pde operators -----------------------------------------------------------------------

@@ -37,6 +37,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
 
 if TYPE_CHECKING:
     from numpy.typing import NDArray
@@ -109,18 +110,25 @@ def _check_edges(tri: NDArray[np.int64], n_vertices: int) -> NDArray[np.int64]:
     und = np.sort(np.stack([src, dst], axis=1), axis=1)
     ukey = und[:, 0] * n_vertices + und[:, 1]
     uniq, counts = np.unique(ukey, return_counts=True)
-    if (counts == 1).any():
-        k = int(uniq[np.flatnonzero(counts == 1)[0]])
-        n_open = int((counts == 1).sum())
-        raise ValueError(
-            f"the mesh is open: edge ({k // n_vertices}, {k % n_vertices}) belongs to one face "
-            f"only ({n_open} boundary edges); a closed surface is required"
-        )
-    if (counts > 2).any():
+    if (counts > 2).any():  # first: a fin face's own free edges would read as "open"
         k = int(uniq[np.flatnonzero(counts > 2)[0]])
         raise ValueError(
             f"non-manifold edge ({k // n_vertices}, {k % n_vertices}) is shared by "
-            f"{int(counts[counts > 2][0])} faces"
+            f"{int(counts[counts > 2][0])} faces ({int((counts > 2).sum())} such edges)"
+        )
+    if (counts == 1).any():
+        k = int(uniq[np.flatnonzero(counts == 1)[0]])
+        n_open = int((counts == 1).sum())
+        soup = n_open > 0.5 * len(uniq)
+        hint = (
+            ": most edges are free, as in a triangle soup whose triangles store their own "
+            "corners: weld vertices closer than a tolerance (weld=TOL)"
+            if soup
+            else "; a closed surface is required"
+        )
+        raise ValueError(
+            f"the mesh is open: edge ({k // n_vertices}, {k % n_vertices}) belongs to one face "
+            f"only ({n_open} boundary edges){hint}"
         )
     if dup.size:
         k = int(skey[dup[0]])
@@ -411,26 +419,97 @@ def _tangent_frames(normals: NDArray[np.float64]):
     return t1, np.cross(normals, t1)
 
 
-def _fit_height(verts, pairs, normals):
-    """Least-squares ``z = c0 x^2 + c1 x y + c2 y^2 + c3 x + c4 y`` of the ring points in
-    each vertex's frame ``(t1, t2, n)``; returns the frames and the coefficients ``(N, 5)``."""
-    i, j = pairs
-    n = len(verts)
+def _fit_height(d, i, normals, weights=None):
+    """Least-squares ``z = c0 x^2 + c1 x y + c2 y^2 + c3 x + c4 y`` of the points ``d``
+    (offsets from their centre ``i``) in each centre's frame ``(t1, t2, n)``; with
+    `weights`, weighted and with a constant term ``c5`` (the surface need not pass
+    through a noisy centre); returns the frames and the coefficients ``(n, 5)``."""
+    n = len(normals)
     t1, t2 = _tangent_frames(normals)
-    d = verts[j] - verts[i]
     x = np.einsum("ij,ij->i", d, t1[i])
     y = np.einsum("ij,ij->i", d, t2[i])
     z = np.einsum("ij,ij->i", d, normals[i])
-    phi = np.stack([x * x, x * y, y * y, x, y], axis=1)
-    ata = np.empty((n, 5, 5))
-    atb = np.empty((n, 5))
-    for p in range(5):
-        atb[:, p] = np.bincount(i, phi[:, p] * z, minlength=n)
-        for q in range(p, 5):
-            ata[:, p, q] = ata[:, q, p] = np.bincount(i, phi[:, p] * phi[:, q], minlength=n)
+    cols = [x * x, x * y, y * y, x, y]
+    if weights is not None:
+        cols.append(np.ones_like(x))
+    phi = np.stack(cols, axis=1)
+    wphi = phi if weights is None else phi * weights[:, None]
+    k = len(cols)
+    ata = np.empty((n, k, k))
+    atb = np.empty((n, k))
+    for p in range(k):
+        atb[:, p] = np.bincount(i, wphi[:, p] * z, minlength=n)
+        for q in range(p, k):
+            ata[:, p, q] = ata[:, q, p] = np.bincount(i, wphi[:, p] * phi[:, q], minlength=n)
     sc = np.sqrt(np.einsum("nii->ni", ata))  # column scaling: x^2 and x differ by h
     coef = np.linalg.solve(ata / sc[:, :, None] / sc[:, None, :], (atb / sc)[:, :, None])
-    return (t1, t2), coef[:, :, 0] / sc
+    return (t1, t2), coef[:, :5, 0] / sc[:, :5]
+
+
+#: vertices per chunk of the fits and averages over a ball (bounds their memory)
+BALL_CHUNK = 20_000
+
+
+def ball_neighbours(verts: NDArray[np.float64], normals: NDArray[np.float64], radius: float):
+    """Yield ``(start, stop, i, j)`` by chunks of :data:`BALL_CHUNK` vertices: every vertex
+    ``start + i`` with each vertex j within Euclidean distance `radius` whose normal is
+    within 90 degrees of its own (so a thin part's other side is left out); j includes
+    the vertex itself."""
+    tree = cKDTree(verts)
+    for start in range(0, len(verts), BALL_CHUNK):
+        stop = min(start + BALL_CHUNK, len(verts))
+        lists = tree.query_ball_point(verts[start:stop], float(radius))
+        counts = np.fromiter((len(x) for x in lists), dtype=np.int64, count=stop - start)
+        j = np.fromiter((k for x in lists for k in x), dtype=np.int64, count=int(counts.sum()))
+        i = np.repeat(np.arange(stop - start), counts)
+        keep = np.einsum("ij,ij->i", normals[start + i], normals[j]) > 0
+        yield start, stop, i[keep], j[keep]
+
+
+def ball_average(
+    verts: NDArray[np.float64],
+    normals: NDArray[np.float64],
+    values: NDArray[np.float64],
+    weights: NDArray[np.float64],
+    radius: float,
+) -> NDArray[np.float64]:
+    """Weighted mean of ``values`` (``(N,)`` or ``(N, k)``) over each vertex's ball of
+    `radius` (:func:`ball_neighbours`), with the vertex weights (areas)."""
+    vals = np.asarray(values, dtype=float)
+    flat = vals.reshape(len(verts), -1)
+    out = np.empty_like(flat)
+    for start, stop, i, j in ball_neighbours(verts, normals, radius):
+        w = weights[j]
+        total = np.bincount(i, w, minlength=stop - start)
+        for c in range(flat.shape[1]):
+            out[start:stop, c] = np.bincount(i, w * flat[j, c], minlength=stop - start) / total
+    return out.reshape(vals.shape)
+
+
+def _quadric_coefficients(verts, tri, normals, iterations, radius):
+    """Fitted frames, coefficients and normals of :func:`estimate_curvature_quadric`."""
+    if radius is None:
+        i, j = ring_pairs(tri, len(verts))
+        chunks = [(0, len(verts), i, j, None)]
+    else:
+        chunks = []
+        for start, stop, i, j in ball_neighbours(verts, normals, radius):
+            r2 = np.sum((verts[j] - verts[start + i]) ** 2, axis=1) / radius**2
+            chunks.append((start, stop, i, j, 1.0 - r2))  # weights falling to 0 at r
+    t1, t2 = np.empty_like(verts), np.empty_like(verts)
+    coef, frame_normal = np.empty((len(verts), 5)), np.empty_like(verts)
+    fitted = np.array(normals, dtype=float)
+    for start, stop, i, j, w in chunks:
+        d = verts[j] - verts[start + i]
+        nrm = fitted[start:stop]
+        for _ in range(iterations):
+            (a1, a2), c = _fit_height(d, i, nrm, w)
+            n0 = np.cross(a1, a2)
+            wn = np.sqrt(1 + c[:, 3] ** 2 + c[:, 4] ** 2)
+            nrm = (n0 - c[:, 3, None] * a1 - c[:, 4, None] * a2) / wn[:, None]
+        t1[start:stop], t2[start:stop], coef[start:stop] = a1, a2, c
+        frame_normal[start:stop], fitted[start:stop] = n0, nrm
+    return (t1, t2), coef, frame_normal, fitted
 
 
 def estimate_curvature_quadric(
@@ -439,10 +518,13 @@ def estimate_curvature_quadric(
     normals: NDArray[np.float64],
     *,
     iterations: int = 2,
+    radius: float | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     r"""Curvature tensors ``(N, 3, 3)`` and normals ``(N, 3)`` from local quadric fits.
 
-    Around each vertex, the points of its 2-ring are fitted in the frame
+    Around each vertex, the points of its 2-ring (or, given a `radius`, every vertex
+    within that distance, weighted by :math:`(1 - d^2/r^2)^2`: a smoothing over the
+    ball for noisy meshes) are fitted in the frame
     :math:`(t_1, t_2, n)` of the current normal by the height function
     :math:`f = c_0 x^2 + c_1 xy + c_2 y^2 + c_3 x + c_4 y` (least squares; the linear
     terms correct the normal); the fit is repeated ``iterations`` times in the frame of
@@ -455,15 +537,9 @@ def estimate_curvature_quadric(
     method of jet fitting (Cazals and Pouget 2005) and of libigl's
     ``principal_curvature`` (Panozzo et al. 2010), here with one fit per vertex.
     """
-    pairs = ring_pairs(tri, len(verts))
-    nrm = normals
-    for _ in range(iterations):
-        (t1, t2), c = _fit_height(verts, pairs, nrm)
-        n0 = np.cross(t1, t2)
-        w = np.sqrt(1 + c[:, 3] ** 2 + c[:, 4] ** 2)
-        fitted = (n0 - c[:, 3, None] * t1 - c[:, 4, None] * t2) / w[:, None]
-        frame_normal, nrm = n0, fitted
+    (t1, t2), c, frame_normal, nrm = _quadric_coefficients(verts, tri, normals, iterations, radius)
     dx, dy = c[:, 3], c[:, 4]
+    w = np.sqrt(1 + dx * dx + dy * dy)
     metric = np.stack(
         [np.stack([1 + dx * dx, dx * dy], -1), np.stack([dx * dy, 1 + dy * dy], -1)], -2
     )
@@ -477,6 +553,23 @@ def estimate_curvature_quadric(
     return _symmetric_tangent(curv, nrm), nrm
 
 
+def with_invariants(
+    curv: NDArray[np.float64], normals: NDArray[np.float64], H, K
+) -> NDArray[np.float64]:
+    r"""Tangent tensors with the principal directions of `curv` and the principal
+    curvatures :math:`\mathcal H \pm \sqrt{\mathcal H^2 - \mathcal K}` of the given
+    `H`, `K` (:math:`\mathcal H^2 - \mathcal K` clipped at 0, an umbilic point),
+    the larger along `curv`'s larger eigenvector."""
+    t1, t2 = _tangent_frames(normals)
+    frame = np.stack([t1, t2], axis=2)  # (N, 3, 2)
+    small = np.einsum("nia,nij,njb->nab", frame, curv, frame)
+    _, vecs = np.linalg.eigh(small)  # ascending eigenvalues
+    root = np.sqrt(np.clip(np.asarray(H) ** 2 - np.asarray(K), 0.0, None))
+    lam = np.stack([H - root, H + root], axis=1)
+    small = np.einsum("nak,nk,nbk->nab", vecs, lam, vecs)
+    return np.einsum("nia,nab,njb->nij", frame, small, frame)
+
+
 def curvature_invariants(curv: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
     r"""H, K, R, S of tangent tensors ``(n, 3, 3)``: :math:`\mathcal H = \mathrm{tr}\,\mathsf b/2`,
     :math:`\mathcal R = \mathrm{tr}\,\mathsf b^2`, :math:`\mathcal K = 2\mathcal H^2 - \mathcal R/2`
@@ -488,8 +581,146 @@ def curvature_invariants(curv: NDArray[np.float64]) -> dict[str, NDArray[np.floa
     return {"H": H, "K": 2 * H * H - 0.5 * R, "R": R, "S": S}
 
 
+# -- repair, refinement and quality -------------------------------------------------------
+
+
+def weld_vertices(verts: NDArray[np.float64], tri: NDArray[np.int64], tol: float = 0.0):
+    """Merge vertices closer than `tol` (0: only exactly coincident ones; groups linked
+    by chains of close pairs merge into their mean position), and drop the faces that
+    collapse. Returns ``(vertices, faces, first)``: ``first[k]`` is the lowest old id
+    merged into new vertex k (new ids keep the order of first occurrence)."""
+    verts = np.asarray(verts, dtype=float)
+    if tol > 0:
+        pairs = cKDTree(verts).query_pairs(float(tol), output_type="ndarray")
+        graph = sp.coo_matrix(
+            (np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(verts),) * 2
+        )
+        _, label = connected_components(graph, directed=False)
+    else:
+        _, label = np.unique(verts, axis=0, return_inverse=True)
+        label = label.reshape(-1)
+    _, first, inverse = np.unique(label, return_index=True, return_inverse=True)
+    rank = np.empty(len(first), dtype=np.int64)
+    order = np.argsort(first)
+    rank[order] = np.arange(len(first))
+    new_id = rank[inverse.reshape(-1)]
+    count = np.bincount(new_id)
+    merged = np.stack([np.bincount(new_id, verts[:, c]) / count for c in range(3)], axis=1)
+    faces = new_id[np.asarray(tri)]
+    ok = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 2] != faces[:, 0])
+    return merged, faces[ok], first[order]
+
+
+def subdivide(verts: NDArray[np.float64], tri: NDArray[np.int64], normals: NDArray[np.float64]):
+    r"""One 1-to-4 subdivision: a new vertex on every edge, each face split into four.
+    The new vertex of edge (i, j) is the midpoint of the cubic of Vlachos et al.'s
+    PN triangles (2001) with the vertex normals,
+    :math:`(x_i + x_j)/2 - (w_{ij} n_i + w_{ji} n_j)/8`, :math:`w_{ij} = (x_j - x_i)\cdot n_i`
+    (on a sphere the chord's sagitta :math:`c^2/8R` to leading order). Returns
+    ``(vertices, faces, edges)``, the new vertex ``N + e`` on ``edges[e]``."""
+    edges = unique_edges(tri)
+    a, b = verts[edges[:, 0]], verts[edges[:, 1]]
+    na, nb = normals[edges[:, 0]], normals[edges[:, 1]]
+    wab = np.einsum("ij,ij->i", b - a, na)
+    wba = np.einsum("ij,ij->i", a - b, nb)
+    mid = 0.5 * (a + b) - (wab[:, None] * na + wba[:, None] * nb) / 8.0
+    n = len(verts)
+    key = edges[:, 0] * n + edges[:, 1]
+
+    def edge_vertex(p, q):
+        k = np.minimum(p, q) * n + np.maximum(p, q)
+        return n + np.searchsorted(key, k)
+
+    v0, v1, v2 = tri[:, 0], tri[:, 1], tri[:, 2]
+    m01, m12, m20 = edge_vertex(v0, v1), edge_vertex(v1, v2), edge_vertex(v2, v0)
+    faces = np.concatenate(
+        [
+            np.stack([v0, m01, m20], 1),
+            np.stack([v1, m12, m01], 1),
+            np.stack([v2, m20, m12], 1),
+            np.stack([m01, m12, m20], 1),
+        ]
+    )
+    return np.concatenate([verts, mid]), faces, edges
+
+
+def face_angles(verts: NDArray[np.float64], tri: NDArray[np.int64]) -> NDArray[np.float64]:
+    """Interior angles ``(F, 3)`` in degrees, at each corner."""
+    p = verts[tri]
+    out = np.empty((len(tri), 3))
+    for k in range(3):
+        e1 = p[:, (k + 1) % 3] - p[:, k]
+        e2 = p[:, (k + 2) % 3] - p[:, k]
+        cos = np.einsum("ij,ij->i", e1, e2) / (
+            np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
+        )
+        out[:, k] = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+    return out
+
+
+def local_edge_length(verts: NDArray[np.float64], tri: NDArray[np.int64]) -> NDArray[np.float64]:
+    """Regional edge length at each vertex: the RMS length of its edges, averaged over
+    the vertex and its 2-ring (a region of about 5 edges across, so one long edge does
+    not decide, a coarse region does)."""
+    e = unique_edges(tri)
+    sq = np.sum((verts[e[:, 1]] - verts[e[:, 0]]) ** 2, axis=1)
+    n = len(verts)
+    deg = np.bincount(e.ravel(), minlength=n)
+    rms = np.sqrt((np.bincount(e[:, 0], sq, n) + np.bincount(e[:, 1], sq, n)) / deg)
+    i, j = ring_pairs(tri, n)
+    return (rms + np.bincount(i, rms[j], n)) / (1 + np.bincount(i, minlength=n))
+
+
+def _splitmix64(x: NDArray[np.uint64]) -> NDArray[np.uint64]:
+    x = x + np.uint64(0x9E3779B97F4A7C15)
+    x = (x ^ (x >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    x = (x ^ (x >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return x ^ (x >> np.uint64(31))
+
+
+def _lattice_normal(cells: NDArray[np.int64], seed: int) -> NDArray[np.float64]:
+    """Standard normal values hashed from integer lattice points ``(n, 3)`` and `seed`."""
+    c = cells.astype(np.uint64)  # two's complement: negative cells hash as well
+    h = _splitmix64(np.full(len(c), np.uint64(seed)))
+    for k in range(3):
+        h = _splitmix64(h ^ c[:, k])
+    u1 = ((h >> np.uint64(11)).astype(np.float64) + 1.0) / 2.0**53  # (0, 1]
+    u2 = (_splitmix64(h) >> np.uint64(11)).astype(np.float64) / 2.0**53
+    return np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)
+
+
+def spatial_noise(points: NDArray[np.float64], spacing: float, seed: int) -> NDArray[np.float64]:
+    r"""Unit-variance Gaussian noise that is a function of the position alone: values
+    hashed from a cubic lattice of `spacing` (:func:`_splitmix64` of the lattice point and
+    `seed`), interpolated trilinearly and divided by :math:`\sqrt{\sum_c w_c^2}` of the
+    eight weights, so every point's value is standard normal. Continuous in the
+    position: the same surface stored with other vertex order or precision (OBJ float64,
+    STL float32) gets the same noise to within its rounding."""
+    q = np.asarray(points, dtype=float) / float(spacing)
+    base = np.floor(q)
+    frac = q - base
+    base = base.astype(np.int64)
+    total = np.zeros(len(q))
+    norm = np.zeros(len(q))
+    for corner in np.ndindex(2, 2, 2):
+        off = np.array(corner)
+        w = np.prod(np.where(off == 1, frac, 1.0 - frac), axis=1)
+        total += w * _lattice_normal(base + off, seed)
+        norm += w * w
+    return total / np.sqrt(norm)
+
+
 __all__ = [
+    "BALL_CHUNK",
     "DEGENERATE_AREA",
+    "ball_average",
+    "ball_neighbours",
+    "face_angles",
+    "local_edge_length",
+    "spatial_noise",
+    "subdivide",
+    "weld_vertices",
+    "with_invariants",
     "curvature_invariants",
     "estimate_curvature",
     "estimate_curvature_quadric",

@@ -17,6 +17,7 @@ import importlib.util
 import logging
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+from xml.etree import ElementTree
 
 import numpy as np
 
@@ -56,6 +57,17 @@ def read_mesh(path: str | Path) -> tuple[NDArray[np.float64], NDArray[np.int64]]
     Raises:
         ValueError: the file does not exist, meshio cannot read it, or it has no triangles
     """
+    verts, faces, _ = read_mesh_data(path)
+    return verts, faces
+
+
+def read_mesh_data(path: str | Path):
+    """``(vertices, faces, point_data)`` of a mesh file (unchecked); point data: the
+    scalar arrays with one value per point (e.g. curvature ``H``, ``K``).
+
+    Raises:
+        ValueError: as :func:`read_mesh`
+    """
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"mesh file {str(path)!r} does not exist")
@@ -82,15 +94,35 @@ def read_mesh(path: str | Path) -> tuple[NDArray[np.float64], NDArray[np.int64]]
         raise ValueError(f"mesh file {str(path)!r}: points have shape {verts.shape}")
     if verts.shape[1] == 2:
         raise ValueError(f"mesh file {str(path)!r} is planar (2D points): need a closed surface")
-    return verts, np.concatenate(tris)
+    data = {
+        str(k): np.asarray(v, dtype=float).reshape(-1)
+        for k, v in mesh.point_data.items()
+        if np.size(v) == len(verts)
+    }
+    return verts, np.concatenate(tris), data
 
 
-def write_mesh(path: str | Path, vertices, faces, point_data: dict[str, Any] | None = None) -> None:
-    """Write a triangle mesh (and optional per-vertex data) with meshio."""
+#: Field data of every VTU written here: the sign of this package's mean curvature H
+#: (-1: H = -1/R on a sphere with outward normals; ParaView's and pyvista's curvature
+#: filters give +1/R)
+H_SIGN_FIELD = {"H_sign": np.array([-1.0])}
+
+
+def write_mesh(
+    path: str | Path,
+    vertices,
+    faces,
+    point_data: dict[str, Any] | None = None,
+    field_data: dict[str, Any] | None = None,
+) -> None:
+    """Write a triangle mesh (and optional per-vertex and field data) with meshio."""
     meshio = _meshio()
     data = {k: np.asarray(v, dtype=float) for k, v in (point_data or {}).items()}
     mesh = meshio.Mesh(
-        np.asarray(vertices, float), [("triangle", np.asarray(faces))], point_data=data
+        np.asarray(vertices, float),
+        [("triangle", np.asarray(faces))],
+        point_data=data,
+        field_data=dict(field_data or {}),
     )
     path = Path(path)
     kwargs: dict[str, Any] = {}
@@ -99,7 +131,7 @@ def write_mesh(path: str | Path, vertices, faces, point_data: dict[str, Any] | N
     meshio.write(path, mesh, **kwargs)
 
 
-def write_fields(path: str | Path, grid, fields) -> None:
+def write_fields(path: str | Path, grid, fields, *, extra: dict[str, Any] | None = None) -> None:
     """Write fields on a :class:`~.mesh.MeshGrid` for ParaView (VTU) or other viewers.
 
     Args:
@@ -107,6 +139,9 @@ def write_fields(path: str | Path, grid, fields) -> None:
             ``.vtk``, ``.xdmf`` ... as meshio supports)
         grid: the mesh grid
         fields: a py-pde ScalarField, a list of them, or a dict name -> values per vertex
+        extra: more vertex data written along (not overriding a field of the same name)
+
+    VTU files carry :data:`H_SIGN_FIELD` as field data.
     """
     if isinstance(fields, dict):
         items = fields.items()
@@ -122,7 +157,42 @@ def write_fields(path: str | Path, grid, fields) -> None:
                 f"({grid.num_vertices},)"
             )
         data[str(name)] = arr
-    write_mesh(path, grid.vertices, grid.faces, data)
+    for name, values in (extra or {}).items():
+        data.setdefault(name, np.asarray(values, dtype=float))
+    vtu = Path(path).suffix.lower() == ".vtu"
+    write_mesh(path, grid.vertices, grid.faces, data, H_SIGN_FIELD if vtu else None)
 
 
-__all__ = ["file_checksum", "meshio_available", "read_mesh", "write_fields", "write_mesh"]
+def write_pvd(path: str | Path, entries: list[tuple[float, str]]) -> None:
+    """A ParaView collection (``.pvd``): the time series of ``(t, file)`` entries, files
+    relative to the collection's folder; written to a temporary name and renamed."""
+    lines = ['<?xml version="1.0"?>', '<VTKFile type="Collection" version="0.1">', "<Collection>"]
+    for t, name in entries:
+        lines.append(f'<DataSet timestep="{float(t)!r}" part="0" file="{name}"/>')
+    lines += ["</Collection>", "</VTKFile>", ""]
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text("\n".join(lines))
+    tmp.replace(path)
+
+
+def read_pvd(path: str | Path) -> list[tuple[float, str]]:
+    """The ``(t, file)`` entries of a ``.pvd`` collection (empty if there is none)."""
+    path = Path(path)
+    if not path.is_file():
+        return []
+    root = ElementTree.parse(path).getroot()
+    return [(float(d.get("timestep")), d.get("file")) for d in root.iter("DataSet")]
+
+
+__all__ = [
+    "H_SIGN_FIELD",
+    "file_checksum",
+    "meshio_available",
+    "read_mesh",
+    "read_mesh_data",
+    "read_pvd",
+    "write_fields",
+    "write_mesh",
+    "write_pvd",
+]

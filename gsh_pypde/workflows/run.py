@@ -56,6 +56,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pde.trackers import CallbackTracker
 from pde.trackers.base import TrackerBase
 
 from .. import plotting
@@ -559,6 +560,8 @@ def run_scene(
     extra = _extra_trackers(trackers, eq)
     trackers = [energy, *extra]
     solver: list[Any] = []  # filled by evolve: checkpoints save its step controller
+    if out_dir is not None and isinstance(grid, MeshGrid) and mesh_io.meshio_available():
+        trackers.append(_vtu_series(out_dir, grid, params.wavelength, t_start, t_end))
     if out_dir is not None:
         trackers.append(
             _CheckpointTracker(
@@ -714,6 +717,27 @@ def _summary(config, params, eq, evo, model, resolution, warns, t_start, wall0, 
         summary["resume"] = "run the same command again to continue from the checkpoint"
         summary["controller_state"] = ctrl
     return jsonable(summary)
+
+
+def _vtu_series(out: Path, grid: Any, wavelength: float, t_start: float, t_end: float):
+    """A tracker writing ``series/field_NNNN.vtu`` (u, H, K, the local resolution) at 51
+    times over the run and ``field.pvd``, the ParaView time series of them (a resumed
+    run keeps the entries before its start)."""
+    folder = out / "series"
+    folder.mkdir(exist_ok=True)
+    entries = [e for e in mesh_io.read_pvd(out / "field.pvd") if e[0] < t_start]
+    inv = grid.curvature_invariants()
+
+    def write(field: Any, t: float) -> None:
+        if entries and t <= entries[-1][0]:
+            return
+        name = f"series/field_{len(entries):04d}.vtu"
+        data = {"u": field.data, "H": inv["H"], "K": inv["K"]}
+        grid.write(out / name, data, wavelength=wavelength)
+        entries.append((t, name))
+        mesh_io.write_pvd(out / "field.pvd", entries)
+
+    return CallbackTracker(write, interrupts=AnchoredInterrupts(t_end / 50))
 
 
 def _write_vtu(state: Any, path: Path) -> bool:

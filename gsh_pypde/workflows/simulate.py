@@ -248,9 +248,14 @@ def _info(solver: SpectralETDSolver, info: dict[str, Any]) -> dict[str, Any]:
 
 
 def random_state(grid: Any, std: float, seed: int) -> pypde.ScalarField:
-    """Seeded Gaussian noise of standard deviation ``std`` (units of h)."""
+    """Seeded Gaussian noise of standard deviation ``std`` (units of h); on a mesh a
+    function of the vertex positions (:meth:`~gsh_pypde.grids.MeshGrid.random_normal`),
+    so the same surface stored with its vertices in another order starts the same."""
     check_range("std", std, lo=0.0, lo_open=False)
     check_int("seed", seed, minimum=0)
-    state = pypde.ScalarField.random_normal(grid, std=std, rng=np.random.default_rng(seed))
+    if isinstance(grid, mesh_grids.MeshGrid):
+        state = pypde.ScalarField(grid, grid.random_normal(std, seed))
+    else:
+        state = pypde.ScalarField.random_normal(grid, std=std, rng=np.random.default_rng(seed))
     state.label = "u"
     return state
