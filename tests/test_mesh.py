@@ -5,6 +5,7 @@ rates, rejection of bad meshes, storage."""
 from __future__ import annotations
 
 import pickle
+import warnings
 from contextlib import nullcontext
 
 import numpy as np
@@ -656,3 +657,176 @@ def test_mesh_run_forms_inward_hexagons_with_falling_energy():
     u = eq.solve(u0, t_range=3000, solver="spectral_etd", tracker=tracker).data
     assert np.all(np.diff(energies) <= 1e-12 * np.abs(energies[1:]))
     assert u.min() < -1.5 * u.max() and u.max() > 0.5  # inward dimples of order 1
+
+
+# -- files a researcher brings: noise, resolution, repair --------------------------------
+
+#: wavelength of gamma0 = -0.08, g2 = 1 (SI Fig. S1), 9.07 h
+FIG_S1_LAMBDA = 2 * np.pi / np.sqrt(0.48)
+
+
+def jittered_sphere(radius=30.0, jitter=0.05, seed=0):
+    """An icosphere of `radius` at 8 vertices per wavelength with a radial jitter of
+    `jitter` mean edges (the clean grid and the noisy vertices)."""
+    clean = gm.icosphere(radius, wavelength=FIG_S1_LAMBDA, vertices_per_wavelength=8.0)
+    rng = np.random.default_rng(seed)
+    dr = jitter * clean.mean_edge_length * rng.normal(size=(clean.num_vertices, 1))
+    return clean, clean.vertices * (1 + dr / radius)
+
+
+def mesh_resolution_of(grid):
+    from gsh_pypde.geometries._mesh import mesh_resolution
+
+    params = GSHParameters.from_coefficients(gamma0=-0.08, a=0.015, c=0.0095, nu=0.5)
+    return mesh_resolution(grid, params, "test")
+
+
+def test_noisy_sphere_curvature_is_warned_and_smoothing_recovers_the_sphere():
+    """A sphere R 30 with a radial jitter of 0.05 mean edges: the 2-ring quadric fits
+    scatter H by 87 % (18 % of the vertices with K < 0); the quality report says so and
+    warns naming the measure. Fitted over 0.75 wavelengths, H and K are near the clean
+    sphere's -1/R and 1/R^2 and nothing is warned."""
+    clean, noisy = jittered_sphere()
+    raw = gm.MeshGrid(noisy, clean.faces)
+    with pytest.warns(UserWarning, match="scatter of H .* > 5 %") as caught:
+        res = mesh_resolution_of(raw)
+    assert any("K sign flips" in str(w.message) for w in caught)
+    q = res["curvature_quality"]
+    # measured 0.85 and 0.17: far above the bounds (5 %, 1 %), below what pure noise of
+    # that size could exceed (H's own scatter about -1/R is 0.87)
+    assert q["H_scatter"] > 0.5 and q["K_sign_flips"] > 0.1, q
+    clean_est = gm.MeshGrid(clean.vertices, clean.faces).curvature_quality(FIG_S1_LAMBDA)
+    assert clean_est["H_scatter"] < 1e-3  # the clean mesh: 2e-4 (fit error at 8 vpw)
+    smooth = gm.MeshGrid(noisy, clean.faces, fit_radius=0.75 * FIG_S1_LAMBDA)
+    inv = smooth.curvature_invariants()
+    R = 30.0
+    # mean H: measured 0.95 % high; bias of a quadric fitted over a ball of radius
+    # rho = 6.8 on a sphere (its quartic term, ~ (rho/R)^2 / 5): 2 % bound
+    assert np.mean(inv["H"]) * R == pytest.approx(-1.0, rel=0.02)
+    # scatter: measured 2.9 % (H) and 6 % (K, quadratic in the curvature): the fit's
+    # noise over about 130 points; bounds 5 % and 10 %, the warning's bounds
+    assert np.std(inv["H"]) * R < 0.05
+    assert np.mean(inv["K"]) * R**2 == pytest.approx(1.0, rel=0.04)  # measured 1.9 %
+    assert np.std(inv["K"]) * R**2 < 0.10
+    assert np.all(inv["K"] > 0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        res = mesh_resolution_of(smooth)
+    assert res["curvature_quality"]["H_scatter"] < gm.MAX_H_SCATTER
+
+
+def test_curvature_given_in_the_file_is_used(tmp_path):
+    """Point data H and K in a file replace the estimate (this package's sign); the
+    tensor's invariants are the given ones exactly."""
+    meshio = pytest.importorskip("meshio", reason="mesh files need the [mesh] extra")
+    clean, noisy = jittered_sphere()
+    R = 30.0
+    n = clean.num_vertices
+    data = {"H": np.full(n, -1 / R), "K": np.full(n, 1 / R**2)}
+    path = tmp_path / "given.vtu"
+    meshio.write(path, meshio.Mesh(noisy, [("triangle", clean.faces)], point_data=data))
+    grid = gm.from_file(path)
+    assert grid.curvature_method == "supplied"
+    inv = grid.curvature_invariants()
+    np.testing.assert_allclose(inv["H"], -1 / R, rtol=1e-12)  # round-off of the rotations
+    np.testing.assert_allclose(inv["K"], 1 / R**2, rtol=1e-10)
+    assert grid.curvature_quality(FIG_S1_LAMBDA)["H_scatter"] < 1e-10
+    assert gm.MeshGrid.from_state(grid.state) == grid
+
+
+def graded_sphere(radius=30.0):
+    """An icosphere whose polar angle is remapped, theta' = pi (s + s^2)/2 with
+    s = theta / pi: edges along the meridians 0.5 times as long in the north as in the
+    icosphere, 1.5 times in the south."""
+    base = gm.icosphere(radius, wavelength=FIG_S1_LAMBDA, vertices_per_wavelength=8.0)
+    v = base.vertices / radius
+    theta, phi = np.arccos(np.clip(v[:, 2], -1, 1)), np.arctan2(v[:, 1], v[:, 0])
+    s = theta / np.pi
+    t = np.pi * 0.5 * (s + s * s)
+    pts = radius * np.stack([np.sin(t) * np.cos(phi), np.sin(t) * np.sin(phi), np.cos(t)], 1)
+    return pts, base.faces
+
+
+def test_graded_sphere_is_refused_by_its_coarsest_region_or_refined(tmp_path):
+    """A graded sphere whose mean resolution passes the floor but whose south does not
+    is refused naming its coarsest region; refined once, it passes everywhere."""
+    pytest.importorskip("meshio", reason="mesh files need the [mesh] extra")
+    from gsh_pypde.geometries import make_grid
+
+    verts, faces = graded_sphere()
+    grid = gm.MeshGrid(verts, faces)
+    local = grid.local_vertices_per_wavelength(FIG_S1_LAMBDA)
+    assert grid.vertices_per_wavelength(FIG_S1_LAMBDA) > gm.MIN_LOCAL_VERTICES_PER_WAVELENGTH
+    assert local.min() < gm.MIN_LOCAL_VERTICES_PER_WAVELENGTH < local.max()
+    south = grid.vertices[np.argmin(local), 2]
+    assert south < 0
+    path = tmp_path / "graded.ply"
+    grid.write(path, {})
+    params = GSHParameters.from_coefficients(gamma0=-0.08, a=0.015, c=0.0095, nu=0.5)
+    with pytest.raises(ValueError, match="coarsest region .*--refine") as info:
+        make_grid(params, "mesh", mesh=str(path))
+    assert "\n" not in str(info.value)
+    refined, _, res = make_grid(params, "mesh", mesh=str(path), refine=1)
+    assert refined.num_vertices == 4 * grid.num_vertices - 6  # V + E, E = 3V - 6
+    assert res["min_local_vertices_per_wavelength"] >= gm.MIN_LOCAL_VERTICES_PER_WAVELENGTH
+    # the new vertices lie on the sphere to the PN cubic's error (sagitta error
+    # O(c^4 / R^3) for edges c of about 1.7 h: measured 2e-4)
+    r = np.linalg.norm(refined.vertices, axis=1)
+    assert np.max(np.abs(r - 30.0)) < 5e-3
+    assert gm.MeshGrid.from_state(refined.state) == refined
+
+
+def test_soups_are_welded_and_fins_named_non_manifold(tmp_path):
+    """A triangle soup (every triangle its own corners) is welded exactly with a log
+    line; one whose corners differ by round-off is refused with the hint to weld, and
+    welds with a tolerance. A fin face on a closed mesh is a non-manifold edge, not an
+    open mesh."""
+    meshio = pytest.importorskip("meshio", reason="mesh files need the [mesh] extra")
+    grid = gm.icosphere(10.0, frequency=6)
+    corners = grid.vertices[grid.faces].reshape(-1, 3)
+    soup = np.arange(len(corners)).reshape(-1, 3)
+    meshio.write(tmp_path / "soup.obj", meshio.Mesh(corners, [("triangle", soup)]))
+    back = gm.from_file(tmp_path / "soup.obj")
+    assert back.num_vertices == grid.num_vertices
+    assert back.volume == pytest.approx(grid.volume, rel=1e-12)
+    shaken = corners + 1e-7 * np.random.default_rng(0).normal(size=corners.shape)
+    meshio.write(tmp_path / "shaken.obj", meshio.Mesh(shaken, [("triangle", soup)]))
+    with pytest.raises(ValueError, match="triangle soup .*weld"):
+        gm.from_file(tmp_path / "shaken.obj")
+    welded = gm.from_file(tmp_path / "shaken.obj", weld=1e-4)
+    assert welded.num_vertices == grid.num_vertices
+    v, f = grid.vertices, grid.faces
+    fin_v = np.concatenate([v, [[0.0, 0.0, 20.0]]])
+    fin_f = np.concatenate([f, [[f[0, 0], f[0, 1], len(v)]]])
+    with pytest.raises(ValueError, match="non-manifold edge") as info:
+        gm.MeshGrid(fin_v, fin_f)
+    assert "open" not in str(info.value)
+
+
+def test_random_start_is_independent_of_vertex_order():
+    """The same surface with its vertices permuted (and rounded to float32, as STL
+    stores them) starts from the same noise at each point; other grids are unchanged."""
+    from gsh_pypde.workflows.simulate import random_state
+
+    grid = gm.icosphere(12.0, frequency=10)
+    perm = np.random.default_rng(3).permutation(grid.num_vertices)
+    inv_perm = np.argsort(perm)
+    verts = grid.vertices[perm].astype(np.float32).astype(float)
+    other = gm.MeshGrid(verts, inv_perm[grid.faces])
+    u, w = random_state(grid, 0.1, 7), random_state(other, 0.1, 7)
+    # continuous in the position: float32 rounding (1e-6 h at 12 h) moves a value by
+    # about its gradient times that, 1e-5 of the std on a lattice of 0.6 h
+    np.testing.assert_allclose(w.data, u.data[perm], atol=1e-5 * 0.1)
+    assert np.std(u.data) == pytest.approx(0.1, rel=0.05)  # 1002 values: 2.2 % sampling
+    assert not np.allclose(random_state(grid, 0.1, 8).data, u.data)
+
+
+def test_vtu_states_the_sign_of_H_and_maps_the_local_resolution(tmp_path):
+    meshio = pytest.importorskip("meshio", reason="mesh files need the [mesh] extra")
+    grid = gm.icosphere(10.0, frequency=6)
+    grid.write(tmp_path / "u.vtu", {"u": np.zeros(grid.num_vertices)}, wavelength=9.0)
+    back = meshio.read(tmp_path / "u.vtu")
+    assert float(np.ravel(back.field_data["H_sign"])[0]) == -1.0
+    np.testing.assert_allclose(
+        back.point_data["vertices_per_wavelength"], 9.0 / grid.local_edge_lengths
+    )

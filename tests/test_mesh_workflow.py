@@ -555,3 +555,36 @@ def test_surface_runs_flag_curvature_beyond_the_expansion(tmp_path):
     res = run_scene(cfg, tmp_path / "c", progress=False)
     assert res.summary["regime"]["in_range"] is False
     assert any("principal curvature" in n for n in res.summary["regime"]["notes"])
+
+
+def test_stl_and_obj_of_one_surface_run_alike_and_write_a_paraview_series(tmp_path):
+    """The same sphere as OBJ (float64, one vertex order) and as STL (float32 corners
+    of every triangle, welded on reading, another order): the same start and the same
+    run; each run writes field.pvd, a time series of VTU files meshio reads back."""
+    meshio = pytest.importorskip("meshio", reason="mesh files need the [mesh] extra")
+    from gsh_pypde.grids import mesh_io
+
+    sphere = gm.icosphere(1.0, frequency=16)
+    meshio.write(tmp_path / "s.obj", meshio.Mesh(sphere.vertices, [("triangle", sphere.faces)]))
+    rev = sphere.faces[::-1]  # another face order: STL corners come in it
+    corners = sphere.vertices[rev].reshape(-1, 3)
+    soup = np.arange(len(corners)).reshape(-1, 3)
+    meshio.write(tmp_path / "s.stl", meshio.Mesh(corners, [("triangle", soup)]), binary=True)
+    res = {}
+    for suffix in ("obj", "stl"):
+        cfg = RunConfig(geometry="mesh", mesh=str(tmp_path / f"s.{suffix}"), scale=12.0, t_end=10.0)
+        res[suffix] = run_scene(cfg, tmp_path / suffix)
+    obj, stl = res["obj"], res["stl"]
+    assert obj.state.grid.num_vertices == stl.state.grid.num_vertices
+    # the STL's float32 coordinates (6e-8 relative) are all that differs: energies
+    # agree to far better than the runs' own tolerance (1e-4)
+    assert stl.summary["energy"] == pytest.approx(obj.summary["energy"], rel=1e-4)
+    out = tmp_path / "obj"
+    entries = mesh_io.read_pvd(out / "field.pvd")
+    times = [t for t, _ in entries]
+    assert len(entries) >= 2 and times == sorted(times) and times[0] == 0.0
+    last = meshio.read(out / entries[-1][1])
+    assert set(last.point_data) >= {"u", "H", "K", "vertices_per_wavelength"}
+    assert float(np.ravel(last.field_data["H_sign"])[0]) == -1.0
+    first = meshio.read(out / entries[0][1])
+    assert not np.allclose(first.point_data["u"], last.point_data["u"])

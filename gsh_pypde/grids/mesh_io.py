@@ -119,16 +119,30 @@ def write_mesh(
     meshio = _meshio()
     data = {k: np.asarray(v, dtype=float) for k, v in (point_data or {}).items()}
     mesh = meshio.Mesh(
-        np.asarray(vertices, float),
-        [("triangle", np.asarray(faces))],
-        point_data=data,
-        field_data=dict(field_data or {}),
+        np.asarray(vertices, float), [("triangle", np.asarray(faces))], point_data=data
     )
     path = Path(path)
     kwargs: dict[str, Any] = {}
     if path.suffix.lower() == ".ply":
         kwargs["binary"] = True
     meshio.write(path, mesh, **kwargs)
+    if field_data and path.suffix.lower() == ".vtu":
+        _add_vtu_field_data(path, field_data)
+
+
+def _add_vtu_field_data(path: Path, field_data: dict[str, Any]) -> None:
+    """Insert ``<FieldData>`` (ASCII arrays) into a VTU file (meshio 5.3 reads but does
+    not write VTU field data)."""
+    arrays = "".join(
+        f'<DataArray type="Float64" Name="{name}" NumberOfTuples="{np.size(v)}" '
+        f'format="ascii">{" ".join(repr(float(x)) for x in np.ravel(v))}</DataArray>'
+        for name, v in field_data.items()
+    )
+    text = path.read_bytes()
+    tag = b"<UnstructuredGrid>"
+    if tag not in text:
+        raise ValueError(f"{str(path)!r} is no VTU UnstructuredGrid: cannot add field data")
+    path.write_bytes(text.replace(tag, tag + f"<FieldData>{arrays}</FieldData>".encode(), 1))
 
 
 def write_fields(path: str | Path, grid, fields, *, extra: dict[str, Any] | None = None) -> None:
