@@ -830,3 +830,24 @@ def test_vtu_states_the_sign_of_H_and_maps_the_local_resolution(tmp_path):
     np.testing.assert_allclose(
         back.point_data["vertices_per_wavelength"], 9.0 / grid.local_edge_lengths
     )
+
+
+def test_slivers_and_obtuse_faces_are_reported():
+    """A face split by a vertex just inside one of its edges leaves a sliver of about
+    1e-5 of the mean area with an angle near 180 degrees: counted and warned."""
+    grid = gm.icosphere(30.0, wavelength=FIG_S1_LAMBDA, vertices_per_wavelength=8.0)
+    v, f = grid.vertices, grid.faces
+    a, b, c = v[f[0]]
+    p = 0.5 * (a + b) + 2e-5 * (c - 0.5 * (a + b))
+    verts = np.concatenate([v, [p]])
+    k = len(v)
+    faces = np.concatenate(
+        [f[1:], [[f[0, 0], f[0, 1], k], [f[0, 1], f[0, 2], k], [f[0, 2], f[0, 0], k]]]
+    )
+    bad = gm.MeshGrid(verts, faces)
+    q = bad.face_quality()
+    assert q["slivers"] == 1 and q["obtuse"] == 1 and q["max_angle"] > 179.0, q
+    assert q["min_area_ratio"] < 1e-4
+    assert gm.MeshGrid(v, f).face_quality()["slivers"] == 0  # icosphere angles 54-72 deg
+    with pytest.warns(UserWarning, match="1 sliver faces .* 1 very obtuse"):
+        mesh_resolution_of(bad)
