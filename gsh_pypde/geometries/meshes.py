@@ -237,6 +237,6 @@ class MeshFile(MeshGeometry):
             ) from None
         what = f"the mesh {str(path)!r} (lengths x {scale:g})"
         why = f"the file's mesh, scaled by {scale:g}" + (
-            f", refined {options.refine} times" if options.refine else ""
+            f", subdivided {options.refine} x (edges halved each time)" if options.refine else ""
         )
         return Built(grid, mesh_description(grid, what), mesh_resolution(grid, params, why))

@@ -19,6 +19,8 @@ patch, sphere, py-pde's SphericalSymGrid, torus, spheroid, triangle meshes), run
 ``field.vtu``
     on a mesh, when meshio is installed: the mesh with u and the mean and Gaussian
     curvature H, K as vertex data, for ParaView;
+``field.pvd`` and ``series/``
+    on a mesh, when meshio is installed: a ParaView time series of VTU files;
 ``checkpoint.h5`` and ``config.json``
     the last stored state (with the step controller's state); running the same
     configuration into the same directory resumes from it (a longer ``t_end`` extends a
@@ -720,9 +722,10 @@ def _summary(config, params, eq, evo, model, resolution, warns, t_start, wall0, 
 
 
 def _vtu_series(out: Path, grid: Any, wavelength: float, t_start: float, t_end: float):
-    """A tracker writing ``series/field_NNNN.vtu`` (u, H, K, the local resolution) at 51
-    times over the run and ``field.pvd``, the ParaView time series of them (a resumed
-    run keeps the entries before its start)."""
+    """A tracker writing ``series/field_NNNN.vtu`` (u, H, K, the local resolution) at 26
+    times over the run (every other checkpoint time: no extra stops of the solver) and
+    ``field.pvd``, the ParaView time series of them (a resumed run keeps the entries
+    before its start)."""
     folder = out / "series"
     folder.mkdir(exist_ok=True)
     entries = [e for e in mesh_io.read_pvd(out / "field.pvd") if e[0] < t_start]
@@ -737,7 +740,7 @@ def _vtu_series(out: Path, grid: Any, wavelength: float, t_start: float, t_end: 
         entries.append((t, name))
         mesh_io.write_pvd(out / "field.pvd", entries)
 
-    return CallbackTracker(write, interrupts=AnchoredInterrupts(t_end / 50))
+    return CallbackTracker(write, interrupts=AnchoredInterrupts(t_end / 25))
 
 
 def _write_vtu(state: Any, path: Path) -> bool:
