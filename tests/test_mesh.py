@@ -851,3 +851,18 @@ def test_slivers_and_obtuse_faces_are_reported():
     assert gm.MeshGrid(v, f).face_quality()["slivers"] == 0  # icosphere angles 54-72 deg
     with pytest.warns(UserWarning, match="1 sliver faces .* 1 very obtuse"):
         mesh_resolution_of(bad)
+
+
+def test_supplied_curvature_of_the_other_sign_and_tiny_fit_radii_are_refused():
+    """H with ParaView's sign (+1/R on a sphere) is refused naming the convention; a fit
+    radius holding too few vertices is refused instead of a singular fit."""
+    clean, noisy = jittered_sphere()
+    n, R = clean.num_vertices, 30.0
+    flipped = gm.MeshGrid(
+        noisy, clean.faces, supplied={"H": np.full(n, 1 / R), "K": np.full(n, 1 / R**2)}
+    )
+    with pytest.raises(ValueError, match="opposite sign .*negate"):
+        flipped.curvature_invariants()
+    tiny = gm.MeshGrid(noisy, clean.faces, fit_radius=0.5 * clean.mean_edge_length)
+    with pytest.raises(ValueError, match="fit radius .* need >= 12"):
+        tiny.curvature_invariants()

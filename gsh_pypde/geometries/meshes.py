@@ -194,7 +194,7 @@ class MeshFileOptions(GeometryOptions):
         help="estimate the curvature by fits over this radius in wavelengths (smoothing a "
         f"noisy mesh; e.g. {CURVATURE_RADIUS:g}) instead of each vertex's 2-ring",
         kind="float",
-        minimum=0.05,
+        minimum=0.25,
         metavar="W",
     )
 

@@ -336,9 +336,12 @@ class MeshGrid(KeyedIdentity, GridBase):
             "weld": weld,
             "refine": refine,
         }
-        return cls(
+        grid = cls(
             verts, faces, source=source, lumping=lumping, fit_radius=fit_radius, supplied=supplied
         )
+        if supplied is not None:
+            _ = grid.curvature  # checks the sign of the file's H now, not in a run
+        return grid
 
     # -- identity and storage -----------------------------------------------------------
 
@@ -647,6 +650,7 @@ class MeshGrid(KeyedIdentity, GridBase):
             curv = self._quadric[0]
         elif self.curvature_method == "supplied":
             fit, normals = self._quadric
+            _check_supplied_sign(self.supplied["H"], fit, self.vertex_weights)
             curv = geo.with_invariants(fit, normals, self.supplied["H"], self.supplied["K"])
         else:
             curv = geo.estimate_curvature(
@@ -869,6 +873,17 @@ def _checked_supplied(supplied: dict[str, Any] | None, n: int) -> dict[str, Any]
         arr.flags.writeable = False
         out[name] = arr
     return out
+
+
+def _check_supplied_sign(H, fit: NDArray[np.float64], weights: NDArray[np.float64]) -> None:
+    """Refuse supplied H whose sign is opposite to the fitted surface's on average."""
+    fitted = 0.5 * np.einsum("nii->n", fit)
+    if float(np.dot(weights, H * fitted)) < 0:
+        raise ValueError(
+            "the supplied H has the opposite sign of the surface's mean curvature: here "
+            "H = -1/R on a sphere (outward normals), ParaView's and pyvista's curvature "
+            "filters give +1/R; negate the point data H"
+        )
 
 
 def _welded(verts, faces, data: dict[str, Any], tol: float, name: str):

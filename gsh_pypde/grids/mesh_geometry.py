@@ -449,6 +449,10 @@ def _fit_height(d, i, normals, weights=None):
 #: vertices per chunk of the fits and averages over a ball (bounds their memory)
 BALL_CHUNK = 20_000
 
+#: fewest vertices (the centre included) in a ball fit of the 6 coefficients of a
+#: quadric with a constant term: twice as many, so the fit is overdetermined and smooths
+MIN_FIT_POINTS = 12
+
 
 def ball_neighbours(verts: NDArray[np.float64], normals: NDArray[np.float64], radius: float):
     """Yield ``(start, stop, i, j)`` by chunks of :data:`BALL_CHUNK` vertices: every vertex
@@ -494,6 +498,14 @@ def _quadric_coefficients(verts, tri, normals, iterations, radius):
     else:
         chunks = []
         for start, stop, i, j in ball_neighbours(verts, normals, radius):
+            count = np.bincount(i, minlength=stop - start)
+            if count.min() < MIN_FIT_POINTS:
+                bad = start + int(np.argmin(count))
+                raise ValueError(
+                    f"the curvature fit radius {radius:.4g} holds {int(count.min())} vertices "
+                    f"around vertex {bad}, need >= {MIN_FIT_POINTS}: use a larger radius "
+                    "(at least about two edge lengths)"
+                )
             r2 = np.sum((verts[j] - verts[start + i]) ** 2, axis=1) / radius**2
             chunks.append((start, stop, i, j, 1.0 - r2))  # weights falling to 0 at r
     t1, t2 = np.empty_like(verts), np.empty_like(verts)
@@ -712,6 +724,7 @@ def spatial_noise(points: NDArray[np.float64], spacing: float, seed: int) -> NDA
 
 __all__ = [
     "BALL_CHUNK",
+    "MIN_FIT_POINTS",
     "DEGENERATE_AREA",
     "ball_average",
     "ball_neighbours",
