@@ -588,3 +588,20 @@ def test_stl_and_obj_of_one_surface_run_alike_and_write_a_paraview_series(tmp_pa
     assert float(np.ravel(last.field_data["H_sign"])[0]) == -1.0
     first = meshio.read(out / entries[0][1])
     assert not np.allclose(first.point_data["u"], last.point_data["u"])
+
+
+def test_a_mesh_smaller_than_a_wavelength_hints_at_scale_and_refining_is_capped(tmp_path):
+    """A unit sphere read without --scale (a file in other units): warned with the hint
+    to give --scale; a refinement past MAX_REFINED_VERTICES is refused in one line."""
+    meshio = pytest.importorskip("meshio", reason="mesh files need the [mesh] extra")
+    from gsh_pypde.geometries import make_grid
+
+    sphere = gm.icosphere(1.0, frequency=30)  # 9002 vertices
+    path = tmp_path / "unit.obj"
+    meshio.write(path, meshio.Mesh(sphere.vertices, [("triangle", sphere.faces)]))
+    params = GSHParameters.from_coefficients(gamma0=-0.08, a=0.015, c=0.0095, nu=0.5)
+    with pytest.warns(UserWarning, match=r"radius 1(\.0+)? h, less than one wavelength .*--scale"):
+        make_grid(params, "mesh", mesh=str(path))
+    with pytest.raises(ValueError, match="refine = 4 would make about 2,304,512 vertices") as info:
+        make_grid(params, "mesh", mesh=str(path), scale=12.0, refine=4)
+    assert "\n" not in str(info.value)

@@ -27,6 +27,7 @@ surface.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 from ..grids import mesh as mesh_grids
@@ -235,8 +236,24 @@ class MeshFile(MeshGeometry):
                 f"{path}: {err}; refine it (--refine 1 halves every edge), or give a smaller "
                 "--scale if its lengths are not in units of the film thickness"
             ) from None
+        _warn_small(grid, params.wavelength, scale)
         what = f"the mesh {str(path)!r} (lengths x {scale:g})"
         why = f"the file's mesh, scaled by {scale:g}" + (
             f", subdivided {options.refine} x (edges halved each time)" if options.refine else ""
         )
         return Built(grid, mesh_description(grid, what), mesh_resolution(grid, params, why))
+
+
+def _warn_small(grid, wavelength: float, scale: float) -> None:
+    """Warn when the surface is too small for a wavelength: its lengths are likely in
+    other units than the film thickness (a mesh in mm, say)."""
+    radius = math.sqrt(grid.volume / (4.0 * math.pi))
+    if radius < wavelength:
+        warnings.warn(
+            f"the mesh is small: its area is that of a sphere of radius {radius:.3g} h, "
+            f"less than one wavelength ({wavelength:.4g} h), so no wrinkles fit; if the "
+            f"file's lengths are not in units of the film thickness, give --scale (now "
+            f"{scale:g}), the film thicknesses per file unit (e.g. 10 for a file in mm and "
+            "h = 0.1 mm)",
+            stacklevel=3,
+        )

@@ -108,6 +108,10 @@ MIN_LOCAL_VERTICES_PER_WAVELENGTH = 7.2
 #: capsule 7.60, torus 7.66, spheroid 7.64).
 MIN_VERTICES_PER_WAVELENGTH = 6.0
 
+#: Most vertices a refinement (``MeshGrid.from_file(refine=...)``) may make: a run's
+#: set-up took 8 minutes at 300,000 vertices, so several million would not be usable.
+MAX_REFINED_VERTICES = 2_000_000
+
 #: Smallest angle (degrees) below which a face counts as a sliver, and largest above
 #: which it counts as very obtuse (both reported; the cotangent weights of the
 #: stiffness grow as 1/angle there: a sliver of area 1e-5 of the mean raised the
@@ -125,6 +129,8 @@ SLIVER_ANGLE, OBTUSE_ANGLE = 5.0, 160.0
 MAX_H_SCATTER, MAX_K_SCATTER, MAX_K_FLIPS = 0.05, 0.10, 0.01
 
 #: Radius, in wavelengths, of the ball over which the curvature quality averages H, K
+#: (at most 4 mean edges, so a finely meshed or small surface costs no more than one
+#: at 8 vertices per wavelength)
 QUALITY_RADIUS = 0.5
 
 #: Largest compressed size of vertex arrays kept inside ``MeshGrid.state`` (bytes).
@@ -326,6 +332,11 @@ class MeshGrid(KeyedIdentity, GridBase):
         path = Path(path).resolve()
         verts, faces, data = mesh_io.read_mesh_data(path)
         verts, faces, supplied = _welded(verts * scale_f, faces, data, weld, path.name)
+        if refine and len(verts) * 4**refine > MAX_REFINED_VERTICES:
+            raise ValueError(
+                f"refine = {refine} would make about {len(verts) * 4**refine:,} vertices from "
+                f"{len(verts):,}; at most {MAX_REFINED_VERTICES:,} are allowed: refine less"
+            )
         for _ in range(refine):
             verts, faces, supplied = _refined(verts, faces, supplied, fit_radius)
         source = {
@@ -567,15 +578,16 @@ class MeshGrid(KeyedIdentity, GridBase):
 
     def curvature_quality(self, wavelength: float) -> dict[str, Any]:
         r"""How noisy the vertex curvature is: the scatter of H and K about their
-        area-weighted average over a ball of :data:`QUALITY_RADIUS` wavelengths (the
-        smoothed surface), relative to the RMS curvature of the average,
+        area-weighted average over a ball of :data:`QUALITY_RADIUS` wavelengths, at most
+        4 mean edges (about 60 vertices; the smoothed surface), relative to the RMS
+        curvature of the average,
         :math:`s^2 = \langle(k_1^2 + k_2^2)/2\rangle = \langle 2\bar H^2 - \bar K\rangle`
         (at least :math:`\langle\bar H^2\rangle`: noise inflates the averaged K), and to
         :math:`s^2`, and the share of the area where K has the opposite sign of its
         average (only where that average exceeds 10 % of :math:`s^2`)."""
         inv = self.curvature_invariants()
         values = np.stack([inv["H"], inv["K"]], axis=1)
-        radius = QUALITY_RADIUS * float(wavelength)
+        radius = min(QUALITY_RADIUS * float(wavelength), 4.0 * self.mean_edge_length)
         avg = geo.ball_average(
             self.vertices, self.vertex_normals, values, self.vertex_weights, radius
         )
@@ -1088,7 +1100,15 @@ __all__ = [
     "MeshBasis",
     "CURVATURE_METHODS",
     "INLINE_STATE_BYTES",
+    "MAX_H_SCATTER",
+    "MAX_K_FLIPS",
+    "MAX_K_SCATTER",
+    "MAX_REFINED_VERTICES",
+    "MIN_LOCAL_VERTICES_PER_WAVELENGTH",
     "MIN_VERTICES_PER_WAVELENGTH",
+    "OBTUSE_ANGLE",
+    "QUALITY_RADIUS",
+    "SLIVER_ANGLE",
     "MeshCoordinates",
     "MeshGrid",
     "OPERATORS",
