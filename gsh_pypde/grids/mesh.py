@@ -21,11 +21,18 @@ tensors into the face plane and averages them (exactly :math:`-P_f/R` on a spher
 
 Shapes: :func:`icosphere`, :func:`ellipsoid` (spheroid when two axes agree),
 :func:`torus`, :func:`capsule` with analytic curvature, and :func:`from_file` for OBJ,
-STL, PLY and the other formats meshio reads, with estimated curvature. Resolution:
-:meth:`MeshGrid.vertices_per_wavelength` is the wavelength over the mean edge length;
-:meth:`MeshGrid.check_resolution` rejects meshes below
-:data:`MIN_VERTICES_PER_WAVELENGTH` (measured from the Laplacian eigenvalue error: see
-the constant).
+STL, PLY and the other formats meshio reads, with estimated curvature (or the file's
+point data H, K), coincident vertices welded and optional subdivision. Resolution:
+:meth:`MeshGrid.vertices_per_wavelength` is the wavelength over the mean edge length,
+:meth:`MeshGrid.local_vertices_per_wavelength` the same at each vertex over its
+2-ring; :meth:`MeshGrid.check_resolution` rejects meshes whose coarsest region has fewer
+than :data:`MIN_LOCAL_VERTICES_PER_WAVELENGTH` (chosen from SI Fig. S1: see the
+constant). Quality: :meth:`MeshGrid.face_quality` (slivers, obtuse faces) and
+:meth:`MeshGrid.curvature_quality` (scatter of H and K, K sign flips).
+
+Sign of H: :math:`\mathcal H = \mathrm{tr}\,\mathsf b/2` is -1/R on a sphere (outward
+normals, the paper's convention), the opposite of ParaView's and pyvista's curvature
+filters; VTU files written here carry the field data ``H_sign = -1``.
 
 Storage: py-pde writes ``grid.state`` as one JSON attribute of every stored field, and
 also prints it in ``repr`` and compares it when it caches compiled right-hand sides, so

@@ -20,6 +20,11 @@ mass :math:`M_{ij} = \int\phi_i\phi_j`, and lumped vertex weights :math:`m_i`, s
 corner areas (:func:`corner_areas`): mixed Voronoi areas (default) or the barycentric
 :math:`A_f/3` (the row sums of M).
 
+Repair and refinement: :func:`weld_vertices` merges coincident (or close) vertices of
+triangle soups, :func:`subdivide` splits every face in four with the new vertices on
+PN-triangle cubics. Quality: :func:`face_angles`, :func:`local_edge_length`. Noise that
+depends on the position only: :func:`spatial_noise`.
+
 Curvature: the tensor :math:`\mathsf b = -\nabla_s n` in embedding coordinates (see
 :mod:`.mesh_shapes`) at the vertices, analytic or estimated, by
 :func:`estimate_curvature_quadric` (a quadric height function fitted to each vertex's

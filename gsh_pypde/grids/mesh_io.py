@@ -3,11 +3,14 @@
 Reading uses meshio (``pip install gsh-pypde[mesh]``), which knows OBJ, STL, PLY, OFF,
 VTK/VTU, Gmsh and many more; only triangle cells are used (quads are split in two along
 a diagonal), other cell types (lines, vertices, tetrahedra) are ignored. STL files store
-every triangle's corners separately; meshio merges corners with identical coordinates.
+every triangle's corners separately (a triangle soup): :meth:`~.mesh.MeshGrid.from_file`
+welds them (:func:`~.mesh_geometry.weld_vertices`). Point data with one value per point
+are read along (:func:`read_mesh_data`).
 
 Writing: :func:`write_fields` stores the mesh with one value per vertex for each field,
-as VTU (XML VTK, opened by ParaView and VisIt) or any other format meshio writes with
-point data (PLY keeps vertex data too).
+as VTU (XML VTK, opened by ParaView and VisIt; with the field data ``H_sign``) or any
+other format meshio writes with point data (PLY keeps vertex data too);
+:func:`write_pvd` writes a ParaView time series of VTU files.
 """
 
 from __future__ import annotations
