@@ -22,7 +22,7 @@ import gsh_pypde.solvers  # noqa: F401  (registers the "spectral_etd" solver)
 from gsh_pypde import GSHParameters, plotting
 from gsh_pypde.cli import main
 from gsh_pypde.grids import Torus as RevolutionTorus
-from gsh_pypde.grids import grid_for_wavelength
+from gsh_pypde.grids import grid_for_wavelength, mesh_io
 from gsh_pypde.grids import mesh as gm
 from gsh_pypde.grids.mesh_shapes import geodesic_sphere
 from gsh_pypde.morphology import LABELS, analyze, mesh_morphology, regional_morphology
@@ -201,6 +201,15 @@ def test_resumed_mesh_run_matches_a_straight_run(tmp_path):
     resumed = run_scene(RunConfig(**cfg, t_end=40.0), tmp_path / "b")
     assert resumed.summary["t_start"] == pytest.approx(20.0)
     np.testing.assert_allclose(resumed.state.data, straight.state.data, rtol=0, atol=1e-10)
+    if mesh_io.meshio_available():  # the ParaView series goes on over both legs
+        import meshio
+
+        times = [t for t, _ in mesh_io.read_pvd(tmp_path / "b" / "field.pvd")]
+        assert times[0] == 0.0 and times[-1] == pytest.approx(40.0)
+        assert np.all(np.diff(times) > 0) and any(t < 20.0 for t in times[1:])
+        name = mesh_io.read_pvd(tmp_path / "b" / "field.pvd")[-1][1]
+        last = meshio.read(tmp_path / "b" / name).point_data["u"]
+        np.testing.assert_allclose(last, straight.state.data, rtol=0, atol=1e-10)
     with pytest.raises(ValueError, match="other settings"):
         run_scene(RunConfig(**{**cfg, "axes": (12.0, 12.0, 19.0)}, t_end=40.0), tmp_path / "b")
 
@@ -562,8 +571,6 @@ def test_stl_and_obj_of_one_surface_run_alike_and_write_a_paraview_series(tmp_pa
     of every triangle, welded on reading, another order): the same start and the same
     run; each run writes field.pvd, a time series of VTU files meshio reads back."""
     meshio = pytest.importorskip("meshio", reason="mesh files need the [mesh] extra")
-    from gsh_pypde.grids import mesh_io
-
     sphere = gm.icosphere(1.0, frequency=16)
     meshio.write(tmp_path / "s.obj", meshio.Mesh(sphere.vertices, [("triangle", sphere.faces)]))
     rev = sphere.faces[::-1]  # another face order: STL corners come in it
@@ -605,3 +612,25 @@ def test_a_mesh_smaller_than_a_wavelength_hints_at_scale_and_refining_is_capped(
     with pytest.raises(ValueError, match="refine = 4 would make about 2,304,512 vertices") as info:
         make_grid(params, "mesh", mesh=str(path), scale=12.0, refine=4)
     assert "\n" not in str(info.value)
+
+
+def test_a_noisy_file_mesh_run_reports_its_curvature_quality(tmp_path):
+    """The run summary of a noisy sphere file carries the curvature quality and the
+    warning naming the measure; with --curvature-radius the warning is gone."""
+    meshio = pytest.importorskip("meshio", reason="mesh files need the [mesh] extra")
+    clean = gm.icosphere(20.0, wavelength=LAM, vertices_per_wavelength=8.0)
+    rng = np.random.default_rng(0)
+    dr = 0.05 * clean.mean_edge_length * rng.normal(size=(clean.num_vertices, 1))
+    path = tmp_path / "noisy.ply"
+    meshio.write(path, meshio.Mesh(clean.vertices * (1 + dr / 20.0), [("triangle", clean.faces)]))
+    runs = {}
+    for name, extra in (("raw", {}), ("smooth", {"curvature_radius": 0.75})):
+        cfg = RunConfig(geometry="mesh", mesh=str(path), t_end=1.0, **extra)
+        runs[name] = run_scene(cfg, tmp_path / name).summary
+    raw, smooth = runs["raw"], runs["smooth"]
+    assert any("noisy curvature" in w and "scatter of H" in w for w in raw["warnings"])
+    assert not any("noisy curvature" in w for w in smooth["warnings"])
+    # 0.05 mean edges of jitter on R 20 (edges 1.13 h): the 2-ring fits scatter H far
+    # beyond the 5 % bound; over 0.75 wavelengths well within it
+    assert raw["resolution"]["curvature_quality"]["H_scatter"] > 0.5
+    assert smooth["resolution"]["curvature_quality"]["H_scatter"] < gm.MAX_H_SCATTER
