@@ -98,7 +98,10 @@ _logger = logging.getLogger(__name__)
 #: (mean edge) forms inward hexagons as the spectral sphere does (790 dimples against
 #: 835, tests/test_mesh_workflow.py), one at 6 a hybrid (696 dimples, 40 % six-fold).
 #: The coarsest region of the 8 icosphere has 7.29 vertices per wavelength (the 6
-#: one: 5.49; icosphere edges vary by 7 %), so the floor is 7.2; 7 was not measured.
+#: one: 5.49; icosphere edges vary by 7 %), so the floor is 7.2; 7 was not measured at
+#: R/h = 80 (a run of minutes here). At R/h = 40 the same scene does not discriminate:
+#: hexagons at 6, 7 and 8 alike (237, 234, 232 dimples against 234 on the spectral
+#: sphere, seed 1, t = 3000).
 #: The eigenvalue error of the Laplacian at the wavenumber is 2.4 / vpw^2 relative
 #: (``benchmarks/mesh_ops.py --resolution``): 3.8 % at 8, 6.7 % at 6.
 MIN_LOCAL_VERTICES_PER_WAVELENGTH = 7.2
