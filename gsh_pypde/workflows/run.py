@@ -19,6 +19,8 @@ patch, sphere, py-pde's SphericalSymGrid, torus, spheroid, triangle meshes), run
 ``field.vtu``
     on a mesh, when meshio is installed: the mesh with u and the mean and Gaussian
     curvature H, K as vertex data, for ParaView;
+``field.pvd`` and ``series/``
+    on a mesh, when meshio is installed: a ParaView time series of VTU files;
 ``checkpoint.h5`` and ``config.json``
     the last stored state (with the step controller's state and the run's totals of
     steps, wall time and legs), written every ``t_end / 50`` of simulated time and every
@@ -64,6 +66,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pde.trackers import CallbackTracker
 from pde.trackers.base import TrackerBase
 
 from .. import plotting
@@ -593,6 +596,18 @@ def run_scene(
         return _run(config, out_dir, built, progress, monitor, trackers)
 
 
+def _solver_options(config: RunConfig) -> SolverOptions:
+    """The time stepping of a run: its explicit settings, else the accuracy preset's."""
+    num = config.settings()
+    return SolverOptions(
+        tolerance=num["tolerance"],
+        dt=config.dt,
+        scheme=num["scheme"],
+        dealias=num["dealias"],
+        threads=config.threads,
+    )
+
+
 def _run(config, out_dir, built, progress, monitor, trackers) -> RunResult:
     """:func:`run_scene` after the checks, holding the output directory."""
     params, grid, model, resolution, warns, notes = built
@@ -606,20 +621,15 @@ def _run(config, out_dir, built, progress, monitor, trackers) -> RunResult:
     if done is not None:  # run again after it finished: its files stay as they are
         _logger.info("already finished at t = %g: nothing to do (files kept)", t_start)
         return RunResult(status=done["status"], t=t_start, state=state, summary=done, out=out_dir)
-    num = config.settings()
-    options = SolverOptions(
-        tolerance=num["tolerance"],
-        dt=config.dt,
-        scheme=num["scheme"],
-        dealias=num["dealias"],
-        threads=config.threads,
-    )
+    options = _solver_options(config)
     t_end = config.end_time
     last_row = previous[-1]["t"] if previous else None
     energy = EnergyTracker(eq, interrupts=AnchoredInterrupts(t_end / 200, recorded_until=last_row))
     extra = _extra_trackers(trackers, eq)
     trackers = [energy, *extra]
     solver: list[Any] = []  # filled by evolve: checkpoints save its step controller
+    if out_dir is not None and isinstance(grid, MeshGrid) and mesh_io.meshio_available():
+        trackers.append(_vtu_series(out_dir, grid, params.wavelength, t_start, t_end))
     wall0 = time.perf_counter()
     checkpoints = None
     if out_dir is not None:
@@ -664,7 +674,9 @@ def _run(config, out_dir, built, progress, monitor, trackers) -> RunResult:
         else:
             _logger.info("already at t = %g >= t_end = %g: nothing to do", t_start, t_end)
             evo = _nothing_to_do(eq, state, t_start, options, ctrl)
-        summary = _summary(config, params, eq, evo, model, resolution, warns, t_start, wall0, num)
+        summary = _summary(
+            config, params, eq, evo, model, resolution, warns, t_start, wall0, config.settings()
+        )
         _add_earlier_legs(summary, totals, ran=t_start < t_end)
         summary["regime"] = {"in_range": not notes, "notes": notes}
         rows = previous + energy.data
@@ -805,6 +817,28 @@ def _summary(config, params, eq, evo, model, resolution, warns, t_start, wall0, 
         summary["resume"] = "run the same command again to continue from the checkpoint"
         summary["controller_state"] = ctrl
     return jsonable(summary)
+
+
+def _vtu_series(out: Path, grid: Any, wavelength: float, t_start: float, t_end: float):
+    """A tracker writing ``series/field_NNNN.vtu`` (u, H, K, the local resolution) at 26
+    times over the run (every other checkpoint time: no extra stops of the solver) and
+    ``field.pvd``, the ParaView time series of them (a resumed run keeps the entries
+    before its start)."""
+    folder = out / "series"
+    folder.mkdir(exist_ok=True)
+    entries = [e for e in mesh_io.read_pvd(out / "field.pvd") if e[0] < t_start]
+    inv = grid.curvature_invariants()
+
+    def write(field: Any, t: float) -> None:
+        if entries and t <= entries[-1][0]:
+            return
+        name = f"series/field_{len(entries):04d}.vtu"
+        data = {"u": field.data, "H": inv["H"], "K": inv["K"]}
+        grid.write(out / name, data, wavelength=wavelength)
+        entries.append((t, name))
+        mesh_io.write_pvd(out / "field.pvd", entries)
+
+    return CallbackTracker(write, interrupts=AnchoredInterrupts(t_end / 25))
 
 
 def _write_vtu(state: Any, path: Path) -> bool:
