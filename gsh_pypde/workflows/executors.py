@@ -39,9 +39,13 @@ workers with the first three set to 1 by default.
 
 from __future__ import annotations
 
+import collections
 import contextlib
+import logging
+import math
 import multiprocessing
 import os
+import queue
 import signal
 import time
 from collections.abc import Callable, Iterable, Iterator
@@ -77,6 +81,8 @@ SINGLE_THREAD_ENV = {
     "MKL_NUM_THREADS": "1",
     "NUMBA_NUM_THREADS": "1",
 }
+
+_logger = logging.getLogger(__name__)
 
 _DASK_MISSING = (
     "the Dask executor needs dask.distributed: install gsh-pypde[dask] "
@@ -137,6 +143,8 @@ class Executor:
 
     #: Short description for logs, e.g. ``"2 local processes"``.
     description: str = "executor"
+    #: Tasks of the running map on a worker now (at most one per worker thread).
+    running: int = 0
 
     def map_unordered(
         self,
@@ -189,16 +197,18 @@ class LocalExecutor(Executor):
         else:
             yield from self._parallel(func, items, stop)
 
-    @staticmethod
-    def _serial(func, items, stop):
+    def _serial(self, func, items, stop):
         # a task running here polls the process's RunMonitor itself
-        for item in items:
+        for i, item in enumerate(items):
             if stop():
                 return
+            self.running = 1
             try:
                 result = func(item)
             except Exception as err:  # noqa: BLE001 - reported to the caller per task
                 result = err
+            finally:
+                self.running = int(i + 1 < len(items))  # the next starts after the yield
             yield item, result
 
     def _parallel(self, func, items, stop):
@@ -207,8 +217,9 @@ class LocalExecutor(Executor):
         if not items:
             return
         ctx = multiprocessing.get_context("spawn")
+        n = min(self.workers, len(items))
         pool = ProcessPoolExecutor(
-            max_workers=min(self.workers, len(items)),
+            max_workers=n,
             mp_context=ctx,
             initializer=_init_local_worker,
         )
@@ -217,18 +228,22 @@ class LocalExecutor(Executor):
             with _environment(SINGLE_THREAD_ENV):
                 pending = {pool.submit(_single_threaded_call, func, it): it for it in items}
             while pending:
+                self.running = min(len(pending), n)
                 done, _ = wait(pending, timeout=POLL_S, return_when=FIRST_COMPLETED)
                 for fut in done:
                     item = pending.pop(fut)
                     err = fut.exception()
+                    self.running = min(len(pending), n)
                     yield item, (err if err is not None else fut.result())
                 if pending and stop():
                     break
         except BaseException:
+            self.running = 0
             # the consumer stopped early (GeneratorExit) or was interrupted: drop the
             # queued tasks and do not wait for the running ones
             _abandon(pool)
             raise
+        self.running = 0
         if pending:  # stopped: the running tasks are abandoned
             _abandon(pool)
             return
@@ -247,6 +262,25 @@ class DaskExecutor(Executor):
         ImportError: dask.distributed is not installed (install ``gsh-pypde[dask]``).
         ValueError: no scheduler answers at the address (within distributed's connect
             timeout, ``distributed.comm.timeouts.connect``, 30 s by default).
+
+    A lost worker: distributed reschedules the tasks a worker was running when it died
+    on the other workers, and a task that was running on more than
+    ``distributed.scheduler.allowed-failures`` workers that died (a setting of the
+    scheduler, 3 by default; :attr:`allowed_failures`) ends with ``KilledWorker``, which
+    is yielded like any other exception. The scheduler charges such a death to every
+    task *assigned* to the worker, also to those only queued there (dask/distributed
+    issue 5234), so the executor keeps no more tasks on the cluster than it has worker
+    threads (asked at most once a second): a worker that dies is charged with the task
+    it was running only, and a task that keeps killing its workers cannot take its
+    neighbours down with it. A result is released on the cluster as soon as it has
+    been yielded, so a worker that dies later costs no recomputation.
+
+    ``Client.submit(..., retries=N)`` is not used: it reruns a task that *raised*, and
+    the tasks here are deterministic, so a rerun raises the same error.
+
+    A stop (``should_stop``, or the consumer closing the iteration) cancels the tasks on
+    the cluster; a task that a worker is already running runs to its end in the
+    background (distributed cannot interrupt a running task) and its result is dropped.
     """
 
     def __init__(self, client_or_address) -> None:
@@ -274,52 +308,82 @@ class DaskExecutor(Executor):
         self.client.run(set_single_thread_env)
         nthreads = self.client.nthreads()
         self.workers = sum(nthreads.values())
+        #: the scheduler's dashboard (``http://host:port/status``), None without one
+        self.dashboard = _dashboard_link(self.client)
+        #: ``distributed.scheduler.allowed-failures`` of the scheduler (None: unknown)
+        self.allowed_failures = _allowed_failures(self.client)
         self.description = (
             f"Dask cluster at {self.client.scheduler.address} "
-            f"({len(nthreads)} workers, {self.workers} threads)"
+            f"({len(nthreads)} workers, {self.workers} threads, dashboard "
+            f"{self.dashboard or 'none'})"
         )
+        self._seen = (len(nthreads), self.workers)  # workers and threads last logged
+        self._asked, self._threads, self._empty_since = -math.inf, self.workers, None
 
     def map_unordered(self, func, items, should_stop=None):
         items = list(items)
-        if not items:
-            return
         stop = should_stop or (lambda: False)
-        futures = {
-            self.client.submit(_single_threaded_call, func, it, pure=False): i
-            for i, it in enumerate(items)
-        }
-        pending = dict(futures)
-        no_workers_since: float | None = None
+        waiting = collections.deque(range(len(items)))
+        pending: dict[Any, int] = {}  # future -> index: on the cluster, not yet yielded
+        finished: queue.SimpleQueue = queue.SimpleQueue()  # futures whose task ended
         try:
-            while pending:
-                done = [f for f in pending if f.done()]
-                if not done:
-                    if stop():
-                        return
-                    no_workers_since = self._check_workers(no_workers_since, len(pending))
-                    time.sleep(POLL_S)
-                    continue
-                for fut in done:
-                    yield items[pending.pop(fut)], self._outcome(fut)
+            while waiting or pending:
+                threads = self._capacity(len(waiting) + len(pending))
+                while waiting and len(pending) < threads:
+                    fut = self.client.submit(
+                        _single_threaded_call, func, items[i := waiting.popleft()], pure=False
+                    )
+                    fut.add_done_callback(finished.put)
+                    pending[fut] = i
+                self.running = min(len(pending), threads)
+                try:
+                    fut = finished.get(timeout=POLL_S)
+                except queue.Empty:
+                    fut = None
+                if fut is not None and fut in pending:
+                    i = pending.pop(fut)
+                    outcome = self._outcome(fut)
+                    fut.release()  # the workers drop the result now
+                    self.running = min(len(pending), threads)
+                    yield items[i], outcome
+                if stop():
+                    return
         finally:
-            self.client.cancel(list(futures))
+            self.running = 0
+            if pending:
+                self.client.cancel(list(pending))
 
-    def _check_workers(self, since: float | None, waiting: int) -> float | None:
-        """When the cluster has had no workers for :data:`NO_WORKERS_S`: raise."""
+    def _capacity(self, waiting: int) -> int:
+        """Worker threads of the cluster, asked at most once a second; changes are
+        logged. Raises :class:`NoWorkersError` after :data:`NO_WORKERS_S` without any
+        while ``waiting`` tasks wait."""
         now = time.monotonic()
-        if since is not None and now - since < 1.0:
-            return since  # the scheduler is asked at most once a second
-        if self.client.nthreads():
-            return None
-        if since is None:
-            return now
-        if now - since >= NO_WORKERS_S:
+        if now - self._asked < 1.0:
+            return self._threads
+        self._asked = now
+        nthreads = self.client.nthreads()
+        self._threads = sum(nthreads.values())
+        seen = (len(nthreads), self._threads)
+        if seen != self._seen:
+            _logger.warning(
+                "the Dask cluster has %d workers (%d threads) now, had %d (%d): the points "
+                "of a worker that left run again on the others (at most %s times each)",
+                *seen,
+                *self._seen,
+                "allowed-failures" if self.allowed_failures is None else self.allowed_failures,
+            )
+            self._seen = seen
+        if self._threads or not waiting:
+            self._empty_since = None
+        elif self._empty_since is None:
+            self._empty_since = now
+        elif now - self._empty_since >= NO_WORKERS_S:
             raise NoWorkersError(
                 f"the Dask cluster at {self.client.scheduler.address} has had no workers for "
                 f"{NO_WORKERS_S:g} s: {waiting} task(s) cannot run (start workers and run "
                 "the same command again)"
             )
-        return since
+        return self._threads
 
     @staticmethod
     def _outcome(fut: Any) -> Any:
@@ -335,6 +399,26 @@ class DaskExecutor(Executor):
     def close(self) -> None:
         if self._owns_client:
             self.client.close()
+
+
+def _dashboard_link(client: Any) -> str | None:
+    """The scheduler's dashboard address, None when it serves none (no bokeh there)."""
+    try:
+        return client.dashboard_link or None
+    except Exception:  # noqa: BLE001 - KeyError: no dashboard service
+        return None
+
+
+def _allowed_failures(client: Any) -> int | None:
+    """``distributed.scheduler.allowed-failures`` as the scheduler sees it."""
+    import dask.config
+
+    try:
+        return int(
+            client.run_on_scheduler(dask.config.get, "distributed.scheduler.allowed-failures")
+        )
+    except Exception:  # noqa: BLE001 - a scheduler that refuses to run functions
+        return None
 
 
 def make_executor(dask=None, workers: int | None = None) -> Executor:

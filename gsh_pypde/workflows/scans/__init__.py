@@ -116,9 +116,11 @@ and comparisons).
 from __future__ import annotations
 
 import logging
+import math
 import multiprocessing
 import os
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -195,10 +197,13 @@ class ScanResult:
 
 
 class _Progress:
-    """tqdm bar on a terminal, else one log line per finished point."""
+    """Points done, running and failed, and the ETA: a tqdm bar on a terminal (refreshed
+    while points run), else one log line per finished point. The ETA is the points
+    left times the wall time per point recorded in this run."""
 
     def __init__(self, total: int, initial: int, enabled: bool):
-        self.total, self.done, self.failed = total, initial, 0
+        self.total, self.done, self.failed, self.running = total, initial, 0, 0
+        self.initial, self.start, self.shown = initial, time.monotonic(), -math.inf
         self.bar = None
         if enabled and sys.stderr.isatty():
             from tqdm.auto import tqdm
@@ -206,36 +211,66 @@ class _Progress:
             self.bar = tqdm(total=total, initial=initial, desc="scan", unit="point")
         self.enabled = enabled
 
-    def update(self, row: ScanRow) -> None:
+    def eta(self) -> float | None:
+        """Seconds until the last point is recorded; None before the first of this run."""
+        recorded = self.done - self.initial
+        if recorded <= 0:
+            return None
+        return (self.total - self.done) * (time.monotonic() - self.start) / recorded
+
+    def tick(self, running: int) -> None:
+        """Show a new number of running points (at most once a second)."""
+        if self.bar is not None and running != self.running:
+            if time.monotonic() - self.shown >= 1.0:
+                self.running, self.shown = running, time.monotonic()
+                self.bar.set_postfix(running=running, failed=self.failed)
+
+    def update(self, row: ScanRow, running: int) -> None:
         self.done += 1
         self.failed += row.status == "failed"
+        self.running = running
         if self.bar is not None:
             self.bar.update(1)
-            self.bar.set_postfix(failed=self.failed)
+            self.bar.set_postfix(running=running, failed=self.failed)
         elif self.enabled:
-            what = (
-                row.error
-                if row.status == "failed"
-                else f"{row.morphology} ({row.status}, t = {row.t_end:.6g})"
-            )
-            _logger.info(
-                "[%d/%d, failed %d] eta = %g, R/h = %s, Sigma_e = %g: %s, Eq. 3: %s, %.3g s",
-                self.done,
-                self.total,
-                self.failed,
-                row.eta,
-                "surface" if row.R_over_h is None else f"{row.R_over_h:g}",
-                row.sigma_e,
-                what,
-                row.phase_eq3
-                if row.in_range is not False
-                else f"{row.phase_eq3} (outside its range)",
-                row.wall_time_s or 0,
-            )
+            self._log(row)
+
+    def _log(self, row: ScanRow) -> None:
+        what = (
+            row.error
+            if row.status == "failed"
+            else f"{row.morphology} ({row.status}, t = {row.t_end:.6g})"
+        )
+        eta = self.eta()
+        _logger.info(
+            "[%d/%d, running %d, failed %d, ETA %s] eta = %g, R/h = %s, Sigma_e = %g: %s, "
+            "Eq. 3: %s, %.3g s",
+            self.done,
+            self.total,
+            self.running,
+            self.failed,
+            "-" if eta is None else _duration(eta),
+            row.eta,
+            "surface" if row.R_over_h is None else f"{row.R_over_h:g}",
+            row.sigma_e,
+            what,
+            row.phase_eq3 if row.in_range is not False else f"{row.phase_eq3} (outside its range)",
+            row.wall_time_s or 0,
+        )
 
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
+
+
+def _duration(seconds: float) -> str:
+    """``'42 s'``, ``'3 min 20 s'``, ``'2 h 05 min'``."""
+    s = round(seconds)
+    if s < 60:
+        return f"{s} s"
+    if s < 3600:
+        return f"{s // 60} min {s % 60:02d} s"
+    return f"{s // 3600} h {s % 3600 // 60:02d} min"
 
 
 def _record(task: dict[str, Any], result: Any, out: Path) -> ScanRow:
@@ -377,19 +412,22 @@ def _collect(executor, todo, out, rows, outputs, bar, monitor) -> str:
     journal = Journal(out / JOURNAL)
     # module attribute looked up here, so tests can patch run_point
     point_func = globals()["run_point"]
-    results = executor.map_unordered(
-        point_func, todo, should_stop=lambda: monitor.check(0.0) is not None
-    )
+
+    def should_stop() -> bool:  # polled by the executor while points run
+        bar.tick(executor.running)
+        return monitor.check(0.0) is not None
+
+    results = executor.map_unordered(point_func, todo, should_stop=should_stop)
     stopped = False
     try:
         for task, result in results:
             cut = not isinstance(result, BaseException) and result[0].status in STOPPED
-            if not cut:  # a point that ended is kept, also when a stop came meanwhile
+            if not cut and task["key"] not in rows:  # ended: kept, also after a stop
                 row = _record(task, result, out)
                 journal.append(row.to_dict())
                 rows[task["key"]] = row
                 outputs.update()
-                bar.update(row)
+                bar.update(row, executor.running)
             if monitor.check(0.0) or cut:
                 stopped = True
                 break
