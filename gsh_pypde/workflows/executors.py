@@ -326,6 +326,7 @@ class DaskExecutor(Executor):
         waiting = collections.deque(range(len(items)))
         pending: dict[Any, int] = {}  # future -> index: on the cluster, not yet yielded
         finished: queue.SimpleQueue = queue.SimpleQueue()  # futures whose task ended
+        self._asked, self._empty_since = -math.inf, None  # each map waits anew
         try:
             while waiting or pending:
                 threads = self._capacity(len(waiting) + len(pending))
