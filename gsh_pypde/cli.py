@@ -778,6 +778,8 @@ def cmd_scan(args: argparse.Namespace) -> int:
         executor = make_executor(dask=args.dask, workers=args.workers)
     except ImportError as err:  # --dask without the extra: a usage error, one line
         raise ValueError(f"--dask: {err}") from None
+    if args.dask and not args.quiet:  # where to watch the cluster
+        print(f"Dask dashboard: {executor.dashboard or 'none (needs bokeh)'}", file=sys.stderr)
     with executor:
         result = scan(
             spec,
