@@ -48,6 +48,7 @@ import os
 import queue
 import signal
 import time
+import uuid
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
@@ -331,9 +332,10 @@ class DaskExecutor(Executor):
             while waiting or pending:
                 threads = self._capacity(len(waiting) + len(pending))
                 while waiting and len(pending) < threads:
-                    fut = self.client.submit(
-                        _single_threaded_call, func, items[i := waiting.popleft()], pure=False
-                    )
+                    i = waiting.popleft()
+                    # the key names the function on the dashboard; unique: never cached
+                    key = f"{getattr(func, '__name__', 'task')}-{uuid.uuid4().hex}"
+                    fut = self.client.submit(_single_threaded_call, func, items[i], key=key)
                     fut.add_done_callback(finished.put)
                     pending[fut] = i
                 self.running = min(len(pending), threads)
