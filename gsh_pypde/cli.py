@@ -779,7 +779,7 @@ def cmd_scan(args: argparse.Namespace) -> int:
     except ImportError as err:  # --dask without the extra: a usage error, one line
         raise ValueError(f"--dask: {err}") from None
     if args.dask and not args.quiet:  # where to watch the cluster
-        print(f"Dask dashboard: {executor.dashboard or 'none (needs bokeh)'}", file=sys.stderr)
+        print(f"Dask dashboard: {executor.dashboard or 'none'}", file=sys.stderr)
     with executor:
         result = scan(
             spec,

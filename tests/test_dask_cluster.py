@@ -25,6 +25,7 @@ import sys
 import textwrap
 import threading
 import time
+import urllib.request
 from pathlib import Path
 
 import numpy as np
@@ -298,8 +299,9 @@ def test_ctrl_c_of_the_command_then_a_rerun_resumes(cluster, serial, tmp_path):
             proc.wait()
     assert proc.returncode == 130, err
     dashboard = f"http://127.0.0.1:{cl.dashboard_port}/status"
-    has_bokeh = "To start diagnostics web server" not in (cl.tmp / "scheduler.log").read_text()
-    assert f"Dask dashboard: {dashboard if has_bokeh else 'none (needs bokeh)'}" in err
+    assert f"Dask dashboard: {dashboard}" in err
+    with urllib.request.urlopen(dashboard, timeout=30) as page:  # without bokeh: a page
+        assert page.status == 200  # that says to install it
     assert json.loads((out / "summary.json").read_text())["status"] == "interrupted"
     before = {r["key"]: r for r in _journal(out)}
     assert 2 <= len(before) < len(SPEC["sigma_e"])

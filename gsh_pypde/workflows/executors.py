@@ -309,7 +309,8 @@ class DaskExecutor(Executor):
         self.client.run(set_single_thread_env)
         nthreads = self.client.nthreads()
         self.workers = sum(nthreads.values())
-        #: the scheduler's dashboard (``http://host:port/status``), None without one
+        #: the scheduler's dashboard (``http://host:port/status``; its plots need bokeh
+        #: on the scheduler), None when it serves none (``dask scheduler --no-dashboard``)
         self.dashboard = _dashboard_link(self.client)
         #: ``distributed.scheduler.allowed-failures`` of the scheduler (None: unknown)
         self.allowed_failures = _allowed_failures(self.client)
@@ -405,7 +406,7 @@ class DaskExecutor(Executor):
 
 
 def _dashboard_link(client: Any) -> str | None:
-    """The scheduler's dashboard address, None when it serves none (no bokeh there)."""
+    """The scheduler's dashboard address, None when it serves none."""
     try:
         return client.dashboard_link or None
     except Exception:  # noqa: BLE001 - KeyError: no dashboard service
