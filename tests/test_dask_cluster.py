@@ -49,7 +49,7 @@ SPEC = {
     "t_end": 1000.0,
 }
 #: the Sigma_e at which the test hook ends the worker process (as a segfault would)
-POISON = 2.5
+POISON = 1.0
 #: points rescheduled after a lost worker before KilledWorker (default 3: kept small
 #: here, each attempt costs a worker restart of a few seconds)
 ALLOWED_FAILURES = 1
@@ -237,15 +237,19 @@ def test_a_killed_worker_loses_no_point(cluster, serial, tmp_path):
 
 
 def test_a_point_that_kills_its_workers_is_recorded_as_failed(cluster, serial, tmp_path):
+    """Regression: with every point submitted at once, the points queued on a worker
+    that the poisoned point killed were charged with its death too, and one of them
+    ended as KilledWorker beside it (2 runs of 2 before the executor kept no more
+    points on the cluster than worker threads)."""
     cl, client = cluster
     sys.path.insert(0, str(cl.tmp))
     try:
         import scan_hooks
     finally:
         sys.path.remove(str(cl.tmp))
-    # the first four points of SPEC (same indices, so the same seeds), the last poisoned
+    # the first four points of SPEC (same indices, so the same seeds), the first poisoned
     spec = ScanSpec(**{**SPEC, "sigma_e": SPEC["sigma_e"][:4]})
-    assert spec.sigma_e[-1] == POISON
+    assert spec.sigma_e[0] == POISON
     out = tmp_path / "scan"
     mp = pytest.MonkeyPatch()
     mp.setattr(scan_mod, "run_point", scan_hooks.run_point_or_die)  # pickled by name
