@@ -17,6 +17,7 @@ import the same code as the tests.
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import socket
@@ -204,6 +205,22 @@ def _run_in_thread(spec: ScanSpec, out: Path, executor) -> tuple[threading.Threa
     th = threading.Thread(target=target, daemon=True)
     th.start()
     return th, box
+
+
+def test_the_cluster_holds_only_the_results_not_yet_yielded(cluster):
+    """Regression: every future was kept until the map ended, so the workers held every
+    result (a whole field per point) and a worker that died later recomputed its
+    share of points that were already recorded."""
+    cl, client = cluster
+    held = []
+    with DaskExecutor(client) as ex:
+        for _, root in ex.map_unordered(math.sqrt, [float(i) for i in range(16)]):
+            assert isinstance(root, float) and 0 <= ex.running <= 2
+            held.append(sum(map(len, client.has_what().values())))
+    # at most one result per worker thread, and one being released (a scheduler
+    # round trip) each: 4; before, it grew to 16
+    assert max(held) <= 2 * ex.workers
+    assert client.status == "running"  # a client passed in is not closed
 
 
 def test_a_killed_worker_loses_no_point(cluster, serial, tmp_path):
