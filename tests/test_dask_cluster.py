@@ -17,8 +17,10 @@ import the same code as the tests.
 from __future__ import annotations
 
 import json
+import logging
 import math
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -199,8 +201,8 @@ def _assert_same_rows(rows, ref) -> int:
 def _run_in_thread(spec: ScanSpec, out: Path, executor) -> tuple[threading.Thread, dict]:
     box: dict = {}
 
-    def target():
-        box["result"] = scan(spec, out, executor=executor, progress=False)
+    def target():  # progress: one log line per point (no terminal here)
+        box["result"] = scan(spec, out, executor=executor, progress=True)
 
     th = threading.Thread(target=target, daemon=True)
     th.start()
@@ -223,10 +225,11 @@ def test_the_cluster_holds_only_the_results_not_yet_yielded(cluster):
     assert client.status == "running"  # a client passed in is not closed
 
 
-def test_a_killed_worker_loses_no_point(cluster, serial, tmp_path):
+def test_a_killed_worker_loses_no_point(cluster, serial, tmp_path, caplog):
     cl, client = cluster
     spec, out = ScanSpec(**SPEC), tmp_path / "scan"
     rescheduled = _rescheduled(client)
+    caplog.set_level(logging.INFO, logger="gsh_pypde")
     with DaskExecutor(cl.address) as ex:
         assert ex.allowed_failures == ALLOWED_FAILURES and ex.workers == 2
         th, box = _run_in_thread(spec, out, ex)
@@ -249,6 +252,14 @@ def test_a_killed_worker_loses_no_point(cluster, serial, tmp_path):
     assert all(r["status"] in ("finished", "steady") for r in lines)
     assert all((out / r["field"]).is_file() for r in lines)
     _assert_same_rows(res.rows, serial.rows)
+    # the progress: points done, running, failed and the ETA; the lost worker
+    text = caplog.text
+    progress = re.findall(
+        r"\[(\d+)/8, running ([012]), failed 0, ETA (\d+ s|\d+ min \d+ s)\]", text
+    )
+    assert [int(p[0]) for p in progress] == list(range(1, 9))
+    assert progress[-1][1:] == ("0", "0 s") and progress[0][1] in ("1", "2")
+    assert "the Dask cluster has 1 worker(s) with 1 thread(s) now (had 2 with 2)" in text
     cl.add_worker("w3")  # two workers again for the next tests
     client.wait_for_workers(2, timeout=120)
 

@@ -370,8 +370,9 @@ class DaskExecutor(Executor):
         seen = (len(nthreads), self._threads)
         if seen != self._seen:
             _logger.warning(
-                "the Dask cluster has %d workers (%d threads) now, had %d (%d): the points "
-                "of a worker that left run again on the others (at most %s times each)",
+                "the Dask cluster has %d worker(s) with %d thread(s) now (had %d with %d): "
+                "the points of a worker that left run again on the others (at most %s "
+                "times each)",
                 *seen,
                 *self._seen,
                 "allowed-failures" if self.allowed_failures is None else self.allowed_failures,
