@@ -369,13 +369,16 @@ class DaskExecutor(Executor):
         self._threads = sum(nthreads.values())
         seen = (len(nthreads), self._threads)
         if seen != self._seen:
-            _logger.warning(
-                "the Dask cluster has %d worker(s) with %d thread(s) now (had %d with %d): "
-                "the points of a worker that left run again on the others (at most %s "
-                "times each)",
+            lost = seen[0] < self._seen[0]
+            _logger.log(
+                logging.WARNING if lost else logging.INFO,
+                "the Dask cluster has %d worker(s) with %d thread(s) now (had %d with %d)%s",
                 *seen,
                 *self._seen,
-                "allowed-failures" if self.allowed_failures is None else self.allowed_failures,
+                f": the points of a worker that left run again on the others (at most "
+                f"{self.allowed_failures} times each)"
+                if lost and self.allowed_failures is not None
+                else "",
             )
             self._seen = seen
         if self._threads or not waiting:
