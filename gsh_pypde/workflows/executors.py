@@ -329,17 +329,21 @@ class DaskExecutor(Executor):
         pending: dict[Any, int] = {}  # future -> index: on the cluster, not yet yielded
         finished: queue.SimpleQueue = queue.SimpleQueue()  # futures whose task ended
         self._asked, self._empty_since = -math.inf, None  # each map waits anew
+
+        def submit(threads: int) -> None:
+            while waiting and len(pending) < threads:
+                i = waiting.popleft()
+                # the key names the function on the dashboard; unique: never cached
+                key = f"{getattr(func, '__name__', 'task')}-{uuid.uuid4().hex}"
+                fut = self.client.submit(_single_threaded_call, func, items[i], key=key)
+                fut.add_done_callback(finished.put)
+                pending[fut] = i
+            self.running = min(len(pending), threads)
+
         try:
             while waiting or pending:
                 threads = self._capacity(len(waiting) + len(pending))
-                while waiting and len(pending) < threads:
-                    i = waiting.popleft()
-                    # the key names the function on the dashboard; unique: never cached
-                    key = f"{getattr(func, '__name__', 'task')}-{uuid.uuid4().hex}"
-                    fut = self.client.submit(_single_threaded_call, func, items[i], key=key)
-                    fut.add_done_callback(finished.put)
-                    pending[fut] = i
-                self.running = min(len(pending), threads)
+                submit(threads)
                 try:
                     fut = finished.get(timeout=POLL_S)
                 except queue.Empty:
@@ -348,7 +352,7 @@ class DaskExecutor(Executor):
                     i = pending.pop(fut)
                     outcome = self._outcome(fut)
                     fut.release()  # the workers drop the result now
-                    self.running = min(len(pending), threads)
+                    submit(threads)  # the next point runs while this one is recorded
                     yield items[i], outcome
                 if stop():
                     return
