@@ -18,7 +18,9 @@ the same up to last-bit differences of numpy's alignment-dependent SIMD reductio
     serially in the calling process, which is what tests and debuggers want.
 :class:`DaskExecutor`
     tasks on a ``dask.distributed`` cluster, given a ``Client`` or a scheduler address.
-    Needs the optional extra: ``pip install "gsh-pypde[dask]"``.
+    The tasks of a worker that dies run again on the others (a bounded number of
+    times, then ``KilledWorker`` is yielded). Needs the optional extra:
+    ``pip install "gsh-pypde[dask]"``.
 
 Threads: the spectral solver is fastest on one thread per process (measured, see
 ``DESIGN.md``), and several threaded BLAS/FFT pools per core only oversubscribe it.
