@@ -76,14 +76,16 @@ def test_sweep_spec_fuzz(key, value):
 def test_scan_spec_fuzz(key, value):
     """Junk is refused with a message naming the setting (or the geometry it does not
     apply to); what is accepted is stored (sequences as tuples of floats)."""
+    option = key in ("size", "lmax")  # the geometry's options, kept in geometry_options
+    given = {"geometry_options": {key: value}} if option else {key: value}
     try:
-        spec = ScanSpec(**{"R_over_h": [40.0], "sigma_e": [1.0], key: value})
+        spec = ScanSpec(**{"R_over_h": [40.0], "sigma_e": [1.0], **given})
     except ValueError as err:
         assert key in str(err) or "geometry" in str(err), err
     except TypeError as err:  # pragma: no cover
         pytest.fail(f"TypeError instead of ValueError for {key}={value!r}: {err}")
     else:
-        stored = getattr(spec, key)
+        stored = spec.geometry_options.get(key) if option else getattr(spec, key)
         if isinstance(stored, tuple):
             assert stored == tuple(
                 float(v) for v in (value if isinstance(value, list) else [value])

@@ -328,7 +328,7 @@ def test_every_workflow_takes_the_one_lock(tmp_path):
             progress=False,
         ),  # fmt: skip
         "continue": lambda out: run_continuation(
-            ContinuationSpec(scene={"eta": 0.328, "R_over_h": 40}, p_range=(0.8, 1.5)), out
+            ContinuationSpec(scene={"eta": 0.328, "R_over_h": 40}, p_range=(0.5, 1.5)), out
         ),
     }
     for name, call in calls.items():
@@ -459,8 +459,8 @@ def test_a_damaged_file_is_named_with_what_to_do(name, how, t_end, straight, tmp
         run_scene(RunConfig(**{**TINY, "t_end": t_end}), out)
 
 
-SWEEP = {"R_over_h": 80.0, "size": 20.0, "n": 16, "sigma_up": [0.3, 1.0], "sigma_down": [0.3],
-         "t_relax": 40.0, "t_min": 20.0}  # fmt: skip
+SWEEP = {"R_over_h": 80.0, "geometry_options": {"size": 20.0, "n": 16}, "sigma_up": [0.3, 1.0],
+         "sigma_down": [0.3], "t_relax": 40.0, "t_min": 20.0}  # fmt: skip
 
 
 @pytest.fixture(scope="module")

@@ -44,6 +44,7 @@ import os
 import re
 import shutil
 import signal
+import time
 from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -419,6 +420,21 @@ def claim_output_dir(
 LOCK_FILE = ".gsh-pypde.lock"
 
 
+#: how long a refused command waits for the lock's holder to write its PID (it writes
+#: it right after taking the lock; under load that can take a few milliseconds)
+LOCK_PID_WAIT = 0.5
+
+
+def _lock_holder(fd: int) -> str:
+    """The PID recorded in a lock file held by another process ('' if none appears)."""
+    deadline = time.monotonic() + LOCK_PID_WAIT
+    while True:
+        holder = os.pread(fd, 32, 0).decode(errors="replace").strip()
+        if holder.isdigit() or time.monotonic() > deadline:
+            return holder
+        time.sleep(0.01)
+
+
 class DirectoryLock:
     """One writer per output directory: an exclusive ``fcntl.flock`` on ``LOCK_FILE``.
 
@@ -443,7 +459,7 @@ class DirectoryLock:
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
-                holder = os.pread(fd, 32, 0).decode(errors="replace").strip()
+                holder = _lock_holder(fd)
                 os.close(fd)
                 who = f"PID {holder}" if holder.isdigit() else "another process"
                 raise ValueError(
