@@ -523,3 +523,32 @@ def test_a_finished_run_run_again_keeps_its_files(tmp_path, capsys):
     assert files == {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
     again = capsys.readouterr().out.splitlines()[0]
     assert again == first and "steps = None" not in again  # the finished run's own line
+
+
+def test_a_signal_during_the_solver_set_up_stops_at_once(tmp_path, monkeypatch):
+    """Regression: a signal during a long set-up (transform plans, compiled kernels: a
+    minute on large spheres) waited for the first step. It now stops the set-up, the run
+    ends 'interrupted' at its initial time, and a rerun completes it. The set-up is made
+    long here by a hook that sends the signal and then sleeps 30 s."""
+    import os
+    import signal
+    import time
+
+    from gsh_pypde.solvers import SpectralETDSolver
+
+    setup = SpectralETDSolver._setup
+
+    def slow_setup(self, *args, **kwargs):
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(30.0)  # the handler interrupts the sleep
+        return setup(self, *args, **kwargs)
+
+    monkeypatch.setattr(SpectralETDSolver, "_setup", slow_setup)
+    config = RunConfig(eta=0.328, R_over_h=40, sigma_e=1.0, size=20.0, n=16, t_end=20.0)
+    wall0 = time.perf_counter()
+    res = run_scene(config, tmp_path)
+    assert time.perf_counter() - wall0 < 10.0  # not the 30 s of the set-up
+    assert res.status == "interrupted" and res.t == 0.0 and res.exit_code == 130
+    monkeypatch.setattr(SpectralETDSolver, "_setup", setup)
+    again = run_scene(config, tmp_path)
+    assert again.status in ("finished", "steady") and again.t > 0

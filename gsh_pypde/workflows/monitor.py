@@ -34,6 +34,7 @@ __all__ = [
     "PROBE_SECONDS",
     "WARN_SECONDS",
     "RunMonitor",
+    "SetupInterrupted",
     "format_duration",
 ]
 
@@ -79,6 +80,14 @@ def format_duration(seconds: float) -> str:
     return f"{s / 86400:.1f} days"
 
 
+class SetupInterrupted(Exception):
+    """A signal arrived while a solver was being set up (before its first step)."""
+
+    def __init__(self, signum: int):
+        super().__init__(f"{signal.Signals(signum).name} received during the set-up")
+        self.signum = signum
+
+
 class RunMonitor:
     """Signals, wall-time limit, progress bar and cost warning of one run (module doc).
 
@@ -118,6 +127,7 @@ class RunMonitor:
         self._bar: Any = None
         self._last_draw = -math.inf
         self._previous: dict[int, Any] = {}
+        self._in_setup = False
 
     @classmethod
     def active(cls) -> RunMonitor | None:
@@ -158,6 +168,19 @@ class RunMonitor:
         if self.signal == signal.SIGINT and signum == signal.SIGINT:
             raise KeyboardInterrupt  # the second Ctrl-C stops at once
         self.signal = signum
+        if self._in_setup:  # no step to wait for: stop the set-up itself
+            self._in_setup = False
+            raise SetupInterrupted(signum)
+
+    def begin_setup(self) -> None:
+        """The solver's set-up starts (transforms, plans, compiled kernels: seconds to
+        minutes on large grids): a signal until the first step stops it at once, with
+        :class:`SetupInterrupted` (a run catches it and stops at its initial state)."""
+        self._in_setup = self.signal is None
+
+    def end_setup(self) -> None:
+        """The set-up is over (the first step asks :meth:`check`, or it was stopped)."""
+        self._in_setup = False
 
     def request_stop(self, signum: int = signal.SIGINT) -> None:
         """Ask the run to stop at its next step, as a signal would."""
@@ -171,6 +194,7 @@ class RunMonitor:
 
     def check(self, t: float) -> str | None:
         """Why the run must stop now (and set :attr:`status`), or None; updates progress."""
+        self._in_setup = False
         if self.signal is not None:
             name = signal.Signals(self.signal).name
             self.status = "interrupted" if self.signal == signal.SIGINT else "terminated"

@@ -8,6 +8,7 @@ registry :mod:`gsh_pypde.geometries`; :func:`make_grid` is its grid builder.
 from __future__ import annotations
 
 import logging
+import signal
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -39,7 +40,7 @@ from ..solvers import (
 from ..solvers.spectral import SPARSE_DEFAULT_SCHEME
 from ..tools.validation import check_choice, check_int, check_range, check_time_range
 from ..trackers import SteadyStateTracker
-from .monitor import RunMonitor
+from .monitor import RunMonitor, SetupInterrupted
 
 __all__ = [
     "ACCURACY_PRESETS",
@@ -212,6 +213,8 @@ def evolve(
     controller = pypde.Controller(solver, t_range=t_range, tracker=trackers)
     status, message = "finished", ""
     try:
+        if monitor is not None:
+            monitor.begin_setup()  # a signal before the first step stops at once
         final = controller.run(state, dt=dt)
         t = float(controller.info.get("t_final", t_range[1]))
         if monitor is not None and monitor.status is not None:
@@ -226,6 +229,12 @@ def evolve(
     except SimulationInterrupted as err:
         status = monitor.status if monitor is not None and monitor.status else "interrupted"
         message, final, t = str(err), err.state, float(err.t)
+    except SetupInterrupted as err:  # stopped before the first step: the initial state
+        status = "interrupted" if err.signum == signal.SIGINT else "terminated"
+        message, final, t = f"stopped at t = {t_range[0]:g}: {err}", state, t_range[0]
+    finally:
+        if monitor is not None:
+            monitor.end_setup()
     return Evolution(state=final, t=t, status=status, message=message, solver=_info(solver, info))
 
 
