@@ -552,3 +552,27 @@ def test_a_signal_during_the_solver_set_up_stops_at_once(tmp_path, monkeypatch):
     monkeypatch.setattr(SpectralETDSolver, "_setup", setup)
     again = run_scene(config, tmp_path)
     assert again.status in ("finished", "steady") and again.t > 0
+
+
+def test_max_wall_during_the_solver_set_up_stops_it(tmp_path, monkeypatch):
+    """Regression: --max-wall 30 at lmax 1000 stopped after 105 s: the limit was polled
+    at steps only. A timer now ends a set-up that outlasts it (status 'time limit',
+    resumable). The set-up is made long here by a hook that sleeps 30 s."""
+    import time
+
+    from gsh_pypde.solvers import SpectralETDSolver
+
+    setup = SpectralETDSolver._setup
+
+    def slow_setup(self, *args, **kwargs):
+        time.sleep(30.0)  # the timer interrupts the sleep
+        return setup(self, *args, **kwargs)
+
+    monkeypatch.setattr(SpectralETDSolver, "_setup", slow_setup)
+    config = RunConfig(
+        eta=0.328, R_over_h=40, sigma_e=1.0, size=20.0, n=16, t_end=20.0, max_wall=1.0
+    )
+    wall0 = time.perf_counter()
+    res = run_scene(config, tmp_path)
+    assert time.perf_counter() - wall0 < 10.0
+    assert res.status == "time limit" and res.t == 0.0 and res.exit_code == 3

@@ -81,10 +81,14 @@ def format_duration(seconds: float) -> str:
 
 
 class SetupInterrupted(Exception):
-    """A signal arrived while a solver was being set up (before its first step)."""
+    """A signal (or the wall-time limit, SIGALRM) arrived while a solver was being set
+    up, before its first step."""
 
     def __init__(self, signum: int):
-        super().__init__(f"{signal.Signals(signum).name} received during the set-up")
+        what = "the wall-time limit" if signum == signal.SIGALRM else signal.Signals(signum).name
+        super().__init__(
+            f"{what} {'was reached' if signum == signal.SIGALRM else 'received'} during the set-up"
+        )
         self.signum = signum
 
 
@@ -175,12 +179,26 @@ class RunMonitor:
     def begin_setup(self) -> None:
         """The solver's set-up starts (transforms, plans, compiled kernels: seconds to
         minutes on large grids): a signal until the first step stops it at once, with
-        :class:`SetupInterrupted` (a run catches it and stops at its initial state)."""
+        :class:`SetupInterrupted` (a run catches it and stops at its initial state), and
+        so does ``max_wall`` (a timer: no step polls it during the set-up)."""
         self._in_setup = self.signal is None
+        if self._in_setup and self.max_wall is not None and self._previous:
+            left = max(self.max_wall - self.elapsed, 1e-3)
+            self._previous.setdefault(signal.SIGALRM, signal.signal(signal.SIGALRM, self._alarm))
+            signal.setitimer(signal.ITIMER_REAL, left)
 
     def end_setup(self) -> None:
         """The set-up is over (the first step asks :meth:`check`, or it was stopped)."""
         self._in_setup = False
+        if signal.SIGALRM in self._previous:
+            signal.setitimer(signal.ITIMER_REAL, 0.0)
+
+    def _alarm(self, signum: int, frame: Any) -> None:
+        if self._in_setup:
+            self._in_setup = False
+            self.status = "time limit"
+            self.reason = f"the wall-time limit of {format_duration(self.max_wall)} was reached"
+            raise SetupInterrupted(signum)
 
     def request_stop(self, signum: int = signal.SIGINT) -> None:
         """Ask the run to stop at its next step, as a signal would."""
@@ -194,7 +212,8 @@ class RunMonitor:
 
     def check(self, t: float) -> str | None:
         """Why the run must stop now (and set :attr:`status`), or None; updates progress."""
-        self._in_setup = False
+        if self._in_setup:
+            self.end_setup()
         if self.signal is not None:
             name = signal.Signals(self.signal).name
             self.status = "interrupted" if self.signal == signal.SIGINT else "terminated"

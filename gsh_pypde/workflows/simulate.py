@@ -230,7 +230,9 @@ def evolve(
         status = monitor.status if monitor is not None and monitor.status else "interrupted"
         message, final, t = str(err), err.state, float(err.t)
     except SetupInterrupted as err:  # stopped before the first step: the initial state
-        status = "interrupted" if err.signum == signal.SIGINT else "terminated"
+        status = {signal.SIGINT: "interrupted", signal.SIGALRM: "time limit"}.get(
+            err.signum, "terminated"
+        )
         message, final, t = f"stopped at t = {t_range[0]:g}: {err}", state, t_range[0]
     finally:
         if monitor is not None:
