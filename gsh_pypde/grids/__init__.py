@@ -18,6 +18,7 @@ registers every basis and the grids' spectral operators with py-pde.
    ~surfaces.SurfaceGeometry
    ~bases.SpectralBasis
    ~bases.basis_for_grid
+   ~bases.field_extrema
    ~fourier.FourierBasis
    ~sphere_basis.SphereBasis
    ~revolution.RevolutionBasis
@@ -33,6 +34,7 @@ from .bases import (
     DEALIAS_OPTIONS,
     SpectralBasis,
     basis_for_grid,
+    field_extrema,
     parse_dealias,
     register_basis,
     registered_bases,
@@ -95,6 +97,7 @@ __all__ = [
     "capsule",
     "ellipsoid",
     "fft_size",
+    "field_extrema",
     "grid_for_wavelength",
     "grid_view",
     "icosphere",

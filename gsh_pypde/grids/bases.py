@@ -30,6 +30,13 @@ Every basis provides
   products of two (``"3/2"``) or three (``"2"``) retained fields are exact, or ``self``
   for ``"none"``; with ``pad(coeffs, fine)``, ``truncate(coeffs_fine, fine)`` and
   ``project(values_fine, fine)``. ``supported_dealias`` lists the options a basis has.
+* ``extrema(coeffs) -> (u_min, u_max)``: the extremes of the *band-limited field* the
+  coefficients define, not of its samples (sampled stripes at 8 points per wavelength
+  read 0.9914 of their amplitude :math:`U = \max u - \min u`). The default returns the
+  extremes of the values on the grid, exact where the field is linear between the
+  points (P1 elements of a triangulated surface); the Fourier and spherical-harmonic
+  bases search a finer synthesis and refine by Newton iterations on the interpolant.
+  Reported amplitudes go through :func:`field_extrema`.
 * ``symmetry_generators(coeffs) -> [(name, coeffs of the generator)]``: the continuous
   symmetries of the surface that the basis represents exactly, as infinitesimal
   generators acting on a state (translations of a periodic patch :math:`\partial_{x_i}`,
@@ -81,6 +88,7 @@ __all__ = [
     "ProductGrid",
     "SpectralBasis",
     "basis_for_grid",
+    "field_extrema",
     "parse_dealias",
     "register_basis",
     "registered_bases",
@@ -215,6 +223,15 @@ class SpectralBasis(ABC):
     def mean(self, values: np.ndarray) -> float:
         """Domain average of grid values."""
         return self.integrate(values) / self.volume
+
+    def extrema(self, coeffs: np.ndarray) -> tuple[float, float]:
+        """``(min u, max u)`` of the field with these coefficients (module docstring).
+
+        Default: of its values on the grid (``backward``), the exact extremes of a field
+        that is linear between the grid points; bases with a smooth interpolant refine.
+        """
+        u = self.backward(coeffs)
+        return float(np.min(u)), float(np.max(u))
 
     def max_abs_bound(self, coeffs: np.ndarray) -> float:
         """Cheap upper bound of ``max |u|`` from the coefficients (default: exact).
@@ -351,3 +368,22 @@ def basis_for_grid(grid: GridBase) -> SpectralBasis:
         f"grid {type(grid).__name__} has no spectral discretisation (allowed: {names}; "
         "use a py-pde solver on GSHPDE for other grids)"
     )
+
+
+def field_extrema(field: Any) -> tuple[float, float]:
+    """``(u_min, u_max)`` of a py-pde ScalarField as its basis interpolates it.
+
+    The extremes of the band-limited field of the grid's spectral basis
+    (:meth:`SpectralBasis.extrema` of ``basis.forward(field.data)``), so the amplitude
+    :math:`U = u_{max} - u_{min}` does not depend on where the samples fall; the sample
+    extremes for grids without a registered basis. Every reported U, u_min and u_max
+    of the package goes through this function.
+    """
+    data = np.asarray(field.data)
+    if not np.all(np.isfinite(data)):
+        return float(np.min(data)), float(np.max(data))
+    try:
+        basis = basis_for_grid(field.grid)
+    except ValueError:
+        return float(np.min(data)), float(np.max(data))
+    return basis.extrema(basis.forward(data))

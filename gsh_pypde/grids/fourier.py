@@ -39,6 +39,15 @@ def fft_size(n: int) -> int:
         m += 2
 
 
+#: refinement of the search grid of :meth:`FourierBasis.extrema` per axis (4: 32 points
+#: per wavelength at the default 8, so the sampled extremes are within 0.5 % and every
+#: Newton iteration starts in the basin of its extremum)
+UPSAMPLE = 4
+#: candidate extrema refined by Newton iterations at most (the highest local maxima of
+#: the search grid that may hide the global one)
+MAX_CANDIDATES = 16
+
+
 def _retained(n: int) -> tuple[int, int]:
     """Numbers of retained non-negative (p) and negative (q) wavenumbers, |m| < n/2."""
     q = (n - 1) // 2
@@ -156,6 +165,33 @@ class FourierBasis(SpectralBasis):
         # |u(x)| <= sum_k |c_k| (with the rfft multiplicity): no transform needed
         return float(np.sum(self._mult * np.abs(coeffs)))
 
+    def extrema(self, coeffs: np.ndarray) -> tuple[float, float]:
+        r"""``(min u, max u)`` of the trigonometric interpolant, to round-off.
+
+        The field is synthesised on a grid :data:`UPSAMPLE` times finer per axis (zero
+        padding; 2 in 3D); the local maxima of those samples that may hide the global
+        one (within the bound :math:`	frac12|\delta|^2\sum_k|k|^2|c_k|` of the highest,
+        :math:`\delta` half the diagonal of a cell) are refined by Newton iterations on
+        the interpolant, its value, gradient and Hessian summed directly over the
+        retained modes at the candidate (directions of zero curvature, such as along
+        a stripe, are left alone). Likewise for the minima.
+        """
+        factor = UPSAMPLE if len(self.shape) < 3 else 2
+        fine = self._upsampled(factor)
+        v = fine.backward(self.pad(coeffs, fine))
+        modes = _Modes(self, coeffs)
+        h = np.array(fine.lengths) / np.array(fine.shape)
+        u_max = _refined_max(v, modes, h, 1.0)
+        u_min = -_refined_max(-v, modes, h, -1.0)
+        return u_min, u_max
+
+    def _upsampled(self, factor: int) -> FourierBasis:
+        key = -int(factor)  # negative keys: the search grids (positive: dealiasing)
+        if key not in self._fine:
+            shape = tuple(factor * n for n in self.shape)
+            self._fine[key] = FourierBasis(shape, self.lengths)
+        return self._fine[key]
+
     def symmetry_generators(self, coeffs: np.ndarray) -> list[tuple[str, np.ndarray]]:
         """Translations of the periodic patch: :math:`\\partial_{x_i} u = i k_i c`, one per
         axis (the Nyquist mode, which the basis drops, gets k = 0)."""
@@ -257,6 +293,111 @@ class FourierBasis(SpectralBasis):
         for pairs in ranges:
             out = [(a + (s,), b + (t,)) for a, b in out for s, t in pairs]
         return out
+
+
+class _Modes:
+    """A field's coefficients (with the rfft multiplicity) for sums at arbitrary points.
+
+    The phase factor of a mode is a product over axes, so a sum over all modes is one
+    contraction per axis with the factors :math:`e^{ik_ix_i}` (a matrix product, then
+    batched products): no exponential per mode and point.
+    """
+
+    def __init__(self, basis: FourierBasis, coeffs: np.ndarray):
+        self.k = []
+        for i, (n, length) in enumerate(zip(basis.shape, basis.lengths, strict=True)):
+            last = i == len(basis.shape) - 1
+            m = np.arange(n // 2 + 1, dtype=float) if last else np.fft.fftfreq(n, 1.0 / n)
+            self.k.append(2 * np.pi * m / length)
+        self.c = basis._mult * np.asarray(coeffs)
+        a = np.abs(self.c)
+        k2 = sum(np.meshgrid(*[k * k for k in self.k], indexing="ij"))
+        #: sum |c_k|: the scale of the round-off of every value
+        self.scale = float(np.sum(a))
+        # |u''| <= curvature_bound along any unit direction
+        self.curvature_bound = float(np.sum(a * k2))
+
+    def _sum(self, factors: list[np.ndarray]) -> np.ndarray:
+        """``sum_k c_k prod_i factors[i][:, k_i]`` for every point (m,)."""
+        m = factors[0].shape[0]
+        t = (factors[0] @ self.c.reshape(self.c.shape[0], -1)).reshape(m, *self.c.shape[1:])
+        for f in factors[1:]:
+            t = np.einsum("mj,mj...->m...", f, t)
+        return t
+
+    def derivatives(self, x: np.ndarray, sign: float) -> tuple:
+        """``sign`` times value (m,), gradient (m, d) and Hessian (m, d, d) at points x."""
+        e = [np.exp(1j * x[:, i : i + 1] * k[None]) for i, k in enumerate(self.k)]
+        d = len(e)
+
+        def times_k(*axes: int) -> list[np.ndarray]:
+            out = list(e)
+            for i in axes:
+                out[i] = out[i] * self.k[i][None]
+            return out
+
+        value = sign * self._sum(e).real
+        grad = np.stack([-sign * self._sum(times_k(i)).imag for i in range(d)], axis=1)
+        hess = np.empty((len(x), d, d))
+        for i in range(d):
+            for j in range(i, d):
+                hess[:, i, j] = hess[:, j, i] = -sign * self._sum(times_k(i, j)).real
+        return value, grad, hess
+
+
+def _candidates(v: np.ndarray, margin: float) -> np.ndarray:
+    """Indices (m, d) of the local maxima of periodic samples within ``margin`` of the
+    highest, highest first, at most :data:`MAX_CANDIDATES`."""
+    idx = np.argwhere(v >= v.max() - margin)
+    vals = v[tuple(idx.T)]
+    keep = np.ones(len(idx), dtype=bool)
+    for off in np.ndindex(*(3,) * v.ndim):
+        shift = np.array(off) - 1
+        if shift.any():
+            nb = (idx + shift) % np.array(v.shape)
+            keep &= vals >= v[tuple(nb.T)]
+    idx, vals = idx[keep], vals[keep]
+    order = np.argsort(-vals, kind="stable")[:MAX_CANDIDATES]
+    return idx[order]
+
+
+def _newton_step(grad: np.ndarray, hess: np.ndarray) -> np.ndarray:
+    """Newton steps towards maxima, along the directions of negative curvature only."""
+    lam, vec = np.linalg.eigh(hess)
+    g = np.einsum("mji,mj->mi", vec, grad)  # gradient in the eigenbasis
+    scale = np.max(np.abs(lam), axis=1, keepdims=True)
+    ok = lam < -1e-10 * np.maximum(scale, 1e-300)
+    coef = np.where(ok, g / np.where(ok, -lam, 1.0), 0.0)
+    return np.einsum("mij,mj->mi", vec, coef)
+
+
+def _refined_max(v: np.ndarray, modes: _Modes, h: np.ndarray, sign: float) -> float:
+    """The maximum of ``sign * u`` from its samples ``v`` on the grid of spacing h."""
+    best = float(v.max())
+    if modes.c.size == 0:
+        return best
+    margin = 0.5 * float(np.sum((h / 2) ** 2)) * modes.curvature_bound
+    x = _candidates(v, margin) * h
+    value, grad, hess = modes.derivatives(x, sign)
+    damp = np.ones(len(x))  # halved at every step that does not increase the value
+    cell = float(np.linalg.norm(h))
+    for _ in range(40):
+        step = _newton_step(grad, hess)
+        length = np.linalg.norm(step, axis=1)
+        # trust region of one cell: the start is within half a cell of its extremum
+        scale = damp * np.minimum(1.0, cell / np.maximum(length, 1e-300))
+        step *= scale[:, None]
+        # done when no step can gain more than the round-off of a value
+        if float(np.max(np.abs(np.sum(grad * step, axis=1)))) < 1e-15 * modes.scale:
+            break
+        new_value, new_grad, new_hess = modes.derivatives(x + step, sign)
+        up = new_value >= value
+        x = np.where(up[:, None], x + step, x)
+        value = np.where(up, new_value, value)
+        grad = np.where(up[:, None], new_grad, grad)
+        hess = np.where(up[:, None, None], new_hess, hess)
+        damp = np.where(up, 1.0, 0.5 * damp)
+    return max(best, float(np.max(value)))
 
 
 class FourierProducts(ProductGrid):

@@ -54,6 +54,14 @@ from .sphere import SphereSurfaceGrid
 
 __all__ = ["SphereBasis"]
 
+#: refinement of the search grid of :meth:`SphereBasis.extrema` (rings and points per
+#: ring, against the state grid)
+UPSAMPLE = 4
+#: candidate extrema refined at most
+MAX_CANDIDATES = 16
+#: accuracy asked of ducc0's evaluation at arbitrary points (its floor is 2e-13)
+POINT_EPSILON = 1e-13
+
 
 # One pass over the coefficients each (the numpy forms made four temporaries and a
 # bincount: 10-20 us per call at lmax 63, a tenth of a step's non-transform time there).
@@ -158,6 +166,47 @@ class SphereBasis(SpectralBasis):
         c = self._coefficients(coeffs)
         return float(_degree_bound(c, self._ell, self._mult, self._ymax))
 
+    def extrema(self, coeffs: np.ndarray) -> tuple[float, float]:
+        r"""``(min u, max u)`` of the band-limited field, to about 1e-11 of its range.
+
+        The field is synthesised on a Gauss-Legendre grid :data:`UPSAMPLE` times finer
+        in both angles; the local maxima of those samples that may hide the global one
+        (within :math:`\tfrac12\delta^2\sum_l l(l+1)\max|u_l|` of the highest,
+        :math:`\delta` half a cell's diagonal, :math:`u_l` the degree-l part) are
+        refined by Newton iterations in gnomonic coordinates about each, with the
+        gradient and Hessian from central differences of the field evaluated at
+        arbitrary points (``ducc0.sht.synthesis_general``, accuracy
+        :data:`POINT_EPSILON`), the differencing step shrinking with the Newton
+        step. Measured: the maximum of :math:`Y_{l0}` at the pole to 1e-12 relative.
+        """
+        c = self._coefficients(coeffs)
+        fine = self._search_basis()
+        v = fine.backward(c)
+        st = fine.sht
+        bound = self._degree_norms(c) @ (np.arange(self.lmax + 1) * (np.arange(self.lmax + 1) + 1.0))
+        dtheta = float(np.max(np.diff(st.theta))) if st.nlat > 1 else np.pi
+        delta = 0.5 * math.hypot(dtheta, 2 * np.pi / st.nphi)
+        margin = 0.5 * delta**2 * float(bound)
+        out = []
+        for sign in (1.0, -1.0):
+            idx = _sphere_candidates(sign * v, margin)
+            n = _unit_vectors(st.theta[idx[:, 0]], st.phi[idx[:, 1]])
+            best = _refine_on_sphere(sign * c, self.lmax, n, delta)
+            out.append(sign * max(float(np.max(sign * v)), best))
+        return out[1], out[0]
+
+    def _search_basis(self) -> SphereBasis:
+        if "extrema" not in self._fine:
+            nlat, nphi = UPSAMPLE * self.shape[0], UPSAMPLE * self.shape[1]
+            sht = make_sht(self.lmax, nlat=nlat, nphi=nphi, geometry="GL", nthreads=1)
+            self._fine["extrema"] = SphereBasis(sht, self.radius)
+        return self._fine["extrema"]
+
+    def _degree_norms(self, c: np.ndarray) -> np.ndarray:
+        """Bounds of max|u_l| per degree (Unsoeld, as in :meth:`max_abs_bound`)."""
+        power = np.bincount(self._ell, weights=self._mult * np.abs(c) ** 2, minlength=self.lmax + 1)
+        return self._ymax * np.sqrt(power)
+
     def symmetry_generators(self, coeffs: np.ndarray) -> list[tuple[str, np.ndarray]]:
         r"""Rotations of the sphere: :math:`\partial_\phi u = i m a_{lm}` about z and
         :math:`\tfrac{i}{2}(L_+ + L_-)u`, :math:`\tfrac12(L_+ - L_-)u` about x and y, with
@@ -233,6 +282,104 @@ class SphereBasis(SpectralBasis):
             # the degree-L analysis on the fine grid is the same projection, cheaper
             return low.analysis(np.ascontiguousarray(values, dtype=float))
         return self.truncate(fine.forward(values), fine)
+
+
+def _sphere_candidates(v: np.ndarray, margin: float) -> np.ndarray:
+    """Indices (ring, point) of the local maxima of samples on a (theta, phi) grid within
+    ``margin`` of the highest, highest first (periodic in phi; at most
+    :data:`MAX_CANDIDATES`)."""
+    idx = np.argwhere(v >= v.max() - margin)
+    vals = v[idx[:, 0], idx[:, 1]]
+    keep = np.ones(len(idx), dtype=bool)
+    nlat, nphi = v.shape
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            if di or dj:
+                i = idx[:, 0] + di
+                inside = (i >= 0) & (i < nlat)
+                nb = v[np.clip(i, 0, nlat - 1), (idx[:, 1] + dj) % nphi]
+                keep &= ~inside | (vals >= nb)
+    idx, vals = idx[keep], vals[keep]
+    return idx[np.argsort(-vals, kind="stable")[:MAX_CANDIDATES]]
+
+
+def _unit_vectors(theta: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    st = np.sin(theta)
+    return np.stack([st * np.cos(phi), st * np.sin(phi), np.cos(theta)], axis=-1)
+
+
+def _tangent_frames(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Orthonormal tangent vectors at the unit vectors n (m, 3), smooth at the poles."""
+    axis = np.where(np.abs(n[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
+    e1 = np.cross(n, axis)
+    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+    return e1, np.cross(n, e1)
+
+
+#: offsets of the difference stencil (centre first)
+_STENCIL = np.array([[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1], [1, 1], [1, -1], [-1, 1], [-1, -1]])
+
+
+def _stencil_values(c, lmax, n, e1, e2, h):
+    """Field values (m, 9) at the gnomonic offsets ``h * _STENCIL`` about n."""
+    off = h[:, None, None] * _STENCIL[None].astype(float)
+    p = n[:, None] + off[..., :1] * e1[:, None] + off[..., 1:] * e2[:, None]
+    return _point_values(c, lmax, p.reshape(-1, 3)).reshape(len(n), len(_STENCIL))
+
+
+def _point_values(c, lmax: int, p: np.ndarray) -> np.ndarray:
+    """Field values at the points p (k, 3) (normalised onto the unit sphere)."""
+    import ducc0
+
+    p = p / np.linalg.norm(p, axis=1, keepdims=True)
+    theta = np.arccos(np.clip(p[:, 2], -1.0, 1.0))
+    phi = np.mod(np.arctan2(p[:, 1], p[:, 0]), 2 * np.pi)
+    loc = np.ascontiguousarray(np.stack([theta, phi], axis=1))
+    alm = np.ascontiguousarray(c[None])
+    return ducc0.sht.synthesis_general(
+        alm=alm, spin=0, lmax=lmax, loc=loc, epsilon=POINT_EPSILON
+    )[0]
+
+
+def _refine_on_sphere(c, lmax: int, n: np.ndarray, delta: float) -> float:
+    """Highest value of the field reached by damped Newton iterations from n (m, 3)."""
+    h = np.full(len(n), 0.25 * delta)  # differencing step
+    damp = np.ones(len(n))
+    best = -np.inf
+    for _ in range(12):
+        e1, e2 = _tangent_frames(n)
+        f = _stencil_values(c, lmax, n, e1, e2, h)
+        best = max(best, float(np.max(f[:, 0])))
+        g = np.stack([f[:, 1] - f[:, 2], f[:, 3] - f[:, 4]], axis=1) / (2 * h[:, None])
+        hxx = (f[:, 1] - 2 * f[:, 0] + f[:, 2]) / h**2
+        hyy = (f[:, 3] - 2 * f[:, 0] + f[:, 4]) / h**2
+        hxy = (f[:, 5] - f[:, 6] - f[:, 7] + f[:, 8]) / (4 * h**2)
+        hess = np.stack([np.stack([hxx, hxy], 1), np.stack([hxy, hyy], 1)], 1)
+        step = _max_step(g, hess)
+        length = np.linalg.norm(step, axis=1)
+        scale = damp * np.minimum(1.0, delta / np.maximum(length, 1e-300))
+        step *= scale[:, None]
+        if float(np.max(length * scale)) < 1e-9 * delta:
+            break
+        trial = n + step[:, :1] * e1 + step[:, 1:] * e2
+        trial /= np.linalg.norm(trial, axis=1, keepdims=True)
+        f_trial = _point_values(c, lmax, trial)
+        up = f_trial >= f[:, 0]
+        best = max(best, float(np.max(np.where(up, f_trial, -np.inf))))
+        n = np.where(up[:, None], trial, n)
+        damp = np.where(up, 1.0, 0.5 * damp)
+        h = np.clip(2 * length * scale, 1e-3 * delta, 0.25 * delta)
+    return best
+
+
+def _max_step(grad: np.ndarray, hess: np.ndarray) -> np.ndarray:
+    """Newton steps towards maxima along the directions of negative curvature only."""
+    lam, vec = np.linalg.eigh(hess)
+    g = np.einsum("mji,mj->mi", vec, grad)
+    scale = np.max(np.abs(lam), axis=1, keepdims=True)
+    ok = lam < -1e-8 * np.maximum(scale, 1e-300)
+    coef = np.where(ok, g / np.where(ok, -lam, 1.0), 0.0)
+    return np.einsum("mij,mj->mi", vec, coef)
 
 
 class SphereProducts(ProductGrid):
