@@ -25,6 +25,7 @@ import numpy as np
 from pde.trackers.base import FinishedSimulation, InfoDict, TrackerBase
 from pde.trackers.interrupts import InterruptsBase
 
+from .grids.bases import field_extrema
 from .morphology import analyze
 from .pde import GSHPDE
 
@@ -192,7 +193,7 @@ class EnergyTracker(_EnergyMixin, TrackerBase):
     def record(self, field: Any, t: float) -> None:
         """Append the row of ``field`` at ``t`` (off the schedule too: a run's last state)."""
         u = field.data
-        u_min, u_max = float(np.min(u)), float(np.max(u))
+        u_min, u_max = field_extrema(field)  # of the band-limited field, not the samples
         rms = math.sqrt(float(field.grid.integrate(u * u)) / field.grid.volume)
         self.data.append(
             {

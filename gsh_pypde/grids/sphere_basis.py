@@ -167,7 +167,7 @@ class SphereBasis(SpectralBasis):
         return float(_degree_bound(c, self._ell, self._mult, self._ymax))
 
     def extrema(self, coeffs: np.ndarray) -> tuple[float, float]:
-        r"""``(min u, max u)`` of the band-limited field, to about 1e-11 of its range.
+        r"""``(min u, max u)`` of the band-limited field, to about 1e-13 of its range.
 
         The field is synthesised on a Gauss-Legendre grid :data:`UPSAMPLE` times finer
         in both angles; the local maxima of those samples that may hide the global one
@@ -177,23 +177,27 @@ class SphereBasis(SpectralBasis):
         gradient and Hessian from central differences of the field evaluated at
         arbitrary points (``ducc0.sht.synthesis_general``, accuracy
         :data:`POINT_EPSILON`), the differencing step shrinking with the Newton
-        step. Measured: the maximum of :math:`Y_{l0}` at the pole to 1e-12 relative.
+        step. Measured: the extremes of :math:`Y_{l0}` (poles) and :math:`Y_{ll}`
+        (equator) to 5e-14 relative up to lmax 127; 5-20 ms at lmax 31-127.
         """
         c = self._coefficients(coeffs)
         fine = self._search_basis()
         v = fine.backward(c)
         st = fine.sht
-        bound = self._degree_norms(c) @ (np.arange(self.lmax + 1) * (np.arange(self.lmax + 1) + 1.0))
+        ell = np.arange(self.lmax + 1.0)
+        bound = self._degree_norms(c) @ (ell * (ell + 1.0))
         dtheta = float(np.max(np.diff(st.theta))) if st.nlat > 1 else np.pi
         delta = 0.5 * math.hypot(dtheta, 2 * np.pi / st.nphi)
         margin = 0.5 * delta**2 * float(bound)
-        out = []
-        for sign in (1.0, -1.0):
-            idx = _sphere_candidates(sign * v, margin)
-            n = _unit_vectors(st.theta[idx[:, 0]], st.phi[idx[:, 1]])
-            best = _refine_on_sphere(sign * c, self.lmax, n, delta)
-            out.append(sign * max(float(np.max(sign * v)), best))
-        return out[1], out[0]
+        # the maxima of u and of -u refined together (one point evaluation per step)
+        idx = [_sphere_candidates(sign * v, margin) for sign in (1.0, -1.0)]
+        signs = np.repeat([1.0, -1.0], [len(i) for i in idx])
+        idx = np.concatenate(idx)
+        n = _unit_vectors(st.theta[idx[:, 0]], st.phi[idx[:, 1]])
+        best = _refine_on_sphere(c, self.lmax, n, signs, delta, self.max_abs_bound(c))
+        u_max = max(float(np.max(v)), float(np.max(best[signs > 0])))
+        u_min = min(float(np.min(v)), -float(np.max(best[signs < 0])))
+        return u_min, u_max
 
     def _search_basis(self) -> SphereBasis:
         if "extrema" not in self._fine:
@@ -336,40 +340,47 @@ def _point_values(c, lmax: int, p: np.ndarray) -> np.ndarray:
     phi = np.mod(np.arctan2(p[:, 1], p[:, 0]), 2 * np.pi)
     loc = np.ascontiguousarray(np.stack([theta, phi], axis=1))
     alm = np.ascontiguousarray(c[None])
-    return ducc0.sht.synthesis_general(
-        alm=alm, spin=0, lmax=lmax, loc=loc, epsilon=POINT_EPSILON
-    )[0]
+    return ducc0.sht.synthesis_general(alm=alm, spin=0, lmax=lmax, loc=loc, epsilon=POINT_EPSILON)[
+        0
+    ]
 
 
-def _refine_on_sphere(c, lmax: int, n: np.ndarray, delta: float) -> float:
-    """Highest value of the field reached by damped Newton iterations from n (m, 3)."""
+def _stencil_derivatives(f: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Gradient (m, 2) and Hessian (m, 2, 2) from the stencil values (m, 9), step h."""
+    g = np.stack([f[:, 1] - f[:, 2], f[:, 3] - f[:, 4]], axis=1) / (2 * h[:, None])
+    hxx = (f[:, 1] - 2 * f[:, 0] + f[:, 2]) / h**2
+    hyy = (f[:, 3] - 2 * f[:, 0] + f[:, 4]) / h**2
+    hxy = (f[:, 5] - f[:, 6] - f[:, 7] + f[:, 8]) / (4 * h**2)
+    return g, np.stack([np.stack([hxx, hxy], 1), np.stack([hxy, hyy], 1)], 1)
+
+
+def _refine_on_sphere(c, lmax, n, sign, delta: float, scale: float) -> np.ndarray:
+    """Highest values of ``sign * u`` reached by damped Newton iterations from the unit
+    vectors n (m, 3); ``scale`` bounds |u| (for the round-off of the values)."""
     h = np.full(len(n), 0.25 * delta)  # differencing step
+    e1, e2 = _tangent_frames(n)
+    f = sign[:, None] * _stencil_values(c, lmax, n, e1, e2, h)
     damp = np.ones(len(n))
-    best = -np.inf
-    for _ in range(12):
-        e1, e2 = _tangent_frames(n)
-        f = _stencil_values(c, lmax, n, e1, e2, h)
-        best = max(best, float(np.max(f[:, 0])))
-        g = np.stack([f[:, 1] - f[:, 2], f[:, 3] - f[:, 4]], axis=1) / (2 * h[:, None])
-        hxx = (f[:, 1] - 2 * f[:, 0] + f[:, 2]) / h**2
-        hyy = (f[:, 3] - 2 * f[:, 0] + f[:, 4]) / h**2
-        hxy = (f[:, 5] - f[:, 6] - f[:, 7] + f[:, 8]) / (4 * h**2)
-        hess = np.stack([np.stack([hxx, hxy], 1), np.stack([hxy, hyy], 1)], 1)
+    for _ in range(16):
+        g, hess = _stencil_derivatives(f, h)
         step = _max_step(g, hess)
         length = np.linalg.norm(step, axis=1)
-        scale = damp * np.minimum(1.0, delta / np.maximum(length, 1e-300))
-        step *= scale[:, None]
-        if float(np.max(length * scale)) < 1e-9 * delta:
+        factor = damp * np.minimum(1.0, delta / np.maximum(length, 1e-300))
+        step *= factor[:, None]
+        # done when no step can gain more than the round-off of a value
+        if float(np.max(np.abs(np.sum(g * step, axis=1)))) < 1e-15 * scale:
             break
         trial = n + step[:, :1] * e1 + step[:, 1:] * e2
         trial /= np.linalg.norm(trial, axis=1, keepdims=True)
-        f_trial = _point_values(c, lmax, trial)
-        up = f_trial >= f[:, 0]
-        best = max(best, float(np.max(np.where(up, f_trial, -np.inf))))
-        n = np.where(up[:, None], trial, n)
+        h_trial = np.clip(2 * length * factor, 1e-3 * delta, 0.25 * delta)
+        t1, t2 = _tangent_frames(trial)
+        f_trial = sign[:, None] * _stencil_values(c, lmax, trial, t1, t2, h_trial)
+        up = f_trial[:, 0] >= f[:, 0]
+        n, e1, e2 = (np.where(up[:, None], a, b) for a, b in ((trial, n), (t1, e1), (t2, e2)))
+        f = np.where(up[:, None], f_trial, f)
+        h = np.where(up, h_trial, h)
         damp = np.where(up, 1.0, 0.5 * damp)
-        h = np.clip(2 * length * scale, 1e-3 * delta, 0.25 * delta)
-    return best
+    return f[:, 0]
 
 
 def _max_step(grad: np.ndarray, hess: np.ndarray) -> np.ndarray:

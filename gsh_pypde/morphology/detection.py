@@ -10,6 +10,7 @@ import warnings
 
 import numpy as np
 
+from ..grids.bases import field_extrema
 from ..grids.views import grid_view
 from ..tools.validation import check_positive
 from .geometry import prepare
@@ -225,6 +226,9 @@ def analyze(
         return regional_morphology(field_or_array, grid, wavelength, flat_threshold=flat_threshold)
     data, geom = prepare(field_or_array, grid, spacing, radius)
     stats = _statistics(data, geom)
+    if hasattr(field_or_array, "grid"):  # extremes of the band-limited field
+        u_min, u_max = field_extrema(field_or_array)
+        stats.update(amplitude=u_max - u_min, u_min=u_min, u_max=u_max)
     v, weights, amplitude = stats.pop("v"), stats.pop("weights"), stats["amplitude"]
     lam, lam_meas, lam_res, flat_tol = _wavelengths(geom, v, amplitude, wavelength, flat_threshold)
     common = dict(

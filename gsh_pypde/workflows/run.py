@@ -68,7 +68,7 @@ from pde.trackers.base import TrackerBase
 
 from .. import plotting
 from ..geometries import Geometry, GeometryOptions, all_options, get_geometry, make_grid
-from ..grids import MeshGrid, mesh_io
+from ..grids import MeshGrid, field_extrema, mesh_io
 from ..morphology import analyze
 from ..parameters import (
     SCENE_KEYS,
@@ -763,7 +763,7 @@ def _nothing_to_do(eq: GSHPDE, state: Any, t: float, options: SolverOptions, ctr
 
 
 def _summary(config, params, eq, evo, model, resolution, warns, t_start, wall0, num) -> dict:
-    u = evo.state.data
+    u_min, u_max = field_extrema(evo.state)  # of the band-limited field, not the samples
     solver = dict(evo.solver)
     ctrl = solver.pop("controller_state", None)
     dealias = solver.get("dealias")  # None: py-pde's own solver on finite differences
@@ -778,9 +778,9 @@ def _summary(config, params, eq, evo, model, resolution, warns, t_start, wall0, 
         "wall_time_s": time.perf_counter() - wall0,
         "energy": float(energy),
         "energy_dealias": dealias,
-        "amplitude": float(np.max(u) - np.min(u)),
-        "u_min": float(np.min(u)),
-        "u_max": float(np.max(u)),
+        "amplitude": u_max - u_min,
+        "u_min": u_min,
+        "u_max": u_max,
         "parameters": params.to_dict(),
         "regime": {"in_range": not params.regime, "notes": list(params.regime)},
         "model": model,

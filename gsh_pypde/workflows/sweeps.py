@@ -8,7 +8,8 @@ of a real film, without which an unstable state that is an exact equilibrium (th
 film past onset, a perfect hexagon lattice past its stability limit) could sit there
 for ever.
 
-Recorded per value: amplitude :math:`U = \max u - \min u`, u_min, u_max, energy per area,
+Recorded per value: amplitude :math:`U = \max u - \min u` (of the band-limited field:
+:func:`~gsh_pypde.grids.field_extrema`), u_min, u_max, energy per area,
 morphology (:func:`gsh_pypde.morphology.analyze`), relaxation time and status. The
 thresholds where the morphology changes are compared with the leading-order analytic
 ones (:func:`gsh_pypde.theory.hysteresis_loops`): going up, flat -> hexagons at 0 and
@@ -44,6 +45,7 @@ import numpy as np
 from .. import plotting, theory
 from ..constants import C1_DEFAULT
 from ..geometries import get_geometry
+from ..grids import field_extrema
 from ..morphology import analyze
 from ..parameters import KAPPA_MIN, CurvatureExpansionWarning, GSHParameters
 from ..pde import GSHPDE
@@ -331,16 +333,16 @@ def _row(i: int, direction: str, sigma: float, params, eq, evo, warns, wall0) ->
             wavelength=params.wavelength,
             flat_threshold=0.05 * params.normal_form.u_star,
         )
-    u = evo.state.data
+    u_min, u_max = field_extrema(evo.state)  # of the band-limited field, not the samples
     dealias = evo.solver.get("dealias")
     energy = eq.energy(evo.state, method="spectral", dealias=dealias)
     return SweepRow(
         index=i,
         direction=direction,
         sigma_e=sigma,
-        amplitude=float(np.max(u) - np.min(u)),
-        u_min=float(np.min(u)),
-        u_max=float(np.max(u)),
+        amplitude=u_max - u_min,
+        u_min=u_min,
+        u_max=u_max,
         energy_density=energy / float(evo.state.grid.volume),
         morphology=res.label,
         hexagonal_share=getattr(res, "hexagonal_share", math.nan),  # regional: per region
