@@ -15,6 +15,7 @@ import pde
 import pytest
 
 from gsh_pypde.cli import main
+from gsh_pypde.grids import field_extrema
 from gsh_pypde.tools.io import read_field
 from gsh_pypde.workflows.run import RunConfig, load_scene_file, run_scene
 from gsh_pypde.workflows.simulate import choose_planar_grid
@@ -42,7 +43,10 @@ def test_outputs(tmp_path):
     )
     field = pde.ScalarField.from_file(str(tmp_path / "field.h5"))
     np.testing.assert_array_equal(field.data, res.state.data)
-    assert s["amplitude"] == pytest.approx(np.ptp(field.data))
+    # U of the band-limited field (grids.field_extrema), at least that of the samples
+    lo, hi = field_extrema(field)
+    assert s["amplitude"] == pytest.approx(hi - lo) and s["amplitude"] >= np.ptp(field.data)
+    assert (s["u_min"], s["u_max"]) == pytest.approx((lo, hi))
     rows = read_csv(tmp_path / "timeseries.csv")
     assert rows[0]["t"] == 0.0 and rows[-1]["t"] == pytest.approx(100.0)
     assert set(rows[0]) == {"t", "energy", "amplitude", "u_min", "u_max", "rms"}

@@ -16,6 +16,7 @@ import pytest
 
 from gsh_pypde import theory
 from gsh_pypde.cli import main
+from gsh_pypde.grids import field_extrema
 from gsh_pypde.parameters import GSHParameters
 from gsh_pypde.tools.io import read_field
 from gsh_pypde.workflows import scans as scan_mod
@@ -170,8 +171,11 @@ def test_serial_scan_outputs(serial):
         assert r["steps"] > 0 and r["wall_time_s"] > 0
         state, t = read_field(out / r["field"])
         assert t == r["t_end"]
-        # the file holds the very array the row was computed from: exact
-        assert float(state.data.max() - state.data.min()) == r["amplitude"]
+        # the file holds the very array the row was computed from: the same extremes of
+        # its band-limited field (1e-12: summation order may depend on the threads)
+        lo, hi = field_extrema(state)
+        assert hi - lo == pytest.approx(r["amplitude"], rel=1e-12)
+        assert r["amplitude"] >= float(np.ptp(state.data))
         assert r["amplitude"] == r["u_max"] - r["u_min"]
     # strongest compression on the most curved shell: hexagons; weakly curved: stripes
     by = {(r["R_over_h"], r["sigma_e"]): r for r in rows}

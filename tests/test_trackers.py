@@ -9,6 +9,7 @@ import pde
 import pytest
 
 import gsh_pypde.solvers  # noqa: F401  (registers the "spectral_etd" solver)
+from gsh_pypde.grids import field_extrema
 from gsh_pypde.parameters import GSHParameters
 from gsh_pypde.pde import GSHPDE
 from gsh_pypde.trackers import COLUMNS, EnergyTracker, SteadyStateTracker
@@ -29,8 +30,10 @@ def test_energy_tracker_records_and_writes_csv(rng, tmp_path):
     arr = tracker.to_arrays()
     np.testing.assert_allclose(arr["t"], np.arange(0, 101, 10.0))
     last = tracker.data[-1]
-    assert last["u_max"] == pytest.approx(res.data.max())
-    assert last["amplitude"] == pytest.approx(np.ptp(res.data))
+    # the extremes of the band-limited field: never inside those of the samples
+    lo, hi = field_extrema(res)
+    assert last["u_max"] == pytest.approx(hi) and hi >= res.data.max()
+    assert last["amplitude"] == pytest.approx(hi - lo) and hi - lo >= np.ptp(res.data)
     assert last["rms"] == pytest.approx(np.sqrt(np.mean(res.data**2)))
     # the solver ran with its default dealias "2" (the basis' best): the same energy
     assert last["energy"] == pytest.approx(
