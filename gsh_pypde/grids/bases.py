@@ -370,20 +370,23 @@ def basis_for_grid(grid: GridBase) -> SpectralBasis:
     )
 
 
-def field_extrema(field: Any) -> tuple[float, float]:
-    """``(u_min, u_max)`` of a py-pde ScalarField as its basis interpolates it.
+def field_extrema(field: Any, grid: GridBase | None = None) -> tuple[float, float]:
+    """``(u_min, u_max)`` of a py-pde ScalarField (or of values on ``grid``) as the
+    grid's basis interpolates it.
 
     The extremes of the band-limited field of the grid's spectral basis
     (:meth:`SpectralBasis.extrema` of ``basis.forward(field.data)``), so the amplitude
     :math:`U = u_{max} - u_{min}` does not depend on where the samples fall; the sample
-    extremes for grids without a registered basis. Every reported U, u_min and u_max
-    of the package goes through this function.
+    extremes for grids without a registered basis and for non-finite values. Every
+    reported U, u_min and u_max of the package goes through this function.
     """
-    data = np.asarray(field.data)
-    if not np.all(np.isfinite(data)):
+    data = np.asarray(getattr(field, "data", field), dtype=float)
+    grid = field.grid if grid is None else grid
+    registered = any(isinstance(grid, cls) for cls in _REGISTRY)
+    if not registered or not np.all(np.isfinite(data)):
         return float(np.min(data)), float(np.max(data))
     try:
-        basis = basis_for_grid(field.grid)
-    except ValueError:
+        basis = basis_for_grid(grid)
+    except ValueError:  # e.g. a CartesianGrid that is not periodic
         return float(np.min(data)), float(np.max(data))
     return basis.extrema(basis.forward(data))

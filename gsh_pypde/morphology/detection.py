@@ -226,8 +226,8 @@ def analyze(
         return regional_morphology(field_or_array, grid, wavelength, flat_threshold=flat_threshold)
     data, geom = prepare(field_or_array, grid, spacing, radius)
     stats = _statistics(data, geom)
-    if hasattr(field_or_array, "grid"):  # extremes of the band-limited field
-        u_min, u_max = field_extrema(field_or_array)
+    if g is not None:  # extremes of the band-limited field
+        u_min, u_max = field_extrema(field_or_array, g)
         stats.update(amplitude=u_max - u_min, u_min=u_min, u_max=u_max)
     v, weights, amplitude = stats.pop("v"), stats.pop("weights"), stats["amplitude"]
     lam, lam_meas, lam_res, flat_tol = _wavelengths(geom, v, amplitude, wavelength, flat_threshold)

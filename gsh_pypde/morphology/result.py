@@ -36,8 +36,10 @@ class MorphologyResult:
         geometry: 'plane' or 'sphere'.
         inward: True if the round extrema are inward dimples (at least as many dimples
             as bumps), False for outward bumps (up-hexagons), None if there are none.
-        amplitude: max u - min u.
-        u_min, u_max, u_mean: extremes and area-weighted mean of u.
+        amplitude: max u - min u (of the band-limited field of a grid with a spectral
+            basis, :func:`~gsh_pypde.grids.field_extrema`; of the samples of an array
+            given with a spacing or radius only).
+        u_min, u_max, u_mean: extremes (as the amplitude) and area-weighted mean of u.
         asymmetry: -min v / max v with v = u - u_mean (2 for ideal inward hexagons,
             1 for stripes, 0.5 for up-hexagons); inf if max v <= 0.
         skewness: area-weighted skewness of v (negative for inward dimples).
