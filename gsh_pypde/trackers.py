@@ -154,6 +154,10 @@ def _check_method(method: str) -> str:
 class EnergyTracker(_EnergyMixin, TrackerBase):
     """Record t, energy, amplitude (max - min), u_min, u_max and rms of a run.
 
+    The extremes are those of the band-limited field (:func:`~gsh_pypde.grids.field_extrema`,
+    computed at every recorded time: 5-7 ms on the default planar and sphere grids at
+    R/h 40, less than one time step).
+
     Args:
         pde: the equation whose energy is evaluated.
         interrupts: py-pde interrupt specification (default: every 10 time units).

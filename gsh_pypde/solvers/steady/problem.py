@@ -284,13 +284,14 @@ class SteadyProblem:
         return float(m["energy"](self.space.unpack(y)))
 
     def fine_values(self, y: np.ndarray) -> np.ndarray:
-        """Field values on the dealiasing grid (a finer sampling for max and min)."""
+        """Field values on the dealiasing grid (a finer sampling)."""
         return self.fine.backward(self.basis.pad(self.space.unpack(y), self.fine))
 
     def describe(self, y: np.ndarray, p: float) -> dict[str, float]:
-        """U = max u - min u, u_min, u_max, mean, rms, energy density of a state."""
+        """U = max u - min u (of the band-limited field: :meth:`SpectralBasis.extrema`),
+        u_min, u_max, mean, rms, energy density of a state."""
         u = self.fine_values(y)
-        umin, umax = float(np.min(u)), float(np.max(u))
+        umin, umax = self.basis.extrema(self.space.unpack(y))  # of the band-limited field
         return {
             "U": umax - umin,
             "u_min": umin,
