@@ -17,7 +17,14 @@ import pytest
 from scipy import optimize, special
 
 from gsh_pypde import GSHParameters, field_extrema
-from gsh_pypde.grids import FourierBasis, SphereSurfaceGrid, basis_for_grid
+from gsh_pypde.grids import (
+    FourierBasis,
+    SphereSurfaceGrid,
+    SurfaceOfRevolutionGrid,
+    Torus,
+    basis_for_grid,
+    icosphere,
+)
 from gsh_pypde.solvers.steady import ParameterFamily, SteadyProblem, newton
 from gsh_pypde.workflows.continuation import make_cell, pattern_guess
 
@@ -189,3 +196,13 @@ def test_stripes_sampled_off_their_crests():
     # the sample deficit 1 - cos(pi/ppw) (6.6, 1.7, 0.41 %): second order
     assert deficits[0] / deficits[1] == pytest.approx(4.0, rel=0.05)
     assert deficits[1] / deficits[2] == pytest.approx(4.0, rel=0.05)
+
+
+def test_bases_without_an_interpolant_report_their_samples(rng):
+    """Meshes (P1: linear on each face, the vertex values are the extremes) and surfaces
+    of revolution keep the extremes of the grid values, exactly."""
+    mesh = icosphere(5.0, 2)
+    torus = SurfaceOfRevolutionGrid(Torus(10.0, 3.0), 9, 15)
+    for grid in (mesh, torus):
+        data = rng.standard_normal(grid.shape)
+        assert field_extrema(pde.ScalarField(grid, data)) == (data.min(), data.max())

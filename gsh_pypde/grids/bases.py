@@ -388,5 +388,8 @@ def field_extrema(field: Any, grid: GridBase | None = None) -> tuple[float, floa
     try:
         basis = basis_for_grid(grid)
     except ValueError:  # e.g. a CartesianGrid that is not periodic
+        basis = None
+    if basis is None or type(basis).extrema is SpectralBasis.extrema:
+        # the sample extremes, of the values themselves (no round trip)
         return float(np.min(data)), float(np.max(data))
     return basis.extrema(basis.forward(data))

@@ -871,7 +871,8 @@ class MeshBasis(SpectralBasis):
     the m-weighted product, so the stepper treats the linear part implicitly
     (``eigenvalues`` is None); the general form's calculus is the grid's. Products are
     evaluated at the vertices and the faces' corner quadrature (dealias ``"none"``): the
-    rate is the exact gradient of the discrete energy.
+    rate is the exact gradient of the discrete energy. :meth:`extrema` is the default
+    one, the vertex extremes: P1 elements are linear on each face, so these are exact.
     """
 
     supported_dealias = ("none",)

@@ -71,6 +71,9 @@ class RadialBasis(SpectralBasis):
     Args:
         radius: ball radius R (film thicknesses), > 0.
         n: number of radial cells N (cell-centred points :math:`(j + 1/2) R/N`), >= 2.
+
+    :meth:`extrema` is the default one, the extremes of the grid values (not refined
+    between the points).
     """
 
     supported_dealias = ("none",)

@@ -383,7 +383,12 @@ register_operators(SurfaceOfRevolutionGrid, OPERATORS)
 
 
 class RevolutionBasis(SpectralBasis):
-    """Per-theta1-mode eigenbasis of the discrete Laplace-Beltrami operator (module doc)."""
+    """Per-theta1-mode eigenbasis of the discrete Laplace-Beltrami operator (module doc).
+
+    :meth:`extrema` is the default one, the extremes of the grid values: the meridional
+    modes are eigenvectors of a difference operator, with no interpolant between the
+    points to refine on.
+    """
 
     supported_dealias = ("none",)
 
