@@ -388,7 +388,7 @@ def _refined_max(v: np.ndarray, modes: _Modes, h: np.ndarray, sign: float) -> fl
         scale = damp * np.minimum(1.0, cell / np.maximum(length, 1e-300))
         step *= scale[:, None]
         # done when no step can gain more than the round-off of a value
-        if float(np.max(np.abs(np.sum(grad * step, axis=1)))) < 1e-15 * modes.scale:
+        if float(np.max(np.abs(np.sum(grad * step, axis=1)))) <= 1e-15 * modes.scale:
             break
         new_value, new_grad, new_hess = modes.derivatives(x + step, sign)
         up = new_value >= value

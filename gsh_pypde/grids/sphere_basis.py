@@ -368,7 +368,7 @@ def _refine_on_sphere(c, lmax, n, sign, delta: float, scale: float) -> np.ndarra
         factor = damp * np.minimum(1.0, delta / np.maximum(length, 1e-300))
         step *= factor[:, None]
         # done when no step can gain more than the round-off of a value
-        if float(np.max(np.abs(np.sum(g * step, axis=1)))) < 1e-15 * scale:
+        if float(np.max(np.abs(np.sum(g * step, axis=1)))) <= 1e-15 * scale:
             break
         trial = n + step[:, :1] * e1 + step[:, 1:] * e2
         trial /= np.linalg.norm(trial, axis=1, keepdims=True)
