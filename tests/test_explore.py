@@ -9,6 +9,7 @@ message when Chromium, its driver, Selenium or Voila is missing.
 
 from __future__ import annotations
 
+import html
 import http.client
 import importlib.util
 import io
@@ -17,6 +18,9 @@ import math
 import os
 import re
 import shutil
+import signal
+import subprocess
+import sys
 import tempfile
 import time
 import urllib.parse
@@ -124,6 +128,70 @@ def test_invalid_scenes_name_the_parameter():
         RampSettings(sigma_min=1.0, sigma_max=0.5)
 
 
+# ---------------------------------------------------------------------- run against theory
+def _patch_field(fun, lengths, shape):
+    """A ScalarField of fun(x, y) on a periodic patch, sampled at the cell centres."""
+    from pde import CartesianGrid, ScalarField
+
+    grid = CartesianGrid([[0.0, lengths[0]], [0.0, lengths[1]]], list(shape), periodic=True)
+    x, y = grid.cell_coords[..., 0], grid.cell_coords[..., 1]
+    x0, y0 = grid.cell_coords[0, 0]  # a crest on the first cell centre: exact extrema
+    return ScalarField(grid, fun(x - x0, y - y0))
+
+
+def test_comparison_measures_a_known_stripe_pattern():
+    from gsh_pypde.explore.compare import compare_run, comparison_text
+
+    # stripes of wavelength 7 h and peak-to-peak 3 h on a flat film whose theory
+    # wavelength is 2 pi eta^(-1/3) = 9.11 h: the measurement must see the 7
+    lam0, U0 = 7.0, 3.0
+    state = _patch_field(
+        lambda x, y: 0.5 * U0 * np.cos(2 * np.pi * x / lam0), (10 * lam0, 8 * lam0), (140, 112)
+    )
+    readout = compute_readout(Scene(eta=0.328, planar=True, sigma_e=(U0 / 2) ** 2))
+    c = compare_run(readout, state)
+    # one Fourier mode exactly on a bin of the patch: the spectrum peak is exact
+    assert c.wavelength == pytest.approx(lam0, rel=1e-9)
+    assert c.wavelength_planar == pytest.approx(2 * np.pi * 0.328 ** (-1 / 3), rel=1e-12)
+    assert c.wavelength_theory == pytest.approx(c.wavelength_planar, rel=1e-12)  # kappa = 0
+    assert c.wavelength_ratio == pytest.approx(lam0 / c.wavelength_planar, rel=1e-9)
+    assert c.label == "labyrinth" and c.phase == "labyrinth" and c.phase_agrees
+    # 14 points per wavelength sample crest and trough exactly: U = 3 to round-off, and
+    # U_L = 2 sqrt(Sigma_e) = 3 by the choice of Sigma_e
+    assert c.amplitude == pytest.approx(U0, rel=1e-12)
+    assert c.amplitude_formula.startswith("U_L") and c.amplitude_ratio == pytest.approx(1.0)
+    text = comparison_text(c)
+    law = 2 * np.pi * 0.328 ** (-1 / 3)
+    assert "measured 7 +- " in text and f"2 pi eta^(-1/3) = {law:.3g} h" in text, text
+    assert "as Eq. 3 predicts" in text
+
+
+def test_comparison_of_inward_hexagons_against_eq4_and_a_disagreement():
+    from gsh_pypde.explore.compare import compare_run
+
+    readout = compute_readout(Scene(R_over_h=40.0, sigma_e=1.0))  # hexagonal by Eq. 3
+    lam = readout.params.wavelength  # 2 pi / k_c with the curvature-corrected gamma's
+    k = 2 * np.pi / lam
+    A = -readout.U_hexagon / 4.5  # U_H = (9/2) |A| (Eq. 4), dimples inward (A < 0)
+
+    def hexagons(x, y):
+        return A * (np.cos(k * x) + 2 * np.cos(k * x / 2) * np.cos(np.sqrt(3) * k * y / 2))
+
+    # 4 x 5 cells of the hexagon lattice (periods 2 lam in x, 2 lam / sqrt(3) in y)
+    state = _patch_field(hexagons, (8 * lam, 10 * lam / np.sqrt(3)), (128, 92))
+    c = compare_run(readout, state)
+    assert c.label == "hexagonal" and c.inward and c.phase_agrees
+    # three modes of |k| = k_c: the azimuthal average peaks within one bin of k_c
+    assert abs(c.wavelength - lam) <= c.wavelength_resolution
+    assert c.amplitude_formula == "U_H (Eq. 4)"
+    # the dimple is sampled exactly; the bumps of the 16-points-per-lam grid within
+    # 1 - cos(pi / 16) = 2 % of their height (a third of U)
+    assert c.amplitude_ratio == pytest.approx(1.0, abs=0.01)
+    # the same field read against a labyrinth scene: the verdict says they differ
+    c = compare_run(compute_readout(Scene(R_over_h=40.0, sigma_e=9.0)), state)
+    assert not c.phase_agrees and "where Eq. 3 predicts labyrinth" in c.verdict
+
+
 # ---------------------------------------------------------------------- the widgets
 def _has_module(name: str) -> bool:
     return importlib.util.find_spec(name) is not None
@@ -154,10 +222,11 @@ def test_slider_callbacks_update_readout_and_diagram(widgets):
     assert ex.readout.scene.R_over_h == pytest.approx(20.0, rel=1e-9)
     hb20, _ = _thresholds(1 / 20)
     assert ex.readout.scene.sigma_e < hb20 and ex.readout.phase == "hexagonal"
-    ex.planar.value = True
+    ex.film.value = "flat"
     assert ex.sliders["R_over_h"].disabled and ex.readout.scene.kappa == 0
     assert ex.readout.phase == "labyrinth"
     ex.set_scene(planar=False, sigma_e=1.0, eta=0.328)
+    assert ex.film.value == "sphere"
     assert ex.readout.phase == "hexagonal"
     with pytest.raises(ValueError, match="sigma_e"):
         ex.set_scene(sigma_e=20.0)
@@ -178,20 +247,124 @@ def test_preset_dropdown_fills_the_sliders(widgets):
     assert s.eta == pytest.approx(3 * 29 / 2100, rel=1e-9)
     assert s.R_over_h == pytest.approx(20 / 0.14, rel=1e-9)
     assert s.sigma_e == get_preset("fig1e").settings["sigma_e"] and not s.planar
-    assert ex.readout.phase == "bistable" and ex.geometry.value == "sphere"
+    assert ex.readout.phase == "bistable" and ex.film.value == "sphere"
     assert ex.t_end.value == get_preset("fig1e").settings["t_end"]
     assert "fig1e" in ex.status.value and "hybrid" in ex.status.value
     ex.preset.value = "flat-film"
-    assert ex.planar.value and ex.geometry.value == "planar"
+    assert ex.film.value == "flat" and ex._run_settings().geometry == "planar"
     assert ex.readout.scene.kappa == 0 and ex.readout.phase == "labyrinth"
     ex.preset.value = "stress-labyrinth"  # back on the sphere
-    assert not ex.planar.value and ex.readout.scene.R_over_h == 40.0
+    assert ex.film.value == "sphere" and ex.readout.scene.R_over_h == 40.0
     assert ex.readout.phase == "labyrinth" and ex.readout.scene.sigma_e == 8.0
     with pytest.raises(ValueError, match="fig-s1.*allowed: flat-film"):
         ex.apply_preset("fig-s1")
 
 
-def test_explorer_run_shows_frames_and_stops(widgets):
+def test_film_choice_is_one_control_and_the_readout_names_the_run(widgets):
+    ex = widgets.Explorer()
+
+    def simulated() -> str:
+        return ex.readout_html.value.split("a run simulates:</b>")[1]
+
+    assert ex.film.value == "sphere" and "whole sphere R/h = 40" in simulated()
+    assert ex._run_settings().geometry == "sphere"
+    # curved-film coefficients on a flat patch: the theory of R/h = 40 (hexagons at
+    # Sigma_e = 1, b != 0), run on a planar patch
+    ex.film.value = "patch"
+    assert ex.readout.scene.kappa == pytest.approx(1 / 40) and ex.readout.phase == "hexagonal"
+    assert ex.readout.params.b != 0 and not ex.sliders["R_over_h"].disabled
+    assert ex._run_settings().geometry == "planar" and "flat periodic patch" in simulated()
+    # the flat film: kappa = 0 in the theory and in the run, whatever the R/h slider says
+    ex.film.value = "flat"
+    assert ex.readout.scene.kappa == 0 and ex.readout.params.b == 0
+    assert ex.sliders["R_over_h"].disabled and ex._run_settings().geometry == "planar"
+    assert "kappa = 0" in simulated()
+    # a sphere too fine to watch is refused, not silently replaced by a patch
+    ex.set_scene(R_over_h=500, film="sphere")
+    assert "cannot run: R/h = 500 is out of range" in simulated(), simulated()
+    assert ex.run() is None and ex.worker is None
+    assert "cannot run" in ex.status.value and "patch" in ex.status.value
+    with pytest.raises(ValueError, match="film = 'torus'.*allowed: flat, patch, sphere"):
+        ex.set_scene(film="torus")
+    patch = widgets.explorer(film="patch")  # the notebook entry point says the same
+    assert patch.film.value == "patch" and patch.readout.scene.kappa == pytest.approx(1 / 40)
+    with pytest.raises(ValueError, match="contradicts film = 'sphere'"):
+        widgets.explorer(film="sphere", planar=True)
+
+
+def test_invalid_input_is_shown_and_blocks_the_buttons(widgets):
+    ex = widgets.Explorer()
+    ex.t_end.value = -5.0  # as typed in the browser
+    assert ex.t_end.value == -5.0  # kept, not silently reverted
+    assert "simulated time = -5 is out of range (allowed: 10 to 100000)" in ex.status.value
+    assert ex.run_button.disabled and ex.pair_button.disabled and ex.ramp_button.disabled
+    assert ex.t_end.layout.border  # the field is framed
+    assert ex.run() is None and ex.side_by_side() is None and ex.worker is None
+    ex.ramp_step.value = 0.0
+    assert "ramp step = 0 is out of range" in ex.status.value and "simulated" in ex.status.value
+    ex.t_end.value, ex.ramp_step.value = 200.0, 0.1
+    assert not ex.run_button.disabled and ex.status.value == "ready" and not ex.t_end.layout.border
+
+
+def _png_width(png: bytes) -> int:
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    return int.from_bytes(png[16:20], "big")  # the IHDR chunk's width
+
+
+def test_presentation_mode_draws_larger(widgets):
+    ex = widgets.Explorer()
+    small = _png_width(ex.diagram_image.value)
+    ex.present.value = True  # as if ticked in the browser
+    scale = widgets.PRESENTATION_SCALE
+    # the figure is redrawn at scale x the resolution: its pixels scale, text included
+    assert _png_width(ex.diagram_image.value) == pytest.approx(scale * small, abs=1)
+    assert ex.diagram_image.layout.width == f"{432 * scale:.0f}px"
+    assert f"font-size:{100 * scale:.0f}%" in ex.readout_html.value
+    ex.presentation(False)
+    assert _png_width(ex.diagram_image.value) == small and not ex.present.value
+
+
+def test_every_symbol_shown_has_a_glossary_entry(widgets):
+    from gsh_pypde.explore.readout import GLOSSARY
+
+    ex = widgets.Explorer()
+    rows = re.findall(r"<th [^>]*title='([^']*)'>([^<]*)</th>", ex.readout_html.value)
+    assert len(rows) == 7  # scene, coefficients, wavelength, normal form, phase, amplitude, Fig. 3
+    for title, name in rows:
+        title, name = html.unescape(title), html.unescape(name)
+        assert title == GLOSSARY[name] and len(title) > len(name) + 20, name
+    normal_form = GLOSSARY["normal form"]
+    assert "A = a / a_c" in normal_form and "u*" in normal_form and " B " in normal_form
+    for key, slider in ex.sliders.items():
+        assert slider.tooltip == GLOSSARY[key]  # no title="null" on the labels
+
+
+def _check_exports(ex, n_frames: int) -> None:
+    """The page's save links hold the frame and Fig. 3 as shown, and the run as a movie
+    of every frame shown."""
+    import base64
+
+    links = re.findall(r"<a download='([^']*)' href='data:[^;]*;base64,([^']*)'>", ex.export.value)
+    files = {name: base64.b64decode(data) for name, data in links}
+    assert files["gsh-frame.png"] == ex.frame_image.value
+    assert files["gsh-fig3.png"] == ex.diagram_image.value
+    (movie,) = [n for n in files if n.startswith("gsh-run.")]
+    path = Path(tempfile.mkdtemp(prefix="gsh-export-")) / movie
+    path.write_bytes(files[movie])
+    if movie.endswith(".gif"):
+        from PIL import Image
+
+        with Image.open(path) as im:
+            assert im.n_frames == n_frames
+    else:
+        import imageio_ffmpeg
+
+        assert sum(1 for _ in imageio_ffmpeg.read_frames(str(path))) - 1 == n_frames  # + meta
+
+
+def test_explorer_run_shows_frames_compares_and_stops(widgets):
+    from gsh_pypde.plotting import PHASE_COLOURS
+
     ex = widgets.Explorer(settings=RunSettings(frames=8))
     placeholder = ex.frame_image.value
     ex.t_end.value = 200.0
@@ -201,6 +374,17 @@ def test_explorer_run_shows_frames_and_stops(widgets):
     assert ex.frame_image.value != placeholder and ex.frame_image.value[:4] == b"\x89PNG"
     assert ex.timings["first_frame"] is not None
     assert ex.status.value.startswith("finished")
+    # after the run: the end state against the theory, in the status and on Fig. 3
+    c = ex.comparison
+    assert c is not None and c.phase == "hexagonal"
+    assert c.wavelength_theory == pytest.approx(ex.readout.params.wavelength)
+    assert "simulation against theory" in ex.status.value
+    assert f"data-label='{c.label}'" in ex.status.value
+    marker = ex._diagram.marker
+    assert marker.get_markerfacecolor() == PHASE_COLOURS[c.label]
+    _check_exports(ex, n_frames=len(ex.timings["frames"]))
+    ex.set_scene(sigma_e=2.0)  # another scene: the marker is the scene's again
+    assert marker.get_markerfacecolor() == "tab:orange"
     # Stop ends a long run at its next frame
     ex.t_end.value = 1e5
     worker = ex.run()
@@ -212,12 +396,81 @@ def test_explorer_run_shows_frames_and_stops(widgets):
     assert worker.status == "stopped" and worker.frames[-1].t < 1e5
 
 
-def test_explorer_ramp_draws_points(widgets):
-    ex = widgets.Explorer(ramp=RampSettings(sigma_min=-0.2, sigma_max=0.2, step=0.2, t_relax=50))
+def test_side_by_side_runs_flat_film_and_sphere_on_one_scale(widgets):
+    ex = widgets.Explorer(settings=RunSettings(frames=4))
+    ex.t_end.value = 200.0
+    worker = ex.side_by_side()
+    assert ex.wait(timeout=90), "the side-by-side run did not finish"
+    assert worker.status == "finished", worker.message
+    runs = worker.runs
+    # the same material and stress: kappa = 0 on a patch, R/h = 40 on the sphere
+    assert (
+        runs["flat"].simulation.geometry == "planar" and runs["flat"].simulation.params.kappa == 0
+    )
+    assert runs["sphere"].simulation.geometry == "sphere"
+    for name in ("eta", "nu", "sigma_e"):
+        assert getattr(runs["flat"].simulation.params, name) == getattr(ex.readout.params, name)
+    assert ex.pair_box.layout.display is None and ex.frame_image.layout.display == "none"
+    pngs = [ex.pair_images[n].value for n in ("flat", "sphere")]
+    assert all(png[:4] == b"\x89PNG" for png in pngs) and pngs[0] != pngs[1]
+    # one colour scale: both panels' colour bars end at the limit of the larger field
+    limits = {ex._pair[n]["renderer"].mappable.get_clim() for n in ("flat", "sphere")}
+    assert len(limits) == 1
+    ((lo, hi),) = limits
+    biggest = max(np.abs(r.final_state.data).max() for r in runs.values())
+    assert lo == -hi and biggest <= hi <= 1.26 * biggest  # E10 rounding: at most 26 % up
+    assert set(ex.comparison) == {"flat", "sphere"}
+    assert ex.comparison["flat"].phase == "labyrinth"  # Sigma_e = 1 > 0 on a flat film
+    assert ex.comparison["sphere"].phase == "hexagonal"
+    assert "flat: simulation against theory" in ex.status.value
+    from gsh_pypde.plotting import PHASE_COLOURS
+
+    # the controls show the sphere's scene: its marker on Fig. 3 takes the measured phase
+    label = ex.comparison["sphere"].label
+    assert ex._diagram.marker.get_markerfacecolor() == PHASE_COLOURS[label]
+
+
+def test_explorer_ramp_colours_points_by_measured_phase(widgets):
+    from gsh_pypde.explore.compare import WHY_THRESHOLDS_DIFFER
+    from gsh_pypde.plotting import PHASE_COLOURS
+
+    ramp = RampSettings(sigma_min=-0.2, sigma_max=0.2, step=0.2, t_relax=50, reverse=True)
+    ex = widgets.Explorer(ramp=ramp)
     worker = ex.ramp()
     assert ex.wait(timeout=60) and worker.status == "finished", worker.message
-    assert [p.direction for p in worker.points] == ["up"] * 3 + ["down"] * 2
+    # reverse: from the top down, then back up
+    assert [p.direction for p in worker.points] == ["down"] * 3 + ["up"] * 2
+    assert [p.sigma_e for p in worker.points] == pytest.approx([0.2, 0.0, -0.2, 0.0, 0.2])
     assert ex.ramp_image.value[:4] == b"\x89PNG" and ex.ramp_image.layout.display is None
+    assert all(p.label in ("flat", "hexagonal", "labyrinth", "hybrid") for p in worker.points)
+    # each point is filled with its measured phase's colour, whatever its direction
+    from matplotlib.colors import to_rgba
+
+    r = ex._ramp_renderer
+    for direction in ("up", "down"):
+        labels = [p.label for p in worker.points if p.direction == direction]
+        faces = r.points[direction].get_facecolors()
+        assert [tuple(f) for f in faces] == [to_rgba(PHASE_COLOURS[x]) for x in labels]
+    assert r.loops_drawn == 2  # the onset loop's two jumps lie in [-0.2, 0.2]
+    assert WHY_THRESHOLDS_DIFFER in ex.ramp_note.value.replace("&#x27;", "'")
+    assert "theory" in ex.ramp_note.value
+
+
+def test_ramp_points_are_coloured_by_phase_not_by_branch():
+    from matplotlib.colors import to_rgba
+
+    from gsh_pypde.explore.frames import RampRenderer
+    from gsh_pypde.explore.live import RampPoint
+    from gsh_pypde.plotting import PHASE_COLOURS
+
+    r = RampRenderer(kappa=1 / 40, c1=C1, sigma_range=(-1.0, 10.0))
+    assert r.loops_drawn == 4  # onset (0, -kappa^2/20c1^2) and bistable (hb, bl) jumps
+    # hexagons on the way down, where a branch colouring would paint them as labyrinths
+    points = [RampPoint("down", s, 3.0, -2.0, 1.0, 0.0, "hexagonal") for s in (2.0, 1.0)]
+    points.append(RampPoint("down", 0.5, 2.0, -1.0, 1.0, 0.0, None))  # not measured
+    r.render(points)
+    faces = [tuple(f) for f in r.points["down"].get_facecolors()]
+    assert faces == [to_rgba(PHASE_COLOURS["hexagonal"])] * 2 + [to_rgba("white")]
 
 
 # ---------------------------------------------------------------------- simulations
@@ -295,6 +548,25 @@ def test_frames_use_the_paper_colours():
     assert rgba[0, 0] > rgba[0, 2] and rgba[1, 2] > rgba[1, 0]  # inward red, outward blue
 
 
+def test_wavelength_rulers_are_true_to_scale():
+    from gsh_pypde.explore.frames import draw_rulers
+
+    params, _ = Scene().params()
+    grid, _, _ = make_grid(params, "planar")
+    fr = FrameRenderer(grid)
+    u = np.sin(grid.cell_coords[..., 0])
+    plain = fr.render(u, t=0.0, energy=0.0, amplitude=2.0)
+    assert draw_rulers(fr, [(7.0, "measured 7 h", "black"), (9.0, "theory", "green")]) == 2
+    bars = fr.ax_field.lines[-2:]
+    # in the patch's own units (h): the bars are as long as the wavelengths they show
+    assert [np.ptp(b.get_xdata()) for b in bars] == pytest.approx([7.0, 9.0], rel=1e-12)
+    assert fr.render(u, t=0.0, energy=0.0, amplitude=2.0) != plain  # drawn over the field
+    sphere = FrameRenderer(SphereSurfaceGrid(radius=40.0, lmax=16), npix=40)
+    assert draw_rulers(sphere, [(8.0, "8 h", "black")]) == 1
+    # the view has the radius 1: a length L at the disc's centre is L / R across
+    assert np.ptp(sphere.ax_field.lines[-1].get_xdata()) == pytest.approx(8.0 / 40.0)
+
+
 def test_blitted_frames_equal_fully_drawn_ones(rng):
     from matplotlib.image import imread
 
@@ -321,6 +593,18 @@ def test_notebook_is_shipped_and_displays_the_explorer():
     code = "".join("".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "code")
     assert "from gsh_pypde.explore import explorer" in code and "explorer()" in code
     assert nb["metadata"]["kernelspec"]["name"] == "python3"
+
+
+def test_server_kernel_imports_this_gsh_pypde():
+    import gsh_pypde
+    from gsh_pypde.explore import server
+
+    # the kernel must show this package's explorer, also from a source tree that is
+    # not the installed one (a regression: the kernel imported the installed copy)
+    root = server._environment()["PYTHONPATH"].split(os.pathsep)[0]
+    assert (Path(root) / "gsh_pypde" / "__init__.py").resolve() == Path(
+        gsh_pypde.__file__
+    ).resolve()
 
 
 def test_server_arguments_are_checked():
@@ -361,6 +645,66 @@ def test_serve_reports_the_address_and_stops_on_interrupt():
     url = serve(on_ready=ready, timeout=60)
     assert seen == [url] and url.startswith("http://127.0.0.1:")
     assert not _answers(url)  # and gone after the interrupt
+
+
+def _children(pid: int) -> list[int]:
+    """PIDs of the direct children of ``pid`` (from /proc)."""
+    kids = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:  # the process ended while we looked
+            continue
+        if int(fields[1]) == pid:
+            kids.append(int(stat.parent.name))
+    return kids
+
+
+def _group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+@needs_voila
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc (Linux)")
+@pytest.mark.parametrize(
+    "signum", [signal.SIGTERM, pytest.param(signal.SIGHUP, marks=pytest.mark.slow)]
+)
+def test_explore_command_stops_its_server_on_sigterm_and_sighup(signum):
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "gsh_pypde", "explore"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env=env,
+        cwd=Path(__file__).parents[1],
+        start_new_session=True,
+    )
+    voila = None
+    try:
+        lines = []
+        for line in proc.stdout:  # the command ends (EOF) if the server does not come up
+            lines.append(line)
+            if "running at http://" in line:
+                break
+        assert lines and "running at http://" in lines[-1], "".join(lines)
+        (voila,) = _children(proc.pid)  # Voila, leader of its own process group
+        assert os.getpgid(voila) == voila
+        proc.send_signal(signum)  # what `kill` or a closed terminal does
+        assert proc.wait(timeout=30) == 0
+        deadline = time.monotonic() + 10  # killpg is asynchronous: let the kernel reap
+        while _group_alive(voila) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not _group_alive(voila), "Voila or its kernels outlived the command"
+    finally:  # a failing run must not leave servers behind
+        for group in (proc.pid, voila):
+            if group is not None and _group_alive(group):
+                os.killpg(group, signal.SIGKILL)
+        proc.wait()
 
 
 # ---------------------------------------------------------------------- browser
@@ -485,6 +829,22 @@ def test_browser_explorer_draws_and_follows_the_slider():
         driver.find_element(By.CSS_SELECTOR, ".gsh-stop").click()
         wait.until(lambda d: status(d).startswith(("stopped", "finished")))
         assert status(driver).startswith("stopped"), status(driver)  # Stop ended the run
+
+        # side by side: the flat film and the sphere, both drawn, then measured
+        driver.find_element(By.CSS_SELECTOR, ".gsh-pair").click()
+        wait.until(lambda d: "sphere: simulation against theory" in status(d))
+        for name in ("flat", "sphere"):
+            panel = driver.find_element(By.CSS_SELECTOR, f".gsh-pair-{name}")
+            driver.execute_script("arguments[0].scrollIntoView()", panel)
+            px = _crop(driver, panel)
+            px = px[:, : int(0.43 * px.shape[1])]  # the field only, not its colour bar
+            # on one colour scale the sphere's bumps (+U/3) are pale beside its dimples
+            # (-2U/3): count any clear tint, 0.1 of the red-blue difference
+            red = (px[..., 0] - px[..., 2] > 0.1).mean()
+            blue = (px[..., 2] - px[..., 0] > 0.1).mean()
+            assert min(red, blue) > 0.005, (name, red, blue)  # a pattern, not a blank
+        assert "flat: simulation against theory" in status(driver)
+        _save(driver, "explore_browser_side_by_side.png")
 
         # drag the Sigma_e slider to its right end (10 > 4 kappa^2/c1^2 = 7.07)
         handle = driver.find_element(By.CSS_SELECTOR, ".gsh-sigma .noUi-handle")

@@ -22,7 +22,7 @@ import gsh_pypde.solvers  # noqa: F401  (registers the "spectral_etd" solver)
 from gsh_pypde import GSHParameters, plotting
 from gsh_pypde.cli import main
 from gsh_pypde.grids import Torus as RevolutionTorus
-from gsh_pypde.grids import grid_for_wavelength
+from gsh_pypde.grids import grid_for_wavelength, mesh_io
 from gsh_pypde.grids import mesh as gm
 from gsh_pypde.grids.mesh_shapes import geodesic_sphere
 from gsh_pypde.morphology import LABELS, analyze, mesh_morphology, regional_morphology
@@ -201,6 +201,15 @@ def test_resumed_mesh_run_matches_a_straight_run(tmp_path):
     resumed = run_scene(RunConfig(**cfg, t_end=40.0), tmp_path / "b")
     assert resumed.summary["t_start"] == pytest.approx(20.0)
     np.testing.assert_allclose(resumed.state.data, straight.state.data, rtol=0, atol=1e-10)
+    if mesh_io.meshio_available():  # the ParaView series goes on over both legs
+        import meshio
+
+        times = [t for t, _ in mesh_io.read_pvd(tmp_path / "b" / "field.pvd")]
+        assert times[0] == 0.0 and times[-1] == pytest.approx(40.0)
+        assert np.all(np.diff(times) > 0) and any(t < 20.0 for t in times[1:])
+        name = mesh_io.read_pvd(tmp_path / "b" / "field.pvd")[-1][1]
+        last = meshio.read(tmp_path / "b" / name).point_data["u"]
+        np.testing.assert_allclose(last, straight.state.data, rtol=0, atol=1e-10)
     with pytest.raises(ValueError, match="other settings"):
         run_scene(RunConfig(**{**cfg, "axes": (12.0, 12.0, 19.0)}, t_end=40.0), tmp_path / "b")
 
@@ -555,3 +564,73 @@ def test_surface_runs_flag_curvature_beyond_the_expansion(tmp_path):
     res = run_scene(cfg, tmp_path / "c", progress=False)
     assert res.summary["regime"]["in_range"] is False
     assert any("principal curvature" in n for n in res.summary["regime"]["notes"])
+
+
+def test_stl_and_obj_of_one_surface_run_alike_and_write_a_paraview_series(tmp_path):
+    """The same sphere as OBJ (float64, one vertex order) and as STL (float32 corners
+    of every triangle, welded on reading, another order): the same start and the same
+    run; each run writes field.pvd, a time series of VTU files meshio reads back."""
+    meshio = pytest.importorskip("meshio", reason="mesh files need the [mesh] extra")
+    sphere = gm.icosphere(1.0, frequency=16)
+    meshio.write(tmp_path / "s.obj", meshio.Mesh(sphere.vertices, [("triangle", sphere.faces)]))
+    rev = sphere.faces[::-1]  # another face order: STL corners come in it
+    corners = sphere.vertices[rev].reshape(-1, 3)
+    soup = np.arange(len(corners)).reshape(-1, 3)
+    meshio.write(tmp_path / "s.stl", meshio.Mesh(corners, [("triangle", soup)]), binary=True)
+    res = {}
+    for suffix in ("obj", "stl"):
+        cfg = RunConfig(geometry="mesh", mesh=str(tmp_path / f"s.{suffix}"), scale=12.0, t_end=10.0)
+        res[suffix] = run_scene(cfg, tmp_path / suffix)
+    obj, stl = res["obj"], res["stl"]
+    assert obj.state.grid.num_vertices == stl.state.grid.num_vertices
+    # the STL's float32 coordinates (6e-8 relative) are all that differs: energies
+    # agree to far better than the runs' own tolerance (1e-4)
+    assert stl.summary["energy"] == pytest.approx(obj.summary["energy"], rel=1e-4)
+    out = tmp_path / "obj"
+    entries = mesh_io.read_pvd(out / "field.pvd")
+    times = [t for t, _ in entries]
+    assert len(entries) >= 2 and times == sorted(times) and times[0] == 0.0
+    last = meshio.read(out / entries[-1][1])
+    assert set(last.point_data) >= {"u", "H", "K", "vertices_per_wavelength"}
+    assert float(np.ravel(last.field_data["H_sign"])[0]) == -1.0
+    first = meshio.read(out / entries[0][1])
+    assert not np.allclose(first.point_data["u"], last.point_data["u"])
+
+
+def test_a_mesh_smaller_than_a_wavelength_hints_at_scale_and_refining_is_capped(tmp_path):
+    """A unit sphere read without --scale (a file in other units): warned with the hint
+    to give --scale; a refinement past MAX_REFINED_VERTICES is refused in one line."""
+    meshio = pytest.importorskip("meshio", reason="mesh files need the [mesh] extra")
+    from gsh_pypde.geometries import make_grid
+
+    sphere = gm.icosphere(1.0, frequency=30)  # 9002 vertices
+    path = tmp_path / "unit.obj"
+    meshio.write(path, meshio.Mesh(sphere.vertices, [("triangle", sphere.faces)]))
+    params = GSHParameters.from_coefficients(gamma0=-0.08, a=0.015, c=0.0095, nu=0.5)
+    with pytest.warns(UserWarning, match=r"radius 1(\.0+)? h, less than one wavelength .*--scale"):
+        make_grid(params, "mesh", mesh=str(path))
+    with pytest.raises(ValueError, match="refine = 4 would make about 2,304,512 vertices") as info:
+        make_grid(params, "mesh", mesh=str(path), scale=12.0, refine=4)
+    assert "\n" not in str(info.value)
+
+
+def test_a_noisy_file_mesh_run_reports_its_curvature_quality(tmp_path):
+    """The run summary of a noisy sphere file carries the curvature quality and the
+    warning naming the measure; with --curvature-radius the warning is gone."""
+    meshio = pytest.importorskip("meshio", reason="mesh files need the [mesh] extra")
+    clean = gm.icosphere(20.0, wavelength=LAM, vertices_per_wavelength=8.0)
+    rng = np.random.default_rng(0)
+    dr = 0.05 * clean.mean_edge_length * rng.normal(size=(clean.num_vertices, 1))
+    path = tmp_path / "noisy.ply"
+    meshio.write(path, meshio.Mesh(clean.vertices * (1 + dr / 20.0), [("triangle", clean.faces)]))
+    runs = {}
+    for name, extra in (("raw", {}), ("smooth", {"curvature_radius": 0.75})):
+        cfg = RunConfig(geometry="mesh", mesh=str(path), t_end=1.0, **extra)
+        runs[name] = run_scene(cfg, tmp_path / name).summary
+    raw, smooth = runs["raw"], runs["smooth"]
+    assert any("noisy curvature" in w and "scatter of H" in w for w in raw["warnings"])
+    assert not any("noisy curvature" in w for w in smooth["warnings"])
+    # 0.05 mean edges of jitter on R 20 (edges 1.13 h): the 2-ring fits scatter H far
+    # beyond the 5 % bound; over 0.75 wavelengths well within it
+    assert raw["resolution"]["curvature_quality"]["H_scatter"] > 0.5
+    assert smooth["resolution"]["curvature_quality"]["H_scatter"] < gm.MAX_H_SCATTER

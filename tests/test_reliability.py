@@ -412,7 +412,13 @@ def test_sigterm_in_start_up_is_one_line(tmp_path):
 def test_a_parallel_scan_stops_at_max_wall_while_points_run(tmp_path):
     """Regression: scans looked at --max-wall (and Ctrl-C) only when a point finished:
     28-42 s late. Points here take about 100 s each; the limit is 6 s."""
-    spec = ScanSpec(R_over_h=(40.0,), sigma_e=(8.0, 9.0), size=60.0, t_end=2e5, steady_rtol=0)
+    spec = ScanSpec(
+        R_over_h=(40.0,),
+        sigma_e=(8.0, 9.0),
+        geometry_options={"size": 60.0},
+        t_end=2e5,
+        steady_rtol=0,
+    )
     wall0 = time.monotonic()
     res = scan(spec, tmp_path / "s", executor=LocalExecutor(2), progress=False, max_wall=6.0)
     elapsed = time.monotonic() - wall0
@@ -535,7 +541,9 @@ def test_a_dask_scan_without_workers_says_so_and_stops(tmp_path):
     with distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=None) as cl:
         with distributed.Client(cl) as client, DaskExecutor(client) as ex:
             assert isinstance(ex, Executor)
-            spec = ScanSpec(R_over_h=(40.0,), sigma_e=(1.0,), size=20.0, t_end=20.0)
+            spec = ScanSpec(
+                R_over_h=(40.0,), sigma_e=(1.0,), geometry_options={"size": 20.0}, t_end=20.0
+            )
             box = {}
             th = threading.Thread(target=lambda: box.update(res=scan(spec, tmp_path / "s",
                                   executor=ex, progress=False)), daemon=True)  # fmt: skip
