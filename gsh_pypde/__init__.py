@@ -45,6 +45,7 @@ from .grids import (
     basis_for_grid,
     capsule,
     ellipsoid,
+    field_extrema,
     icosphere,
 )
 from .parameters import (
@@ -147,6 +148,7 @@ __all__ = [
     "classify",
     "continue_branch",
     "ellipsoid",
+    "field_extrema",
     "get_preset",
     "fit_c1",
     "geometries",
