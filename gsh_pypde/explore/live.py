@@ -352,13 +352,14 @@ class _Worker:
 
     def _frame(self, index: int, state: Any, t: float, eq: GSHPDE, dealias: str) -> Frame:
         u = np.array(state.data, copy=True)
+        u_min, u_max = field_extrema(state)  # of the band-limited field, as every U
         return Frame(
             index=index,
             t=float(t),
             energy=float(eq.energy(state, method="spectral", dealias=dealias)),
-            amplitude=float(u.max() - u.min()),
-            u_min=float(u.min()),
-            u_max=float(u.max()),
+            amplitude=float(u_max - u_min),
+            u_min=float(u_min),
+            u_max=float(u_max),
             data=u,
             wall=time.perf_counter() - self._t0,
         )
