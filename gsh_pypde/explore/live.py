@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 from pde.trackers.base import FinishedSimulation, TrackerBase
 
+from ..grids import field_extrema
 from ..tools.validation import check_choice, check_int, check_range, check_real
 from ._core import (
     ACCURACY_PRESETS,
