@@ -365,3 +365,34 @@ def test_a_failed_sweep_value_keeps_its_traceback_and_is_retried(tmp_path, monke
     monkeypatch.setattr(sweeps, "_relax", relax)
     again = sweep(spec, tmp_path, progress=False)
     assert again.status == "finished" and [r.status for r in again.rows] == ["finished"] * 3
+
+
+# ---------------------------------------------------------------------- resources first
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (["run", "--n", "100000"], "far finer than useful"),  # 72 GiB before: MemoryError
+        (["run", "--n", "2048"], "171 points per wavelength"),  # 45 s per step before
+        (["run", "--geometry", "sphere", "--R-over-h", "40", "--lmax", "4095"], "lmax gives"),
+        (["run", "--geometry", "sphere", "--R-over-h", "1e9"], "R_over_h = 1e+09 needs lmax"),
+        (["run", "--geometry", "ellipsoid", "--axes", "1e4", "1e4", "1e4"], "more than this"),
+        (["sweep", "--geometry", "sphere", "--lmax", "4000"], "lmax gives"),
+        (["scan", "--geometry", "sphere", "--R-over-h", "40", "--lmax", "4000"], "lmax gives"),
+    ],
+)
+def test_resources_are_checked_before_they_are_taken(tmp_path, capsys, argv, match):
+    """Regression: huge or absurdly fine grids allocated (or spent minutes in set-up)
+    before failing, and left files behind. Now: one line, exit 2, nothing written."""
+    out = tmp_path / "out"
+    status = main([*argv, "--eta", "0.328", "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err
+    assert status == 2 and match in err and len(err.strip().splitlines()) == 1, err
+    assert not out.exists()
+
+
+def test_force_runs_a_fine_grid(tmp_path):
+    """--force (force=True) runs a grid more than 4 times finer than the standard."""
+    config = RunConfig(eta=0.328, n=300, size=20.0, t_end=2.0, force=True, steady_rtol=0)
+    assert run_scene(config, tmp_path).status == "finished"
+    with pytest.raises(ValueError, match="far finer than useful"):
+        run_scene(RunConfig(eta=0.328, n=300, size=20.0, t_end=2.0), tmp_path / "b")

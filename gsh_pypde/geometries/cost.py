@@ -74,7 +74,7 @@ def check_footprint(
             f"{fp.flag} gives {fp.resolution:.3g} {fp.measure}, far finer than useful "
             f"(allowed: <= {fp.finest:g}, 4 times the standard resolution; more costs "
             "time and memory without changing the result): give a coarser "
-            f"{fp.flag}, or force it (--force, force=True)"
+            f"{fp.flag}, or force it (run --force, RunConfig(force=True))"
         )
     need = BASE_BYTES + fp.bytes
     total, available = machine_memory()

@@ -138,7 +138,7 @@ from ...tools.io import (
 from ..executors import Executor, NoWorkersError, make_executor
 from ..monitor import EXIT_CODES, RunMonitor
 from .persistence import CSV, FIELDS, JOURNAL, PNG, Outputs, check_spec, read_journal, sorted_rows
-from .point import STOPPED, ScanRow, failed_row, run_point
+from .point import STOPPED, ScanRow, check_resources, failed_row, run_point
 from .report import compare_geometries, format_table
 from .spec import COLUMNS, PATCH_WAVELENGTHS, SCAN_GEOMETRIES, ScanSpec, default_spec
 
@@ -329,6 +329,8 @@ def scan(
             "executor must be an Executor (LocalExecutor(workers), DaskExecutor(address) or "
             f"make_executor(...)), got {type(executor).__name__} {executor!r}"
         )
+    for task in spec.points():  # every grid checked before the directory is claimed
+        check_resources(task)
     out = prepare_output_dir(out_dir, create_parents=create_parents)
     with DirectoryLock(out), writes_to(out, "the scan"):
         return _scan(spec, out, executor, progress, max_wall)

@@ -9,7 +9,14 @@ import traceback
 import warnings
 from typing import Any
 
-from ...geometries import get_geometry
+from ...geometries import (
+    LMAX_PER_KR,
+    POINTS_PER_WAVELENGTH,
+    VERTICES_PER_WAVELENGTH,
+    Numerics,
+    check_footprint,
+    get_geometry,
+)
 from ...morphology import analyze
 from ...parameters import GSHParameters
 from ...pde import GSHPDE
@@ -18,7 +25,7 @@ from ..monitor import RunMonitor
 from ..simulate import SolverOptions, evolve, make_grid, random_state
 from .spec import COLUMNS, MORPHOLOGY_COLUMNS, PATCH_WAVELENGTHS
 
-__all__ = ["ScanRow", "run_point"]
+__all__ = ["ScanRow", "check_resources", "run_point"]
 
 _logger = logging.getLogger(__name__)
 
@@ -92,6 +99,28 @@ def failed_row(task: dict[str, Any], err: BaseException) -> ScanRow:
     return row
 
 
+def _options(task: dict[str, Any], params: GSHParameters) -> dict[str, Any]:
+    """The geometry's options of a point (the patch: :data:`PATCH_WAVELENGTHS` wide)."""
+    opts = dict(task["geometry_options"])
+    if task["geometry"] == "planar" and opts.get("size") is None:
+        opts["size"] = PATCH_WAVELENGTHS * params.wavelength
+    return opts
+
+
+def check_resources(task: dict[str, Any]) -> None:
+    """ValueError (naming the option and the need) for a point whose grid cannot fit in
+    this machine's memory or is far finer than useful, before anything runs or is
+    written (:func:`gsh_pypde.geometries.check_footprint`)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # reported when the point runs
+        params = _params(task)
+    geo = get_geometry(task["geometry"])
+    numerics = Numerics(
+        ppw=POINTS_PER_WAVELENGTH, lmax_per_kR=LMAX_PER_KR, vpw=VERTICES_PER_WAVELENGTH
+    )
+    check_footprint(geo, params, geo.options(_options(task, params)), numerics)
+
+
 def run_point(task: dict[str, Any]) -> tuple[ScanRow, Any]:
     """Simulate one point of a scan: ``(row, final_field)``.
 
@@ -107,10 +136,7 @@ def run_point(task: dict[str, Any]) -> tuple[ScanRow, Any]:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         params = _params(task)
-        opts = dict(task["geometry_options"])
-        if task["geometry"] == "planar" and opts.get("size") is None:
-            opts["size"] = PATCH_WAVELENGTHS * params.wavelength
-        grid, _, resolution = make_grid(params, task["geometry"], **opts)
+        grid, _, resolution = make_grid(params, task["geometry"], **_options(task, params))
         eq = GSHPDE(params)
         state = random_state(grid, task["noise"], task["seed"])
         evo = evolve(
