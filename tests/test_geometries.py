@@ -237,14 +237,16 @@ def test_spheroid_joins_by_one_module():
         assert resolution["vertices_per_wavelength"] >= 7.5
 
 
-#: the continuation from a tiny run's end state: the two tori take 25-45 s each (slow).
+#: the continuation from a tiny run's end state: the two tori take 25-45 s each.
 #: The run starts from noise 0.1 (not the tori's default 0.01): from 0.01 the pattern of
 #: the small torus mesh has not formed by t = 300 and Newton-Krylov fails from the
 #: growing state (relative residual 0.62 after 20 steps, measured; the command then
 #: exits 1 with the summary's status 'failed').
+#: Of the mesh geometries the ellipsoid runs by default (10-16 s each, the same solver
+#: path); the others with the slow tests.
+SLOW_CONTINUE = ("torus", "torus-mesh", "spheroid", "capsule", "mesh")
 CONTINUE_CASES = [
-    pytest.param(n, marks=pytest.mark.slow) if n in ("torus", "torus-mesh") else n
-    for n in GEOMETRIES
+    pytest.param(n, marks=pytest.mark.slow) if n in SLOW_CONTINUE else n for n in GEOMETRIES
 ]
 
 
