@@ -1104,7 +1104,23 @@ def format_continuation(result: Any) -> str:
         lines.append(
             f"{label:<28} {v:>10} {refs}" + ("" if t["value"] is not None else f"  ({t['note']})")
         )
+    lines += _format_maxwell(result, name)
     return "\n".join(lines)
+
+
+def _format_maxwell(result: Any, name: str) -> list[str]:
+    """The Maxwell points (equal energy density), the lower state above each, and the
+    stability of both there."""
+    if not result.maxwell:
+        return ["Maxwell points (equal energy density): none in the range"]
+    lines = ["Maxwell points (equal energy density; the lower state above each; stable?):"]
+    for c in result.maxwell:
+        st = ", ".join(f"{k} {'stable' if v else 'unstable'}" for k, v in c.stable.items())
+        lines.append(
+            f"  {c.first + ' = ' + c.second:<22} {name} = {c.p:<10.6g} +- {c.error:.1g} "
+            f"({c.method}); {c.lower_above} lower above; {st}"
+        )
+    return lines
 
 
 # ---------------------------------------------------------------------- fit-c1

@@ -83,11 +83,14 @@ from ..pde import GSHPDE
 from ..solvers.steady import (
     Branch,
     ContinuationSettings,
+    Crossing,
     ParameterFamily,
     SpecialPoint,
     SteadyProblem,
     continue_branch,
+    maxwell_points,
     newton,
+    uniform_branch,
 )
 from ..theory import closed_form_thresholds, resonant_amplitudes, resonant_normal_form
 from ..tools.io import DirectoryLock, jsonable, prepare_output_dir, read_field, recover_output_dir
@@ -114,6 +117,7 @@ __all__ = [
     "closed_form_thresholds",
     "compute_branches",
     "default_out",
+    "energies",
     "extend_hexagons",
     "figure",
     "hexagon_cell",
@@ -423,6 +427,8 @@ class ContinuationResult:
     grids: dict[str, Any] = field(default_factory=dict, repr=False)
     perturbations: dict[str, str] = field(default_factory=dict)
     flat: dict[str, Any] = field(default_factory=dict)
+    uniform: dict[str, np.ndarray] | None = field(default=None, repr=False)
+    maxwell: list[Crossing] = field(default_factory=list)
     status: str = "finished"
     message: str = ""
     wall_time: float = 0.0
@@ -630,8 +636,30 @@ def compute_branches(
     first = next(iter(result.problems.values()), None)
     if first is not None:
         result.flat = _flat_threshold(first, p_range)
+        energies(result)
     result.wall_time = time.perf_counter() - t0
     return result
+
+
+# ---------------------------------------------------------------------- energies
+def energies(result: ContinuationResult) -> None:
+    """The uniform state along the branches' parameter values and the Maxwell points
+    (:mod:`gsh_pypde.solvers.steady.maxwell`), in place. The flat film's stability at
+    a crossing is that of :func:`_flat_threshold` (its largest linear rate)."""
+    if not result.branches or not any(b.points for b in result.branches.values()):
+        return
+    first = next(iter(result.problems.values()))
+    p_all = np.unique(np.concatenate([b.arrays()["p"] for b in result.branches.values()]))
+    result.uniform = uniform_branch(first, p_all)
+    flat = result.flat or {}
+
+    def flat_stable(p: float) -> bool:
+        if flat.get("p") is None:
+            return bool(flat.get("stable_at_lo", False))
+        below = p < flat["p"]
+        return bool(flat["stable_at_lo"]) == below
+
+    result.maxwell = maxwell_points(result.branches, result.problems, flat_stable=flat_stable)
 
 
 # ---------------------------------------------------------------------- thresholds
@@ -825,6 +853,7 @@ def extend_hexagons(result: ContinuationResult, p_max: float) -> None:
     branch.wall_time += ext.wall_time
     branch.evaluations += ext.evaluations
     result.p_range = (result.p_range[0], float(p_max))
+    energies(result)
 
 
 def _warn_outside_expansion(spec: ContinuationSpec) -> None:

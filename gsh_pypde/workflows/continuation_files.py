@@ -1,5 +1,5 @@
 """The files of a continuation: branch tables, special points and their states, the summary
-and the bifurcation diagram.
+the energies and Maxwell points, and the bifurcation diagram.
 
 What :func:`~gsh_pypde.workflows.continuation.run_continuation` writes into its output
 directory (:func:`write_outputs`), the JSON summary (:func:`summary`, also what
@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pde as pypde
+from matplotlib.figure import Figure
 
 from .. import plotting, theory
 from ..solvers.steady import Branch, ContinuationSettings
@@ -34,7 +35,10 @@ __all__ = [
     "BRANCH_COLUMNS",
     "SETTINGS_FILE",
     "claim_continuation_dir",
+    "MAXWELL_COLUMNS",
+    "UNIFORM_COLUMNS",
     "default_out",
+    "energy_figure",
     "figure",
     "summary",
     "write_outputs",
@@ -158,14 +162,130 @@ def summary(result: ContinuationResult) -> dict[str, Any]:
         "branches": branches,
         "flat": result.flat,
         "thresholds": result.thresholds,
+        "maxwell_points": [c.to_dict() for c in result.maxwell],
+        "uniform_state": _uniform_summary(result),
         "closed_forms": result.closed_forms(),
         "newton_tolerance": ContinuationSettings().newton_tol,
     }
 
 
+#: columns of ``maxwell_points.csv``
+MAXWELL_COLUMNS = (
+    "first",
+    "second",
+    "p",
+    "p_linear",
+    "error",
+    "method",
+    "energy_density",
+    "U_first",
+    "U_second",
+    "stable_first",
+    "stable_second",
+    "lower_above",
+)
+#: columns of ``branch_uniform.csv``
+UNIFORM_COLUMNS = ("index", "p", "u0", "energy_density", "leading_eigenvalue", "stable")
+
+
+def _uniform_summary(result: ContinuationResult) -> dict[str, Any] | None:
+    """Where the uniform state exists and where it is linearly stable (None: no uniform
+    state on this domain)."""
+    ub = result.uniform
+    if ub is None:
+        return None
+    exists, stable = np.isfinite(ub["u0"]), ub["stable"]
+
+    def span(mask: np.ndarray) -> list[float] | None:
+        return [float(ub["p"][mask].min()), float(ub["p"][mask].max())] if mask.any() else None
+
+    return {"exists": span(exists), "stable": span(stable), "points": int(ub["p"].size)}
+
+
+def _maxwell_rows(result: ContinuationResult) -> list[dict[str, Any]]:
+    rows = []
+    for c in result.maxwell:
+        a, b = c.first, c.second
+        rows.append(
+            {
+                "first": a,
+                "second": b,
+                "p": c.p,
+                "p_linear": c.p_linear,
+                "error": c.error,
+                "method": c.method,
+                "energy_density": c.energy_density,
+                "U_first": c.U[a],
+                "U_second": c.U[b],
+                "stable_first": c.stable[a],
+                "stable_second": c.stable[b],
+                "lower_above": c.lower_above,
+            }
+        )
+    return rows
+
+
+def _write_energies(result: ContinuationResult, out: Path) -> list[str]:
+    """``maxwell_points.csv``, ``branch_uniform.csv`` (if the domain has a uniform
+    state) and ``energies.png``."""
+    write_csv_atomic(out / "maxwell_points.csv", _maxwell_rows(result), MAXWELL_COLUMNS)
+    files = ["maxwell_points.csv"]
+    ub = result.uniform
+    if ub is not None:
+        rows = [
+            {"index": i, **{k: ub[k][i] for k in UNIFORM_COLUMNS[1:]}} for i in range(ub["p"].size)
+        ]
+        write_csv_atomic(out / "branch_uniform.csv", rows, UNIFORM_COLUMNS)
+        files.append("branch_uniform.csv")
+    if any(b.points for b in result.branches.values()):
+        write_figure(energy_figure(result), out / "energies.png")
+        files.append("energies.png")
+    return files
+
+
+def energy_figure(result: ContinuationResult) -> Figure:
+    """Energy density of every branch, the flat film and the uniform state against the
+    parameter (stable solid, unstable dashed), the Maxwell points marked."""
+    fig = Figure(figsize=(7.0, 4.5))
+    ax = fig.add_subplot(1, 1, 1)
+    for name, b in result.branches.items():
+        arr = b.arrays()
+        _draw_stability(ax, arr["p"], arr["energy_density"], arr["stable"], name)
+    ub = result.uniform
+    if ub is not None and np.isfinite(ub["energy_density"]).any():
+        _draw_stability(ax, ub["p"], ub["energy_density"], ub["stable"], "uniform u0")
+    ax.axhline(0.0, color="0.5", lw=0.8, label="flat film (u = 0)")
+    for k, c in enumerate(result.maxwell):  # labels staggered: crossings may be close
+        ax.axvline(c.p, color="0.3", lw=0.6, ls=":")
+        ax.annotate(
+            f"{c.first}/{c.second}\n{c.p:.4g}",
+            (c.p, 1.0 - 0.09 * (k % 3)),
+            xycoords=("data", "axes fraction"),
+            xytext=(2, -2),
+            textcoords="offset points",
+            va="top",
+            fontsize=7,
+            clip_on=True,
+        )
+    parameter = result.spec.parameter
+    ax.set_xlabel("mu = a_c - a" if parameter == "mu" else parameter)
+    ax.set_ylabel("free-energy density F / |S|")
+    ax.set_title(f"energies and Maxwell points, {_title(result)}", fontsize=9)
+    ax.legend(fontsize=8, loc="lower left")
+    fig.tight_layout()
+    return fig
+
+
+def _draw_stability(ax, p, e, stable, label: str) -> None:
+    """One curve, solid where stable and dashed where not, one legend entry."""
+    (line,) = ax.plot(p, np.where(stable, e, np.nan), "-", lw=1.4, label=label)
+    ax.plot(p, np.where(stable, np.nan, e), "--", lw=1.0, color=line.get_color())
+
+
 def write_outputs(result: ContinuationResult, out: Path) -> list[str]:
     """``branches.json``, ``branch_<name>.csv``, ``special_points.csv``, ``states/*.h5``,
-    ``summary.json`` and ``bifurcation.png`` into ``out``; returns the file names."""
+    ``maxwell_points.csv``, ``branch_uniform.csv``, ``energies.png``, ``summary.json``
+    and ``bifurcation.png`` into ``out``; returns the file names."""
     files = []
     arrays = {name: b.arrays() for name, b in result.branches.items()}
     write_json_atomic(
@@ -186,6 +306,7 @@ def write_outputs(result: ContinuationResult, out: Path) -> list[str]:
         write_csv_atomic(out / f"branch_{name}.csv", rows, BRANCH_COLUMNS)
         files.append(f"branch_{name}.csv")
     files += _write_special(result, out)
+    files += _write_energies(result, out)
     write_json_atomic(out / "summary.json", summary(result))
     files.append("summary.json")
     if any(b.points for b in result.branches.values()):

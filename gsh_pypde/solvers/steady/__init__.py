@@ -37,6 +37,9 @@ Modules, one concern each:
     dense), symmetry zero modes excluded.
 :mod:`.branches`
     :func:`continue_branch`: pseudo-arclength continuation, folds and branch points.
+:mod:`.maxwell`
+    :func:`maxwell_points`: where two states (branches, the flat film, the uniform
+    state :func:`uniform_state`) have equal energy density.
 
 Meshes: a triangulated surface keeps no continuous symmetry exactly (the pattern is
 weakly pinned to the vertices), so there are no phase conditions and no excluded zero
@@ -56,6 +59,7 @@ from .branches import (
 )
 from .coordinates import RealSpace
 from .linear_stability import DENSE_MAX, EIGEN_METHODS, LOBPCG_GUARD, Stability, stability
+from .maxwell import Crossing, maxwell_points, uniform_branch, uniform_state
 from .newton_krylov import MAX_STEP, NewtonResult, newton, tangent
 from .problem import JVP_STEP, ParameterFamily, SteadyProblem
 from .symmetries import EXACT_SYMMETRY, symmetry_generators
@@ -71,6 +75,7 @@ __all__ = [
     "Branch",
     "BranchPoint",
     "ContinuationSettings",
+    "Crossing",
     "NewtonResult",
     "ParameterFamily",
     "RealSpace",
@@ -78,8 +83,11 @@ __all__ = [
     "Stability",
     "SteadyProblem",
     "continue_branch",
+    "maxwell_points",
     "newton",
     "stability",
     "symmetry_generators",
     "tangent",
+    "uniform_branch",
+    "uniform_state",
 ]
