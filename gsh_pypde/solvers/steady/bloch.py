@@ -1,0 +1,231 @@
+r"""Stability over the whole Brillouin zone: Bloch (Floquet) analysis of a periodic state.
+
+A steady state :math:`u` periodic on a cell (a planar Fourier patch with constant
+coefficients) is stable on the infinite plane when no perturbation grows, of any
+wave vector. Every bounded perturbation is a superposition of Bloch waves
+:math:`e^{i{\bf q}\cdot{\bf x}} w({\bf x})` with :math:`w` periodic on the cell and
+:math:`\bf q` in the cell's Brillouin zone; the Jacobian maps Bloch waves of one
+:math:`\bf q` onto themselves, so the spectrum is the union over :math:`\bf q` of the
+spectra of the Bloch Jacobians :math:`J_{\bf q} = e^{-i{\bf q}\cdot{\bf x}} J
+e^{i{\bf q}\cdot{\bf x}}` on the periodic functions. Instead of choosing a larger
+cell (which admits only the q of its own reciprocal lattice) one samples
+:math:`\bf q` on a grid over the zone.
+
+On the Fourier modes :math:`\bf k` of the cell every Laplacian becomes the shifted
+symbol :math:`-|{\bf k} + {\bf q}|^2`; multiplications by functions of :math:`u` are
+convolutions with their Fourier coefficients. With :math:`V = -2bu - 3cu^2 + \Gamma_1
+Lu + \tfrac{\Gamma_2}{2} L(u^2)` the linearisation of the rate of
+:func:`gsh_pypde.pde.nonlinear_rate` is
+
+.. math:: J_{\bf q} = \Lambda_{\bf q} + V + \Gamma_1 (L_{\bf q} u + u L_{\bf q})
+          + \Gamma_2\, u L_{\bf q} u ,
+
+a Hermitian matrix (the GSH is a gradient flow) assembled from the coefficients of
+:math:`u` on the dealiasing grid. The products are exact (alias-free convolutions): at
+:math:`{\bf q} = 0` this is the package's Jacobian under dealias ``"2"`` (the default,
+which resolves the cubic products exactly), checked to round-off in the tests. At
+:math:`{\bf q} = 0` the translation modes (zero eigenvalues) are excluded, as in
+:func:`~.linear_stability.stability`; near :math:`{\bf q} = 0` they continue into the
+phase (Goldstone) modes whose rates :math:`\approx -D q^2` decide long-wave
+(Eckhaus, zigzag) stability.
+
+The q grid: :math:`{\bf q} = (i/N)\,{\bf b}_1 + (j/N)\,{\bf b}_2`, :math:`0 \le i, j < N`,
+with the reciprocal vectors :math:`{\bf b}_i = 2\pi/L_i` of the rectangular cell (a
+multiple of the hexagon cell: the spectrum of the hexagons' own zone is folded into
+it). An even N contains the q of the 2 x 2 cell, a multiple of 3 those of the 3 x 3.
+Only half the grid is computed: :math:`J_{-{\bf q}} = \bar J_{\bf q}` (a real
+equation) has the same spectrum.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.linalg as sla
+
+from ...tools.validation import check_int
+from .problem import SteadyProblem
+
+__all__ = ["BlochOperator", "BlochSpectrum", "bloch_spectrum"]
+
+
+class BlochOperator:
+    """The Bloch Jacobians :math:`J_{\\bf q}` of one steady state (module docstring).
+
+    Args:
+        problem, y, p: the state (a planar Fourier basis with constant coefficients,
+            else ValueError).
+    """
+
+    def __init__(self, problem: SteadyProblem, y: np.ndarray, p: float):
+        basis = problem.basis
+        lengths = getattr(basis, "lengths", None)
+        if lengths is None or basis.eigenvalues is None or basis.calculus is not None:
+            raise ValueError(
+                f"--bloch needs a periodic planar cell (a Fourier basis), got "
+                f"{type(basis).__name__}"
+            )
+        self.lengths = np.asarray(lengths, dtype=float)
+        self.k0 = 2.0 * math.pi / self.lengths  # reciprocal vectors of the cell
+        self.coefficients = problem.model(p)["eq"].coefficients
+        fine = problem.fine
+        self.fine_shape = tuple(fine.shape)
+        kmax = [(n - 1) // 2 for n in basis.shape]
+        # the cell's retained modes (Nyquist excluded, as the basis) and those of u*w
+        self.modes = _mode_grid(kmax)
+        self.modes2 = _mode_grid([2 * k for k in kmax])
+        if any(2 * 2 * k >= n for k, n in zip(kmax, self.fine_shape, strict=True)):
+            raise ValueError("the dealiasing grid does not resolve the products of u and w")
+        u = problem.fine_values(y).reshape(self.fine_shape)
+        uhat = np.fft.fftn(u) / u.size
+        lap = -sum(
+            (self.k0[i] * _fft_index(n))[_axis(i, len(u.shape))] ** 2 for i, n in enumerate(u.shape)
+        )
+        co = self.coefficients
+        lu = np.real(np.fft.ifftn(lap * uhat) * u.size)
+        lu2 = np.real(np.fft.ifftn(lap * np.fft.fftn(u * u)))
+        v = -2.0 * co["b"] * u - 3.0 * co["c"] * u * u + co["Gamma1"] * lu
+        v = v + 0.5 * co["Gamma2"] * lu2
+        self.V = _convolution(np.fft.fftn(v) / v.size, self.modes, self.modes)
+        self.U = _convolution(uhat, self.modes, self.modes)
+        self.U2 = _convolution(uhat, self.modes2, self.modes) if co["Gamma2"] else None
+        self.translations = self._translations(uhat)
+        self.rate_scale = problem.rate_scale(p)
+
+    def laplacian(self, q: np.ndarray, modes: np.ndarray) -> np.ndarray:
+        r"""The shifted Laplacian symbol :math:`-|{\bf k} + {\bf q}|^2` of the modes."""
+        k = modes * self.k0 + np.asarray(q, dtype=float)
+        return -np.sum(k * k, axis=1)
+
+    def matrix(self, q: np.ndarray) -> np.ndarray:
+        """The Hermitian Bloch Jacobian at wave vector q (physical units)."""
+        co = self.coefficients
+        lam = self.laplacian(q, self.modes)
+        jac = self.V.copy()
+        jac[np.diag_indices_from(jac)] += co["gamma0"] * lam - co["gamma2"] * lam * lam - co["a"]
+        if co["Gamma1"]:
+            jac += co["Gamma1"] * (lam[:, None] * self.U + self.U * lam[None, :])
+        if self.U2 is not None:
+            lam2 = self.laplacian(q, self.modes2)
+            jac += co["Gamma2"] * (self.U2.conj().T * lam2[None, :]) @ self.U2
+        return 0.5 * (jac + jac.conj().T)
+
+    def _translations(self, uhat: np.ndarray) -> np.ndarray:
+        """Orthonormal translation generators on the modes (rank-revealing)."""
+        cols = []
+        for i in range(self.modes.shape[1]):
+            c = _lookup(uhat, self.modes)
+            cols.append(1j * self.k0[i] * self.modes[:, i] * c)
+        T = np.array(cols).T
+        if not np.any(T):
+            return np.zeros((self.modes.shape[0], 0), dtype=complex)
+        u_, s, _ = np.linalg.svd(T, full_matrices=False)
+        return u_[:, s > 1e-8 * s[0]]
+
+    def eigenvalues(self, q: np.ndarray, nev: int = 4) -> np.ndarray:
+        """The largest ``nev`` eigenvalues of :math:`J_{\\bf q}` (largest first); at
+        q = 0 without the translation modes."""
+        jac = self.matrix(q)
+        if not np.any(q) and self.translations.shape[1]:
+            Z = sla.null_space(self.translations.conj().T)
+            jac = Z.conj().T @ jac @ Z
+        n = jac.shape[0]
+        k = min(nev, n)
+        mu = sla.eigh(jac, eigvals_only=True, subset_by_index=[n - k, n - 1])
+        return mu[::-1]
+
+
+@dataclass
+class BlochSpectrum:
+    """The largest growth rate over a grid of Bloch wave vectors.
+
+    ``rates[i, j]`` is the largest eigenvalue at :math:`{\\bf q} = (i/N) {\\bf b}_1 +
+    (j/N) {\\bf b}_2` (1D cells: ``rates[i]``), ``max_rate`` their maximum,
+    ``q_max`` its wave vector (folded into the zone centred on 0, physical units) and
+    ``q_max_index`` its grid index; ``stable`` whether ``max_rate <= zero_tol``.
+    """
+
+    n_q: int
+    rates: np.ndarray
+    max_rate: float
+    q_max: np.ndarray
+    q_max_index: tuple[int, ...]
+    zero_tol: float
+    reciprocal: np.ndarray
+
+    @property
+    def stable(self) -> bool:
+        return self.max_rate <= self.zero_tol
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "n_q": self.n_q,
+            "max_rate": self.max_rate,
+            "q_max": self.q_max.tolist(),
+            "stable": self.stable,
+        }
+
+
+def bloch_spectrum(
+    problem: SteadyProblem,
+    y: np.ndarray,
+    p: float,
+    n_q: int = 8,
+    *,
+    zero_tol: float = 1e-7,
+) -> BlochSpectrum:
+    """The largest Bloch growth rate on an ``n_q`` per direction grid (module
+    docstring); ``zero_tol`` in units of a_c, as :func:`~.linear_stability.stability`."""
+    check_int("n_q", n_q, minimum=1)
+    op = BlochOperator(problem, y, p)
+    dim = op.modes.shape[1]
+    rates = np.full((n_q,) * dim, -np.inf)
+    for index in np.ndindex(*rates.shape):
+        mirror = tuple((-i) % n_q for i in index)
+        if np.isfinite(rates[mirror]):  # J_{-q} = conj(J_q): the same spectrum
+            rates[index] = rates[mirror]
+            continue
+        q = np.array(index, dtype=float) / n_q * op.k0
+        rates[index] = op.eigenvalues(q, nev=1)[0]
+    best = np.unravel_index(int(np.argmax(rates)), rates.shape)
+    folded = np.array([(i + n_q // 2) % n_q - n_q // 2 for i in best], dtype=float)
+    return BlochSpectrum(
+        n_q=n_q,
+        rates=rates,
+        max_rate=float(rates[best]),
+        q_max=folded / n_q * op.k0,
+        q_max_index=tuple(int(i) for i in best),
+        zero_tol=zero_tol * op.rate_scale,
+        reciprocal=op.k0,
+    )
+
+
+# ---------------------------------------------------------------------- helpers
+def _mode_grid(kmax: list[int]) -> np.ndarray:
+    """Integer mode vectors with |m_i| <= kmax_i, one per row."""
+    axes = [np.arange(-k, k + 1) for k in kmax]
+    return np.stack([g.ravel() for g in np.meshgrid(*axes, indexing="ij")], axis=1)
+
+
+def _fft_index(n: int) -> np.ndarray:
+    return np.fft.fftfreq(n, 1.0 / n)
+
+
+def _axis(i: int, ndim: int) -> tuple[Any, ...]:
+    return tuple(slice(None) if j == i else None for j in range(ndim))
+
+
+def _lookup(fhat: np.ndarray, modes: np.ndarray) -> np.ndarray:
+    """Coefficients of a full FFT (norm 'forward') at integer mode vectors."""
+    idx = tuple((modes[:, i] % fhat.shape[i]) for i in range(modes.shape[1]))
+    return fhat[idx]
+
+
+def _convolution(fhat: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    r"""The matrix of multiplication by f on the modes: :math:`\hat f(m_r - m_c)`."""
+    diff = rows[:, None, :] - cols[None, :, :]
+    idx = tuple(diff[..., i] % fhat.shape[i] for i in range(rows.shape[1]))
+    return fhat[idx]
