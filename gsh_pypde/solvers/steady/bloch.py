@@ -73,27 +73,39 @@ class BlochOperator:
         self.coefficients = problem.model(p)["eq"].coefficients
         fine = problem.fine
         self.fine_shape = tuple(fine.shape)
-        kmax = [(n - 1) // 2 for n in basis.shape]
-        # the cell's retained modes (Nyquist excluded, as the basis) and those of u*w
-        self.modes = _mode_grid(kmax)
-        self.modes2 = _mode_grid([2 * k for k in kmax])
-        if any(2 * 2 * k >= n for k, n in zip(kmax, self.fine_shape, strict=True)):
-            raise ValueError("the dealiasing grid does not resolve the products of u and w")
+        self.shape = tuple(basis.shape)
+        self.kmax = np.array([(n - 1) // 2 for n in self.shape])
+        if any(4 * k >= n for k, n in zip(self.kmax, self.fine_shape, strict=True)):
+            raise ValueError(
+                "--bloch needs the dealiasing grid of dealias '2' (it resolves the products "
+                "of u, u and w exactly)"
+            )
         u = problem.fine_values(y).reshape(self.fine_shape)
-        uhat = np.fft.fftn(u) / u.size
+        self.uhat = np.fft.fftn(u) / u.size
         lap = -sum(
-            (self.k0[i] * _fft_index(n))[_axis(i, len(u.shape))] ** 2 for i, n in enumerate(u.shape)
+            (self.k0[i] * _fft_index(n))[_axis(i, u.ndim)] ** 2 for i, n in enumerate(u.shape)
         )
         co = self.coefficients
-        lu = np.real(np.fft.ifftn(lap * uhat) * u.size)
+        lu = np.real(np.fft.ifftn(lap * self.uhat) * u.size)
         lu2 = np.real(np.fft.ifftn(lap * np.fft.fftn(u * u)))
         v = -2.0 * co["b"] * u - 3.0 * co["c"] * u * u + co["Gamma1"] * lu
         v = v + 0.5 * co["Gamma2"] * lu2
-        self.V = _convolution(np.fft.fftn(v) / v.size, self.modes, self.modes)
-        self.U = _convolution(uhat, self.modes, self.modes)
-        self.U2 = _convolution(uhat, self.modes2, self.modes) if co["Gamma2"] else None
-        self.translations = self._translations(uhat)
+        self.vhat = np.fft.fftn(v) / v.size
+        # the modes of u * w for every q (a superset: |m_i| <= 2 kmax_i + 1)
+        self.modes2 = _mode_grid(2 * self.kmax + 1)
+        self.translations = self._translations()
         self.rate_scale = problem.rate_scale(p)
+
+    def modes(self, q: np.ndarray) -> np.ndarray:
+        r"""The retained modes at q: integer m with :math:`|m_i + q_i/b_i| < n_i/2`, the
+        wavenumbers :math:`k + q` below the grid's Nyquist wavenumber (at q = 0 the
+        basis' own modes; for q of an M x M cell exactly the modes of that cell)."""
+        f = np.asarray(q, dtype=float) / self.k0
+        axes = []
+        for fi, n in zip(f, self.shape, strict=True):
+            m = np.arange(math.floor(-n / 2 - fi) - 1, math.ceil(n / 2 - fi) + 2)
+            axes.append(m[np.abs(m + fi) < n / 2 - 1e-12])
+        return np.stack([g.ravel() for g in np.meshgrid(*axes, indexing="ij")], axis=1)
 
     def laplacian(self, q: np.ndarray, modes: np.ndarray) -> np.ndarray:
         r"""The shifted Laplacian symbol :math:`-|{\bf k} + {\bf q}|^2` of the modes."""
@@ -101,27 +113,29 @@ class BlochOperator:
         return -np.sum(k * k, axis=1)
 
     def matrix(self, q: np.ndarray) -> np.ndarray:
-        """The Hermitian Bloch Jacobian at wave vector q (physical units)."""
+        """The Hermitian Bloch Jacobian at wave vector q (physical units), on
+        :meth:`modes`."""
         co = self.coefficients
-        lam = self.laplacian(q, self.modes)
-        jac = self.V.copy()
+        modes = self.modes(q)
+        lam = self.laplacian(q, modes)
+        jac = _convolution(self.vhat, modes, modes, 2 * self.kmax)
         jac[np.diag_indices_from(jac)] += co["gamma0"] * lam - co["gamma2"] * lam * lam - co["a"]
         if co["Gamma1"]:
-            jac += co["Gamma1"] * (lam[:, None] * self.U + self.U * lam[None, :])
-        if self.U2 is not None:
+            U = _convolution(self.uhat, modes, modes, self.kmax)
+            jac += co["Gamma1"] * (lam[:, None] * U + U * lam[None, :])
+        if co["Gamma2"]:
+            U2 = _convolution(self.uhat, self.modes2, modes, self.kmax)
             lam2 = self.laplacian(q, self.modes2)
-            jac += co["Gamma2"] * (self.U2.conj().T * lam2[None, :]) @ self.U2
+            jac += co["Gamma2"] * (U2.conj().T * lam2[None, :]) @ U2
         return 0.5 * (jac + jac.conj().T)
 
-    def _translations(self, uhat: np.ndarray) -> np.ndarray:
-        """Orthonormal translation generators on the modes (rank-revealing)."""
-        cols = []
-        for i in range(self.modes.shape[1]):
-            c = _lookup(uhat, self.modes)
-            cols.append(1j * self.k0[i] * self.modes[:, i] * c)
-        T = np.array(cols).T
+    def _translations(self) -> np.ndarray:
+        """Orthonormal translation generators on the modes at q = 0 (rank-revealing)."""
+        modes = self.modes(np.zeros(self.k0.size))
+        c = _convolution(self.uhat, modes, np.zeros((1, self.k0.size), dtype=int), self.kmax)
+        T = np.stack([1j * self.k0[i] * modes[:, i] * c[:, 0] for i in range(self.k0.size)], 1)
         if not np.any(T):
-            return np.zeros((self.modes.shape[0], 0), dtype=complex)
+            return np.zeros((modes.shape[0], 0), dtype=complex)
         u_, s, _ = np.linalg.svd(T, full_matrices=False)
         return u_[:, s > 1e-8 * s[0]]
 
@@ -181,7 +195,7 @@ def bloch_spectrum(
     docstring); ``zero_tol`` in units of a_c, as :func:`~.linear_stability.stability`."""
     check_int("n_q", n_q, minimum=1)
     op = BlochOperator(problem, y, p)
-    dim = op.modes.shape[1]
+    dim = op.k0.size
     rates = np.full((n_q,) * dim, -np.inf)
     for index in np.ndindex(*rates.shape):
         mirror = tuple((-i) % n_q for i in index)
@@ -218,14 +232,13 @@ def _axis(i: int, ndim: int) -> tuple[Any, ...]:
     return tuple(slice(None) if j == i else None for j in range(ndim))
 
 
-def _lookup(fhat: np.ndarray, modes: np.ndarray) -> np.ndarray:
-    """Coefficients of a full FFT (norm 'forward') at integer mode vectors."""
-    idx = tuple((modes[:, i] % fhat.shape[i]) for i in range(modes.shape[1]))
-    return fhat[idx]
-
-
-def _convolution(fhat: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-    r"""The matrix of multiplication by f on the modes: :math:`\hat f(m_r - m_c)`."""
+def _convolution(
+    fhat: np.ndarray, rows: np.ndarray, cols: np.ndarray, support: np.ndarray
+) -> np.ndarray:
+    r"""The matrix of multiplication by f on the modes, :math:`\hat f(m_r - m_c)`, from
+    the full FFT (norm 'forward') of f, whose coefficients vanish beyond ``support``
+    per axis (zero there: no lookup of an aliased index)."""
     diff = rows[:, None, :] - cols[None, :, :]
     idx = tuple(diff[..., i] % fhat.shape[i] for i in range(rows.shape[1]))
-    return fhat[idx]
+    inside = np.all(np.abs(diff) <= np.asarray(support), axis=-1)
+    return np.where(inside, fhat[idx], 0.0)
