@@ -953,6 +953,14 @@ def _add_continue_arguments(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument("--nev", type=_int, help="eigenvalues per point (default 6)")
     g.add_argument(
+        "--bloch",
+        type=_int,
+        metavar="N",
+        help="stability over the whole Brillouin zone (Bloch analysis on N x N wave "
+        "vectors of the cell's zone) at every point, instead of only the perturbations "
+        "the cell admits; planar cells only (default: off)",
+    )
+    g.add_argument(
         "--no-locate", action="store_true", help="do not locate special points by bisection"
     )
     _add_output_arguments(g, "runs/continue-R<R/h>-<hash of the settings>", resumable=False)
@@ -973,7 +981,7 @@ def _continue_spec(args: argparse.Namespace):
         value = getattr(args, dest)
         if value is not None and value <= 0:
             raise ValueError(f"{flag} = {value:g} is out of range (allowed: {flag} > 0)")
-    for flag, dest in (("--max-steps", "max_steps"), ("--nev", "nev")):
+    for flag, dest in (("--max-steps", "max_steps"), ("--nev", "nev"), ("--bloch", "bloch")):
         value = getattr(args, dest)
         if value is not None and value < 1:
             raise ValueError(f"{flag} = {value} is out of range (allowed: integer >= 1)")
@@ -989,7 +997,7 @@ def _continue_spec(args: argparse.Namespace):
             kw["parameter"] = parameter
     if args.start:
         kw["start"] = tuple(args.start)
-    for key in ("cell", "ppw", "ds_max", "max_steps", "nev"):
+    for key in ("cell", "ppw", "ds_max", "max_steps", "nev", "bloch"):
         if getattr(args, key) is not None:
             kw[key] = getattr(args, key)
     kw["locate"] = not args.no_locate
@@ -1105,7 +1113,29 @@ def format_continuation(result: Any) -> str:
             f"{label:<28} {v:>10} {refs}" + ("" if t["value"] is not None else f"  ({t['note']})")
         )
     lines += _format_maxwell(result, name)
+    lines += _format_bloch(result, name)
     return "\n".join(lines)
+
+
+def _format_bloch(result: Any, name: str) -> list[str]:
+    """Where each branch's segment stable over the whole Brillouin zone ends, and the
+    most unstable Bloch wave vector beyond (units of k_c)."""
+    lines = []
+    for key, b in result.bloch.items():
+        n = b["n_q"]
+        ends = []
+        for side in ("lower", "upper"):
+            lim = b["limits"][side]
+            if lim.get("value") is None:
+                ends.append(f"{side}: {lim.get('note', 'none')}")
+                continue
+            q = ", ".join(f"{v:.3g}" for v in lim["q_over_k"])
+            ends.append(
+                f"{side} {name} = {lim['value']:.6g} +- {lim['error']:.1g} "
+                f"({lim['method']}; q = ({q}) k_c)"
+            )
+        lines.append(f"Bloch stability of {key} ({n} x {n} q): " + "; ".join(ends))
+    return lines
 
 
 def _format_maxwell(result: Any, name: str) -> list[str]:

@@ -87,6 +87,8 @@ from ..solvers.steady import (
     ParameterFamily,
     SpecialPoint,
     SteadyProblem,
+    bloch_branch,
+    bloch_limits,
     continue_branch,
     maxwell_points,
     newton,
@@ -116,6 +118,7 @@ __all__ = [
     "cell_perturbations",
     "closed_form_thresholds",
     "compute_branches",
+    "bloch_stability",
     "default_out",
     "energies",
     "extend_hexagons",
@@ -144,6 +147,8 @@ DEFAULT_PPW = 8.0
 #: the default range of Sigma_e ends here at the latest (at R/h = 40 the hexagons of the
 #: 1x1 cell lose stability at 33.7, measured; Table 1 is far from valid there anyway)
 DEFAULT_SIGMA_MAX = 40.0
+#: the largest Bloch grid (q points per direction): N^2 / 2 dense eigenproblems a point
+MAX_BLOCH = 64
 #: parameters a continuation can follow
 PARAMETERS = ("sigma_e", "R_over_h", "mu")
 
@@ -269,6 +274,10 @@ class ContinuationSpec:
         max_steps: steps per direction and branch.
         nev: eigenvalues per point (raised where more are unstable).
         locate: locate folds and branch points by bisection.
+        bloch: Bloch wave vectors per direction of the Brillouin zone at which every
+            point's stability over the whole plane is computed
+            (:func:`~gsh_pypde.solvers.steady.bloch_spectrum`; planar cells only);
+            0: none.
     """
 
     scene: dict[str, Any] = field(default_factory=dict)
@@ -282,6 +291,7 @@ class ContinuationSpec:
     max_steps: int = 300
     nev: int = 6
     locate: bool = True
+    bloch: int = 0
 
     def __post_init__(self) -> None:
         if self.parameter is None:  # raw coefficients are continued in mu
@@ -294,6 +304,11 @@ class ContinuationSpec:
             raise ValueError(f"ppw = {self.ppw!r} is out of range (allowed: ppw >= 4)")
         check_int("max_steps", self.max_steps, minimum=1)
         check_int("nev", self.nev, minimum=1)
+        check_int("bloch", self.bloch, minimum=0)
+        if self.bloch > MAX_BLOCH:
+            raise ValueError(
+                f"bloch = {self.bloch} is out of range (allowed: 0 <= bloch <= {MAX_BLOCH})"
+            )
         if isinstance(self.start, (str, os.PathLike)):  # one name, not its characters
             self.start = (self.start,)
         if not self.start:
@@ -429,6 +444,7 @@ class ContinuationResult:
     flat: dict[str, Any] = field(default_factory=dict)
     uniform: dict[str, np.ndarray] | None = field(default=None, repr=False)
     maxwell: list[Crossing] = field(default_factory=list)
+    bloch: dict[str, dict[str, Any]] = field(default_factory=dict, repr=False)
     status: str = "finished"
     message: str = ""
     wall_time: float = 0.0
@@ -637,6 +653,7 @@ def compute_branches(
     if first is not None:
         result.flat = _flat_threshold(first, p_range)
         energies(result)
+        bloch_stability(result)
     result.wall_time = time.perf_counter() - t0
     return result
 
@@ -660,6 +677,28 @@ def energies(result: ContinuationResult) -> None:
         return bool(flat["stable_at_lo"]) == below
 
     result.maxwell = maxwell_points(result.branches, result.problems, flat_stable=flat_stable)
+
+
+def bloch_stability(result: ContinuationResult) -> None:
+    """With ``spec.bloch = N``: the largest Bloch growth rate over an N x N grid of the
+    Brillouin zone at every point of every branch, and where the segment of the start
+    stable over the whole zone ends (:func:`~gsh_pypde.solvers.steady.bloch_limits`),
+    in place (``result.bloch[name] = {"arrays", "limits", "n_q"}``)."""
+    n_q = result.spec.bloch
+    if not n_q:
+        return
+    for name, branch in result.branches.items():
+        if not branch.points:
+            continue
+        problem = result.problems[name]
+        _logger.info("Bloch stability of %s on %d x %d wave vectors", name, n_q, n_q)
+        arrays = bloch_branch(problem, branch, n_q)
+        start = next((i for i, q in enumerate(branch.points) if q.p == result.p_start), 0)
+        result.bloch[name] = {
+            "n_q": n_q,
+            "arrays": arrays,
+            "limits": bloch_limits(problem, branch, arrays, start, n_q),
+        }
 
 
 # ---------------------------------------------------------------------- thresholds
@@ -854,6 +893,7 @@ def extend_hexagons(result: ContinuationResult, p_max: float) -> None:
     branch.evaluations += ext.evaluations
     result.p_range = (result.p_range[0], float(p_max))
     energies(result)
+    bloch_stability(result)
 
 
 def _warn_outside_expansion(spec: ContinuationSpec) -> None:
@@ -891,7 +931,13 @@ def run_continuation(
     spec.resolved_start(params, spec.resolved_range(params))
     for name in spec.start:
         if name not in PATTERNS:
-            _check_start_scene(name, _read_start(name).grid, spec, params)
+            grid = _read_start(name).grid
+            _check_start_scene(name, grid, spec, params)
+            if spec.bloch and not isinstance(grid, pypde.CartesianGrid):
+                raise ValueError(
+                    f"--bloch: --from {name!r} is on a {type(grid).__name__}; the Bloch "
+                    "analysis needs a periodic planar cell"
+                )
     path = prepare_output_dir(out, create_parents=True) if out is not None else None
     with DirectoryLock(path) if path is not None else contextlib.nullcontext():
         if path is not None:

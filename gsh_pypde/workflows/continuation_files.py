@@ -35,6 +35,7 @@ __all__ = [
     "BRANCH_COLUMNS",
     "SETTINGS_FILE",
     "claim_continuation_dir",
+    "BLOCH_COLUMNS",
     "MAXWELL_COLUMNS",
     "UNIFORM_COLUMNS",
     "default_out",
@@ -164,6 +165,9 @@ def summary(result: ContinuationResult) -> dict[str, Any]:
         "thresholds": result.thresholds,
         "maxwell_points": [c.to_dict() for c in result.maxwell],
         "uniform_state": _uniform_summary(result),
+        "bloch": {
+            name: {"n_q": b["n_q"], "limits": b["limits"]} for name, b in result.bloch.items()
+        },
         "closed_forms": result.closed_forms(),
         "newton_tolerance": ContinuationSettings().newton_tol,
     }
@@ -243,6 +247,32 @@ def _write_energies(result: ContinuationResult, out: Path) -> list[str]:
     return files
 
 
+#: columns of ``bloch_<name>.csv``
+BLOCH_COLUMNS = ("index", "p", "max_rate", "q_x_over_k_c", "q_y_over_k_c", "stable")
+
+
+def _write_bloch(result: ContinuationResult, out: Path) -> list[str]:
+    """``bloch_<name>.csv``: the largest Bloch growth rate of every point and its q."""
+    files = []
+    for name, b in result.bloch.items():
+        arr = b["arrays"]
+        q = arr["q_over_k"]
+        rows = [
+            {
+                "index": i,
+                "p": arr["p"][i],
+                "max_rate": arr["max_rate"][i],
+                "q_x_over_k_c": q[i, 0],
+                "q_y_over_k_c": q[i, 1] if q.shape[1] > 1 else 0.0,
+                "stable": bool(arr["stable"][i]),
+            }
+            for i in range(arr["p"].size)
+        ]
+        write_csv_atomic(out / f"bloch_{name}.csv", rows, BLOCH_COLUMNS)
+        files.append(f"bloch_{name}.csv")
+    return files
+
+
 def energy_figure(result: ContinuationResult) -> Figure:
     """Energy density of every branch, the flat film and the uniform state against the
     parameter (stable solid, unstable dashed), the Maxwell points marked."""
@@ -284,7 +314,8 @@ def _draw_stability(ax, p, e, stable, label: str) -> None:
 
 def write_outputs(result: ContinuationResult, out: Path) -> list[str]:
     """``branches.json``, ``branch_<name>.csv``, ``special_points.csv``, ``states/*.h5``,
-    ``maxwell_points.csv``, ``branch_uniform.csv``, ``energies.png``, ``summary.json``
+    ``maxwell_points.csv``, ``branch_uniform.csv``, ``energies.png``,
+    ``bloch_<name>.csv`` (with ``spec.bloch``), ``summary.json``
     and ``bifurcation.png`` into ``out``; returns the file names."""
     files = []
     arrays = {name: b.arrays() for name, b in result.branches.items()}
@@ -307,6 +338,7 @@ def write_outputs(result: ContinuationResult, out: Path) -> list[str]:
         files.append(f"branch_{name}.csv")
     files += _write_special(result, out)
     files += _write_energies(result, out)
+    files += _write_bloch(result, out)
     write_json_atomic(out / "summary.json", summary(result))
     files.append("summary.json")
     if any(b.points for b in result.branches.values()):

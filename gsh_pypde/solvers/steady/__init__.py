@@ -37,6 +37,9 @@ Modules, one concern each:
     dense), symmetry zero modes excluded.
 :mod:`.branches`
     :func:`continue_branch`: pseudo-arclength continuation, folds and branch points.
+:mod:`.bloch`
+    :func:`bloch_spectrum`: stability of a periodic state over the whole Brillouin
+    zone (the Jacobian at each Bloch wave vector on the cell).
 :mod:`.maxwell`
     :func:`maxwell_points`: where two states (branches, the flat film, the uniform
     state :func:`uniform_state`) have equal energy density.
@@ -49,6 +52,7 @@ size of the pinning.
 
 from __future__ import annotations
 
+from .bloch import BlochSpectrum, bloch_branch, bloch_limits, bloch_spectrum
 from .branches import (
     REJECT_ANGLE,
     Branch,
@@ -72,6 +76,7 @@ __all__ = [
     "LOBPCG_GUARD",
     "MAX_STEP",
     "REJECT_ANGLE",
+    "BlochSpectrum",
     "Branch",
     "BranchPoint",
     "ContinuationSettings",
@@ -82,6 +87,9 @@ __all__ = [
     "SpecialPoint",
     "Stability",
     "SteadyProblem",
+    "bloch_branch",
+    "bloch_limits",
+    "bloch_spectrum",
     "continue_branch",
     "maxwell_points",
     "newton",

@@ -47,9 +47,18 @@ import numpy as np
 import scipy.linalg as sla
 
 from ...tools.validation import check_int
+from .branches import Branch, BranchPoint
+from .maxwell import interpolated_state
 from .problem import SteadyProblem
 
-__all__ = ["BlochOperator", "BlochSpectrum", "bloch_spectrum"]
+__all__ = [
+    "BLOCH_BISECTIONS",
+    "BlochOperator",
+    "BlochSpectrum",
+    "bloch_branch",
+    "bloch_limits",
+    "bloch_spectrum",
+]
 
 
 class BlochOperator:
@@ -91,8 +100,7 @@ class BlochOperator:
         v = -2.0 * co["b"] * u - 3.0 * co["c"] * u * u + co["Gamma1"] * lu
         v = v + 0.5 * co["Gamma2"] * lu2
         self.vhat = np.fft.fftn(v) / v.size
-        # the modes of u * w for every q (a superset: |m_i| <= 2 kmax_i + 1)
-        self.modes2 = _mode_grid(2 * self.kmax + 1)
+        self._precompute()
         self.translations = self._translations()
         self.rate_scale = problem.rate_scale(p)
 
@@ -112,21 +120,56 @@ class BlochOperator:
         k = modes * self.k0 + np.asarray(q, dtype=float)
         return -np.sum(k * k, axis=1)
 
-    def matrix(self, q: np.ndarray) -> np.ndarray:
-        """The Hermitian Bloch Jacobian at wave vector q (physical units), on
-        :meth:`modes`."""
+    def _precompute(self) -> None:
+        """The q-independent pieces on the superset of every q's modes: the products
+        with V and u, and the G2 term as a polynomial in q
+        (:math:`-|{\bf k}+{\bf q}|^2 = -|{\bf k}|^2 - 2{\bf k}\\cdot{\bf q} - |{\bf q}|^2`)."""
         co = self.coefficients
-        modes = self.modes(q)
-        lam = self.laplacian(q, modes)
-        jac = _convolution(self.vhat, modes, modes, 2 * self.kmax)
-        jac[np.diag_indices_from(jac)] += co["gamma0"] * lam - co["gamma2"] * lam * lam - co["a"]
-        if co["Gamma1"]:
-            U = _convolution(self.uhat, modes, modes, self.kmax)
-            jac += co["Gamma1"] * (lam[:, None] * U + U * lam[None, :])
+        half = np.array([n // 2 + 1 for n in self.shape])
+        self._sup = _mode_grid(half)  # |m_i| <= n_i/2 + 1 covers q in [0, b)
+        self._half = half
+        sup = self._sup
+        self._V = _convolution(self.vhat, sup, sup, 2 * self.kmax)
+        self._U = _convolution(self.uhat, sup, sup, self.kmax) if co["Gamma1"] else None
+        self._G2 = None
         if co["Gamma2"]:
-            U2 = _convolution(self.uhat, self.modes2, modes, self.kmax)
-            lam2 = self.laplacian(q, self.modes2)
-            jac += co["Gamma2"] * (U2.conj().T * lam2[None, :]) @ U2
+            modes2 = _mode_grid(half + self.kmax)  # the modes of u * w
+            U2 = _convolution(self.uhat, modes2, sup, self.kmax)
+            k2 = modes2 * self.k0
+            H = U2.conj().T
+            self._G2 = (
+                (H * -np.sum(k2 * k2, axis=1)) @ U2,
+                [(H * (-2.0 * k2[:, i])) @ U2 for i in range(k2.shape[1])],
+                -(H @ U2),
+            )
+
+    def _positions(self, modes: np.ndarray) -> np.ndarray:
+        """Rows of the superset (:meth:`_precompute`) holding the given modes."""
+        width = 2 * self._half + 1
+        idx = np.zeros(modes.shape[0], dtype=int)
+        for i in range(modes.shape[1]):
+            idx = idx * width[i] + (modes[:, i] + self._half[i])
+        return idx
+
+    def matrix(self, q: np.ndarray) -> np.ndarray:
+        r"""The Hermitian Bloch Jacobian at wave vector q (physical units, :math:`0 \le
+        q_i < b_i`), on :meth:`modes`."""
+        co = self.coefficients
+        q = np.asarray(q, dtype=float)
+        modes = self.modes(q)
+        sel = np.ix_(*(2 * [self._positions(modes)]))
+        lam = self.laplacian(q, modes)
+        jac = self._V[sel].copy()
+        jac[np.diag_indices_from(jac)] += co["gamma0"] * lam - co["gamma2"] * lam * lam - co["a"]
+        if self._U is not None:
+            U = self._U[sel]
+            jac += co["Gamma1"] * (lam[:, None] * U + U * lam[None, :])
+        if self._G2 is not None:
+            a0, a1, b = self._G2
+            g2 = a0[sel] + float(q @ q) * b[sel]
+            for i, ai in enumerate(a1):
+                g2 += q[i] * ai[sel]
+            jac += co["Gamma2"] * g2
         return 0.5 * (jac + jac.conj().T)
 
     def _translations(self) -> np.ndarray:
@@ -215,6 +258,93 @@ def bloch_spectrum(
         zero_tol=zero_tol * op.rate_scale,
         reciprocal=op.k0,
     )
+
+
+# ---------------------------------------------------------------------- along a branch
+def bloch_branch(problem: SteadyProblem, branch: Branch, n_q: int) -> dict[str, np.ndarray]:
+    """:func:`bloch_spectrum` at every point of a branch: arrays p, max_rate (units of
+    the rate), q_over_k (the most unstable wave vector in units of the scene's k_c),
+    stable and zero_tol."""
+    rows = [bloch_spectrum(problem, q.y, q.p, n_q) for q in branch.points]
+    k_c = np.array([problem.model(q.p)["params"].k_c for q in branch.points])
+    return {
+        "p": np.array([q.p for q in branch.points]),
+        "max_rate": np.array([r.max_rate for r in rows]),
+        "q_over_k": np.array([r.q_max for r in rows]) / k_c[:, None] if rows else np.zeros((0, 1)),
+        "stable": np.array([r.stable for r in rows], dtype=bool),
+        "zero_tol": np.array([r.zero_tol for r in rows]),
+    }
+
+
+#: bisection steps of a Bloch threshold (each one Newton solve and one q grid)
+BLOCH_BISECTIONS = 30
+
+
+def bloch_limits(
+    problem: SteadyProblem, branch: Branch, arrays: dict[str, np.ndarray], start: int, n_q: int
+) -> dict[str, dict[str, Any]]:
+    """Where the Bloch-stable segment of a branch that holds point ``start`` ends, going
+    down and up in the branch's order: ``{"lower": ..., "upper": ...}``, each with
+    ``value`` (None: stable to the end of the branch), ``q_over_k`` (the most unstable
+    q just beyond), ``method`` (``"bisection"`` on Newton-solved states to 1e-6
+    relative, or ``"linear"`` interpolation of the largest rate between the two
+    points when a state between them cannot be solved) and ``error`` (the final
+    bracket in p)."""
+    stable = arrays["stable"]
+    out: dict[str, dict[str, Any]] = {}
+    if not stable[start]:
+        return {k: {"value": None, "note": "unstable at the start"} for k in ("lower", "upper")}
+    for key, step in (("down", -1), ("up", 1)):
+        i = start
+        while 0 <= i + step < stable.size and stable[i + step]:
+            i += step
+        j = i + step
+        if not 0 <= j < stable.size:
+            out[key] = {"value": None, "note": "stable to the end of the branch"}
+            continue
+        out[key] = _bisect_limit(problem, branch.points[i], branch.points[j], arrays, i, j, n_q)
+    lo_first = branch.points[0].p <= branch.points[-1].p
+    return (
+        {"lower": out["down"], "upper": out["up"]}
+        if lo_first
+        else {
+            "lower": out["up"],
+            "upper": out["down"],
+        }
+    )
+
+
+def _bisect_limit(problem, a: BranchPoint, b: BranchPoint, arrays, i, j, n_q) -> dict[str, Any]:
+    """The Bloch stability change between a stable point a and an unstable b."""
+    ra, rb = arrays["max_rate"][i] - arrays["zero_tol"][i], arrays["max_rate"][j]
+    rb -= arrays["zero_tol"][j]
+    p_lin = a.p - ra * (b.p - a.p) / (rb - ra) if rb != ra else 0.5 * (a.p + b.p)
+    lo, hi, q_hi = a.p, b.p, arrays["q_over_k"][j]
+    k_c = problem.model(a.p)["params"].k_c
+    for _ in range(BLOCH_BISECTIONS):
+        if abs(hi - lo) <= 1e-6 * (1.0 + abs(lo)):
+            break
+        mid = 0.5 * (lo + hi)
+        y = interpolated_state(problem, a, b, mid)
+        if y is None:
+            return {
+                "value": p_lin,
+                "q_over_k": q_hi.tolist(),
+                "method": "linear",
+                "error": abs(b.p - a.p),
+            }
+        spec = bloch_spectrum(problem, y, mid, n_q)
+        if spec.stable:
+            lo = mid
+        else:
+            hi, q_hi = mid, spec.q_max / k_c
+    return {
+        "value": 0.5 * (lo + hi),
+        "q_over_k": np.asarray(q_hi).tolist(),
+        "method": "bisection",
+        "error": abs(hi - lo),
+        "p_linear": p_lin,
+    }
 
 
 # ---------------------------------------------------------------------- helpers

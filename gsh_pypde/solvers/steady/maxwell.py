@@ -35,12 +35,13 @@ from typing import Any
 
 import numpy as np
 
-from .branches import Branch
+from .branches import Branch, BranchPoint
 from .newton_krylov import newton
 from .problem import SteadyProblem
 
 __all__ = [
     "MAX_REFINE",
+    "interpolated_state",
     "REFINE_TOL",
     "Crossing",
     "maxwell_points",
@@ -176,24 +177,33 @@ class _Piece:
     U_scale: float = 0.0  # the branch's largest U (0: a uniform state)
 
 
+def interpolated_state(
+    problem: SteadyProblem, a: BranchPoint, b: BranchPoint, p: float
+) -> np.ndarray | None:
+    """The steady state at p between two neighbouring points of a branch: Newton from
+    the linear interpolation of their states; None if Newton fails or lands on another
+    branch (its U more than 10 % off the interpolated one)."""
+    w = (p - a.p) / (b.p - a.p) if b.p != a.p else 0.0
+    res = newton(problem, (1.0 - w) * a.y + w * b.y, p)
+    if not res.converged:
+        return None
+    U0 = (1.0 - w) * a.info["U"] + w * b.info["U"]
+    U = problem.describe(res.y, p)["U"]
+    return res.y if abs(U - U0) <= 0.1 * max(abs(U0), 1e-300) else None
+
+
 def _branch_exact(branch: Branch, idx: np.ndarray, problem: SteadyProblem):
-    """Energy density and U of the steady state of a branch piece at p: Newton from the
-    linear interpolation of the bracketing points (None if it fails or lands on another
-    branch, its U more than 10 % off the interpolated one)."""
+    """Energy density and U of the steady state of a branch piece at p
+    (:func:`interpolated_state` between the bracketing points)."""
     pts = [branch.points[i] for i in idx]
     ps = np.array([q.p for q in pts])
 
     def exact(p: float) -> tuple[float, float] | None:
         j = int(np.clip(np.searchsorted(ps, p) - 1, 0, ps.size - 2))
-        w = (p - ps[j]) / (ps[j + 1] - ps[j])
-        y0 = (1.0 - w) * pts[j].y + w * pts[j + 1].y
-        U0 = (1.0 - w) * pts[j].info["U"] + w * pts[j + 1].info["U"]
-        res = newton(problem, y0, p)
-        if not res.converged:
+        y = interpolated_state(problem, pts[j], pts[j + 1], p)
+        if y is None:
             return None
-        info = problem.describe(res.y, p)
-        if abs(info["U"] - U0) > 0.1 * max(abs(U0), 1e-300):
-            return None
+        info = problem.describe(y, p)
         return info["energy_density"], info["U"]
 
     return exact
