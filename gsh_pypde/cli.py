@@ -961,6 +961,13 @@ def _add_continue_arguments(p: argparse.ArgumentParser) -> None:
         "the cell admits; planar cells only (default: off)",
     )
     g.add_argument(
+        "--relax-wavenumber",
+        dest="relax_wavenumber",
+        action="store_true",
+        help="also the hexagon-stripe Maxwell point with each pattern at the wavenumber "
+        "that minimises its energy (the cell scaled)",
+    )
+    g.add_argument(
         "--no-locate", action="store_true", help="do not locate special points by bisection"
     )
     _add_output_arguments(g, "runs/continue-R<R/h>-<hash of the settings>", resumable=False)
@@ -1001,6 +1008,7 @@ def _continue_spec(args: argparse.Namespace):
         if getattr(args, key) is not None:
             kw[key] = getattr(args, key)
     kw["locate"] = not args.no_locate
+    kw["relax_wavenumber"] = bool(args.relax_wavenumber)
     return ContinuationSpec(**kw)
 
 
@@ -1150,6 +1158,15 @@ def _format_maxwell(result: Any, name: str) -> list[str]:
             f"  {c.first + ' = ' + c.second:<22} {name} = {c.p:<10.6g} +- {c.error:.1g} "
             f"({c.method}); {c.lower_above} lower above; {st}"
         )
+    relaxed = getattr(result, "maxwell_relaxed", None)
+    if relaxed:
+        ks = ", ".join(f"{k} {v:.4g} k_c" for k, v in relaxed["s"].items())
+        lines.append(
+            f"  {' = '.join(relaxed['states']) + ' (relaxed)':<22} {name} = "
+            f"{relaxed['p']:<10.6g} at the wavenumbers of least energy: {ks}"
+        )
+    elif getattr(result.spec, "relax_wavenumber", False):
+        lines.append("  relaxed wavenumbers: no crossing found")
     return lines
 
 

@@ -146,3 +146,25 @@ def test_uniform_state_energy_and_stability():
     stab = stability(problem, y, 12.0, method="dense", nev=3)
     # the JVP's central difference: ~1e-10 of a_c (JVP_STEP)
     assert ub["leading_eigenvalue"][0] == pytest.approx(stab.eigenvalues[0], abs=1e-7 * base.a_c)
+
+
+def test_relaxed_wavenumber_of_swift_hohenberg_stripes():
+    """Stripes of the plain SH equation minimise their energy at k = 1: the amplitude
+    equations' :math:`-(\\epsilon - (1-k^2)^2)^2/(6c)` is least there (to 1e-3: the
+    higher orders of the expansion, measured 1e-5, and the search tolerance 1e-4)."""
+    from gsh_pypde.solvers.steady import newton
+    from gsh_pypde.workflows.continuation_relax import RelaxedPattern
+
+    eps = 0.05
+    base = GSHParameters(gamma0=-2.0, gamma2=1.0, a=1.0 - eps, c=1.0)
+    grid = pde.CartesianGrid([[0.0, 2 * math.pi / 1.05]], [24], periodic=True)  # k = 1.05
+    problem = SteadyProblem(basis_for_grid(grid), ParameterFamily.growth_rate(base))
+    x = grid.cell_coords[..., 0]
+    amp = 2 * math.sqrt((eps - (1 - 1.05**2) ** 2) / 3)
+    y = newton(problem, problem.space.pack(problem.basis.forward(amp * np.cos(1.05 * x))), eps).y
+    best = RelaxedPattern(grid, problem).minimum(y, eps)
+    assert best is not None
+    assert 1.05 * best["s"] == pytest.approx(1.0, abs=1e-3)
+    # the energy at k = 1: -eps^2/(6c) to O(eps^3) (the next order, 7e-3 relative here)
+    assert best["energy_density"] == pytest.approx(-(eps**2) / 6, rel=0.02)
+    assert best["energy_density"] < problem.describe(y, eps)["energy_density"]

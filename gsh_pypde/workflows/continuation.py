@@ -106,6 +106,7 @@ from .continuation_files import (
     summary,
     write_outputs,
 )
+from .continuation_relax import relaxed_maxwell
 from .monitor import EXIT_CODES, RunMonitor
 from .simulate import SolverOptions, evolve
 
@@ -278,6 +279,9 @@ class ContinuationSpec:
             point's stability over the whole plane is computed
             (:func:`~gsh_pypde.solvers.steady.bloch_spectrum`; planar cells only);
             0: none.
+        relax_wavenumber: also the Maxwell point of hexagons and stripes each at the
+            wavenumber that minimises its energy
+            (:func:`~gsh_pypde.workflows.continuation_relax.relaxed_maxwell`).
     """
 
     scene: dict[str, Any] = field(default_factory=dict)
@@ -292,6 +296,7 @@ class ContinuationSpec:
     nev: int = 6
     locate: bool = True
     bloch: int = 0
+    relax_wavenumber: bool = False
 
     def __post_init__(self) -> None:
         if self.parameter is None:  # raw coefficients are continued in mu
@@ -445,6 +450,7 @@ class ContinuationResult:
     uniform: dict[str, np.ndarray] | None = field(default=None, repr=False)
     maxwell: list[Crossing] = field(default_factory=list)
     bloch: dict[str, dict[str, Any]] = field(default_factory=dict, repr=False)
+    maxwell_relaxed: dict[str, Any] | None = None
     status: str = "finished"
     message: str = ""
     wall_time: float = 0.0
@@ -677,6 +683,9 @@ def energies(result: ContinuationResult) -> None:
         return bool(flat["stable_at_lo"]) == below
 
     result.maxwell = maxwell_points(result.branches, result.problems, flat_stable=flat_stable)
+    if result.spec.relax_wavenumber and set(PATTERNS) <= set(result.branches):
+        _logger.info("Maxwell point with the wavenumbers relaxed")
+        result.maxwell_relaxed = relaxed_maxwell(result)
 
 
 def bloch_stability(result: ContinuationResult) -> None:

@@ -164,6 +164,7 @@ def summary(result: ContinuationResult) -> dict[str, Any]:
         "flat": result.flat,
         "thresholds": result.thresholds,
         "maxwell_points": [c.to_dict() for c in result.maxwell],
+        "maxwell_relaxed": result.maxwell_relaxed,
         "uniform_state": _uniform_summary(result),
         "bloch": {
             name: {"n_q": b["n_q"], "limits": b["limits"]} for name, b in result.bloch.items()
