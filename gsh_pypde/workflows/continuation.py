@@ -40,6 +40,19 @@ Thresholds (:func:`thresholds`)
     Where hexagons that lost stability are stable again further up: ``hexagon_restable``
     and the end of that segment, ``hexagon_upper2``.
 
+Energies (:func:`energies`)
+    the uniform state :math:`u_0 \ne 0` along the branches and the Maxwell points (equal
+    free-energy density) of every pair of branches, of each branch and the flat film,
+    and of each branch and the uniform state
+    (:func:`~gsh_pypde.solvers.steady.maxwell_points`); with ``relax_wavenumber`` also
+    the hexagon-stripe Maxwell point of patterns at their wavenumbers of least energy
+    (:mod:`gsh_pypde.workflows.continuation_relax`).
+
+Stability over the whole plane (``bloch = N``, :func:`bloch_stability`)
+    on planar cells, the largest Bloch growth rate over N x N wave vectors of the
+    cell's Brillouin zone at every point, instead of only the perturbations the cell
+    admits (:mod:`gsh_pypde.solvers.steady.bloch`).
+
 Closed forms for comparison (:func:`gsh_pypde.theory.closed_form_thresholds`): main-text
 Eq. 3, SI Eq. 75 with the full coefficients (:func:`gsh_pypde.theory.boundaries_normal_form`),
 and SI Eq. 75 with the resonant coupling of the hexagon triad
