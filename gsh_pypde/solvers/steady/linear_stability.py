@@ -9,7 +9,8 @@ a branch, with the symmetry zero modes excluded as constraints (their residuals
 What a finite domain admits: the stability of a state is that against the perturbations
 the domain holds. On a periodic cell these are the wave vectors of its reciprocal
 lattice; a larger cell admits more (long-wave modulations, other orientations): see
-:mod:`gsh_pypde.workflows.continuation`. On a mesh, which breaks the continuous
+:mod:`gsh_pypde.workflows.continuation`; on a planar cell :mod:`.bloch` admits all of
+them (the Jacobian at every Bloch wave vector). On a mesh, which breaks the continuous
 symmetries, the would-be zero modes of a closed surface's rotations are eigenvalues of
 the size of the pinning to the vertices, not excluded (they count as unstable if they
 exceed ``zero_tol``).
