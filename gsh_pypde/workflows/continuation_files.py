@@ -276,7 +276,8 @@ def _write_bloch(result: ContinuationResult, out: Path) -> list[str]:
 
 def energy_figure(result: ContinuationResult) -> Figure:
     """Energy density of every branch, the flat film and the uniform state against the
-    parameter (stable solid, unstable dashed), the Maxwell points marked."""
+    parameter (stable solid, unstable dashed), the Maxwell points marked (and the
+    relaxed-wavenumber one, if computed)."""
     fig = Figure(figsize=(7.0, 4.5))
     ax = fig.add_subplot(1, 1, 1)
     for name, b in result.branches.items():
@@ -297,6 +298,18 @@ def energy_figure(result: ContinuationResult) -> Figure:
             va="top",
             fontsize=7,
             clip_on=True,
+        )
+    relaxed = result.maxwell_relaxed
+    if relaxed:
+        ax.axvline(relaxed["p"], color="C3", lw=0.8, ls="--")
+        ax.annotate(
+            f"relaxed k\n{relaxed['p']:.4g}",
+            (relaxed["p"], 0.02),
+            xycoords=("data", "axes fraction"),
+            xytext=(2, 2),
+            textcoords="offset points",
+            fontsize=7,
+            color="C3",
         )
     parameter = result.spec.parameter
     ax.set_xlabel("mu = a_c - a" if parameter == "mu" else parameter)
