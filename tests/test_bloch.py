@@ -156,3 +156,39 @@ def test_continue_bloch_option(tmp_path, capsys):
     assert main([*argv[:-5], "--bloch", "0", "--out", str(tmp_path / "zero")]) == 2
     assert "--bloch = 0 is out of range" in capsys.readouterr().err
     assert not (tmp_path / "zero").exists()
+
+
+def test_bloch_analysis_stops_on_request():
+    """A stop request (Ctrl-C, SIGTERM, --max-wall) seen between the points of the
+    Bloch analysis ends it with the status set and no partial table."""
+    from types import SimpleNamespace
+
+    from gsh_pypde.workflows.continuation import (
+        ContinuationSpec,
+        bloch_stability,
+        compute_branches,
+    )
+
+    spec = ContinuationSpec(
+        scene={"gamma0": -2.0, "gamma2": 1.0, "a": 0.995, "b": 0.1, "c": 1.0},
+        start=("hexagons",),
+        p_range=(-0.0008, 0.01),
+        ds_max=0.003,
+        ppw=6,
+        nev=3,
+        locate=False,
+    )
+    result = compute_branches(spec)
+    assert result.status == "finished" and not result.bloch
+    calls = []
+
+    def check(t):
+        calls.append(t)
+        return "SIGINT received" if len(calls) > 2 else None
+
+    monitor = SimpleNamespace(check=check, status="interrupted", reason="SIGINT received")
+    result.spec.bloch = 2
+    bloch_stability(result, monitor)
+    assert len(calls) == 3  # two points analysed, stopped before the third
+    assert result.status == "interrupted" and "Bloch" in result.message
+    assert not result.bloch

@@ -672,7 +672,7 @@ def compute_branches(
     if first is not None:
         result.flat = _flat_threshold(first, p_range)
         energies(result)
-        bloch_stability(result)
+        bloch_stability(result, monitor, offset)
     result.wall_time = time.perf_counter() - t0
     return result
 
@@ -701,20 +701,32 @@ def energies(result: ContinuationResult) -> None:
         result.maxwell_relaxed = relaxed_maxwell(result)
 
 
-def bloch_stability(result: ContinuationResult) -> None:
+def bloch_stability(
+    result: ContinuationResult, monitor: RunMonitor | None = None, progress: float = 0.0
+) -> None:
     """With ``spec.bloch = N``: the largest Bloch growth rate over an N x N grid of the
     Brillouin zone at every point of every branch, and where the segment of the start
     stable over the whole zone ends (:func:`~gsh_pypde.solvers.steady.bloch_limits`),
-    in place (``result.bloch[name] = {"arrays", "limits", "n_q"}``)."""
+    in place (``result.bloch[name] = {"arrays", "limits", "n_q"}``). Only after a
+    finished continuation; a stop request (``monitor``) is seen between points and
+    ends the analysis with what the continuation computed (the status set)."""
     n_q = result.spec.bloch
-    if not n_q:
+    if not n_q or result.status != "finished":
         return
+
+    def stop() -> bool:
+        return monitor is not None and monitor.check(progress) is not None
+
     for name, branch in result.branches.items():
         if not branch.points:
             continue
         problem = result.problems[name]
         _logger.info("Bloch stability of %s on %d x %d wave vectors", name, n_q, n_q)
-        arrays = bloch_branch(problem, branch, n_q)
+        arrays = bloch_branch(problem, branch, n_q, stop)
+        if arrays is None:
+            result.status = monitor.status or "interrupted"
+            result.message = f"{monitor.reason} (during the Bloch analysis of {name})"
+            return
         start = next((i for i, q in enumerate(branch.points) if q.p == result.p_start), 0)
         result.bloch[name] = {
             "n_q": n_q,

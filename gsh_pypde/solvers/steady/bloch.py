@@ -40,6 +40,7 @@ equation) has the same spectrum.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -261,11 +262,20 @@ def bloch_spectrum(
 
 
 # ---------------------------------------------------------------------- along a branch
-def bloch_branch(problem: SteadyProblem, branch: Branch, n_q: int) -> dict[str, np.ndarray]:
+def bloch_branch(
+    problem: SteadyProblem,
+    branch: Branch,
+    n_q: int,
+    stop: Callable[[], bool] | None = None,
+) -> dict[str, np.ndarray] | None:
     """:func:`bloch_spectrum` at every point of a branch: arrays p, max_rate (units of
     the rate), q_over_k (the most unstable wave vector in units of the scene's k_c),
-    stable and zero_tol."""
-    rows = [bloch_spectrum(problem, q.y, q.p, n_q) for q in branch.points]
+    stable and zero_tol. None if ``stop()`` says so before a point."""
+    rows = []
+    for q in branch.points:
+        if stop is not None and stop():
+            return None
+        rows.append(bloch_spectrum(problem, q.y, q.p, n_q))
     k_c = np.array([problem.model(q.p)["params"].k_c for q in branch.points])
     return {
         "p": np.array([q.p for q in branch.points]),
