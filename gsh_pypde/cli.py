@@ -961,6 +961,13 @@ def _add_continue_arguments(p: argparse.ArgumentParser) -> None:
         "the cell admits; planar cells only (default: off)",
     )
     g.add_argument(
+        "--bloch-modes",
+        dest="bloch_modes",
+        choices=("fixed", "cell"),
+        help="modes kept at each Bloch wave vector: 'fixed' (default; the cell's own at "
+        "every q) or 'cell' (exactly those of the M x M cell the q belong to)",
+    )
+    g.add_argument(
         "--relax-wavenumber",
         dest="relax_wavenumber",
         action="store_true",
@@ -1004,7 +1011,7 @@ def _continue_spec(args: argparse.Namespace):
             kw["parameter"] = parameter
     if args.start:
         kw["start"] = tuple(args.start)
-    for key in ("cell", "ppw", "ds_max", "max_steps", "nev", "bloch"):
+    for key in ("cell", "ppw", "ds_max", "max_steps", "nev", "bloch", "bloch_modes"):
         if getattr(args, key) is not None:
             kw[key] = getattr(args, key)
     kw["locate"] = not args.no_locate

@@ -64,7 +64,9 @@ def test_bloch_at_q0_is_the_cell_jacobian(hexagons):
 
 def test_bloch_agrees_with_a_2x2_cell(hexagons):
     """The 2 x 2 cell's spectrum (the tiled state, the package's dense Jacobian) is the
-    union of the Bloch spectra at q = 0, b1/2, b2/2, (b1 + b2)/2."""
+    union of the Bloch spectra at q = 0, b1/2, b2/2, (b1 + b2)/2 (modes "cell"); with
+    the q-independent truncation ("fixed") it differs only by the modes just below the
+    Nyquist wavenumber (measured 4e-3 a_c here, at 8 points per wavelength)."""
     problem, grid, y, p = hexagons
     (x0, x1), (y0, y1) = grid.axes_bounds
     big = pde.CartesianGrid([[0, 2 * (x1 - x0)], [0, 2 * (y1 - y0)]], [32, 20], periodic=True)
@@ -72,12 +74,21 @@ def test_bloch_agrees_with_a_2x2_cell(hexagons):
     yb = big_problem.space.pack(big_problem.basis.forward(np.tile(problem.space.values(y), (2, 2))))
     assert big_problem.relative_residual(yb, p) < 1e-8  # the tiled state is steady there
     cell = stability(big_problem, yb, p, method="dense", nev=12)
-    op = BlochOperator(problem, y, p)
+    op = BlochOperator(problem, y, p, modes="cell")  # exactly the 2 x 2 cell's modes
     union = np.concatenate(
         [op.eigenvalues(np.array([i, j]) / 2 * op.k0, nev=12) for i in (0, 1) for j in (0, 1)]
     )
     top = np.sort(union)[::-1][:12]
     np.testing.assert_allclose(top, cell.eigenvalues[:12], atol=JVP_TOL * problem.rate_scale(p))
+    fixed = BlochOperator(problem, y, p)
+    top_fixed = np.sort(
+        np.concatenate(
+            [fixed.eigenvalues(np.array([i, j]) / 2 * op.k0, 12) for i in (0, 1) for j in (0, 1)]
+        )
+    )[::-1][:12]
+    # the near-Nyquist modes of the coarse cell: 4e-3 a_c measured, bounded by 6e-3
+    np.testing.assert_allclose(top_fixed, top, atol=6e-3 * problem.rate_scale(p))
+    assert np.max(np.abs(top_fixed - top)) > 1e-4 * problem.rate_scale(p)  # not the same
     # the 2 x 2 cell's leading mode is not at q = 0 (the minimal cell misses it)
     assert cell.eigenvalues[0] > op.eigenvalues(np.zeros(2), nev=1)[0] + 1e-6
 

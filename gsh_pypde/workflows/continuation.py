@@ -107,6 +107,7 @@ from ..solvers.steady import (
     newton,
     uniform_branch,
 )
+from ..solvers.steady.bloch import BLOCH_MODES
 from ..theory import closed_form_thresholds, resonant_amplitudes, resonant_normal_form
 from ..tools.io import DirectoryLock, jsonable, prepare_output_dir, read_field, recover_output_dir
 from ..tools.validation import check_choice, check_int, check_positive
@@ -292,6 +293,10 @@ class ContinuationSpec:
             point's stability over the whole plane is computed
             (:func:`~gsh_pypde.solvers.steady.bloch_spectrum`; planar cells only);
             0: none.
+        bloch_modes: the modes retained at each Bloch wave vector
+            (:meth:`~gsh_pypde.solvers.steady.bloch.BlochOperator.modes`): ``"fixed"``
+            (the default, the same truncation at every q) or ``"cell"`` (exactly those
+            of the M x M cell the q belong to).
         relax_wavenumber: also the Maxwell point of hexagons and stripes each at the
             wavenumber that minimises its energy
             (:func:`~gsh_pypde.workflows.continuation_relax.relaxed_maxwell`).
@@ -309,6 +314,7 @@ class ContinuationSpec:
     nev: int = 6
     locate: bool = True
     bloch: int = 0
+    bloch_modes: str = "fixed"
     relax_wavenumber: bool = False
 
     def __post_init__(self) -> None:
@@ -323,6 +329,7 @@ class ContinuationSpec:
         check_int("max_steps", self.max_steps, minimum=1)
         check_int("nev", self.nev, minimum=1)
         check_int("bloch", self.bloch, minimum=0)
+        check_choice("bloch_modes", self.bloch_modes, BLOCH_MODES)
         if self.bloch > MAX_BLOCH:
             raise ValueError(
                 f"bloch = {self.bloch} is out of range (allowed: 0 <= bloch <= {MAX_BLOCH})"
@@ -722,7 +729,8 @@ def bloch_stability(
             continue
         problem = result.problems[name]
         _logger.info("Bloch stability of %s on %d x %d wave vectors", name, n_q, n_q)
-        arrays = bloch_branch(problem, branch, n_q, stop)
+        modes = result.spec.bloch_modes
+        arrays = bloch_branch(problem, branch, n_q, stop, modes=modes)
         if arrays is None:
             result.status = monitor.status or "interrupted"
             result.message = f"{monitor.reason} (during the Bloch analysis of {name})"
@@ -731,7 +739,8 @@ def bloch_stability(
         result.bloch[name] = {
             "n_q": n_q,
             "arrays": arrays,
-            "limits": bloch_limits(problem, branch, arrays, start, n_q),
+            "limits": bloch_limits(problem, branch, arrays, start, n_q, modes),
+            "modes": modes,
         }
 
 

@@ -167,7 +167,8 @@ def summary(result: ContinuationResult) -> dict[str, Any]:
         "maxwell_relaxed": result.maxwell_relaxed,
         "uniform_state": _uniform_summary(result),
         "bloch": {
-            name: {"n_q": b["n_q"], "limits": b["limits"]} for name, b in result.bloch.items()
+            name: {"n_q": b["n_q"], "modes": b["modes"], "limits": b["limits"]}
+            for name, b in result.bloch.items()
         },
         "closed_forms": result.closed_forms(),
         "newton_tolerance": ContinuationSettings().newton_tol,

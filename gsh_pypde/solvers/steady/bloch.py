@@ -47,13 +47,14 @@ from typing import Any
 import numpy as np
 import scipy.linalg as sla
 
-from ...tools.validation import check_int
-from .branches import Branch, BranchPoint
+from ...tools.validation import check_choice, check_int
+from .branches import Branch
 from .maxwell import interpolated_state
 from .problem import SteadyProblem
 
 __all__ = [
     "BLOCH_BISECTIONS",
+    "BLOCH_MODES",
     "BlochOperator",
     "BlochSpectrum",
     "bloch_branch",
@@ -62,15 +63,21 @@ __all__ = [
 ]
 
 
+#: rules for the retained modes at each q (:meth:`BlochOperator.modes`)
+BLOCH_MODES = ("fixed", "cell")
+
+
 class BlochOperator:
     """The Bloch Jacobians :math:`J_{\\bf q}` of one steady state (module docstring).
 
     Args:
+        modes: the retained modes at each q (:data:`BLOCH_MODES`, :meth:`modes`).
         problem, y, p: the state (a planar Fourier basis with constant coefficients,
             else ValueError).
     """
 
-    def __init__(self, problem: SteadyProblem, y: np.ndarray, p: float):
+    def __init__(self, problem: SteadyProblem, y: np.ndarray, p: float, modes: str = "fixed"):
+        self.mode_rule = check_choice("modes", modes, BLOCH_MODES)
         basis = problem.basis
         lengths = getattr(basis, "lengths", None)
         if lengths is None or basis.eigenvalues is None or basis.calculus is not None:
@@ -106,9 +113,18 @@ class BlochOperator:
         self.rate_scale = problem.rate_scale(p)
 
     def modes(self, q: np.ndarray) -> np.ndarray:
-        r"""The retained modes at q: integer m with :math:`|m_i + q_i/b_i| < n_i/2`, the
-        wavenumbers :math:`k + q` below the grid's Nyquist wavenumber (at q = 0 the
-        basis' own modes; for q of an M x M cell exactly the modes of that cell)."""
+        r"""The retained modes at q. ``"fixed"``: the cell's own modes
+        :math:`|m_i| \le (n_i - 1)/2` at every q (the same truncation for every q, so
+        the spectrum is continuous in q). ``"cell"``: the integer m with
+        :math:`|m_i + q_i/b_i| < n_i/2`, the wavenumbers :math:`k + q` below the grid's
+        Nyquist wavenumber: for the q of an M x M cell exactly the modes of that cell
+        (its spectrum is the union of theirs), but with modes just below the Nyquist
+        wavenumber that q = 0 drops, which at coarse resolution shift the small-q rates
+        (measured at R/h = 40, Sigma_e = 33: 2e-5 a_c at 12 points per wavelength,
+        7e-7 at 16; with ``"fixed"`` 12 and 16 points per wavelength agree to 3e-7 to
+        1e-6)."""
+        if self.mode_rule == "fixed":
+            return _mode_grid(self.kmax)
         f = np.asarray(q, dtype=float) / self.k0
         axes = []
         for fi, n in zip(f, self.shape, strict=True):
@@ -234,11 +250,12 @@ def bloch_spectrum(
     n_q: int = 8,
     *,
     zero_tol: float = 1e-7,
+    modes: str = "fixed",
 ) -> BlochSpectrum:
     """The largest Bloch growth rate on an ``n_q`` per direction grid (module
     docstring); ``zero_tol`` in units of a_c, as :func:`~.linear_stability.stability`."""
     check_int("n_q", n_q, minimum=1)
-    op = BlochOperator(problem, y, p)
+    op = BlochOperator(problem, y, p, modes)
     dim = op.k0.size
     rates = np.full((n_q,) * dim, -np.inf)
     for index in np.ndindex(*rates.shape):
@@ -267,6 +284,7 @@ def bloch_branch(
     branch: Branch,
     n_q: int,
     stop: Callable[[], bool] | None = None,
+    modes: str = "fixed",
 ) -> dict[str, np.ndarray] | None:
     """:func:`bloch_spectrum` at every point of a branch: arrays p, max_rate (units of
     the rate), q_over_k (the most unstable wave vector in units of the scene's k_c),
@@ -275,7 +293,7 @@ def bloch_branch(
     for q in branch.points:
         if stop is not None and stop():
             return None
-        rows.append(bloch_spectrum(problem, q.y, q.p, n_q))
+        rows.append(bloch_spectrum(problem, q.y, q.p, n_q, modes=modes))
     k_c = np.array([problem.model(q.p)["params"].k_c for q in branch.points])
     return {
         "p": np.array([q.p for q in branch.points]),
@@ -291,7 +309,12 @@ BLOCH_BISECTIONS = 30
 
 
 def bloch_limits(
-    problem: SteadyProblem, branch: Branch, arrays: dict[str, np.ndarray], start: int, n_q: int
+    problem: SteadyProblem,
+    branch: Branch,
+    arrays: dict[str, np.ndarray],
+    start: int,
+    n_q: int,
+    modes: str = "fixed",
 ) -> dict[str, dict[str, Any]]:
     """Where the Bloch-stable segment of a branch that holds point ``start`` ends, going
     down and up in the branch's order: ``{"lower": ..., "upper": ...}``, each with
@@ -312,7 +335,8 @@ def bloch_limits(
         if not 0 <= j < stable.size:
             out[key] = {"value": None, "note": "stable to the end of the branch"}
             continue
-        out[key] = _bisect_limit(problem, branch.points[i], branch.points[j], arrays, i, j, n_q)
+        ends = (branch.points[i], branch.points[j])
+        out[key] = _bisect_limit(problem, ends, arrays, (i, j), n_q, modes)
     lo_first = branch.points[0].p <= branch.points[-1].p
     return (
         {"lower": out["down"], "upper": out["up"]}
@@ -324,8 +348,10 @@ def bloch_limits(
     )
 
 
-def _bisect_limit(problem, a: BranchPoint, b: BranchPoint, arrays, i, j, n_q) -> dict[str, Any]:
+def _bisect_limit(problem, ends, arrays, index, n_q, modes) -> dict[str, Any]:
     """The Bloch stability change between a stable point a and an unstable b."""
+    a, b = ends
+    i, j = index
     ra, rb = arrays["max_rate"][i] - arrays["zero_tol"][i], arrays["max_rate"][j]
     rb -= arrays["zero_tol"][j]
     p_lin = a.p - ra * (b.p - a.p) / (rb - ra) if rb != ra else 0.5 * (a.p + b.p)
@@ -343,7 +369,7 @@ def _bisect_limit(problem, a: BranchPoint, b: BranchPoint, arrays, i, j, n_q) ->
                 "method": "linear",
                 "error": abs(b.p - a.p),
             }
-        spec = bloch_spectrum(problem, y, mid, n_q)
+        spec = bloch_spectrum(problem, y, mid, n_q, modes=modes)
         if spec.stable:
             lo = mid
         else:
