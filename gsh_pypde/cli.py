@@ -1149,7 +1149,10 @@ def _format_bloch(result: Any, name: str) -> list[str]:
                 f"{side} {name} = {lim['value']:.6g} +- {lim['error']:.1g} "
                 f"({lim['method']}; q = ({q}) k_c)"
             )
-        lines.append(f"Bloch stability of {key} ({n} x {n} q): " + "; ".join(ends))
+        lines.append(
+            f"Bloch stability of {key} ({n} x {n} q, modes {b.get('modes', 'fixed')}): "
+            + "; ".join(ends)
+        )
     return lines
 
 
