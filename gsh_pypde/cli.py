@@ -955,6 +955,28 @@ def _add_continue_arguments(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument("--nev", type=_int, help="eigenvalues per point (default 6)")
     g.add_argument(
+        "--bloch",
+        type=_int,
+        metavar="N",
+        help="stability over the whole Brillouin zone (Bloch analysis on N x N wave "
+        "vectors of the cell's zone) at every point, instead of only the perturbations "
+        "the cell admits; planar cells only (default: off)",
+    )
+    g.add_argument(
+        "--bloch-modes",
+        dest="bloch_modes",
+        choices=("fixed", "cell"),
+        help="modes kept at each Bloch wave vector: 'fixed' (default; the cell's own at "
+        "every q) or 'cell' (exactly those of the M x M cell the q belong to)",
+    )
+    g.add_argument(
+        "--relax-wavenumber",
+        dest="relax_wavenumber",
+        action="store_true",
+        help="also the hexagon-stripe Maxwell point with each pattern at the wavenumber "
+        "that minimises its energy (the cell scaled)",
+    )
+    g.add_argument(
         "--no-locate", action="store_true", help="do not locate special points by bisection"
     )
     _add_output_arguments(g, "runs/continue-R<R/h>-<hash of the settings>", resumable=False)
@@ -975,7 +997,7 @@ def _continue_spec(args: argparse.Namespace):
         value = getattr(args, dest)
         if value is not None and value <= 0:
             raise ValueError(f"{flag} = {value:g} is out of range (allowed: {flag} > 0)")
-    for flag, dest in (("--max-steps", "max_steps"), ("--nev", "nev")):
+    for flag, dest in (("--max-steps", "max_steps"), ("--nev", "nev"), ("--bloch", "bloch")):
         value = getattr(args, dest)
         if value is not None and value < 1:
             raise ValueError(f"{flag} = {value} is out of range (allowed: integer >= 1)")
@@ -991,10 +1013,11 @@ def _continue_spec(args: argparse.Namespace):
             kw["parameter"] = parameter
     if args.start:
         kw["start"] = tuple(args.start)
-    for key in ("cell", "ppw", "ds_max", "max_steps", "nev"):
+    for key in ("cell", "ppw", "ds_max", "max_steps", "nev", "bloch", "bloch_modes"):
         if getattr(args, key) is not None:
             kw[key] = getattr(args, key)
     kw["locate"] = not args.no_locate
+    kw["relax_wavenumber"] = bool(args.relax_wavenumber)
     return ContinuationSpec(**kw)
 
 
@@ -1106,7 +1129,57 @@ def format_continuation(result: Any) -> str:
         lines.append(
             f"{label:<28} {v:>10} {refs}" + ("" if t["value"] is not None else f"  ({t['note']})")
         )
+    lines += _format_maxwell(result, name)
+    lines += _format_bloch(result, name)
     return "\n".join(lines)
+
+
+def _format_bloch(result: Any, name: str) -> list[str]:
+    """Where each branch's segment stable over the whole Brillouin zone ends, and the
+    most unstable Bloch wave vector beyond (units of k_c)."""
+    lines = []
+    for key, b in result.bloch.items():
+        n = b["n_q"]
+        ends = []
+        for side in ("lower", "upper"):
+            lim = b["limits"][side]
+            if lim.get("value") is None:
+                ends.append(f"{side}: {lim.get('note', 'none')}")
+                continue
+            q = ", ".join(f"{v:.3g}" for v in lim["q_over_k"])
+            ends.append(
+                f"{side} {name} = {lim['value']:.6g} +- {lim['error']:.1g} "
+                f"({lim['method']}; q = ({q}) k_c)"
+            )
+        lines.append(
+            f"Bloch stability of {key} ({n} x {n} q, modes {b.get('modes', 'fixed')}): "
+            + "; ".join(ends)
+        )
+    return lines
+
+
+def _format_maxwell(result: Any, name: str) -> list[str]:
+    """The Maxwell points (equal energy density), the lower state above each, and the
+    stability of both there."""
+    if not result.maxwell:
+        return ["Maxwell points (equal energy density): none in the range"]
+    lines = ["Maxwell points (equal energy density; the lower state above each; stable?):"]
+    for c in result.maxwell:
+        st = ", ".join(f"{k} {'stable' if v else 'unstable'}" for k, v in c.stable.items())
+        lines.append(
+            f"  {c.first + ' = ' + c.second:<22} {name} = {c.p:<10.6g} +- {c.error:.1g} "
+            f"({c.method}); {c.lower_above} lower above; {st}"
+        )
+    relaxed = getattr(result, "maxwell_relaxed", None)
+    if relaxed:
+        ks = ", ".join(f"{k} {v:.4g} k_c" for k, v in relaxed["s"].items())
+        lines.append(
+            f"  {' = '.join(relaxed['states']) + ' (relaxed)':<22} {name} = "
+            f"{relaxed['p']:<10.6g} at the wavenumbers of least energy: {ks}"
+        )
+    elif getattr(result.spec, "relax_wavenumber", False):
+        lines.append("  relaxed wavenumbers: no crossing found")
+    return lines
 
 
 # ---------------------------------------------------------------------- fit-c1

@@ -40,6 +40,19 @@ Thresholds (:func:`thresholds`)
     Where hexagons that lost stability are stable again further up: ``hexagon_restable``
     and the end of that segment, ``hexagon_upper2``.
 
+Energies (:func:`energies`)
+    the uniform state :math:`u_0 \ne 0` along the branches and the Maxwell points (equal
+    free-energy density) of every pair of branches, of each branch and the flat film,
+    and of each branch and the uniform state
+    (:func:`~gsh_pypde.solvers.steady.maxwell_points`); with ``relax_wavenumber`` also
+    the hexagon-stripe Maxwell point of patterns at their wavenumbers of least energy
+    (:mod:`gsh_pypde.workflows.continuation_relax`).
+
+Stability over the whole plane (``bloch = N``, :func:`bloch_stability`)
+    on planar cells, the largest Bloch growth rate over N x N wave vectors of the
+    cell's Brillouin zone at every point, instead of only the perturbations the cell
+    admits (:mod:`gsh_pypde.solvers.steady.bloch`).
+
 Closed forms for comparison (:func:`gsh_pypde.theory.closed_form_thresholds`): main-text
 Eq. 3, SI Eq. 75 with the full coefficients (:func:`gsh_pypde.theory.boundaries_normal_form`),
 and SI Eq. 75 with the resonant coupling of the hexagon triad
@@ -83,12 +96,18 @@ from ..pde import GSHPDE
 from ..solvers.steady import (
     Branch,
     ContinuationSettings,
+    Crossing,
     ParameterFamily,
     SpecialPoint,
     SteadyProblem,
+    bloch_branch,
+    bloch_limits,
     continue_branch,
+    maxwell_points,
     newton,
+    uniform_branch,
 )
+from ..solvers.steady.bloch import BLOCH_MODES
 from ..theory import closed_form_thresholds, resonant_amplitudes, resonant_normal_form
 from ..tools.io import DirectoryLock, jsonable, prepare_output_dir, read_field, recover_output_dir
 from ..tools.validation import check_choice, check_int, check_positive
@@ -101,6 +120,7 @@ from .continuation_files import (
     summary,
     write_outputs,
 )
+from .continuation_relax import relaxed_maxwell
 from .monitor import EXIT_CODES, RunMonitor
 from .simulate import SolverOptions, evolve
 
@@ -113,7 +133,9 @@ __all__ = [
     "cell_perturbations",
     "closed_form_thresholds",
     "compute_branches",
+    "bloch_stability",
     "default_out",
+    "energies",
     "extend_hexagons",
     "figure",
     "hexagon_cell",
@@ -140,6 +162,8 @@ DEFAULT_PPW = 8.0
 #: the default range of Sigma_e ends here at the latest (at R/h = 40 the hexagons of the
 #: 1x1 cell lose stability at 33.7, measured; Table 1 is far from valid there anyway)
 DEFAULT_SIGMA_MAX = 40.0
+#: the largest Bloch grid (q points per direction): N^2 / 2 dense eigenproblems a point
+MAX_BLOCH = 64
 #: parameters a continuation can follow
 PARAMETERS = ("sigma_e", "R_over_h", "mu")
 
@@ -265,6 +289,17 @@ class ContinuationSpec:
         max_steps: steps per direction and branch.
         nev: eigenvalues per point (raised where more are unstable).
         locate: locate folds and branch points by bisection.
+        bloch: Bloch wave vectors per direction of the Brillouin zone at which every
+            point's stability over the whole plane is computed
+            (:func:`~gsh_pypde.solvers.steady.bloch_spectrum`; planar cells only);
+            0: none.
+        bloch_modes: the modes retained at each Bloch wave vector
+            (:meth:`~gsh_pypde.solvers.steady.bloch.BlochOperator.modes`): ``"fixed"``
+            (the default, the same truncation at every q) or ``"cell"`` (exactly those
+            of the M x M cell the q belong to).
+        relax_wavenumber: also the Maxwell point of hexagons and stripes each at the
+            wavenumber that minimises its energy
+            (:func:`~gsh_pypde.workflows.continuation_relax.relaxed_maxwell`).
     """
 
     scene: dict[str, Any] = field(default_factory=dict)
@@ -278,6 +313,9 @@ class ContinuationSpec:
     max_steps: int = 300
     nev: int = 6
     locate: bool = True
+    bloch: int = 0
+    bloch_modes: str = "fixed"
+    relax_wavenumber: bool = False
 
     def __post_init__(self) -> None:
         if self.parameter is None:  # raw coefficients are continued in mu
@@ -290,6 +328,12 @@ class ContinuationSpec:
             raise ValueError(f"ppw = {self.ppw!r} is out of range (allowed: ppw >= 4)")
         check_int("max_steps", self.max_steps, minimum=1)
         check_int("nev", self.nev, minimum=1)
+        check_int("bloch", self.bloch, minimum=0)
+        check_choice("bloch_modes", self.bloch_modes, BLOCH_MODES)
+        if self.bloch > MAX_BLOCH:
+            raise ValueError(
+                f"bloch = {self.bloch} is out of range (allowed: 0 <= bloch <= {MAX_BLOCH})"
+            )
         if isinstance(self.start, (str, os.PathLike)):  # one name, not its characters
             self.start = (self.start,)
         if not self.start:
@@ -423,6 +467,10 @@ class ContinuationResult:
     grids: dict[str, Any] = field(default_factory=dict, repr=False)
     perturbations: dict[str, str] = field(default_factory=dict)
     flat: dict[str, Any] = field(default_factory=dict)
+    uniform: dict[str, np.ndarray] | None = field(default=None, repr=False)
+    maxwell: list[Crossing] = field(default_factory=list)
+    bloch: dict[str, dict[str, Any]] = field(default_factory=dict, repr=False)
+    maxwell_relaxed: dict[str, Any] | None = None
     status: str = "finished"
     message: str = ""
     wall_time: float = 0.0
@@ -630,8 +678,70 @@ def compute_branches(
     first = next(iter(result.problems.values()), None)
     if first is not None:
         result.flat = _flat_threshold(first, p_range)
+        energies(result)
+        bloch_stability(result, monitor, offset)
     result.wall_time = time.perf_counter() - t0
     return result
+
+
+# ---------------------------------------------------------------------- energies
+def energies(result: ContinuationResult) -> None:
+    """The uniform state along the branches' parameter values and the Maxwell points
+    (:mod:`gsh_pypde.solvers.steady.maxwell`), in place. The flat film's stability at
+    a crossing is that of :func:`_flat_threshold` (its largest linear rate)."""
+    if not result.branches or not any(b.points for b in result.branches.values()):
+        return
+    first = next(iter(result.problems.values()))
+    p_all = np.unique(np.concatenate([b.arrays()["p"] for b in result.branches.values()]))
+    result.uniform = uniform_branch(first, p_all)
+    flat = result.flat or {}
+
+    def flat_stable(p: float) -> bool:
+        if flat.get("p") is None:
+            return bool(flat.get("stable_at_lo", False))
+        below = p < flat["p"]
+        return bool(flat["stable_at_lo"]) == below
+
+    result.maxwell = maxwell_points(result.branches, result.problems, flat_stable=flat_stable)
+    if result.spec.relax_wavenumber and set(PATTERNS) <= set(result.branches):
+        _logger.info("Maxwell point with the wavenumbers relaxed")
+        result.maxwell_relaxed = relaxed_maxwell(result)
+
+
+def bloch_stability(
+    result: ContinuationResult, monitor: RunMonitor | None = None, progress: float = 0.0
+) -> None:
+    """With ``spec.bloch = N``: the largest Bloch growth rate over an N x N grid of the
+    Brillouin zone at every point of every branch, and where the segment of the start
+    stable over the whole zone ends (:func:`~gsh_pypde.solvers.steady.bloch_limits`),
+    in place (``result.bloch[name] = {"arrays", "limits", "n_q"}``). Only after a
+    finished continuation; a stop request (``monitor``) is seen between points and
+    ends the analysis with what the continuation computed (the status set)."""
+    n_q = result.spec.bloch
+    if not n_q or result.status != "finished":
+        return
+
+    def stop() -> bool:
+        return monitor is not None and monitor.check(progress) is not None
+
+    for name, branch in result.branches.items():
+        if not branch.points:
+            continue
+        problem = result.problems[name]
+        _logger.info("Bloch stability of %s on %d x %d wave vectors", name, n_q, n_q)
+        modes = result.spec.bloch_modes
+        arrays = bloch_branch(problem, branch, n_q, stop, modes=modes)
+        if arrays is None:
+            result.status = monitor.status or "interrupted"
+            result.message = f"{monitor.reason} (during the Bloch analysis of {name})"
+            return
+        start = next((i for i, q in enumerate(branch.points) if q.p == result.p_start), 0)
+        result.bloch[name] = {
+            "n_q": n_q,
+            "arrays": arrays,
+            "limits": bloch_limits(problem, branch, arrays, start, n_q, modes),
+            "modes": modes,
+        }
 
 
 # ---------------------------------------------------------------------- thresholds
@@ -825,6 +935,8 @@ def extend_hexagons(result: ContinuationResult, p_max: float) -> None:
     branch.wall_time += ext.wall_time
     branch.evaluations += ext.evaluations
     result.p_range = (result.p_range[0], float(p_max))
+    energies(result)
+    bloch_stability(result)
 
 
 def _warn_outside_expansion(spec: ContinuationSpec) -> None:
@@ -862,7 +974,13 @@ def run_continuation(
     spec.resolved_start(params, spec.resolved_range(params))
     for name in spec.start:
         if name not in PATTERNS:
-            _check_start_scene(name, _read_start(name).grid, spec, params)
+            grid = _read_start(name).grid
+            _check_start_scene(name, grid, spec, params)
+            if spec.bloch and not isinstance(grid, pypde.CartesianGrid):
+                raise ValueError(
+                    f"--bloch: --from {name!r} is on a {type(grid).__name__}; the Bloch "
+                    "analysis needs a periodic planar cell"
+                )
     path = prepare_output_dir(out, create_parents=True) if out is not None else None
     with DirectoryLock(path) if path is not None else contextlib.nullcontext():
         if path is not None:

@@ -37,6 +37,12 @@ Modules, one concern each:
     dense), symmetry zero modes excluded.
 :mod:`.branches`
     :func:`continue_branch`: pseudo-arclength continuation, folds and branch points.
+:mod:`.bloch`
+    :func:`bloch_spectrum`: stability of a periodic state over the whole Brillouin
+    zone (the Jacobian at each Bloch wave vector on the cell).
+:mod:`.maxwell`
+    :func:`maxwell_points`: where two states (branches, the flat film, the uniform
+    state :func:`uniform_state`) have equal energy density.
 
 Meshes: a triangulated surface keeps no continuous symmetry exactly (the pattern is
 weakly pinned to the vertices), so there are no phase conditions and no excluded zero
@@ -46,6 +52,7 @@ size of the pinning.
 
 from __future__ import annotations
 
+from .bloch import BlochSpectrum, bloch_branch, bloch_limits, bloch_spectrum
 from .branches import (
     REJECT_ANGLE,
     Branch,
@@ -56,6 +63,7 @@ from .branches import (
 )
 from .coordinates import RealSpace
 from .linear_stability import DENSE_MAX, EIGEN_METHODS, LOBPCG_GUARD, Stability, stability
+from .maxwell import Crossing, maxwell_points, uniform_branch, uniform_state
 from .newton_krylov import MAX_STEP, NewtonResult, newton, tangent
 from .problem import JVP_STEP, ParameterFamily, SteadyProblem
 from .symmetries import EXACT_SYMMETRY, symmetry_generators
@@ -68,18 +76,26 @@ __all__ = [
     "LOBPCG_GUARD",
     "MAX_STEP",
     "REJECT_ANGLE",
+    "BlochSpectrum",
     "Branch",
     "BranchPoint",
     "ContinuationSettings",
+    "Crossing",
     "NewtonResult",
     "ParameterFamily",
     "RealSpace",
     "SpecialPoint",
     "Stability",
     "SteadyProblem",
+    "bloch_branch",
+    "bloch_limits",
+    "bloch_spectrum",
     "continue_branch",
+    "maxwell_points",
     "newton",
     "stability",
     "symmetry_generators",
     "tangent",
+    "uniform_branch",
+    "uniform_state",
 ]
