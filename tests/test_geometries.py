@@ -242,9 +242,9 @@ def test_spheroid_joins_by_one_module():
 #: the small torus mesh has not formed by t = 300 and Newton-Krylov fails from the
 #: growing state (relative residual 0.62 after 20 steps, measured; the command then
 #: exits 1 with the summary's status 'failed').
-#: Of the mesh geometries the ellipsoid runs by default (10-16 s each, the same solver
-#: path); the others with the slow tests.
-SLOW_CONTINUE = ("torus", "torus-mesh", "spheroid", "capsule", "mesh")
+#: The meshes' cases take 10-16 s each: they run with the slow tests (the default run
+#: continues a mesh field in tests/test_continuation.py::test_cli_continue_from_a_mesh_field).
+SLOW_CONTINUE = ("torus", "torus-mesh", "spheroid", "ellipsoid", "capsule", "mesh")
 CONTINUE_CASES = [
     pytest.param(n, marks=pytest.mark.slow) if n in SLOW_CONTINUE else n for n in GEOMETRIES
 ]

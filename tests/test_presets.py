@@ -25,8 +25,11 @@ from gsh_pypde.presets import (
 from gsh_pypde.workflows.run import RunConfig, run_scene
 
 #: Presets whose pattern needs the paper's full time (no short form is possible): the
-#: inner stripes of SI Fig. S2b form between t = 6000 and 20000 (50 s here).
-SLOW = {"fig-s2b"}
+#: inner stripes of SI Fig. S2b form between t = 6000 and 20000 (50 s here); and those
+#: whose short check takes 4-13 s on a quiet machine, run with the slow tests to keep
+#: the default run under its time budget (the default run keeps one of each kind:
+#: flat film, sphere, torus, the experiment fig1d).
+SLOW = {"fig-s2b", "fig1e", "fig1f", "bistable", "stress-labyrinth", "fig-s1"}
 
 
 def _params(preset: Preset):

@@ -101,8 +101,14 @@ def straight(tmp_path_factory):
 
 
 # ---------------------------------------------------------------------- generations
-# the claim and the first checkpoint generation, and every point of the last one
-POINTS = [*range(1, 9), *range(-12, 0)]
+# the claim and the first checkpoint generation, and every point of the last one; the
+# default run takes the points of the write-error test below, the rest (3-4 s each) run
+# with the slow tests
+DEFAULT_POINTS = (1, 2, 4, 7, -12, -7, -6, -1)
+POINTS = [
+    p if p in DEFAULT_POINTS else pytest.param(p, marks=pytest.mark.slow)
+    for p in (*range(1, 9), *range(-12, 0))
+]
 
 
 @pytest.mark.parametrize("point", POINTS)
