@@ -57,6 +57,10 @@ POISON = 1.0
 #: here, each attempt costs a worker restart of a few seconds)
 ALLOWED_FAILURES = 1
 # Columns that must agree with the serial scan: all but the wall time.
+#: the ``dask`` command of this interpreter's environment (also when it is not on PATH,
+#: e.g. a virtual environment used without activating it)
+DASK = [sys.executable, "-c", "import sys; from dask.__main__ import main; sys.exit(main())"]
+
 NUMERIC = ("amplitude", "u_min", "u_max", "energy", "energy_density", "hexagonal_share")
 EXACT = ("key", "seed", "morphology", "status", "steps", "n_dimples", "n_bumps", "grid")
 
@@ -106,14 +110,14 @@ class Cluster:
     def start_scheduler(self) -> None:
         port = self.address.rsplit(":", 1)[1]
         self._start(
-            ["dask", "scheduler", "--host", "127.0.0.1", "--port", port,
+            [*DASK, "scheduler", "--host", "127.0.0.1", "--port", port,
              "--dashboard-address", f"127.0.0.1:{self.dashboard_port}"],
             "scheduler.log",
         )  # fmt: skip
 
     def add_worker(self, name: str) -> None:
         self.workers[name] = self._start(
-            ["dask", "worker", self.address, "--name", name, "--nworkers", "1",
+            [*DASK, "worker", self.address, "--name", name, "--nworkers", "1",
              "--nthreads", "1", "--host", "127.0.0.1", "--no-dashboard"],
             f"{name}.log",
         )  # fmt: skip
