@@ -25,7 +25,6 @@ import numpy as np
 from pde.trackers.base import FinishedSimulation, InfoDict, TrackerBase
 from pde.trackers.interrupts import InterruptsBase
 
-from .grids.bases import field_extrema
 from .morphology import analyze
 from .pde import GSHPDE
 
@@ -154,9 +153,12 @@ def _check_method(method: str) -> str:
 class EnergyTracker(_EnergyMixin, TrackerBase):
     """Record t, energy, amplitude (max - min), u_min, u_max and rms of a run.
 
-    The extremes are those of the band-limited field (:func:`~gsh_pypde.grids.field_extrema`,
-    computed at every recorded time: 5-7 ms on the default planar and sphere grids at
-    R/h 40, less than one time step).
+    The extremes of the series are those of the grid samples, which read U low by
+    0.9 % for stripes at 8 points per wavelength (second order in the spacing). The
+    band-limited extremes (:func:`~gsh_pypde.grids.field_extrema`), which a run's summary,
+    sweeps, scans, the morphology and the continuation report, cost 40-110 ms per
+    evaluation on the default sphere grid of R/h = 40 (lmax 71, measured): at every row
+    of a series they took 6.4 s of a 7.9 s demo run, five times the time steps.
 
     Args:
         pde: the equation whose energy is evaluated.
@@ -197,7 +199,7 @@ class EnergyTracker(_EnergyMixin, TrackerBase):
     def record(self, field: Any, t: float) -> None:
         """Append the row of ``field`` at ``t`` (off the schedule too: a run's last state)."""
         u = field.data
-        u_min, u_max = field_extrema(field)  # of the band-limited field, not the samples
+        u_min, u_max = float(np.min(u)), float(np.max(u))  # the samples (class docstring)
         rms = math.sqrt(float(field.grid.integrate(u * u)) / field.grid.volume)
         self.data.append(
             {

@@ -14,7 +14,6 @@ from PIL import Image
 
 from gsh_pypde import GSHParameters, live
 from gsh_pypde.cli import main
-from gsh_pypde.grids import field_extrema
 from gsh_pypde.live import LiveView, MovieFile, WindowDisplay, movie_view
 from gsh_pypde.pde import GSHPDE
 from gsh_pypde.workflows.run import RunConfig, run_scene
@@ -45,8 +44,7 @@ def test_live_view_draws_a_frame_at_each_interrupt():
         f"t = 100   F = {last['energy']:.4g}   U = max u - min u = {last['amplitude']:.3g} h"
     )
     np.testing.assert_array_equal(r.line_u.get_xdata(), [0.0, 25.0, 50.0, 75.0, 100.0])
-    u_min, u_max = field_extrema(evo.state)  # U of the band-limited field, as every U
-    assert last["amplitude"] == pytest.approx(u_max - u_min)
+    assert last["amplitude"] == pytest.approx(np.ptp(evo.state.data))  # the series' U
     assert r.ax_hist.get_ylabel() == "U = max u - min u  [h]"
     lo, hi = r.mappable.get_clim()
     assert lo == -hi and hi >= np.abs(evo.state.data).max()  # symmetric, holds the field

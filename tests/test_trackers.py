@@ -30,10 +30,11 @@ def test_energy_tracker_records_and_writes_csv(rng, tmp_path):
     arr = tracker.to_arrays()
     np.testing.assert_allclose(arr["t"], np.arange(0, 101, 10.0))
     last = tracker.data[-1]
-    # the extremes of the band-limited field: never inside those of the samples
+    # the series has the samples' extremes (the band-limited ones cost more than the
+    # steps: EnergyTracker's docstring); those of the band-limited field are never inside
     lo, hi = field_extrema(res)
-    assert last["u_max"] == pytest.approx(hi) and hi >= res.data.max()
-    assert last["amplitude"] == pytest.approx(hi - lo) and hi - lo >= np.ptp(res.data)
+    assert last["u_max"] == res.data.max() and hi >= res.data.max()
+    assert last["amplitude"] == pytest.approx(np.ptp(res.data)) and hi - lo >= np.ptp(res.data)
     assert last["rms"] == pytest.approx(np.sqrt(np.mean(res.data**2)))
     # the solver ran with its default dealias "2" (the basis' best): the same energy
     assert last["energy"] == pytest.approx(

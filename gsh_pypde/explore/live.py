@@ -39,7 +39,6 @@ from typing import Any
 import numpy as np
 from pde.trackers.base import FinishedSimulation, TrackerBase
 
-from ..grids import field_extrema
 from ..tools.validation import check_choice, check_int, check_range, check_real
 from ._core import (
     ACCURACY_PRESETS,
@@ -353,7 +352,9 @@ class _Worker:
 
     def _frame(self, index: int, state: Any, t: float, eq: GSHPDE, dealias: str) -> Frame:
         u = np.array(state.data, copy=True)
-        u_min, u_max = field_extrema(state)  # of the band-limited field, as every U
+        # the samples' extremes, as in a run's series: the band-limited ones cost 40-110 ms
+        # per frame on the default sphere (trackers.EnergyTracker)
+        u_min, u_max = float(u.min()), float(u.max())
         return Frame(
             index=index,
             t=float(t),
