@@ -100,6 +100,8 @@ _LAZY = {
     "Observation": "gsh_pypde.fitting",
     "fit_c1": "gsh_pypde.fitting",
     "plot_fit_c1": "gsh_pypde.plotting",
+    "plot_formation_diagram": "gsh_pypde.plotting",
+    "formation_boundaries": "gsh_pypde.morphology.boundaries",
     "read_observations": "gsh_pypde.fitting",
 }
 
@@ -151,6 +153,7 @@ __all__ = [
     "field_extrema",
     "get_preset",
     "fit_c1",
+    "formation_boundaries",
     "geometries",
     "grids",
     "icosphere",
@@ -159,6 +162,7 @@ __all__ = [
     "newton",
     "params_from_scene",
     "plot_fit_c1",
+    "plot_formation_diagram",
     "plotting",
     "presets",
     "read_observations",

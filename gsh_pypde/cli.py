@@ -750,6 +750,20 @@ def _add_scan_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--t-end", dest="t_end", type=_float, help=f"default {d.t_end:g}")
     g.add_argument("--tolerance", type=_float, help=f"solver tolerance (default {d.tolerance:g})")
     g.add_argument("--seed", type=_int, help="base seed; point i uses seed + i (default 0)")
+    g.add_argument(
+        "--seeds",
+        type=_int,
+        metavar="N",
+        help="replicates of every scene from different noise, 1-100: the figure draws each "
+        "boundary with its seed-to-seed spread (default 1)",
+    )
+    g.add_argument(
+        "--steady-rtol",
+        dest="steady_rtol",
+        type=_float,
+        help=f"stop a point once its energy is steady to this relative change, 0: never "
+        f"(default {d.steady_rtol:g})",
+    )
     g = p.add_argument_group("execution and output")
     g.add_argument(
         "--workers", type=_int, help="local worker processes (default: one per CPU; 0, 1: serial)"
@@ -764,7 +778,19 @@ def cmd_scan(args: argparse.Namespace) -> int:
     from .workflows.executors import make_executor
     from .workflows.scans import CSV, FIELDS, JOURNAL, PNG, default_spec, format_table, scan
 
-    keys = ("R_over_h", "sigma_e", "eta", "nu", "c1", "geometry", "t_end", "tolerance", "seed")
+    keys = (
+        "R_over_h",
+        "sigma_e",
+        "eta",
+        "nu",
+        "c1",
+        "geometry",
+        "t_end",
+        "tolerance",
+        "seed",
+        "seeds",
+        "steady_rtol",
+    )
     changes = {k: getattr(args, k) for k in keys if getattr(args, k, None) is not None}
     geometry = changes.get("geometry", "planar")
     if get_geometry(geometry).curvature == "surface":

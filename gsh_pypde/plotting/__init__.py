@@ -17,6 +17,8 @@ Modules, by concern (everything is re-exported here):
   them (chosen by :func:`gsh_pypde.grids.grid_view`);
 * :mod:`~gsh_pypde.plotting.diagrams`: the paper's Fig. 3 phase diagram and Fig. 4
   bifurcation (hysteresis) diagram;
+* :mod:`~gsh_pypde.plotting.formation`: what forms from noise over R/h and Sigma_e
+  (scan labels of every seed, boundaries with their spread, other thresholds);
 * :mod:`~gsh_pypde.plotting.workflow_figures`: sweeps, scans and continuation;
 * :mod:`~gsh_pypde.plotting.frames`: live frames (the live view, movies, the explorer).
 """
@@ -24,6 +26,7 @@ Modules, by concern (everything is re-exported here):
 from __future__ import annotations
 
 from .diagrams import THRESHOLDS, plot_bifurcation, plot_fit_c1, plot_phase_diagram
+from .formation import plot_formation_diagram
 from .style import (
     DIRECTION_STYLES,
     FIGURE_DPI,
@@ -69,6 +72,7 @@ __all__ = [
     "plot_bifurcation",
     "plot_continuation",
     "plot_field",
+    "plot_formation_diagram",
     "plot_mesh_3d",
     "plot_phase_diagram",
     "plot_revolution_3d",

@@ -18,6 +18,7 @@ from matplotlib.ticker import NullFormatter
 
 from ..constants import C1_DEFAULT
 from .diagrams import plot_bifurcation, plot_phase_diagram
+from .formation import plot_formation_diagram
 from .style import PHASE_COLOURS, new_figure
 
 __all__ = ["plot_continuation", "plot_scan", "plot_sweep", "plot_threshold_diagram"]
@@ -58,8 +59,10 @@ def _scan_label(row: dict[str, Any]) -> str:
 
 
 def plot_scan(rows: Sequence[Any], spec: Any) -> Figure:
-    """Fig. 3 style diagram of a scan (rows and its ScanSpec), one panel per eta; on a
-    surface whose curvature varies (no R/h), the labels over Sigma_e and eta."""
+    """Fig. 3 style diagram of a scan (rows and its ScanSpec), one panel per eta
+    (:func:`~gsh_pypde.plotting.formation.plot_formation_diagram`: the labels of every
+    seed and the boundaries with their spread); on a surface whose curvature varies (no
+    R/h), the labels over Sigma_e and eta."""
     if spec.R_over_h is None:
         return _plot_surface_scan(rows, spec)
     etas = list(spec.eta)
@@ -69,19 +72,15 @@ def plot_scan(rows: Sequence[Any], spec: Any) -> Figure:
     smax = max(spec.sigma_e)
     sigma_max = smax * 1.15 if smax > 0 else 1.0
     for ax, eta in zip(axes, etas, strict=True):
-        pts = [
-            {"R_over_h": r["R_over_h"], "sigma_e": r["sigma_e"], "morphology": _scan_label(r)}
-            for r in rows
-            if r["eta"] == eta
-        ]
-        plot_phase_diagram(
-            c1=spec.c1,
-            R_over_h=(lo, hi),
-            sigma_max=sigma_max,
-            points=pts,
-            ax=ax,
-            title=f"eta = {eta:g}, {spec.geometry}, t_end = {spec.t_end:g} (c1 = {spec.c1:g})",
-        )
+        title = f"eta = {eta:g}, {spec.geometry}, t_end = {spec.t_end:g} (c1 = {spec.c1:g})"
+        sel = [r for r in rows if r["eta"] == eta]
+        if sel:  # labels of every seed and the boundaries with their spread
+            plot_formation_diagram(sel, c1=spec.c1, sigma_max=sigma_max, ax=ax, title=title)
+        else:  # no point of this eta finished yet
+            plot_phase_diagram(
+                c1=spec.c1, R_over_h=(lo, hi), sigma_max=sigma_max, ax=ax, title=title
+            )
+        ax.set_xlim(lo, hi)
         # the scan's radii as ticks, and the legend beside the panel, clear of the points
         ax.set_xticks(list(spec.R_over_h), [f"{R:g}" for R in spec.R_over_h])
         ax.xaxis.set_minor_formatter(NullFormatter())

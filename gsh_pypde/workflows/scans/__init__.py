@@ -110,6 +110,7 @@ and comparisons).
    scan
    run_point
    format_table
+   formation_boundaries
    compare_geometries
 """
 
@@ -125,6 +126,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ...morphology.boundaries import BOUNDARIES, formation_boundaries
 from ...tools.io import (
     DirectoryLock,
     Journal,
@@ -146,6 +148,7 @@ from .spec import COLUMNS, PATCH_WAVELENGTHS, SCAN_GEOMETRIES, ScanSpec, default
 SUMMARY = "summary.json"
 
 __all__ = [
+    "BOUNDARIES",
     "COLUMNS",
     "CSV",
     "FIELDS",
@@ -159,6 +162,7 @@ __all__ = [
     "compare_geometries",
     "default_spec",
     "format_table",
+    "formation_boundaries",
     "run_point",
     "scan",
 ]
@@ -243,8 +247,8 @@ class _Progress:
         )
         eta = self.eta()
         _logger.info(
-            "[%d/%d, running %d, failed %d, ETA %s] eta = %g, R/h = %s, Sigma_e = %g: %s, "
-            "Eq. 3: %s, %.3g s",
+            "[%d/%d, running %d, failed %d, ETA %s] eta = %g, R/h = %s, Sigma_e = %g, "
+            "seed %d: %s, Eq. 3: %s, %.3g s",
             self.done,
             self.total,
             self.running,
@@ -253,6 +257,7 @@ class _Progress:
             row.eta,
             "surface" if row.R_over_h is None else f"{row.R_over_h:g}",
             row.sigma_e,
+            row.seed,
             what,
             row.phase_eq3 if row.in_range is not False else f"{row.phase_eq3} (outside its range)",
             row.wall_time_s or 0,

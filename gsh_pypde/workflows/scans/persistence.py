@@ -38,8 +38,8 @@ def read_journal(path: Path) -> dict[str, ScanRow]:
 
 
 def sorted_rows(rows: Iterable[ScanRow]) -> list[ScanRow]:
-    """Rows in the order eta, R/h, Sigma_e."""
-    return sorted(rows, key=lambda r: (r.eta, r.R_over_h, r.sigma_e))
+    """Rows in the order eta, R/h, Sigma_e, replicate."""
+    return sorted(rows, key=lambda r: (r.eta, r.R_over_h, r.sigma_e, r.replicate or 0))
 
 
 class Outputs:

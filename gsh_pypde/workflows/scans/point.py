@@ -9,6 +9,8 @@ import traceback
 import warnings
 from typing import Any
 
+import numpy as np
+
 from ...geometries import (
     LMAX_PER_KR,
     POINTS_PER_WAVELENGTH,
@@ -59,6 +61,16 @@ def _params(task: dict[str, Any]) -> GSHParameters:
     )
 
 
+def decayed(energy: float, amplitude: float | None, u0: float) -> bool:
+    """Whether a state run from noise of amplitude ``u0`` is the noise dying away rather
+    than a pattern: its energy is still above the flat film's (0: a gradient flow from
+    small noise that formed a pattern has passed below it) and its amplitude below the
+    noise's. Such remains carry a weak trace of the most slowly decaying wavelength,
+    which the classifier would label (hybrid at Sigma_e -0.5, R/h 20, t 600: U 0.05 h
+    from 0.8 h of noise)."""
+    return energy >= 0.0 and amplitude is not None and amplitude < u0
+
+
 def base_row(task: dict[str, Any]) -> ScanRow:
     """The columns known before the point runs (also those of a failed point)."""
     row = ScanRow(**{k: task[k] for k in ("key", "index", "eta", "nu", "c1", "R_over_h")})
@@ -68,6 +80,7 @@ def base_row(task: dict[str, Any]) -> ScanRow:
         task["geometry"],
         task["seed"],
     )
+    row.replicate = task.get("replicate", 0)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # recorded when the point runs
@@ -139,6 +152,7 @@ def run_point(task: dict[str, Any]) -> tuple[ScanRow, Any]:
         grid, _, resolution = make_grid(params, task["geometry"], **_options(task, params))
         eq = GSHPDE(params)
         state = random_state(grid, task["noise"], task["seed"])
+        u0 = float(np.ptp(state.data))  # the noise's amplitude (sample extremes)
         evo = evolve(
             eq,
             state,
@@ -155,6 +169,13 @@ def run_point(task: dict[str, Any]) -> tuple[ScanRow, Any]:
     shape = "x".join(str(n) for n in grid.shape)
     notes = [str(w.message) for w in caught] + list(params.regime)
     row.morphology, row.energy = morph["label"], float(energy)
+    if decayed(float(energy), morph.get("amplitude"), u0) and row.morphology != "flat":
+        notes.append(
+            f"flat: the noise decayed (U {morph['amplitude']:.3g} h from {u0:.3g} h, energy "
+            f"{float(energy):.3g} above the flat film's 0); the classifier saw "
+            f"{row.morphology!r} in its remains"
+        )
+        row.morphology = "flat"
     row.regions = morph.get("description") or ""
     row.energy_density = float(energy) / float(grid.volume)
     row.status, row.error, row.message = evo.status, "", evo.message

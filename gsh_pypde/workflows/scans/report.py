@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Sequence
 from typing import Any
 
@@ -21,36 +22,52 @@ _ABBREV = {
 }
 
 
+def _cell_label(rows: Sequence[Any]) -> str:
+    """The simulated label of one scene: its label, or the replicates' counts
+    (``2hex 1lab``) when they differ."""
+    labels = [
+        "div"
+        if r["status"] == "diverged"
+        else _ABBREV.get("failed" if r["status"] == "failed" else r["morphology"], "?")
+        for r in rows
+    ]
+    counts = Counter(labels)
+    if len(counts) == 1:
+        return labels[0]
+    return " ".join(f"{n}{lab}" for lab, n in counts.most_common())
+
+
 def format_table(rows: Sequence[ScanRow]) -> str:
     """Label grid R/h x Sigma_e with the simulated label and the prediction per cell.
 
     One block per eta, each cell ``simulated / Eq. 3``: hex = hexagonal, hyb = hybrid
     (hexagonal and labyrinth domains), lab = labyrinth, bist = bistable (Eq. 3),
     div = diverged, FAIL = the point raised; a prediction marked ``*`` is outside the
-    closed forms' range (the row's ``in_range`` is False).
+    closed forms' range (the row's ``in_range`` is False). A scene run from several
+    seeds whose labels differ shows the counts (``2hex 1hyb``).
     """
     lines = []
     for eta in sorted({r["eta"] for r in rows}):
         sel = [r for r in rows if r["eta"] == eta]
         Rs = sorted({r["R_over_h"] for r in sel}, key=lambda R: -1.0 if R is None else R)
         ss = sorted({r["sigma_e"] for r in sel})
-        cell = {(r["R_over_h"], r["sigma_e"]): r for r in sel}
+        cell: dict[tuple[Any, float], list[Any]] = {}
+        for r in sel:
+            cell.setdefault((r["R_over_h"], r["sigma_e"]), []).append(r)
+        width = max([12] + [len(_cell_label(c)) + 9 for c in cell.values()])
         lines.append(f"eta = {eta:g}: simulated / Eq. 3")
-        lines.append("R/h \\ Sigma_e".ljust(14) + "".join(f"{s:>12g}" for s in ss))
+        lines.append("R/h \\ Sigma_e".ljust(14) + "".join(f"{s:>{width}g}" for s in ss))
         for R in Rs:
             parts = []
             for s in ss:
-                r = cell.get((R, s))
-                if r is None:
-                    parts.append(f"{'':>12}")
+                c = cell.get((R, s))
+                if c is None:
+                    parts.append(" " * width)
                     continue
-                sim = (
-                    "div"
-                    if r["status"] == "diverged"
-                    else _ABBREV.get("failed" if r["status"] == "failed" else r["morphology"], "?")
+                pred = _ABBREV.get(c[0]["phase_eq3"], "?") + (
+                    "*" if c[0]["in_range"] is False else ""
                 )
-                pred = _ABBREV.get(r["phase_eq3"], "?") + ("*" if r["in_range"] is False else "")
-                parts.append(f"{sim + ' / ' + pred:>12}")
+                parts.append(f"{_cell_label(c) + ' / ' + pred:>{width}}")
             lines.append(("surface" if R is None else f"{R:g}").ljust(14) + "".join(parts))
     if any(r["in_range"] is False for r in rows):
         lines.append("* outside the closed forms' range (a <= 0, far from onset, or Table 1 ")

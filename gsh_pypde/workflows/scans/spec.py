@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import warnings
 from collections.abc import Iterable
 from typing import Any
@@ -41,8 +42,9 @@ MORPHOLOGY_COLUMNS = (
 )
 
 #: Columns of points.csv, in order. ``t_end`` is the time reached (earlier than the
-#: spec's t_end when the energy became steady or the run diverged); ``field`` the field
-#: file relative to out_dir.
+#: spec's t_end when the energy became steady or the run diverged); ``replicate`` the
+#: number (0 to seeds - 1) of the point's noise among the replicates of its scene;
+#: ``field`` the field file relative to out_dir.
 COLUMNS = (
     "key",
     "index",
@@ -69,6 +71,7 @@ COLUMNS = (
     "steps",
     "wall_time_s",
     "seed",
+    "replicate",
     "grid",
     "field",
     "warnings",
@@ -89,13 +92,15 @@ def _values(name: str, value: Any) -> tuple[float, ...]:
     return tuple(out)
 
 
-def _key(eta: float, R: float | None, s: float) -> str:
-    return f"eta{eta:.12g}_Rh{'surface' if R is None else f'{R:.12g}'}_se{s:.12g}"
+def _key(eta: float, R: float | None, s: float, replicate: int | None = None) -> str:
+    key = f"eta{eta:.12g}_Rh{'surface' if R is None else f'{R:.12g}'}_se{s:.12g}"
+    return key if replicate is None else f"{key}_rep{replicate}"
 
 
 @dataclasses.dataclass(frozen=True)
 class ScanSpec:
-    """What a scan computes: the product ``eta x R_over_h x sigma_e`` and the settings.
+    """What a scan computes: the product ``eta x R_over_h x sigma_e`` (x ``seeds``
+    replicates) and the settings.
 
     Args:
         R_over_h: radii over film thickness (> 1); kappa = 1 / (R/h). None: no radius,
@@ -114,8 +119,12 @@ class ScanSpec:
         t_end: simulated time (long enough for patterns to form and coarsen: about
             1000 for the pattern to saturate at Sigma_e ~ 1).
         tolerance: error tolerance of the adaptive stepper.
-        seed: base seed; point ``i`` (in the order eta, R/h, Sigma_e of the spec)
-            starts from noise with seed ``seed + i``.
+        seed: base seed; point ``i`` (in the order eta, R/h, Sigma_e, replicate of the
+            spec) starts from noise with seed ``seed + i``.
+        seeds: replicates of every scene, each from its own noise (1 to 100; default
+            1). With more than one the keys end in ``_rep<j>`` and the diagram draws
+            each boundary with its seed-to-seed spread
+            (:func:`~gsh_pypde.workflows.scans.formation_boundaries`).
         noise: standard deviation of the initial noise (units of h).
         steady_rtol: stop a point once its energy changes by less than this (relative)
             over ten linear relaxation times; 0 disables the stop.
@@ -136,6 +145,7 @@ class ScanSpec:
     seed: int = 0
     noise: float = 0.1
     steady_rtol: float = 1e-5
+    seeds: int = 1
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -153,6 +163,7 @@ class ScanSpec:
         set_(self, "t_end", check_range("t_end", self.t_end, lo=0.0))
         set_(self, "tolerance", check_range("tolerance", self.tolerance, lo=0.0, hi=1.0))
         set_(self, "seed", check_int("seed", self.seed, minimum=0))
+        set_(self, "seeds", check_int("seeds", self.seeds, minimum=1, maximum=100))
         set_(self, "noise", check_range("noise", self.noise, lo=0.0, lo_open=False))
         rtol = check_range("steady_rtol", self.steady_rtol, lo=0.0, lo_open=False)
         set_(self, "steady_rtol", rtol)
@@ -190,7 +201,7 @@ class ScanSpec:
 
     @property
     def n_points(self) -> int:
-        return len(self.eta) * len(self.radii) * len(self.sigma_e)
+        return len(self.eta) * len(self.radii) * len(self.sigma_e) * self.seeds
 
     def points(self) -> list[dict[str, Any]]:
         """The tasks of the scan: one plain dict per point (picklable, JSON-ready)."""
@@ -198,11 +209,11 @@ class ScanSpec:
         i = 0
         for eta in self.eta:
             for R in self.radii:
-                for s in self.sigma_e:
+                for s, rep in itertools.product(self.sigma_e, range(self.seeds)):
                     out.append(
                         {
                             "index": i,
-                            "key": _key(eta, R, s),
+                            "key": _key(eta, R, s, rep if self.seeds > 1 else None),
                             "eta": eta,
                             "R_over_h": R,
                             "kappa": _kappa(R),
@@ -214,6 +225,7 @@ class ScanSpec:
                             "t_end": self.t_end,
                             "tolerance": self.tolerance,
                             "seed": self.seed + i,
+                            "replicate": rep,
                             "noise": self.noise,
                             "steady_rtol": self.steady_rtol,
                         }
