@@ -129,3 +129,20 @@ def test_scan_with_replicates_on_the_sphere(tmp_path):
     assert onset["brackets"] == [[-0.5, 1.0], [-0.5, 1.0]]
     assert (tmp_path / "phase_diagram.png").stat().st_size > 10_000
     assert np.isfinite(onset["median"])
+
+
+def test_scan_eta_weighs_the_points_left_by_their_grid():
+    """Two recorded sizes fix the cost exponent (wall ~ size^1.5 here, as on the sphere
+    where size ~ lmax^2 and the cost ~ lmax^3); the ETA then carries the wall time per
+    unit cost forward to the bigger point left, instead of the mean per point."""
+    from types import SimpleNamespace
+
+    from gsh_pypde.workflows.scans import _Progress
+
+    bar = _Progress(3, 0, False, {"a": 100, "b": 400, "c": 1600})
+    for key, wall in (("a", 1.0), ("b", 8.0)):
+        bar.update(SimpleNamespace(key=key, wall_time_s=wall, status="finished"), 0)
+    assert bar.exponent() == pytest.approx(1.5, rel=1e-12)
+    bar.start -= 9.0  # 9 s spent on cost 100^1.5 + 400^1.5 = 9000
+    # the point left costs 1600^1.5 = 64000, i.e. 64 s at 1 s per 1000 (not 4.5 s)
+    assert bar.eta() == pytest.approx(64.0, rel=1e-3)

@@ -202,12 +202,20 @@ class ScanResult:
 
 class _Progress:
     """Points done, running and failed, and the ETA: a tqdm bar on a terminal (refreshed
-    while points run), else one log line per finished point. The ETA is the points
-    left times the wall time per point recorded in this run."""
+    while points run), else one log line per finished point.
 
-    def __init__(self, total: int, initial: int, enabled: bool):
+    The ETA weighs the points left by their cost: a point's wall time is modelled as
+    ``size ** p`` with ``size`` the values of its grid and ``p`` fitted to the points
+    recorded in this run (1 to 2; 1 until two sizes are recorded), and the wall time
+    spent so far per unit of that cost is carried forward. A scan over R/h on the
+    sphere (cost about ``size ** 1.5``) thus does not report the big points' time from
+    the small ones'."""
+
+    def __init__(self, total: int, initial: int, enabled: bool, sizes: dict[str, Any]):
         self.total, self.done, self.failed, self.running = total, initial, 0, 0
         self.initial, self.start, self.shown = initial, time.monotonic(), -math.inf
+        self.todo = {k: (v if v else 1) for k, v in sizes.items()}  # key -> grid size
+        self.recorded: list[tuple[float, float]] = []  # (size, wall time) of this run
         self.bar = None
         if enabled and sys.stderr.isatty():
             from tqdm.auto import tqdm
@@ -215,12 +223,25 @@ class _Progress:
             self.bar = tqdm(total=total, initial=initial, desc="scan", unit="point")
         self.enabled = enabled
 
+    def exponent(self) -> float:
+        """The fitted ``p`` of wall ~ size ** p (1 with fewer than two sizes)."""
+        pts = [(math.log(n), math.log(w)) for n, w in self.recorded if n > 0 and w > 0]
+        xs = [x for x, _ in pts]
+        if len(set(xs)) < 2:
+            return 1.0
+        mx, my = sum(xs) / len(xs), sum(y for _, y in pts) / len(pts)
+        sxx = sum((x - mx) ** 2 for x in xs)
+        slope = sum((x - mx) * (y - my) for x, y in pts) / sxx
+        return min(max(slope, 1.0), 2.0)
+
     def eta(self) -> float | None:
         """Seconds until the last point is recorded; None before the first of this run."""
-        recorded = self.done - self.initial
-        if recorded <= 0:
+        if not self.recorded:
             return None
-        return (self.total - self.done) * (time.monotonic() - self.start) / recorded
+        p = self.exponent()
+        done_cost = sum(n**p for n, _ in self.recorded)
+        left_cost = sum(n**p for n in self.todo.values())
+        return left_cost * (time.monotonic() - self.start) / done_cost
 
     def tick(self, running: int) -> None:
         """Show a new number of running points (at most once a second)."""
@@ -230,6 +251,9 @@ class _Progress:
                 self.bar.set_postfix(running=running, failed=self.failed)
 
     def update(self, row: ScanRow, running: int) -> None:
+        size = self.todo.pop(row.key, None)
+        if size is not None:
+            self.recorded.append((size, float(row.wall_time_s or 0.0)))
         self.done += 1
         self.failed += row.status == "failed"
         self.running = running
@@ -334,14 +358,14 @@ def scan(
             "executor must be an Executor (LocalExecutor(workers), DaskExecutor(address) or "
             f"make_executor(...)), got {type(executor).__name__} {executor!r}"
         )
-    for task in spec.points():  # every grid checked before the directory is claimed
-        check_resources(task)
+    # every grid checked before the directory is claimed; its size feeds the ETA
+    sizes = {task["key"]: check_resources(task) for task in spec.points()}
     out = prepare_output_dir(out_dir, create_parents=create_parents)
     with DirectoryLock(out), writes_to(out, "the scan"):
-        return _scan(spec, out, executor, progress, max_wall)
+        return _scan(spec, out, executor, progress, max_wall, sizes)
 
 
-def _scan(spec, out, executor, progress, max_wall) -> ScanResult:
+def _scan(spec, out, executor, progress, max_wall, sizes) -> ScanResult:
     """:func:`scan` holding its directory."""
     check_spec(spec, out)
     recover_output_dir(out)  # after the claim: only in a directory of this scan
@@ -366,7 +390,8 @@ def _scan(spec, out, executor, progress, max_wall) -> ScanResult:
     )
     monitor = RunMonitor(0.0, 1.0, max_wall=max_wall, cost_warning=False)
     status = "interrupted"  # until _collect returns (a second Ctrl-C raises through)
-    bar, outputs = _Progress(len(tasks), len(rows), progress), Outputs(rows, spec, out)
+    bar = _Progress(len(tasks), len(rows), progress, {t["key"]: sizes.get(t["key"]) for t in todo})
+    outputs = Outputs(rows, spec, out)
     writable = True
     with monitor:  # the files too: a signal while they are written waits for them
         try:

@@ -120,10 +120,11 @@ def _options(task: dict[str, Any], params: GSHParameters) -> dict[str, Any]:
     return opts
 
 
-def check_resources(task: dict[str, Any]) -> None:
+def check_resources(task: dict[str, Any]) -> int | None:
     """ValueError (naming the option and the need) for a point whose grid cannot fit in
     this machine's memory or is far finer than useful, before anything runs or is
-    written (:func:`gsh_pypde.geometries.check_footprint`)."""
+    written (:func:`gsh_pypde.geometries.check_footprint`); else the number of values
+    of its grid (None where the geometry cannot tell before building it)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # reported when the point runs
         params = _params(task)
@@ -131,7 +132,8 @@ def check_resources(task: dict[str, Any]) -> None:
     numerics = Numerics(
         ppw=POINTS_PER_WAVELENGTH, lmax_per_kR=LMAX_PER_KR, vpw=VERTICES_PER_WAVELENGTH
     )
-    check_footprint(geo, params, geo.options(_options(task, params)), numerics)
+    fp = check_footprint(geo, params, geo.options(_options(task, params)), numerics)
+    return None if fp is None else int(fp.points)
 
 
 def run_point(task: dict[str, Any]) -> tuple[ScanRow, Any]:
