@@ -159,10 +159,10 @@ def test_comparison_measures_a_known_stripe_pattern():
     # 14 points per wavelength sample crest and trough exactly: U = 3 to round-off, and
     # U_L = 2 sqrt(Sigma_e) = 3 by the choice of Sigma_e
     assert c.amplitude == pytest.approx(U0, rel=1e-12)
-    assert c.amplitude_formula.startswith("U_L") and c.amplitude_ratio == pytest.approx(1.0)
+    assert c.amplitude_formula.startswith("$U_L") and c.amplitude_ratio == pytest.approx(1.0)
     text = comparison_text(c)
     law = 2 * np.pi * 0.328 ** (-1 / 3)
-    assert "measured 7 +- " in text and f"2 pi eta^(-1/3) = {law:.3g} h" in text, text
+    assert "measured 7 ± " in text and f"2πη^(−1/3) = {law:.3g} h" in text, text
     assert "as Eq. 3 predicts" in text
 
 
@@ -183,7 +183,7 @@ def test_comparison_of_inward_hexagons_against_eq4_and_a_disagreement():
     assert c.label == "hexagonal" and c.inward and c.phase_agrees
     # three modes of |k| = k_c: the azimuthal average peaks within one bin of k_c
     assert abs(c.wavelength - lam) <= c.wavelength_resolution
-    assert c.amplitude_formula == "U_H (Eq. 4)"
+    assert c.amplitude_formula == "$U_H$ (Eq. 4)"
     # the dimple is sampled exactly; the bumps of the 16-points-per-lam grid within
     # 1 - cos(pi / 16) = 2 % of their height (a third of U)
     assert c.amplitude_ratio == pytest.approx(1.0, abs=0.01)
@@ -266,7 +266,7 @@ def test_film_choice_is_one_control_and_the_readout_names_the_run(widgets):
     def simulated() -> str:
         return ex.readout_html.value.split("a run simulates:</b>")[1]
 
-    assert ex.film.value == "sphere" and "whole sphere R/h = 40" in simulated()
+    assert ex.film.value == "sphere" and "whole sphere $R/h$ = 40" in simulated()
     assert ex._run_settings().geometry == "sphere"
     # curved-film coefficients on a flat patch: the theory of R/h = 40 (hexagons at
     # Sigma_e = 1, b != 0), run on a planar patch
@@ -278,7 +278,7 @@ def test_film_choice_is_one_control_and_the_readout_names_the_run(widgets):
     ex.film.value = "flat"
     assert ex.readout.scene.kappa == 0 and ex.readout.params.b == 0
     assert ex.sliders["R_over_h"].disabled and ex._run_settings().geometry == "planar"
-    assert "kappa = 0" in simulated()
+    assert r"$\kappa = 0$" in simulated()
     # a sphere too fine to watch is refused, not silently replaced by a patch
     ex.set_scene(R_over_h=500, film="sphere")
     assert "cannot run: R/h = 500 is out of range" in simulated(), simulated()
@@ -325,6 +325,7 @@ def test_presentation_mode_draws_larger(widgets):
 
 
 def test_every_symbol_shown_has_a_glossary_entry(widgets):
+    from gsh_pypde.explore.mathtext import plain
     from gsh_pypde.explore.readout import GLOSSARY
 
     ex = widgets.Explorer()
@@ -332,11 +333,64 @@ def test_every_symbol_shown_has_a_glossary_entry(widgets):
     assert len(rows) == 7  # scene, coefficients, wavelength, normal form, phase, amplitude, Fig. 3
     for title, name in rows:
         title, name = html.unescape(title), html.unescape(name)
-        assert title == GLOSSARY[name] and len(title) > len(name) + 20, name
-    normal_form = GLOSSARY["normal form"]
-    assert "A = a / a_c" in normal_form and "u*" in normal_form and " B " in normal_form
+        # tooltips are plain text: the glossary's TeX in Unicode symbols
+        assert title == plain(GLOSSARY[name]) and len(title) > len(name) + 20, name
+        assert "$" not in title and "\\" not in title, title
+    normal_form = plain(GLOSSARY["normal form"])
+    assert "A = a/a_c" in normal_form and "u*" in normal_form and " B " in normal_form
     for key, slider in ex.sliders.items():
-        assert slider.tooltip == GLOSSARY[key]  # no title="null" on the labels
+        assert slider.tooltip == plain(GLOSSARY[key])  # no title="null" on the labels
+        assert "η" in slider.tooltip or key != "eta"
+    # the glossary panel lists every entry, typeset (TeX left for MathJax)
+    panel = ex.glossary.children[0]
+    assert type(panel).__name__ == "HTMLMath"
+    assert re.findall(r"<li data-key='([^']*)'>", panel.value) == list(GLOSSARY)
+    assert r"$\lambda = 2\pi\eta^{-1/3}$" in panel.value
+
+
+def _tex_formulas(text: str) -> list[str]:
+    """The $...$ formulas of ``text``; fails on an unpaired dollar."""
+    assert text.count("$") % 2 == 0, f"unpaired $ in {text!r}"
+    return re.findall(r"\$([^$]+)\$", text)
+
+
+def test_math_is_typeset_and_plain_text_has_no_tex_left(widgets):
+    """The read-out, the comparison, the glossary and the labels write their formulas
+    in TeX for MathJax (HTMLMath widgets, widget descriptions); their plain-text forms
+    (tooltips, text read-outs) carry no TeX."""
+    from gsh_pypde.explore.compare import WHY_THRESHOLDS_DIFFER, compare_run, comparison_text
+    from gsh_pypde.explore.mathtext import plain
+    from gsh_pypde.explore.readout import GLOSSARY
+
+    assert plain(r"$\lambda = 2\pi\eta^{-1/3}$") == "λ = 2πη^(−1/3)"
+    assert plain(r"$-\kappa^2/(20c_1^2)$, $\Sigma_e$, $u_*$") == "−κ²/(20c₁²), Σₑ, u*"
+    assert plain(r"$U_L = 2\sqrt{\Sigma_e}$ and $b + \tfrac32\Gamma_1 k_c^2$") == (
+        "U_L = 2√Σₑ and b + (3/2)Γ₁ k_c²"
+    )
+    assert plain("no math, 5 $ and") == "no math, 5 $ and"  # a lone dollar stays
+    ex = widgets.Explorer()
+    for widget in (ex.readout_html, ex.status, ex.ramp_note):
+        assert type(widget).__name__ == "HTMLMath"
+    value = ex.readout_html.value
+    formulas = _tex_formulas(value)
+    for tex in (r"\eta", r"\Sigma_e", r"\lambda = 2\pi/k_c", r"u_*", r"\kappa^2/c_1^2"):
+        assert any(tex in f for f in formulas), (tex, formulas)
+    for name in ("eta", "nu", "R_over_h", "sigma_e"):
+        assert _tex_formulas(ex.sliders[name].description), name  # typeset labels
+    # the planar law and the Eq. 3/4 thresholds, in every scene the sliders reach
+    texts = [WHY_THRESHOLDS_DIFFER, *GLOSSARY.values()]
+    for s in (-0.5, -0.01, 0.5, 3.0, 9.0):
+        for planar in (False, True):
+            r = compute_readout(Scene(sigma_e=s, planar=planar))
+            texts.append(readout_text(r))
+    state = _patch_field(lambda x, y: np.cos(2 * np.pi * x / 9.0), (90.0, 72.0), (90, 72))
+    comparison = compare_run(compute_readout(Scene(planar=True)), state)
+    texts.append(comparison_text(comparison))
+    for text in texts:
+        _tex_formulas(text)
+        flat = plain(text)
+        assert not re.search(r"[\\{}$]|\^\{|_\{", flat), flat
+    assert "λ = 2π/k_c" in readout_text(compute_readout(Scene()))
 
 
 def _check_exports(ex, n_frames: int) -> None:
@@ -769,6 +823,30 @@ def _save(driver, name: str) -> None:
         driver.save_screenshot(str(Path(folder) / name))
 
 
+def _squash(text: str) -> str:
+    """Page text without white space (MathJax puts each symbol on its own line)."""
+    return re.sub(r"\s+", "", text)
+
+
+def _assert_typeset(driver) -> None:
+    """MathJax has typeset the read-out, the slider labels and the glossary: its
+    containers are on the page and no TeX source is left in their text."""
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    from gsh_pypde.explore.readout import GLOSSARY
+
+    def count(selector: str) -> int:
+        return len(driver.find_elements(By.CSS_SELECTOR, f"{selector} mjx-container"))
+
+    # at least one formula per read-out row and slider label, one per glossary entry
+    WebDriverWait(driver, 60).until(lambda d: count(".gsh-readout") >= 15)
+    assert count(".widget-label") >= 4  # eta, nu, R/h, Sigma_e (and the ramp's range)
+    assert count(".gsh-glossary") >= len(GLOSSARY)
+    readout = driver.find_element(By.CSS_SELECTOR, ".gsh-readout").text
+    assert "$" not in readout and "\\" not in readout, readout
+
+
 def test_browser_explorer_draws_and_follows_the_slider():
     driver = _browser_or_skip()
     from selenium.common.exceptions import TimeoutException
@@ -793,7 +871,10 @@ def test_browser_explorer_draws_and_follows_the_slider():
         _assert_drawn(before)
         text0 = readout_text(driver)
         assert "hexagonal (Eq. 3)" in text0, text0  # the default scene, as set
-        assert "eta = 0.328, nu = 0.5, R/h = 40, Sigma_e = 1" in text0, text0
+        # MathJax typeset the formulas: the TeX is gone, its symbols are on the page
+        _assert_typeset(driver)
+        assert "η=0.328,ν=0.5,R/h=40,Σe=1" in _squash(text0), text0
+        assert "λ=2π/kc=8.9" in _squash(text0), text0  # the wavelength law, typeset
 
         # a live run of the default sphere draws the film in red (inward) and blue (outward)
         driver.find_element(By.CSS_SELECTOR, ".gsh-run").click()
@@ -844,13 +925,18 @@ def test_browser_explorer_draws_and_follows_the_slider():
             blue = (px[..., 2] - px[..., 0] > 0.1).mean()
             assert min(red, blue) > 0.005, (name, red, blue)  # a pattern, not a blank
         assert "flat: simulation against theory" in status(driver)
+        # the comparison's formulas (2 pi eta^(-1/3), 2 pi/k_c, U_L or U_H) are typeset too
+        wait.until(
+            lambda d: len(d.find_elements(By.CSS_SELECTOR, ".gsh-status mjx-container")) >= 6
+        )
+        assert "$" not in status(driver), status(driver)
         _save(driver, "explore_browser_side_by_side.png")
 
         # drag the Sigma_e slider to its right end (10 > 4 kappa^2/c1^2 = 7.07)
         handle = driver.find_element(By.CSS_SELECTOR, ".gsh-sigma .noUi-handle")
         ActionChains(driver).click_and_hold(handle).move_by_offset(600, 0).release().perform()
         wait.until(lambda d: "labyrinth (Eq. 3)" in readout_text(d))
-        assert "Sigma_e = 10" in readout_text(driver)  # the slider's right end
+        assert "Σe=10" in _squash(readout_text(driver))  # the slider's right end, typeset
         wait.until(lambda d: np.abs(_crop(d, diagram) - before).max() > 0.2)  # marker moved
         _assert_drawn(_crop(driver, diagram))
         _save(driver, "explore_browser_slider.png")

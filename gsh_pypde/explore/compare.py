@@ -36,6 +36,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ._core import analyze_morphology, theory
+from .mathtext import math_html, plain
 from .readout import Readout
 
 __all__ = [
@@ -58,10 +59,11 @@ PHASES_ADMITTED = {
 }
 
 #: Why a simulation of the full equation does not follow Eq. 3 / Eq. 4 (one sentence).
+#: Formulas in TeX (:mod:`~gsh_pypde.explore.mathtext`).
 WHY_THRESHOLDS_DIFFER = (
     "The simulated thresholds and amplitudes differ from Eq. 3/4 because these closed "
-    "forms keep only the plane-wave average b + Gamma1 k_c^2 of the quadratic terms, "
-    "while a hexagon's three resonant modes couple through b + (3/2) Gamma1 k_c^2, so "
+    r"forms keep only the plane-wave average $b + \Gamma_1 k_c^2$ of the quadratic terms, "
+    r"while a hexagon's three resonant modes couple through $b + \tfrac32\Gamma_1 k_c^2$, so "
     "simulated hexagons are higher and survive to lower and higher stresses (and a "
     "finite relaxation time per ramp step widens the loops further)."
 )
@@ -104,7 +106,8 @@ class RunComparison:
         amplitude: measured U = max u - min u (h).
         amplitude_theory: the closed form of the pattern that formed (None where it
             has none, e.g. hexagons below their Eq. 4 existence threshold, or flat).
-        amplitude_formula: the name of that closed form.
+        amplitude_formula: the name of that closed form (TeX between dollars,
+            :func:`~gsh_pypde.explore.mathtext.plain` gives plain text).
     """
 
     label: str
@@ -152,11 +155,11 @@ def _closed_form(readout: Readout, label: str) -> tuple[float | None, str]:
         bu = theory.Bu_star_leading(readout.scene.kappa, readout.scene.c1)
         if s < float(theory.hexagon_existence_threshold(bu)):
             return None, "no Eq. 4 hexagons at this stress"
-        return float(theory.U_hexagon(s, bu)), "U_H (Eq. 4)"
+        return float(theory.U_hexagon(s, bu)), "$U_H$ (Eq. 4)"
     if label in ("labyrinth", "hybrid"):
         if s < 0:
-            return None, "no stripes below Sigma_e = 0"
-        return float(theory.U_labyrinth(s)), "U_L = 2 sqrt(Sigma_e)"
+            return None, r"no stripes below $\Sigma_e = 0$"
+        return float(theory.U_labyrinth(s)), r"$U_L = 2\sqrt{\Sigma_e}$"
     return 0.0, "flat film"
 
 
@@ -192,13 +195,14 @@ def _fmt(x: float | None, digits: int = 3) -> str:
 
 
 def _rows(c: RunComparison) -> list[tuple[str, str]]:
+    """The comparison's rows (name, value), formulas in TeX."""
     if c.wavelength is None:
         measured = "not measurable (no pattern)"
     else:
-        measured = f"{_fmt(c.wavelength)} +- {_fmt(c.wavelength_resolution, 2)} h"
+        measured = rf"{_fmt(c.wavelength)} $\pm$ {_fmt(c.wavelength_resolution, 2)} h"
     lam = (
-        f"measured {measured}; 2 pi eta^(-1/3) = {_fmt(c.wavelength_planar)} h (planar law), "
-        f"2 pi / k_c = {_fmt(c.wavelength_theory)} h (with curvature)"
+        rf"measured {measured}; $2\pi\eta^{{-1/3}}$ = {_fmt(c.wavelength_planar)} h (planar "
+        rf"law), $2\pi/k_c$ = {_fmt(c.wavelength_theory)} h (with curvature)"
     )
     if c.wavelength_ratio is not None:
         lam += f"; ratio {c.wavelength_ratio:.3f}"
@@ -209,7 +213,7 @@ def _rows(c: RunComparison) -> list[tuple[str, str]]:
         f"{c.label}{direction} against {c.phase} (Eq. 3) / {c.phase_normal_form} "
         f"(SI Eq. 75): {'agrees' if c.phase_agrees else 'differs'}"
     )
-    amp = f"U = {_fmt(c.amplitude)} h against {c.amplitude_formula}"
+    amp = f"$U$ = {_fmt(c.amplitude)} h against {c.amplitude_formula}"
     if c.amplitude_theory is not None and c.label != "flat":
         amp += f" = {_fmt(c.amplitude_theory)} h"
         if c.amplitude_ratio is not None:
@@ -218,15 +222,17 @@ def _rows(c: RunComparison) -> list[tuple[str, str]]:
 
 
 def comparison_text(c: RunComparison) -> str:
-    """The comparison as plain text, one ``name: value`` line each, then the verdict."""
-    return "\n".join([*(f"{k}: {v}" for k, v in _rows(c)), c.verdict])
+    """The comparison as plain text (Unicode symbols), one ``name: value`` line each,
+    then the verdict."""
+    return "\n".join([*(f"{k}: {plain(v)}" for k, v in _rows(c)), c.verdict])
 
 
 def comparison_html(c: RunComparison, title: str = "simulation against theory") -> str:
-    """The comparison as a small HTML table (for the explorer's status)."""
+    """The comparison as a small HTML table (for the explorer's status), its formulas
+    as TeX for MathJax."""
     cells = "".join(
         f"<tr><th style='text-align:left;padding-right:1em'>{html.escape(k)}</th>"
-        f"<td>{html.escape(v)}</td></tr>"
+        f"<td>{math_html(v)}</td></tr>"
         for k, v in _rows(c)
     )
     colour = "#006000" if c.phase_agrees else "#b06000"

@@ -148,7 +148,7 @@ class Simulation:
 #: The explorer's one choice of what is simulated: name -> (button label, whether the
 #: theory is that of a flat film (kappa = 0), geometry of the run).
 FILMS = {
-    "flat": ("flat film (kappa = 0)", True, "planar"),
+    "flat": ("flat film (κ = 0)", True, "planar"),
     "patch": ("curved-film coefficients on a flat patch", False, "planar"),
     "sphere": ("sphere", False, "sphere"),
 }
@@ -163,23 +163,27 @@ def film_settings(film: str, settings: RunSettings) -> RunSettings:
 
 def describe_film(film: str, params: GSHParameters, settings: RunSettings) -> str:
     """What a run of ``params`` for the explorer's choice ``film`` simulates, a
-    sentence (or why it cannot run)."""
+    sentence (or why it cannot run), formulas in TeX (:mod:`.mathtext`)."""
     try:
         geometry, lmax, _ = plan_simulation(params, film_settings(film, settings))
     except ValueError as err:
         return f"cannot run: {err}"
     if film == "flat":
         return (
-            "a flat film (kappa = 0) on a periodic planar patch: the planar theory "
-            "(b = Gamma1 = Gamma2 = 0, no curvature anywhere)"
+            r"a flat film ($\kappa = 0$) on a periodic planar patch: the planar theory "
+            r"($b = \Gamma_1 = \Gamma_2 = 0$, no curvature anywhere)"
         )
     if film == "patch":
         return (
-            f"a flat periodic patch with the coefficients of a film curved to R/h = "
+            f"a flat periodic patch with the coefficients of a film curved to $R/h$ = "
             f"{params.radius:.4g}: the curvature enters only through the coefficients "
-            "(b, Gamma1, Gamma2 and the shifts of gamma0 and a); the film itself is flat"
+            r"($b$, $\Gamma_1$, $\Gamma_2$ and the shifts of $\gamma_0$ and $a$); the film "
+            "itself is flat"
         )
-    return f"the whole sphere R/h = {params.radius:.4g} (spherical harmonics up to lmax = {lmax})"
+    return (
+        f"the whole sphere $R/h$ = {params.radius:.4g} (spherical harmonics up to "
+        rf"$\ell_{{\max}}$ = {lmax})"
+    )
 
 
 def _sphere_lmax(params: GSHParameters, lmax_per_kR: float) -> int:

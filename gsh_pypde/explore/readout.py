@@ -31,6 +31,7 @@ from ._core import (
     GSHParameters,
     theory,
 )
+from .mathtext import math_html, plain
 
 __all__ = [
     "DIAGRAM_R_RANGE",
@@ -40,6 +41,8 @@ __all__ = [
     "Scene",
     "compute_readout",
     "diagram_region",
+    "glossary_html",
+    "glossary_tip",
     "readout_html",
     "readout_text",
 ]
@@ -49,35 +52,55 @@ _logger = logging.getLogger(__name__)
 #: R/h range of the Fig. 3 diagram drawn by the explorer.
 DIAGRAM_R_RANGE = (10.0, 1000.0)
 
-#: What each symbol of the explorer means: the tooltips of the controls (by scene
-#: field) and of the read-out's rows (by row name). Lengths in film thickness h.
+#: What each symbol of the explorer means, in TeX (:mod:`~gsh_pypde.explore.mathtext`):
+#: the tooltips of the controls (by scene field) and of the read-out's rows (by row
+#: name), in plain text through :func:`glossary_tip`, and the explorer's glossary
+#: panel, typeset. Lengths in film thickness h.
 GLOSSARY = {
-    "eta": "eta = 3 E_s / E_f: stiffness of the substrate over that of the film "
-    "(E_s, E_f: Young's moduli); a stiffer substrate gives shorter wrinkles",
-    "nu": "nu: Poisson ratio of the film (0.5: incompressible)",
-    "R_over_h": "R / h: radius of the sphere over the film thickness; the curvature is "
-    "kappa = h / R (0 for a flat film)",
-    "sigma_e": "Sigma_e = sigma / sigma_c - 1: excess compressive stress, how far the "
-    "film's stress is above the flat film's wrinkling threshold sigma_c",
-    "scene": "the material (eta, nu), the curvature (R/h) and the stress (Sigma_e)",
-    "coefficients": "the GSH equation du/dt = gamma0 Lap u - gamma2 Lap^2 u - a u - b u^2 "
-    "- c u^3 + Gamma1 [|grad u|^2 + 2 u Lap u] + Gamma2 [u |grad u|^2 + u^2 Lap u] "
-    "(Table 1; gamma2 = 1/12, the film's bending stiffness): b, Gamma1 and Gamma2 come "
-    "from the curvature and are 0 on a flat film",
-    "wavelength": "lambda = 2 pi / k_c with k_c = sqrt(|gamma0| / (2 gamma2)): the "
-    "wrinkle spacing that grows fastest; 2 pi eta^(-1/3) h on a flat film; k_c R = "
-    "2 pi R / lambda: the number of wrinkles around a great circle",
-    "normal form": "the equation rescaled to dphi/dT = -2 Lap phi - Lap^2 phi - A phi - "
-    "B phi^2 - phi^3 with u = u* phi: A = a / a_c (wrinkles for A < 1; 1 - A is the "
-    "distance from onset), B the quadratic term that curvature adds and that favours "
-    "hexagons, u* the unit of displacement",
+    "eta": r"$\eta = 3E_s/E_f$: stiffness of the substrate over that of the film "
+    r"($E_s$, $E_f$: Young's moduli); a stiffer substrate gives shorter wrinkles",
+    "nu": r"$\nu$: Poisson ratio of the film (0.5: incompressible)",
+    "R_over_h": r"$R/h$: radius of the sphere over the film thickness; the curvature is "
+    r"$\kappa = h/R$ (0 for a flat film)",
+    "sigma_e": r"$\Sigma_e = \sigma/\sigma_c - 1$: excess compressive stress, how far the "
+    r"film's stress is above the flat film's wrinkling threshold $\sigma_c$",
+    "scene": r"the material ($\eta$, $\nu$), the curvature ($R/h$) and the stress ($\Sigma_e$)",
+    "coefficients": r"the GSH equation $\partial_t u = \gamma_0\Delta u - \gamma_2\Delta^2 u "
+    r"- a u - b u^2 - c u^3 + \Gamma_1[|\nabla u|^2 + 2u\Delta u] + \Gamma_2[u|\nabla u|^2 "
+    r"+ u^2\Delta u]$ (Table 1; $\gamma_2 = 1/12$, the film's bending stiffness): $b$, "
+    r"$\Gamma_1$ and $\Gamma_2$ come from the curvature and are 0 on a flat film",
+    "wavelength": r"$\lambda = 2\pi/k_c$ with $k_c = \sqrt{|\gamma_0|/(2\gamma_2)}$: the "
+    r"wrinkle spacing that grows fastest; $\lambda = 2\pi\eta^{-1/3}$ (in h) on a flat film; "
+    r"$k_c R = 2\pi R/\lambda$: the number of wrinkles around a great circle",
+    "normal form": r"the equation rescaled to $\partial_T\varphi = -2\Delta\varphi - "
+    r"\Delta^2\varphi - A\varphi - B\varphi^2 - \varphi^3$ with $u = u_*\varphi$: "
+    r"$A = a/a_c$ (wrinkles for $A < 1$; $1 - A$ is the distance from onset), $B$ the "
+    r"quadratic term that curvature adds and that favours hexagons, $u_*$ the unit of "
+    r"displacement",
     "predicted phase": "the pattern the theory predicts: main-text Eq. 3 (leading order "
     "in the curvature) and the normal-form criteria of SI Eq. 75 with the full "
     "coefficients",
-    "amplitude": "U = max u - min u (peak to peak): Eq. 4 for hexagons (U_H), "
-    "2 sqrt(Sigma_e) for labyrinths (U_L)",
-    "Fig. 3": "where the scene lies on the paper's phase diagram (Sigma_e against R/h)",
+    "amplitude": r"$U = \max u - \min u$ (peak to peak): Eq. 4 for hexagons ($U_H$), "
+    r"$U_L = 2\sqrt{\Sigma_e}$ for labyrinths",
+    "Fig. 3": r"where the scene lies on the paper's phase diagram ($\Sigma_e$ against $R/h$)",
+    "Eq. 3": r"the phase boundaries at leading order in $\kappa$: hexagons for "
+    r"$0 < \Sigma_e < \kappa^2/c_1^2$, both patterns up to $4\kappa^2/c_1^2$, labyrinths "
+    r"above; hexagons that formed survive down to $-\kappa^2/(20c_1^2)$",
 }
+
+
+def glossary_tip(key: str) -> str:
+    """The :data:`GLOSSARY` entry ``key`` as a plain-text tooltip (Unicode symbols)."""
+    return plain(GLOSSARY[key])
+
+
+def glossary_html() -> str:
+    """The whole :data:`GLOSSARY` as an HTML list, its formulas as TeX for MathJax."""
+    items = "".join(
+        f"<li data-key='{html.escape(k)}'><b>{html.escape(k)}</b>: {math_html(v)}</li>"
+        for k, v in GLOSSARY.items()
+    )
+    return f"<ul class='gsh-glossary-list'>{items}</ul>"
 
 
 @dataclass(frozen=True)
@@ -195,32 +218,36 @@ class Readout:
 
 
 def diagram_region(scene: Scene) -> str:
-    """Where the scene sits on the Fig. 3 diagram (Sigma_e against R/h), a sentence."""
+    """Where the scene sits on the Fig. 3 diagram (Sigma_e against R/h), a sentence
+    (formulas in TeX, :mod:`~gsh_pypde.explore.mathtext`)."""
     s = scene.sigma_e
     if scene.planar:
+        pattern = (
+            r"labyrinths (stripes) for $\Sigma_e > 0$" if s > 0 else r"flat for $\Sigma_e \le 0$"
+        )
         return (
-            "planar film (R/h -> infinity, beyond the diagram's right edge): all "
-            "boundaries close on Sigma_e = 0; "
-            + ("labyrinths (stripes) for Sigma_e > 0" if s > 0 else "flat for Sigma_e <= 0")
+            r"planar film ($R/h \to \infty$, beyond the diagram's right edge): all "
+            r"boundaries close on $\Sigma_e = 0$; " + pattern
         )
     b = theory.boundaries_eq3(scene.kappa, scene.c1)
     lo, hb, bl = b["hexagon_onset"], b["hexagon_bistable"], b["bistable_labyrinth"]
+    low, hex_bi, bi_lab = r"$-\kappa^2/(20c_1^2)$", r"$\kappa^2/c_1^2$", r"$4\kappa^2/c_1^2$"
     if s < lo:
-        where = f"below the hysteresis line -kappa^2/(20 c1^2) = {lo:.3g}: flat only"
+        where = f"below the hysteresis line {low} = {lo:.3g}: flat only"
     elif s <= 0:
         where = (
-            f"between -kappa^2/(20 c1^2) = {lo:.3g} and 0: flat, or hexagons if they "
+            f"between {low} = {lo:.3g} and 0: flat, or hexagons if they "
             "formed at higher stress (hysteresis)"
         )
     elif s < hb:
-        where = f"between 0 and kappa^2/c1^2 = {hb:.3g}: hexagonal region"
+        where = f"between 0 and {hex_bi} = {hb:.3g}: hexagonal region"
     elif s < bl:
-        where = f"between kappa^2/c1^2 = {hb:.3g} and 4 kappa^2/c1^2 = {bl:.3g}: bistable region"
+        where = f"between {hex_bi} = {hb:.3g} and {bi_lab} = {bl:.3g}: bistable region"
     else:
-        where = f"above 4 kappa^2/c1^2 = {bl:.3g}: labyrinth region"
+        where = f"above {bi_lab} = {bl:.3g}: labyrinth region"
     r0, r1 = DIAGRAM_R_RANGE
     inside = r0 <= scene.R_over_h <= r1
-    at = f"R/h = {scene.R_over_h:.4g}, Sigma_e = {s:.3g}"
+    at = rf"$R/h$ = {scene.R_over_h:.4g}, $\Sigma_e$ = {s:.3g}"
     return f"{at}{'' if inside else ' (outside the plotted R/h range)'}: {where}"
 
 
@@ -266,31 +293,31 @@ def _fmt(x: float | None, digits: int = 4) -> str:
 
 
 def _rows(r: Readout) -> list[tuple[str, str]]:
+    """The read-out's rows (name, value), formulas in TeX."""
     v = r.values
     p = r.params
-    curv = "planar (kappa = 0)" if r.scene.planar else f"R/h = {r.scene.R_over_h:.4g}"
+    curv = r"planar ($\kappa = 0$)" if r.scene.planar else f"$R/h$ = {r.scene.R_over_h:.4g}"
+    kr = "" if v["k_c_R"] is None else f", $k_c R$ = {_fmt(v['k_c_R'])}"
     rows = [
         (
             "scene",
-            f"eta = {r.scene.eta:.3g}, nu = {r.scene.nu:.3g}, {curv}, "
-            f"Sigma_e = {r.scene.sigma_e:.3g}",
+            rf"$\eta$ = {r.scene.eta:.3g}, $\nu$ = {r.scene.nu:.3g}, {curv}, "
+            rf"$\Sigma_e$ = {r.scene.sigma_e:.3g}",
         ),
         (
             "coefficients",
-            f"gamma0 = {_fmt(p.gamma0)}, a = {_fmt(p.a)}, b = {_fmt(p.b)}, "
-            f"c = {_fmt(p.c)}, Gamma1 = {_fmt(p.Gamma1)}, "
-            f"Gamma2 = {_fmt(p.Gamma2)}",
+            rf"$\gamma_0$ = {_fmt(p.gamma0)}, $a$ = {_fmt(p.a)}, $b$ = {_fmt(p.b)}, "
+            rf"$c$ = {_fmt(p.c)}, $\Gamma_1$ = {_fmt(p.Gamma1)}, "
+            rf"$\Gamma_2$ = {_fmt(p.Gamma2)}",
         ),
         (
             "wavelength",
-            f"lambda = {_fmt(v['wavelength'])} h (k_c = {_fmt(v['k_c'])}"
-            + ("" if v["k_c_R"] is None else f", k_c R = {_fmt(v['k_c_R'])}")
-            + ")",
+            rf"$\lambda = 2\pi/k_c$ = {_fmt(v['wavelength'])} h ($k_c$ = {_fmt(v['k_c'])}{kr})",
         ),
         (
             "normal form",
-            f"A = {_fmt(v['A'])}, B = {_fmt(v['B'])}, u* = {_fmt(v['u_star'])} h, "
-            f"1 - A = {_fmt(v['epsilon'])}",
+            f"$A$ = {_fmt(v['A'])}, $B$ = {_fmt(v['B'])}, $u_*$ = {_fmt(v['u_star'])} h, "
+            f"$1 - A$ = {_fmt(v['epsilon'])}",
         ),
         (
             "predicted phase",
@@ -299,8 +326,8 @@ def _rows(r: Readout) -> list[tuple[str, str]]:
         ),
         (
             "amplitude",
-            f"U_H = {_fmt(r.U_hexagon, 3)} h (Eq. 4), "
-            f"U_L = {_fmt(r.U_labyrinth, 3)} h (2 sqrt(Sigma_e))",
+            f"$U_H$ = {_fmt(r.U_hexagon, 3)} h (Eq. 4), "
+            rf"$U_L = 2\sqrt{{\Sigma_e}}$ = {_fmt(r.U_labyrinth, 3)} h",
         ),
         ("Fig. 3", r.region),
     ]
@@ -308,19 +335,21 @@ def _rows(r: Readout) -> list[tuple[str, str]]:
 
 
 def readout_text(r: Readout) -> str:
-    """The read-out as plain text, one ``name: value`` line each, then the warnings."""
-    lines = [f"{k}: {val}" for k, val in _rows(r)]
+    """The read-out as plain text (Unicode symbols), one ``name: value`` line each,
+    then the warnings."""
+    lines = [f"{k}: {plain(val)}" for k, val in _rows(r)]
     lines += [f"WARNING ({w.key}): {w.message}" for w in r.warnings]
     return "\n".join(lines)
 
 
 def readout_html(r: Readout) -> str:
-    """The read-out as an HTML table with the warnings below it (for an HTML widget);
-    each row's name carries its :data:`GLOSSARY` entry as a tooltip."""
+    """The read-out as an HTML table with the warnings below it, its formulas as TeX
+    for MathJax (an ``HTMLMath`` widget typesets them); each row's name carries its
+    :data:`GLOSSARY` entry as a plain-text tooltip."""
     cells = "".join(
         f"<tr><th style='text-align:left;padding-right:1em' "
-        f"title='{html.escape(GLOSSARY.get(k, k))}'>{html.escape(k)}</th>"
-        f"<td>{html.escape(val)}</td></tr>"
+        f"title='{html.escape(glossary_tip(k) if k in GLOSSARY else k)}'>{html.escape(k)}</th>"
+        f"<td>{math_html(val)}</td></tr>"
         for k, val in _rows(r)
     )
     warn = "".join(

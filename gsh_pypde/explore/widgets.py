@@ -57,7 +57,15 @@ from .live import (
     describe_film,
     film_settings,
 )
-from .readout import GLOSSARY, Readout, Scene, compute_readout, readout_html
+from .mathtext import math_html
+from .readout import (
+    Readout,
+    Scene,
+    compute_readout,
+    glossary_html,
+    glossary_tip,
+    readout_html,
+)
 
 __all__ = ["Explorer", "explorer", "preset_controls"]
 
@@ -235,7 +243,7 @@ class Explorer:
             "eta": w.SelectionSlider(
                 options=_choices(ETA_CHOICES, scene.eta),
                 value=scene.eta,
-                description="eta = 3 E_s / E_f",
+                description=r"$\eta = 3E_s/E_f$",
                 **common,
             ),
             "nu": w.FloatSlider(
@@ -243,14 +251,14 @@ class Explorer:
                 min=-0.9,
                 max=0.5,
                 step=0.01,
-                description="Poisson ratio nu",
+                description=r"Poisson ratio $\nu$",
                 readout_format=".2f",
                 **common,
             ),
             "R_over_h": w.SelectionSlider(
                 options=_choices(R_CHOICES, scene.R_over_h),
                 value=scene.R_over_h,
-                description="curvature R / h",
+                description="curvature $R/h$",
                 **common,
             ),
             "sigma_e": w.FloatSlider(
@@ -258,14 +266,14 @@ class Explorer:
                 min=-1.0,
                 max=10.0,
                 step=0.01,
-                description="excess stress Sigma_e",
+                description=r"excess stress $\Sigma_e$",
                 readout_format=".2f",
                 **common,
             ),
         }
         self.sliders["sigma_e"].add_class("gsh-sigma")
         for key, slider in self.sliders.items():
-            slider.tooltip = GLOSSARY[key]
+            slider.tooltip = glossary_tip(key)
         self.film = w.RadioButtons(
             options=[(label, key) for key, (label, _, _) in FILMS.items()],
             value=film,
@@ -340,7 +348,7 @@ class Explorer:
             min=-1.0,
             max=10.0,
             step=0.1,
-            description="ramp Sigma_e from/to",
+            description=r"ramp $\Sigma_e$ from/to",
             readout_format=".1f",
             style=_DESC,
             layout=_WIDE,
@@ -397,7 +405,7 @@ class Explorer:
         return errors
 
     def _build_outputs(self) -> None:
-        self.readout_html = w.HTML(layout=w.Layout(width="720px"))
+        self.readout_html = w.HTMLMath(layout=w.Layout(width="720px"))
         self.readout_html.add_class("gsh-readout")
         self.diagram_image = w.Image(format="png", layout=w.Layout(width="432px"))
         self.diagram_image.add_class("gsh-diagram")
@@ -418,10 +426,13 @@ class Explorer:
         self.pair_box.add_class("gsh-pair-panels")
         self.ramp_image = w.Image(format="png", layout=w.Layout(width="480px", display="none"))
         self.ramp_image.add_class("gsh-ramp")
-        self.ramp_note = w.HTML(layout=w.Layout(width="480px", display="none"))
+        self.ramp_note = w.HTMLMath(layout=w.Layout(width="480px", display="none"))
         self.ramp_note.add_class("gsh-ramp-note")
-        self.status = w.HTML(value="ready")
+        self.status = w.HTMLMath(value="ready")
         self.status.add_class("gsh-status")
+        self.glossary = w.Accordion(children=[w.HTMLMath(glossary_html())], selected_index=None)
+        self.glossary.set_title(0, "glossary: what each symbol means")
+        self.glossary.add_class("gsh-glossary")
         self.export = w.HTML(value="")
         self.export.add_class("gsh-export")
         self.present = w.Checkbox(
@@ -466,12 +477,12 @@ class Explorer:
             ],
             layout=w.Layout(width="420px"),
         )
-        title = w.HTML(
+        title = w.HTMLMath(
             "<h3>Wrinkling of a stiff film on a soft substrate: GSH explorer</h3>"
             "Move the sliders: the theory read-out and the marker on the Fig. 3 diagram "
             "follow at once. <b>Run</b> simulates the scene live and then measures it "
             "against the theory; <b>Flat film | sphere</b> runs the same material on a "
-            "flat film and on the sphere side by side; <b>Stress ramp</b> steps Sigma_e "
+            "flat film and on the sphere side by side; <b>Stress ramp</b> steps $\\Sigma_e$ "
             "up and down and draws the amplitude point by point over the theory."
         )
 
@@ -487,6 +498,7 @@ class Explorer:
                 self.pair_box,
                 self.status,
                 self.export,
+                self.glossary,
                 w.HBox([self.ramp_image, self.ramp_note], layout=wrap()),
             ]
         )
@@ -555,7 +567,7 @@ class Explorer:
         simulated = describe_film(self.film.value, readout.params, self._run_settings())
         self.readout_html.value = (
             f"<div style='font-size:{100 * self._scale:.0f}%'>{readout_html(readout)}"
-            f"<div class='gsh-simulated'><b>a run simulates:</b> {html.escape(simulated)}</div>"
+            f"<div class='gsh-simulated'><b>a run simulates:</b> {math_html(simulated)}</div>"
             "</div>"
         )
         measured = self._measured[1] if self._measured and self._measured[0] == scene else None
@@ -773,7 +785,7 @@ class Explorer:
     def _draw_panel(self, name: str) -> None:
         panel = self._pair[name]
         frame = panel["frame"]
-        caption = "flat film (kappa = 0)" if name == "flat" else "sphere"
+        caption = r"flat film ($\kappa = 0$)" if name == "flat" else "sphere"
         self.pair_images[name].value = panel["renderer"].render(
             frame.data,
             t=frame.t,
@@ -804,10 +816,10 @@ class Explorer:
             hook(frame)
 
     def _show_point(self, point: RampPoint, frame: Frame) -> None:
-        self._show_frame(frame, caption=f"Sigma_e = {point.sigma_e:.2f} ({point.direction})")
+        self._show_frame(frame, caption=rf"$\Sigma_e$ = {point.sigma_e:.2f} ({point.direction})")
         self.ramp_image.value = self._ramp_renderer.render(self.worker.points)
         self.status.value = (
-            f"stress ramp ({point.direction}): Sigma_e = {point.sigma_e:.2f}, "
+            rf"stress ramp ({point.direction}): $\Sigma_e$ = {point.sigma_e:.2f}, "
             f"U = {point.amplitude:.3g} h, measured {point.label or '?'}, step "
             f"{len(self.worker.points)} of {len(self.worker.ramp.schedule())}"
         )
@@ -881,7 +893,7 @@ class Explorer:
             return
         rulers = [
             (c.wavelength, f"measured {c.wavelength:.3g} h", "black"),
-            (c.wavelength_theory, f"2 pi/k_c = {c.wavelength_theory:.3g} h", "darkgreen"),
+            (c.wavelength_theory, rf"$2\pi/k_c$ = {c.wavelength_theory:.3g} h", "darkgreen"),
         ]
         if draw_rulers(self._renderer, rulers):
             last = worker.frames[-1]
@@ -900,7 +912,7 @@ def _ramp_note() -> str:
     return (
         "<div style='font-size:small'>Points are filled with the colour of the measured "
         "phase; the translucent arrows are the jumps of the Eq. 4 loops. "
-        f"{html.escape(WHY_THRESHOLDS_DIFFER)} See {theory_docs_link()}.</div>"
+        f"{math_html(WHY_THRESHOLDS_DIFFER)} See {theory_docs_link()}.</div>"
     )
 
 
