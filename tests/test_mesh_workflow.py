@@ -435,10 +435,11 @@ def test_ctrl_c_during_a_mesh_run(tmp_path):
 
 @pytest.mark.slow
 def test_tutorial_07_meshes(tmp_path):
-    """Tutorial 7 in FAST mode (56 s as a notebook on a loaded core): one stress per shape inside
-    the band where the regions differ; labyrinths first in the weakly curved region of
-    both (measured dimple area fractions low |H| / high |H|: spheroid 0.53 / 1.00 at
-    a = 0.011, capsule 0.76 / 0.95 at a = 0.014).
+    """Tutorial 7 in FAST mode (the draft preset, 6 vertices per wavelength): one stress
+    per shape inside the band where the regions differ; labyrinths first in the weakly
+    curved region of both (measured dimple area fractions low |H| / high |H|: spheroid
+    0.27 / 0.79 at a = 0.011, capsule 0.61 / 0.89 at a = 0.013; 0.37 / 0.91 and
+    0.68 / 0.91 at the default 8 vertices per wavelength).
 
     Needs ``07_meshes.py`` in ``test_tutorials.test_tutorials_are_all_tested``."""
     from test_tutorials import run_tutorial

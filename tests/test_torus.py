@@ -4,6 +4,7 @@ energy decay, linear growth and the torus stepper."""
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pde
@@ -464,13 +465,23 @@ def test_fig_s2_end_members_regional_labels():
 
 @pytest.mark.slow
 def test_tutorial_06_torus(tmp_path):
-    """Tutorial 6 in FAST mode (48 s on an idle core): the two clear-cut stresses.
+    """Tutorial 6 in FAST mode: the split stress only (a = 0.0145 on the torus R1 = 40,
+    R2 = 16, draft grid, t = 6000; one run of 6-9 s on an idle core). The saddle half
+    goes first: measured dimple area fraction inner / outer 0.42 / 0.99 (seed 0; 0.34 /
+    0.97 and 0.46 / 0.97 for seeds 1 and 2), stripe order 0.58 / 0.17.
 
     Needs ``06_torus.py`` in ``test_tutorials.test_tutorials_are_all_tested``."""
     from test_tutorials import run_tutorial
 
     res = run_tutorial("06_torus.py", tmp_path)
-    assert res["labels"] == "hexagonal/hexagonal,labyrinth/labyrinth"
+    # not hexagonal in the saddle (below 0.9), hexagonal outside: the split of Fig. S2b
+    inner_label, outer_label = res["labels"].split("/")
+    assert inner_label in ("hybrid", "labyrinth") and outer_label == "hexagonal", res
+    assert res["saddle_first"] == "True"
+    shares = re.search(r"dimple area ([\d.]+) / ([\d.]+)", res["split"])
+    inner, outer = float(shares[1]), float(shares[2])
+    # the measured shares sit 0.5 apart; 0.3 leaves room for another platform's noise
+    assert outer - inner > 0.3, res["split"]
     assert (tmp_path / "figures" / "06_torus.png").is_file()
 
 

@@ -53,19 +53,19 @@ FIGDIR = Path(os.environ.get("GSH_TUTORIAL_FIGDIR", "tutorial_figures"))
 
 # the raw coefficients of SI Fig. S2 (the torus of tutorial 6), a the control parameter
 FIG_S2 = {"gamma0": -0.079, "c": 0.075, "nu": 0.5}
-# default: per shape a stress with hexagons everywhere and one inside the band where the
-# regions differ, t = 2000 (about a minute on one core); FAST (tests and docs): only the
-# second; GSH_TUTORIAL_FULL=1: a scan of seven stresses to t = 4000 (14 runs, each about
-# twice as long as a default one)
+# default: per shape one stress inside the band where the regions differ, t = 2000, the
+# standard preset (8 vertices per wavelength; 10-20 s per run on an idle core); FAST
+# (tests and docs): the same stresses on the draft preset (6 vertices per wavelength);
+# GSH_TUTORIAL_FULL=1: a scan of seven stresses to t = 4000 (14 runs, each about twice
+# as long as a default one)
 if FULL:
     A_VALUES = {
         s: (0.017, 0.015, 0.014, 0.013, 0.011, 0.009, 0.007) for s in ("ellipsoid", "capsule")
     }
-elif FAST:
-    A_VALUES = {"ellipsoid": (0.011,), "capsule": (0.014,)}
 else:
-    A_VALUES = {"ellipsoid": (0.017, 0.011), "capsule": (0.017, 0.014)}
+    A_VALUES = {"ellipsoid": (0.011,), "capsule": (0.013,)}
 T_END = 4000.0 if FULL else 2000.0
+ACCURACY = "draft" if FAST else "standard"
 
 # %% [markdown]
 # ## The shapes
@@ -102,8 +102,8 @@ for name, grid in shapes.items():
         f"{np.dot(grid.vertex_weights, inv['K']) / (4 * np.pi):.4f}, |H| from "
         f"{absH.min():.4f} to {absH.max():.4f}"
     )
-print(f"wavelength = {params.wavelength:.2f} h; the torus of tutorial 6: |H| 0.0234 (inner")
-print("equator, a saddle) to 0.0365 (outer equator)")
+print(f"wavelength = {params.wavelength:.2f} h; Fig. S2's torus (tutorial 6): |H| 0.0234")
+print("(inner equator, a saddle) to 0.0365 (outer equator)")
 
 # %% [markdown]
 # ## The runs
@@ -125,6 +125,7 @@ def run(shape: str, a: float):
         t_end=T_END,
         noise=0.01,
         steady_rtol=0.0,
+        accuracy=ACCURACY,
     )
     return run_scene(config)
 
@@ -207,35 +208,37 @@ if __name__ == "__main__":
 # ## What was measured
 #
 # At the default settings (t = 2000, 8 vertices per wavelength: about 11,400 vertices
-# per shape, seed 0; 6-27 s per run on a shared core), dimple area fraction,
-# low |H| / high |H| (the spheroid at a = 0.014 with the same settings, not in the
-# default list):
+# per shape, seed 0; 10-20 s per run on an idle core, 40-46 s with the two cores shared
+# by a dozen jobs), dimple area fraction, low |H| / high |H| (the stresses outside the
+# default list with the same settings):
 #
-# | shape | a = 0.017 | a = 0.014 | a = 0.011 |
-# |-------|-----------|-----------|-----------|
-# | spheroid 24 x 24 x 48 | 1.00 / 1.00 | 1.00 / 1.00 | 0.53 / 1.00 |
-# | capsule r 20, L 60 | 1.00 / 1.00 | 0.76 / 0.95 | |
+# | shape | a = 0.017 | a = 0.014 | a = 0.013 | a = 0.012 | a = 0.011 |
+# |-------|-----------|-----------|-----------|-----------|-----------|
+# | spheroid 24 x 24 x 48 | 1.00 / 1.00 | 1.00 / 1.00 | | | 0.37 / 0.91 |
+# | capsule r 20, L 60 | 1.00 / 1.00 | 0.94 / 0.96 | 0.68 / 0.91 | 0.51 / 0.84 | |
 #
-# At a = 0.017 the dimples are still shallow at t = 2000 (U = max u - min u = 0.23-0.25
-# h, against 0.9-1.3 h at the larger stresses): hexagons, but shallow. By band of
-# $|\mathcal H|$ on the spheroid at a = 0.011: 0.48 (0.026-0.040), 0.93
-# (0.040-0.055), 1.00 and 1.00 (up to the poles' 0.083): the dimple share falls
-# monotonically towards the least curved belt.
+# At a = 0.017 the dimples are still shallow at t = 2000: hexagons everywhere. By band
+# of $|\mathcal H|$ on the spheroid at a = 0.011: 0.32 (0.026-0.040), 0.74
+# (0.040-0.055), 0.85 and 1.00 (up to the poles' 0.083): the dimple share falls
+# monotonically towards the least curved belt. The FAST mode (the draft preset, 6
+# vertices per wavelength, about 6,450 vertices) gives at the same stresses 0.27 / 0.79
+# (spheroid) and 0.61 / 0.89 (capsule): coarser, the same order.
 #
 # On both shapes the hexagons break up first in the weakly curved part: the capsule's
-# cylinder ($|\mathcal H| = 0.025$) at a = 0.014 while its caps ($|\mathcal H| = 0.05$)
+# cylinder ($|\mathcal H| = 0.025$) at a = 0.013 while its caps ($|\mathcal H| = 0.05$)
 # stay hexagonal; the spheroid's equatorial belt only at a = 0.011, while its poles
 # stay hexagonal. This is the order of tutorial 6 on the torus, where the saddle side
-# ($|\mathcal H| = 0.023$ at the inner equator) goes first at a = 0.016-0.015 and the
-# outer side ($|\mathcal H| = 0.036$) later. Here there is no saddle (the capsule has
-# $\mathcal K = 0$ on the cylinder, the spheroid $\mathcal K > 0$ everywhere), and
-# still the least curved part goes first: the mean curvature orders the transition.
-# The onset differs between shapes at similar $|\mathcal H|$ (the capsule's cylinder,
-# 0.025, at a = 0.014; the torus's inner side, 0.023 to 0.031 over its half, at
-# 0.016-0.015; the spheroid's belt, 0.026-0.040, only at 0.011), so $|\mathcal H|$
-# alone does not fix it: the Gaussian curvature and the size and shape of the region
-# enter too. These are single runs from one seed at t = 2000; the bistable band seen
-# on the torus (tutorial 6) makes the exact onset seed-dependent.
+# goes first (on Fig. S2's torus, $|\mathcal H| = 0.023$ at the inner equator, at
+# a = 0.016-0.015) and the outer side ($|\mathcal H| = 0.036$) later. Here there is no
+# saddle (the capsule has $\mathcal K = 0$ on the cylinder, the spheroid
+# $\mathcal K > 0$ everywhere), and still the least curved part goes first: the mean
+# curvature orders the transition. The onset differs between shapes at similar
+# $|\mathcal H|$ (the capsule's cylinder, 0.025, at a = 0.013; Fig. S2's torus's inner
+# side, 0.023 to 0.031 over its half, at 0.016-0.015; the spheroid's belt, 0.026-0.040,
+# only at 0.011), so $|\mathcal H|$ alone does not fix it: the Gaussian curvature and
+# the size and shape of the region enter too. These are single runs from one seed at
+# t = 2000; the bistable band seen on the torus (tutorial 6) makes the exact onset
+# seed-dependent.
 
 # %% [markdown]
 # ## The key result
