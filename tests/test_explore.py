@@ -320,6 +320,7 @@ def test_presentation_mode_draws_larger(widgets):
     assert _png_width(ex.diagram_image.value) == pytest.approx(scale * small, abs=1)
     assert ex.diagram_image.layout.width == f"{432 * scale:.0f}px"
     assert f"font-size:{100 * scale:.0f}%" in ex.readout_html.value
+    assert f"font-size:{100 * scale:.0f}%" in ex.glossary.children[0].value
     ex.presentation(False)
     assert _png_width(ex.diagram_image.value) == small and not ex.present.value
 

@@ -94,13 +94,19 @@ def glossary_tip(key: str) -> str:
     return plain(GLOSSARY[key])
 
 
-def glossary_html() -> str:
-    """The whole :data:`GLOSSARY` as an HTML list, its formulas as TeX for MathJax."""
+#: How the glossary panel names the entries of the controls (by their symbol).
+_GLOSSARY_NAMES = {"eta": r"$\eta$", "nu": r"$\nu$", "R_over_h": "$R/h$", "sigma_e": r"$\Sigma_e$"}
+
+
+def glossary_html(scale: float = 1.0) -> str:
+    """The whole :data:`GLOSSARY` as an HTML list, its formulas as TeX for MathJax, in
+    ``scale`` times the page's font size."""
     items = "".join(
-        f"<li data-key='{html.escape(k)}'><b>{html.escape(k)}</b>: {math_html(v)}</li>"
+        f"<li data-key='{html.escape(k)}'><b>{math_html(_GLOSSARY_NAMES.get(k, k))}</b>: "
+        f"{math_html(v)}</li>"
         for k, v in GLOSSARY.items()
     )
-    return f"<ul class='gsh-glossary-list'>{items}</ul>"
+    return f"<ul class='gsh-glossary-list' style='font-size:{100 * scale:.0f}%'>{items}</ul>"
 
 
 @dataclass(frozen=True)

@@ -458,6 +458,7 @@ class Explorer:
         for image in self.pair_images.values():
             image.layout.width = f"{560 * self._scale:.0f}px"
         self.readout_html.layout.width = f"{720 * self._scale:.0f}px"
+        self.glossary.children[0].value = glossary_html(self._scale)
         self._diagram = DiagramRenderer(c1=self._c1, dpi=80.0 * self._scale)
         self.update()
 
