@@ -4,7 +4,9 @@ Runs each ``tutorials/0*.py`` (or the ones named) as a plain Python script at it
 DEFAULT sizes (no ``GSH_TUTORIAL_FAST``, no ``GSH_TUTORIAL_FULL``), one thread, the Agg
 backend, figures into a temporary directory, and records
 
-* the wall-clock time of the whole script (interpreter start and imports included);
+* the wall-clock time of the whole script (interpreter start and imports included)
+  and its CPU time (user + system, of the script and its children: what the wall
+  time would be on an idle core);
 * the 1-minute load average when it started (this machine has 2 cores; a load above
   about 1 means another job shared them);
 * the headline: the ``RESULT: name = value`` lines the tutorial prints.
@@ -22,6 +24,7 @@ import argparse
 import os
 import platform
 import re
+import resource
 import subprocess
 import sys
 import tempfile
@@ -44,12 +47,15 @@ def _env(figdir: Path) -> dict[str, str]:
         env[var] = "1"
     env["MPLBACKEND"] = "Agg"
     env["GSH_TUTORIAL_FIGDIR"] = str(figdir)
+    # the package of this source tree, also where another one is installed
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), *filter(None, [env.get("PYTHONPATH")])])
     return env
 
 
 def time_tutorial(path: Path) -> dict:
     """Run one tutorial script at its defaults; return wall time, load and headline."""
     load = os.getloadavg()[0]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         try:
@@ -66,18 +72,23 @@ def time_tutorial(path: Path) -> dict:
         except subprocess.TimeoutExpired as err:
             status, out = f"stopped after {LIMIT_S} s", (err.stdout or b"").decode()
         wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     headline = "; ".join(f"{k} = {v}" for k, v in _RESULT.findall(out))
     if status != "ok":
         headline = f"[{status}] {headline}"
-    return {"name": path.name, "wall": wall, "load": load, "headline": headline}
+    return {"name": path.name, "wall": wall, "cpu": cpu, "load": load, "headline": headline}
 
 
 def format_table(rows: list[dict]) -> str:
     """The rows as a fixed-width text table."""
     width = max(len(r["name"]) for r in rows)
-    lines = [f"{'tutorial':<{width}}  {'wall s':>7}  {'load':>5}  headline"]
+    lines = [f"{'tutorial':<{width}}  {'wall s':>7}  {'cpu s':>6}  {'load':>5}  headline"]
     for r in rows:
-        lines.append(f"{r['name']:<{width}}  {r['wall']:7.1f}  {r['load']:5.2f}  {r['headline']}")
+        lines.append(
+            f"{r['name']:<{width}}  {r['wall']:7.1f}  {r['cpu']:6.1f}  {r['load']:5.2f}  "
+            f"{r['headline']}"
+        )
     return "\n".join(lines)
 
 
@@ -96,7 +107,8 @@ def main(argv: list[str] | None = None) -> None:
     header = (
         f"# tutorials at their defaults, as scripts, one thread; {time.strftime('%Y-%m-%d %H:%M')}"
         f"\n# {platform.node()}: {os.cpu_count()} cores, Python {platform.python_version()};"
-        " load = 1-minute load average at the start of each tutorial\n"
+        " load = 1-minute load average at the start of each tutorial;\n# cpu = user + system"
+        " time of the script (the wall time on an idle core)\n"
     )
     print("\n" + table)
     RESULTS.mkdir(parents=True, exist_ok=True)
