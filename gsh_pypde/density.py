@@ -108,12 +108,13 @@ def gradient_density(
         p: gradient components ``(d, ...)``
         tens: ``"ainv"`` (read if gamma0 != 0), ``"B"``, ``"Q"`` (each optional:
             a missing tensor switches its term off), shape ``(d, d, ...)``
-        gamma0: :math:`\gamma_0` (0 when the discretisation handles it as a matrix)
+        gamma0: :math:`\gamma_0`, a number or one value per quadrature point (0 when
+            the discretisation handles it as a matrix)
         h: film thickness
     """
     f, dfdu, dfdu2 = np.zeros_like(u), np.zeros_like(u), np.zeros_like(u)
     flux = np.zeros_like(p)
-    if gamma0 != 0.0:
+    if np.any(gamma0):
         ap = contract(tens["ainv"], p)
         f += (0.5 * gamma0) * dot(ap, p)
         flux += gamma0 * ap

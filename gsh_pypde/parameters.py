@@ -56,6 +56,8 @@ import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from . import theory
 from .constants import C1_DEFAULT, C1_MAX, C1_MIN
 from .tools.validation import check_range as _check_range
@@ -70,6 +72,8 @@ __all__ = [
     "KAPPA_MIN",
     "SIGMA_E_MAX",
     "params_from_scene",
+    "curvature_coefficients",
+    "surface_coefficients",
     "VALIDITY_WARN",
     "EPSILON_WARN",
     "ETA_WARN",
@@ -111,6 +115,69 @@ class CurvatureExpansionWarning(UserWarning):
 
 class StiffnessRatioWarning(UserWarning):
     """The substrate is not much softer than the film (eta is not small)."""
+
+
+def curvature_coefficients(
+    eta: float, nu: float, sigma_e: float, c1: float, kappa_sq: Any, kappa_sq_R: Any = None
+) -> dict[str, Any]:
+    r""":math:`\gamma_0, a, c, \Gamma_2` of Table 1 with the curvature given as
+    :math:`\kappa^2` (numbers or arrays: one value per point of a surface).
+
+    Table 1's :math:`\kappa^2` terms come from two invariants of SI Eq. 33c that are
+    equal on a sphere (:func:`surface_coefficients` gives them on any surface):
+
+    * ``kappa_sq``, the stretching invariant :math:`[(1-\nu)\mathcal R + 4\nu\mathcal
+      H^2] / (2(1+\nu))`: the :math:`2(1+\nu)\kappa^2` of a and, through the onset
+      condition (SI Eq. 56-58), the curvature correction
+      :math:`-2(1+\nu)\kappa^2/\eta^{2/3}` of the critical strain in :math:`\gamma_0`;
+    * ``kappa_sq_R`` (default: ``kappa_sq``, a sphere), :math:`\mathcal R/2`: the bending
+      term :math:`\mathcal R/6` of :math:`\gamma_0`, the strain term
+      :math:`\bar\gamma(1+\nu)\mathcal R` of a and :math:`\Gamma_2 = (1+\nu)\mathcal
+      R/4` (the direction average of Q) in :math:`\tilde a_2`.
+
+    On a sphere both are :math:`\kappa^2` and this is Table 1 itself:
+    :math:`\gamma_0 = -\eta^{2/3}/6 - [2(1+\nu)/\eta^{2/3} - 1/3]\kappa^2`,
+    :math:`a = \eta^{4/3}/12 + [6(1+\nu) - \eta^{2/3}]\kappa^2/3 + \tilde a_2\Sigma_e`.
+    """
+    e23 = eta ** (2.0 / 3.0)
+    e43 = eta ** (4.0 / 3.0)
+    k_r = kappa_sq if kappa_sq_R is None else kappa_sq_R
+    gamma0 = -e23 / 6.0 - 2.0 * (1.0 + nu) / e23 * kappa_sq + k_r / 3.0
+    c = 2.0 * (1.0 + nu) * e23 / 3.0 * c1
+    Gamma2 = 0.5 * (1.0 + nu) * k_r
+    a2 = -e43 * (c + 3.0 * abs(gamma0) * Gamma2) / (48.0 * gamma0**2)
+    a = e43 / 12.0 + 2.0 * (1.0 + nu) * kappa_sq - e23 / 3.0 * k_r + a2 * sigma_e
+    return {"gamma0": gamma0, "a": a, "c": c, "Gamma2": Gamma2, "a2_tilde": a2}
+
+
+def surface_coefficients(params: GSHParameters, H: Any, K: Any) -> dict[str, Any]:
+    r"""Local :math:`\gamma_0` and a of a material scene at points of mean curvature H and
+    Gaussian curvature K (arrays, units of 1/h): :func:`curvature_coefficients` with
+    :math:`\mathcal R = 4\mathcal H^2 - 2\mathcal K` and the stretching invariant
+    :math:`(\mathcal R + 2\nu\mathcal K)/(2(1+\nu))`, both >= 0 for real principal
+    curvatures (clipped at 0 for inconsistent supplied H, K).
+
+    Where the theory stops: SI Eq. 33c defines both coefficients on any surface through
+    the critical strain, whose curvature correction (SI Eq. 56-58) is derived for a
+    sphere only. Here it is taken pointwise from the local invariants (each point at
+    its own onset at Sigma_e = 0, a local-sphere approximation for wavelengths short
+    against the radii of curvature). The same expressions are used where K < 0 (saddles:
+    no sphere has those invariants, nothing was matched to elasticity there; they stay
+    finite since :math:`k_1^2 + k_2^2 + 2\nu k_1 k_2 > 0` for -1 < nu <= 0.5). The
+    :math:`\Delta\mathcal R` and other :math:`O(\kappa^4)` terms of SI Eq. 33c are
+    dropped, as Table 1 drops them.
+    """
+    if params.eta is None or params.nu is None or params.sigma_e is None or params.c1 is None:
+        raise ValueError(
+            "local coefficients need a scene of material constants (eta or the moduli, nu, "
+            "sigma_e, c1); these parameters were given as raw coefficients"
+        )
+    H = np.asarray(H, dtype=float)
+    K = np.asarray(K, dtype=float)
+    nu = params.nu
+    R = np.maximum(4.0 * H * H - 2.0 * K, 0.0)
+    stretch = np.maximum((R + 2.0 * nu * K) / (2.0 * (1.0 + nu)), 0.0)
+    return curvature_coefficients(params.eta, nu, params.sigma_e, params.c1, stretch, 0.5 * R)
 
 
 @dataclass(frozen=True)
@@ -238,23 +305,14 @@ class GSHParameters:
                 StiffnessRatioWarning,
                 stacklevel=2,
             )
-        e23 = eta ** (2.0 / 3.0)
-        e43 = eta ** (4.0 / 3.0)
-        k2 = kappa * kappa
-        gamma0 = -e23 / 6.0 - (2.0 * (1.0 + nu) / e23 - 1.0 / 3.0) * k2
-        c = 2.0 * (1.0 + nu) * e23 / 3.0 * c1
-        Gamma1 = 0.5 * (1.0 + nu) * kappa
-        Gamma2 = 0.5 * (1.0 + nu) * k2
-        a2 = -e43 * (c + 3.0 * abs(gamma0) * Gamma2) / (48.0 * gamma0**2)
-        a = e43 / 12.0 + (6.0 * (1.0 + nu) - e23) / 3.0 * k2 + a2 * sigma_e
-        b = 3.0 * (1.0 + nu) * kappa**3
+        co = curvature_coefficients(eta, nu, sigma_e, c1, kappa * kappa)
         params = cls(
-            gamma0=gamma0,
-            a=a,
-            c=c,
-            b=b,
-            Gamma1=Gamma1,
-            Gamma2=Gamma2,
+            gamma0=float(co["gamma0"]),
+            a=float(co["a"]),
+            c=float(co["c"]),
+            b=3.0 * (1.0 + nu) * kappa**3,
+            Gamma1=0.5 * (1.0 + nu) * kappa,
+            Gamma2=float(co["Gamma2"]),
             gamma2=1.0 / 12.0,
             radius=None if kappa == 0 else 1.0 / kappa,
             eta=eta,
@@ -351,6 +409,21 @@ class GSHParameters:
             )
         new = GSHParameters.from_dimensionless(
             eta=self.eta, nu=self.nu, kappa=self.kappa, sigma_e=sigma_e, c1=self.c1
+        )
+        return dataclasses.replace(
+            new, E_film=self.E_film, E_substrate=self.E_substrate, thickness=self.thickness
+        )
+
+    def with_kappa(self, kappa: float) -> GSHParameters:
+        """The same material on a sphere of curvature kappa = h/R (0: planar); needs the
+        dimensionless inputs."""
+        if self.eta is None:
+            raise ValueError(
+                "with_kappa needs parameters built from material constants "
+                "(from_dimensionless or from_physical); these were given as coefficients"
+            )
+        new = GSHParameters.from_dimensionless(
+            eta=self.eta, nu=self.nu, kappa=kappa, sigma_e=self.sigma_e, c1=self.c1
         )
         return dataclasses.replace(
             new, E_film=self.E_film, E_substrate=self.E_substrate, thickness=self.thickness

@@ -148,10 +148,10 @@ from pde.fields import ScalarField
 from pde.grids.boundaries import set_default_bc
 from pde.pdes.base import SDEBase, expr_prod
 
-from . import _pointwise, density
+from . import _pointwise, density, theory
 from .grids.bases import SpectralBasis, basis_for_grid, parse_dealias
 from .grids.views import grid_view
-from .parameters import GSHParameters
+from .parameters import PHASES, CurvatureExpansionWarning, GSHParameters, surface_coefficients
 from .tools.validation import check_choice, check_nonnegative, check_time_range
 
 if TYPE_CHECKING:
@@ -164,12 +164,26 @@ __all__ = [
     "GSHPDE",
     "active_terms",
     "energy_density",
+    "equivalent_sphere",
+    "material_tensors",
     "make_laplace",
     "nonlinear_rate",
     "surface_tensors",
 ]
 
 _logger = logging.getLogger(__name__)
+
+#: What the local coefficients of a material scene on a surface are, and where the
+#: theory does not define them (the summaries' ``surface_coefficients.note``).
+SURFACE_NOTE = (
+    "gamma0 and a follow Table 1 at the local curvature (kappa^2 from the invariants of SI "
+    "Eq. 33c: ((1-nu) R + 4 nu H^2)/(2(1+nu)) and R/2), b SI Eq. 33c; the curvature "
+    "correction of the critical strain (SI Eq. 56-58) is derived for a sphere and taken "
+    "point by point (each point at its own onset at Sigma_e = 0); where K < 0 (saddles) no "
+    "sphere has those invariants and the same formulas are used without a matching to "
+    "elasticity; the phase shares use Eq. 3 with kappa = |H|; the parameters reported are "
+    "those of the sphere of the surface's RMS mean curvature"
+)
 
 Coefficients = dict[str, float]
 
@@ -321,6 +335,7 @@ def surface_tensors(
     b: float,
     curvature_terms: bool = True,
     local_b: bool = False,
+    material: GSHParameters | None = None,
 ) -> dict[str, Any]:
     r"""Pointwise coefficients of the general form on a grid's calculus.
 
@@ -328,6 +343,10 @@ def surface_tensors(
     its :meth:`curvature_fields` (``b_up``, ``c_up``, ``H``, ``R``, ``ainv``), and ``b``:
     the constant, or SI Eq. 33c at the grid points (:meth:`point_invariants`) when
     ``local_b``. ``curvature_terms=False`` drops B and Q (plain SH on the surface).
+
+    ``material`` (the parameters of a scene of material constants): every coefficient
+    that depends on the curvature follows the surface's, point by point (see
+    :func:`material_tensors`).
     """
     out: dict[str, Any] = {"b": b}
     if curvature_terms:
@@ -335,15 +354,94 @@ def surface_tensors(
         out["B"], out["Q"] = density.curvature_tensors(
             cf["b_up"], cf["c_up"], cf["H"], cf["R"], cf["ainv"], nu
         )
-    if local_b:
+    if local_b or material is not None:
         inv = calculus.point_invariants()
         out["b"] = density.local_b(inv["H"], inv["K"], inv["R"], nu)
+    if material is not None:
+        out.update(material_tensors(calculus, material))
     return out
 
 
+def equivalent_sphere(calculus: Any, material: GSHParameters) -> GSHParameters:
+    r"""The material on the sphere of the surface's root-mean-square mean curvature,
+    :math:`\kappa = (\int \mathcal H^2 dA / \int dA)^{1/2}` (the sphere itself on a
+    sphere): the scene the summary reports and whose :math:`\gamma_0, a` the linear part
+    takes."""
+    H = np.asarray(calculus.point_invariants()["H"], dtype=float)
+    ones = np.ones_like(H)
+    kappa = float(np.sqrt(calculus.integrate_data(H * H) / calculus.integrate_data(ones)))
+    if kappa >= 1.0:
+        raise ValueError(
+            f"the surface's mean curvature is h / r = {kappa:.3g} on average: radii of "
+            "curvature below the film thickness (allowed: h / r < 1; lengths are in units "
+            "of h: scale the surface up)"
+        )
+    with warnings.catch_warnings():  # the surface's own validity note reports it
+        warnings.simplefilter("ignore", CurvatureExpansionWarning)
+        return material.with_kappa(kappa)
+
+
+def material_tensors(calculus: Any, material: GSHParameters) -> dict[str, Any]:
+    r"""Local :math:`\gamma_0` and a of a material scene on a surface.
+
+        Table 1 at the local curvature (:func:`~gsh_pypde.parameters.surface_coefficients`)
+        at the grid points (``local``: ``gamma0``, ``a``). The linear part keeps the
+        :func:`equivalent_sphere`'s (``linear``: ``gamma0``, ``a``; ``reference``: its
+        parameters); the rest is explicit: ``da`` (grid points) and ``dgamma0`` (the
+        gradient-term quadrature points, with ``ainv``), each None where the surface is a
+        sphere (no deviation beyond round-off). The energy term
+        :math:`	frac12\gamma_0|
+    abla u|^2` with a varying :math:`\gamma_0` gives the rate
+        :math:`
+    abla\cdot(\gamma_0
+    abla u)`, which SI Eq. 34 writes :math:`\gamma_0\Delta u`
+        (they differ by :math:`
+    abla\gamma_0\cdot
+    abla u`): the variation keeps the energy
+        a Lyapunov function.
+    """
+    ref = equivalent_sphere(calculus, material)
+    inv = calculus.point_invariants()
+    loc = surface_coefficients(material, inv["H"], inv["K"])
+    cf = calculus.curvature_fields()
+    K_q = 0.5 * (4.0 * cf["H"] * cf["H"] - cf["R"])  # R = 4 H^2 - 2 K
+    g_q = surface_coefficients(material, cf["H"], K_q)["gamma0"]
+
+    def deviation(values: Any, value: float) -> Any:
+        d = np.asarray(values, dtype=float) - value
+        return d if np.max(np.abs(d)) > 1e-12 * abs(value) else None
+
+    return {
+        "local": {"gamma0": np.asarray(loc["gamma0"]), "a": np.asarray(loc["a"])},
+        "linear": {"gamma0": ref.gamma0, "a": ref.a},
+        "reference": ref,
+        "da": deviation(loc["a"], ref.a),
+        "dgamma0": deviation(g_q, ref.gamma0),
+        "ainv": cf["ainv"],
+    }
+
+
 def _gradient_terms(u: np.ndarray, calculus: Any, tens: dict[str, Any]) -> tuple:
-    """Energy density of the curvature terms at the quadrature points and the grid
-    values of its L2 gradient (``(f, grad)``; zeros without curvature terms)."""
+    """Energy density of the gradient terms (curvature tensors and a varying gamma0) at
+    the quadrature points and the grid values of its L2 gradient (``(f, grad)``; zeros
+    without such terms)."""
+    f, grad = _curvature_terms(u, calculus, tens)
+    if tens.get("dgamma0") is not None:
+        U, U2, p = calculus.gradient_terms(u)
+        fg, d1, d2, flux = density.gradient_density(
+            U, U2, p, {"ainv": tens["ainv"]}, gamma0=tens["dgamma0"]
+        )
+        f = f + fg
+        grad = grad + calculus.gradient_terms_adjoint(u, d1, d2, flux)
+    return f, grad
+
+
+def _has_gradient_terms(tens: dict[str, Any]) -> bool:
+    return "B" in tens or tens.get("dgamma0") is not None
+
+
+def _curvature_terms(u: np.ndarray, calculus: Any, tens: dict[str, Any]) -> tuple:
+    """The curvature-tensor part of :func:`_gradient_terms`."""
     if "B" not in tens:
         return 0.0, 0.0
     fused = getattr(calculus, "fused_gradient_terms", None)
@@ -418,6 +516,11 @@ class GSHPDE(SDEBase):
             curvature-tensor terms (plain Swift-Hohenberg with ``b`` on the surface).
         local_b: grids of varying curvature only: ``b`` from SI Eq. 33c pointwise
             instead of ``params.b``.
+        local_coefficients: grids of varying curvature only: every coefficient that
+            depends on the curvature from the surface's own, point by point
+            (:func:`material_tensors`: gamma0 and a from Table 1 at the local curvature,
+            b from SI Eq. 33c). None (default): for scenes of material constants (the
+            parameters carry eta), not for raw coefficients; needs the curvature terms.
     """
 
     explicit_time_dependence = False
@@ -433,6 +536,7 @@ class GSHPDE(SDEBase):
         rng: np.random.Generator | None = None,
         curvature_terms: bool = True,
         local_b: bool = False,
+        local_coefficients: bool | None = None,
     ):
         if not isinstance(params, GSHParameters):
             raise ValueError(
@@ -447,6 +551,14 @@ class GSHPDE(SDEBase):
         self.bc_lap = self.bc if bc_lap is None else bc_lap
         self.curvature_terms = bool(check_choice("curvature_terms", curvature_terms, (True, False)))
         self.local_b = bool(check_choice("local_b", local_b, (True, False)))
+        local = check_choice("local_coefficients", local_coefficients, (None, True, False))
+        if local and params.eta is None:
+            raise ValueError(
+                "local_coefficients=True needs parameters of material constants (eta or "
+                "the moduli, sigma_e, c1): raw coefficients do not say how they depend on "
+                "the curvature"
+            )
+        self.local_coefficients = (params.eta is not None) if local is None else bool(local)
         self._discrete_cache: dict[tuple, Any] = {}
         self._energy_memo: tuple | None = None
 
@@ -527,34 +639,123 @@ class GSHPDE(SDEBase):
             b=p.b,
             curvature_terms=self.curvature_terms,
             local_b=self.local_b,
+            material=p if self.local_coefficients and self.curvature_terms else None,
         )
+
+    def surface_parameters(self, grid: Any) -> GSHParameters:
+        """The parameters a run on this grid simulates, for a summary: on a surface with
+        local coefficients its :func:`equivalent_sphere` (the sphere's own on a sphere),
+        else the parameters as given."""
+        calc = self._general_calculus(grid)
+        if calc is None:
+            return self.params
+        return self._calculus_tensors(calc).get("reference", self.params)
+
+    def surface_report(self, grid: Any) -> dict[str, Any] | None:
+        """How the coefficients follow a surface's curvature, for a summary (None without
+        local coefficients): the equivalent sphere's curvature, the range and area mean
+        of gamma0, a, b, the share of the area in each phase of Eq. 3 at the local
+        curvature kappa = |H| and the share where K < 0, with a note on where the theory
+        does not define the local coefficients."""
+        calc = self._general_calculus(grid)
+        if calc is None or not (self.local_coefficients and self.curvature_terms):
+            return None
+        tens = self._calculus_tensors(calc)
+        inv = calc.point_invariants()
+        ones = np.ones_like(np.asarray(inv["H"], dtype=float))
+        area = calc.integrate_data(ones)
+
+        def stats(values: Any) -> dict[str, float]:
+            v = np.broadcast_to(np.asarray(values, dtype=float), ones.shape)
+            mean = calc.integrate_data(v) / area
+            return {"min": float(v.min()), "mean": float(mean), "max": float(v.max())}
+
+        p = self.params
+        bounds = theory.boundaries_eq3(np.abs(np.asarray(inv["H"], dtype=float)), p.c1)
+        s_e = p.sigma_e
+        label = np.where(
+            s_e <= 0.0,
+            "flat",
+            np.where(
+                s_e < bounds["hexagon_bistable"],
+                "hexagonal",
+                np.where(s_e < bounds["bistable_labyrinth"], "bistable", "labyrinth"),
+            ),
+        )
+        shares = {
+            ph: calc.integrate_data((label == ph).astype(float)) / area
+            for ph in PHASES
+            if np.any(label == ph)
+        }
+        saddle = calc.integrate_data((np.asarray(inv["K"]) < 0).astype(float)) / area
+        return {
+            "kappa_equivalent": tens["reference"].kappa,
+            "gamma0": stats(tens["local"]["gamma0"]),
+            "a": stats(tens["local"]["a"]),
+            "b": stats(tens["b"]),
+            "phase_area_shares": {k: float(v) for k, v in shares.items()},
+            "saddle_area_share": float(saddle),
+            "note": SURFACE_NOTE,
+        }
+
+    def linear_coefficients(self, calculus: Any) -> tuple[float, float, float]:
+        """``(gamma0, gamma2, a)`` of the linear part on a grid's calculus (None: constant
+        curvature): the parameters', or the equivalent sphere's on a surface with local
+        coefficients (:func:`material_tensors`)."""
+        k = self.coefficients
+        if calculus is None or not (self.local_coefficients and self.curvature_terms):
+            return k["gamma0"], k["gamma2"], k["a"]
+        lin = self._calculus_tensors(calculus)["linear"]
+        return lin["gamma0"], k["gamma2"], lin["a"]
+
+    def max_growth_rate(self, basis: SpectralBasis) -> float:
+        r"""The largest linear growth rate of the planar dispersion of the basis' linear
+        part, :math:`\gamma_0^2/(4\gamma_2) - a`."""
+        g0, g2, a = self.linear_coefficients(basis.calculus)
+        return g0 * g0 / (4.0 * g2) - a
+
+    def _calculus_tensors(self, calculus: Any) -> dict[str, Any]:
+        key = ("calculus tensors", id(calculus))
+        if key not in self._discrete_cache:  # the calculus is kept: its id stays its own
+            self._discrete_cache[key] = (calculus, self.tensors(calculus))
+        return self._discrete_cache[key][1]
 
     def general_nonlinear(self, u: np.ndarray, calculus: Any, tens: dict[str, Any]) -> np.ndarray:
         r"""Grid values of the general form's nonlinear part,
         :math:`-b u^2 - c u^3 - m^{-1}\partial F_{B,Q}/\partial u`."""
         u2 = u * u
         _, grad = _gradient_terms(u, calculus, tens)
-        return -(tens["b"] * u2 + self.coefficients["c"] * u2 * u) - grad
+        out = -(tens["b"] * u2 + self.coefficients["c"] * u2 * u) - grad
+        if tens.get("da") is not None:
+            out -= tens["da"] * u
+        return out
 
     def general_rate(self, u: np.ndarray, calculus: Any, tens: dict[str, Any]) -> np.ndarray:
         """Full rate of the general form on grid values, with a grid's calculus
         (``laplace_beltrami``, ``gradient_terms``, ``gradient_terms_adjoint``)."""
-        k = self.coefficients
+        g0, g2, a = self._linear_of(tens)
         lap = calculus.laplace_beltrami(u)
-        linear = k["gamma0"] * lap - k["gamma2"] * calculus.laplace_beltrami(lap) - k["a"] * u
+        linear = g0 * lap - g2 * calculus.laplace_beltrami(lap) - a * u
         return linear + self.general_nonlinear(u, calculus, tens)
+
+    def _linear_of(self, tens: dict[str, Any]) -> tuple[float, float, float]:
+        k = self.coefficients
+        lin = tens.get("linear", k)
+        return lin["gamma0"], k["gamma2"], lin["a"]
 
     def general_energy(self, u: np.ndarray, calculus: Any, tens: dict[str, Any]) -> float:
         r"""Discrete energy of the general form on grid values:
         :math:`-\tfrac12\langle u, A u\rangle` for the linear part A plus the local and
         the curvature terms."""
-        k = self.coefficients
+        g0, g2, a = self._linear_of(tens)
         lap = calculus.laplace_beltrami(u)
         u2 = u * u
-        local = (0.5 * k["a"]) * u2 - (0.5 * k["gamma0"]) * u * lap + (0.5 * k["gamma2"]) * lap**2
-        local += (tens["b"] / 3.0) * u2 * u + (0.25 * k["c"]) * u2 * u2
+        local = (0.5 * a) * u2 - (0.5 * g0) * u * lap + (0.5 * g2) * lap**2
+        local += (tens["b"] / 3.0) * u2 * u + (0.25 * self.coefficients["c"]) * u2 * u2
+        if tens.get("da") is not None:
+            local += (0.5 * tens["da"]) * u2
         f, _ = _gradient_terms(u, calculus, tens)
-        grad_part = calculus.integrate_gradient_terms(f) if "B" in tens else 0.0
+        grad_part = calculus.integrate_gradient_terms(f) if _has_gradient_terms(tens) else 0.0
         return float(calculus.integrate_data(local)) + float(grad_part)
 
     # ------------------------------------------------------------------ discretisation
@@ -565,12 +766,13 @@ class GSHPDE(SDEBase):
         A basis with a sparse Laplacian L (a mesh): the sparse matrix
         :math:`\gamma_0 L - \gamma_2 L L - a I`.
         """
+        g0, g2, a = self.linear_coefficients(basis.calculus)
         if basis.eigenvalues is not None:
-            return np.asarray(self.linear_growth_rate(eigenvalue=basis.eigenvalues), dtype=float)
-        k = self.coefficients
+            lam = np.asarray(basis.eigenvalues, dtype=float)
+            return np.asarray(g0 * lam - g2 * lam * lam - a, dtype=float)
         lap = basis.laplacian
         eye = sp.identity(lap.shape[0], format="csr")
-        return sp.csr_matrix(k["gamma0"] * lap - k["gamma2"] * (lap @ lap) - k["a"] * eye)
+        return sp.csr_matrix(g0 * lap - g2 * (lap @ lap) - a * eye)
 
     def make_nonlinear(
         self, basis: SpectralBasis, dealias: Any = "none"
@@ -593,7 +795,7 @@ class GSHPDE(SDEBase):
 
     def _nonlinear_general(self, basis: SpectralBasis, fine: SpectralBasis) -> Callable:
         calc = fine.calculus
-        tens = self.tensors(calc)
+        tens = self._calculus_tensors(calc)
 
         def nonlinear(c: np.ndarray) -> np.ndarray:
             u = fine.backward(basis.pad(c, fine))
@@ -621,7 +823,7 @@ class GSHPDE(SDEBase):
         basis' own linear part A (no derivatives needed), plus the local and the
         curvature terms on the grid."""
         calc = fine.calculus
-        tens = self.tensors(calc)
+        tens = self._calculus_tensors(calc)
         lin = self.linear_rates(basis)
         diagonal = basis.eigenvalues is not None
         c3 = self.coefficients["c"] / 4.0
@@ -631,7 +833,9 @@ class GSHPDE(SDEBase):
             u2 = u * u
             e = -0.5 * basis.inner(c, lin * c if diagonal else lin @ c)
             e += fine.integrate((tens["b"] / 3.0) * u2 * u + c3 * u2 * u2)
-            if "B" in tens:
+            if tens.get("da") is not None:
+                e += fine.integrate((0.5 * tens["da"]) * u2)
+            if _has_gradient_terms(tens):
                 e += calc.integrate_gradient_terms(_gradient_terms(u, calc, tens)[0])
             return float(e)
 

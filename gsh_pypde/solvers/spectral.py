@@ -262,8 +262,7 @@ class SpectralETDSolver(SolverBase):
             )
         lin = self.pde.linear_rates(basis)
         if sparse:
-            p = self.pde.params
-            sigma_max = p.gamma0**2 / (4.0 * p.gamma2) - p.a  # max of the dispersion
+            sigma_max = self.pde.max_growth_rate(basis)  # max of the dispersion
             scheme = cls(lin, nonlinear, mass=basis.mass, sigma_max=sigma_max)
             self.info["max_growth_rate"] = sigma_max
         else:
