@@ -53,7 +53,9 @@ from .parameters import (
     GSHParameters,
     NormalForm,
     StiffnessRatioWarning,
+    curvature_coefficients,
     params_from_scene,
+    surface_coefficients,
 )
 from .pde import GSHPDE
 from .solvers import (
@@ -158,6 +160,8 @@ __all__ = [
     "morphology",
     "newton",
     "params_from_scene",
+    "curvature_coefficients",
+    "surface_coefficients",
     "plot_fit_c1",
     "plotting",
     "presets",

@@ -78,7 +78,14 @@ gradient and its adjoint, the divergence, in its discrete calculus (``gradient_t
 and ``gradient_terms_adjoint``). The parameters' constant
 :math:`\Gamma_1, \Gamma_2` are not used there: the geometry supplies the curvature terms
 (a parameter set with non-zero :math:`\Gamma_1` or :math:`\Gamma_2` is refused on such a
-grid, since it would be silently ignored).
+grid, since it would be silently ignored). For a scene of material constants every
+coefficient that depends on the curvature follows the surface's (``local_coefficients``,
+:func:`material_tensors`): :math:`b` from SI Eq. 33c, :math:`\gamma_0` and :math:`a` from
+Table 1 at the local curvature; the linear part takes those of the equivalent sphere (the
+sphere of the surface's RMS mean curvature), and the deviations :math:`\delta a\, u` and
+:math:`\nabla\cdot(\delta\gamma_0 \nabla u)` enter with the gradient terms, so the
+discrete energy stays exact (the energy density gains :math:`\tfrac12\delta a\, u^2 +
+\tfrac12\delta\gamma_0 |\nabla u|^2`).
 
 Where the discrete energy is an exact Lyapunov function
 -------------------------------------------------------

@@ -203,3 +203,21 @@ def test_cli_run_of_a_material_scene_on_a_mesh_sphere_reports_the_spheres(tmp_pa
     cap = capsys.readouterr()
     out = cap.out + cap.err  # the run says which coefficients it took (its log)
     assert "coefficients from the surface's curvature" in out and "R/h = 20: " in out
+
+
+def test_mesh_resolution_is_held_at_the_local_wavelength():
+    """A material scene's wavelength is shorter where the surface is more curved: the
+    resolution reports it and warns where the mesh, sized for the planar wavelength, is
+    too coarse for it (the default spheroid's poles, R/h 12: 7.4 h against 9.1 h)."""
+    from gsh_pypde.geometries import make_grid
+
+    p = material()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        _, _, res = make_grid(p, "ellipsoid", axes=(40.0, 40.0, 40.0))
+    assert res["shortest_local_wavelength"] == pytest.approx(sphere(40.0).wavelength, rel=1e-9)
+    assert res["min_vertices_per_local_wavelength"] < res["min_local_vertices_per_wavelength"]
+    assert not any("local wavelength" in str(w.message) for w in caught)
+    with pytest.warns(UserWarning, match="local wavelength of the surface's curvature"):
+        _, _, res = make_grid(p, "spheroid")
+    assert res["shortest_local_wavelength"] == pytest.approx(sphere(12.0).wavelength, rel=1e-9)

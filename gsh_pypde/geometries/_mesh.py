@@ -7,8 +7,10 @@ import math
 import warnings
 from typing import Any
 
+import numpy as np
+
 from ..grids import mesh as mesh_grids
-from ..parameters import GSHParameters
+from ..parameters import GSHParameters, surface_coefficients
 from .base import SPARSE_SCHEMES, Footprint, Geometry, Numerics, option
 from .cost import BYTES_PER_POINT
 from .revolution import DEFAULT_MESH_SCENE
@@ -86,10 +88,38 @@ def mesh_resolution(grid: Any, params: GSHParameters, why: str) -> dict[str, Any
         f"{grid.mean_edge_length:.3g} h, {vpw:.3g} vertices per wavelength "
         f"lambda = {params.wavelength:.4g} h ({local:.3g} in the coarsest region)",
     }
+    if params.eta is not None:  # a material scene: the wavelength follows the curvature
+        out.update(_local_wavelength(grid, params))
     if grid.curvature_method != "analytic":
         out["curvature_quality"] = quality = grid.curvature_quality(params.wavelength)
         _warn_curvature(quality)
     return out
+
+
+def _local_wavelength(grid: Any, params: GSHParameters) -> dict[str, Any]:
+    """The resolution at the local wavelength of a material scene, 2 pi / k_c with k_c
+    from the local gamma0 (Table 1 at the local curvature: shorter where the surface is
+    more curved), warned about below the floor the scene's wavelength is held to."""
+    inv = grid.point_invariants()
+    gamma0 = surface_coefficients(params, inv["H"], inv["K"])["gamma0"]
+    lam = 2.0 * np.pi / np.sqrt(np.abs(gamma0) / (2.0 * params.gamma2))
+    local = lam / grid.local_edge_lengths
+    worst = int(np.argmin(local))
+    floor = mesh_grids.MIN_LOCAL_VERTICES_PER_WAVELENGTH
+    if local[worst] < floor:
+        where = ", ".join(f"{x:.4g}" for x in grid.vertices[worst])
+        warnings.warn(
+            f"at the local wavelength of the surface's curvature (gamma0 of Table 1 there; "
+            f"{lam[worst]:.4g} h near vertex {worst} at ({where}), {params.wavelength:.4g} h "
+            f"planar) the mesh has {local[worst]:.3g} vertices per wavelength, below "
+            f"{floor:g}: the wrinkles are under-resolved there (a finer mesh: "
+            "--vertices-per-wavelength, --refine)",
+            stacklevel=3,
+        )
+    return {
+        "shortest_local_wavelength": float(lam.min()),
+        "min_vertices_per_local_wavelength": float(local[worst]),
+    }
 
 
 def _warn_faces(faces: dict[str, Any]) -> None:

@@ -8,6 +8,14 @@ units of h). The general GSH of SI Eq. 33-34 with the curvature tensor of the sh
 (analytic for the built-in shapes, estimated by quadric fits for a file), raw
 coefficients (default those of SI Fig. S1 for the shapes, of Fig. S2 on the torus mesh)
 and ``b`` constant or SI Eq. 33c at every vertex (``local_b``).
+A scene of material constants (eta or the moduli, sigma_e, c1) takes every
+coefficient that depends on the curvature from the surface, point by point: gamma0 and a
+from Table 1 at the local curvature (:func:`~gsh_pypde.parameters.surface_coefficients`),
+b from SI Eq. 33c (:func:`~gsh_pypde.pde.material_tensors`); the curvature correction of
+the critical strain is the sphere's, applied pointwise, and saddle regions (K < 0), where
+no sphere has the local invariants, use the same formulas unmatched to elasticity (the
+docs' theory page, "Table 1 on any surface"). A mesh sphere of radius 40 h thus gets the
+spectral sphere's coefficients of R/h = 40.
 
 Resolution: the shapes are meshed with ``vertices_per_wavelength`` vertices per
 wavelength (wavelength over the mean edge; default from the accuracy preset, 8 for

@@ -4,6 +4,14 @@ The general GSH (SI Eq. 34) with the curvature terms from the metric and curvatu
 tensors of the surface (:class:`~gsh_pypde.grids.SurfaceOfRevolutionGrid`), raw
 coefficients without a radius (by default those of SI Fig. S2), ``b`` constant or SI
 Eq. 33c at every point (``local_b``).
+A scene of material constants (eta or the moduli, sigma_e, c1) takes every
+coefficient that depends on the curvature from the surface, point by point: gamma0 and a
+from Table 1 at the local curvature (:func:`~gsh_pypde.parameters.surface_coefficients`),
+b from SI Eq. 33c (:func:`~gsh_pypde.pde.material_tensors`); the curvature correction of
+the critical strain is the sphere's, applied pointwise, and saddle regions (K < 0), where
+no sphere has the local invariants, use the same formulas unmatched to elasticity (the
+docs' theory page, "Table 1 on any surface"). A mesh sphere of radius 40 h thus gets the
+spectral sphere's coefficients of R/h = 40.
 """
 
 from __future__ import annotations

@@ -5,6 +5,14 @@ triangle mesh with the spheroid's analytic curvature tensor (the mesh machinery 
 :mod:`.meshes`, :mod:`._mesh`; the spectral surface-of-revolution basis does not take a doubled
 profile). The general GSH of SI Eq. 33-34, raw coefficients without a radius (default
 those of SI Fig. S1), ``b`` constant or SI Eq. 33c at every vertex (``local_b``).
+A scene of material constants (eta or the moduli, sigma_e, c1) takes every
+coefficient that depends on the curvature from the surface, point by point: gamma0 and a
+from Table 1 at the local curvature (:func:`~gsh_pypde.parameters.surface_coefficients`),
+b from SI Eq. 33c (:func:`~gsh_pypde.pde.material_tensors`); the curvature correction of
+the critical strain is the sphere's, applied pointwise, and saddle regions (K < 0), where
+no sphere has the local invariants, use the same formulas unmatched to elasticity (the
+docs' theory page, "Table 1 on any surface"). A mesh sphere of radius 40 h thus gets the
+spectral sphere's coefficients of R/h = 40.
 
 This module is the whole of the geometry: its options, defaults and grid. It shows
 what a new surface needs to join every workflow (run, sweep, scan, the command line's
