@@ -221,3 +221,10 @@ def test_mesh_resolution_is_held_at_the_local_wavelength():
     with pytest.warns(UserWarning, match="local wavelength of the surface's curvature"):
         _, _, res = make_grid(p, "spheroid")
     assert res["shortest_local_wavelength"] == pytest.approx(sphere(12.0).wavelength, rel=1e-9)
+
+
+def test_a_surface_curved_below_the_film_thickness_is_refused_before_any_output(tmp_path):
+    cfg = RunConfig(geometry="ellipsoid", axes=(0.8, 0.8, 0.8), eta=ETA, sigma_e=1.0, t_end=1.0)
+    with pytest.raises(ValueError, match="radii of curvature below the film thickness"):
+        run_scene(cfg, tmp_path / "run")
+    assert not (tmp_path / "run").exists()

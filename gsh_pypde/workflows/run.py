@@ -79,7 +79,7 @@ from ..parameters import (
     GSHParameters,
     params_from_scene,
 )
-from ..pde import GSHPDE
+from ..pde import GSHPDE, equivalent_sphere
 from ..solvers.spectral import SPARSE_DEFAULT_SCHEME
 from ..tools.io import (
     DirectoryLock,
@@ -485,6 +485,8 @@ def _build(config: RunConfig) -> tuple[GSHParameters, Any, dict, dict, list[str]
             force=config.force,
             **config.geometry_options.given(),
         )
+        if config.geometry_entry.curvature == "surface" and params.eta is not None:
+            equivalent_sphere(grid, params)  # a surface too small for h: refused here
     # the curvature-expansion warning is the regime's validity note: reported once, there
     warns = list(
         dict.fromkeys(
