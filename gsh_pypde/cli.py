@@ -382,7 +382,8 @@ def _add_run_arguments(p: argparse.ArgumentParser) -> None:
         dest="local_b",
         action="store_true",
         help="surfaces (torus, spheroid, meshes): b from SI Eq. 33c at every point "
-        "(default: the scene's b)",
+        "(default: the scene's b for raw coefficients; a scene of material constants "
+        "takes b, gamma0 and a from the local curvature anyway)",
     )
     g = p.add_argument_group("simulation")
     g.add_argument(

@@ -228,3 +228,24 @@ def test_a_surface_curved_below_the_film_thickness_is_refused_before_any_output(
     with pytest.raises(ValueError, match="radii of curvature below the film thickness"):
         run_scene(cfg, tmp_path / "run")
     assert not (tmp_path / "run").exists()
+
+
+def test_the_spectral_torus_gets_the_local_values_in_its_saddles_too():
+    """The spectral torus (Fig. S2's radii): every grid point, saddles (K < 0) included,
+    against the exact local onset, and the saddle area of the report against the exact
+    share 1/2 - R2 / (pi R1) of the torus."""
+    R1, R2 = 80.0, 16.0
+    p0 = material(sigma_e=0.0)
+    grid = grid_for_wavelength(Torus(R1, R2), p0.wavelength, points_per_wavelength=6)
+    eq = GSHPDE(p0)
+    tens = eq.tensors(grid)
+    inv = grid.point_invariants()
+    g_exact, a_exact, R, P = exact_local_onset(inv["H"], inv["K"])
+    e23 = ETA ** (2 / 3)
+    assert np.all(np.abs(tens["local"]["gamma0"] - g_exact) <= 3 * P * P / ETA**2 + 1e-15)
+    assert np.all(np.abs(tens["local"]["a"] - a_exact) <= R * P / e23 + R * R / 12 + 1e-15)
+    assert np.min(inv["K"]) < 0  # the inner side is a saddle
+    report = eq.surface_report(grid)
+    # the indicator of K < 0 on the grid's 69 points along the tube: 1/69 of the circle
+    assert report["saddle_area_share"] == pytest.approx(0.5 - R2 / (np.pi * R1), abs=0.015)
+    assert report["gamma0"]["min"] < report["gamma0"]["mean"] < report["gamma0"]["max"]
