@@ -614,22 +614,7 @@ def _run(config, out_dir, built, progress, monitor, trackers) -> RunResult:
     """:func:`run_scene` after the checks, holding the output directory."""
     params, grid, model, resolution, warns, notes = built
     eq = GSHPDE(params, local_b=config.local_b)
-    local = eq.surface_report(grid)
-    if config.local_b or local is not None:
-        model["terms"] = [t for t in model["terms"] if t != "b"] + ["b local (SI Eq. 33c)"]
-    if local is not None:  # a material scene on a surface: its own curvature everywhere
-        model["terms"] = [t for t in model["terms"] if t not in ("gamma0", "a")]
-        model["terms"] += ["gamma0, a local (Table 1 at the local curvature)"]
-        scene_regime = set(params.regime)
-        params = eq.surface_parameters(grid)
-        notes = [*params.regime, *(n for n in notes if n not in scene_regime)]
-        model["surface_coefficients"] = local
-        _logger.info(
-            "coefficients from the surface's curvature: gamma0 %.4g to %.4g, a %.4g to %.4g "
-            "(the sphere of its RMS mean curvature, R/h = %.4g: gamma0 %.4g, a %.4g, %s)",
-            local["gamma0"]["min"], local["gamma0"]["max"], local["a"]["min"],
-            local["a"]["max"], params.radius, params.gamma0, params.a, params.phase,
-        )  # fmt: skip
+    params, notes = _surface_scene(eq, grid, params, model, notes, config.local_b)
     state, t_start, previous, ctrl, totals = _resume(config, out_dir, grid)
     if state is None:
         state = random_state(grid, config.initial_noise, config.seed)
@@ -700,6 +685,31 @@ def _run(config, out_dir, built, progress, monitor, trackers) -> RunResult:
             _write_outputs(out_dir, evo, summary, rows)
     _log_end(monitor, evo)
     return RunResult(status=evo.status, t=evo.t, state=evo.state, summary=summary, out=out_dir)
+
+
+def _surface_scene(eq: GSHPDE, grid: Any, params, model: dict, notes: list, local_b: bool):
+    """``(params, notes)`` of the run: on a surface with local coefficients (a material
+    scene) its equivalent sphere and regime, with the model's terms and the local ranges
+    added to ``model``; otherwise as given."""
+    local = eq.surface_report(grid)
+    if local_b or local is not None:
+        model["terms"] = [t for t in model["terms"] if t != "b"] + ["b local (SI Eq. 33c)"]
+    if local is None:
+        return params, notes
+    # a material scene on a surface: its own curvature everywhere
+    model["terms"] = [t for t in model["terms"] if t not in ("gamma0", "a")]
+    model["terms"] += ["gamma0, a local (Table 1 at the local curvature)"]
+    scene_regime = set(params.regime)
+    params = eq.surface_parameters(grid)
+    notes = [*params.regime, *(n for n in notes if n not in scene_regime)]
+    model["surface_coefficients"] = local
+    _logger.info(
+        "coefficients from the surface's curvature: gamma0 %.4g to %.4g, a %.4g to %.4g "
+        "(the sphere of its RMS mean curvature, R/h = %.4g: gamma0 %.4g, a %.4g, %s)",
+        local["gamma0"]["min"], local["gamma0"]["max"], local["a"]["min"],
+        local["a"]["max"], params.radius, params.gamma0, params.a, params.phase,
+    )  # fmt: skip
+    return params, notes
 
 
 def _log_end(monitor: RunMonitor, evo: Evolution) -> None:
