@@ -18,6 +18,8 @@ Modules, by concern (everything is re-exported here):
 * :mod:`~gsh_pypde.plotting.diagrams`: the paper's Fig. 3 phase diagram and Fig. 4
   bifurcation (hysteresis) diagram;
 * :mod:`~gsh_pypde.plotting.workflow_figures`: sweeps, scans and continuation;
+* :mod:`~gsh_pypde.plotting.thresholds`: the thresholds over R/h with the Maxwell points
+  and the depinning band of fronts (:func:`plot_thresholds`);
 * :mod:`~gsh_pypde.plotting.frames`: live frames (the live view, movies, the explorer).
 """
 
@@ -51,6 +53,7 @@ from .surfaces import (
     plot_torus_map,
     surface_label,
 )
+from .thresholds import plot_thresholds
 from .workflow_figures import plot_continuation, plot_scan, plot_sweep, plot_threshold_diagram
 
 __all__ = [
@@ -79,6 +82,7 @@ __all__ = [
     "plot_sphere_map",
     "plot_sweep",
     "plot_threshold_diagram",
+    "plot_thresholds",
     "plot_torus_3d",
     "plot_torus_map",
     "scene_title",

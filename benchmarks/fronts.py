@@ -1,0 +1,183 @@
+"""Benchmark: hexagon-stripe front velocity and depinning stresses over Sigma_e and R/h.
+
+For each R/h (eta 0.328; ``0`` means the flat film, kappa = 0):
+
+1. the front velocity (``gsh_pypde.workflows.fronts.front_velocity``) on the default
+   strip (16 hexagon cells, 32 wavelengths, fronts parallel to the stripes) at a scan
+   of Sigma_e, and the depinning stresses refined by bisection
+   (``depinning_stresses``, bracket below 0.01);
+2. the k_c Maxwell point of the same two states (their energy densities on the
+   minimal cell, Brent on the difference);
+3. at the first radius only: the lower depinning stress again at a finer resolution
+   (12 points per wavelength), on a strip twice as long (32 cells) and with runs
+   twice as long, each bisected from the default's bracket.
+
+Writes ``results/fronts.txt`` (the table) and ``results/fronts.json`` (everything,
+including v(Sigma_e), for ``gsh_pypde.plotting.plot_thresholds``).
+
+Run (R/h = 40 alone about 5 minutes on the shared machine)::
+
+    python benchmarks/fronts.py                    # R/h 40, 100, 20 and flat
+    python benchmarks/fronts.py --radii 40         # one radius with the convergence runs
+    python benchmarks/fronts.py --radii 20 --append  # add a radius to the stored results
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import time
+import warnings
+from pathlib import Path
+
+for _var in ("OMP_NUM_THREADS", "NUMBA_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+from scipy.optimize import brentq  # noqa: E402
+
+from gsh_pypde import GSHParameters  # noqa: E402
+from gsh_pypde.workflows.fronts import (  # noqa: E402
+    DEFAULT_CELLS,
+    T_MAX,
+    depinning_stresses,
+    front_states,
+)
+
+RESULTS = Path(__file__).resolve().parent / "results"
+RADII = (40.0, 100.0, 20.0, 0.0)
+#: the scan of Sigma_e (the bisection refines the brackets it finds)
+SCAN = (0.05, 0.1, 0.15, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0, 3.0, 4.0, 6.0, 10.0, 16.0, 24.0)
+
+
+def scene(R: float, sigma: float = 1.0) -> GSHParameters:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # R/h = 20 is beyond Table 1's validity: noted
+        if R == 0.0:
+            return GSHParameters.from_dimensionless(eta=0.328, sigma_e=sigma)
+        return GSHParameters.from_dimensionless(eta=0.328, R_over_h=R, sigma_e=sigma)
+
+
+def energy_gap(R: float, sigma: float) -> float:
+    states = front_states(scene(R, sigma))
+    return states.energy["stripes"] - states.energy["hexagons"]
+
+
+def maxwell(R: float, runs) -> float | None:
+    """Where the energy difference of the runs' states changes sign, refined by Brent."""
+    for a, b in zip(runs, runs[1:], strict=False):
+        if a.energy_difference > 0 >= b.energy_difference:
+            return brentq(lambda s: energy_gap(R, s), a.sigma_e, b.sigma_e, xtol=1e-5)
+    return None
+
+
+def exists(R: float, sigma: float) -> bool:
+    """Whether both states exist on the k_c cell at this stress."""
+    try:
+        front_states(scene(R, sigma))
+    except ValueError as err:
+        logging.info("R/h = %g, Sigma_e = %g left out: %s", R, sigma, err)
+        return False
+    return True
+
+
+def thresholds(R: float, scan, **kwargs) -> dict:
+    t0 = time.perf_counter()
+    scan = [s for s in scan if exists(R, s)]
+    out = depinning_stresses(scene(R), scan, **kwargs)
+    runs = out.pop("runs")
+    out["maxwell_kc"] = maxwell(R, runs)
+    out["runs"] = [r.to_dict() for r in runs]
+    out["sigma_scan"] = (min(scan), max(scan))
+    out["wall_s"] = time.perf_counter() - t0
+    return out
+
+
+def convergence(R: float, bracket, scan) -> dict:
+    """The lower depinning stress at finer settings, bisected from around ``bracket``."""
+    lo, hi = bracket
+    pad = max(0.05, hi - lo)
+    near = (lo - 2 * pad, lo - pad, hi + pad)
+    out = {}
+    for name, kw in (
+        ("ppw 12", {"ppw": 12.0}),
+        ("cells 32", {"cells": 2 * DEFAULT_CELLS}),
+        ("t_max x2", {"t_max": 2 * T_MAX / scene(R).a_c}),
+    ):
+        res = depinning_stresses(scene(R), near, **kw)
+        out[name] = {"lower": res["lower"], "wall_s": sum(r.wall_time for r in res["runs"])}
+        logging.info("%s: %s", name, res["lower"])
+    return out
+
+
+def table(results: dict) -> str:
+    lines = [
+        "Hexagon-stripe fronts (fronts parallel to the stripes), eta 0.328, strip of "
+        f"{DEFAULT_CELLS} hexagon cells (32 wavelengths) x 1 cell, 8 points per wavelength,",
+        f"runs of {T_MAX:g} / a_c; motion +1: hexagons invade, 0: pinned, -1: stripes invade.",
+        "",
+    ]
+    for key, res in results.items():
+        if key == "convergence":
+            continue
+        lo, up, mx = res["lower"], res["upper"], res["maxwell_kc"]
+        mx = "none in the scan" if mx is None else f"{mx:.4f}"
+        lines.append(
+            f"R/h = {key}: Sigma_d- = {_fmt(lo)}   Sigma_d+ = {_fmt(up)}   "
+            f"Maxwell (k_c) = {mx}   ({res['wall_s']:.0f} s)"
+        )
+        for ch in res["changes"]:
+            (a, b), (ma, mb) = ch["bracket"], ch["motion"]
+            lines.append(f"  motion {ma:+d} -> {mb:+d} between Sigma_e {a:.4f} and {b:.4f}")
+        lines.append("  Sigma_e    v [h / time]   motion  E_S - E_H        wall s")
+        for r in res["runs"]:
+            gap = r["energy_stripes"] - r["energy_hexagons"]
+            lines.append(
+                f"  {r['sigma_e']:8.4f}  {r['velocity']:+.4e}   {r['motion']:+d}     "
+                f"{gap:+.3e}   {r['wall_time']:6.1f}"
+            )
+        lines.append("")
+    for name, res in results.get("convergence", {}).items():
+        lines.append(f"convergence at the first radius, {name}: Sigma_d- = {_fmt(res['lower'])}")
+    return "\n".join(lines) + "\n"
+
+
+def _fmt(th: dict) -> str:
+    if th["value"] is None:
+        return f"none ({th['note']})"
+    a, b = th["bracket"]
+    fit = th.get("sqrt_fit")
+    fit = "" if fit is None else f", v^2 fit {fit:.4f}"
+    return f"{th['value']:.4f} (bracket {a:.4f}-{b:.4f}{fit})"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--radii", type=float, nargs="+", default=list(RADII))
+    ap.add_argument("--no-convergence", action="store_true")
+    ap.add_argument("--append", action="store_true", help="add to results/fronts.json")
+    args = ap.parse_args()
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
+    for name in ("gsh_pypde.workflows.continuation", "gsh_pypde.solvers", "pde"):
+        logging.getLogger(name).setLevel(logging.WARNING)
+    RESULTS.mkdir(exist_ok=True)
+    stored = RESULTS / "fronts.json"
+    results: dict = json.loads(stored.read_text()) if args.append and stored.exists() else {}
+    for i, R in enumerate(args.radii):
+        key = "flat" if R == 0 else f"{R:g}"
+        results[key] = thresholds(R, SCAN)
+        if (
+            i == 0
+            and not args.no_convergence
+            and not args.append
+            and results[key]["lower"]["bracket"]
+        ):
+            results["convergence"] = convergence(R, results[key]["lower"]["bracket"], SCAN)
+        (RESULTS / "fronts.json").write_text(json.dumps(results, indent=1, default=float))
+        (RESULTS / "fronts.txt").write_text(table(results))
+        print(table(results))
+
+
+if __name__ == "__main__":
+    main()
