@@ -8,12 +8,14 @@ For each R/h (eta 0.328; ``0`` means the flat film, kappa = 0):
    (``depinning_stresses``, bracket below 0.01);
 2. the k_c Maxwell point of the same two states (their energy densities on the
    minimal cell, Brent on the difference);
-3. at the first radius only: the lower depinning stress again at a finer resolution
-   (12 points per wavelength), on a strip twice as long (32 cells) and with runs
-   twice as long, each bisected from the default's bracket.
+3. at the radii of ``--convergence`` (default 40 and 200): each depinning stress again
+   at a finer resolution (12 points per wavelength), on a strip twice as long
+   (32 cells) and with runs twice as long, each bisected from around the default's
+   bracket.
 
-Writes ``results/fronts.txt`` (the table) and ``results/fronts.json`` (everything,
-including v(Sigma_e), for ``gsh_pypde.plotting.plot_thresholds``).
+Writes ``results/fronts.txt`` (the table), ``results/fronts.json`` (everything,
+including v(Sigma_e)) and ``results/fronts.png`` (``gsh_pypde.plotting.plot_thresholds``
+with the stability limits of ``results/continuation.json``; ``--figure`` redraws it).
 
 Run (R/h = 40 alone about 5 minutes on the shared machine)::
 
@@ -38,6 +40,8 @@ for _var in ("OMP_NUM_THREADS", "NUMBA_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MK
 from scipy.optimize import brentq  # noqa: E402
 
 from gsh_pypde import GSHParameters  # noqa: E402
+from gsh_pypde.plotting import plot_thresholds  # noqa: E402
+from gsh_pypde.tools.io import write_figure  # noqa: E402
 from gsh_pypde.workflows.fronts import (  # noqa: E402
     DEFAULT_CELLS,
     T_MAX,
@@ -94,20 +98,29 @@ def thresholds(R: float, scan, **kwargs) -> dict:
     return out
 
 
-def convergence(R: float, bracket, scan) -> dict:
-    """The lower depinning stress at finer settings, bisected from around ``bracket``."""
-    lo, hi = bracket
-    pad = max(0.05, hi - lo)
-    near = (lo - 2 * pad, lo - pad, hi + pad)
+def convergence(R: float, res: dict) -> dict:
+    """Each depinning stress of ``res`` again at finer settings (12 points per
+    wavelength, a strip of 32 cells, runs twice as long), bisected from around its
+    bracket (two stresses on the moving side, one on the other)."""
     out = {}
-    for name, kw in (
-        ("ppw 12", {"ppw": 12.0}),
-        ("cells 32", {"cells": 2 * DEFAULT_CELLS}),
-        ("t_max x2", {"t_max": 2 * T_MAX / scene(R).a_c}),
-    ):
-        res = depinning_stresses(scene(R), near, **kw)
-        out[name] = {"lower": res["lower"], "wall_s": sum(r.wall_time for r in res["runs"])}
-        logging.info("%s: %s", name, res["lower"])
+    for side in ("lower", "upper"):
+        if not res[side]["bracket"]:
+            continue
+        lo, hi = res[side]["bracket"]
+        pad = max(0.05 * max(1.0, lo), hi - lo)
+        if side == "lower":
+            near = (lo - 2 * pad, lo - pad, hi + pad)
+        else:
+            near = (lo - pad, hi + pad, hi + 2 * pad)
+        for name, kw in (
+            ("ppw 12", {"ppw": 12.0}),
+            ("cells 32", {"cells": 2 * DEFAULT_CELLS}),
+            ("t_max x2", {"t_max": 2 * T_MAX / scene(R).a_c}),
+        ):
+            found = depinning_stresses(scene(R), near, **kw)
+            wall = sum(r.wall_time for r in found["runs"])
+            out[f"{side}, {name}"] = {"threshold": found[side], "wall_s": wall}
+            logging.info("R/h = %g, %s, %s: %s", R, side, name, found[side])
     return out
 
 
@@ -119,8 +132,6 @@ def table(results: dict) -> str:
         "",
     ]
     for key, res in results.items():
-        if key == "convergence":
-            continue
         lo, up, mx = res["lower"], res["upper"], res["maxwell_kc"]
         mx = "none in the scan" if mx is None else f"{mx:.4f}"
         lines.append(
@@ -138,8 +149,9 @@ def table(results: dict) -> str:
                 f"{gap:+.3e}   {r['wall_time']:6.1f}"
             )
         lines.append("")
-    for name, res in results.get("convergence", {}).items():
-        lines.append(f"convergence at the first radius, {name}: Sigma_d- = {_fmt(res['lower'])}")
+        for name, conv in res.get("convergence", {}).items():
+            lines.append(f"  {name}: {_fmt(conv['threshold'])}   ({conv['wall_s']:.0f} s)")
+        lines.append("")
     return "\n".join(lines) + "\n"
 
 
@@ -152,31 +164,65 @@ def _fmt(th: dict) -> str:
     return f"{th['value']:.4f} (bracket {a:.4f}-{b:.4f}{fit})"
 
 
+#: from docs/theory.md (``continue``, R/h = 40): the Maxwell point with the wavenumbers
+#: relaxed and the hexagons' Bloch limit over the whole Brillouin zone (converged)
+MAXWELL_RELAXED = {40.0: 2.5432}
+BLOCH = {40.0: 33.6}
+
+
+def figure(results: dict) -> None:
+    """results/fronts.png: the thresholds over R/h (gsh_pypde.plotting.plot_thresholds)
+    with the continuation's stability limits of results/continuation.json."""
+    stability = json.loads((RESULTS / "continuation.json").read_text())["table"]
+    rows = []
+    for key, res in results.items():
+        R = 0.0 if key == "flat" else float(key)
+        rows.append(
+            {
+                "R_over_h": R,
+                "sigma_d_lower": res["lower"]["value"],
+                "sigma_d_upper": res["upper"]["value"],
+                "sigma_scan": res["sigma_scan"],
+                "maxwell_kc": res["maxwell_kc"],
+                "maxwell_relaxed": MAXWELL_RELAXED.get(R),
+            }
+        )
+    fig = plot_thresholds(rows, stability=stability, bloch=BLOCH)
+    write_figure(fig, RESULTS / "fronts.png")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--radii", type=float, nargs="+", default=list(RADII))
-    ap.add_argument("--no-convergence", action="store_true")
+    ap.add_argument(
+        "--convergence",
+        type=float,
+        nargs="*",
+        default=[40.0, 200.0],
+        help="radii whose depinning stresses are recomputed at finer settings",
+    )
     ap.add_argument("--append", action="store_true", help="add to results/fronts.json")
+    ap.add_argument("--figure", action="store_true", help="only redraw results/fronts.png")
     args = ap.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
     for name in ("gsh_pypde.workflows.continuation", "gsh_pypde.solvers", "pde"):
         logging.getLogger(name).setLevel(logging.WARNING)
     RESULTS.mkdir(exist_ok=True)
     stored = RESULTS / "fronts.json"
-    results: dict = json.loads(stored.read_text()) if args.append and stored.exists() else {}
-    for i, R in enumerate(args.radii):
+    keep = (args.append or args.figure) and stored.exists()
+    results: dict = json.loads(stored.read_text()) if keep else {}
+    if args.figure:
+        figure(results)
+        return
+    for R in args.radii:
         key = "flat" if R == 0 else f"{R:g}"
         results[key] = thresholds(R, SCAN)
-        if (
-            i == 0
-            and not args.no_convergence
-            and not args.append
-            and results[key]["lower"]["bracket"]
-        ):
-            results["convergence"] = convergence(R, results[key]["lower"]["bracket"], SCAN)
-        (RESULTS / "fronts.json").write_text(json.dumps(results, indent=1, default=float))
+        if R in args.convergence:
+            results[key]["convergence"] = convergence(R, results[key])
+        stored.write_text(json.dumps(results, indent=1, default=float))
         (RESULTS / "fronts.txt").write_text(table(results))
-        print(table(results))
+        print(table(results), flush=True)
+    figure(results)
 
 
 if __name__ == "__main__":

@@ -189,3 +189,56 @@ def test_public_names():
 
     for name in ("front_velocity", "depinning_stresses", "FrontRun", "plot_thresholds"):
         assert name in gsh_pypde.__all__ and getattr(gsh_pypde, name) is not None
+
+
+def test_plot_thresholds_draws_every_kind_of_threshold():
+    from gsh_pypde.plotting import plot_thresholds
+
+    fronts = [
+        # a band open at the top (no stripe invasion in the scan), both Maxwell points
+        {
+            "R_over_h": 40.0,
+            "sigma_d_lower": 1.2,
+            "sigma_d_upper": None,
+            "sigma_scan": (0.05, 24.0),
+            "maxwell_kc": 1.9,
+            "maxwell_relaxed": 2.5,
+        },
+        {
+            "R_over_h": 200.0,
+            "sigma_d_lower": 0.2,
+            "sigma_d_upper": 0.26,
+            "sigma_scan": (0.05, 24.0),
+            "maxwell_kc": 0.23,
+        },
+        {
+            "R_over_h": 0.0,
+            "sigma_d_lower": None,
+            "sigma_d_upper": None,
+            "sigma_scan": (1.0, 6.0),
+            "maxwell_kc": None,
+        },
+    ]
+    stability = [
+        {
+            "R_over_h": 40.0,
+            "gsh_hexagon_fold": -0.37,
+            "gsh_stripe_lower": 0.87,
+            "gsh_hexagon_upper": None,
+        }
+    ]
+    fig = plot_thresholds(fronts, stability=stability, bloch={40.0: 33.6})
+    ax = fig.axes[0]
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    for part in (
+        "Eq. 3",
+        "hexagon fold",
+        "Bloch",
+        "pinned",
+        "Maxwell point (k_c)",
+        "relaxed",
+        "invade below",
+        "invade above",
+    ):
+        assert any(part in label for label in labels), part
+    assert ax.get_xscale() == "log" and "flat" in [t.get_text() for t in ax.get_xticklabels()]

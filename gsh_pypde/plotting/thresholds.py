@@ -3,8 +3,8 @@ and the depinning band of hexagon-stripe fronts in one figure.
 
 :func:`plot_thresholds` puts :math:`R/h` on a logarithmic x axis (the flat film, if
 given, at a separate tick on the right) and :math:`\Sigma_e` on a symmetric-log y axis
-(linear below 1, so that the hexagon folds near zero and the stability limits near 30
-are both readable):
+(linear within :data:`LINTHRESH` of zero, so that the hexagon folds near zero and the
+stability limits near 30 are both readable):
 
 * the three lines of main-text Eq. 3 (:func:`gsh_pypde.theory.boundaries_eq3`);
 * the linear-stability limits of the full GSH on the minimal cell (rows of
@@ -31,6 +31,8 @@ from .style import axes_or_new
 
 __all__ = ["plot_thresholds"]
 
+#: the y axis is linear within +-LINTHRESH, logarithmic outside
+LINTHRESH = 0.1
 #: line styles of the three Eq. 3 lines
 _EQ3 = (
     ("hexagon_onset", "Eq. 3: hexagons end (going down)", ":"),
@@ -82,7 +84,9 @@ def plot_thresholds(
     _stability(ax, stability, bloch or {}, flat_x)
     _fronts(ax, fronts, flat_x)
     ax.set_xscale("log")
-    ax.set_yscale("symlog", linthresh=1.0, linscale=1.0)
+    ax.set_yscale("symlog", linthresh=LINTHRESH, linscale=0.6)
+    ticks = [t for t in (-1.0, -0.1, 0.0, 0.1, 1.0, 10.0) if t >= ax.get_ylim()[0]]
+    ax.set_yticks(ticks, [f"{t:g}" for t in ticks])
     xmax = flat_x * 1.3 if any(not r["R_over_h"] for r in fronts) else hi
     ax.set_xlim(lo, xmax)
     if xmax > hi:
@@ -90,7 +94,7 @@ def plot_thresholds(
         ticks = [t for t in (20, 40, 100, 200, 500, 1000) if lo <= t <= hi]
         ax.set_xticks([*ticks, flat_x], [*map(str, ticks), "flat"])
     ax.set_xlabel("R / h (log)")
-    ax.set_ylabel(r"excess stress $\Sigma_e$ (symmetric log: linear below 1)")
+    ax.set_ylabel(rf"excess stress $\Sigma_e$ (symmetric log, linear within $\pm${LINTHRESH:g})")
     ax.set_title(title or "thresholds over R/h: Eq. 3, linear stability, Maxwell, fronts")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
