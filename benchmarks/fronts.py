@@ -21,7 +21,7 @@ Run (R/h = 40 alone about 5 minutes on the shared machine)::
 
     python benchmarks/fronts.py                    # R/h 40, 100, 20 and flat
     python benchmarks/fronts.py --radii 40         # one radius with the convergence runs
-    python benchmarks/fronts.py --radii 20 --append  # add a radius to the stored results
+    python benchmarks/fronts.py --radii 20 --append --sigma-max 6  # add a radius
 """
 
 from __future__ import annotations
@@ -159,9 +159,7 @@ def _fmt(th: dict) -> str:
     if th["value"] is None:
         return f"none ({th['note']})"
     a, b = th["bracket"]
-    fit = th.get("sqrt_fit")
-    fit = "" if fit is None else f", v^2 fit {fit:.4f}"
-    return f"{th['value']:.4f} (bracket {a:.4f}-{b:.4f}{fit})"
+    return f"{th['value']:.4f} (bracket {a:.4f}-{b:.4f})"
 
 
 #: from docs/theory.md (``continue``, R/h = 40): the Maxwell point with the wavenumbers
@@ -201,6 +199,7 @@ def main() -> None:
         default=[40.0, 200.0],
         help="radii whose depinning stresses are recomputed at finer settings",
     )
+    ap.add_argument("--sigma-max", type=float, default=max(SCAN), help="end of the scan")
     ap.add_argument("--append", action="store_true", help="add to results/fronts.json")
     ap.add_argument("--figure", action="store_true", help="only redraw results/fronts.png")
     args = ap.parse_args()
@@ -216,7 +215,7 @@ def main() -> None:
         return
     for R in args.radii:
         key = "flat" if R == 0 else f"{R:g}"
-        results[key] = thresholds(R, SCAN)
+        results[key] = thresholds(R, [s for s in SCAN if s <= args.sigma_max])
         if R in args.convergence:
             results[key]["convergence"] = convergence(R, results[key])
         stored.write_text(json.dumps(results, indent=1, default=float))

@@ -163,7 +163,7 @@ def _fake_run(sigma: float, lo: float = 1.3, hi: float = 2.7) -> FrontRun:
     return FrontRun(sigma, v, motion, 0.0, "finished", energy, empty, empty, empty)
 
 
-def test_depinning_stresses_bisect_and_fit(monkeypatch):
+def test_depinning_stresses_bisect(monkeypatch):
     calls = []
 
     def fake(params, sigma, **kwargs):
@@ -175,13 +175,13 @@ def test_depinning_stresses_bisect_and_fit(monkeypatch):
     lo, up = out["lower"], out["upper"]
     assert lo["bracket"][0] < 1.3 <= lo["bracket"][1] and up["bracket"][0] <= 2.7 < up["bracket"][1]
     assert lo["bracket"][1] - lo["bracket"][0] < 1e-3 and up["bracket"][1] - up["bracket"][0] < 1e-3
-    # v^2 is exactly linear in the stress here: the fit recovers the edges to round-off
-    assert abs(lo["sqrt_fit"] - 1.3) < 1e-9 and abs(up["sqrt_fit"] - 2.7) < 1e-9
     assert [c["motion"] for c in out["changes"]] == [(1, 0), (0, -1)]
     # each bracket of width 1 halves to below 1e-3 in 10 steps
     assert len(calls) == 5 + 2 * 10
-    none = depinning_stresses(_scene(1.0), [0.5, 1.0], tol=1e-3)
-    assert none["upper"]["value"] is None and "no stripe invasion" in none["upper"]["note"]
+    none = depinning_stresses(_scene(1.0), [0.5, 2.0], tol=1e-3)
+    assert none["upper"]["value"] is None
+    # the note names the largest stress run, not the last one bisected (near 1.3)
+    assert none["upper"]["note"] == "no stripe invasion in the scan (up to 2)"
 
 
 def test_public_names():

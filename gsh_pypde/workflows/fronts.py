@@ -48,7 +48,10 @@ Velocity (:func:`front_velocity`)
 Depinning (:func:`depinning_stresses`)
     :math:`\Sigma_{d-}`: below it the hexagons invade; :math:`\Sigma_{d+}`: above it the
     stripes invade; in between the fronts are pinned. Each is bracketed from a scan and
-    refined by bisection on the sign of the motion.
+    refined by bisection on the sign of the motion. Near a depinning stress the time
+    between hops diverges, so a run of length T calls a slow front pinned: the bracket
+    is biased into the band by an amount that shrinks as T grows (at R/h = 40 doubling
+    T moved :math:`\Sigma_{d-}` up by 0.008, measured: benchmarks/fronts.py).
 """
 
 from __future__ import annotations
@@ -458,7 +461,6 @@ def depinning_stresses(
         out[side] = {
             "value": 0.5 * (a.sigma_e + b.sigma_e),
             "bracket": (a.sigma_e, b.sigma_e),
-            "sqrt_fit": _sqrt_fit(runs, a if side == "lower" else b),
             "note": f"motion {a.motion:+d} at {a.sigma_e:.6g}, {b.motion:+d} at {b.sigma_e:.6g}",
         }
     runs.sort(key=lambda r: r.sigma_e)
@@ -471,28 +473,8 @@ def depinning_stresses(
     return out
 
 
-#: moving runs nearest a depinning stress that :func:`_sqrt_fit` uses
-SQRT_FIT_POINTS = 4
-
-
-def _sqrt_fit(runs: list[FrontRun], edge: FrontRun) -> float | None:
-    r"""The depinning stress from the moving runs nearest ``edge`` (on its side, the
-    same motion): the zero of a straight line through :math:`v^2(\Sigma_e)`, the law
-    :math:`v \propto |\Sigma_e - \Sigma_d|^{1/2}` of a saddle-node depinning. Unlike
-    the bracket it does not depend on the run length (a run sees no hop once the time
-    between hops exceeds it). None with fewer than three such runs."""
-    side = [r for r in runs if r.motion == edge.motion and math.isfinite(r.velocity)]
-    side.sort(key=lambda r: abs(r.sigma_e - edge.sigma_e))
-    pts = side[:SQRT_FIT_POINTS]
-    if len(pts) < 3:
-        return None
-    s = np.array([r.sigma_e for r in pts])
-    slope, icpt = np.polyfit(s, np.array([r.velocity for r in pts]) ** 2, 1)
-    return None if slope == 0 else float(-icpt / slope)
-
-
 def _no_edge(runs: list[FrontRun], side: str) -> str:
-    lo, hi = runs[0].sigma_e, runs[-1].sigma_e
+    lo, hi = min(r.sigma_e for r in runs), max(r.sigma_e for r in runs)
     if side == "lower":
         if all(r.motion > 0 for r in runs):
             return f"hexagons invade at every stress scanned (up to {hi:g})"
