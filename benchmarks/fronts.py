@@ -44,6 +44,7 @@ from gsh_pypde.plotting import plot_thresholds  # noqa: E402
 from gsh_pypde.tools.io import write_figure  # noqa: E402
 from gsh_pypde.workflows.fronts import (  # noqa: E402
     DEFAULT_CELLS,
+    ORIENTATIONS,
     T_MAX,
     depinning_stresses,
     front_states,
@@ -86,19 +87,20 @@ def exists(R: float, sigma: float) -> bool:
     return True
 
 
-def thresholds(R: float, scan, **kwargs) -> dict:
+def thresholds(R: float, scan, orientation: str = "parallel") -> dict:
     t0 = time.perf_counter()
     scan = [s for s in scan if exists(R, s)]
-    out = depinning_stresses(scene(R), scan, **kwargs)
+    out = depinning_stresses(scene(R), scan, orientation=orientation)
     runs = out.pop("runs")
     out["maxwell_kc"] = maxwell(R, runs)
     out["runs"] = [r.to_dict() for r in runs]
     out["sigma_scan"] = (min(scan), max(scan))
+    out["orientation"] = orientation
     out["wall_s"] = time.perf_counter() - t0
     return out
 
 
-def convergence(R: float, res: dict) -> dict:
+def convergence(R: float, res: dict, orientation: str = "parallel") -> dict:
     """Each depinning stress of ``res`` again at finer settings (12 points per
     wavelength, a strip of 32 cells, runs twice as long), bisected from around its
     bracket (two stresses on the moving side, one on the other)."""
@@ -117,7 +119,7 @@ def convergence(R: float, res: dict) -> dict:
             ("cells 32", {"cells": 2 * DEFAULT_CELLS}),
             ("t_max x2", {"t_max": 2 * T_MAX / scene(R).a_c}),
         ):
-            found = depinning_stresses(scene(R), near, **kw)
+            found = depinning_stresses(scene(R), near, orientation=orientation, **kw)
             wall = sum(r.wall_time for r in found["runs"])
             out[f"{side}, {name}"] = {"threshold": found[side], "wall_s": wall}
             logging.info("R/h = %g, %s, %s: %s", R, side, name, found[side])
@@ -126,7 +128,7 @@ def convergence(R: float, res: dict) -> dict:
 
 def table(results: dict) -> str:
     lines = [
-        "Hexagon-stripe fronts (fronts parallel to the stripes), eta 0.328, strip of "
+        "Hexagon-stripe fronts, eta 0.328, strip of "
         f"{DEFAULT_CELLS} hexagon cells (32 wavelengths) x 1 cell, 8 points per wavelength,",
         f"runs of {T_MAX:g} / a_c; motion +1: hexagons invade, 0: pinned, -1: stripes invade.",
         "",
@@ -135,7 +137,8 @@ def table(results: dict) -> str:
         lo, up, mx = res["lower"], res["upper"], res["maxwell_kc"]
         mx = "none in the scan" if mx is None else f"{mx:.4f}"
         lines.append(
-            f"R/h = {key}: Sigma_d- = {_fmt(lo)}   Sigma_d+ = {_fmt(up)}   "
+            f"R/h = {key} ({res.get('orientation', 'parallel')} stripes): "
+            f"Sigma_d- = {_fmt(lo)}   Sigma_d+ = {_fmt(up)}   "
             f"Maxwell (k_c) = {mx}   ({res['wall_s']:.0f} s)"
         )
         for ch in res["changes"]:
@@ -168,21 +171,30 @@ MAXWELL_RELAXED = {40.0: 2.5432}
 BLOCH = {40.0: 33.6}
 
 
+def _whole_scan(res: dict) -> int | None:
+    """The motion if it is the same at every stress run."""
+    motions = {r["motion"] for r in res["runs"]}
+    return motions.pop() if len(motions) == 1 else None
+
+
 def figure(results: dict) -> None:
     """results/fronts.png: the thresholds over R/h (gsh_pypde.plotting.plot_thresholds)
     with the continuation's stability limits of results/continuation.json."""
     stability = json.loads((RESULTS / "continuation.json").read_text())["table"]
     rows = []
     for key, res in results.items():
-        R = 0.0 if key == "flat" else float(key)
+        name = key.split()[0]
+        R = 0.0 if name == "flat" else float(name)
         rows.append(
             {
                 "R_over_h": R,
+                "orientation": res.get("orientation", "parallel"),
                 "sigma_d_lower": res["lower"]["value"],
                 "sigma_d_upper": res["upper"]["value"],
                 "sigma_scan": res["sigma_scan"],
                 "maxwell_kc": res["maxwell_kc"],
                 "maxwell_relaxed": MAXWELL_RELAXED.get(R),
+                "whole_scan": _whole_scan(res),
             }
         )
     fig = plot_thresholds(rows, stability=stability, bloch=BLOCH)
@@ -200,6 +212,7 @@ def main() -> None:
         help="radii whose depinning stresses are recomputed at finer settings",
     )
     ap.add_argument("--sigma-max", type=float, default=max(SCAN), help="end of the scan")
+    ap.add_argument("--orientation", default="parallel", choices=ORIENTATIONS)
     ap.add_argument("--append", action="store_true", help="add to results/fronts.json")
     ap.add_argument("--figure", action="store_true", help="only redraw results/fronts.png")
     args = ap.parse_args()
@@ -214,10 +227,13 @@ def main() -> None:
         figure(results)
         return
     for R in args.radii:
-        key = "flat" if R == 0 else f"{R:g}"
-        results[key] = thresholds(R, [s for s in SCAN if s <= args.sigma_max])
+        key = ("flat" if R == 0 else f"{R:g}") + (
+            "" if args.orientation == "parallel" else f" {args.orientation}"
+        )
+        scan = [s for s in SCAN if s <= args.sigma_max]
+        results[key] = thresholds(R, scan, orientation=args.orientation)
         if R in args.convergence:
-            results[key]["convergence"] = convergence(R, results[key])
+            results[key]["convergence"] = convergence(R, results[key], args.orientation)
         stored.write_text(json.dumps(results, indent=1, default=float))
         (RESULTS / "fronts.txt").write_text(table(results))
         print(table(results), flush=True)

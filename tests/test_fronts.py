@@ -88,6 +88,8 @@ def test_profile_refuses_bad_input():
         hexagon_profile(np.zeros((8, 4)), 1, 1.0)
     with pytest.raises(ValueError, match="reference"):
         hexagon_profile(np.zeros((8, 4)), 4, 0.0)
+    with pytest.raises(ValueError, match="orientation"):
+        hexagon_profile(np.zeros((8, 4)), 4, 1.0, "diagonal")
 
 
 def _scene(sigma: float, R: float = 40.0) -> GSHParameters:
@@ -96,8 +98,9 @@ def _scene(sigma: float, R: float = 40.0) -> GSHParameters:
         return GSHParameters.from_dimensionless(eta=0.328, R_over_h=R, sigma_e=sigma)
 
 
-def test_initial_strip_tiles_the_cell_states():
-    states = front_states(_scene(1.0))
+@pytest.mark.parametrize(("orientation", "mode"), [("parallel", (2, 0)), ("oblique", (-1, 1))])
+def test_initial_strip_tiles_the_cell_states(orientation, mode):
+    states = front_states(_scene(1.0), orientation=orientation)
     strip = front_strip(states, 8)
     nx = states.cell.shape[0]
     # the middle cells are the hexagon cell, the end cells the stripes (the tanh masks
@@ -105,11 +108,24 @@ def test_initial_strip_tiles_the_cell_states():
     U = float(np.ptp(states.hexagons))
     assert np.max(np.abs(strip.data[3 * nx : 4 * nx] - states.hexagons)) < 0.02 * U
     assert np.max(np.abs(strip.data[:nx] - states.stripes)) < 0.02 * U
-    # the stripes' (k_c, 0) mode carries the phase of the hexagons'
-    m = 2  # k_c on a cell of two wavelengths
-    cs = np.fft.rfft2(states.stripes)[m, 0]
-    ch = np.fft.rfft2(states.hexagons)[m, 0]
+    # the stripes are the mode of their orientation (k_c: two wavelengths per cell)
+    # and it carries the phase of that mode of the hexagons
+    coeffs = np.abs(np.fft.rfft2(states.stripes))
+    coeffs[0, 0] = 0.0  # the mean
+    assert np.unravel_index(np.argmax(coeffs), coeffs.shape) == (mode[0] % nx, mode[1])
+    cs = np.fft.rfft2(states.stripes)[mode]
+    ch = np.fft.rfft2(states.hexagons)[mode]
     assert abs(np.angle(cs / ch)) < 1e-9
+    # the tracker finds the two fronts at the masks' centres, two and six cells along
+    # (cell boundaries, mirror or rotation centres of both states): to 0.01 wavelengths,
+    # the jump of the mean across a front is all that breaks the symmetry
+    length = strip.grid.axes_bounds[0][1]
+    profile = hexagon_profile(strip.data, nx, states.reference, orientation)
+    found = front_positions(profile, length)
+    assert [sign for _, sign in found] == [1, -1]
+    lam = states.params.wavelength
+    assert abs(found[0][0] - 2 * length / 8) < 0.01 * lam
+    assert abs(found[1][0] - 6 * length / 8) < 0.01 * lam
     with pytest.raises(ValueError, match="cells"):
         front_strip(states, 2)
 

@@ -14,7 +14,7 @@ stability limits near 30 are both readable):
 * the hexagon-stripe Maxwell points (k_c, and with relaxed wavenumbers where given);
 * the depinning band of the fronts (:func:`gsh_pypde.workflows.fronts.depinning_stresses`):
   a bar from :math:`\Sigma_{d-}` to :math:`\Sigma_{d+}`, open (an arrow) where the
-  stripes never invaded up to the largest stress scanned.
+  stripes never invaded up to the largest stress scanned, one per front orientation.
 """
 
 from __future__ import annotations
@@ -63,10 +63,13 @@ def plot_thresholds(
     r"""Eq. 3, the stability limits, the Maxwell points and the depinning band over R/h.
 
     Args:
-        fronts: one dict per radius: ``R_over_h`` (0: the flat film), ``sigma_d_lower``
-            and ``sigma_d_upper`` (None: not found in the scan), ``sigma_scan`` (the
-            (lo, hi) of the stresses scanned), ``maxwell_kc`` and optionally
-            ``maxwell_relaxed``.
+        fronts: one dict per radius and front orientation: ``R_over_h`` (0: the flat
+            film), ``sigma_d_lower`` and ``sigma_d_upper`` (None: not found in the scan),
+            ``sigma_scan`` (the (lo, hi) of the stresses scanned), ``maxwell_kc`` and
+            optionally ``maxwell_relaxed``, ``orientation`` (``"parallel"``, the
+            default, or ``"oblique"``: drawn beside it in another colour) and
+            ``whole_scan`` (the motion, +1, 0 or -1, where it did not change over the
+            scan).
         stability: rows of :func:`~gsh_pypde.workflows.continuation.thresholds_table`
             (``R_over_h`` and the ``gsh_*`` thresholds; None where not reached).
         bloch: R/h -> the hexagons' Bloch stability limit over the whole zone.
@@ -121,6 +124,16 @@ def _stability(ax, rows, bloch: Mapping[float, float], flat_x: float) -> None:
         )
 
 
+#: colour of the depinning band and x offset (factor) of each front orientation
+_ORIENTATION_STYLE = {"parallel": ("tab:purple", 1.0), "oblique": ("tab:cyan", 1.13)}
+#: motion over a whole scan without a threshold: colour, label
+_WHOLE_SCAN = {
+    1: ("tab:blue", "hexagons invade (whole scan)"),
+    0: ("tab:purple", "fronts pinned (whole scan)"),
+    -1: ("tab:red", "stripes invade (whole scan)"),
+}
+
+
 def _fronts(ax, rows, flat_x: float) -> None:
     labelled = set()
 
@@ -131,35 +144,40 @@ def _fronts(ax, rows, flat_x: float) -> None:
         return name
 
     for r in rows:
-        x = _x(r["R_over_h"], flat_x)
+        orientation = r.get("orientation", "parallel")
+        colour, offset = _ORIENTATION_STYLE.get(orientation, ("tab:grey", 1.0))
+        x = _x(r["R_over_h"], flat_x) * offset
         lo_d, up_d = r.get("sigma_d_lower"), r.get("sigma_d_upper")
-        scan_hi = float(r["sigma_scan"][1])
-        if lo_d is not None:
+        scan_lo, scan_hi = (float(v) for v in r["sigma_scan"])
+        if lo_d is None and up_d is None and r.get("whole_scan") is not None:
+            c, name = _WHOLE_SCAN[int(r["whole_scan"])]
+            ax.plot([x, x], [scan_lo, scan_hi], color=c, lw=2, label=once(name))
+        if lo_d is not None or up_d is not None:
+            bottom = lo_d if lo_d is not None else scan_lo
             top = up_d if up_d is not None else scan_hi
+            band = f"fronts pinned ({orientation} stripes)"
             ax.plot(
                 [x, x],
-                [lo_d, top],
-                color="tab:purple",
+                [bottom, top],
+                color=colour,
                 lw=7,
                 alpha=0.45,
                 solid_capstyle="butt",
-                label=once("fronts pinned (depinning band)"),
+                label=once(band),
             )
-            ax.plot(
-                x,
-                lo_d,
-                "_",
-                color="tab:purple",
-                ms=14,
-                mew=2,
-                label=once(r"$\Sigma_{d-}$: hexagons invade below"),
-            )
+            if lo_d is not None:
+                ax.plot(
+                    x,
+                    lo_d,
+                    "_",
+                    color=colour,
+                    ms=14,
+                    mew=2,
+                    label=once(r"$\Sigma_{d-}$: hexagons invade below"),
+                )
             if up_d is None:
                 ax.annotate(
-                    "",
-                    (x, top * 1.6),
-                    (x, top),
-                    arrowprops={"arrowstyle": "->", "color": "tab:purple"},
+                    "", (x, top * 1.3), (x, top), arrowprops={"arrowstyle": "->", "color": colour}
                 )
             else:
                 ax.plot(
@@ -175,7 +193,7 @@ def _fronts(ax, rows, flat_x: float) -> None:
             ("maxwell_kc", "o", "Maxwell point (k_c)"),
             ("maxwell_relaxed", "s", "Maxwell point (relaxed wavenumbers)"),
         ):
-            if r.get(key) is not None:
+            if r.get(key) is not None and offset == 1.0:
                 ax.plot(
                     x,
                     r[key],

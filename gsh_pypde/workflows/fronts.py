@@ -10,30 +10,40 @@ Domain
     x (:func:`~.continuation.hexagon_cell`: :math:`L_c = 4\pi/k_c` = two wavelengths
     per cell) and one cell across, :math:`L_y = 4\pi/(\sqrt3 k_c)`, with the scene's
     constant coefficients on a flat metric (the planar model of the continuation).
-    The hexagons have one wave vector :math:`(k_c, 0)` along the strip; the stripes have
-    the same one, :math:`\cos k_c x` (crests along y). Both fit the same :math:`L_y`
-    (stripes with their wave vector along y would not: :math:`k_c L_y/2\pi = 2/\sqrt3`),
-    and they share the mode :math:`(k_c, 0)`. So the fronts run along y, *parallel to
-    the stripes*, and the hexagons meet them with a lattice row parallel to the front:
-    the front of the amplitude equations in which only the two oblique hexagon modes
-    switch off. Other orientations (stripes oblique to the front) are not measured
-    here.
+    The fronts run along y. The hexagons have one wave vector :math:`(k_c, 0)` along
+    the strip, normal to the fronts. Stripes fit the same :math:`L_y` only along a
+    lattice direction (with their wave vector along y they would not:
+    :math:`k_c L_y/2\pi = 2/\sqrt3`), which leaves two orientations
+    (``orientation``):
+
+    ``"parallel"`` (default)
+        stripes :math:`\cos k_c x`, crests along y, *parallel to the fronts*; they
+        share the hexagons' mode :math:`(k_c, 0)`, and across the front only the two
+        oblique hexagon modes switch off (the hexagon-roll front of the amplitude
+        equations).
+    ``"oblique"``
+        stripes along the lattice direction :math:`k_c(-1/2, \sqrt3/2)`, crests at 30
+        degrees to the fronts; across the front the mode :math:`(k_c, 0)` and the other
+        oblique one switch off.
 
 States
     Hexagons and stripes are the Newton-solved steady states on the minimal cell
     (:func:`front_states`, the starts of ``continue``), tiled along x. The stripes are
-    shifted so that their :math:`(k_c, 0)` mode has the phase of the hexagons'. Smooth
+    shifted along x so that their mode has the phase of the hexagons' one. Smooth
     masks (:math:`\tanh`, width one wavelength) put hexagons on the middle
-    ``hexagon_fraction`` of the strip and stripes on the rest: two fronts, mirror images
-    of each other about the middle of the strip (the dynamics keeps that symmetry).
+    ``hexagon_fraction`` of the strip and stripes on the rest: two fronts, images of
+    each other under the mirror x -> -x about the middle of the strip (parallel) or the
+    rotation by 180 degrees about it (oblique), which the dynamics keeps.
 
 Order parameter (:func:`hexagon_profile`)
-    Stripes :math:`\cos k_c x` do not depend on y; hexagons do. The local hexagon
-    amplitude is the rms of :math:`u - \langle u\rangle_y` over y, averaged over one
-    cell length along x (which removes the lattice's modulation exactly in the bulk),
-    divided by the same quantity of the hexagon cell: 1 in the hexagons, 0 in the
-    stripes. A front is where it crosses one half (:func:`front_positions`, linear
-    interpolation between grid points).
+    A signal only the hexagons carry: parallel stripes do not depend on y, so the rms
+    of :math:`u - \langle u\rangle_y` over y; oblique stripes have no
+    :math:`(k_c, 0)` mode, so the demodulated amplitude of that mode of
+    :math:`\langle u\rangle_y`. Averaged over one cell length along x (which removes
+    the lattice's modulation exactly in the bulk) and divided by the same quantity of
+    the hexagon cell, it is 1 in the hexagons and 0 in the stripes. A front is where it
+    crosses one half (:func:`front_positions`, linear interpolation between grid
+    points).
 
 Velocity (:func:`front_velocity`)
     The length of the hexagon domain :math:`W(t)` (the sum of the intervals between an
@@ -72,12 +82,13 @@ from ..grids.bases import basis_for_grid
 from ..parameters import GSHParameters
 from ..pde import GSHPDE
 from ..solvers.steady import ParameterFamily, SteadyProblem
-from ..tools.validation import check_int, check_positive, check_range
+from ..tools.validation import check_choice, check_int, check_positive, check_range
 from .continuation import DEFAULT_PPW, _polished_start, hexagon_cell, pattern_guess
 from .simulate import SolverOptions, evolve
 
 __all__ = [
     "DEFAULT_CELLS",
+    "ORIENTATIONS",
     "PIN_FRACTION",
     "FrontRun",
     "FrontStates",
@@ -100,6 +111,11 @@ DEFAULT_CELLS = 16
 PIN_FRACTION = 0.25
 #: the order parameter's level that defines a front
 LEVEL = 0.5
+#: stripe orientations (module docstring): crests along y, parallel to the fronts, or
+#: along the lattice direction at 60 degrees to them
+ORIENTATIONS = ("parallel", "oblique")
+#: the stripes' mode (m_x, m_y) on the minimal cell for each orientation
+_STRIPE_MODE = {"parallel": (2, 0), "oblique": (-1, 1)}
 
 
 # ---------------------------------------------------------------------- states
@@ -107,9 +123,10 @@ LEVEL = 0.5
 class FrontStates:
     """The two halves of a front: steady hexagons and stripes on the minimal cell.
 
-    ``hexagons`` and ``stripes`` are grid values on ``cell``; the stripes are shifted so
-    that their :math:`(k_c, 0)` mode has the phase of the hexagons'. ``energy`` holds
-    each state's free-energy density (the lower one is the Maxwell-favoured one).
+    ``hexagons`` and ``stripes`` are grid values on ``cell``; the stripes (of
+    ``orientation``, :data:`ORIENTATIONS`) are shifted so that their mode has the phase
+    of the hexagons' one. ``energy`` holds each state's free-energy density (the lower
+    one is the Maxwell-favoured one).
     """
 
     params: GSHParameters
@@ -117,24 +134,37 @@ class FrontStates:
     hexagons: np.ndarray
     stripes: np.ndarray
     energy: dict[str, float]
+    orientation: str = "parallel"
 
     @property
     def reference(self) -> float:
         """The hexagon cell's order parameter before normalisation."""
-        return float(np.mean(_y_rms(self.hexagons)))
+        raw = _cell_average(
+            _signal(self.hexagons, self.cell.shape[0], self.orientation), self.cell.shape[0]
+        )
+        return float(np.mean(np.abs(raw)))
 
 
-def front_states(params: GSHParameters, *, ppw: float = DEFAULT_PPW) -> FrontStates:
+def front_states(
+    params: GSHParameters, *, ppw: float = DEFAULT_PPW, orientation: str = "parallel"
+) -> FrontStates:
     """Newton-solved hexagons and stripes on the minimal k_c cell at the scene's stress
-    (the starts of ``continue``; a start that Newton does not reach is relaxed in time
-    first). ValueError if a state falls onto the flat film (below its existence)."""
+    (the starts of ``continue``, the stripes turned to ``orientation``; a start that
+    Newton does not reach is relaxed in time first). ValueError if a state falls onto
+    the flat film (below its existence)."""
     check_range("ppw", ppw, lo=4.0, lo_open=False)
+    check_choice("orientation", orientation, ORIENTATIONS)
     sigma = 0.0 if params.sigma_e is None else float(params.sigma_e)
     cell = hexagon_cell(params, ppw=ppw)
     problem = SteadyProblem(basis_for_grid(cell), ParameterFamily.sigma_e(params))
     values, energy = {}, {}
     for kind in ("hexagons", "stripes"):
-        y = _polished_start(problem, cell, pattern_guess(kind, cell, params), sigma)
+        guess = pattern_guess(kind, cell, params)
+        if kind == "stripes" and orientation == "oblique":  # the lattice direction at 60 deg
+            x, y = cell.cell_coords[..., 0], cell.cell_coords[..., 1]
+            phase = params.k_c * (-0.5 * x + 0.5 * math.sqrt(3.0) * y)
+            guess = float(np.max(guess)) * np.cos(phase)
+        y = _polished_start(problem, cell, guess, sigma)
         info = problem.describe(y, sigma)
         if info["U"] < 1e-3 * params.wavelength:
             raise ValueError(
@@ -143,17 +173,18 @@ def front_states(params: GSHParameters, *, ppw: float = DEFAULT_PPW) -> FrontSta
             )
         values[kind] = problem.basis.backward(problem.space.unpack(y))
         energy[kind] = info["energy_density"]
-    stripes = _aligned(cell, values["stripes"], values["hexagons"], params.k_c)
-    return FrontStates(params, cell, values["hexagons"], stripes, energy)
+    mode = _STRIPE_MODE[orientation]
+    stripes = _aligned(cell, values["stripes"], values["hexagons"], mode)
+    return FrontStates(params, cell, values["hexagons"], stripes, energy, orientation)
 
 
-def _aligned(cell, stripes: np.ndarray, hexagons: np.ndarray, k: float) -> np.ndarray:
-    """``stripes`` shifted along x (spectrally) so that their (k_c, 0) mode has the phase
-    of that mode of ``hexagons``."""
+def _aligned(cell, stripes: np.ndarray, hexagons: np.ndarray, mode: tuple[int, int]):
+    """``stripes`` shifted along x (spectrally) so that their mode ``(m_x, m_y)`` of the
+    cell has the phase of that mode of ``hexagons``."""
     Lx = cell.axes_bounds[0][1] - cell.axes_bounds[0][0]
-    m = int(round(k * Lx / (2.0 * math.pi)))
+    k = 2.0 * math.pi * mode[0] / Lx
     cs, ch = np.fft.rfft2(stripes), np.fft.rfft2(hexagons)
-    shift = (np.angle(cs[m, 0]) - np.angle(ch[m, 0])) / k  # c e^{-ik d}: shift by d
+    shift = (np.angle(cs[mode]) - np.angle(ch[mode])) / k  # c e^{-ik d}: shift by d
     kx = 2.0 * math.pi * np.fft.fftfreq(stripes.shape[0], Lx / stripes.shape[0])
     return np.fft.irfft2(cs * np.exp(-1j * kx * shift)[:, None], s=stripes.shape)
 
@@ -188,16 +219,25 @@ def front_strip(
 
 
 # ---------------------------------------------------------------------- order parameter
-def _y_rms(values: np.ndarray) -> np.ndarray:
-    """The rms over y of u - <u>_y at every x sample."""
-    dev = values - values.mean(axis=1, keepdims=True)
-    return np.sqrt(np.mean(dev * dev, axis=1))
+def _signal(values: np.ndarray, cell_points: int, orientation: str) -> np.ndarray:
+    """What only the hexagons carry, at every x sample: for stripes parallel to the
+    fronts the rms over y of u - <u>_y; for oblique stripes the (k_c, 0) mode of
+    <u>_y, demodulated (times e^{-i k_c x}, two wavelengths per cell)."""
+    values = np.asarray(values, dtype=float)
+    if orientation == "parallel":
+        dev = values - values.mean(axis=1, keepdims=True)
+        return np.sqrt(np.mean(dev * dev, axis=1))
+    x = (np.arange(values.shape[0]) + 0.5) / cell_points  # in cells
+    return 2.0 * values.mean(axis=1) * np.exp(-4j * math.pi * x)
 
 
-def hexagon_profile(values: np.ndarray, cell_points: int, reference: float) -> np.ndarray:
-    """The local hexagon amplitude along x (module docstring): the rms over y of the
-    y-dependent part, averaged over ``cell_points`` samples along x (one cell, with
-    half weights at the two ends: centred on each sample), over ``reference``.
+def hexagon_profile(
+    values: np.ndarray, cell_points: int, reference: float, orientation: str = "parallel"
+) -> np.ndarray:
+    """The local hexagon amplitude along x (module docstring): the hexagons' own signal
+    (:func:`_signal`) averaged over ``cell_points`` samples along x (one cell, with
+    half weights at the two ends: centred on each sample), its modulus over
+    ``reference``.
 
     The average is linear in the field's envelope: a front whose envelope is
     antisymmetric about a symmetry point of the lattice crosses one half exactly
@@ -205,8 +245,14 @@ def hexagon_profile(values: np.ndarray, cell_points: int, reference: float) -> n
     quarter cell off)."""
     check_int("cell_points", cell_points, minimum=2)
     check_positive("reference", reference)
-    rms = _y_rms(np.asarray(values, dtype=float))
-    n = rms.size
+    check_choice("orientation", orientation, ORIENTATIONS)
+    signal = _signal(values, cell_points, orientation)
+    return np.abs(_cell_average(signal, cell_points)) / reference
+
+
+def _cell_average(signal: np.ndarray, cell_points: int) -> np.ndarray:
+    """Periodic moving average over one cell, centred on each sample."""
+    n = signal.size
     weights = np.zeros(n)
     half = cell_points // 2
     idx = np.arange(-half, half + 1) % n
@@ -214,7 +260,7 @@ def hexagon_profile(values: np.ndarray, cell_points: int, reference: float) -> n
     if cell_points % 2 == 0:
         w[0] = w[-1] = 0.5
     np.add.at(weights, idx, w / w.sum())
-    return np.fft.irfft(np.fft.rfft(rms) * np.fft.rfft(weights), n=n) / reference
+    return np.fft.ifft(np.fft.fft(signal) * np.fft.fft(weights))
 
 
 def front_positions(
@@ -256,16 +302,18 @@ class _FrontTracker(TrackerBase):
 
     name = "gsh_fronts"
 
-    def __init__(self, cell_points: int, reference: float, cell_length: float, interrupts):
+    def __init__(self, states: FrontStates, interrupts):
         super().__init__(interrupts=interrupts)
-        self.cell_points, self.reference, self.cell_length = cell_points, reference, cell_length
+        self.cell_points, self.reference = states.cell.shape[0], states.reference
+        self.orientation = states.orientation
+        self.cell_length = states.cell.axes_bounds[0][1] - states.cell.axes_bounds[0][0]
         self.t: list[float] = []
         self.W: list[float] = []
         self.n_fronts: list[int] = []
 
     def handle(self, field: Any, t: float) -> None:
         length = field.grid.axes_bounds[0][1] - field.grid.axes_bounds[0][0]
-        profile = hexagon_profile(field.data, self.cell_points, self.reference)
+        profile = hexagon_profile(field.data, self.cell_points, self.reference, self.orientation)
         W = hexagon_length(profile, length)
         self.t.append(float(t))
         self.W.append(W)
@@ -349,6 +397,7 @@ def run_front(
     t_max: float | None = None,
     transient: float | None = None,
     interval: float | None = None,
+    orientation: str = "parallel",
     options: SolverOptions = SolverOptions(),  # noqa: B008  (frozen, immutable)
 ) -> FrontRun:
     """Evolve the two-front strip (:func:`front_strip`) at ``sigma_e`` and fit the front
@@ -367,10 +416,9 @@ def run_front(
         else check_range("transient", transient, lo=0.0, hi=t_max, lo_open=False)
     )
     interval = INTERVAL * scale if interval is None else check_positive("interval", interval)
-    states = front_states(at, ppw=ppw)
+    states = front_states(at, ppw=ppw, orientation=orientation)
     state = front_strip(states, cells)
-    Lc = states.cell.axes_bounds[0][1] - states.cell.axes_bounds[0][0]
-    tracker = _FrontTracker(states.cell.shape[0], states.reference, Lc, interval)
+    tracker = _FrontTracker(states, interval)
     evo = evolve(GSHPDE(at), state, (0.0, t_max), options, trackers=[tracker])
     t, W = np.array(tracker.t), np.array(tracker.W)
     v, motion, res = _fit(t, W, transient, at.wavelength)
@@ -386,7 +434,13 @@ def run_front(
         n_fronts=np.array(tracker.n_fronts),
         wall_time=time.perf_counter() - t0,
         steps=evo.solver.get("steps"),
-        settings={"cells": cells, "ppw": ppw, "t_max": t_max, "transient": transient},
+        settings={
+            "cells": cells,
+            "ppw": ppw,
+            "t_max": t_max,
+            "transient": transient,
+            "orientation": orientation,
+        },
     )
     _logger.info(
         "Sigma_e = %g: v = %.4g h/t (%s), %d records to t = %.4g, %.3g s",
