@@ -198,6 +198,14 @@ def test_depinning_stresses_bisect(monkeypatch):
     assert none["upper"]["value"] is None
     # the note names the largest stress run, not the last one bisected (near 1.3)
     assert none["upper"]["note"] == "no stripe invasion in the scan (up to 2)"
+    # a jump from +1 to -1: both edges share one bracket, bisected once
+    calls.clear()
+    monkeypatch.setattr(
+        fronts_module, "run_front", lambda p, s, **kw: calls.append(s) or _fake_run(s, 1.3, 1.3)
+    )
+    jump = depinning_stresses(_scene(1.0), [0.5, 1.0, 2.0], tol=1e-3)
+    assert jump["lower"]["bracket"] == jump["upper"]["bracket"]
+    assert len(calls) == len(set(calls)) == 3 + 10
 
 
 def test_public_names():

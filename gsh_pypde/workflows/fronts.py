@@ -24,7 +24,12 @@ Domain
     ``"oblique"``
         stripes along the lattice direction :math:`k_c(-1/2, \sqrt3/2)`, crests at 30
         degrees to the fronts; across the front the mode :math:`(k_c, 0)` and the other
-        oblique one switch off.
+        oblique one switch off. At R/h = 40 this front does not stay a front: at
+        Sigma_e = 2 the hexagon modes spread over the whole strip with a slowly
+        decaying amplitude (a mixed state, the energy falling), and the "velocity"
+        changes sign at 2.14, above the Maxwell point, where hexagons should already
+        retreat (measured). Its W follows that spreading, not a translation: use it
+        to study the mixed state, not for depinning stresses.
 
 States
     Hexagons and stripes are the Newton-solved steady states on the minimal cell
@@ -498,6 +503,7 @@ def depinning_stresses(
     check_positive("tol", tol)
     check_int("max_bisections", max_bisections, minimum=0)
     runs = sorted(front_velocity(params, sigma_values, **kwargs), key=lambda r: r.sigma_e)
+    done = {r.sigma_e: r for r in runs}  # both edges may share a bracket: run each once
     out: dict[str, Any] = {}
     for side in ("lower", "upper"):
         edge = _edge(runs, side)
@@ -508,8 +514,11 @@ def depinning_stresses(
         for _ in range(max_bisections):
             if b.sigma_e - a.sigma_e < tol:
                 break
-            mid = run_front(params, 0.5 * (a.sigma_e + b.sigma_e), **kwargs)
-            runs.append(mid)
+            sigma = 0.5 * (a.sigma_e + b.sigma_e)
+            if sigma not in done:
+                done[sigma] = run_front(params, sigma, **kwargs)
+                runs.append(done[sigma])
+            mid = done[sigma]
             below = mid.motion > 0 if side == "lower" else mid.motion >= 0
             a, b = (mid, b) if below else (a, mid)
         out[side] = {
