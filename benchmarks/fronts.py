@@ -33,6 +33,7 @@ import os
 import time
 import warnings
 from pathlib import Path
+from types import SimpleNamespace
 
 for _var in ("OMP_NUM_THREADS", "NUMBA_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
@@ -46,6 +47,7 @@ from gsh_pypde.workflows.fronts import (  # noqa: E402
     DEFAULT_CELLS,
     ORIENTATIONS,
     T_MAX,
+    _no_edge,
     depinning_stresses,
     front_states,
 )
@@ -145,7 +147,11 @@ def table(results: dict) -> str:
             (a, b), (ma, mb) = ch["bracket"], ch["motion"]
             lines.append(f"  motion {ma:+d} -> {mb:+d} between Sigma_e {a:.4f} and {b:.4f}")
         lines.append("  Sigma_e    v [h / time]   motion  E_S - E_H        wall s")
+        seen = set()
         for r in res["runs"]:
+            if r["sigma_e"] in seen:  # the same stress run twice (deterministic): once
+                continue
+            seen.add(r["sigma_e"])
             gap = r["energy_stripes"] - r["energy_hexagons"]
             lines.append(
                 f"  {r['sigma_e']:8.4f}  {r['velocity']:+.4e}   {r['motion']:+d}     "
@@ -195,6 +201,7 @@ def figure(results: dict) -> None:
                 "maxwell_kc": res["maxwell_kc"],
                 "maxwell_relaxed": MAXWELL_RELAXED.get(R),
                 "whole_scan": _whole_scan(res),
+                "motions": [(r["sigma_e"], r["motion"]) for r in res["runs"]],
             }
         )
     fig = plot_thresholds(rows, stability=stability, bloch=BLOCH)
@@ -214,7 +221,7 @@ def main() -> None:
     ap.add_argument("--sigma-max", type=float, default=max(SCAN), help="end of the scan")
     ap.add_argument("--orientation", default="parallel", choices=ORIENTATIONS)
     ap.add_argument("--append", action="store_true", help="add to results/fronts.json")
-    ap.add_argument("--figure", action="store_true", help="only redraw results/fronts.png")
+    ap.add_argument("--figure", action="store_true", help="only rewrite fronts.txt and fronts.png")
     args = ap.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
     for name in ("gsh_pypde.workflows.continuation", "gsh_pypde.solvers", "pde"):
@@ -224,6 +231,13 @@ def main() -> None:
     keep = (args.append or args.figure) and stored.exists()
     results: dict = json.loads(stored.read_text()) if keep else {}
     if args.figure:
+        for res in results.values():  # the notes of missing thresholds, as the module words them
+            runs = [SimpleNamespace(**r) for r in res["runs"]]
+            for side in ("lower", "upper"):
+                if res[side]["value"] is None:
+                    res[side]["note"] = _no_edge(runs, side)
+        stored.write_text(json.dumps(results, indent=1, default=float))
+        (RESULTS / "fronts.txt").write_text(table(results))
         figure(results)
         return
     for R in args.radii:

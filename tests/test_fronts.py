@@ -198,6 +198,16 @@ def test_depinning_stresses_bisect(monkeypatch):
     assert none["upper"]["value"] is None
     # the note names the largest stress run, not the last one bisected (near 1.3)
     assert none["upper"]["note"] == "no stripe invasion in the scan (up to 2)"
+    # stripes invading from the first stress on, pinned further up (no edge either side)
+    monkeypatch.setattr(
+        fronts_module,
+        "run_front",
+        lambda p, s, **kw: _fake_run(s, -1.0, 0.0) if s < 3 else _fake_run(s, -1.0, 1e9),
+    )
+    late = depinning_stresses(_scene(1.0), [0.5, 1.0, 4.0], tol=1e-3)
+    assert late["upper"]["value"] is None and late["lower"]["value"] is None
+    assert late["upper"]["note"] == "stripes invade already at the smallest stress scanned (0.5)"
+    assert late["lower"]["note"] == "no hexagon invasion in the scan (from 0.5)"
     # a jump from +1 to -1: both edges share one bracket, bisected once
     calls.clear()
     monkeypatch.setattr(

@@ -69,7 +69,8 @@ def plot_thresholds(
             optionally ``maxwell_relaxed``, ``orientation`` (``"parallel"``, the
             default, or ``"oblique"``: drawn beside it in another colour) and
             ``whole_scan`` (the motion, +1, 0 or -1, where it did not change over the
-            scan).
+            scan) and ``motions`` (pairs of stress and motion, one per run: small
+            markers beside the band).
         stability: rows of :func:`~gsh_pypde.workflows.continuation.thresholds_table`
             (``R_over_h`` and the ``gsh_*`` thresholds; None where not reached).
         bloch: R/h -> the hexagons' Bloch stability limit over the whole zone.
@@ -189,6 +190,7 @@ def _fronts(ax, rows, flat_x: float) -> None:
                     mew=2,
                     label=once(r"$\Sigma_{d+}$: stripes invade above"),
                 )
+        _runs(ax, r.get("motions", ()), x / 1.09, once)
         for key, marker, name in (
             ("maxwell_kc", "o", "Maxwell point (k_c)"),
             ("maxwell_relaxed", "s", "Maxwell point (relaxed wavenumbers)"),
@@ -204,3 +206,13 @@ def _fronts(ax, rows, flat_x: float) -> None:
                     ls="none",
                     label=once(name),
                 )
+
+
+def _runs(ax, motions, x: float, once) -> None:
+    """Small markers at the stresses run, coloured by the motion seen there."""
+    for motion in (1, 0, -1):
+        ys = [float(s) for s, m in motions if int(m) == motion]
+        if ys:
+            colour, name = _WHOLE_SCAN[motion]
+            name = "run: " + name.replace(" (whole scan)", "")
+            ax.plot([x] * len(ys), ys, ".", color=colour, ms=3, ls="none", label=once(name))

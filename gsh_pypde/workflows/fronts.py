@@ -536,12 +536,15 @@ def depinning_stresses(
     return out
 
 
-def _no_edge(runs: list[FrontRun], side: str) -> str:
-    lo, hi = min(r.sigma_e for r in runs), max(r.sigma_e for r in runs)
+def _no_edge(runs, side: str) -> str:
+    """Why a scan holds no change of the motion on ``side`` (any objects with
+    ``sigma_e`` and ``motion``)."""
+    ordered = sorted(runs, key=lambda r: r.sigma_e)
+    lo, hi = ordered[0].sigma_e, ordered[-1].sigma_e
     if side == "lower":
-        if all(r.motion > 0 for r in runs):
-            return f"hexagons invade at every stress scanned (up to {hi:g})"
+        if ordered[-1].motion > 0:
+            return f"hexagons invade up to the largest stress scanned ({hi:g})"
         return f"no hexagon invasion in the scan (from {lo:g})"
-    if all(r.motion < 0 for r in runs):
-        return f"stripes invade at every stress scanned (from {lo:g})"
+    if ordered[0].motion < 0:
+        return f"stripes invade already at the smallest stress scanned ({lo:g})"
     return f"no stripe invasion in the scan (up to {hi:g})"
