@@ -17,9 +17,10 @@ Writes ``results/fronts.txt`` (the table), ``results/fronts.json`` (everything,
 including v(Sigma_e)) and ``results/fronts.png`` (``gsh_pypde.plotting.plot_thresholds``
 with the stability limits of ``results/continuation.json``; ``--figure`` redraws it).
 
-Run (R/h = 40 alone about 5 minutes on the shared machine)::
+Run (R/h = 40 alone, with its convergence runs, about 8 minutes on the shared machine)::
 
-    python benchmarks/fronts.py                    # R/h 40, 100, 20 and flat
+    python benchmarks/fronts.py --radii 40 200 100   # as stored (about 25 minutes)
+    python benchmarks/fronts.py --radii 20 0 --append --sigma-max 10 --convergence
     python benchmarks/fronts.py --radii 40         # one radius with the convergence runs
     python benchmarks/fronts.py --radii 20 --append --sigma-max 6  # add a radius
 """
@@ -53,7 +54,7 @@ from gsh_pypde.workflows.fronts import (  # noqa: E402
 )
 
 RESULTS = Path(__file__).resolve().parent / "results"
-RADII = (40.0, 100.0, 20.0, 0.0)
+RADII = (40.0, 200.0, 100.0, 20.0, 0.0)
 #: the scan of Sigma_e (the bisection refines the brackets it finds)
 SCAN = (0.05, 0.1, 0.15, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0, 3.0, 4.0, 6.0, 10.0, 16.0, 24.0)
 
