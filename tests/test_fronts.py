@@ -92,6 +92,22 @@ def test_profile_refuses_bad_input():
         hexagon_profile(np.zeros((8, 4)), 4, 1.0, "diagonal")
 
 
+def test_runs_refuse_bad_input_before_computing():
+    params = _scene(1.0)
+    with pytest.raises(ValueError, match="t_max"):
+        run_front(params, 1.0, t_max=-1.0)
+    with pytest.raises(ValueError, match="transient"):
+        run_front(params, 1.0, t_max=100.0, transient=200.0)
+    with pytest.raises(ValueError, match="sigma_values"):
+        fronts_module.front_velocity(params, [])
+    with pytest.raises(ValueError, match="sigma_e"):
+        fronts_module.front_velocity(params, [-2.0])
+    with pytest.raises(ValueError, match="orientation"):
+        front_states(params, orientation="diagonal")
+    with pytest.raises(ValueError, match="ppw"):
+        front_states(params, ppw=2.0)
+
+
 def _scene(sigma: float, R: float = 40.0) -> GSHParameters:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
