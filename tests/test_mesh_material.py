@@ -155,6 +155,7 @@ def test_the_energy_is_an_exact_lyapunov_function_with_local_coefficients(surfac
     assert dF == pytest.approx(-basis.inner(rate, rate), rel=1e-8)
 
 
+@pytest.mark.slow  # 80 s under load; the exact Lyapunov identity above is the fast check
 def test_energy_never_rises_in_a_material_run_on_a_prolate_spheroid(tmp_path):
     """A prolate spheroid whose poles (radius 20 h) and equator (radii 30 h and 67.5 h)
     have different local coefficients, from noise into the nonlinear regime (measured:
