@@ -15,6 +15,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
+from matplotlib.ticker import NullFormatter
 
 from ..constants import C1_DEFAULT
 from ..morphology.boundaries import formation_boundaries
@@ -23,11 +24,11 @@ from .style import PHASE_COLOURS
 
 __all__ = ["BOUNDARY_STYLES", "plot_formation_diagram"]
 
-#: Colour and label of each boundary drawn (keys of ``BOUNDARIES``).
+#: Colour, line style and label of each boundary drawn (keys of ``BOUNDARIES``).
 BOUNDARY_STYLES = {
-    "onset": ("0.35", "pattern from noise (onset)"),
-    "hexagons_end": (PHASE_COLOURS["hexagonal"], "hexagons from noise end"),
-    "labyrinths_from": (PHASE_COLOURS["labyrinth"], "labyrinths only from"),
+    "onset": ("0.35", "-", "pattern from noise (onset)"),
+    "labyrinths_from": (PHASE_COLOURS["labyrinth"], "-", "labyrinths only from"),
+    "hexagons_end": (PHASE_COLOURS["hexagonal"], "--", "hexagons from noise end"),
 }
 
 #: Spacing factor along R/h between the replicates of one scene (log axis).
@@ -66,17 +67,47 @@ def _draw_points(ax: Any, rows: Sequence[Any]) -> None:
         seen.add(lab)
 
 
-def _draw_boundaries(ax: Any, bounds: Sequence[dict[str, Any]], n_rep: int) -> None:
-    for name, (colour, text) in BOUNDARY_STYLES.items():
+def _draw_boundaries(ax: Any, rows: Sequence[Any], n_rep: int) -> None:
+    """Per boundary: the band of every seed's bracket (bar), the median of the seeds'
+    midpoints (line), and an arrow at the top where every seed's boundary lies above
+    the scanned stresses."""
+    bounds = formation_boundaries(rows)
+    top = max(float(_get(r, "sigma_e")) for r in rows)
+    for name, (colour, ls, text) in BOUNDARY_STYLES.items():
         sel = [b for b in bounds if b["boundary"] == name and np.isfinite(b["median"])]
-        if not sel:
-            continue
-        R = np.array([b["R_over_h"] for b in sel], dtype=float)
-        ax.vlines(
-            R, [b["low"] for b in sel], [b["high"] for b in sel], colors=colour, lw=7, alpha=0.3
-        )
         spread = f", band over {n_rep} seeds" if n_rep > 1 else ", bracketing points"
-        ax.plot(R, [b["median"] for b in sel], "-D", ms=5, color=colour, lw=2, label=text + spread)
+        if sel:
+            R = np.array([b["R_over_h"] for b in sel], dtype=float)
+            lows, highs = [b["low"] for b in sel], [b["high"] for b in sel]
+            ax.vlines(R, lows, highs, colors=colour, lw=7, alpha=0.3)
+            ax.plot(
+                R,
+                [b["median"] for b in sel],
+                ls,
+                marker="D",
+                ms=5,
+                color=colour,
+                lw=2,
+                label=text + spread,
+            )
+        above = [
+            b["R_over_h"]
+            for b in bounds
+            if b["boundary"] == name
+            and not np.isfinite(b["median"])
+            and any(hi is None for _, hi in b["brackets"])
+        ]
+        if above and name != "onset":
+            ax.plot(
+                above,
+                [top] * len(above),
+                "^",
+                ms=9,
+                mfc="white",
+                mec=colour,
+                mew=2,
+                label=f"{text}: above {top:g}",
+            )
 
 
 def plot_formation_diagram(
@@ -114,8 +145,11 @@ def plot_formation_diagram(
     )
     ax = fig.axes[0] if ax is None else ax
     n_rep = 1 + max((_get(r, "replicate") or 0) for r in rows)
-    _draw_boundaries(ax, formation_boundaries(rows), n_rep)
+    _draw_boundaries(ax, rows, n_rep)
     _draw_points(ax, rows)
+    radii = sorted(set(R.tolist()))  # the scanned radii as the ticks
+    ax.set_xticks(radii, [f"{x:g}" for x in radii])
+    ax.xaxis.set_minor_formatter(NullFormatter())
     for k, (name, (Rt, st)) in enumerate((thresholds or {}).items()):
         ax.plot(Rt, st, "--", marker="s", ms=4, color=f"C{(k + 4) % 10}", lw=1.4, label=name)
     ax.set_ylim(min(ax.get_ylim()[0], float(s.min()) - 0.05 * top), top)
