@@ -100,7 +100,7 @@ def _draw_boundaries(ax: Any, rows: Sequence[Any], n_rep: int) -> None:
         if above and name != "onset":
             ax.plot(
                 above,
-                [top] * len(above),
+                [1.05 * top] * len(above),
                 "^",
                 ms=9,
                 mfc="white",
