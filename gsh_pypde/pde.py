@@ -147,6 +147,7 @@ from pde.backends import get_backend
 from pde.fields import ScalarField
 from pde.grids.boundaries import set_default_bc
 from pde.pdes.base import SDEBase, expr_prod
+from pde.solvers.base import SolverBase
 
 from . import _pointwise, density
 from .grids.bases import SpectralBasis, basis_for_grid, parse_dealias
@@ -476,8 +477,15 @@ class GSHPDE(SDEBase):
     def solve(self, state: Any, t_range: Any, dt: float | None = None, *args, **kwargs):
         """py-pde's :meth:`~pde.pdes.base.PDEBase.solve`, with ``t_range`` checked first
         (finite, ending after it starts: a reversed or NaN range ran no step and returned
-        the initial state as if solved)."""
-        check_time_range(t_range)
+        the initial state as if solved). A solver that takes the run's end
+        (``final_time``, the spectral solver) is told it: on meshes tracker times then
+        do not shorten steps (:attr:`SpectralETDSolver.exact_times
+        <gsh_pypde.solvers.SpectralETDSolver.exact_times>`)."""
+        t_end = check_time_range(t_range)[1]
+        solver = kwargs.get("solver")
+        cls = SolverBase._subclasses.get(solver) if isinstance(solver, str) else solver
+        if getattr(cls, "takes_final_time", False):
+            kwargs.setdefault("final_time", t_end)
         return super().solve(state, t_range, dt, *args, **kwargs)
 
     def linear_growth_rate(

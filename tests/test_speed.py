@@ -159,7 +159,7 @@ def test_tracker_times_do_not_shorten_steps(rng):
     results = {}
     for final in (None, 200.0):
         solver = SpectralETDSolver(GSHPDE(params), tolerance=1e-5)
-        solver.final_time = final
+        solver.final_time, solver.exact_times = final, final is None
         tracker = pde.trackers.DataTracker(lambda s: float(s.data.max()), interrupts=7.0)
         ctrl = pde.Controller(solver, t_range=200.0, tracker=tracker)
         out = ctrl.run(state.copy())

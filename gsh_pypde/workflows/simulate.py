@@ -205,7 +205,7 @@ def evolve(
         trackers.append(steady)
     dt = options.dt
     if not exact_times:  # tracker times need not shorten steps
-        solver.final_time = float(t_range[1])
+        solver.final_time, solver.exact_times = float(t_range[1]), False
     if monitor is not None:
         solver.stop_check = monitor.check
     if resume and dt is None:  # adaptive steps continue where they stopped

@@ -1,0 +1,80 @@
+"""No speed traps on meshes: trackers do not change the steps (each new step size is a
+sparse factorisation), a factorisation serves every step of its size, and the cost
+estimate of a run follows its pace. Counts, not timings: no test here measures time."""
+
+from __future__ import annotations
+
+import numpy as np
+import pde
+import pytest
+
+from gsh_pypde import GSHParameters
+from gsh_pypde.grids import mesh as gm
+from gsh_pypde.pde import GSHPDE
+from gsh_pypde.solvers import SpectralETDSolver
+
+COEF = {"gamma0": -0.08, "a": 0.015, "c": 0.0095, "nu": 0.5, "b": 0.0}
+
+
+@pytest.fixture(scope="module")
+def scene():
+    """A sphere of radius 6 with 642 vertices (mean edge 0.9, 10 vertices per
+    wavelength 9.07) and a small random start."""
+    grid = gm.icosphere(6.0, frequency=8)
+    eq = GSHPDE(GSHParameters.from_coefficients(**COEF))
+    return eq, pde.ScalarField(grid, grid.random_normal(0.1, 3))
+
+
+def _solve(eq, u0, tracker, **kwargs):
+    out, info = eq.solve(
+        u0.copy(), t_range=40.0, solver="spectral_etd", tracker=tracker, ret_info=True, **kwargs
+    )
+    return out.data, info["solver"]
+
+
+def test_trackers_take_the_steps_of_a_run_without_them(scene):
+    """py-pde's default trackers (progress and consistency, every second of wall time)
+    and a tracker every 0.37 time units take the steps and factorisations of the run
+    with ``tracker=None``, and so give its result (the same arithmetic: round-off,
+    1e-12). Landing on every tracker time (``exact_times=True``, what the solver did on
+    meshes before) shortens steps and factorises each shortened size: more steps and
+    more factorisations, which is what this test guards against."""
+    eq, u0 = scene
+    ref, info_ref = _solve(eq, u0, None)
+    calls = []
+    every = pde.trackers.CallbackTracker(lambda s, t: calls.append(t), interrupts=0.37)
+    for tracker in ("auto", every):
+        data, info = _solve(eq, u0, tracker)
+        assert info["steps"] == info_ref["steps"]
+        assert info["factorizations"] == info_ref["factorizations"]
+        np.testing.assert_allclose(data, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+    # the tracker was called once per step at most, each time at or after its time
+    assert 0 < len(calls) <= info_ref["steps"] + 1
+    _, info_exact = _solve(eq, u0, every, exact_times=True)
+    assert info_exact["steps"] > info_ref["steps"]
+    assert info_exact["factorizations"] > info_ref["factorizations"]
+
+
+def test_a_factorisation_serves_every_step_of_its_size(scene):
+    """Fixed steps: one factorisation for the whole run. Adaptive steps: a
+    factorisation only where the step size changes (sizes from the grid 2**(j/3); the
+    last four sizes are kept, so a size used again soon is not factorised again): at
+    most one per run of equal sizes, and fewer than the steps."""
+    eq, u0 = scene
+    _, info = _solve(eq, u0, None, dt=0.5)
+    assert info["steps"] == 80 and info["factorizations"] == 1
+    solver = SpectralETDSolver(eq)
+    stepper = solver.make_stepper(u0.copy())
+    scheme = solver.scheme_object
+    sizes = []
+    step = scheme.step
+
+    def recording(c, h):
+        sizes.append(h)
+        return step(c, h)
+
+    scheme.step = recording
+    stepper(u0.copy(), 0.0, 200.0)
+    changes = 1 + sum(a != b for a, b in zip(sizes, sizes[1:], strict=False))
+    assert scheme.factorizations <= changes < len(sizes)
+    assert solver.info["factorizations"] == scheme.factorizations
