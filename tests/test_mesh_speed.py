@@ -12,6 +12,7 @@ from gsh_pypde import GSHParameters
 from gsh_pypde.grids import mesh as gm
 from gsh_pypde.pde import GSHPDE
 from gsh_pypde.solvers import SpectralETDSolver
+from gsh_pypde.workflows import monitor as mon
 
 COEF = {"gamma0": -0.08, "a": 0.015, "c": 0.0095, "nu": 0.5, "b": 0.0}
 
@@ -34,7 +35,7 @@ def _solve(eq, u0, tracker, **kwargs):
 
 def test_trackers_take_the_steps_of_a_run_without_them(scene):
     """py-pde's default trackers (progress and consistency, every second of wall time)
-    and a tracker every 0.37 time units take the steps and factorisations of the run
+    and a tracker at 59 irregular times take the steps and factorisations of the run
     with ``tracker=None``, and so give its result (the same arithmetic: round-off,
     1e-12). Landing on every tracker time (``exact_times=True``, what the solver did on
     meshes before) shortens steps and factorises each shortened size: more steps and
@@ -42,7 +43,8 @@ def test_trackers_take_the_steps_of_a_run_without_them(scene):
     eq, u0 = scene
     ref, info_ref = _solve(eq, u0, None)
     calls = []
-    every = pde.trackers.CallbackTracker(lambda s, t: calls.append(t), interrupts=0.37)
+    times = 40.0 * (np.arange(1, 60) / 60.0) ** 1.5  # irregular: each cut a new size
+    every = pde.trackers.CallbackTracker(lambda s, t: calls.append(t), interrupts=times)
     for tracker in ("auto", every):
         data, info = _solve(eq, u0, tracker)
         assert info["steps"] == info_ref["steps"]
@@ -78,3 +80,36 @@ def test_a_factorisation_serves_every_step_of_its_size(scene):
     changes = 1 + sum(a != b for a, b in zip(sizes, sizes[1:], strict=False))
     assert scheme.factorizations <= changes < len(sizes)
     assert solver.info["factorizations"] == scheme.factorizations
+
+
+def test_cost_estimate_skips_the_growing_steps_and_factorisations(monkeypatch):
+    """Regression: a mesh run was estimated at "2 h 22 min" to "1.3 days" and took 4-8
+    minutes (the mean pace of its first steps, each a new step size and so a sparse
+    factorisation). Here (a fake clock) eight steps of 4 s grow the step 2.5-fold each,
+    then steps of 0.4 s at dt 25, one in five of them a factorisation of 4 s, run to
+    t = 3000 (161 s): no estimate while the step grows (the pace of the growing steps
+    read 300 times the real total), then every estimate within a factor 3 of it, and
+    no cost warning."""
+    clock = [0.0]
+    monkeypatch.setattr(mon.time, "monotonic", lambda: clock[0])
+    steps = [(4.0, 0.1 * 2.5**k) for k in range(8)]
+    t = sum(dt for _, dt in steps)
+    k = 0
+    while t < 3000.0:
+        steps.append((4.0 if k % 5 == 4 else 0.4, 25.0))
+        t, k = t + 25.0, k + 1
+    total = sum(c for c, _ in steps)
+    m = mon.RunMonitor(0.0, 3000.0)
+    estimates, t = [], 0.0
+    with m:
+        for i, (c, dt) in enumerate(steps):
+            clock[0] += c
+            t += dt
+            m.check(t)
+            if i < 8:
+                assert m.estimate_s is None  # still growing (or too few steps)
+            elif m.estimate_s is not None:
+                estimates.append((clock[0] + m.estimate_s) / total)
+            m.estimate_s = None  # record each estimate once
+    assert estimates and all(1 / 3 <= r <= 3 for r in estimates), estimates
+    assert not m._warned

@@ -156,8 +156,9 @@ def _check_vertex_fans(tri: NDArray[np.int64], twin: NDArray[np.int64], n_vertic
     graph = sp.coo_matrix((np.ones(corner.size), (corner, other)), shape=(corner.size,) * 2)
     _, labels = connected_components(graph, directed=False)
     vert = tri[face, pos]
-    pairs = np.unique(np.stack([vert, labels], axis=1), axis=0)
-    fans = np.bincount(pairs[:, 0], minlength=n_vertices)
+    n_labels = int(labels.max()) + 1
+    pairs = np.unique(vert.astype(np.int64) * n_labels + labels)  # (vertex, fan) keys
+    fans = np.bincount(pairs // n_labels, minlength=n_vertices)
     if (fans > 1).any():
         bad = int(np.flatnonzero(fans > 1)[0])
         raise ValueError(
@@ -190,8 +191,11 @@ def validate_mesh(vertices, faces) -> tuple[NDArray[np.float64], NDArray[np.int6
 def unique_edges(tri: NDArray[np.int64]) -> NDArray[np.int64]:
     """Undirected edges ``(E, 2)`` with the smaller vertex id first."""
     e = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
-    e = np.sort(e, axis=1)
-    return np.unique(e, axis=0)
+    lo, hi = np.minimum(e[:, 0], e[:, 1]), np.maximum(e[:, 0], e[:, 1])
+    n = int(hi.max()) + 1 if len(hi) else 1
+    # one integer key per edge: a 1-D unique (a sort of int64) instead of a row-wise one
+    key = np.unique(lo.astype(np.int64) * n + hi)
+    return np.stack([key // n, key % n], axis=1)
 
 
 # -- P1 geometry ----------------------------------------------------------------------------
@@ -331,7 +335,7 @@ def rotation_between(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[
 
 def rotate_tensors(rot: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]:
     """:math:`R T R^T` for stacks of 3x3 matrices."""
-    return np.einsum("nij,njk,nlk->nil", rot, t, rot)
+    return rot @ t @ np.swapaxes(rot, 1, 2)
 
 
 def face_curvature(
@@ -347,7 +351,7 @@ def face_curvature(
 
 def _symmetric_tangent(t: NDArray[np.float64], normals: NDArray[np.float64]) -> NDArray[np.float64]:
     proj = np.eye(3) - normals[:, :, None] * normals[:, None, :]
-    t = np.einsum("nij,njk,nkl->nil", proj, t, proj)
+    t = proj @ t @ proj
     return 0.5 * (t + np.swapaxes(t, 1, 2))
 
 
@@ -566,7 +570,7 @@ def estimate_curvature_quadric(
     ainv = np.linalg.inv(metric)
     b_up = ainv @ (second / w[:, None, None]) @ ainv
     tangents = np.stack([t1 + dx[:, None] * frame_normal, t2 + dy[:, None] * frame_normal], axis=2)
-    curv = np.einsum("nia,nab,njb->nij", tangents, b_up, tangents)
+    curv = tangents @ b_up @ np.swapaxes(tangents, 1, 2)
     return _symmetric_tangent(curv, nrm), nrm
 
 
@@ -579,12 +583,12 @@ def with_invariants(
     the larger along `curv`'s larger eigenvector."""
     t1, t2 = _tangent_frames(normals)
     frame = np.stack([t1, t2], axis=2)  # (N, 3, 2)
-    small = np.einsum("nia,nij,njb->nab", frame, curv, frame)
+    small = np.swapaxes(frame, 1, 2) @ curv @ frame
     _, vecs = np.linalg.eigh(small)  # ascending eigenvalues
     root = np.sqrt(np.clip(np.asarray(H) ** 2 - np.asarray(K), 0.0, None))
     lam = np.stack([H - root, H + root], axis=1)
-    small = np.einsum("nak,nk,nbk->nab", vecs, lam, vecs)
-    return np.einsum("nia,nab,njb->nij", frame, small, frame)
+    small = (vecs * lam[:, None, :]) @ np.swapaxes(vecs, 1, 2)
+    return frame @ small @ np.swapaxes(frame, 1, 2)
 
 
 def curvature_invariants(curv: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:

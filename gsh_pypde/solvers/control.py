@@ -16,7 +16,8 @@ while fixed dt = 0.1 stays bounded), so a rise rejects the step too.
 Step size: after an accepted step a PI controller
 :math:`h \leftarrow h\, s\, \epsilon_n^{-\alpha/k} \epsilon_{n-1}^{\beta/k}`
 (:math:`k` = estimator order + 1) limited to ``[factor_min, factor_max]`` (no growth
-right after a rejection); after an error rejection :math:`h \leftarrow h \max(f_{min},
+right after a rejection; below an error ratio ``elementary_below`` the elementary
+:math:`h\,s\,\epsilon_n^{-1/k}`); after an error rejection :math:`h \leftarrow h \max(f_{min},
 s\,\epsilon^{-1/k})`; after an energy rise ``reject_energy`` h; after non-finite values or
 a guard violation ``reject_nonfinite`` h. Proposals are rounded down to the grid
 :math:`2^{j/8}` so that the cached ETD coefficient arrays are reused. Only below
@@ -104,6 +105,10 @@ class StepController:
     #: PI exponents (divided by estimator order + 1)
     pi_alpha: float = 0.7
     pi_beta: float = 0.4
+    #: error ratios below this grow the step by the elementary controller
+    #: (:math:`s\,\epsilon^{-1/k}`, no PI damping): far below the tolerance the damping
+    #: only slows the growth (0: the PI controller throughout)
+    elementary_below: float = 0.0
     #: step factor after non-finite values or a guard violation
     reject_nonfinite: float = 0.25
     #: step factor after an energy rise
@@ -145,7 +150,10 @@ class StepController:
         """Next step after an accepted step of size h with error ratio err."""
         k = self.exponent
         e = max(err, self.error_floor)
-        fac = self.safety * e ** (-self.pi_alpha / k) * err_prev ** (self.pi_beta / k)
+        if e < self.elementary_below:
+            fac = self.safety * e ** (-1.0 / k)
+        else:
+            fac = self.safety * e ** (-self.pi_alpha / k) * err_prev ** (self.pi_beta / k)
         fac = min(1.0 if rejected_last else self.factor_max, max(self.factor_min, fac))
         return h * fac
 

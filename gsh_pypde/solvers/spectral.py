@@ -77,6 +77,18 @@ SPARSE_DEFAULT_SCHEME = "imex-ars222"
 #: 28 (12.5 s), 2 per octave 1567 and 48 (21 s).
 SPARSE_STEPS_PER_OCTAVE = 3
 
+#: Step growth of sparse schemes far below the tolerance: the elementary controller
+#: for error ratios below 0.1 (:attr:`StepController.elementary_below`). From a random
+#: start the error ratio of the IMEX scheme stays near 0.03 while the step grows (the
+#: decaying short-wavelength start dominates it); there the PI controller grows the step
+#: by one size (2**(1/3)) per step, each a new factorisation, the elementary one by
+#: three or four. Near the tolerance the PI controller is kept (the elementary one
+#: throughout doubled the error at a given tolerance, measured). Icospheres, tolerance
+#: 1e-4, from noise: 10,242 vertices to t = 200, 30 steps and 27 factorisations (7.3 s
+#: CPU) against 17 and 13 (3.8 s); 642 vertices to t = 400, 1753 steps and 40
+#: factorisations (2.2 s) against 1289 and 47 (1.8 s), energy -739.4 and -739.0.
+SPARSE_GROWTH = {"elementary_below": 0.1}
+
 __all__ = ["DEFAULT_DEALIAS", "DEFAULT_TOLERANCE", "SpectralETDSolver"]
 
 _logger = logging.getLogger(__name__)
@@ -286,7 +298,11 @@ class SpectralETDSolver(SolverBase):
         dt_max = min(self.controller.dt_max, getattr(scheme, "dt_limit", math.inf))
         octave = SPARSE_STEPS_PER_OCTAVE if sparse else StepController.steps_per_octave
         self.controller = dataclasses.replace(
-            self.controller, error_order=cls.error_order, dt_max=dt_max, steps_per_octave=octave
+            self.controller,
+            error_order=cls.error_order,
+            dt_max=dt_max,
+            steps_per_octave=octave,
+            **(SPARSE_GROWTH if sparse else {}),
         )
         self.info["scheme"] = name
         self.scheme_object = scheme

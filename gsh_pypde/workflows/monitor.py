@@ -12,18 +12,27 @@ so a monitored run takes the same steps as an unmonitored one.
   ``"time limit"``, resumable like an interrupted one.
 * **Progress**: a tqdm bar of simulated time with an ETA in readable units (on a
   terminal), or nothing.
-* **Cost estimate**: once the run has taken :data:`PROBE_SECONDS` of wall time, its pace
-  gives the time to ``t_end`` (the ETA); when it stays above :data:`ABSURD_SECONDS`
-  after :data:`WARN_SECONDS`, a warning says so and what to change.
+* **Cost estimate**: once the run has taken half of :data:`PROBE_SECONDS` of wall time,
+  the steps left to ``t_end`` at the latest step size times the lower quartile of the
+  wall times of the latest :data:`PACE_STEPS` steps give the time to ``t_end`` (the
+  ETA); when it stays above :data:`ABSURD_SECONDS` after :data:`WARN_SECONDS`, a
+  warning says so and what to change. No estimate while the step size still grows
+  fast (the first steps from a random start). Measured on a sphere mesh of 23,042
+  vertices to t = 3000 (6 minutes): 0.43 to 1.3 times the real cost from the first
+  estimate on (``benchmarks/mesh_speed.py``); a run whose steps keep growing is
+  overestimated, one whose steps shrink later (a pattern forming) underestimated.
 """
 
 from __future__ import annotations
 
+import itertools
 import logging
 import math
 import signal
+import statistics
 import threading
 import time
+from collections import deque
 from typing import Any
 
 from ..tools.validation import check_positive
@@ -31,6 +40,7 @@ from ..tools.validation import check_positive
 __all__ = [
     "ABSURD_SECONDS",
     "EXIT_CODES",
+    "PACE_STEPS",
     "PROBE_SECONDS",
     "WARN_SECONDS",
     "RunMonitor",
@@ -42,6 +52,10 @@ _logger = logging.getLogger(__name__)
 
 #: wall time after which the pace of a run is used to estimate its cost
 PROBE_SECONDS = 5.0
+#: steps whose lower quartile of wall time is the cost of a step in the estimate
+PACE_STEPS = 25
+#: steps over which a fast-growing step size defers the cost estimate
+GROWTH_STEPS = 5
 #: an estimated cost above this is reported up front (one hour)
 ABSURD_SECONDS = 3600.0
 #: ... but not before this much wall time: adaptive steps (and on meshes the
@@ -125,7 +139,9 @@ class RunMonitor:
         self.status: str | None = None
         self.estimate_s: float | None = None
         self._wall0 = time.monotonic()
-        self._probe: tuple[float, float] | None = None
+        self._probe: tuple[float, float] | None = None  # (wall, t) of the last estimate
+        self._last_step: tuple[float, float] | None = None  # (wall, t) of the last check
+        self._steps: deque[tuple[float, float]] = deque(maxlen=PACE_STEPS)  # (wall, dt)
         self._warned = False
         self._absurd = 0  # consecutive estimates above ABSURD_SECONDS
         self._bar: Any = None
@@ -229,24 +245,42 @@ class RunMonitor:
         return None
 
     def _estimate(self, t: float, elapsed: float) -> None:
-        """The pace over the latest window of half the probe time, extrapolated to t_end.
+        """The steps still needed at the latest step size, times the typical cost of a
+        step (module docstring).
 
-        The first window starts after half the probe time (set-up and the first, smallest
-        adaptive steps are left out); each estimate is the pace of its own window, so it
-        follows the step size as it grows. A run is reported as too costly only when two
-        consecutive windows say so: adaptive steps can grow a hundredfold after the
-        first seconds (a torus mesh looked like 4 h after 5 s and took 41 s), so the
-        warning also waits for :data:`WARN_SECONDS`.
+        Each call is one step (the solver polls after every step): its wall time and its
+        size are kept for the latest :data:`PACE_STEPS` steps. The typical cost is their
+        lower quartile, not their mean: on meshes each new step size costs a sparse
+        factorisation, many times a step (a step size used again reuses its own), and
+        the first steps are the slowest; the mean pace of a window holding them said
+        "2 h 22 min" to "1.3 days" for runs of 4 to 8 minutes. While a pattern forms
+        the step size falls a size every other step, each a factorisation: their median
+        then read 5 times the cost of a 6-minute mesh run, their lower quartile 0.6 to
+        1.3 times (``benchmarks/mesh_speed.py``). The size is the latest
+        step's, so the estimate follows the step size as it grows; while the step size
+        grows fast (more than twofold over :data:`GROWTH_STEPS` steps, as in the first
+        steps from a random start, each a new factorisation on a mesh) there is no
+        estimate: the steps to come are larger by an unknown factor (a mesh run of 6
+        minutes read 140 times its cost there). Estimates start after half the probe
+        time (set-up left out) and are renewed every half probe time. A run is reported
+        as too costly only when two consecutive estimates say so and not before
+        :data:`WARN_SECONDS`.
         """
+        last = self._last_step
+        self._last_step = (elapsed, t)
+        if last is None or t <= last[1]:
+            return
+        self._steps.append((elapsed - last[0], t - last[1]))
         window = 0.5 * PROBE_SECONDS
-        if self._probe is None:
-            if elapsed >= window:
-                self._probe = (elapsed, t)
+        if elapsed < window or (self._probe is not None and elapsed - self._probe[0] < window):
             return
-        wall1, t1 = self._probe
-        if elapsed - wall1 < window or t <= t1:
+        if self._growing():  # the steps to come are larger: no estimate yet
             return
-        self.estimate_s = (elapsed - wall1) * (self.t_end - t) / (t - t1)
+        cost = statistics.quantiles((c for c, _ in self._steps), n=4)[0]  # lower quartile
+        # the largest of the latest sizes: a step shortened to land on a tracker time
+        # says nothing about the steps to come
+        size = max(dt for _, dt in itertools.islice(reversed(self._steps), 3))
+        self.estimate_s = cost * (self.t_end - t) / size
         self._probe = (elapsed, t)
         self._absurd = self._absurd + 1 if self.estimate_s > ABSURD_SECONDS else 0
         late = elapsed >= WARN_SECONDS
@@ -261,6 +295,14 @@ class RunMonitor:
                 format_duration(elapsed),
                 self.what_to_change,
             )
+
+    def _growing(self) -> bool:
+        """Whether the step size more than doubled over the latest :data:`GROWTH_STEPS`
+        steps (as from a random start; slow growth, as while a pattern coarsens, is
+        not counted), or too few steps have been taken to tell."""
+        if len(self._steps) <= GROWTH_STEPS:
+            return True
+        return self._steps[-1][1] > 2.0 * self._steps[-1 - GROWTH_STEPS][1]
 
     def _draw(self, t: float, elapsed: float) -> None:
         if self._bar is None or elapsed - self._last_draw < 0.2:
