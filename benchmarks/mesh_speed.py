@@ -5,8 +5,8 @@ Prints one table per question (machine and settings first), CPU and wall time fo
 
 1. ``eq.solve`` with py-pde's default trackers (progress bar and consistency check,
    both every second of wall time) against ``tracker=None`` and against landing on
-   every tracker time (``exact_times=True``, what the solver did on meshes before):
-   steps, sparse factorisations, time.
+   every tracker time (``exact_times=True``, what the solver did on meshes before;
+   stopped after ``--cap`` seconds of wall time): steps, sparse factorisations, time.
 2. Set-up against the number of vertices: the grid (mesh, geometry, curvature), the
    solver (basis, sparse matrices, first evaluation of the nonlinear term and the
    energy) and the first factorisation.
@@ -48,7 +48,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from gsh_pypde import GSHParameters  # noqa: E402
 from gsh_pypde.grids import mesh as gm  # noqa: E402
 from gsh_pypde.pde import GSHPDE  # noqa: E402
-from gsh_pypde.solvers import SpectralETDSolver  # noqa: E402
+from gsh_pypde.solvers import SimulationInterrupted, SpectralETDSolver  # noqa: E402
 from gsh_pypde.workflows import monitor as mon  # noqa: E402
 
 COEF = {"gamma0": -0.08, "a": 0.015, "c": 0.0095, "nu": 0.5, "b": 0.0}
@@ -90,25 +90,38 @@ def machine() -> list[str]:
     ]
 
 
-def trackers(freq: int, t_end: float) -> list[str]:
+def trackers(freq: int, t_end: float, cap: float) -> list[str]:
     grid, eq, u0 = scene(freq)
     lines = [
         f"1. eq.solve to t = {t_end:g} on {grid.num_vertices} vertices",
-        f"{'trackers':>34} {'steps':>6} {'fact.':>6} {'wall s':>7} {'CPU s':>7}",
+        f"{'trackers':>34} {'steps':>6} {'fact.':>6} {'wall s':>7} {'CPU s':>7}  t reached",
     ]
-    cases = (
-        ("None", None, {}),
-        ("py-pde default ('auto')", "auto", {}),
-        ("'auto', exact_times=True (before)", "auto", {"exact_times": True}),
-    )
-    for label, tracker, kw in cases:
+    for label, tracker in (("None", None), ("py-pde default ('auto')", "auto")):
         clock = Clock()
         _, info = eq.solve(
-            u0.copy(), t_range=t_end, solver="spectral_etd", tracker=tracker, ret_info=True, **kw
+            u0.copy(), t_range=t_end, solver="spectral_etd", tracker=tracker, ret_info=True
         )
         wall, cpu = clock.lap()
         s = info["solver"]
-        lines.append(f"{label:>34} {s['steps']:6d} {s['factorizations']:6d} {wall:7.1f} {cpu:7.1f}")
+        lines.append(
+            f"{label:>34} {s['steps']:6d} {s['factorizations']:6d} {wall:7.1f} {cpu:7.1f}"
+            f"  {t_end:g}"
+        )
+    # landing on every tracker time, as before: stopped after `cap` seconds of wall time
+    solver = SpectralETDSolver(eq, final_time=t_end, exact_times=True)
+    clock = Clock()
+    solver.stop_check = lambda t: "cap" if time.perf_counter() - clock.wall > cap else None
+    try:
+        pde.Controller(solver, t_range=t_end, tracker="auto").run(u0.copy())
+        reached = f"{t_end:g}"
+    except SimulationInterrupted as err:
+        reached = f"{err.t:.3g} (stopped after {cap:g} s)"
+    wall, cpu = clock.lap()
+    s = solver.info
+    label = "'auto', exact_times=True (before)"
+    lines.append(
+        f"{label:>34} {s['steps']:6d} {s['factorizations']:6d} {wall:7.1f} {cpu:7.1f}  {reached}"
+    )
     return lines
 
 
@@ -199,6 +212,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trackers", type=int, default=32, help="icosphere frequency (1.)")
     parser.add_argument("--t-trackers", type=float, default=20.0)
+    parser.add_argument("--cap", type=float, default=60.0, help="wall s of the 'before' run")
     parser.add_argument("--setup", type=int, nargs="*", default=[16, 32, 64], help="(2.)")
     parser.add_argument("--cost", type=int, default=0, help="frequency of 3. (0: skip)")
     parser.add_argument("--t-cost", type=float, default=3000.0)
@@ -207,7 +221,7 @@ def main(argv: list[str] | None = None) -> None:
     warnings.simplefilter("ignore")
     lines = machine()
     print("\n".join(lines), flush=True)
-    parts = [lambda: trackers(args.trackers, args.t_trackers), lambda: setup(args.setup)]
+    parts = [lambda: trackers(args.trackers, args.t_trackers, args.cap), lambda: setup(args.setup)]
     if args.cost:
         parts.append(lambda: cost(args.cost, args.t_cost))
     for part in parts:

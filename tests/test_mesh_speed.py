@@ -113,3 +113,26 @@ def test_cost_estimate_skips_the_growing_steps_and_factorisations(monkeypatch):
             m.estimate_s = None  # record each estimate once
     assert estimates and all(1 / 3 <= r <= 3 for r in estimates), estimates
     assert not m._warned
+
+
+def test_a_linear_run_grows_its_step_to_the_limit(scene):
+    """Regression ("a linear run sat at dt = 0.001 for an hour": py-pde's default
+    trackers fire every second of wall time, at least 0.001 apart in t, and each of their
+    times shortened a step while a step took more than a second). A state of amplitude
+    1e-6 evolves linearly: the error estimate vanishes, the step grows fourfold per step
+    (factor_max 5, on the grid 2**(j/3)) up to the scheme's limit (406 here, half the
+    positive-definiteness bound 1 / (gamma sigma_max)); with the default trackers 11 steps and 8
+    factorisations to t = 2000 (measured), as without them."""
+    eq, u0 = scene
+    x, y, _ = u0.grid.cartesian_coordinates()
+    small = pde.ScalarField(u0.grid, 1e-6 * np.cos(x / 3) * np.sin(y / 2.5))
+    counts = []
+    for tracker in (None, "auto"):
+        out, info = eq.solve(
+            small, t_range=2000.0, solver="spectral_etd", tracker=tracker, ret_info=True
+        )
+        s = info["solver"]
+        limit = 0.5 / ((1 - 0.5**0.5) * s["max_growth_rate"])  # imex.DT_LIMIT_FRACTION
+        assert limit / 2 ** (1 / 3) < s["dt"] <= limit  # the largest size of the grid
+        counts.append((s["steps"], s["factorizations"]))
+    assert counts[0] == counts[1] and counts[0][0] <= 12 and counts[0][1] <= 9, counts

@@ -254,8 +254,12 @@ def test_trackers_on_a_mesh(rng):
     assert energy._method == "spectral"  # the mesh basis' energy, the solver's Lyapunov one
     e = energy.to_arrays()["energy"]
     assert np.all(np.diff(e) <= 1e-12 * np.abs(e[1:]))
-    times = [h["t"] for h in morph.history]  # its interrupts, up to the stop
-    assert times == [500.0 * i for i in range(len(times))] and times[-1] <= steady.t_steady
+    # once per interrupt time, up to the stop: on meshes steps pass tracker times, so
+    # each row is at the end of the step that passed its time (steps of at most ~50 here)
+    times = np.array([h["t"] for h in morph.history])
+    k = np.arange(len(times))
+    assert times[0] == 0.0 and np.all((times >= 500.0 * k) & (times < 500.0 * k + 100.0))
+    assert times[-1] <= steady.t_steady
     assert morph.history[0]["amplitude"] == pytest.approx(np.ptp(state.data))
     # saturated by then: inward valleys of several h on this small, strongly curved capsule
     assert morph.history[-1]["u_min"] < -2.0 and morph.history[-1]["label"] in LABELS

@@ -34,8 +34,9 @@ symmetric) is symmetric, and positive definite while :math:`\gamma h \sigma_{max
 (:math:`\sigma_{max}` the largest linear growth rate): steps are limited to half of that
 bound (:attr:`IMEXARS222.dt_limit`), far above what the explicit nonlinear part allows.
 Factorisations (SuperLU with a symmetric ordering, or CHOLMOD when scikit-sparse is
-installed) are cached per step size; the step controller's grid of 8 sizes per octave
-keeps their number small.
+installed, its ordering computed once for all step sizes) are cached per step size
+(the last :attr:`IMEXARS222.cache_size`); the step controller's grid of 3 sizes per
+octave keeps their number small.
 """
 
 from __future__ import annotations
@@ -52,7 +53,7 @@ import scipy.sparse.linalg as spla
 
 from .etd import ETDScheme, register_scheme
 
-__all__ = ["IMEXARS222", "factorize"]
+__all__ = ["IMEXARS222", "analyze", "factorize"]
 
 _logger = logging.getLogger(__name__)
 
@@ -60,8 +61,33 @@ _logger = logging.getLogger(__name__)
 DT_LIMIT_FRACTION = 0.5
 
 
+def analyze(matrix: sp.spmatrix, *, many_solves: bool = False) -> Any:
+    """The symbolic analysis (fill-reducing ordering) of a sparse symmetric positive
+    definite matrix, for :func:`factorize` of any matrix with its pattern; None without
+    scikit-sparse (SuperLU orders each factorisation itself).
+
+    CHOLMOD with nested dissection (METIS, where CHOLMOD is built with it; else its
+    default, AMD): done once for all step sizes, whose matrices share one pattern.
+    Measured on a sphere of 40,962 vertices (CPU time, supernodal): AMD 0.04 s to
+    analyse and 2.0 s per factorisation (7.5 million entries in L), METIS 0.42 s and
+    1.0-1.2 s (6.0 million); at 299,292 vertices the default ordering took 61 s per
+    factorisation.
+    """
+    try:
+        from sksparse.cholmod import CholmodError
+        from sksparse.cholmod import analyze as cholmod_analyze
+    except ImportError:
+        return None
+    csc = sp.csc_matrix(matrix)
+    mode = "simplicial" if many_solves else "supernodal"
+    try:
+        return cholmod_analyze(csc, mode=mode, ordering_method="metis")
+    except CholmodError:  # CHOLMOD built without METIS
+        return cholmod_analyze(csc, mode=mode)
+
+
 def factorize(
-    matrix: sp.spmatrix, *, many_solves: bool = False
+    matrix: sp.spmatrix, *, many_solves: bool = False, analysis: Any = None
 ) -> Callable[[np.ndarray], np.ndarray]:
     """A solver ``solve(rhs)`` for a sparse symmetric positive definite matrix.
 
@@ -71,8 +97,12 @@ def factorize(
     CHOLMOD's supernodal factor is quicker to build, its simplicial one quicker to
     solve with (same sphere, CPU time: 2.0 s and 25 ms against 3.2 s and 17 ms): with
     ``many_solves`` (one factor for a whole run of fixed steps) the simplicial one.
+    ``analysis``: an :func:`analyze` of a matrix with this one's pattern (CHOLMOD then
+    only factorises numerically, with that analysis' ordering and mode).
     """
     csc = sp.csc_matrix(matrix)
+    if analysis is not None:
+        return analysis.cholesky(csc)
     try:
         from sksparse.cholmod import cholesky
     except ImportError:
@@ -129,6 +159,7 @@ class IMEXARS222(ETDScheme):
         self.error_estimate = True
         #: number of factorisations done (one per new step size)
         self.factorizations = 0
+        self._analyses: dict[bool, Any] = {}  # symbolic analyses by many_solves
         self._fsal: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
@@ -148,7 +179,10 @@ class IMEXARS222(ETDScheme):
         m = sp.diags(self.mass)
         mat = m @ (sp.identity(n, format="csr") - (self.GAMMA * h) * self.lin)
         mat = 0.5 * (mat + mat.T)  # symmetric up to round-off: make it exactly so
-        solve = factorize(mat, many_solves=not self.error_estimate)
+        many = not self.error_estimate
+        if many not in self._analyses:  # one ordering for every step size
+            self._analyses[many] = analyze(mat, many_solves=many)
+        solve = factorize(mat, many_solves=many, analysis=self._analyses[many])
         self.factorizations += 1
         mass = self.mass
 

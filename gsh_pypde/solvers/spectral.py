@@ -163,9 +163,13 @@ class SpectralETDSolver(SolverBase):
             shorter than a step is called once per step); None (default): True on
             bases with a diagonal linear part, where a shortened step costs little,
             False on sparse ones (meshes), where each new step size costs a sparse
-            factorisation (measured on an icosphere of 10,242 vertices to t = 20: py-pde's
-            default trackers, which fire every second of wall time, took XX steps and
-            XX factorisations with exact times, against 20 and 18 without trackers).
+            factorisation. Measured on an icosphere of 10,242 vertices to t = 20 with
+            py-pde's default trackers (they fire every second of wall time, and their
+            times crowd where steps are slow): with exact times 52 steps and 51
+            factorisations against 20 and 18 without trackers; with exact times again
+            after the faster step growth of sparse schemes, t = 0.108 after 60 s (31
+            steps, 30 factorisations) against the whole run in 11 steps and 8
+            factorisations (2.3 s CPU) as without trackers (``benchmarks/mesh_speed.py``).
             Without a ``final_time`` every segment ends exactly.
     """
 
