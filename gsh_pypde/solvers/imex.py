@@ -66,24 +66,19 @@ def analyze(matrix: sp.spmatrix, *, many_solves: bool = False) -> Any:
     definite matrix, for :func:`factorize` of any matrix with its pattern; None without
     scikit-sparse (SuperLU orders each factorisation itself).
 
-    CHOLMOD with nested dissection (METIS, where CHOLMOD is built with it; else its
-    default, AMD): done once for all step sizes, whose matrices share one pattern.
-    Measured on a sphere of 40,962 vertices (CPU time, supernodal): AMD 0.04 s to
-    analyse and 2.0 s per factorisation (7.5 million entries in L), METIS 0.42 s and
-    1.0-1.2 s (6.0 million); at 299,292 vertices the default ordering took 61 s per
-    factorisation.
+    CHOLMOD's own choice of ordering (AMD, or nested dissection with METIS where that
+    fills less), done once for all step sizes, whose matrices share one pattern.
+    Measured on a sphere of 100,002 vertices (CPU time, supernodal, a loaded machine):
+    the analysis 0.9-1.3 s (it chose METIS: 16.8 million entries in L, against 20.5
+    million with AMD), each numeric factorisation 7-12 s (AMD: 18 s).
     """
     try:
-        from sksparse.cholmod import CholmodError
         from sksparse.cholmod import analyze as cholmod_analyze
     except ImportError:
         return None
-    csc = sp.csc_matrix(matrix)
-    mode = "simplicial" if many_solves else "supernodal"
-    try:
-        return cholmod_analyze(csc, mode=mode, ordering_method="metis")
-    except CholmodError:  # CHOLMOD built without METIS
-        return cholmod_analyze(csc, mode=mode)
+    return cholmod_analyze(
+        sp.csc_matrix(matrix), mode="simplicial" if many_solves else "supernodal"
+    )
 
 
 def factorize(
