@@ -167,9 +167,10 @@ class SpectralETDSolver(SolverBase):
             py-pde's default trackers (they fire every second of wall time, and their
             times crowd where steps are slow): with exact times 52 steps and 51
             factorisations against 20 and 18 without trackers; with exact times again
-            after the faster step growth of sparse schemes, t = 0.108 after 60 s (31
-            steps, 30 factorisations) against the whole run in 11 steps and 8
-            factorisations (2.3 s CPU) as without trackers (``benchmarks/mesh_speed.py``).
+            after the faster step growth of sparse schemes, t = 0.1 to 1 after 60 s (31
+            to 53 steps, each a factorisation), against the whole run in 11 steps and 8
+            factorisations (2.6 s CPU, 2.2 s without trackers) with the default
+            ``exact_times`` (``benchmarks/mesh_speed.py``).
             Without a ``final_time`` every segment ends exactly.
     """
 
