@@ -77,6 +77,18 @@ SPARSE_DEFAULT_SCHEME = "imex-ars222"
 #: 28 (12.5 s), 2 per octave 1567 and 48 (21 s).
 SPARSE_STEPS_PER_OCTAVE = 3
 
+#: Step growth of sparse schemes far below the tolerance: the elementary controller
+#: for error ratios below 0.1 (:attr:`StepController.elementary_below`). From a random
+#: start the error ratio of the IMEX scheme stays near 0.03 while the step grows (the
+#: decaying short-wavelength start dominates it); there the PI controller grows the step
+#: by one size (2**(1/3)) per step, each a new factorisation, the elementary one by
+#: three or four. Near the tolerance the PI controller is kept (the elementary one
+#: throughout doubled the error at a given tolerance, measured). Icospheres, tolerance
+#: 1e-4, from noise: 10,242 vertices to t = 200, 30 steps and 27 factorisations (7.3 s
+#: CPU) against 17 and 13 (3.8 s); 642 vertices to t = 400, 1753 steps and 40
+#: factorisations (2.2 s) against 1289 and 47 (1.8 s), energy -739.4 and -739.0.
+SPARSE_GROWTH = {"elementary_below": 0.1}
+
 __all__ = ["DEFAULT_DEALIAS", "DEFAULT_TOLERANCE", "SpectralETDSolver"]
 
 _logger = logging.getLogger(__name__)
@@ -132,6 +144,7 @@ class SpectralETDSolver(SolverBase):
         backend: accepted for py-pde compatibility; only ``"auto"`` or ``"numpy"``.
         threads: threads of the transforms (FFTs, spherical harmonic transforms), >= 1
             (default 1). Set on the grid's basis, which equal grids share.
+        final_time, exact_times: the attributes of these names.
 
     Attributes:
         stop_check: None, or a callable ``stop_check(t)`` polled after every step; when
@@ -140,16 +153,31 @@ class SpectralETDSolver(SolverBase):
         step_hook: None, or a callable ``step_hook(t, state)`` called after every
             accepted step with the time and a function returning the state (a new
             field, built only when called), e.g. to write wall-clock checkpoints.
-        final_time: None (default: every segment the controller asks for, e.g. up to a
-            tracker's time, ends exactly there), or the end of the whole run: adaptive
-            steps may then pass the end of a segment by less than one step (the
-            trackers see the state at the time reached, which py-pde's controller
-            accepts within half a step), so that tracker times do not shorten steps;
-            the run still ends exactly at ``final_time``.
+        final_time: the end of the whole run, or None (unknown); :meth:`GSHPDE.solve
+            <gsh_pypde.pde.GSHPDE.solve>` passes it. Adaptive steps land exactly on it.
+        exact_times: whether the segments the controller asks for (up to each
+            tracker's time) end exactly there: True shortens a step to land on every
+            tracker time (py-pde's way); False lets steps pass them by less than one
+            step (each tracker sees the state at the time reached, which py-pde's
+            controller accepts within half a step, and a tracker whose interval is
+            shorter than a step is called once per step); None (default): True on
+            bases with a diagonal linear part, where a shortened step costs little,
+            False on sparse ones (meshes), where each new step size costs a sparse
+            factorisation. Measured on an icosphere of 10,242 vertices to t = 20 with
+            py-pde's default trackers (they fire every second of wall time, and their
+            times crowd where steps are slow): with exact times 52 steps and 51
+            factorisations against 20 and 18 without trackers; with exact times again
+            after the faster step growth of sparse schemes, t = 0.1 to 1 after 60 s (31
+            to 53 steps, each a factorisation), against the whole run in 11 steps and 8
+            factorisations (2.6 s CPU, 2.2 s without trackers) with the default
+            ``exact_times`` (``benchmarks/mesh_speed.py``).
+            Without a ``final_time`` every segment ends exactly.
     """
 
     name = "spectral_etd"
     dt_default = 0.1
+    #: :meth:`GSHPDE.solve <gsh_pypde.pde.GSHPDE.solve>` passes the run's end
+    takes_final_time = True
 
     def __init__(
         self,
@@ -165,6 +193,8 @@ class SpectralETDSolver(SolverBase):
         energy_check: bool = True,
         backend: str = "auto",
         threads: int = 1,
+        final_time: float | None = None,
+        exact_times: bool | None = None,
     ):
         if not isinstance(pde, GSHPDE):
             raise ValueError(f"pde must be a GSHPDE, got {type(pde).__name__}")
@@ -190,7 +220,8 @@ class SpectralETDSolver(SolverBase):
         self.threads = check_int("threads", threads, minimum=1)
         self.stop_check: Callable[[float], str | None] | None = None
         self.step_hook: Callable[[float, Callable[[], ScalarField]], None] | None = None
-        self.final_time: float | None = None
+        self.final_time: float | None = None if final_time is None else float(final_time)
+        self.exact_times: bool | None = None if exact_times is None else bool(exact_times)
         self._err_prev = 1.0
         self._restored: dict[str, float] | None = None
         # "basis": the Laplacian of the grid's discretisation (named once it is built)
@@ -271,7 +302,11 @@ class SpectralETDSolver(SolverBase):
         dt_max = min(self.controller.dt_max, getattr(scheme, "dt_limit", math.inf))
         octave = SPARSE_STEPS_PER_OCTAVE if sparse else StepController.steps_per_octave
         self.controller = dataclasses.replace(
-            self.controller, error_order=cls.error_order, dt_max=dt_max, steps_per_octave=octave
+            self.controller,
+            error_order=cls.error_order,
+            dt_max=dt_max,
+            steps_per_octave=octave,
+            **(SPARSE_GROWTH if sparse else {}),
         )
         self.info["scheme"] = name
         self.scheme_object = scheme
@@ -417,6 +452,7 @@ class SpectralETDSolver(SolverBase):
                 c, t = c_new, t + h
                 self.info["steps"] += 1
                 self._interrupt(s, state, c, t)
+            self._count_factorizations(s)
             state.data[...] = basis.backward(c)
             return t_start + steps * h
 
@@ -444,9 +480,10 @@ class SpectralETDSolver(SolverBase):
                 else:
                     e_old = s.energy(c) if s.energy is not None else 0.0
             n_new = None
-            # segments (tracker times) may be overshot by less than a step, the run's end not
+            # segments (tracker times) may be passed by less than a step, the run's end not
             final = self.final_time
-            limit = t_end if final is None or final <= t_end else final
+            passes = final is not None and final > t_end and not self._exact_times(s)
+            limit = final if passes else t_end
             t, dt_opt, rejected_last = t_start, self.info["dt"], False
             stats = self.info["dt_statistics"]
             while t < t_end - 1e-12 * max(1.0, abs(t_end)):
@@ -483,6 +520,7 @@ class SpectralETDSolver(SolverBase):
                 self.info["dt"] = dt_opt
                 self._interrupt(s, state, c, t)
             self.info["dt"] = dt_opt
+            self._count_factorizations(s)
             state.data[...] = basis.backward(c)
             point.update(data=state.data.copy(), c=c, n=n_c, e=e_old)
             if s.energy is not None:
@@ -492,6 +530,19 @@ class SpectralETDSolver(SolverBase):
         return adaptive_stepper
 
     # ------------------------------------------------------------------ helpers
+    def _exact_times(self, s: _Setup) -> bool:
+        """Whether segment ends are landed on exactly (:attr:`exact_times`; None: on
+        bases with a diagonal linear part only)."""
+        if self.exact_times is not None:
+            return self.exact_times
+        return s.basis.eigenvalues is not None
+
+    def _count_factorizations(self, s: _Setup) -> None:
+        """``info["factorizations"]``: sparse factorisations done so far (sparse schemes)."""
+        count = getattr(s.scheme, "factorizations", None)
+        if count is not None:
+            self.info["factorizations"] = count
+
     def energy(self, state: ScalarField) -> float:
         """Spectral free energy of ``state`` consistent with this solver's dealiasing."""
         dealias = self.info.get("dealias")

@@ -1,0 +1,138 @@
+"""No speed traps on meshes: trackers do not change the steps (each new step size is a
+sparse factorisation), a factorisation serves every step of its size, and the cost
+estimate of a run follows its pace. Counts, not timings: no test here measures time."""
+
+from __future__ import annotations
+
+import numpy as np
+import pde
+import pytest
+
+from gsh_pypde import GSHParameters
+from gsh_pypde.grids import mesh as gm
+from gsh_pypde.pde import GSHPDE
+from gsh_pypde.solvers import SpectralETDSolver
+from gsh_pypde.workflows import monitor as mon
+
+COEF = {"gamma0": -0.08, "a": 0.015, "c": 0.0095, "nu": 0.5, "b": 0.0}
+
+
+@pytest.fixture(scope="module")
+def scene():
+    """A sphere of radius 6 with 642 vertices (mean edge 0.9, 10 vertices per
+    wavelength 9.07) and a small random start."""
+    grid = gm.icosphere(6.0, frequency=8)
+    eq = GSHPDE(GSHParameters.from_coefficients(**COEF))
+    return eq, pde.ScalarField(grid, grid.random_normal(0.1, 3))
+
+
+def _solve(eq, u0, tracker, **kwargs):
+    out, info = eq.solve(
+        u0.copy(), t_range=40.0, solver="spectral_etd", tracker=tracker, ret_info=True, **kwargs
+    )
+    return out.data, info["solver"]
+
+
+def test_trackers_take_the_steps_of_a_run_without_them(scene):
+    """py-pde's default trackers (progress and consistency, every second of wall time)
+    and a tracker at 59 irregular times take the steps and factorisations of the run
+    with ``tracker=None``, and so give its result (the same arithmetic: round-off,
+    1e-12). Landing on every tracker time (``exact_times=True``, what the solver did on
+    meshes before) shortens steps and factorises each shortened size: more steps and
+    more factorisations, which is what this test guards against."""
+    eq, u0 = scene
+    ref, info_ref = _solve(eq, u0, None)
+    calls = []
+    times = 40.0 * (np.arange(1, 60) / 60.0) ** 1.5  # irregular: each cut a new size
+    every = pde.trackers.CallbackTracker(lambda s, t: calls.append(t), interrupts=times)
+    for tracker in ("auto", every):
+        data, info = _solve(eq, u0, tracker)
+        assert info["steps"] == info_ref["steps"]
+        assert info["factorizations"] == info_ref["factorizations"]
+        np.testing.assert_allclose(data, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+    # the tracker was called once per step at most, each time at or after its time
+    assert 0 < len(calls) <= info_ref["steps"] + 1
+    _, info_exact = _solve(eq, u0, every, exact_times=True)
+    assert info_exact["steps"] > info_ref["steps"]
+    assert info_exact["factorizations"] > info_ref["factorizations"]
+
+
+def test_a_factorisation_serves_every_step_of_its_size(scene):
+    """Fixed steps: one factorisation for the whole run. Adaptive steps: a
+    factorisation only where the step size changes (sizes from the grid 2**(j/3); the
+    last four sizes are kept, so a size used again soon is not factorised again): at
+    most one per run of equal sizes, and fewer than the steps."""
+    eq, u0 = scene
+    _, info = _solve(eq, u0, None, dt=0.5)
+    assert info["steps"] == 80 and info["factorizations"] == 1
+    solver = SpectralETDSolver(eq)
+    stepper = solver.make_stepper(u0.copy())
+    scheme = solver.scheme_object
+    sizes = []
+    step = scheme.step
+
+    def recording(c, h):
+        sizes.append(h)
+        return step(c, h)
+
+    scheme.step = recording
+    stepper(u0.copy(), 0.0, 200.0)
+    changes = 1 + sum(a != b for a, b in zip(sizes, sizes[1:], strict=False))
+    assert scheme.factorizations <= changes < len(sizes)
+    assert solver.info["factorizations"] == scheme.factorizations
+
+
+def test_cost_estimate_skips_the_growing_steps_and_factorisations(monkeypatch):
+    """Regression: a mesh run was estimated at "2 h 22 min" to "1.3 days" and took 4-8
+    minutes (the mean pace of its first steps, each a new step size and so a sparse
+    factorisation). Here (a fake clock) eight steps of 4 s grow the step 2.5-fold each,
+    then steps of 0.4 s at dt 25, one in five of them a factorisation of 4 s, run to
+    t = 3000 (161 s): no estimate while the step grows (the pace of the growing steps
+    read 300 times the real total), then every estimate within a factor 3 of it, and
+    no cost warning."""
+    clock = [0.0]
+    monkeypatch.setattr(mon.time, "monotonic", lambda: clock[0])
+    steps = [(4.0, 0.1 * 2.5**k) for k in range(8)]
+    t = sum(dt for _, dt in steps)
+    k = 0
+    while t < 3000.0:
+        steps.append((4.0 if k % 5 == 4 else 0.4, 25.0))
+        t, k = t + 25.0, k + 1
+    total = sum(c for c, _ in steps)
+    m = mon.RunMonitor(0.0, 3000.0)
+    estimates, t = [], 0.0
+    with m:
+        for i, (c, dt) in enumerate(steps):
+            clock[0] += c
+            t += dt
+            m.check(t)
+            if i < 8:
+                assert m.estimate_s is None  # still growing (or too few steps)
+            elif m.estimate_s is not None:
+                estimates.append((clock[0] + m.estimate_s) / total)
+            m.estimate_s = None  # record each estimate once
+    assert estimates and all(1 / 3 <= r <= 3 for r in estimates), estimates
+    assert not m._warned
+
+
+def test_a_linear_run_grows_its_step_to_the_limit(scene):
+    """Regression ("a linear run sat at dt = 0.001 for an hour": py-pde's default
+    trackers fire every second of wall time, at least 0.001 apart in t, and each of their
+    times shortened a step while a step took more than a second). A state of amplitude
+    1e-6 evolves linearly: the error estimate vanishes, the step grows fourfold per step
+    (factor_max 5, on the grid 2**(j/3)) up to the scheme's limit (406 here, half the
+    positive-definiteness bound 1 / (gamma sigma_max)); with the default trackers 11 steps and 8
+    factorisations to t = 2000 (measured), as without them."""
+    eq, u0 = scene
+    x, y, _ = u0.grid.cartesian_coordinates()
+    small = pde.ScalarField(u0.grid, 1e-6 * np.cos(x / 3) * np.sin(y / 2.5))
+    counts = []
+    for tracker in (None, "auto"):
+        out, info = eq.solve(
+            small, t_range=2000.0, solver="spectral_etd", tracker=tracker, ret_info=True
+        )
+        s = info["solver"]
+        limit = 0.5 / ((1 - 0.5**0.5) * s["max_growth_rate"])  # imex.DT_LIMIT_FRACTION
+        assert limit / 2 ** (1 / 3) < s["dt"] <= limit  # the largest size of the grid
+        counts.append((s["steps"], s["factorizations"]))
+    assert counts[0] == counts[1] and counts[0][0] <= 12 and counts[0][1] <= 9, counts
