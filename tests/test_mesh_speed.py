@@ -136,3 +136,20 @@ def test_a_linear_run_grows_its_step_to_the_limit(scene):
         assert limit / 2 ** (1 / 3) < s["dt"] <= limit  # the largest size of the grid
         counts.append((s["steps"], s["factorizations"]))
     assert counts[0] == counts[1] and counts[0][0] <= 12 and counts[0][1] <= 9, counts
+
+
+def test_run_trackers_on_a_mesh_take_the_steps_of_a_run_without_them():
+    """A run with trackers of its caller (movie frames, live views) takes the steps of
+    the run without them on a mesh, where landing on every frame time would cut and
+    refactorise steps. Before, run_scene asked for exact times whenever such trackers
+    were given (29 frames here: more steps and factorisations than without)."""
+    from gsh_pypde.workflows import RunConfig, run_scene
+
+    config = RunConfig(scene=COEF, geometry="ellipsoid", axes=(9.0, 9.0, 9.0), t_end=40.0)
+    times = 40.0 * (np.arange(1, 30) / 30.0) ** 1.5
+    seen = []
+    frames = pde.trackers.CallbackTracker(lambda s, t: seen.append(t), interrupts=times)
+    ref = run_scene(config)
+    res = run_scene(config, trackers=[frames])
+    assert res.summary["steps"] == ref.summary["steps"]
+    assert res.summary["status"] == "finished" and len(seen) > 0

@@ -581,7 +581,10 @@ def run_scene(
     :class:`~gsh_pypde.pde.GSHPDE` returning one, e.g. a live view or a movie,
     ``functools.partial(gsh_pypde.live.LiveView, interrupts=50)``. Without them, adaptive
     steps pass the times of the run's own series and checkpoints (fewer steps); with
-    them, steps end on every tracker time, so that a movie's frames are at their times.
+    them, steps end on every tracker time on the spectral grids, so that a movie's frames
+    are at their times, and pass them on meshes (each shortened step would be a new sparse
+    factorisation: a frame there shows the state at the end of the step that passed its
+    time).
     """
     if config is None:
         config = RunConfig()
@@ -664,7 +667,8 @@ def _run(config, out_dir, built, progress, monitor, trackers) -> RunResult:
                 resume=ctrl,
                 # the series and checkpoints take the times reached; extra trackers
                 # (movie frames, live views, the caller's) get their exact times
-                exact_times=bool(extra),
+                # where that is free (spectral grids), the step's end on meshes
+                exact_times=None if extra else False,
                 on_solver=on_solver,
             )
             # a run that stopped between two rows of its series ends it with its last

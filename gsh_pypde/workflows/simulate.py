@@ -177,7 +177,7 @@ def evolve(
     steady_window: float | None = None,
     monitor: RunMonitor | None = None,
     resume: dict[str, float] | None = None,
-    exact_times: bool = True,
+    exact_times: bool | None = True,
     on_solver: Callable[[Any], None] | None = None,
 ) -> Evolution:
     """Evolve ``state`` over ``t_range``; never raises on a blow-up or a stop request.
@@ -191,8 +191,10 @@ def evolve(
     sees the state at the time reached, within one step after its time) instead of
     shortening a step to land on each of them; the run still ends at ``t_range[1]``
     (:attr:`SpectralETDSolver.final_time`). Fewer steps where trackers fire often.
-    ``on_solver`` is called with the solver before the first step (a checkpoint tracker
-    reads its :attr:`~SpectralETDSolver.controller_state`).
+    ``exact_times=None`` leaves it to the solver: exact on the spectral grids, where a
+    shorter step costs nothing extra, passing on meshes, where every new step size is a
+    new sparse factorisation. ``on_solver`` is called with the solver before the first
+    step (a checkpoint tracker reads its :attr:`~SpectralETDSolver.controller_state`).
     """
     t_range = check_time_range(t_range)
     solver, info = make_solver(eq, state.grid, options)
@@ -204,8 +206,9 @@ def evolve(
         steady = SteadyStateTracker(eq, rtol=steady_rtol, atol=1e-12, window=steady_window)
         trackers.append(steady)
     dt = options.dt
-    if not exact_times:  # tracker times need not shorten steps
-        solver.final_time, solver.exact_times = float(t_range[1]), False
+    solver.final_time = float(t_range[1])  # the run ends there whatever the trackers
+    if exact_times is not None:  # else the solver's choice by its basis
+        solver.exact_times = bool(exact_times)
     if monitor is not None:
         solver.stop_check = monitor.check
     if resume and dt is None:  # adaptive steps continue where they stopped
