@@ -24,6 +24,7 @@ import dataclasses
 import json
 import logging
 import math
+import re
 import signal
 import sys
 import threading
@@ -977,6 +978,22 @@ def _add_continue_arguments(p: argparse.ArgumentParser) -> None:
         "that minimises its energy (the cell scaled)",
     )
     g.add_argument(
+        "--converge",
+        type=_float,
+        metavar="TOL",
+        help="every threshold again at 1.5, 2, ... times the points per wavelength (each "
+        "found locally from the traced branch, none retraced) until two resolutions agree "
+        "to TOL (units of the continued parameter); reported with the ppw used and the "
+        "last change (default: off)",
+    )
+    g.add_argument(
+        "--converge-max-ppw",
+        dest="converge_max_ppw",
+        type=_float,
+        metavar="PPW",
+        help="the finest resolution --converge tries (default: 3 times --ppw)",
+    )
+    g.add_argument(
         "--no-locate", action="store_true", help="do not locate special points by bisection"
     )
     _add_output_arguments(g, "runs/continue-R<R/h>-<hash of the settings>", resumable=False)
@@ -990,35 +1007,44 @@ _CONTINUE_RANGES = (
 )
 
 
+#: the fields of ContinuationSpec set by ``continue``'s flags (its errors name the flags)
+_CONTINUE_FLAGS = {
+    "ppw": "--ppw",
+    "ds_max": "--ds-max",
+    "max_steps": "--max-steps",
+    "nev": "--nev",
+    "bloch": "--bloch",
+    "bloch_modes": "--bloch-modes",
+    "converge": "--converge",
+    "converge_max_ppw": "--converge-max-ppw",
+}
+
+
 def _continue_spec(args: argparse.Namespace):
+    """The ContinuationSpec of the flags; it is the one validator (its errors are
+    reworded to name the flags)."""
     from .workflows.continuation import ContinuationSpec
 
-    for flag, dest in (("--ppw", "ppw"), ("--ds-max", "ds_max")):
-        value = getattr(args, dest)
-        if value is not None and value <= 0:
-            raise ValueError(f"{flag} = {value:g} is out of range (allowed: {flag} > 0)")
-    for flag, dest in (("--max-steps", "max_steps"), ("--nev", "nev"), ("--bloch", "bloch")):
-        value = getattr(args, dest)
-        if value is not None and value < 1:
-            raise ValueError(f"{flag} = {value} is out of range (allowed: integer >= 1)")
-    if args.ppw is not None and args.ppw < 4:
-        raise ValueError(f"--ppw = {args.ppw:g} is out of range (allowed: --ppw >= 4)")
     kw: dict[str, Any] = {"scene": scene_from_args(args)}
-    for flag, dest, parameter in _CONTINUE_RANGES:
+    for _flag, dest, parameter in _CONTINUE_RANGES:
         value = getattr(args, dest)
         if value is not None:
-            if not value[0] < value[1]:
-                raise ValueError(f"{flag} LO HI needs LO < HI, got {value[0]:g} {value[1]:g}")
             kw["p_range"] = tuple(value)
             kw["parameter"] = parameter
     if args.start:
         kw["start"] = tuple(args.start)
-    for key in ("cell", "ppw", "ds_max", "max_steps", "nev", "bloch", "bloch_modes"):
+    for key in ("cell", *_CONTINUE_FLAGS):
         if getattr(args, key) is not None:
             kw[key] = getattr(args, key)
     kw["locate"] = not args.no_locate
     kw["relax_wavenumber"] = bool(args.relax_wavenumber)
-    return ContinuationSpec(**kw)
+    try:
+        return ContinuationSpec(**kw)
+    except ValueError as err:
+        message = str(err)
+        for key, flag in _CONTINUE_FLAGS.items():
+            message = re.sub(rf"(?<![-\w]){key}\b", flag, message)
+        raise ValueError(message) from None
 
 
 def cmd_continue(args: argparse.Namespace) -> int:
@@ -1131,7 +1157,31 @@ def format_continuation(result: Any) -> str:
         )
     lines += _format_maxwell(result, name)
     lines += _format_bloch(result, name)
+    lines += _format_resolution(result, name)
     return "\n".join(lines)
+
+
+def _format_resolution(result: Any, name: str) -> list[str]:
+    """With ``--converge``: every threshold at the resolutions computed, the last value,
+    its points per wavelength and the change from the previous resolution."""
+    conv = getattr(result, "converged", None)
+    if not conv:
+        return []
+    levels = ", ".join(f"{p:g}" for p in conv["ppw_levels"])
+    lines = [f"thresholds by resolution (--converge {conv['tolerance']:g}; ppw {levels}):"]
+    for e in conv["thresholds"]:
+        values = " -> ".join("none" if v is None else f"{v:.7g}" for _, v in e["values"])
+        label = f"{e['name']} ({e['threshold']})" if e.get("threshold") else e["name"]
+        if e["value"] is None:
+            lines.append(f"  {label:<36} {values}: {e['note']}")
+            continue
+        change = "" if e["change"] is None else f", change {e['change']:+.2g}"
+        verdict = "converged" if e["converged"] else f"NOT converged: {e['note']}"
+        lines.append(
+            f"  {label:<36} {name} = {e['value']:.7g} at ppw {e['ppw']:g}{change}; {verdict}"
+            f" ({values})"
+        )
+    return lines
 
 
 def _format_bloch(result: Any, name: str) -> list[str]:

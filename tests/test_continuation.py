@@ -40,6 +40,7 @@ from gsh_pypde.solvers.steady import (
     stability,
     symmetry_generators,
 )
+from gsh_pypde.theory import resonant_amplitudes as theory_amplitudes
 from gsh_pypde.tools.io import write_field
 from gsh_pypde.workflows.continuation import (
     ContinuationSpec,
@@ -743,3 +744,49 @@ def test_a_bad_start_claims_no_directory_and_unreadable_files_are_one_line(tmp_p
     err = capsys.readouterr().err
     assert "not a stored field" in err and "Traceback" not in err
     assert not out.exists()
+
+
+def test_continuation_figure_zoom_legend_and_labels():
+    """Regressions (issue 25): the zoom panel sampled the resonant normal form from -0.15
+    (400 points over the whole range) and missed its fold at -0.241; "flat film" was in
+    the legend three times; the Eq. 3 label next to the left edge was cut off."""
+    from gsh_pypde.workflows.continuation_files import _resonant_samples
+
+    params = _params()
+    res = resonant_normal_form(params)
+    p_range = (-0.7234, 37.49)  # the default range at R/h = 40
+    s = _resonant_samples(params, p_range)
+    amp = theory_amplitudes(params, s)
+    drawn = s[np.isfinite(amp["hexagons"])]
+    # the curve starts within 1e-4 of its fold (samples clustered like t^2 there: the
+    # first at 1/399^2 of the fold-to-onset width, 1.5e-6) and the two hexagon roots
+    # meet there: within 1 % of U_H at the fold
+    assert drawn.min() - res["hexagon_onset"] < 1e-4
+    first = np.flatnonzero(np.isfinite(amp["hexagons_unstable"]))[0]
+    assert amp["hexagons_unstable"][first] == pytest.approx(amp["hexagons"][first], rel=1e-2)
+    zoom = (s > res["hexagon_onset"]) & (s < res["flat"])
+    assert zoom.sum() >= 100  # densely enough to draw the fold
+    p = np.linspace(-0.4, 30.0, 60)
+    u = 2.0 * np.sqrt(np.clip(p + 0.4, 0.0, None))
+    branches = {"hexagons": {"p": p, "U": u, "stable": p > -0.3}}
+    fig = plot_continuation(
+        branches,
+        special=[{"kind": "fold", "p": -0.4, "U": 1.2}],
+        flat=0.0,
+        kappa=1.0 / R40,
+        curves={"resonant normal form": {"p": s, **amp}},
+    )
+    main_ax, zoom_ax = fig.axes[:2]
+    labels = [t.get_text() for t in main_ax.get_legend().get_texts()]
+    assert sum("flat film" in t for t in labels) == 1
+    curve = next(ln for ln in zoom_ax.lines if ln.get_label() == "resonant normal form")
+    x = np.asarray(curve.get_xdata())[np.isfinite(np.asarray(curve.get_ydata(), dtype=float))]
+    assert x.min() - res["hexagon_onset"] < 1e-4
+    fig.canvas.draw()
+    for ax in (main_ax, zoom_ax):
+        box = ax.get_window_extent()
+        for text in ax.texts:
+            if text.get_visible():  # a label shown lies wholly inside its panel's width
+                ext = text.get_window_extent()
+                assert box.x0 - 1 <= ext.x0 and ext.x1 <= box.x1 + 1
+                assert not text.get_clip_on()

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from matplotlib.ticker import NullFormatter
 
 from ..constants import C1_DEFAULT
@@ -94,6 +95,7 @@ _BRANCH_COLOURS = {"hexagons": "tab:blue", "stripes": "tab:red"}
 
 
 _SPECIAL_MARKERS = {"fold": "o", "branch point": "s", "flat": "X"}
+_SPECIAL_LABELS = {"flat": "a branch meets u = 0"}
 
 
 def _stability_runs(stable: np.ndarray) -> list[tuple[int, int, bool]]:
@@ -110,19 +112,25 @@ def _draw_branches(ax, branches, special, flat, curves, p_range) -> None:
     for k, (name, arr) in enumerate(branches.items()):
         colour = _BRANCH_COLOURS.get(name, f"C{k + 2}")
         p, U, stable = np.asarray(arr["p"]), np.asarray(arr["U"]), np.asarray(arr["stable"])
-        for i, (a, b, st) in enumerate(_stability_runs(stable)):
-            label = f"{name}, {'stable' if st else 'unstable'}" if i < 2 else None
+        runs = _stability_runs(stable)
+        named = next((i for i, r in enumerate(runs) if r[2]), 0)  # a solid legend line
+        for i, (a, b, st) in enumerate(runs):
             ax.plot(
-                p[a : b + 1], U[a : b + 1], "-" if st else "--", color=colour, lw=2.2, label=label
+                p[a : b + 1],
+                U[a : b + 1],
+                "-" if st else "--",
+                color=colour,
+                lw=2.2,
+                label=name if i == named else None,
             )
     lo, hi = p_range
     if flat is not None:
-        ax.plot([lo, flat], [0, 0], "k-", lw=2.2, label="flat film, stable")
-        ax.plot([flat, hi], [0, 0], "k--", lw=2.2, label="flat film, unstable")
+        ax.plot([lo, flat], [0, 0], "k-", lw=2.2, label="flat film")
+        ax.plot([flat, hi], [0, 0], "k--", lw=2.2)
     seen = set()
     for sp in special:
         marker = _SPECIAL_MARKERS.get(sp["kind"], "D")
-        label = sp["kind"] if sp["kind"] not in seen else None
+        label = _SPECIAL_LABELS.get(sp["kind"], sp["kind"]) if sp["kind"] not in seen else None
         seen.add(sp["kind"])
         ax.plot(
             sp["p"], sp["U"], marker, ms=8, mfc="white", mec="k", mew=1.5, zorder=5, label=label
@@ -173,20 +181,57 @@ def plot_continuation(
             for line in ax.lines:
                 line.set_alpha(0.35)
                 line.set_linewidth(1.0)
-            for text in ax.texts:  # threshold labels outside the zoom's limits: hidden
-                text.set_clip_on(True)
+                if line.get_label() == "flat film":  # drawn again below, with its onset
+                    line.set_label("_nolegend_")
         _draw_branches(ax, branches, special, flat, curves, p_range)
         ax.set_xlim(*p_range)
         ax.set_xlabel(r"excess stress $\Sigma_e$" if parameter == "sigma_e" else parameter)
         ax.set_ylabel(r"amplitude $U = \max u - \min u$  [h]")
     # the branches rise from the lower left: the legend lower right, above u = 0
-    axes[0].legend(fontsize="x-small", loc="lower right", bbox_to_anchor=(1.0, 0.06), ncol=2)
+    handles, _ = axes[0].get_legend_handles_labels()
+    handles += [
+        Line2D([], [], color="0.3", ls="-", lw=2.2, label="stable (solid)"),
+        Line2D([], [], color="0.3", ls="--", lw=2.2, label="unstable (dashed)"),
+    ]
+    axes[0].legend(
+        handles=handles, fontsize="x-small", loc="lower right", bbox_to_anchor=(1.0, 0.06), ncol=2
+    )
     axes[0].set_title(title or "branches of steady states")
     if zoom:
         _zoom_onset(axes[1], branches, special, flat)
         if axes[1].get_legend() is not None:
             axes[1].get_legend().remove()
+    for ax in axes:
+        _fit_threshold_labels(ax)
     return fig
+
+
+#: a threshold label this close to the left edge of its panel (fraction of the width)
+#: is drawn right of its line, where it is not cut off
+EDGE_FRACTION = 0.04
+
+
+def _fit_threshold_labels(ax) -> None:
+    """The threshold labels of :func:`plot_bifurcation` within the panel's final limits:
+    hidden where their line is outside (a label drawn there would be cut off, or stretch
+    a tight bounding box), right of the line where it is close to the left edge, hidden
+    where it would overlap a label further right (the zoom panel shows those near the
+    onset), never clipped."""
+    lo, hi = ax.get_xlim()
+    shown = []
+    for text in sorted(ax.texts, key=lambda t: -t.get_position()[0]):
+        x = text.get_position()[0]
+        if not lo < x < hi:
+            text.set_visible(False)
+            continue
+        text.set_clip_on(False)
+        if (x - lo) / (hi - lo) < EDGE_FRACTION:
+            text.set_horizontalalignment("left")
+        box = text.get_window_extent()
+        if any(box.overlaps(other) for other in shown):
+            text.set_visible(False)
+            continue
+        shown.append(box)
 
 
 def _zoom_onset(ax, branches, special, flat) -> None:

@@ -103,6 +103,7 @@ from ..solvers.steady import (
     bloch_branch,
     bloch_limits,
     continue_branch,
+    flat_threshold,
     maxwell_points,
     newton,
     uniform_branch,
@@ -111,6 +112,7 @@ from ..solvers.steady.bloch import BLOCH_MODES
 from ..theory import closed_form_thresholds, resonant_amplitudes, resonant_normal_form
 from ..tools.io import DirectoryLock, jsonable, prepare_output_dir, read_field, recover_output_dir
 from ..tools.validation import check_choice, check_int, check_positive
+from .continuation_converge import converge_thresholds
 from .continuation_files import (
     BRANCH_COLUMNS,
     SETTINGS_FILE,
@@ -300,6 +302,10 @@ class ContinuationSpec:
         relax_wavenumber: also the Maxwell point of hexagons and stripes each at the
             wavenumber that minimises its energy
             (:func:`~gsh_pypde.workflows.continuation_relax.relaxed_maxwell`).
+        converge: every threshold again at ppw x 1.5, 2, ... until two successive
+            resolutions agree to this (units of the parameter;
+            :mod:`~gsh_pypde.workflows.continuation_converge`); None: off.
+        converge_max_ppw: the finest resolution tried (None: 3 ppw).
     """
 
     scene: dict[str, Any] = field(default_factory=dict)
@@ -316,6 +322,8 @@ class ContinuationSpec:
     bloch: int = 0
     bloch_modes: str = "fixed"
     relax_wavenumber: bool = False
+    converge: float | None = None
+    converge_max_ppw: float | None = None
 
     def __post_init__(self) -> None:
         if self.parameter is None:  # raw coefficients are continued in mu
@@ -347,10 +355,20 @@ class ContinuationSpec:
                     f"p_range must be a pair (lo, hi) with lo < hi, got {self.p_range!r}"
                 ) from None
             if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-                raise ValueError(f"the range must be LO HI with LO < HI, got {self.p_range!r}")
+                flag = _FLAGS[self.parameter][0]
+                raise ValueError(f"p_range ({flag} LO HI) needs finite LO < HI, got {lo:g} {hi:g}")
             self.p_range = (lo, hi)
         if self.ds_max is not None:
             check_positive("ds_max", self.ds_max)
+        if self.converge is not None:
+            check_positive("converge", self.converge)
+        if self.converge_max_ppw is not None:
+            check_positive("converge_max_ppw", self.converge_max_ppw)
+            if self.converge_max_ppw <= self.ppw:
+                raise ValueError(
+                    f"converge_max_ppw = {self.converge_max_ppw:g} is out of range (allowed: "
+                    f"converge_max_ppw > ppw = {self.ppw:g})"
+                )
 
     def identity(self) -> dict[str, Any]:
         """The settings as JSON (what :func:`default_out` hashes and ``settings.json``
@@ -471,6 +489,7 @@ class ContinuationResult:
     maxwell: list[Crossing] = field(default_factory=list)
     bloch: dict[str, dict[str, Any]] = field(default_factory=dict, repr=False)
     maxwell_relaxed: dict[str, Any] | None = None
+    converged: dict[str, Any] | None = None
     status: str = "finished"
     message: str = ""
     wall_time: float = 0.0
@@ -601,28 +620,6 @@ def _reindexed(sp: SpecialPoint, index: int) -> SpecialPoint:
     return SpecialPoint(sp.kind, sp.p, sp.U, index, sp.point, sp.located, sp.bracket, sp.note)
 
 
-def _flat_threshold(problem: SteadyProblem, p_range: tuple[float, float]) -> dict[str, Any]:
-    """Where the flat film loses stability: the largest linear rate of the domain
-    crosses zero (bisection; the Jacobian at u = 0 is the linear part)."""
-    lo, hi = p_range
-
-    def top(p: float) -> float:
-        return problem.max_linear_rate(p)
-
-    f_lo, f_hi = top(lo), top(hi)
-    out: dict[str, Any] = {"stable_at_lo": f_lo < 0, "stable_at_hi": f_hi < 0, "p": None}
-    if (f_lo < 0) == (f_hi < 0):
-        return out
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        if (top(mid) < 0) == (f_lo < 0):
-            lo = mid
-        else:
-            hi = mid
-    out["p"] = 0.5 * (lo + hi)
-    return out
-
-
 def compute_branches(
     spec: ContinuationSpec, *, monitor: RunMonitor | None = None
 ) -> ContinuationResult:
@@ -677,18 +674,63 @@ def compute_branches(
         result.message = f"the start of {', '.join(failed)} did not converge"
     first = next(iter(result.problems.values()), None)
     if first is not None:
-        result.flat = _flat_threshold(first, p_range)
+        result.flat = flat_threshold(first, p_range)
         energies(result)
         bloch_stability(result, monitor, offset)
+        converge(result, monitor, offset)
     result.wall_time = time.perf_counter() - t0
     return result
+
+
+def converge(
+    result: ContinuationResult, monitor: RunMonitor | None = None, progress: float = 0.0
+) -> None:
+    """With ``spec.converge = TOL``: every threshold at finer resolutions until two agree
+    to TOL (:func:`~gsh_pypde.workflows.continuation_converge.converge_thresholds`), in
+    place (``result.converged``). Only after a finished continuation; a stop request
+    is seen between thresholds."""
+    spec = result.spec
+    if spec.converge is None or result.status != "finished":
+        return
+
+    def stop() -> bool:
+        return monitor is not None and monitor.check(progress) is not None
+
+    result.converged = converge_thresholds(
+        result,
+        spec.converge,
+        lambda name, ppw: _finer_grid(result, name, ppw),
+        max_ppw=spec.converge_max_ppw,
+        stop=stop,
+    )
+    if monitor is not None and monitor.status:
+        result.status = monitor.status
+        result.message = f"{monitor.reason} (during the refinement of the thresholds)"
+
+
+def _finer_grid(result: ContinuationResult, name: str, ppw: float) -> Any:
+    """The domain of branch ``name`` at ``ppw`` points per wavelength: the cell built as
+    a continuation at that ppw builds it, or a stored planar patch with its points
+    scaled; None on other surfaces."""
+    grid = result.grids[name]
+    if not isinstance(grid, pypde.CartesianGrid):
+        return None
+    if name in PATTERNS:
+        with warnings.catch_warnings():  # reported once, by the caller
+            warnings.simplefilter("ignore")
+            at = result.spec.family(result.params).params(result.p_start)
+        return make_cell(at, result.spec.cell, ppw=ppw)
+    ratio = ppw / result.spec.ppw
+    shape = [fft_size(math.ceil(n * ratio)) for n in grid.shape]
+    return pypde.CartesianGrid(grid.axes_bounds, shape, periodic=True)
 
 
 # ---------------------------------------------------------------------- energies
 def energies(result: ContinuationResult) -> None:
     """The uniform state along the branches' parameter values and the Maxwell points
     (:mod:`gsh_pypde.solvers.steady.maxwell`), in place. The flat film's stability at
-    a crossing is that of :func:`_flat_threshold` (its largest linear rate)."""
+    a crossing is that of :func:`~gsh_pypde.solvers.steady.flat_threshold` (its largest
+    linear rate)."""
     if not result.branches or not any(b.points for b in result.branches.values()):
         return
     first = next(iter(result.problems.values()))

@@ -27,6 +27,7 @@ from ..tools.io import (
     write_figure,
     write_json_atomic,
 )
+from .continuation_converge import CONVERGE_COLUMNS
 
 if TYPE_CHECKING:
     from .continuation import ContinuationResult, ContinuationSpec
@@ -73,10 +74,28 @@ def _figure_data(result: ContinuationResult) -> dict[str, Any]:
     flat = result.flat.get("p")
     curves = {}
     if result.spec.parameter == "sigma_e" and result.params.kappa:
-        s = np.linspace(*result.p_range, 400)
+        s = _resonant_samples(result.params, result.p_range)
         amp = theory.resonant_amplitudes(result.params, s)
         curves = {"resonant normal form": {"p": s, **amp}}
     return {"branches": branches, "special": special, "flat": flat, "curves": curves}
+
+
+#: samples of the resonant normal form's curves: over the range, and as many between its
+#: hexagon fold and the flat onset, clustered at the fold (U rises like a square root)
+RESONANT_SAMPLES = 400
+
+
+def _resonant_samples(params: Any, p_range: tuple[float, float]) -> np.ndarray:
+    """Stresses at which the resonant normal form is drawn: the range, and densely from
+    its hexagon fold (where its two hexagon roots meet) to the flat onset."""
+    lo, hi = p_range
+    res = theory.resonant_normal_form(params)
+    fold, onset = float(res["hexagon_onset"]), float(res["flat"])
+    s = np.linspace(lo, hi, RESONANT_SAMPLES)
+    if lo < fold < hi and fold < onset:
+        t = np.linspace(0.0, 1.0, RESONANT_SAMPLES)[1:]
+        s = np.union1d(s[s > fold], fold + (min(onset, hi) - fold) * t**2)
+    return s
 
 
 def _with_flat_ends(branch: Branch) -> dict[str, np.ndarray]:
@@ -162,7 +181,7 @@ def summary(result: ContinuationResult) -> dict[str, Any]:
         "parameters": result.params.to_dict(),
         "branches": branches,
         "flat": result.flat,
-        "thresholds": result.thresholds,
+        "thresholds": _thresholds_with_resolution(result),
         "maxwell_points": [c.to_dict() for c in result.maxwell],
         "maxwell_relaxed": result.maxwell_relaxed,
         "uniform_state": _uniform_summary(result),
@@ -170,9 +189,33 @@ def summary(result: ContinuationResult) -> dict[str, Any]:
             name: {"n_q": b["n_q"], "modes": b["modes"], "limits": b["limits"]}
             for name, b in result.bloch.items()
         },
+        "resolution": result.converged,
         "closed_forms": result.closed_forms(),
         "newton_tolerance": ContinuationSettings().newton_tol,
     }
+
+
+def _thresholds_with_resolution(result: ContinuationResult) -> dict[str, Any]:
+    """The thresholds; with ``--converge`` each with ``resolution``: the value at the
+    finest resolution computed, its ppw, the last change and whether it converged."""
+    out = {k: dict(v) for k, v in result.thresholds.items()}
+    for e in (result.converged or {}).get("thresholds", []):
+        if e.get("threshold") in out:
+            out[e["threshold"]]["resolution"] = {
+                k: e[k] for k in ("value", "ppw", "change", "converged", "values", "note")
+            }
+    return out
+
+
+def _converged_rows(result: ContinuationResult) -> list[dict[str, Any]]:
+    """Rows of ``thresholds_converged.csv`` (:data:`CONVERGE_COLUMNS`)."""
+    rows = []
+    for e in (result.converged or {}).get("thresholds", []):
+        row = {k: e.get(k) for k in CONVERGE_COLUMNS}
+        row["ppw_levels"] = " ".join(f"{p:g}" for p, _ in e["values"])
+        row["values"] = " ".join("none" if v is None else repr(v) for _, v in e["values"])
+        rows.append(row)
+    return rows
 
 
 #: columns of ``maxwell_points.csv``
@@ -330,7 +373,8 @@ def _draw_stability(ax, p, e, stable, label: str) -> None:
 def write_outputs(result: ContinuationResult, out: Path) -> list[str]:
     """``branches.json``, ``branch_<name>.csv``, ``special_points.csv``, ``states/*.h5``,
     ``maxwell_points.csv``, ``branch_uniform.csv``, ``energies.png``,
-    ``bloch_<name>.csv`` (with ``spec.bloch``), ``summary.json``
+    ``bloch_<name>.csv`` (with ``spec.bloch``), ``thresholds_converged.csv`` (with
+    ``spec.converge``), ``summary.json``
     and ``bifurcation.png`` into ``out``; returns the file names."""
     files = []
     arrays = {name: b.arrays() for name, b in result.branches.items()}
@@ -354,6 +398,11 @@ def write_outputs(result: ContinuationResult, out: Path) -> list[str]:
     files += _write_special(result, out)
     files += _write_energies(result, out)
     files += _write_bloch(result, out)
+    if result.converged is not None:
+        write_csv_atomic(
+            out / "thresholds_converged.csv", _converged_rows(result), CONVERGE_COLUMNS
+        )
+        files.append("thresholds_converged.csv")
     write_json_atomic(out / "summary.json", summary(result))
     files.append("summary.json")
     if any(b.points for b in result.branches.values()):

@@ -43,6 +43,9 @@ Modules, one concern each:
 :mod:`.maxwell`
     :func:`maxwell_points`: where two states (branches, the flat film, the uniform
     state :func:`uniform_state`) have equal energy density.
+:mod:`.refine`
+    the special points, Maxwell points and Bloch limits of a traced branch again on a
+    finer grid, each found locally from the interpolated coarse states.
 
 Meshes: a triangulated surface keeps no continuous symmetry exactly (the pattern is
 weakly pinned to the vertices), so there are no phase conditions and no excluded zero
@@ -62,10 +65,18 @@ from .branches import (
     continue_branch,
 )
 from .coordinates import RealSpace
-from .linear_stability import DENSE_MAX, EIGEN_METHODS, LOBPCG_GUARD, Stability, stability
+from .linear_stability import (
+    DENSE_MAX,
+    EIGEN_METHODS,
+    LOBPCG_GUARD,
+    Stability,
+    flat_threshold,
+    stability,
+)
 from .maxwell import Crossing, maxwell_points, uniform_branch, uniform_state
 from .newton_krylov import MAX_STEP, NewtonResult, newton, tangent
 from .problem import JVP_STEP, ParameterFamily, SteadyProblem
+from .refine import fine_point, refine_bloch_limit, refine_crossing, relocate, transfer
 from .symmetries import EXACT_SYMMETRY, symmetry_generators
 
 __all__ = [
@@ -91,11 +102,17 @@ __all__ = [
     "bloch_limits",
     "bloch_spectrum",
     "continue_branch",
+    "fine_point",
+    "flat_threshold",
     "maxwell_points",
     "newton",
+    "refine_bloch_limit",
+    "refine_crossing",
+    "relocate",
     "stability",
     "symmetry_generators",
     "tangent",
+    "transfer",
     "uniform_branch",
     "uniform_state",
 ]

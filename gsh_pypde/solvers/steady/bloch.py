@@ -58,6 +58,7 @@ __all__ = [
     "BlochOperator",
     "BlochSpectrum",
     "bloch_branch",
+    "bloch_limit_along",
     "bloch_limits",
     "bloch_spectrum",
 ]
@@ -323,20 +324,12 @@ def bloch_limits(
     relative, or ``"linear"`` interpolation of the largest rate between the two
     points when a state between them cannot be solved) and ``error`` (the final
     bracket in p)."""
-    stable = arrays["stable"]
-    out: dict[str, dict[str, Any]] = {}
-    if not stable[start]:
+    if not arrays["stable"][start]:
         return {k: {"value": None, "note": "unstable at the start"} for k in ("lower", "upper")}
-    for key, step in (("down", -1), ("up", 1)):
-        i = start
-        while 0 <= i + step < stable.size and stable[i + step]:
-            i += step
-        j = i + step
-        if not 0 <= j < stable.size:
-            out[key] = {"value": None, "note": "stable to the end of the branch"}
-            continue
-        ends = (branch.points[i], branch.points[j])
-        out[key] = _bisect_limit(problem, ends, arrays, (i, j), n_q, modes)
+    out = {
+        key: bloch_limit_along(problem, branch, arrays, start, step, n_q, modes)
+        for key, step in (("down", -1), ("up", 1))
+    }
     lo_first = branch.points[0].p <= branch.points[-1].p
     return (
         {"lower": out["down"], "upper": out["up"]}
@@ -346,6 +339,32 @@ def bloch_limits(
             "upper": out["down"],
         }
     )
+
+
+def bloch_limit_along(
+    problem: SteadyProblem,
+    branch: Branch,
+    arrays: dict[str, np.ndarray],
+    start: int,
+    step: int,
+    n_q: int,
+    modes: str = "fixed",
+) -> dict[str, Any]:
+    """Where the Bloch-stable run of points from ``start`` ends in the direction ``step``
+    (-1 or +1 in the branch's order): the entry of :func:`bloch_limits`, with ``index``
+    the last stable and the first unstable point (None: stable to the end, or unstable
+    at the start)."""
+    stable = arrays["stable"]
+    if not stable[start]:
+        return {"value": None, "note": "unstable at the start"}
+    i = start
+    while 0 <= i + step < stable.size and stable[i + step]:
+        i += step
+    j = i + step
+    if not 0 <= j < stable.size:
+        return {"value": None, "note": "stable to the end of the branch"}
+    ends = (branch.points[i], branch.points[j])
+    return {**_bisect_limit(problem, ends, arrays, (i, j), n_q, modes), "index": [i, j]}
 
 
 def _bisect_limit(problem, ends, arrays, index, n_q, modes) -> dict[str, Any]:

@@ -6,7 +6,7 @@ conditions, :mod:`.newton_krylov`), adaptive step length, folds followed. A bran
 end of the parameter range, on the flat film, after ``max_steps`` or when the corrector
 fails at the smallest step (status ``"lost"`` with the reason). Folds (sign change of the
 tangent's parameter component) and branch points (an eigenvalue crossing zero without a
-fold, :mod:`.linear_stability`) are detected between points and located by bisection on the
+fold, :mod:`.linear_stability`) are detected between points and located by regula falsi on the
 arclength.
 """
 
@@ -54,8 +54,10 @@ class ContinuationSettings:
             (radians; more points where the branch bends, e.g. at folds).
         stability: compute the eigenvalues at every point (needed for branch points).
         nev, eig_method, zero_tol: see :func:`stability`.
-        locate: locate folds and branch points by bisection.
-        locate_steps: bisection steps (the bracket shrinks by 2 per step).
+        locate: locate folds and branch points (regula falsi on the arclength).
+        locate_steps: regula-falsi steps (Illinois: superlinear for the smooth
+            indicators; each one corrector solve, with the eigenvalues for a branch
+            point).
         flat_tol: the branch has reached the flat film when the rms amplitude falls
             below this (units of h).
     """
@@ -114,7 +116,7 @@ class SpecialPoint:
     """A fold, branch point, the flat film or an end of a branch.
 
     ``kind``: ``"fold"``, ``"branch point"``, ``"flat"`` (the branch meets u = 0) or
-    ``"end"``; ``index``: the branch point it follows; ``located``: bisection converged
+    ``"end"``; ``index``: the branch point it follows; ``located``: its location converged
     (``bracket`` is the final arclength bracket).
     """
 
@@ -254,18 +256,25 @@ def _indicator(kind: str, pt: BranchPoint, index: int) -> float:
 def _locate(
     problem, pt: BranchPoint, new: BranchPoint, s: float, kind: str, index: int, settings
 ) -> tuple[BranchPoint, float, float, bool, float]:
-    """Bisection on the arclength step in (0, s) for a sign change of the indicator
-    (the tangent's p component for a fold, eigenvalue ``index`` for a branch point),
-    then linear interpolation of the indicator between the final bracket's ends.
+    """Illinois regula falsi on the arclength step in (0, s) for the zero of the
+    indicator (the tangent's p component for a fold, eigenvalue ``index`` for a branch
+    point; both smooth in the arclength, so the bracket closes superlinearly), each
+    trial kept at least :data:`LOCATE_GUARD` of the bracket from its ends; then linear
+    interpolation of the indicator between the final bracket's ends.
 
     Returns the bracket end nearer the zero (with its stability), the interpolated
-    parameter, the final bracket (in arclength), whether every bisection step converged,
-    and the arclength of the returned point from ``pt``.
+    parameter, the final bracket (in arclength), whether every trial converged, and the
+    arclength of the returned point from ``pt``.
     """
     ends = [(0.0, pt, _indicator(kind, pt, index)), (s, new, _indicator(kind, new, index))]
-    ok = True
+    weight = [ends[0][2], ends[1][2]]  # Illinois: the stuck end's value halved
+    ok, last = True, -1
     for _ in range(settings.locate_steps):
-        mid = 0.5 * (ends[0][0] + ends[1][0])
+        (s0, _, _), (s1, _, _) = ends
+        w0, w1 = weight
+        w = w0 / (w0 - w1) if np.isfinite(w0 - w1) and w0 != w1 else 0.5
+        w = min(max(w, LOCATE_GUARD), 1.0 - LOCATE_GUARD)
+        mid = s0 + w * (s1 - s0)
         res, _ = _corrector(problem, pt, mid, settings)
         if not res.converged:
             ok = False
@@ -274,6 +283,12 @@ def _locate(
         f = _indicator(kind, trial, index)
         side = 0 if np.sign(f) == np.sign(ends[0][2]) else 1
         ends[side] = (mid, trial, f)
+        weight[side] = f
+        if side == last:
+            weight[1 - side] *= 0.5
+        last = side
+        if f == 0.0:
+            break
     (s0, a, fa), (s1, b, fb) = ends
     w = fa / (fa - fb) if np.isfinite(fa - fb) and fa != fb else 0.5
     p_star = a.p + w * (b.p - a.p)
@@ -281,6 +296,10 @@ def _locate(
     if best.stability is None:
         best.stability = _stab(problem, best.y, best.p, settings, pt.stability)
     return best, float(p_star), s1 - s0, ok, s_best
+
+
+#: the trials of :func:`_locate` keep this fraction of the bracket from its ends
+LOCATE_GUARD = 0.02
 
 
 def _detect(
@@ -357,6 +376,7 @@ def continue_branch(
     settings: ContinuationSettings | None = None,
     name: str = "branch",
     stop_check: Callable[[int], str | None] | None = None,
+    until: str | None = None,
 ) -> Branch:
     """Follow a branch of steady states from ``(y0, p0)`` by pseudo-arclength continuation.
 
@@ -370,12 +390,15 @@ def continue_branch(
         name: a label of the branch.
         stop_check: called with the step number after every step; a non-empty string
             stops the branch (status ``"interrupted"``, the reason as message).
+        until: stop at the first special point of this kind (``"fold"`` or ``"branch
+            point"``; status ``"found"``): a local search, e.g. for a special point
+            again on a finer grid.
 
     Returns:
         Branch: the points, the special points, and ``status`` (``"range"``: reached an
         end of ``p_range``; ``"flat"``: reached u = 0; ``"max steps"``; ``"lost"``: the
         corrector failed at ``ds_min``, with the reason; ``"interrupted"``; ``"failed"``:
-        the start did not converge).
+        the start did not converge; ``"found"``: the special point ``until``).
     """
     settings = settings or ContinuationSettings()
     lo, hi = (float(p_range[0]), float(p_range[1]))
@@ -395,7 +418,7 @@ def continue_branch(
         problem, start.y, p0, start.residual, tau, _stab(problem, start.y, p0, settings)
     )
     branch.points.append(pt)
-    _run_loop(problem, branch, (lo, hi), settings, stop_check)
+    _run_loop(problem, branch, (lo, hi), settings, stop_check, until)
     branch.wall_time = time.perf_counter() - t0
     branch.evaluations = problem.evaluations - ev0
     _logger.info(
@@ -409,10 +432,13 @@ def continue_branch(
     return branch
 
 
-def _run_loop(problem, branch: Branch, bounds, settings, stop_check) -> None:
+def _run_loop(problem, branch: Branch, bounds, settings, stop_check, until=None) -> None:
     lo, hi = bounds
     ds = settings.ds
     for step in range(settings.max_steps):
+        if until is not None and any(sp.kind == until for sp in branch.special):
+            branch.status, branch.message = "found", f"the first {until}"
+            return
         pt = branch.points[-1]
         why = stop_check(step) if stop_check is not None else None
         if why:
@@ -445,6 +471,9 @@ def _run_loop(problem, branch: Branch, bounds, settings, stop_check) -> None:
                     f"{branch.message or 'the corrector failed'}"
                 )
                 return
+    if until is not None and any(sp.kind == until for sp in branch.special):
+        branch.status, branch.message = "found", f"the first {until}"
+        return
     branch.status, branch.message = "max steps", f"{settings.max_steps} steps"
 
 

@@ -31,7 +31,14 @@ from ...tools.validation import check_choice, check_int
 from .problem import SteadyProblem
 from .symmetries import symmetry_generators
 
-__all__ = ["DENSE_MAX", "EIGEN_METHODS", "LOBPCG_GUARD", "Stability", "stability"]
+__all__ = [
+    "DENSE_MAX",
+    "EIGEN_METHODS",
+    "LOBPCG_GUARD",
+    "Stability",
+    "flat_threshold",
+    "stability",
+]
 
 #: eigenvalue methods of :func:`stability`
 EIGEN_METHODS = ("auto", "lobpcg", "dense")
@@ -223,4 +230,24 @@ def _broken_symmetries(problem, y, p, exact: list[str]) -> dict[str, dict[str, f
             "rayleigh": float(t @ jt) / scale,
             "residual": float(np.linalg.norm(jt)) / scale,
         }
+    return out
+
+
+def flat_threshold(problem: SteadyProblem, p_range: tuple[float, float]) -> dict[str, Any]:
+    """Where the flat film loses stability: the largest linear rate of the domain
+    crosses zero (bisection to round-off; the Jacobian at u = 0 is the linear part).
+    Returns ``p`` (None: no crossing in the range) and ``stable_at_lo``,
+    ``stable_at_hi``."""
+    lo, hi = p_range
+    f_lo, f_hi = problem.max_linear_rate(lo), problem.max_linear_rate(hi)
+    out: dict[str, Any] = {"stable_at_lo": f_lo < 0, "stable_at_hi": f_hi < 0, "p": None}
+    if (f_lo < 0) == (f_hi < 0):
+        return out
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if (problem.max_linear_rate(mid) < 0) == (f_lo < 0):
+            lo = mid
+        else:
+            hi = mid
+    out["p"] = 0.5 * (lo + hi)
     return out
