@@ -16,26 +16,47 @@ from gsh_pypde.cli import main
 from gsh_pypde.solvers.steady import SpecialPoint, relocate
 from gsh_pypde.workflows.continuation import ContinuationSpec, compute_branches
 
-#: a short range about the onset loop and the hexagon-stripe Maxwell point at R/h = 40
-#: (the default scene): the hexagon fold (-0.373), the stripes' branch points (0.70,
-#: 0.87), hexagons = flat (-0.326) and hexagons = stripes (1.904) all lie inside
-SHORT = {"p_range": (-0.6, 2.5), "p_start": 1.0, "ds_max": 0.15, "nev": 4}
+#: the default scene, R/h = 40
+SCENE = {"eta": 0.328, "R_over_h": 40.0, "sigma_e": 1.0}
+#: about the hexagon-stripe Maxwell point (1.904): a few points per branch
+NEAR_MAXWELL = {"scene": {**SCENE, "sigma_e": 1.9}, "p_range": (1.5, 2.3), "nev": 4}
+#: the onset loop and the Maxwell point: the hexagon fold (-0.373), the stripes'
+#: branch points (-0.003, 0.70, 0.87), hexagons = flat (-0.326), hexagons = stripes
+SHORT = {"scene": SCENE, "p_range": (-0.6, 2.5), "ds_max": 0.15, "nev": 4}
 
 
-@pytest.fixture(scope="module")
-def converge_run(tmp_path_factory):
-    """``continue --converge`` at the default 8 points per wavelength, up to 12."""
+def _converge_cli(tmp_path_factory, spec: dict) -> object:
+    """``continue --converge 1e-4`` at the default 8 points per wavelength, up to 12."""
     out = tmp_path_factory.mktemp("converge") / "c"
-    argv = ["continue", "--sigma-e-range", "-0.6", "2.5", "--sigma-e", "1"]
-    argv += ["--ds-max", "0.15", "--nev", "4", "--converge", "1e-4", "--converge-max-ppw", "12"]
-    argv += ["--out", str(out), "--json", "--quiet"]
+    scene = spec["scene"]
+    argv = ["continue", "--eta", str(scene["eta"]), "--R-over-h", str(scene["R_over_h"])]
+    argv += ["--sigma-e", str(scene["sigma_e"]), "--nev", str(spec["nev"])]
+    argv += ["--sigma-e-range", *(str(v) for v in spec["p_range"])]
+    if "ds_max" in spec:
+        argv += ["--ds-max", str(spec["ds_max"])]
+    argv += ["--converge", "1e-4", "--converge-max-ppw", "12", "--out", str(out), "--quiet"]
     assert main(argv) == 0
     return out
 
 
 @pytest.fixture(scope="module")
-def traced_at_12():
+def maxwell_run(tmp_path_factory):
+    return _converge_cli(tmp_path_factory, NEAR_MAXWELL)
+
+
+@pytest.fixture(scope="module")
+def maxwell_traced_at_12():
     """The same branches traced from scratch at 12 points per wavelength."""
+    return compute_branches(ContinuationSpec(ppw=12.0, **NEAR_MAXWELL))
+
+
+@pytest.fixture(scope="module")
+def converge_run(tmp_path_factory):
+    return _converge_cli(tmp_path_factory, SHORT)
+
+
+@pytest.fixture(scope="module")
+def traced_at_12():
     return compute_branches(ContinuationSpec(ppw=12.0, **SHORT))
 
 
@@ -45,14 +66,16 @@ def _entries(out):
 
 
 def test_maxwell_point_refined_equals_the_branches_traced_at_the_finer_ppw(
-    converge_run, traced_at_12
+    maxwell_run, maxwell_traced_at_12
 ):
     """The hexagons = stripes Maxwell point at R/h = 40 moves from 1.90372 (8 points per
     wavelength) to 1.90365 (12): the refinement from the coarse branch gives the
     crossing of the branches traced at 12 from scratch."""
-    summary, entries = _entries(converge_run)
+    summary, entries = _entries(maxwell_run)
     e = entries["hexagons = stripes"]
-    traced = next(c for c in traced_at_12.maxwell if {c.first, c.second} == {"hexagons", "stripes"})
+    traced = next(
+        c for c in maxwell_traced_at_12.maxwell if {c.first, c.second} == {"hexagons", "stripes"}
+    )
     (ppw8, v8), (ppw12, v12) = e["values"]
     assert (ppw8, ppw12) == (8.0, 12.0) and e["ppw"] == 12.0
     # both are crossings of Newton-converged states (|F| <= 1e-9 a_c |u|) on the same
@@ -66,11 +89,12 @@ def test_maxwell_point_refined_equals_the_branches_traced_at_the_finer_ppw(
     assert e["change"] == pytest.approx(v12 - v8, abs=1e-15)
 
 
+@pytest.mark.slow
 def test_special_points_refined_equal_those_traced_at_the_finer_ppw(converge_run, traced_at_12):
     """The hexagon fold and the stripes' branch points at 12 points per wavelength, found
     locally from the 8-ppw branch, equal those of the branches traced at 12."""
     summary, entries = _entries(converge_run)
-    fold = entries["hexagons fold"]
+    fold = next(e for name, e in entries.items() if name.startswith("hexagons fold"))
     assert fold["threshold"] == "hexagon_fold"
     assert summary["thresholds"]["hexagon_fold"]["resolution"]["ppw"] == 12.0
     traced = {
@@ -83,27 +107,33 @@ def test_special_points_refined_equal_those_traced_at_the_finer_ppw(converge_run
     # brackets of about 0.05 in arclength): measured agreement below 1e-9; 1e-7 is still
     # a hundred times below the change of the branch points between 8 and 12 ppw
     assert fold["value"] == pytest.approx(traced[("hexagons", "fold")], abs=1e-7)
-    bps = sorted(
-        sp.p for sp in traced_at_12.branches["stripes"].special if sp.kind == "branch point"
-    )
-    refined = sorted(
-        e["value"] for e in entries.values() if e["name"] == "stripes branch point" and e["value"]
-    )
-    assert refined == pytest.approx(bps, abs=1e-7)
+    refined = [e for name, e in entries.items() if name.startswith("stripes branch point")]
+    assert len(refined) == 3 and all(e["value"] is not None for e in refined)
+    compared = 0
+    for sp in traced_at_12.branches["stripes"].special:
+        # where the traced run's own location converged (its final bracket below 1e-3 in
+        # arclength; the pair of eigenvalues crossing near -0.003 at once closes slowly)
+        if sp.kind == "branch point" and sp.bracket < 1e-3:
+            nearest = min(refined, key=lambda e: abs(e["value"] - sp.p))
+            assert nearest["value"] == pytest.approx(sp.p, abs=1e-7)
+            compared += 1
+    assert compared >= 2  # the stripes' branch points 0.70 and 0.87
     rows = list(csv.DictReader((converge_run / "thresholds_converged.csv").open()))
     assert {r["name"] for r in rows} == set(entries)
     assert all(r["ppw_levels"].split()[0] == "8" for r in rows)
 
 
-def test_a_special_point_the_finer_grid_does_not_have_is_reported_not_found(traced_at_12):
-    """A branch point where the branch has none (here: a stable stretch of the stripes)
-    is not found by the local search: value None and the window it searched."""
-    branch = traced_at_12.branches["stripes"]
-    problem = traced_at_12.problems["stripes"]
-    start = next(i for i, q in enumerate(branch.points) if q.p == traced_at_12.p_start)
-    index = next(i for i in range(start + 2, len(branch.points)) if branch.points[i].p > 1.5)
+def test_a_special_point_the_finer_grid_does_not_have_is_reported_not_found(
+    maxwell_traced_at_12,
+):
+    """A branch point where the branch has none (here: the stable stripes above their
+    branch points) is not found by the local search: value None and the window searched."""
+    result = maxwell_traced_at_12
+    branch, problem = result.branches["stripes"], result.problems["stripes"]
+    start = next(i for i, q in enumerate(branch.points) if q.p == result.p_start)
+    index = min(start + 2, len(branch.points) - 1)
     fake = SpecialPoint("branch point", branch.points[index].p, 0.0, index)
-    got = relocate(problem, problem, branch, fake, start, traced_at_12.p_range, nev=4)
+    got = relocate(problem, problem, branch, fake, start, result.p_range, nev=4)
     assert got["value"] is None and "no branch point on the finer grid" in got["note"]
 
 

@@ -80,7 +80,8 @@ def _targets(result: ContinuationResult) -> list[dict[str, Any]]:
     for name, branch in result.branches.items():
         for sp in branch.special:
             if sp.kind in ("fold", "branch point"):
-                out.append(_entry(f"{name} {sp.kind}", sp.kind, name, sp.p, sp))
+                label = f"{name} {sp.kind} near {sp.p:.4g}"  # a branch may have several
+                out.append(_entry(label, sp.kind, name, sp.p, sp))
     for c in result.maxwell:
         out.append(_entry(f"{c.first} = {c.second}", "maxwell", None, c.p, c))
     for name, b in result.bloch.items():
