@@ -961,7 +961,7 @@ def _add_continue_arguments(p: argparse.ArgumentParser) -> None:
         metavar="N",
         help="stability over the whole Brillouin zone (Bloch analysis on N x N wave "
         "vectors of the cell's zone) at every point, instead of only the perturbations "
-        "the cell admits; planar cells only (default: off)",
+        "the cell admits; planar cells only (default 0: off)",
     )
     g.add_argument(
         "--bloch-modes",

@@ -127,7 +127,7 @@ def test_eckhaus_instability_of_swift_hohenberg_stripes(eps, unstable):
 def test_continue_bloch_option(tmp_path, capsys):
     """``continue --bloch N`` on a planar Swift-Hohenberg scene (hexagons only, to
     keep it short) writes the Bloch table and limits, and the energies with the Maxwell
-    point hexagons = flat; --bloch 0 is refused."""
+    point hexagons = flat; a negative --bloch is refused."""
     out = tmp_path / "run"
     argv = [
         "continue",
@@ -164,9 +164,10 @@ def test_continue_bloch_option(tmp_path, capsys):
         assert (out / name).is_file()
     rows = (out / "bloch_hexagons.csv").read_text().splitlines()
     assert rows[0].startswith("index,p,max_rate") and len(rows) > 5
-    assert main([*argv[:-5], "--bloch", "0", "--out", str(tmp_path / "zero")]) == 2
-    assert "--bloch = 0 is out of range" in capsys.readouterr().err
-    assert not (tmp_path / "zero").exists()
+    # ContinuationSpec checks the flag (0: off, the spec's default; negative: refused)
+    assert main([*argv[:-5], "--bloch", "-1", "--out", str(tmp_path / "neg")]) == 2
+    assert "--bloch = -1 is out of range" in capsys.readouterr().err
+    assert not (tmp_path / "neg").exists()
 
 
 def test_bloch_analysis_stops_on_request():

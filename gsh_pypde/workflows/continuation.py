@@ -63,12 +63,15 @@ and writes; the text for the terminal is the command line's (``gsh-pypde continu
 
 Resolution and cost (R/h = 40, default range, measured): at :data:`DEFAULT_PPW` = 8
 points per wavelength (a 16 x 10 grid, 135 real unknowns) the fold and the stripes'
-branch point agree with 10 and 13 points per wavelength to 1e-6 in Sigma_e (fold
--0.3734345 at all three), and U to 0.6 % at Sigma_e = 28 (4e-4 at 10). The runs to
-Sigma_e = 28 took 36-45 s, 76 s and 166 s of wall time on the shared machine at 8, 10
-and 13 points per wavelength (n = 135, 209, 435), each with the eigenvalues at every
-point. The cost is dominated by the dense Jacobian (n products, see
-:data:`gsh_pypde.solvers.steady.DENSE_MAX`).
+branch point agree with 12 and 16 points per wavelength to 1e-6 in Sigma_e (fold
+-0.37343449 at 8, -0.37343450 at 12), the hexagon-stripe Maxwell point to 7e-5
+(1.90372, 1.90365), but the hexagons' branch point moves from 33.708 to 33.636 and the
+stripes' at 32.12 is not there at 12: ``converge`` (``continue --converge TOL``,
+:mod:`~gsh_pypde.workflows.continuation_converge`) gives every threshold with its
+change. The runs to Sigma_e = 28 took 36-45 s, 76 s and 166 s of wall time on the
+shared machine at 8, 10 and 13 points per wavelength (n = 135, 209, 435), each with the
+eigenvalues at every point. The cost is dominated by the dense Jacobian (n products,
+see :data:`gsh_pypde.solvers.steady.DENSE_MAX`).
 """
 
 from __future__ import annotations
@@ -162,7 +165,8 @@ PATTERNS = ("hexagons", "stripes")
 #: a hexagon at Sigma_e = 24, R/h = 40 to 1e-7 relative and U to 1e-3, measured)
 DEFAULT_PPW = 8.0
 #: the default range of Sigma_e ends here at the latest (at R/h = 40 the hexagons of the
-#: 1x1 cell lose stability at 33.7, measured; Table 1 is far from valid there anyway)
+#: 1x1 cell lose stability at 33.71 at 8 and 33.64 at 12 points per wavelength,
+#: measured; Table 1 is far from valid there anyway)
 DEFAULT_SIGMA_MAX = 40.0
 #: the largest Bloch grid (q points per direction): N^2 / 2 dense eigenproblems a point
 MAX_BLOCH = 64
@@ -683,14 +687,20 @@ def compute_branches(
 
 
 def converge(
-    result: ContinuationResult, monitor: RunMonitor | None = None, progress: float = 0.0
+    result: ContinuationResult,
+    monitor: RunMonitor | None = None,
+    progress: float = 0.0,
+    *,
+    tol: float | None = None,
 ) -> None:
-    """With ``spec.converge = TOL``: every threshold at finer resolutions until two agree
-    to TOL (:func:`~gsh_pypde.workflows.continuation_converge.converge_thresholds`), in
-    place (``result.converged``). Only after a finished continuation; a stop request
-    is seen between thresholds."""
+    """With ``spec.converge = TOL`` (or ``tol``): every threshold at finer resolutions
+    until two agree to TOL
+    (:func:`~gsh_pypde.workflows.continuation_converge.converge_thresholds`), in place
+    (``result.converged``). Only after a finished continuation; a stop request is seen
+    between thresholds."""
     spec = result.spec
-    if spec.converge is None or result.status != "finished":
+    tol = spec.converge if tol is None else tol
+    if tol is None or result.status != "finished":
         return
 
     def stop() -> bool:
@@ -698,7 +708,7 @@ def converge(
 
     result.converged = converge_thresholds(
         result,
-        spec.converge,
+        tol,
         lambda name, ppw: _finer_grid(result, name, ppw),
         max_ppw=spec.converge_max_ppw,
         stop=stop,
@@ -904,6 +914,7 @@ def thresholds_table(
     ppw: float = DEFAULT_PPW,
     sigma_max: float = DEFAULT_SIGMA_MAX,
     monitor: RunMonitor | None = None,
+    converge_tol: float | None = None,
 ) -> list[dict[str, Any]]:
     """For each R/h: the full-GSH thresholds (minimal hexagon cell, both branches) next
     to Eq. 3, SI Eq. 75 with the full coefficients and with the resonant coupling.
@@ -911,7 +922,10 @@ def thresholds_table(
     Each radius runs the default range (fine steps where the closed forms put the
     thresholds); then the hexagon branch is continued on to ``sigma_max``
     (:func:`extend_hexagons`) to find where it loses stability if it has not yet, and
-    whether it is stable again further up.
+    whether it is stable again further up. With ``converge_tol`` every threshold is
+    then computed again at finer resolutions (:func:`converge`): the row's
+    ``gsh_<key>_resolution`` holds the value at the finest ppw computed, that ppw, the
+    last change and whether it is within the tolerance.
     """
     rows = []
     for R in R_over_h:
@@ -924,7 +938,10 @@ def thresholds_table(
         result = compute_branches(spec, monitor=monitor)
         if "hexagons" in result.branches and result.p_range[1] < sigma_max:
             extend_hexagons(result, sigma_max)
+        if converge_tol is not None:
+            converge(result, monitor, tol=converge_tol)
         th = result.thresholds
+        refined = {e["threshold"]: e for e in (result.converged or {}).get("thresholds", [])}
         hi = result.p_range[1]
         row = {
             "R_over_h": float(R),
@@ -937,6 +954,11 @@ def thresholds_table(
             row[f"gsh_{key}"] = th.get(key, {}).get("value")
             row[f"gsh_{key}_kind"] = th.get(key, {}).get("kind")
             row[f"gsh_{key}_at"] = th.get(key, {}).get("at")
+            if key in refined:
+                e = refined[key]
+                row[f"gsh_{key}_resolution"] = {
+                    k: e[k] for k in ("value", "ppw", "change", "converged", "values")
+                }
         for source, values in closed_form_thresholds(params).items():
             for key, v in values.items():
                 row[f"{source}_{key}"] = v

@@ -225,6 +225,9 @@ def refine_crossing(
     a state could not be solved or the secant did not converge, with ``note``), ``U``
     (of each pattern there) and ``note``."""
     first = next(iter(fine.values()))
+    for n in (crossing.first, crossing.second):
+        if n in branches and n not in fine:
+            return {"value": None, "U": None, "note": f"{n} has no finer grid"}
     try:
         states = [
             _EnergyOf(
