@@ -241,9 +241,11 @@ def _finish(e: dict[str, Any], thresholds: dict[str, Any], tol: float) -> None:
         (
             key
             for key, t in thresholds.items()
-            if t.get("value") is not None
-            and t.get("kind") == e["kind"]
-            and math.isclose(t["value"], e["coarse"], rel_tol=0.0, abs_tol=1e-12)
+            if t.get("kind") == e["kind"]
+            and any(  # "at": a segment that ends at a branch point instead of a fold
+                t.get(k) is not None and math.isclose(t[k], e["coarse"], abs_tol=1e-12)
+                for k in ("value", "at")
+            )
         ),
         None,
     )
