@@ -21,10 +21,11 @@ within TOL. A threshold the finer grid does not find near the coarse one (value 
 that level, with the reason) is not converged: it moved further than the local search
 reaches, or it is an artifact of the coarse grid.
 
-Cost: one local search per threshold and level on the finer grid, no retraced branch:
-at R/h = 40 on the minimal cell (default range, 7 special points, 4 Maxwell points) the
-levels 12 and 16 ppw took about as long as the continuation at 8 (measured, shared
-machine).
+Cost: one local search per threshold and level, no retraced branch. At R/h = 40 on the
+minimal cell (default range: 7 special points, 4 Maxwell points) the searches at 8 (the
+base) and 12 ppw took 82 s against the continuation's 52 s (measured under a load of
+12 on the shared 2 cores); a branch point costs most (the eigenvalues at every step of
+its search).
 """
 
 from __future__ import annotations
