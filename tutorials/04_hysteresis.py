@@ -250,15 +250,17 @@ upper40 = th["hexagon_upper"]["value"]
 #   survive to about $-0.3$: that was a stability fact.
 # * The stripes are stable down to $\Sigma_e \approx 0.87$, below Eq. 3's 1.77.
 # * Going up, the hexagons stay stable far beyond Eq. 3's 7.07 and Fig. 4's 7.5. On this
-#   cell they lose stability only at $\Sigma_e \approx 33.7$. Larger cells admit
-#   long-wave (sideband) perturbations, which set in earlier: at 21.7 on a 2x2 cell and
-#   at 20.74 on a 3x3 one. From $\Sigma_e = 3.33$ on,
-#   $a < 0$: the uniform mode is unstable, so the states carry a growing mean offset (about
-#   $+1.6$ h at $\Sigma_e = 20$), and the weakly nonlinear analysis behind Fig. 4 does not
-#   apply there. Below $\Sigma_e \approx 20.7$ the missing transition in the sweeps was
-#   not a slow relaxation: the hexagons are stable there. Above it, their long-wave
-#   instability grows at rates of order $10^{-4}$ (e-folding times of several thousand),
-#   and where it leads is not settled here.
+#   cell they lose stability only at $\Sigma_e \approx 33.7$ (33.64 at 12 points per
+#   wavelength: `continue --converge` gives every threshold with its change). At 8
+#   points per wavelength larger cells lose them earlier, at 21.7 on a 2x2 cell and 20.74
+#   on a 3x3 one, but those are artifacts of the coarse grid: resolved, the hexagons are
+#   stable against perturbations of every wavelength (`continue --bloch`) up to about
+#   33.6. From $\Sigma_e = 3.33$ on, $a < 0$: the uniform mode is unstable, so the states
+#   carry a growing mean offset (about $+1.6$ h at $\Sigma_e = 20$), and the weakly
+#   nonlinear analysis behind Fig. 4 does not apply there. The missing transition in the
+#   sweeps was not a slow relaxation: the hexagons are stable there. Stable is not
+#   lowest, though: above the Maxwell point $\Sigma_e = 1.904$ the stripes have the
+#   lower energy (the theory page).
 
 # %%
 print(f"RESULT: hexagon_fold_R40 = {fold40:.4f}")

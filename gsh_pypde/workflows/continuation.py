@@ -1001,6 +1001,7 @@ def extend_hexagons(result: ContinuationResult, p_max: float) -> None:
     result.p_range = (result.p_range[0], float(p_max))
     energies(result)
     bloch_stability(result)
+    converge(result)
 
 
 def _warn_outside_expansion(spec: ContinuationSpec) -> None:
