@@ -8,12 +8,13 @@ thresholds from branches traced from scratch at the finer resolution.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 
 import pytest
 
 from gsh_pypde.cli import main
-from gsh_pypde.solvers.steady import SpecialPoint, relocate
+from gsh_pypde.solvers.steady import SpecialPoint, refine_crossing, relocate
 from gsh_pypde.workflows.continuation import ContinuationSpec, compute_branches
 
 #: the default scene, R/h = 40
@@ -156,3 +157,20 @@ def test_continue_flags_are_checked_by_the_spec_and_named(args, flag, tmp_path, 
     err = capsys.readouterr().err
     assert code == 2 and flag in err and "Traceback" not in err
     assert not (tmp_path / "x").exists()
+
+
+def test_a_refined_maxwell_point_stays_in_the_range(maxwell_traced_at_12):
+    """Regression: the secant iteration of a refined Maxwell point stepped outside the
+    continuation's range and beyond the scene's (Sigma_e = -1.57 < -1 at R/h = 1000: a
+    ValueError traceback). Started 0.3 above the crossing with the range ending 0.1 above
+    it, it now stops with the reason; inside the range it finds the crossing."""
+    result = maxwell_traced_at_12
+    c = next(c for c in result.maxwell if {c.first, c.second} == {"hexagons", "stripes"})
+    shifted = dataclasses.replace(c, p=c.p + 0.3)
+    args = (result.branches, result.problems, result.problems)
+    got = refine_crossing(shifted, *args, (c.p + 0.1, c.p + 0.5))
+    assert got["value"] is None and "left the range" in got["note"]
+    # the same start with the crossing inside the range: found again (both the crossing
+    # of Newton-converged states refined to 1e-10; 1e-8 as in the test above)
+    got = refine_crossing(shifted, *args, result.p_range)
+    assert got["value"] == pytest.approx(c.p, abs=1e-8)

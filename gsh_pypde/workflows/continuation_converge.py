@@ -124,7 +124,7 @@ def _refine(
     if kind == "maxwell":
         if base:
             return {"value": entry["coarse"]}
-        return refine_crossing(entry["ref"], result.branches, result.problems, fine)
+        return refine_crossing(entry["ref"], result.branches, result.problems, fine, result.p_range)
     if name not in fine:
         return {"value": None, "note": "the finer grid needs a periodic planar cell"}
     coarse, branch = result.problems[name], result.branches[name]

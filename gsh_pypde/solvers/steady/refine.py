@@ -219,11 +219,13 @@ def refine_crossing(
     branches: dict[str, Branch],
     coarse: dict[str, SteadyProblem],
     fine: dict[str, SteadyProblem],
+    p_range: tuple[float, float] | None = None,
 ) -> dict[str, Any]:
     """The Maxwell point ``crossing`` (:class:`~.maxwell.Crossing`) of the coarse
-    branches again on the fine problems (module docstring). Returns ``value`` (None:
-    a state could not be solved or the secant did not converge, with ``note``), ``U``
-    (of each pattern there) and ``note``."""
+    branches again on the fine problems (module docstring), within ``p_range`` (the
+    continuation's). Returns ``value`` (None: a state could not be solved, the secant
+    left the range or did not converge, with ``note``), ``U`` (of each pattern there)
+    and ``note``."""
     first = next(iter(fine.values()))
     for n in (crossing.first, crossing.second):
         if n in branches and n not in fine:
@@ -247,20 +249,10 @@ def refine_crossing(
         ea, eb = states[0](p), states[1](p)
         return None if ea is None or eb is None else ea - eb
 
-    pa, pb = crossing.p, crossing.p + 1e-4 * (1.0 + abs(crossing.p))
-    ga, gb = g(pa), g(pb)
-    for _ in range(CROSSING_STEPS):
-        if ga is None or gb is None:
-            return {"value": None, "U": None, "note": "a state did not converge on the finer grid"}
-        if gb == 0.0 or abs(pb - pa) <= CROSSING_TOL * (1.0 + abs(pb)):
-            break
-        if gb == ga:
-            return {"value": None, "U": None, "note": "the energies do not cross"}
-        pa, ga, pb = pb, gb, pb - gb * (pb - pa) / (gb - ga)
-        gb = g(pb)
-    else:
-        return {"value": None, "U": None, "note": "the secant iteration did not converge"}
-    p1 = pb
+    lo, hi = (-math.inf, math.inf) if p_range is None else p_range
+    p1, note = _secant(g, crossing.p, (lo, hi))
+    if p1 is None:
+        return {"value": None, "U": None, "note": note}
     U = {}
     for s in states:
         if s.y is not None:
@@ -268,6 +260,28 @@ def refine_crossing(
             if abs(U[s.name] - s.U) > 0.1 * max(abs(s.U), 1e-300):
                 return {"value": None, "U": U, "note": f"{s.name} left its branch"}
     return {"value": float(p1), "U": U, "note": ""}
+
+
+def _secant(g, p0: float, bounds: tuple[float, float]) -> tuple[float | None, str]:
+    """Secant iteration for g(p) = 0 from p0 within ``bounds``: (p, "") or (None, why)."""
+    lo, hi = bounds
+    step = 1e-4 * (1.0 + abs(p0))
+    pa, pb = p0, p0 + step if p0 + step <= hi else p0 - step
+    if not lo <= pb <= hi:
+        return None, "the range is too narrow about it"
+    ga, gb = g(pa), g(pb)
+    for _ in range(CROSSING_STEPS):
+        if ga is None or gb is None:
+            return None, "a state did not converge on the finer grid"
+        if gb == 0.0 or abs(pb - pa) <= CROSSING_TOL * (1.0 + abs(pb)):
+            return pb, ""
+        if gb == ga:
+            return None, "the energies do not cross"
+        pa, ga, pb = pb, gb, pb - gb * (pb - pa) / (gb - ga)
+        if not lo <= pb <= hi:
+            return None, f"the secant iteration left the range (to {pb:.6g})"
+        gb = g(pb)
+    return None, "the secant iteration did not converge"
 
 
 #: coarse points on either side of a Bloch limit solved on the finer grid
