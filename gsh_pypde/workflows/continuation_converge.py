@@ -47,12 +47,21 @@ from ..solvers.steady import (
 if TYPE_CHECKING:
     from .continuation import ContinuationResult
 
-__all__ = ["CONVERGE_COLUMNS", "MAX_PPW_FACTOR", "PPW_STEP", "converge_thresholds"]
+__all__ = [
+    "BASE_MISMATCH",
+    "CONVERGE_COLUMNS",
+    "MAX_PPW_FACTOR",
+    "PPW_STEP",
+    "converge_thresholds",
+]
 
 _logger = logging.getLogger(__name__)
 
 #: the resolutions tried: ppw * (1 + k * PPW_STEP), k = 1, 2, ...
 PPW_STEP = 0.5
+#: a fold or branch point found by the local search at the base resolution this far
+#: (relative to 1 + |p|) from the continuation's is another one: not refined
+BASE_MISMATCH = 1e-3
 #: the finest resolution tried by default: this times the continuation's ppw
 MAX_PPW_FACTOR = 3.0
 #: columns of ``thresholds_converged.csv``
@@ -215,8 +224,17 @@ def _level(entries, result, fine, ppw: float, tol: float, stop, *, base: bool) -
             return False
         got = _refine(e, result, fine, base)
         value = got.get("value")
-        if base and value is None and e["kind"] in ("fold", "branch point"):
+        special = e["kind"] in ("fold", "branch point")
+        if base and special and value is None:
             value = e["coarse"]  # the local search missed it: the continuation's value
+        if base and special and abs(value - e["coarse"]) > BASE_MISMATCH * (1 + abs(value)):
+            e["values"].append([ppw, e["coarse"]])
+            e["done"] = True
+            e["note"] = (
+                f"not refined: the local search at the base resolution finds another "
+                f"{e['kind']} first (at {value:.6g})"
+            )
+            continue
         e["values"].append([ppw, value])
         if value is None:
             e["done"], e["note"] = True, got.get("note", "not found")
