@@ -22,10 +22,10 @@ that level, with the reason) is not converged: it moved further than the local s
 reaches, or it is an artifact of the coarse grid.
 
 Cost: one local search per threshold and level, no retraced branch. At R/h = 40 on the
-minimal cell (default range: 7 special points, 4 Maxwell points) the searches at 8 (the
-base) and 12 ppw took 82 s against the continuation's 52 s (measured under a load of
-12 on the shared 2 cores); a branch point costs most (the eigenvalues at every step of
-its search).
+minimal cell (default range: 7 special points, 4 Maxwell points) ``continue --converge
+1e-4 --converge-max-ppw 16`` took 95 s against 17 s without (measured at a load
+average of 3 on the shared 2 cores); a branch point costs most (the eigenvalues at
+every step of its search).
 """
 
 from __future__ import annotations
