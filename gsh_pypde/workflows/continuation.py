@@ -63,12 +63,15 @@ and writes; the text for the terminal is the command line's (``gsh-pypde continu
 
 Resolution and cost (R/h = 40, default range, measured): at :data:`DEFAULT_PPW` = 8
 points per wavelength (a 16 x 10 grid, 135 real unknowns) the fold and the stripes'
-branch point agree with 10 and 13 points per wavelength to 1e-6 in Sigma_e (fold
--0.3734345 at all three), and U to 0.6 % at Sigma_e = 28 (4e-4 at 10). The runs to
-Sigma_e = 28 took 36-45 s, 76 s and 166 s of wall time on the shared machine at 8, 10
-and 13 points per wavelength (n = 135, 209, 435), each with the eigenvalues at every
-point. The cost is dominated by the dense Jacobian (n products, see
-:data:`gsh_pypde.solvers.steady.DENSE_MAX`).
+branch point agree with 12 and 16 points per wavelength to 1e-6 in Sigma_e (fold
+-0.37343449 at 8, -0.37343450 at 12), the hexagon-stripe Maxwell point to 7e-5
+(1.90372, 1.90365), but the hexagons' branch point moves from 33.708 to 33.636 and the
+stripes' at 32.12 is not there at 12: ``converge`` (``continue --converge TOL``,
+:mod:`~gsh_pypde.workflows.continuation_converge`) gives every threshold with its
+change. The runs to Sigma_e = 28 took 36-45 s, 76 s and 166 s of wall time on the
+shared machine at 8, 10 and 13 points per wavelength (n = 135, 209, 435), each with the
+eigenvalues at every point. The cost is dominated by the dense Jacobian (n products,
+see :data:`gsh_pypde.solvers.steady.DENSE_MAX`).
 """
 
 from __future__ import annotations
@@ -103,6 +106,7 @@ from ..solvers.steady import (
     bloch_branch,
     bloch_limits,
     continue_branch,
+    flat_threshold,
     maxwell_points,
     newton,
     uniform_branch,
@@ -111,6 +115,7 @@ from ..solvers.steady.bloch import BLOCH_MODES
 from ..theory import closed_form_thresholds, resonant_amplitudes, resonant_normal_form
 from ..tools.io import DirectoryLock, jsonable, prepare_output_dir, read_field, recover_output_dir
 from ..tools.validation import check_choice, check_int, check_positive
+from .continuation_converge import converge_thresholds
 from .continuation_files import (
     BRANCH_COLUMNS,
     SETTINGS_FILE,
@@ -160,7 +165,8 @@ PATTERNS = ("hexagons", "stripes")
 #: a hexagon at Sigma_e = 24, R/h = 40 to 1e-7 relative and U to 1e-3, measured)
 DEFAULT_PPW = 8.0
 #: the default range of Sigma_e ends here at the latest (at R/h = 40 the hexagons of the
-#: 1x1 cell lose stability at 33.7, measured; Table 1 is far from valid there anyway)
+#: 1x1 cell lose stability at 33.71 at 8 and 33.64 at 12 points per wavelength,
+#: measured; Table 1 is far from valid there anyway)
 DEFAULT_SIGMA_MAX = 40.0
 #: the largest Bloch grid (q points per direction): N^2 / 2 dense eigenproblems a point
 MAX_BLOCH = 64
@@ -300,6 +306,10 @@ class ContinuationSpec:
         relax_wavenumber: also the Maxwell point of hexagons and stripes each at the
             wavenumber that minimises its energy
             (:func:`~gsh_pypde.workflows.continuation_relax.relaxed_maxwell`).
+        converge: every threshold again at ppw x 1.5, 2, ... until two successive
+            resolutions agree to this (units of the parameter;
+            :mod:`~gsh_pypde.workflows.continuation_converge`); None: off.
+        converge_max_ppw: the finest resolution tried (None: 3 ppw).
     """
 
     scene: dict[str, Any] = field(default_factory=dict)
@@ -316,6 +326,8 @@ class ContinuationSpec:
     bloch: int = 0
     bloch_modes: str = "fixed"
     relax_wavenumber: bool = False
+    converge: float | None = None
+    converge_max_ppw: float | None = None
 
     def __post_init__(self) -> None:
         if self.parameter is None:  # raw coefficients are continued in mu
@@ -347,10 +359,20 @@ class ContinuationSpec:
                     f"p_range must be a pair (lo, hi) with lo < hi, got {self.p_range!r}"
                 ) from None
             if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-                raise ValueError(f"the range must be LO HI with LO < HI, got {self.p_range!r}")
+                flag = _FLAGS[self.parameter][0]
+                raise ValueError(f"p_range ({flag} LO HI) needs finite LO < HI, got {lo:g} {hi:g}")
             self.p_range = (lo, hi)
         if self.ds_max is not None:
             check_positive("ds_max", self.ds_max)
+        if self.converge is not None:
+            check_positive("converge", self.converge)
+        if self.converge_max_ppw is not None:
+            check_positive("converge_max_ppw", self.converge_max_ppw)
+            if self.converge_max_ppw <= self.ppw:
+                raise ValueError(
+                    f"converge_max_ppw = {self.converge_max_ppw:g} is out of range (allowed: "
+                    f"converge_max_ppw > ppw = {self.ppw:g})"
+                )
 
     def identity(self) -> dict[str, Any]:
         """The settings as JSON (what :func:`default_out` hashes and ``settings.json``
@@ -471,6 +493,7 @@ class ContinuationResult:
     maxwell: list[Crossing] = field(default_factory=list)
     bloch: dict[str, dict[str, Any]] = field(default_factory=dict, repr=False)
     maxwell_relaxed: dict[str, Any] | None = None
+    converged: dict[str, Any] | None = None
     status: str = "finished"
     message: str = ""
     wall_time: float = 0.0
@@ -601,28 +624,6 @@ def _reindexed(sp: SpecialPoint, index: int) -> SpecialPoint:
     return SpecialPoint(sp.kind, sp.p, sp.U, index, sp.point, sp.located, sp.bracket, sp.note)
 
 
-def _flat_threshold(problem: SteadyProblem, p_range: tuple[float, float]) -> dict[str, Any]:
-    """Where the flat film loses stability: the largest linear rate of the domain
-    crosses zero (bisection; the Jacobian at u = 0 is the linear part)."""
-    lo, hi = p_range
-
-    def top(p: float) -> float:
-        return problem.max_linear_rate(p)
-
-    f_lo, f_hi = top(lo), top(hi)
-    out: dict[str, Any] = {"stable_at_lo": f_lo < 0, "stable_at_hi": f_hi < 0, "p": None}
-    if (f_lo < 0) == (f_hi < 0):
-        return out
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        if (top(mid) < 0) == (f_lo < 0):
-            lo = mid
-        else:
-            hi = mid
-    out["p"] = 0.5 * (lo + hi)
-    return out
-
-
 def compute_branches(
     spec: ContinuationSpec, *, monitor: RunMonitor | None = None
 ) -> ContinuationResult:
@@ -677,18 +678,69 @@ def compute_branches(
         result.message = f"the start of {', '.join(failed)} did not converge"
     first = next(iter(result.problems.values()), None)
     if first is not None:
-        result.flat = _flat_threshold(first, p_range)
+        result.flat = flat_threshold(first, p_range)
         energies(result)
         bloch_stability(result, monitor, offset)
+        converge(result, monitor, offset)
     result.wall_time = time.perf_counter() - t0
     return result
+
+
+def converge(
+    result: ContinuationResult,
+    monitor: RunMonitor | None = None,
+    progress: float = 0.0,
+    *,
+    tol: float | None = None,
+) -> None:
+    """With ``spec.converge = TOL`` (or ``tol``): every threshold at finer resolutions
+    until two agree to TOL
+    (:func:`~gsh_pypde.workflows.continuation_converge.converge_thresholds`), in place
+    (``result.converged``). Only after a finished continuation; a stop request is seen
+    between thresholds."""
+    spec = result.spec
+    tol = spec.converge if tol is None else tol
+    if tol is None or result.status != "finished":
+        return
+
+    def stop() -> bool:
+        return monitor is not None and monitor.check(progress) is not None
+
+    result.converged = converge_thresholds(
+        result,
+        tol,
+        lambda name, ppw: _finer_grid(result, name, ppw),
+        max_ppw=spec.converge_max_ppw,
+        stop=stop,
+    )
+    if monitor is not None and monitor.status:
+        result.status = monitor.status
+        result.message = f"{monitor.reason} (during the refinement of the thresholds)"
+
+
+def _finer_grid(result: ContinuationResult, name: str, ppw: float) -> Any:
+    """The domain of branch ``name`` at ``ppw`` points per wavelength: the cell built as
+    a continuation at that ppw builds it, or a stored planar patch with its points
+    scaled; None on other surfaces."""
+    grid = result.grids[name]
+    if not isinstance(grid, pypde.CartesianGrid):
+        return None
+    if name in PATTERNS:
+        with warnings.catch_warnings():  # reported once, by the caller
+            warnings.simplefilter("ignore")
+            at = result.spec.family(result.params).params(result.p_start)
+        return make_cell(at, result.spec.cell, ppw=ppw)
+    ratio = ppw / result.spec.ppw
+    shape = [fft_size(math.ceil(n * ratio)) for n in grid.shape]
+    return pypde.CartesianGrid(grid.axes_bounds, shape, periodic=True)
 
 
 # ---------------------------------------------------------------------- energies
 def energies(result: ContinuationResult) -> None:
     """The uniform state along the branches' parameter values and the Maxwell points
     (:mod:`gsh_pypde.solvers.steady.maxwell`), in place. The flat film's stability at
-    a crossing is that of :func:`_flat_threshold` (its largest linear rate)."""
+    a crossing is that of :func:`~gsh_pypde.solvers.steady.flat_threshold` (its largest
+    linear rate)."""
     if not result.branches or not any(b.points for b in result.branches.values()):
         return
     first = next(iter(result.problems.values()))
@@ -862,6 +914,7 @@ def thresholds_table(
     ppw: float = DEFAULT_PPW,
     sigma_max: float = DEFAULT_SIGMA_MAX,
     monitor: RunMonitor | None = None,
+    converge_tol: float | None = None,
 ) -> list[dict[str, Any]]:
     """For each R/h: the full-GSH thresholds (minimal hexagon cell, both branches) next
     to Eq. 3, SI Eq. 75 with the full coefficients and with the resonant coupling.
@@ -869,7 +922,10 @@ def thresholds_table(
     Each radius runs the default range (fine steps where the closed forms put the
     thresholds); then the hexagon branch is continued on to ``sigma_max``
     (:func:`extend_hexagons`) to find where it loses stability if it has not yet, and
-    whether it is stable again further up.
+    whether it is stable again further up. With ``converge_tol`` every threshold is
+    then computed again at finer resolutions (:func:`converge`): the row's
+    ``gsh_<key>_resolution`` holds the value at the finest ppw computed, that ppw, the
+    last change and whether it is within the tolerance.
     """
     rows = []
     for R in R_over_h:
@@ -882,7 +938,10 @@ def thresholds_table(
         result = compute_branches(spec, monitor=monitor)
         if "hexagons" in result.branches and result.p_range[1] < sigma_max:
             extend_hexagons(result, sigma_max)
+        if converge_tol is not None:
+            converge(result, monitor, tol=converge_tol)
         th = result.thresholds
+        refined = {e["threshold"]: e for e in (result.converged or {}).get("thresholds", [])}
         hi = result.p_range[1]
         row = {
             "R_over_h": float(R),
@@ -895,6 +954,11 @@ def thresholds_table(
             row[f"gsh_{key}"] = th.get(key, {}).get("value")
             row[f"gsh_{key}_kind"] = th.get(key, {}).get("kind")
             row[f"gsh_{key}_at"] = th.get(key, {}).get("at")
+            if key in refined:
+                e = refined[key]
+                row[f"gsh_{key}_resolution"] = {
+                    k: e[k] for k in ("value", "ppw", "change", "converged", "values")
+                }
         for source, values in closed_form_thresholds(params).items():
             for key, v in values.items():
                 row[f"{source}_{key}"] = v
@@ -937,6 +1001,7 @@ def extend_hexagons(result: ContinuationResult, p_max: float) -> None:
     result.p_range = (result.p_range[0], float(p_max))
     energies(result)
     bloch_stability(result)
+    converge(result)
 
 
 def _warn_outside_expansion(spec: ContinuationSpec) -> None:
