@@ -15,16 +15,13 @@ from ..grids.views import grid_view
 from ..tools.validation import check_positive
 from .geometry import prepare
 from .mesh import MeshMorphology, mesh_morphology
+from .phases import phase_fractions
 from .regional import RegionalMorphology, regional_morphology
 from .result import (
     DEPTH_MIN,
+    ENVELOPE_RADIUS,
     FLAT_LOCAL,
     FLAT_RATIO,
-    HEX_RADIUS,
-    HEX_SHARE,
-    LAB_SHARE,
-    LATTICE_NEIGHBOURS,
-    LATTICE_RADIUS,
     MERGE_RADIUS,
     RING_RADIUS,
     ROUNDNESS_MIN,
@@ -35,8 +32,16 @@ from .result import (
 __all__ = ["analyze", "classify"]
 
 
-def _extrema(geom, w, lam, amplitude):
-    """Centres (geometry points), depths and count of round isolated minima of w < 0."""
+def local_amplitude(geom, v, lam, amplitude):
+    """The local peak-to-peak amplitude ``max v - min v`` within ENVELOPE_RADIUS
+    wavelengths of each point, at least FLAT_LOCAL of the global amplitude."""
+    lo, hi = geom.envelope(v, ENVELOPE_RADIUS * lam)
+    return np.maximum(hi - lo, FLAT_LOCAL * amplitude)
+
+
+def _extrema(geom, w, lam, local):
+    """Centres (geometry points) and depths of the round isolated minima of w < 0; the
+    depth test is relative to the local amplitude ``local`` at the candidate."""
     idx = geom.candidates(w)
     if len(idx) == 0:
         return np.zeros((0, geom.grid_points.shape[1])), np.zeros(0)
@@ -45,7 +50,7 @@ def _extrema(geom, w, lam, amplitude):
     wp = w[tuple(idx.T)]
     depth = ring.mean(axis=1) - wp
     rise = ring.min(axis=1) - wp
-    ok = (depth >= DEPTH_MIN * amplitude) & (rise >= ROUNDNESS_MIN * depth)
+    ok = (depth >= DEPTH_MIN * local[tuple(idx.T)]) & (rise >= ROUNDNESS_MIN * depth)
     pts, wp, depth = geom.points(fidx[ok]), wp[ok], depth[ok]
     if len(pts) == 0:
         return pts, depth
@@ -60,29 +65,6 @@ def _extrema(geom, w, lam, amplitude):
                 if j > i:
                     keep[j] = False
     return pts[keep], depth[keep]
-
-
-def _lattice_sites(geom, own, other, lam):
-    """The centres in own with a hexagonal-like neighbourhood (see module docstring)."""
-    if len(own) <= LATTICE_NEIGHBOURS:
-        return own[:0]
-    tree = geom.tree(own)
-    r = geom.distance_bound(LATTICE_RADIUS * lam)
-    n_same = np.array([len(x) - 1 for x in tree.query_ball_point(own, r)])
-    ok = n_same >= LATTICE_NEIGHBOURS
-    if len(other):
-        d, _ = geom.tree(other).query(own, k=1)
-        ok &= d > geom.distance_bound(HEX_RADIUS * lam)
-    return own[ok]
-
-
-def _near(geom, centres, dist):
-    """Mask of the grid points within distance dist of any of the centres."""
-    if len(centres) == 0:
-        return np.zeros(geom.shape, dtype=bool)
-    bound = geom.distance_bound(dist)
-    d, _ = geom.tree(centres).query(geom.grid_points, k=1, distance_upper_bound=bound)
-    return np.isfinite(d).reshape(geom.shape)
 
 
 def _statistics(data: np.ndarray, geom) -> dict:
@@ -137,29 +119,7 @@ def _phases(geom, v, weights, dimples, bumps, lam, amplitude, flat_tol) -> dict:
     """Phase area fractions and the label (module docstring, decision rule)."""
     local = 2 * math.sqrt(2) * np.sqrt(np.maximum(geom.smooth(v * v, SMOOTH_SIGMA * lam), 0))
     flat = local < max(flat_tol, FLAT_LOCAL * amplitude)
-    near_dimple = _near(geom, _lattice_sites(geom, dimples, bumps, lam), HEX_RADIUS * lam)
-    near_bump = _near(geom, _lattice_sites(geom, bumps, dimples, lam), HEX_RADIUS * lam)
-    hexa = (near_dimple ^ near_bump) & ~flat
-    f_flat = float(np.sum(weights[flat]))
-    f_hex = float(np.sum(weights[hexa]))
-    f_lab = max(1.0 - f_flat - f_hex, 0.0)
-    wrinkled = f_hex + f_lab
-    share = f_hex / wrinkled if wrinkled > 0 else 0.0
-    if wrinkled <= 0:
-        label = "flat"
-    elif share >= HEX_SHARE:
-        label = "hexagonal"
-    elif share <= LAB_SHARE:
-        label = "labyrinth"
-    else:
-        label = "hybrid"
-    return {
-        "label": label,
-        "area_fraction_hexagonal": f_hex,
-        "area_fraction_labyrinth": f_lab,
-        "area_fraction_flat": f_flat,
-        "hexagonal_share": share,
-    }
+    return phase_fractions(geom, flat, weights, dimples, bumps, lam)[0]
 
 
 def _lattice(geom, dimples, depths, bumps) -> dict:
@@ -247,8 +207,9 @@ def analyze(
             f"(spacing {geom.max_spacing:g}): the dimple ring test is unreliable",
             stacklevel=2,
         )
-    dimples, depths = _extrema(geom, v, lam, amplitude)
-    bumps, _ = _extrema(geom, -v, lam, amplitude)
+    local = local_amplitude(geom, v, lam, amplitude)
+    dimples, depths = _extrema(geom, v, lam, local)
+    bumps, _ = _extrema(geom, -v, lam, local)
     phases = _phases(geom, v, weights, dimples, bumps, lam, amplitude, flat_tol)
     return MorphologyResult(**phases, **_lattice(geom, dimples, depths, bumps), **common)
 

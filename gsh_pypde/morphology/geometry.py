@@ -1,8 +1,9 @@
 """Geometry adapters of the morphology analysis: periodic planar patch and sphere surface.
 
 Each adapter offers the same operations on its grid (weights, dominant wavelength,
-local minima, sub-grid refinement, ring sampling, neighbour search, smoothing,
-Delaunay coordination), so that the detection code is written once.
+local minima, sub-grid refinement, ring sampling, neighbour search, smoothing, the local
+extremes of the amplitude envelope, Delaunay coordination), so that the detection code
+is written once.
 """
 
 from __future__ import annotations
@@ -103,6 +104,14 @@ class _Plane:
         y = (np.arange(self.shape[1]) + 0.5) * self.d[1]
         X, Y = np.meshgrid(x, y, indexing="ij")
         return np.column_stack([X.ravel(), Y.ravel()])
+
+    def envelope(self, a, radius):
+        """Local (min, max) of a over the periodic square of half-width radius."""
+        size = [
+            min(2 * math.ceil(radius / d) + 1, n) for d, n in zip(self.d, self.shape, strict=True)
+        ]
+        lo = ndimage.minimum_filter(a, size=size, mode="wrap")
+        return lo, ndimage.maximum_filter(a, size=size, mode="wrap")
 
     def smooth(self, a, sigma):
         kx = 2 * np.pi * np.fft.fftfreq(self.shape[0], self.d[0])
@@ -250,6 +259,25 @@ class _Sphere:
         p = min(nlat, int(math.ceil(4 * s)) + 1)
         padded = self.pad(b, p)[:, 1:-1]
         return ndimage.gaussian_filter1d(padded, s, axis=0, mode="nearest")[p:-p]
+
+    def envelope(self, a, radius):
+        """Local (min, max) of a over the geodesic box of half-width radius: on each
+        ring the azimuths within arc length radius, over the rings within radius (padded
+        across the poles)."""
+        nlat, nphi = self.shape
+        half = np.ceil(radius / (self.R * np.maximum(np.sin(self.theta), 1e-12) * self.dph))
+        p = min(nlat, math.ceil(radius / (self.R * self.dth)))
+        out = []
+        for filt, full in ((ndimage.minimum_filter1d, np.min), (ndimage.maximum_filter1d, np.max)):
+            b = np.empty_like(a)
+            for j, h in enumerate(half):
+                if 2 * h + 1 >= nphi:
+                    b[j] = full(a[j])
+                else:
+                    b[j] = filt(a[j], int(2 * h + 1), mode="wrap")
+            b = self.pad(b, p)[:, 1:-1] if p > 0 else b
+            out.append(filt(b, 2 * p + 1, axis=0, mode="nearest")[p : p + nlat])
+        return out[0], out[1]
 
     def coordination(self, pts):
         n = len(pts)

@@ -97,17 +97,19 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 
 from ..grids.views import grid_view
 from ..tools.io import jsonable
+from .phases import phase_fractions
 from .regional import (
     COHERENCE_SIGMA,
     DIMPLE_AREA,
     FLAT_RATIO,
     HEX_FRACTION,
     LAB_FRACTION,
-    LEVEL_FRACTION,
     curvature_regions,
+    inward_mask,
 )
 from .result import (
     DEPTH_MIN,
+    ENVELOPE_RADIUS,
     FLAT_LOCAL,
     MERGE_RADIUS,
     RING_POINTS,
@@ -115,6 +117,7 @@ from .result import (
     ROUNDNESS_MIN,
     SMOOTH_SIGMA,
 )
+from .triangulation import is_star_shaped, star_coordination
 
 __all__ = [
     "MeshMorphology",
@@ -155,6 +158,9 @@ class MeshMorphology:
         coordination: Delaunay neighbour count of each dimple.
         n_5fold, n_6fold, n_7fold, n_other_fold, fraction_6fold: their statistics.
         topological_charge: sum of (6 - n); expected_charge: 6 chi of the mesh.
+        area_fraction_hexagonal, area_fraction_labyrinth, area_fraction_flat,
+            hexagonal_share: the lattice-site phase fractions of the plane and the
+            sphere (:mod:`gsh_pypde.morphology`), on the whole surface; per region too.
         regions: per region name a dict of its measures and label.
     """
 
@@ -181,6 +187,10 @@ class MeshMorphology:
     fraction_6fold: float
     topological_charge: int
     expected_charge: int
+    area_fraction_hexagonal: float
+    area_fraction_labyrinth: float
+    area_fraction_flat: float
+    hexagonal_share: float
     regions: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -244,6 +254,21 @@ def _ring_values(grid: Any, tree: Any, w: np.ndarray, cand: np.ndarray, lam: flo
     return out
 
 
+def _hop_extremes(graph: sp.csr_matrix, w: np.ndarray, hops: int) -> tuple[np.ndarray, ...]:
+    """``(min, max)`` of w over the vertices within `hops` edges of each vertex."""
+    indptr, nbr = graph.indptr, graph.indices
+    lo, hi = w.copy(), w.copy()
+    for _ in range(hops):
+        lo = np.minimum(lo, np.minimum.reduceat(lo[nbr], indptr[:-1]))
+        hi = np.maximum(hi, np.maximum.reduceat(hi[nbr], indptr[:-1]))
+    return lo, hi
+
+
+def _envelope_hops(grid: Any, lam: float) -> int:
+    """Edge hops that reach ENVELOPE_RADIUS wavelengths (at the mean edge length)."""
+    return max(1, math.ceil(ENVELOPE_RADIUS * lam / grid.mean_edge_length))
+
+
 def _extrema(grid: Any, graph, tree, w: np.ndarray, lam: float, local: np.ndarray):
     """Vertex ids and depths of the round isolated minima of w (module docstring);
     `local` is the reference amplitude of the depth test at every vertex."""
@@ -272,9 +297,13 @@ def _extrema(grid: Any, graph, tree, w: np.ndarray, lam: float, local: np.ndarra
 
 
 def _coordination(graph: sp.csr_matrix, grid: Any, sites: np.ndarray, lam: float) -> np.ndarray:
-    """Neighbour counts of the sites from their geodesic Voronoi cells (module doc)."""
+    """Neighbour counts of the sites (module docstring): their degrees in a triangulation
+    on a star-shaped surface of genus 0, else from their geodesic Voronoi cells."""
     if len(sites) < 4:
         return np.zeros(0, dtype=int)
+    centre = grid.vertex_weights @ grid.vertices / np.sum(grid.vertex_weights)
+    if _euler_characteristic(grid) == 2 and is_star_shaped(grid.vertices, grid.faces, centre):
+        return star_coordination(grid.vertices[sites], centre)
     _, _, owner = dijkstra(
         graph,
         directed=False,
@@ -386,12 +415,11 @@ def _region_label(frac: float, amp: float, flat: float) -> str:
 
 def _inward_components(grid: Any, graph, u: np.ndarray, lam: float):
     """``(level, component id per vertex (-1 outside), dimple mask)`` of the inward set."""
-    umin = float(np.quantile(u, 0.001))
-    level = LEVEL_FRACTION * umin
+    level, mask = inward_mask(u, _hop_extremes(graph, u, _envelope_hops(grid, lam))[0])
     comp = np.full(grid.num_vertices, -1)
-    if umin >= -1e-6:
+    if not np.any(mask):
         return level, comp, np.zeros(grid.num_vertices, dtype=bool)
-    inward = np.flatnonzero(u < level)
+    inward = np.flatnonzero(mask)
     sub = graph[inward][:, inward]
     ncomp, lab = connected_components(sub, directed=False)
     comp[inward] = lab
@@ -454,6 +482,79 @@ def _measured_wavelength(grid: Any, v: np.ndarray) -> float | None:
     return 2 * math.pi / math.sqrt(num / den)
 
 
+class _MeshPoints:
+    """The vertices as a geometry of :mod:`.phases` (chord distances: shorter than the
+    geodesic ones by (d / 2R)^2 / 6 relative, 0.5 % at d = 1.5 lambda on R = 40 h)."""
+
+    def __init__(self, grid: Any):
+        self.grid_points = grid.vertices
+        self.shape = (grid.num_vertices,)
+
+    def tree(self, pts: np.ndarray) -> spatial.cKDTree:
+        return spatial.cKDTree(pts)
+
+    def distance_bound(self, dist: float) -> float:
+        return dist
+
+
+def _patterns(grid: Any, graph, v: np.ndarray, lam: float, amplitude: float, flat: float):
+    """Dimples, bumps, stripe coherence and the lattice-site phases of v = u - <u>."""
+    nv = grid.num_vertices
+    if amplitude <= flat:
+        none = np.zeros(0, dtype=int)
+        fractions = dict(label="flat", area_fraction_hexagonal=0.0, area_fraction_labyrinth=0.0,
+                         area_fraction_flat=1.0, hexagonal_share=0.0)  # fmt: skip
+        return {
+            "dimples": none,
+            "bumps": none,
+            "depths": np.zeros(0),
+            "coherence": np.zeros(nv),
+            "fractions": fractions,
+            "hexa": np.zeros(nv, dtype=bool),
+            "flat": np.ones(nv, dtype=bool),
+        }
+    tree = spatial.cKDTree(grid.vertices)
+    smooth = heat_smoother(grid, SMOOTH_SIGMA * lam)
+    lo, hi = _hop_extremes(graph, v, _envelope_hops(grid, lam))
+    local = np.maximum(hi - lo, FLAT_LOCAL * amplitude)
+    dimples, depths = _extrema(grid, graph, tree, v, lam, local)
+    bumps, _ = _extrema(grid, graph, tree, -v, lam, local)
+    rms = 2 * math.sqrt(2) * np.sqrt(np.maximum(smooth(v * v), 0.0))
+    flat_mask = rms < max(flat, FLAT_LOCAL * amplitude)
+    weights = grid.vertex_weights / np.sum(grid.vertex_weights)
+    points = grid.vertices
+    fractions, hexa = phase_fractions(
+        _MeshPoints(grid), flat_mask, weights, points[dimples], points[bumps], lam
+    )
+    fractions.pop("label")
+    return {
+        "dimples": dimples,
+        "bumps": bumps,
+        "depths": depths,
+        "coherence": mesh_stripe_coherence(v, grid, lam, smooth),
+        "fractions": fractions,
+        "hexa": hexa,
+        "flat": flat_mask,
+    }
+
+
+def _region_phases(m: np.ndarray, reg: np.ndarray, hexa: np.ndarray, flat: np.ndarray) -> dict:
+    """Lattice-site phase fractions of one region (of its area)."""
+    area = float(np.sum(m[reg]))
+    if area <= 0:
+        return {"area_fraction_hexagonal": math.nan, "area_fraction_labyrinth": math.nan,
+                "area_fraction_flat": math.nan, "hexagonal_share": math.nan}  # fmt: skip
+    f_hex = float(np.sum(m[reg & hexa])) / area
+    f_flat = float(np.sum(m[reg & flat])) / area
+    f_lab = max(1.0 - f_hex - f_flat, 0.0)
+    return {
+        "area_fraction_hexagonal": f_hex,
+        "area_fraction_labyrinth": f_lab,
+        "area_fraction_flat": f_flat,
+        "hexagonal_share": f_hex / (f_hex + f_lab) if f_hex + f_lab > 0 else 0.0,
+    }
+
+
 def mesh_morphology(
     u: Any,
     grid: Any = None,
@@ -495,20 +596,15 @@ def mesh_morphology(
     amplitude = float(np.ptp(u))
     masks = _regions(grid, regions)
     graph = _edge_graph(grid)
-    if amplitude > flat:
-        tree = spatial.cKDTree(grid.vertices)
-        smooth = heat_smoother(grid, SMOOTH_SIGMA * lam)
-        local = 2 * math.sqrt(2) * np.sqrt(np.maximum(smooth(v * v), 0.0))
-        local = np.maximum(local, FLAT_LOCAL * amplitude)
-        dimples, depths = _extrema(grid, graph, tree, v, lam, local)
-        bumps, _ = _extrema(grid, graph, tree, -v, lam, local)
-        coherence = mesh_stripe_coherence(u, grid, lam, smooth)
-    else:
-        dimples = bumps = np.zeros(0, dtype=int)
-        depths, coherence = np.zeros(0), np.zeros(grid.num_vertices)
+    pat = _patterns(grid, graph, v, lam, amplitude, flat)
+    dimples, bumps = pat["dimples"], pat["bumps"]
     coord = _coordination(graph, grid, dimples, lam)
     level, comp, dimple_mask = _inward_components(grid, graph, u, lam)
-    reg = _region_stats(grid, u, masks, lam, flat, comp, dimple_mask, coherence, dimples, coord)
+    reg = _region_stats(
+        grid, u, masks, lam, flat, comp, dimple_mask, pat["coherence"], dimples, coord
+    )
+    for name, mask in masks.items():
+        reg[name].update(_region_phases(m, mask, pat["hexa"], pat["flat"]))
     labels = {r["label"] for r in reg.values()}
     label = labels.pop() if len(labels) == 1 else "hybrid"
     return MeshMorphology(
@@ -526,10 +622,11 @@ def mesh_morphology(
         n_dimples=len(dimples),
         n_bumps=len(bumps),
         dimple_positions=tuple(tuple(float(c) for c in grid.vertices[i]) for i in dimples),
-        dimple_depths=tuple(float(d) for d in depths),
+        dimple_depths=tuple(float(d) for d in pat["depths"]),
         coordination=tuple(int(c) for c in coord),
         **_fold_counts(coord),
         topological_charge=int(np.sum(6 - coord)),
         expected_charge=6 * _euler_characteristic(grid),
+        **pat["fractions"],
         regions=reg,
     )

@@ -50,11 +50,13 @@ import numpy as np
 from scipy import ndimage
 
 from ..tools.io import jsonable
+from .result import ENVELOPE_RADIUS, FLAT_LOCAL
 
 __all__ = [
     "REGION_SHARE",
     "RegionalMorphology",
     "curvature_regions",
+    "inward_mask",
     "regional_morphology",
     "revolution_regions",
     "stripe_coherence",
@@ -226,23 +228,55 @@ class _Chart:
         return np.asarray(a)[:, self.rows]
 
 
-def _inward_components(u: np.ndarray, chart: _Chart, regions: dict, lam2: float) -> dict:
-    """Components of the inward set: labels, per component its region and whether it
-    is a dimple, the dimple mask and the inward minima (module docstring)."""
+def _chart_min(u: np.ndarray, grid: Any, chart: _Chart, radius: float) -> np.ndarray:
+    """Minimum of u over the chart box of half-width `radius` in arc length: on each
+    ring of theta1 the points within `radius` along it, over the rings within `radius`
+    along theta2 (periodic on a torus; held at the polar rings on a doubled profile)."""
+    geo = grid.geometry_1d
+    r = np.sqrt(np.abs(np.asarray(geo.metric[0, 0], dtype=float)))[chart.rows]
+    n1 = u.shape[0]
+    half = np.ceil(radius / (np.maximum(r, 1e-12) * grid.discretization[0]))
+    b = np.empty_like(u)
+    for j, h in enumerate(half):
+        b[:, j] = (
+            u[:, j].min()
+            if 2 * h + 1 >= n1
+            else ndimage.minimum_filter1d(u[:, j], int(2 * h + 1), mode="wrap")
+        )
+    sg = float(np.mean(np.sqrt(np.asarray(geo.metric[1, 1], dtype=float))))
+    p = math.ceil(radius / (sg * grid.discretization[1]))
+    size = min(2 * p + 1, 2 * b.shape[1] + 1)
+    return ndimage.minimum_filter1d(b, size, axis=1, mode="nearest" if chart.poles else "wrap")
+
+
+def inward_mask(u: np.ndarray, local_min: np.ndarray) -> tuple[float, np.ndarray]:
+    """``(level, mask)`` of the inward set (module docstring): u below LEVEL_FRACTION of
+    the local minimum ``local_min`` of u (within ENVELOPE_RADIUS wavelengths), where
+    that minimum reaches FLAT_LOCAL of the global one (the 0.1 % quantile of u, whose
+    LEVEL_FRACTION is the reported ``level``)."""
     umin = float(np.quantile(u, 0.001))
     level = LEVEL_FRACTION * umin
     if umin >= -1e-6:
+        return level, np.zeros(u.shape, dtype=bool)
+    return level, (u < LEVEL_FRACTION * local_min) & (local_min < FLAT_LOCAL * umin)
+
+
+def _inward_components(u: np.ndarray, chart: _Chart, regions: dict, lam2: float, grid) -> dict:
+    """Components of the inward set: labels, per component its region and whether it
+    is a dimple, the dimple mask and the inward minima (module docstring)."""
+    level, mask = inward_mask(u, _chart_min(u, grid, chart, ENVELOPE_RADIUS * math.sqrt(lam2)))
+    if not np.any(mask):
         none = np.zeros(0, dtype=bool)
         empty = np.zeros(u.shape, dtype=bool)
         return {"level": level, "lab": np.zeros(u.shape, dtype=int), "region": np.zeros(0, int),
                 "is_dimple": none, "dimple_px": empty, "minima": empty}  # fmt: skip
-    lab, n = _label_chart(u < level, poles=chart.poles)
+    lab, n = _label_chart(mask, poles=chart.poles)
     idx = np.arange(1, n + 1)
     comp_area = ndimage.sum(chart.area, lab, index=idx)
     in_region = [ndimage.sum(chart.area * m, lab, index=idx) for m in regions.values()]
     is_dimple = comp_area < DIMPLE_AREA * lam2
     mode = ("wrap", "nearest") if chart.poles else "wrap"
-    minima = (ndimage.minimum_filter(u, size=3, mode=mode) == u) & (u < level)
+    minima = (ndimage.minimum_filter(u, size=3, mode=mode) == u) & mask
     return {
         "level": level,
         "lab": lab,
@@ -303,7 +337,7 @@ def regional_morphology(
     u = chart(u)
     lam2 = wavelength**2
     flat = FLAT_RATIO * wavelength if flat_threshold is None else float(flat_threshold)
-    comps = _inward_components(u, chart, regions, lam2)
+    comps = _inward_components(u, chart, regions, lam2, grid)
     measures = {
         name: _region_measures(
             u, chart.area, reg, comps["region"] == i, comps, coherence, lam2, flat

@@ -18,7 +18,8 @@ HEX_SHARE = 0.8  # h >= HEX_SHARE: 'hexagonal'
 LAB_SHARE = 0.2  # h <= LAB_SHARE: 'labyrinth'
 RING_RADIUS = 0.5  # ring-test radius / wavelength
 RING_POINTS = 16  # samples on the ring
-DEPTH_MIN = 0.25  # dimple depth / amplitude
+DEPTH_MIN = 0.25  # dimple depth / local amplitude (the envelope below)
+ENVELOPE_RADIUS = 1.0  # local amplitude: max - min within this distance / wavelength
 ROUNDNESS_MIN = 0.5  # (min(ring) - v_p) / (mean(ring) - v_p)
 MERGE_RADIUS = 0.5  # candidates closer than this (/ wavelength) are one dimple
 HEX_RADIUS = 1.0  # hexagonal phase: within this distance (/ wavelength) of a dimple
