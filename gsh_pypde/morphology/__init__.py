@@ -34,10 +34,18 @@ neighbours (periodic; across the poles on the sphere), with :math:`v<0`, that pa
 *ring test*: sample :math:`v` on a circle of radius :math:`\lambda/2` around it (16
 points, bilinear interpolation; geodesic circle on the sphere) and require
 
-* depth: ``mean(ring) - v_p >= 0.25 * amplitude``. Ideal hexagons give 0.87
+* depth: ``mean(ring) - v_p >= 0.25 * local amplitude``. The *local amplitude* is
+  :math:`\max v - \min v` within one wavelength of the candidate (a square of
+  half-width :math:`\lambda` on the plane, the geodesic box of half-width
+  :math:`\lambda` on the sphere, :math:`\lambda` of edge hops on a mesh), at least 0.1
+  of the global amplitude. The window of any regular pattern holds a whole dimple and a
+  whole ridge (every point of a hexagonal lattice is within :math:`0.67\lambda` of a
+  dimple, every point of stripes within :math:`\lambda/2` of a valley), so there the
+  local amplitude is the global one; where a weak pattern lies beside a strong one, each
+  is judged by its own amplitude (hexagons beside stripes three times deeper keep their
+  dimples: relative to the global amplitude they lost them). Ideal hexagons give 0.87
   (ring near the saddles at :math:`-\mathcal A`, centre at :math:`3\mathcal A`); the
-  threshold removes noise and weak ripples but keeps dimples in a hybrid whose
-  stripes are up to ~3 times stronger than the hexagons;
+  threshold removes noise and weak ripples;
 * roundness: ``min(ring) - v_p >= 0.5 * (mean(ring) - v_p)``. Ideal hexagons give
   0.96; a point on a valley (stripe, labyrinth, valley tip) has the valley itself
   crossing the ring, so ``min(ring)`` is close to ``v_p`` and the ratio is near 0.
@@ -53,14 +61,18 @@ a honeycomb joined by shallow saddles and fail the ring test), they get the labe
 
 Neighbours and defects
 ----------------------
-Coordination numbers of the dimples come from the Delaunay triangulation of their
-centres: on the plane of the 3x3 periodic images (degree of the central copies); on
-the sphere of the convex hull of the unit vectors (spherical Delaunay). Reported:
-numbers of 5-, 6-, 7-fold and other dimples, the 6-fold fraction and the topological
-charge :math:`\sum_i (6 - n_i)` (0 on a torus, 12 on a sphere by Euler's theorem). The
-statistics are over all dimples and are meaningful in the hexagonal phase; dimples at
-the rim of a hexagonal domain in a hybrid get spurious counts from long edges across
-the labyrinth.
+Coordination numbers of the dimples are their degrees in a triangulation of their
+centres: on the plane the Delaunay triangulation of the 3x3 periodic images (degree of
+the central copies); on the sphere the convex hull of the unit vectors (the spherical
+Delaunay triangulation); on a mesh see :mod:`~.mesh`. Reported: numbers of 5-, 6-,
+7-fold and other dimples, the 6-fold fraction and the topological charge
+:math:`\sum_i (6 - n_i)`. For any triangulation of a closed surface the charge is
+:math:`6\chi` (0 on a torus, 12 on a sphere, :mod:`~.triangulation`), so on a sphere it
+checks the triangulation and measures nothing; the information is in how many 5- and
+7-fold dimples there are and where. The statistics are over all dimples and are
+meaningful in the hexagonal phase; dimples at the rim of a hexagonal domain in a hybrid
+get spurious counts from long edges across the labyrinth (on the plane, long edges
+between nearly cocircular dimples can also leave the periodic charge off by one).
 
 Phase area fractions (local criterion)
 --------------------------------------
@@ -124,7 +136,13 @@ Delaunay neighbours and regions by curvature: a :class:`~.mesh.MeshMorphology` (
 
 The package is split along its seams: :mod:`~.result` (the result and the thresholds),
 :mod:`~.geometry` (the planar and sphere adapters), :mod:`~.detection` (the criteria),
-:mod:`~.regional` (regions of surfaces of revolution), :mod:`~.mesh` (triangle meshes).
+:mod:`~.phases` (the phase fractions, on every surface), :mod:`~.triangulation`
+(triangulations of the dimples on genus-0 surfaces), :mod:`~.regional` (regions of
+surfaces of revolution), :mod:`~.mesh` (triangle meshes). :mod:`~.reference` makes the
+reference fields of known morphology that the labels are validated on (hexagons,
+stripes, labyrinths and mixtures with known area shares, on the plane, the sphere and a
+mesh; measured there: every label right, hexagonal shares within one wavelength of
+the domain walls).
 
 .. autosummary::
    :nosignatures:

@@ -22,29 +22,36 @@ the far side of a thin part), binned into 16 sectors by their angle in the tange
 plane, one mean per sector. The chord of an arc of :math:`\lambda/2` is shorter than the
 arc by :math:`(\lambda/2)^2/(24R^2)` relative, 0.2 % at R = 10 h. With these 16 ring
 values the planar thresholds apply unchanged (:mod:`gsh_pypde.morphology`, reasons
-there): depth ``mean(ring) - v_p >= 0.25 * amplitude``, roundness ``min(ring) - v_p >=
-0.5 * (mean(ring) - v_p)``; a candidate with fewer than 12 occupied sectors is refused
-(an unresolved neighbourhood). Candidates within :math:`\lambda/2` of a deeper one are
-merged. Positions are the vertex positions (error at most half an edge, 0.08 lambda at
-the coarsest accepted mesh). *Bumps* are the same construction on :math:`-v`.
+there): depth ``mean(ring) - v_p >= 0.25 * local amplitude`` (max v - min v over the
+vertices within :math:`\lambda / \bar h` edge hops, about one wavelength), roundness
+``min(ring) - v_p >= 0.5 * (mean(ring) - v_p)``; a candidate with fewer than 12 occupied
+sectors is refused (an unresolved neighbourhood). Candidates within :math:`\lambda/2`
+of a deeper one are merged. Positions are the vertex positions (error at most half an
+edge, 0.08 lambda at the coarsest accepted mesh). *Bumps* are the same construction on
+:math:`-v`. The phase area fractions of the plane and the sphere (lattice sites, flat,
+labyrinth; :mod:`gsh_pypde.morphology`) follow with chord distances and the heat
+smoother's Gaussian, for the whole surface and per region.
 
 Neighbours, defects and the charge
 ----------------------------------
-Neighbours are the geodesic Delaunay neighbours of the dimple centres, found as the
-dual of their discrete geodesic Voronoi diagram on the mesh: every vertex belongs to
-its nearest dimple by distance along mesh edges (multi-source Dijkstra), and two dimples
-are neighbours if an edge joins their cells. This works for any topology (a radial
-projection onto a sphere, the sphere's method, distorts elongated shapes such as a
-capsule's cylinder and then picks wrong neighbours). Cells grow at most one wavelength
-(``VORONOI_REACH``) from their dimple: in a hexagonal lattice (spacing
-:math:`2\lambda/\sqrt3`) every point is within :math:`0.67\lambda` of a dimple (0.77
-lambda in edge-path distance, which overestimates geodesic distance by up to 15 %), so a
-lattice is covered, while dimples at the rim of a hexagonal domain do not get
-neighbours across a labyrinth. Reported: counts of 5-, 6-, 7-fold and other dimples, the
-6-fold fraction and the topological charge :math:`\sum_i (6 - n_i)`, next to the
-Euler-Poincare value :math:`6\chi` of the mesh (:math:`\chi = V - E + F`: 12 on
-sphere-like surfaces, 0 on a torus) that a pattern covering the whole surface must
-reach.
+On a closed surface of genus 0 that is star-shaped about its centroid (every face sees
+it from the inside: spheres, ellipsoids, capsules, rounded cubes) the neighbours are
+those of a triangulation of the dimple centres (:func:`~.triangulation.star_coordination`:
+the convex hull of their radial projections onto a sphere, then Lawson flips to the
+Delaunay triangulation of the surface points, which undoes the projection's distortion
+of elongated shapes). Its charge :math:`\sum_i (6 - n_i)` is 12 by Euler's formula.
+Other surfaces (a torus) keep the dual of the discrete geodesic Voronoi diagram on the
+mesh: every vertex belongs to its nearest dimple by distance along mesh edges
+(multi-source Dijkstra), two dimples are neighbours if an edge joins their cells, and
+cells grow at most one wavelength (``VORONOI_REACH``) from their dimple, so that dimples
+at the rim of a hexagonal domain do not get neighbours across a labyrinth. That dual is
+not a triangulation: around a gap (a vacancy, a grain boundary) cells do not meet and
+neighbours are lost. On sphere-like meshes it gave charges of 18-30 instead of 12
+(measured: 18 for hexagons grown from noise on an icosphere of R = 40 h, 58-168 on the
+reference mixtures of :mod:`~.reference`); on a torus the charge can miss its 0 the same way.
+Reported: counts of 5-, 6-, 7-fold and other dimples, the 6-fold fraction and the
+topological charge, next to the Euler-Poincare value :math:`6\chi` of the mesh
+(:math:`\chi = V - E + F`: 12 on sphere-like surfaces, 0 on a torus).
 
 Regions by curvature
 --------------------
@@ -60,10 +67,12 @@ positions returning it).
 Per region, the two measures of the torus analysis (:mod:`~.regional`, same thresholds
 and reasons):
 
-* **isolated dimples**: the inward set :math:`\{u < 0.35\, u_{min}\}` (:math:`u_{min}`
-  the 0.1 % quantile) split into connected components along mesh edges; components of
-  area below :math:`0.6\lambda^2` are dimples. ``dimple_area_fraction`` is the share of
-  the region's inward area that lies in dimples (1 hexagons, 0 labyrinth);
+* **isolated dimples**: the inward set :math:`\{u < 0.35\, m\}` with :math:`m` the
+  minimum of u within about one wavelength of edge hops (where it reaches 0.1 of the
+  0.1 % quantile :math:`u_{min}`; reasons in :mod:`~.regional`), split into connected
+  components along mesh edges; components of area below :math:`0.6\lambda^2` are
+  dimples. ``dimple_area_fraction`` is the share of the region's inward area that lies
+  in dimples (1 hexagons, 0 labyrinth);
 * **local stripe order** (``stripe_coherence``): the coherence
   :math:`C = (l_1 - l_2)/(l_1 + l_2) = \sqrt{2\,\mathrm{tr}J^2 - (\mathrm{tr}J)^2}/\mathrm{tr}J`
   of the structure tensor :math:`J = G_\sigma * (\nabla u \otimes \nabla u)` projected

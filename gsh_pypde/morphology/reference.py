@@ -63,6 +63,8 @@ SHARPNESS = 3.0
 LABYRINTH_SMOOTH = 1 / 8
 #: blend width / wavelength of the mixtures
 BLEND = 0.5
+#: rounded cube: the faces are where max|x_i| / a exceeds this
+FACE_RATIO = 0.97
 #: dimple depth of the Eq. 71 lattice (amplitude 1)
 EQ71_DEPTH = 3.0
 
@@ -268,8 +270,10 @@ def rounded_cube(
 
     The mesh is an icosphere projected radially onto the surface (its edges are at most
     ``wavelength / vertices_per_wavelength`` long at the corners, where the projection
-    stretches most). A point belongs to the faces where ``max|x_i| / |x|_4 > 0.93``
-    (the middle of each face out to about 0.45 a), blended over 0.03 of that ratio.
+    stretches most). A point belongs to the faces where ``max|x_i| / a > 0.97``
+    (the flat middle of each face), blended over 0.02 of that ratio; the dimples reach
+    into the flatter half of the surface by |H| (the low-|H| region of the mesh
+    analysis), so that region holds deep dimples and weak stripes side by side.
     The expected share is that of the blend's midline, measured on the mesh.
     """
     a = check_positive("half_width", half_width)
@@ -288,8 +292,8 @@ def rounded_cube(
     sites = sites * (a / np.sum(np.abs(sites) ** 4, axis=1) ** 0.25)[:, None]
     hexa = _gaussian_dimples(x, sites, 0.2 * wavelength)
     ratio = np.max(np.abs(x), axis=1) / a
-    w = _blend(ratio - 0.93, 0.03)  # 1 on the faces
+    w = _blend(ratio - FACE_RATIO, 0.02)  # 1 on the faces
     u = (1 - w) * hexa + w * stripe_depth * float(-hexa.min()) * stripes
     m = grid.vertex_weights
-    share = float(np.sum(m[ratio < 0.93]) / np.sum(m))
+    share = float(np.sum(m[ratio < FACE_RATIO]) / np.sum(m))
     return ReferenceField(pde.ScalarField(grid, u), _share_label(share), share, wavelength)

@@ -16,14 +16,28 @@ Two measures per region, both reported because neither alone reads the whole Fig
 sequence:
 
 **Isolated dimples** (a heuristic, stated here so the numbers can be judged): the
-inward set :math:`\{u < \ell\}` with :math:`\ell = 0.35\, u_{min}` (:math:`u_{min}` the
-0.1 % quantile of u) is split into connected components (periodic in both angles on a
-torus). A component with area below :math:`0.6\lambda^2` is a *dimple* (isolated inward
-dimple of a hexagonal pattern), a larger one a *valley* (elongated, labyrinth-like).
-Per region: the number of dimples per :math:`\lambda^2` of surface (a dimple counts
-in the region holding most of its area), the fraction of the region's inward area that
-belongs to dimples (``dimple_area_fraction``), and the count of inward local minima per
-:math:`\lambda^2`.
+inward set :math:`\{u < 0.35\, m(\mathbf x)\}`, with :math:`m(\mathbf x)` the minimum of
+u within one wavelength (a box of half-width :math:`\lambda` in arc length along both
+angles; ``ENVELOPE_RADIUS``), and only where :math:`m` reaches 0.1 of the global
+minimum :math:`u_{min}` (the 0.1 % quantile of u; shallower wrinkles are treated as
+flat). The level is local so that each pattern is cut at 0.35 of its own depth: with
+one level of :math:`0.35\,u_{min}` for the whole surface (the rule before), stripes
+less than 0.35 as deep as the deepest dimple had no inward area at all, and a surface
+with weak stripes beside deep dimples read as hexagonal with dimple area fraction 1.00.
+In a regular pattern the window holds a whole dimple or valley, so there the level is
+the global one: for ideal hexagons :math:`-1.05\mathcal A`, just below the saddles at
+:math:`-\mathcal A` between neighbouring dimples, which keeps the dimples apart; stripes
+beside deeper dimples are cut at the dimples' level within a wavelength of them. The
+inward set is split into connected components (periodic in both angles on a torus). A
+component with area below :math:`0.6\lambda^2` is a *dimple* (isolated inward dimple
+of a hexagonal pattern; an ideal one covers about :math:`0.2\lambda^2`), a larger one
+a *valley* (elongated, labyrinth-like). Per region: the number of dimples per
+:math:`\lambda^2` of surface (a dimple counts in the region holding most of its area),
+the fraction of the region's inward area that belongs to dimples
+(``dimple_area_fraction``; stripes put about 39 % of their area in valleys, ideal
+hexagons 21 % in dimples, so a region half hexagons and half stripes reads about 0.35-0.45),
+and the count of inward local minima per :math:`\lambda^2`. ``level`` reports
+:math:`0.35\,u_{min}`, the level where the pattern is deepest.
 
 **Local stripe order** (``stripe_coherence``): the coherence
 :math:`C = \sqrt{(J_{11}-J_{22})^2 + 4J_{12}^2} / (J_{11}+J_{22})` of the structure

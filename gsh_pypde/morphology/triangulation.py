@@ -77,7 +77,7 @@ def _half_edges(tri: np.ndarray):
     return face, a, b, c, first, second, set(key.tolist())
 
 
-def _flip_round(x: np.ndarray, q: np.ndarray, tri: np.ndarray) -> int:
+def _flip_round(x: np.ndarray, tri: np.ndarray) -> int:
     """One round of Lawson flips on edges of distinct faces; returns the flip count."""
     face, a, b, c, h1, h2, keys = _half_edges(tri)
     excess = _opposite_angle(x, a[h1], b[h1], c[h1]) + _opposite_angle(x, a[h2], b[h2], c[h2])
@@ -95,24 +95,26 @@ def _flip_round(x: np.ndarray, q: np.ndarray, tri: np.ndarray) -> int:
         if min(ec, ed) * m + max(ec, ed) in keys:
             continue  # the other diagonal is an edge already
         new = np.array([[ec, ea, ed], [ed, eb, ec]])
-        pq = q[new]
-        n_new = np.cross(pq[:, 1] - pq[:, 0], pq[:, 2] - pq[:, 0])
-        po = q[tri[[f1, f2]]]
+        pn = x[new]
+        n_new = np.cross(pn[:, 1] - pn[:, 0], pn[:, 2] - pn[:, 0])
+        po = x[tri[[f1, f2]]]
         n_old = np.cross(po[:, 1] - po[:, 0], po[:, 2] - po[:, 0]).sum(axis=0)
         if np.any(n_new @ n_old <= 0):
-            continue  # the flip would fold the projected triangulation
+            continue  # the flip would fold the triangulation over on the surface
         tri[f1], tri[f2] = new
         used[f1] = used[f2] = True
         done += 1
     return done
 
 
-def lawson_flips(x: np.ndarray, q: np.ndarray, tri: np.ndarray) -> np.ndarray:
+def lawson_flips(x: np.ndarray, tri: np.ndarray) -> np.ndarray:
     """Flip edges of the triangulation `tri` until each is Delaunay for the positions x
-    (module docstring); q are the points on the unit sphere that keep it unfolded."""
+    (module docstring). A flip that would fold the two triangles over each other on the
+    surface, or whose other diagonal is an edge already, is not made. Flips change only
+    which points are joined, so the result is a triangulation of the same surface."""
     tri = tri.copy()
     for _ in range(MAX_FLIP_ROUNDS):
-        if _flip_round(x, q, tri) == 0:
+        if _flip_round(x, tri) == 0:
             break
     return tri
 
@@ -130,4 +132,4 @@ def star_coordination(points: np.ndarray, centre: np.ndarray) -> np.ndarray:
         tri = _hull(q)
     except spatial.QhullError:
         return np.zeros(0, dtype=int)
-    return degrees(lawson_flips(points, q, tri), n)
+    return degrees(lawson_flips(points, tri), n)
