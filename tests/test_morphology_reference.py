@@ -203,3 +203,12 @@ def test_simulated_hexagons_on_a_mesh_sphere_have_charge_12():
     # a coarsening lattice, mostly 6-fold (measured 0.75, with 37 five-fold and 25
     # seven-fold dimples at t = 5000)
     assert morph["fraction_6fold"] > 0.6
+
+
+def test_flat_field_on_a_mesh():
+    """Below the flat threshold a mesh field is flat, all of it (the lattice-site
+    fractions too): a pattern 1e-4 as deep as the reference hexagons."""
+    ref = reference.mesh_sphere_reference("hexagons", radius=20.0, wavelength=LAM)
+    res = analyze(ref.field * 1e-4, wavelength=LAM)
+    assert res.label == "flat" and res.n_dimples == 0
+    assert res.area_fraction_flat == 1.0 and res.hexagonal_share == 0.0

@@ -511,7 +511,7 @@ def _patterns(grid: Any, graph, v: np.ndarray, lam: float, amplitude: float, fla
     nv = grid.num_vertices
     if amplitude <= flat:
         none = np.zeros(0, dtype=int)
-        fractions = dict(label="flat", area_fraction_hexagonal=0.0, area_fraction_labyrinth=0.0,
+        fractions = dict(area_fraction_hexagonal=0.0, area_fraction_labyrinth=0.0,
                          area_fraction_flat=1.0, hexagonal_share=0.0)  # fmt: skip
         return {
             "dimples": none,
