@@ -124,9 +124,9 @@ def test_weak_stripes_beside_deep_dimples_on_a_mesh_are_not_hexagonal():
     res = analyze(ref.field, wavelength=LAM)
     region = res.regions["all"]
     assert res.label == region["label"] == "hybrid"
-    # stripes put 39 % of their half in valleys, ideal hexagons 21 % of theirs in
-    # dimples: a half-and-half field has a dimple share of about 0.21 / (0.21 + 0.39) =
-    # 0.35 of its inward area (measured 0.43: near the wall the weak stripes are cut at
+    # stripes put 37 % of their half in valleys, ideal hexagons 18 % of theirs in
+    # dimples: a half-and-half field has a dimple share of about 0.18 / (0.18 + 0.37) =
+    # 0.33 of its inward area (measured 0.44: near the wall the weak stripes are cut at
     # the dimples' level); clear of 1.00 and of the labyrinth threshold 0.3
     assert 0.3 < region["dimple_area_fraction"] < 0.6
     assert res.topological_charge == 12

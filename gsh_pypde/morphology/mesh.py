@@ -67,7 +67,7 @@ positions returning it).
 Per region, the two measures of the torus analysis (:mod:`~.regional`, same thresholds
 and reasons):
 
-* **isolated dimples**: the inward set :math:`\{u < 0.35\, m\}` with :math:`m` the
+* **isolated dimples**: the inward set :math:`\{u < 0.4\, m\}` with :math:`m` the
   minimum of u within about one wavelength of edge hops (where it reaches 0.1 of the
   0.1 % quantile :math:`u_{min}`; reasons in :mod:`~.regional`), split into connected
   components along mesh edges; components of area below :math:`0.6\lambda^2` are
@@ -106,6 +106,7 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 
 from ..grids.views import grid_view
 from ..tools.io import jsonable
+from . import regional
 from .phases import phase_fractions
 from .regional import (
     COHERENCE_SIGMA,
@@ -273,9 +274,9 @@ def _hop_extremes(graph: sp.csr_matrix, w: np.ndarray, hops: int) -> tuple[np.nd
     return lo, hi
 
 
-def _envelope_hops(grid: Any, lam: float) -> int:
-    """Edge hops that reach ENVELOPE_RADIUS wavelengths (at the mean edge length)."""
-    return max(1, math.ceil(ENVELOPE_RADIUS * lam / grid.mean_edge_length))
+def _envelope_hops(grid: Any, lam: float, radius: float = ENVELOPE_RADIUS) -> int:
+    """Edge hops that reach `radius` wavelengths (at the mean edge length)."""
+    return max(1, math.ceil(radius * lam / grid.mean_edge_length))
 
 
 def _extrema(grid: Any, graph, tree, w: np.ndarray, lam: float, local: np.ndarray):
@@ -424,7 +425,8 @@ def _region_label(frac: float, amp: float, flat: float) -> str:
 
 def _inward_components(grid: Any, graph, u: np.ndarray, lam: float):
     """``(level, component id per vertex (-1 outside), dimple mask)`` of the inward set."""
-    level, mask = inward_mask(u, _hop_extremes(graph, u, _envelope_hops(grid, lam))[0])
+    hops = _envelope_hops(grid, lam, regional.LEVEL_RADIUS)
+    level, mask = inward_mask(u, _hop_extremes(graph, u, hops)[0])
     comp = np.full(grid.num_vertices, -1)
     if not np.any(mask):
         return level, comp, np.zeros(grid.num_vertices, dtype=bool)

@@ -16,28 +16,29 @@ Two measures per region, both reported because neither alone reads the whole Fig
 sequence:
 
 **Isolated dimples** (a heuristic, stated here so the numbers can be judged): the
-inward set :math:`\{u < 0.35\, m(\mathbf x)\}`, with :math:`m(\mathbf x)` the minimum of
+inward set :math:`\{u < 0.4\, m(\mathbf x)\}`, with :math:`m(\mathbf x)` the minimum of
 u within one wavelength (a box of half-width :math:`\lambda` in arc length along both
-angles; ``ENVELOPE_RADIUS``), and only where :math:`m` reaches 0.1 of the global
-minimum :math:`u_{min}` (the 0.1 % quantile of u; shallower wrinkles are treated as
-flat). The level is local so that each pattern is cut at 0.35 of its own depth: with
-one level of :math:`0.35\,u_{min}` for the whole surface (the rule before), stripes
-less than 0.35 as deep as the deepest dimple had no inward area at all, and a surface
-with weak stripes beside deep dimples read as hexagonal with dimple area fraction 1.00.
-In a regular pattern the window holds a whole dimple or valley, so there the level is
-the global one: for ideal hexagons :math:`-1.05\mathcal A`, just below the saddles at
-:math:`-\mathcal A` between neighbouring dimples, which keeps the dimples apart; stripes
-beside deeper dimples are cut at the dimples' level within a wavelength of them. The
-inward set is split into connected components (periodic in both angles on a torus). A
-component with area below :math:`0.6\lambda^2` is a *dimple* (isolated inward dimple
-of a hexagonal pattern; an ideal one covers about :math:`0.2\lambda^2`), a larger one
-a *valley* (elongated, labyrinth-like). Per region: the number of dimples per
-:math:`\lambda^2` of surface (a dimple counts in the region holding most of its area),
-the fraction of the region's inward area that belongs to dimples
-(``dimple_area_fraction``; stripes put about 39 % of their area in valleys, ideal
-hexagons 21 % in dimples, so a region half hexagons and half stripes reads about 0.35-0.45),
-and the count of inward local minima per :math:`\lambda^2`. ``level`` reports
-:math:`0.35\,u_{min}`, the level where the pattern is deepest.
+angles; ``LEVEL_RADIUS``), and only where :math:`m` reaches 0.1 of the global minimum
+:math:`u_{min}` (the 0.1 % quantile of u; shallower wrinkles are treated as flat). The
+level is local so that each pattern is cut at a fixed fraction of its own depth: with
+one level of :math:`0.35\,u_{min}` for the whole surface (the rule before), stripes less
+than 0.35 as deep as the deepest dimple had no inward area at all, and a surface with
+weak stripes beside deep dimples read as hexagonal with dimple area fraction 1.00. The
+saddles between neighbouring dimples of ideal hexagons lie at 1/3 of the dimple depth
+(:math:`-\mathcal A` against :math:`-3\mathcal A`); the fraction 0.4 keeps the dimples
+apart with a margin of 0.07 of the local depth (0.35 left 0.017, and read hexagons grown
+from noise on an R = 80 h mesh sphere as 0.89 instead of 0.94: neighbours merged through
+their saddles). Stripes beside deeper dimples are cut at the dimples' level within a
+wavelength of them. The inward set is split into connected components (periodic in both
+angles on a torus). A component with area below :math:`0.6\lambda^2` is a *dimple*
+(isolated inward dimple of a hexagonal pattern; an ideal one covers about
+:math:`0.2\lambda^2`), a larger one a *valley* (elongated, labyrinth-like). Per region:
+the number of dimples per :math:`\lambda^2` of surface (a dimple counts in the region
+holding most of its area), the fraction of the region's inward area that belongs to
+dimples (``dimple_area_fraction``; stripes put 37 % of their area in valleys, ideal
+hexagons about 18 % in dimples, so a region half hexagons and half stripes reads about
+0.33, more where its weak stripes are cut at the dimples' level), and the count of inward local minima per :math:`\lambda^2`. ``level``
+reports :math:`0.4\,u_{min}`, the level where the pattern is deepest.
 
 **Local stripe order** (``stripe_coherence``): the coherence
 :math:`C = \sqrt{(J_{11}-J_{22})^2 + 4J_{12}^2} / (J_{11}+J_{22})` of the structure
@@ -64,7 +65,7 @@ import numpy as np
 from scipy import ndimage
 
 from ..tools.io import jsonable
-from .result import ENVELOPE_RADIUS, FLAT_LOCAL
+from .result import FLAT_LOCAL
 
 __all__ = [
     "REGION_SHARE",
@@ -77,7 +78,9 @@ __all__ = [
 ]
 
 #: thresholds of the regional labels and measures (module docstring)
-LEVEL_FRACTION = 0.35
+LEVEL_FRACTION = 0.4
+#: the level follows the minimum of u within this distance / wavelength
+LEVEL_RADIUS = 1.0
 DIMPLE_AREA = 0.6  # / lambda^2
 HEX_FRACTION = 0.9
 LAB_FRACTION = 0.3
@@ -265,7 +268,7 @@ def _chart_min(u: np.ndarray, grid: Any, chart: _Chart, radius: float) -> np.nda
 
 def inward_mask(u: np.ndarray, local_min: np.ndarray) -> tuple[float, np.ndarray]:
     """``(level, mask)`` of the inward set (module docstring): u below LEVEL_FRACTION of
-    the local minimum ``local_min`` of u (within ENVELOPE_RADIUS wavelengths), where
+    the local minimum ``local_min`` of u (within LEVEL_RADIUS wavelengths), where
     that minimum reaches FLAT_LOCAL of the global one (the 0.1 % quantile of u, whose
     LEVEL_FRACTION is the reported ``level``)."""
     umin = float(np.quantile(u, 0.001))
@@ -278,7 +281,7 @@ def inward_mask(u: np.ndarray, local_min: np.ndarray) -> tuple[float, np.ndarray
 def _inward_components(u: np.ndarray, chart: _Chart, regions: dict, lam2: float, grid) -> dict:
     """Components of the inward set: labels, per component its region and whether it
     is a dimple, the dimple mask and the inward minima (module docstring)."""
-    level, mask = inward_mask(u, _chart_min(u, grid, chart, ENVELOPE_RADIUS * math.sqrt(lam2)))
+    level, mask = inward_mask(u, _chart_min(u, grid, chart, LEVEL_RADIUS * math.sqrt(lam2)))
     if not np.any(mask):
         none = np.zeros(0, dtype=bool)
         empty = np.zeros(u.shape, dtype=bool)
