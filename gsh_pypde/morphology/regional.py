@@ -37,8 +37,9 @@ the number of dimples per :math:`\lambda^2` of surface (a dimple counts in the r
 holding most of its area), the fraction of the region's inward area that belongs to
 dimples (``dimple_area_fraction``; stripes put 37 % of their area in valleys, ideal
 hexagons about 18 % in dimples, so a region half hexagons and half stripes reads about
-0.33, more where its weak stripes are cut at the dimples' level), and the count of inward local minima per :math:`\lambda^2`. ``level``
-reports :math:`0.4\,u_{min}`, the level where the pattern is deepest.
+0.33, more where its weak stripes are cut at the dimples' level), and the count of
+inward local minima per :math:`\lambda^2`. ``level`` reports :math:`0.4\,u_{min}`, the
+level where the pattern is deepest.
 
 **Local stripe order** (``stripe_coherence``): the coherence
 :math:`C = \sqrt{(J_{11}-J_{22})^2 + 4J_{12}^2} / (J_{11}+J_{22})` of the structure
