@@ -22,29 +22,36 @@ the far side of a thin part), binned into 16 sectors by their angle in the tange
 plane, one mean per sector. The chord of an arc of :math:`\lambda/2` is shorter than the
 arc by :math:`(\lambda/2)^2/(24R^2)` relative, 0.2 % at R = 10 h. With these 16 ring
 values the planar thresholds apply unchanged (:mod:`gsh_pypde.morphology`, reasons
-there): depth ``mean(ring) - v_p >= 0.25 * amplitude``, roundness ``min(ring) - v_p >=
-0.5 * (mean(ring) - v_p)``; a candidate with fewer than 12 occupied sectors is refused
-(an unresolved neighbourhood). Candidates within :math:`\lambda/2` of a deeper one are
-merged. Positions are the vertex positions (error at most half an edge, 0.08 lambda at
-the coarsest accepted mesh). *Bumps* are the same construction on :math:`-v`.
+there): depth ``mean(ring) - v_p >= 0.25 * local amplitude`` (max v - min v over the
+vertices within :math:`\lambda / \bar h` edge hops, about one wavelength), roundness
+``min(ring) - v_p >= 0.5 * (mean(ring) - v_p)``; a candidate with fewer than 12 occupied
+sectors is refused (an unresolved neighbourhood). Candidates within :math:`\lambda/2`
+of a deeper one are merged. Positions are the vertex positions (error at most half an
+edge, 0.08 lambda at the coarsest accepted mesh). *Bumps* are the same construction on
+:math:`-v`. The phase area fractions of the plane and the sphere (lattice sites, flat,
+labyrinth; :mod:`gsh_pypde.morphology`) follow with chord distances and the heat
+smoother's Gaussian, for the whole surface and per region.
 
 Neighbours, defects and the charge
 ----------------------------------
-Neighbours are the geodesic Delaunay neighbours of the dimple centres, found as the
-dual of their discrete geodesic Voronoi diagram on the mesh: every vertex belongs to
-its nearest dimple by distance along mesh edges (multi-source Dijkstra), and two dimples
-are neighbours if an edge joins their cells. This works for any topology (a radial
-projection onto a sphere, the sphere's method, distorts elongated shapes such as a
-capsule's cylinder and then picks wrong neighbours). Cells grow at most one wavelength
-(``VORONOI_REACH``) from their dimple: in a hexagonal lattice (spacing
-:math:`2\lambda/\sqrt3`) every point is within :math:`0.67\lambda` of a dimple (0.77
-lambda in edge-path distance, which overestimates geodesic distance by up to 15 %), so a
-lattice is covered, while dimples at the rim of a hexagonal domain do not get
-neighbours across a labyrinth. Reported: counts of 5-, 6-, 7-fold and other dimples, the
-6-fold fraction and the topological charge :math:`\sum_i (6 - n_i)`, next to the
-Euler-Poincare value :math:`6\chi` of the mesh (:math:`\chi = V - E + F`: 12 on
-sphere-like surfaces, 0 on a torus) that a pattern covering the whole surface must
-reach.
+On a closed surface of genus 0 that is star-shaped about its centroid (every face sees
+it from the inside: spheres, ellipsoids, capsules, rounded cubes) the neighbours are
+those of a triangulation of the dimple centres (:func:`~.triangulation.star_coordination`:
+the convex hull of their radial projections onto a sphere, then Lawson flips to the
+Delaunay triangulation of the surface points, which undoes the projection's distortion
+of elongated shapes). Its charge :math:`\sum_i (6 - n_i)` is 12 by Euler's formula.
+Other surfaces (a torus) keep the dual of the discrete geodesic Voronoi diagram on the
+mesh: every vertex belongs to its nearest dimple by distance along mesh edges
+(multi-source Dijkstra), two dimples are neighbours if an edge joins their cells, and
+cells grow at most one wavelength (``VORONOI_REACH``) from their dimple, so that dimples
+at the rim of a hexagonal domain do not get neighbours across a labyrinth. That dual is
+not a triangulation: around a gap (a vacancy, a grain boundary) cells do not meet and
+neighbours are lost. On sphere-like meshes it gave charges of 18-30 instead of 12
+(measured: 18 for hexagons grown from noise on an icosphere of R = 40 h, 58-168 on the
+reference mixtures of :mod:`~.reference`); on a torus the charge can miss its 0 the same way.
+Reported: counts of 5-, 6-, 7-fold and other dimples, the 6-fold fraction and the
+topological charge, next to the Euler-Poincare value :math:`6\chi` of the mesh
+(:math:`\chi = V - E + F`: 12 on sphere-like surfaces, 0 on a torus).
 
 Regions by curvature
 --------------------
@@ -60,10 +67,12 @@ positions returning it).
 Per region, the two measures of the torus analysis (:mod:`~.regional`, same thresholds
 and reasons):
 
-* **isolated dimples**: the inward set :math:`\{u < 0.35\, u_{min}\}` (:math:`u_{min}`
-  the 0.1 % quantile) split into connected components along mesh edges; components of
-  area below :math:`0.6\lambda^2` are dimples. ``dimple_area_fraction`` is the share of
-  the region's inward area that lies in dimples (1 hexagons, 0 labyrinth);
+* **isolated dimples**: the inward set :math:`\{u < 0.4\, m\}` with :math:`m` the
+  minimum of u within about one wavelength of edge hops (where it reaches 0.1 of the
+  0.1 % quantile :math:`u_{min}`; reasons in :mod:`~.regional`), split into connected
+  components along mesh edges; components of area below :math:`0.6\lambda^2` are
+  dimples. ``dimple_area_fraction`` is the share of the region's inward area that lies
+  in dimples (1 hexagons, 0 labyrinth);
 * **local stripe order** (``stripe_coherence``): the coherence
   :math:`C = (l_1 - l_2)/(l_1 + l_2) = \sqrt{2\,\mathrm{tr}J^2 - (\mathrm{tr}J)^2}/\mathrm{tr}J`
   of the structure tensor :math:`J = G_\sigma * (\nabla u \otimes \nabla u)` projected
@@ -97,17 +106,20 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 
 from ..grids.views import grid_view
 from ..tools.io import jsonable
+from . import regional
+from .phases import phase_fractions
 from .regional import (
     COHERENCE_SIGMA,
     DIMPLE_AREA,
     FLAT_RATIO,
     HEX_FRACTION,
     LAB_FRACTION,
-    LEVEL_FRACTION,
     curvature_regions,
+    inward_mask,
 )
 from .result import (
     DEPTH_MIN,
+    ENVELOPE_RADIUS,
     FLAT_LOCAL,
     MERGE_RADIUS,
     RING_POINTS,
@@ -115,6 +127,7 @@ from .result import (
     ROUNDNESS_MIN,
     SMOOTH_SIGMA,
 )
+from .triangulation import is_star_shaped, star_coordination
 
 __all__ = [
     "MeshMorphology",
@@ -155,6 +168,9 @@ class MeshMorphology:
         coordination: Delaunay neighbour count of each dimple.
         n_5fold, n_6fold, n_7fold, n_other_fold, fraction_6fold: their statistics.
         topological_charge: sum of (6 - n); expected_charge: 6 chi of the mesh.
+        area_fraction_hexagonal, area_fraction_labyrinth, area_fraction_flat,
+            hexagonal_share: the lattice-site phase fractions of the plane and the
+            sphere (:mod:`gsh_pypde.morphology`), on the whole surface; per region too.
         regions: per region name a dict of its measures and label.
     """
 
@@ -181,6 +197,10 @@ class MeshMorphology:
     fraction_6fold: float
     topological_charge: int
     expected_charge: int
+    area_fraction_hexagonal: float
+    area_fraction_labyrinth: float
+    area_fraction_flat: float
+    hexagonal_share: float
     regions: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -244,6 +264,21 @@ def _ring_values(grid: Any, tree: Any, w: np.ndarray, cand: np.ndarray, lam: flo
     return out
 
 
+def _hop_extremes(graph: sp.csr_matrix, w: np.ndarray, hops: int) -> tuple[np.ndarray, ...]:
+    """``(min, max)`` of w over the vertices within `hops` edges of each vertex."""
+    indptr, nbr = graph.indptr, graph.indices
+    lo, hi = w.copy(), w.copy()
+    for _ in range(hops):
+        lo = np.minimum(lo, np.minimum.reduceat(lo[nbr], indptr[:-1]))
+        hi = np.maximum(hi, np.maximum.reduceat(hi[nbr], indptr[:-1]))
+    return lo, hi
+
+
+def _envelope_hops(grid: Any, lam: float, radius: float = ENVELOPE_RADIUS) -> int:
+    """Edge hops that reach `radius` wavelengths (at the mean edge length)."""
+    return max(1, math.ceil(radius * lam / grid.mean_edge_length))
+
+
 def _extrema(grid: Any, graph, tree, w: np.ndarray, lam: float, local: np.ndarray):
     """Vertex ids and depths of the round isolated minima of w (module docstring);
     `local` is the reference amplitude of the depth test at every vertex."""
@@ -272,9 +307,13 @@ def _extrema(grid: Any, graph, tree, w: np.ndarray, lam: float, local: np.ndarra
 
 
 def _coordination(graph: sp.csr_matrix, grid: Any, sites: np.ndarray, lam: float) -> np.ndarray:
-    """Neighbour counts of the sites from their geodesic Voronoi cells (module doc)."""
+    """Neighbour counts of the sites (module docstring): their degrees in a triangulation
+    on a star-shaped surface of genus 0, else from their geodesic Voronoi cells."""
     if len(sites) < 4:
         return np.zeros(0, dtype=int)
+    centre = grid.vertex_weights @ grid.vertices / np.sum(grid.vertex_weights)
+    if _euler_characteristic(grid) == 2 and is_star_shaped(grid.vertices, grid.faces, centre):
+        return star_coordination(grid.vertices[sites], centre)
     _, _, owner = dijkstra(
         graph,
         directed=False,
@@ -386,12 +425,12 @@ def _region_label(frac: float, amp: float, flat: float) -> str:
 
 def _inward_components(grid: Any, graph, u: np.ndarray, lam: float):
     """``(level, component id per vertex (-1 outside), dimple mask)`` of the inward set."""
-    umin = float(np.quantile(u, 0.001))
-    level = LEVEL_FRACTION * umin
+    hops = _envelope_hops(grid, lam, regional.LEVEL_RADIUS)
+    level, mask = inward_mask(u, _hop_extremes(graph, u, hops)[0])
     comp = np.full(grid.num_vertices, -1)
-    if umin >= -1e-6:
+    if not np.any(mask):
         return level, comp, np.zeros(grid.num_vertices, dtype=bool)
-    inward = np.flatnonzero(u < level)
+    inward = np.flatnonzero(mask)
     sub = graph[inward][:, inward]
     ncomp, lab = connected_components(sub, directed=False)
     comp[inward] = lab
@@ -454,6 +493,79 @@ def _measured_wavelength(grid: Any, v: np.ndarray) -> float | None:
     return 2 * math.pi / math.sqrt(num / den)
 
 
+class _MeshPoints:
+    """The vertices as a geometry of :mod:`.phases` (chord distances: shorter than the
+    geodesic ones by (d / 2R)^2 / 6 relative, 0.5 % at d = 1.5 lambda on R = 40 h)."""
+
+    def __init__(self, grid: Any):
+        self.grid_points = grid.vertices
+        self.shape = (grid.num_vertices,)
+
+    def tree(self, pts: np.ndarray) -> spatial.cKDTree:
+        return spatial.cKDTree(pts)
+
+    def distance_bound(self, dist: float) -> float:
+        return dist
+
+
+def _patterns(grid: Any, graph, v: np.ndarray, lam: float, amplitude: float, flat: float):
+    """Dimples, bumps, stripe coherence and the lattice-site phases of v = u - <u>."""
+    nv = grid.num_vertices
+    if amplitude <= flat:
+        none = np.zeros(0, dtype=int)
+        fractions = dict(area_fraction_hexagonal=0.0, area_fraction_labyrinth=0.0,
+                         area_fraction_flat=1.0, hexagonal_share=0.0)  # fmt: skip
+        return {
+            "dimples": none,
+            "bumps": none,
+            "depths": np.zeros(0),
+            "coherence": np.zeros(nv),
+            "fractions": fractions,
+            "hexa": np.zeros(nv, dtype=bool),
+            "flat": np.ones(nv, dtype=bool),
+        }
+    tree = spatial.cKDTree(grid.vertices)
+    smooth = heat_smoother(grid, SMOOTH_SIGMA * lam)
+    lo, hi = _hop_extremes(graph, v, _envelope_hops(grid, lam))
+    local = np.maximum(hi - lo, FLAT_LOCAL * amplitude)
+    dimples, depths = _extrema(grid, graph, tree, v, lam, local)
+    bumps, _ = _extrema(grid, graph, tree, -v, lam, local)
+    rms = 2 * math.sqrt(2) * np.sqrt(np.maximum(smooth(v * v), 0.0))
+    flat_mask = rms < max(flat, FLAT_LOCAL * amplitude)
+    weights = grid.vertex_weights / np.sum(grid.vertex_weights)
+    points = grid.vertices
+    fractions, hexa = phase_fractions(
+        _MeshPoints(grid), flat_mask, weights, points[dimples], points[bumps], lam
+    )
+    fractions.pop("label")
+    return {
+        "dimples": dimples,
+        "bumps": bumps,
+        "depths": depths,
+        "coherence": mesh_stripe_coherence(v, grid, lam, smooth),
+        "fractions": fractions,
+        "hexa": hexa,
+        "flat": flat_mask,
+    }
+
+
+def _region_phases(m: np.ndarray, reg: np.ndarray, hexa: np.ndarray, flat: np.ndarray) -> dict:
+    """Lattice-site phase fractions of one region (of its area)."""
+    area = float(np.sum(m[reg]))
+    if area <= 0:
+        return {"area_fraction_hexagonal": math.nan, "area_fraction_labyrinth": math.nan,
+                "area_fraction_flat": math.nan, "hexagonal_share": math.nan}  # fmt: skip
+    f_hex = float(np.sum(m[reg & hexa])) / area
+    f_flat = float(np.sum(m[reg & flat])) / area
+    f_lab = max(1.0 - f_hex - f_flat, 0.0)
+    return {
+        "area_fraction_hexagonal": f_hex,
+        "area_fraction_labyrinth": f_lab,
+        "area_fraction_flat": f_flat,
+        "hexagonal_share": f_hex / (f_hex + f_lab) if f_hex + f_lab > 0 else 0.0,
+    }
+
+
 def mesh_morphology(
     u: Any,
     grid: Any = None,
@@ -495,20 +607,15 @@ def mesh_morphology(
     amplitude = float(np.ptp(u))
     masks = _regions(grid, regions)
     graph = _edge_graph(grid)
-    if amplitude > flat:
-        tree = spatial.cKDTree(grid.vertices)
-        smooth = heat_smoother(grid, SMOOTH_SIGMA * lam)
-        local = 2 * math.sqrt(2) * np.sqrt(np.maximum(smooth(v * v), 0.0))
-        local = np.maximum(local, FLAT_LOCAL * amplitude)
-        dimples, depths = _extrema(grid, graph, tree, v, lam, local)
-        bumps, _ = _extrema(grid, graph, tree, -v, lam, local)
-        coherence = mesh_stripe_coherence(u, grid, lam, smooth)
-    else:
-        dimples = bumps = np.zeros(0, dtype=int)
-        depths, coherence = np.zeros(0), np.zeros(grid.num_vertices)
+    pat = _patterns(grid, graph, v, lam, amplitude, flat)
+    dimples, bumps = pat["dimples"], pat["bumps"]
     coord = _coordination(graph, grid, dimples, lam)
     level, comp, dimple_mask = _inward_components(grid, graph, u, lam)
-    reg = _region_stats(grid, u, masks, lam, flat, comp, dimple_mask, coherence, dimples, coord)
+    reg = _region_stats(
+        grid, u, masks, lam, flat, comp, dimple_mask, pat["coherence"], dimples, coord
+    )
+    for name, mask in masks.items():
+        reg[name].update(_region_phases(m, mask, pat["hexa"], pat["flat"]))
     labels = {r["label"] for r in reg.values()}
     label = labels.pop() if len(labels) == 1 else "hybrid"
     return MeshMorphology(
@@ -526,10 +633,11 @@ def mesh_morphology(
         n_dimples=len(dimples),
         n_bumps=len(bumps),
         dimple_positions=tuple(tuple(float(c) for c in grid.vertices[i]) for i in dimples),
-        dimple_depths=tuple(float(d) for d in depths),
+        dimple_depths=tuple(float(d) for d in pat["depths"]),
         coordination=tuple(int(c) for c in coord),
         **_fold_counts(coord),
         topological_charge=int(np.sum(6 - coord)),
         expected_charge=6 * _euler_characteristic(grid),
+        **pat["fractions"],
         regions=reg,
     )

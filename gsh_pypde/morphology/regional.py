@@ -16,14 +16,30 @@ Two measures per region, both reported because neither alone reads the whole Fig
 sequence:
 
 **Isolated dimples** (a heuristic, stated here so the numbers can be judged): the
-inward set :math:`\{u < \ell\}` with :math:`\ell = 0.35\, u_{min}` (:math:`u_{min}` the
-0.1 % quantile of u) is split into connected components (periodic in both angles on a
-torus). A component with area below :math:`0.6\lambda^2` is a *dimple* (isolated inward
-dimple of a hexagonal pattern), a larger one a *valley* (elongated, labyrinth-like).
-Per region: the number of dimples per :math:`\lambda^2` of surface (a dimple counts
-in the region holding most of its area), the fraction of the region's inward area that
-belongs to dimples (``dimple_area_fraction``), and the count of inward local minima per
-:math:`\lambda^2`.
+inward set :math:`\{u < 0.4\, m(\mathbf x)\}`, with :math:`m(\mathbf x)` the minimum of
+u within one wavelength (a box of half-width :math:`\lambda` in arc length along both
+angles; ``LEVEL_RADIUS``), and only where :math:`m` reaches 0.1 of the global minimum
+:math:`u_{min}` (the 0.1 % quantile of u; shallower wrinkles are treated as flat). The
+level is local so that each pattern is cut at a fixed fraction of its own depth: with
+one level of :math:`0.35\,u_{min}` for the whole surface (the rule before), stripes less
+than 0.35 as deep as the deepest dimple had no inward area at all, and a surface with
+weak stripes beside deep dimples read as hexagonal with dimple area fraction 1.00. The
+saddles between neighbouring dimples of ideal hexagons lie at 1/3 of the dimple depth
+(:math:`-\mathcal A` against :math:`-3\mathcal A`); the fraction 0.4 keeps the dimples
+apart with a margin of 0.07 of the local depth (0.35 left 0.017, and read hexagons grown
+from noise on an R = 80 h mesh sphere as 0.89 instead of 0.94: neighbours merged through
+their saddles). Stripes beside deeper dimples are cut at the dimples' level within a
+wavelength of them. The inward set is split into connected components (periodic in both
+angles on a torus). A component with area below :math:`0.6\lambda^2` is a *dimple*
+(isolated inward dimple of a hexagonal pattern; an ideal one covers about
+:math:`0.2\lambda^2`), a larger one a *valley* (elongated, labyrinth-like). Per region:
+the number of dimples per :math:`\lambda^2` of surface (a dimple counts in the region
+holding most of its area), the fraction of the region's inward area that belongs to
+dimples (``dimple_area_fraction``; stripes put 37 % of their area in valleys, ideal
+hexagons about 18 % in dimples, so a region half hexagons and half stripes reads about
+0.33, more where its weak stripes are cut at the dimples' level), and the count of
+inward local minima per :math:`\lambda^2`. ``level`` reports :math:`0.4\,u_{min}`, the
+level where the pattern is deepest.
 
 **Local stripe order** (``stripe_coherence``): the coherence
 :math:`C = \sqrt{(J_{11}-J_{22})^2 + 4J_{12}^2} / (J_{11}+J_{22})` of the structure
@@ -50,18 +66,22 @@ import numpy as np
 from scipy import ndimage
 
 from ..tools.io import jsonable
+from .result import FLAT_LOCAL
 
 __all__ = [
     "REGION_SHARE",
     "RegionalMorphology",
     "curvature_regions",
+    "inward_mask",
     "regional_morphology",
     "revolution_regions",
     "stripe_coherence",
 ]
 
 #: thresholds of the regional labels and measures (module docstring)
-LEVEL_FRACTION = 0.35
+LEVEL_FRACTION = 0.4
+#: the level follows the minimum of u within this distance / wavelength
+LEVEL_RADIUS = 1.0
 DIMPLE_AREA = 0.6  # / lambda^2
 HEX_FRACTION = 0.9
 LAB_FRACTION = 0.3
@@ -226,23 +246,55 @@ class _Chart:
         return np.asarray(a)[:, self.rows]
 
 
-def _inward_components(u: np.ndarray, chart: _Chart, regions: dict, lam2: float) -> dict:
-    """Components of the inward set: labels, per component its region and whether it
-    is a dimple, the dimple mask and the inward minima (module docstring)."""
+def _chart_min(u: np.ndarray, grid: Any, chart: _Chart, radius: float) -> np.ndarray:
+    """Minimum of u over the chart box of half-width `radius` in arc length: on each
+    ring of theta1 the points within `radius` along it, over the rings within `radius`
+    along theta2 (periodic on a torus; held at the polar rings on a doubled profile)."""
+    geo = grid.geometry_1d
+    r = np.sqrt(np.abs(np.asarray(geo.metric[0, 0], dtype=float)))[chart.rows]
+    n1 = u.shape[0]
+    half = np.ceil(radius / (np.maximum(r, 1e-12) * grid.discretization[0]))
+    b = np.empty_like(u)
+    for j, h in enumerate(half):
+        b[:, j] = (
+            u[:, j].min()
+            if 2 * h + 1 >= n1
+            else ndimage.minimum_filter1d(u[:, j], int(2 * h + 1), mode="wrap")
+        )
+    sg = float(np.mean(np.sqrt(np.asarray(geo.metric[1, 1], dtype=float))))
+    p = math.ceil(radius / (sg * grid.discretization[1]))
+    size = min(2 * p + 1, 2 * b.shape[1] + 1)
+    return ndimage.minimum_filter1d(b, size, axis=1, mode="nearest" if chart.poles else "wrap")
+
+
+def inward_mask(u: np.ndarray, local_min: np.ndarray) -> tuple[float, np.ndarray]:
+    """``(level, mask)`` of the inward set (module docstring): u below LEVEL_FRACTION of
+    the local minimum ``local_min`` of u (within LEVEL_RADIUS wavelengths), where
+    that minimum reaches FLAT_LOCAL of the global one (the 0.1 % quantile of u, whose
+    LEVEL_FRACTION is the reported ``level``)."""
     umin = float(np.quantile(u, 0.001))
     level = LEVEL_FRACTION * umin
     if umin >= -1e-6:
+        return level, np.zeros(u.shape, dtype=bool)
+    return level, (u < LEVEL_FRACTION * local_min) & (local_min < FLAT_LOCAL * umin)
+
+
+def _inward_components(u: np.ndarray, chart: _Chart, regions: dict, lam2: float, grid) -> dict:
+    """Components of the inward set: labels, per component its region and whether it
+    is a dimple, the dimple mask and the inward minima (module docstring)."""
+    level, mask = inward_mask(u, _chart_min(u, grid, chart, LEVEL_RADIUS * math.sqrt(lam2)))
+    if not np.any(mask):
         none = np.zeros(0, dtype=bool)
         empty = np.zeros(u.shape, dtype=bool)
         return {"level": level, "lab": np.zeros(u.shape, dtype=int), "region": np.zeros(0, int),
                 "is_dimple": none, "dimple_px": empty, "minima": empty}  # fmt: skip
-    lab, n = _label_chart(u < level, poles=chart.poles)
+    lab, n = _label_chart(mask, poles=chart.poles)
     idx = np.arange(1, n + 1)
     comp_area = ndimage.sum(chart.area, lab, index=idx)
     in_region = [ndimage.sum(chart.area * m, lab, index=idx) for m in regions.values()]
     is_dimple = comp_area < DIMPLE_AREA * lam2
     mode = ("wrap", "nearest") if chart.poles else "wrap"
-    minima = (ndimage.minimum_filter(u, size=3, mode=mode) == u) & (u < level)
+    minima = (ndimage.minimum_filter(u, size=3, mode=mode) == u) & mask
     return {
         "level": level,
         "lab": lab,
@@ -303,7 +355,7 @@ def regional_morphology(
     u = chart(u)
     lam2 = wavelength**2
     flat = FLAT_RATIO * wavelength if flat_threshold is None else float(flat_threshold)
-    comps = _inward_components(u, chart, regions, lam2)
+    comps = _inward_components(u, chart, regions, lam2, grid)
     measures = {
         name: _region_measures(
             u, chart.area, reg, comps["region"] == i, comps, coherence, lam2, flat
