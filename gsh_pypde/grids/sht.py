@@ -161,8 +161,11 @@ def colatitudes(geometry: str, nlat: int) -> NDArray[np.float64]:
     if geometry == "F1":
         return (np.arange(nlat) + 0.5) * (np.pi / nlat)
     if geometry == "GL":
-        x = np.polynomial.legendre.leggauss(nlat)[0]  # ascending in [-1, 1]
-        return np.arccos(-x)
+        # ducc0's nodes (numpy's leggauss solves an nlat x nlat eigenproblem: 94 s per
+        # call at nlat 2588, measured; these agree with it to 5e-15 up to nlat 257)
+        import ducc0
+
+        return np.ascontiguousarray(ducc0.misc.GL_thetas(nlat), dtype=float)
     msg = f"`geometry` must be one of {GEOMETRIES}, got {geometry!r}"
     raise ValueError(msg)
 

@@ -57,6 +57,21 @@ __all__ = ["SphereBasis"]
 #: refinement of the search grid of :meth:`SphereBasis.extrema` (rings and points per
 #: ring, against the state grid)
 UPSAMPLE = 4
+#: ... and above this degree (the search grid would hold 16 times the state grid's
+#: points: 95 million at lmax 1725, 0.76 GB per array; the margin of the candidates grows
+#: as the grid coarsens, so the refinement still starts at every maximum that may be
+#: the global one)
+UPSAMPLE_LARGE = 2
+#: the degree from which :data:`UPSAMPLE_LARGE` is used
+LARGE_LMAX = 512
+#: From this degree on, ``"auto"`` dealiasing (:meth:`SphereBasis.best_dealias`) is
+#: ``"3/2"``: measured (``benchmarks/large_sphere.py --accuracy``, the R/h 40 sphere of
+#: the accuracy benchmark to t = 1000 against its converged reference) it leaves the
+#: energy error at 4.7e-4 (6.1e-4 with ``"2"``) and the amplitude error at 1.1e-3
+#: (3.1e-4), in as many steps, on a product grid of (3/2)^2 fewer points whose one
+#: transform of degree L replaces two (the degree-2L one of ``"2"`` costs 30 s to set up
+#: and 1.7 GB at lmax 1725): a step of R/h 1000 costs 2.4x less
+LARGE_DEALIAS_LMAX = 512
 #: candidate extrema refined at most
 MAX_CANDIDATES = 16
 #: accuracy asked of ducc0's evaluation at arbitrary points (its floor is 2e-13)
@@ -114,6 +129,7 @@ class SphereBasis(SpectralBasis):
         self._ymax = np.sqrt((2.0 * np.arange(self.lmax + 1) + 1.0) / (4.0 * np.pi))
         self._w = np.asarray(sht.weights)[:, None] * self.radius**2
         self._fine: dict[str, SphereBasis] = {}
+        self._extrema_cache: tuple[np.ndarray, tuple[float, float]] | None = None
         self._low = low
         if low is not None:
             if not sht.same_grid(low) or low.lmax >= sht.lmax:
@@ -181,6 +197,9 @@ class SphereBasis(SpectralBasis):
         (equator) to 5e-14 relative up to lmax 127; 5-20 ms at lmax 31-127.
         """
         c = self._coefficients(coeffs)
+        cached = self._extrema_cache
+        if cached is not None and np.array_equal(cached[0], c):
+            return cached[1]  # the run's end asks for the same field's extremes 2-3 times
         fine = self._search_basis()
         v = fine.backward(c)
         st = fine.sht
@@ -190,18 +209,20 @@ class SphereBasis(SpectralBasis):
         delta = 0.5 * math.hypot(dtheta, 2 * np.pi / st.nphi)
         margin = 0.5 * delta**2 * float(bound)
         # the maxima of u and of -u refined together (one point evaluation per step)
-        idx = [_sphere_candidates(sign * v, margin) for sign in (1.0, -1.0)]
+        idx = [_sphere_candidates(v, margin, sign) for sign in (1.0, -1.0)]
         signs = np.repeat([1.0, -1.0], [len(i) for i in idx])
         idx = np.concatenate(idx)
         n = _unit_vectors(st.theta[idx[:, 0]], st.phi[idx[:, 1]])
         best = _refine_on_sphere(c, self.lmax, n, signs, delta, self.max_abs_bound(c))
         u_max = max(float(np.max(v)), float(np.max(best[signs > 0])))
         u_min = min(float(np.min(v)), -float(np.max(best[signs < 0])))
+        self._extrema_cache = (c.copy(), (u_min, u_max))
         return u_min, u_max
 
     def _search_basis(self) -> SphereBasis:
         if "extrema" not in self._fine:
-            nlat, nphi = UPSAMPLE * self.shape[0], UPSAMPLE * self.shape[1]
+            up = UPSAMPLE if self.lmax < LARGE_LMAX else UPSAMPLE_LARGE
+            nlat, nphi = up * self.shape[0], up * self.shape[1]
             sht = make_sht(self.lmax, nlat=nlat, nphi=nphi, geometry="GL", nthreads=1)
             self._fine["extrema"] = SphereBasis(sht, self.radius)
         return self._fine["extrema"]
@@ -239,6 +260,10 @@ class SphereBasis(SpectralBasis):
         ]
 
     # -- dealiasing ---------------------------------------------------------------
+    def best_dealias(self) -> str:
+        """``"2"`` (alias-free), or ``"3/2"`` from degree :data:`LARGE_DEALIAS_LMAX` on."""
+        return "3/2" if self.lmax >= LARGE_DEALIAS_LMAX else super().best_dealias()
+
     def dealiased(self, dealias: str) -> SpectralBasis:
         name = parse_dealias(dealias)
         order = DEALIAS_OPTIONS[name]
@@ -288,22 +313,47 @@ class SphereBasis(SpectralBasis):
         return self.truncate(fine.forward(values), fine)
 
 
-def _sphere_candidates(v: np.ndarray, margin: float) -> np.ndarray:
-    """Indices (ring, point) of the local maxima of samples on a (theta, phi) grid within
-    ``margin`` of the highest, highest first (periodic in phi; at most
-    :data:`MAX_CANDIDATES`)."""
-    idx = np.argwhere(v >= v.max() - margin)
-    vals = v[idx[:, 0], idx[:, 1]]
-    keep = np.ones(len(idx), dtype=bool)
+@numba.njit(cache=True, nogil=True)
+def _local_maxima(v, sign, threshold):  # pragma: no cover - compiled
+    """Indices (ring, point) of the samples of ``sign * v`` at or above ``threshold`` that
+    are >= their 8 neighbours (periodic in phi, none beyond the first and last ring)."""
     nlat, nphi = v.shape
-    for di in (-1, 0, 1):
-        for dj in (-1, 0, 1):
-            if di or dj:
-                i = idx[:, 0] + di
-                inside = (i >= 0) & (i < nlat)
-                nb = v[np.clip(i, 0, nlat - 1), (idx[:, 1] + dj) % nphi]
-                keep &= ~inside | (vals >= nb)
-    idx, vals = idx[keep], vals[keep]
+    out = np.empty((64, 2), dtype=np.int64)
+    n = 0
+    for i in range(nlat):
+        for j in range(nphi):
+            x = sign * v[i, j]
+            if x < threshold:
+                continue
+            peak = True
+            for di in range(-1, 2):
+                ii = i + di
+                if ii < 0 or ii >= nlat:
+                    continue
+                for dj in range(-1, 2):
+                    if (di != 0 or dj != 0) and sign * v[ii, (j + dj) % nphi] > x:
+                        peak = False
+                        break
+                if not peak:
+                    break
+            if peak:
+                if n == out.shape[0]:
+                    grown = np.empty((2 * n, 2), dtype=np.int64)
+                    grown[:n] = out
+                    out = grown
+                out[n, 0], out[n, 1] = i, j
+                n += 1
+    return out[:n]
+
+
+def _sphere_candidates(v: np.ndarray, margin: float, sign: float = 1.0) -> np.ndarray:
+    """Indices (ring, point) of the local maxima of ``sign * v``, samples on a
+    (theta, phi) grid, within ``margin`` of the highest, highest first (periodic in phi;
+    at most :data:`MAX_CANDIDATES`). One compiled pass over the samples: the threshold
+    may admit most of them (a field of noise; 95 million samples at lmax 1725)."""
+    top = float(np.max(v)) if sign > 0 else -float(np.min(v))
+    idx = _local_maxima(v, float(sign), top - margin)
+    vals = sign * v[idx[:, 0], idx[:, 1]]
     return idx[np.argsort(-vals, kind="stable")[:MAX_CANDIDATES]]
 
 

@@ -59,6 +59,7 @@ __all__ = [
     "MANIFEST",
     "CannotWriteError",
     "DirectoryLock",
+    "FieldSeries",
     "Generation",
     "Journal",
     "claim_output_dir",
@@ -69,6 +70,8 @@ __all__ = [
     "read_field_attrs",
     "read_json_record",
     "read_manifest",
+    "read_series_frame",
+    "read_series_times",
     "recover_output_dir",
     "settings_digest",
     "write_csv_atomic",
@@ -245,6 +248,166 @@ def write_field(
             fh.attrs[f"gsh_{key}"] = float(value)
     with _atomic(path) as tmp:
         _write_bytes(tmp, buf.getvalue())
+
+
+# ---------------------------------------------------------------------- growing series
+#: Size of one chunk of a field series, in bytes: whole rows of one frame (HDF5 chunks
+#: must stay below 4 GiB; a few MiB read and write at full speed).
+SERIES_CHUNK_BYTES = 4 << 20
+#: Data type of the frames of a series (pictures and analysis: 7 digits are plenty;
+#: the checkpoint keeps the full state).
+SERIES_DTYPE = np.float32
+
+
+class FieldSeries:
+    """Frames of a field appended to one HDF5 file that readers may open while it grows.
+
+    Layout: dataset ``u`` of shape ``(frames, *grid shape)`` (:data:`SERIES_DTYPE`,
+    chunks of whole rows of one frame, about :data:`SERIES_CHUNK_BYTES`) carrying
+    py-pde's field attributes (grid, class, label: :func:`read_series_frame` rebuilds
+    each frame as a :class:`~pde.ScalarField`), and dataset ``t`` of the frames' times.
+
+    Unlike the files of a :class:`Generation`, which are replaced whole, this file
+    grows in place: it is written in HDF5's single-writer/multiple-reader (SWMR) mode,
+    in which the library orders its writes so that the file is readable at every
+    instant. A frame counts once its time is in ``t``: its data is written and flushed
+    before ``t`` grows by one, and the file is fsynced after each frame. After a kill
+    (at any instant) a reader that opens the file with ``swmr=True`` finds ``len(t)``
+    complete frames; ``u`` may hold one more, partly written, which readers ignore
+    (:func:`read_series_times`, :func:`read_series_frame`). A file whose writer was
+    killed is still marked as open for writing, so only SWMR readers open it; a run
+    resumed from its checkpoint at ``t_start`` rewrites it (via a temporary file and a
+    rename) with the frames up to ``t_start`` and goes on appending, and a run that
+    ends closes it, after which any HDF5 reader opens it.
+
+    Args:
+        path: the file.
+        field: a field on the grid of the series (its attributes are stored).
+        keep_until: None (a new file), or resume: keep the frames of an existing file at
+            times <= ``keep_until`` (a missing or unreadable file starts afresh).
+    """
+
+    def __init__(self, path: str | os.PathLike, field: Any, *, keep_until: float | None = None):
+        self.path = Path(path)
+        shape = tuple(field.data.shape)
+        kept = self._kept_frames(keep_until) if keep_until is not None else 0
+        tmp = _tmp_path(self.path)
+        fh = h5py.File(tmp, "w", libver="latest")
+        try:
+            row = int(np.prod(shape[1:], dtype=np.int64)) * np.dtype(SERIES_DTYPE).itemsize
+            rows = max(1, min(shape[0], SERIES_CHUNK_BYTES // max(row, 1)))
+            self._u = fh.create_dataset(
+                "u",
+                shape=(0, *shape),
+                maxshape=(None, *shape),
+                chunks=(1, rows, *shape[1:]),
+                dtype=SERIES_DTYPE,
+            )
+            for key, value in field.attributes_serialized.items():
+                self._u.attrs[key] = value
+            self._t = fh.create_dataset(
+                "t", shape=(0,), maxshape=(None,), chunks=(256,), dtype=np.float64
+            )
+            self._t.attrs["frames"] = "the frames of u are those with a time here"
+            if kept:
+                self._copy_kept(kept)
+            fh.swmr_mode = True
+        except BaseException:
+            fh.close()
+            tmp.unlink(missing_ok=True)
+            raise
+        self._fh = fh
+        self._sync()
+        os.replace(tmp, self.path)
+        _fsync_dir(self.path.parent)
+        self.count = kept
+        self.last_t = float(self._t[kept - 1]) if kept else -math.inf
+
+    def _kept_frames(self, keep_until: float) -> int:
+        """How many leading frames of the existing file have times <= keep_until."""
+        if not self.path.is_file():
+            return 0
+        try:
+            with h5py.File(self.path, "r", libver="latest", swmr=True) as old:
+                times = np.asarray(old["t"][:])
+        except Exception as err:  # noqa: BLE001 - h5py raises many kinds
+            _logger.warning("%s is not readable (%s): the series starts afresh",
+                            self.path, _first_line(err))  # fmt: skip
+            return 0
+        return int(np.searchsorted(times, keep_until, side="right"))
+
+    def _copy_kept(self, kept: int) -> None:
+        with h5py.File(self.path, "r", libver="latest", swmr=True) as old:
+            self._u.resize(kept, axis=0)
+            self._t.resize(kept, axis=0)
+            for i in range(kept):
+                self._u[i] = old["u"][i]
+            self._t[:] = old["t"][:kept]
+
+    def _sync(self) -> None:
+        self._fh.flush()
+        os.fsync(self._fh.id.get_vfd_handle())
+
+    def append(self, field: Any, t: float) -> bool:
+        """Append the frame ``field`` at time ``t``; False (nothing written) if ``t`` is
+        not after the last frame's time."""
+        if t <= self.last_t:
+            return False
+        n = self.count
+        self._u.resize(n + 1, axis=0)
+        self._u[n] = field.data
+        self._u.flush()
+        self._t.resize(n + 1, axis=0)
+        self._t[n] = float(t)
+        self._t.flush()
+        self._sync()
+        self.count, self.last_t = n + 1, float(t)
+        write_point(f"appended frame {n} to {self.path.name}")
+        return True
+
+    def close(self) -> None:
+        """Close the file (after which it is an ordinary HDF5 file)."""
+        if self._fh.id.valid:
+            self._fh.close()
+
+    def __enter__(self) -> FieldSeries:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
+def _open_series(path: str | os.PathLike) -> h5py.File:
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"the series file {str(p)!r} does not exist")
+    try:
+        return h5py.File(p, "r", libver="latest", swmr=True)
+    except Exception as err:  # noqa: BLE001 - h5py raises many kinds
+        raise damaged(p, f"not a readable series file: {_first_line(err)}") from None
+
+
+def read_series_times(path: str | os.PathLike) -> np.ndarray:
+    """Times of the complete frames of a :class:`FieldSeries` file, also while a run
+    writes it or after it was killed."""
+    with _open_series(path) as fh:
+        return np.asarray(fh["t"][:], dtype=float)
+
+
+def read_series_frame(path: str | os.PathLike, index: int = -1) -> tuple[Any, float]:
+    """Frame ``index`` (negative: from the last complete one) of a :class:`FieldSeries`
+    file as ``(ScalarField, t)``; ValueError for an index outside the complete frames."""
+    with _open_series(path) as fh:
+        times = np.asarray(fh["t"][:], dtype=float)
+        n = len(times)
+        if not -n <= index < n:
+            raise ValueError(f"frame index {index} is outside the {n} complete frames of {path}")
+        ds = fh["u"]
+        attrs = dict(ds.attrs)
+        field_cls = ScalarField._subclasses[json.loads(attrs.pop("class"))]
+        attrs = field_cls.unserialize_attributes(attrs)
+        data = np.asarray(ds[index % n], dtype=float)
+        return field_cls.from_state(attrs, data=data), float(times[index])
 
 
 # ---------------------------------------------------------------------- reading back

@@ -11,7 +11,8 @@ so a monitored run takes the same steps as an unmonitored one.
 * **Wall-time limit** (``max_wall`` seconds): the run stops with status
   ``"time limit"``, resumable like an interrupted one.
 * **Progress**: a tqdm bar of simulated time with an ETA in readable units (on a
-  terminal), or nothing.
+  terminal); without the bar, a log line (INFO) every :data:`LOG_SECONDS` of wall time
+  with the time reached and the ETA (a long run written to a log file).
 * **Cost estimate**: once the run has taken :data:`PROBE_SECONDS` of wall time, its pace
   gives the time to ``t_end`` (the ETA); when it stays above :data:`ABSURD_SECONDS`
   after :data:`WARN_SECONDS`, a warning says so and what to change.
@@ -48,6 +49,13 @@ ABSURD_SECONDS = 3600.0
 #: factorisations of each new step size) make the first seconds the slowest; a torus
 #: mesh run that took 70 s had reached t = 4.7 of 20000 after 11 s
 WARN_SECONDS = 30.0
+
+#: wall time between the progress lines of a run without a progress bar
+LOG_SECONDS = 60.0
+#: the pace behind the ETA is that of the latest window of this share of the elapsed
+#: wall time (at least half the probe time): one step of a large sphere takes seconds,
+#: and the pace of single steps swings with the controller's step sizes
+PACE_SHARE = 0.2
 
 #: exit status of the commands by run status (2 is bad input, see the CLI); "cannot
 #: write": a full disk or a permission error stopped the command (the directory keeps
@@ -130,6 +138,7 @@ class RunMonitor:
         self._absurd = 0  # consecutive estimates above ABSURD_SECONDS
         self._bar: Any = None
         self._last_draw = -math.inf
+        self._last_log = 0.0
         self._previous: dict[int, Any] = {}
         self._in_setup = False
 
@@ -226,6 +235,11 @@ class RunMonitor:
             return self.reason
         self._estimate(t, elapsed)
         self._draw(t, elapsed)
+        if self._bar is None and elapsed - self._last_log >= LOG_SECONDS:
+            self._last_log = elapsed
+            eta = format_duration(self.estimate_s) if self.estimate_s is not None else "..."
+            _logger.info("t = %.5g of %g after %s, ETA %s", t, self.t_end,
+                         format_duration(elapsed), eta)  # fmt: skip
         return None
 
     def _estimate(self, t: float, elapsed: float) -> None:
@@ -233,12 +247,13 @@ class RunMonitor:
 
         The first window starts after half the probe time (set-up and the first, smallest
         adaptive steps are left out); each estimate is the pace of its own window, so it
-        follows the step size as it grows. A run is reported as too costly only when two
-        consecutive windows say so: adaptive steps can grow a hundredfold after the
-        first seconds (a torus mesh looked like 4 h after 5 s and took 41 s), so the
-        warning also waits for :data:`WARN_SECONDS`.
+        follows the step size as it grows; a window lasts half the probe time or
+        :data:`PACE_SHARE` of the elapsed time, whichever is longer. A run is reported
+        as too costly only when two consecutive windows say so: adaptive steps can grow
+        a hundredfold after the first seconds (a torus mesh looked like 4 h after 5 s
+        and took 41 s), so the warning also waits for :data:`WARN_SECONDS`.
         """
-        window = 0.5 * PROBE_SECONDS
+        window = max(0.5 * PROBE_SECONDS, PACE_SHARE * elapsed)
         if self._probe is None:
             if elapsed >= window:
                 self._probe = (elapsed, t)

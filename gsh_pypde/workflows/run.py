@@ -21,6 +21,11 @@ patch, sphere, py-pde's SphericalSymGrid, torus, spheroid, triangle meshes), run
     curvature H, K as vertex data, for ParaView;
 ``field.pvd`` and ``series/``
     on a mesh, when meshio is installed: a ParaView time series of VTU files;
+``series.h5``
+    the field at 26 times over the run (every other checkpoint time), appended as the
+    run goes: h5py opens it with ``swmr=True`` while the run writes it, and after a
+    kill (:class:`~gsh_pypde.tools.io.FieldSeries`; read it with
+    :func:`~gsh_pypde.tools.io.read_series_frame`);
 ``checkpoint.h5`` and ``config.json``
     the last stored state (with the step controller's state and the run's totals of
     steps, wall time and legs), written every ``t_end / 50`` of simulated time and every
@@ -54,6 +59,7 @@ the command line.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import signal
@@ -83,6 +89,7 @@ from ..pde import GSHPDE
 from ..solvers.spectral import SPARSE_DEFAULT_SCHEME
 from ..tools.io import (
     DirectoryLock,
+    FieldSeries,
     Generation,
     claim_output_dir,
     damaged,
@@ -154,6 +161,9 @@ _CONFIG_FILE = "config.json"
 _CHECKPOINT_FILE = "checkpoint.h5"
 _SERIES_FILE = "timeseries.csv"
 _SUMMARY_FILE = "summary.json"
+_FIELD_SERIES_FILE = "series.h5"
+#: frames of the field series: every t_end / FIELD_SERIES_FRAMES (and the start)
+FIELD_SERIES_FRAMES = 25
 #: outputs of a finished (or stopped) leg that a newer checkpoint makes stale
 _LEG_OUTPUTS = (_SUMMARY_FILE, "field.h5", "field.png", "field.vtu")
 #: the run's totals over its legs, kept in the checkpoint's attributes
@@ -166,6 +176,7 @@ _FILES = {
     "timeseries": _SERIES_FILE,
     "figure": "field.png",
     "checkpoint": _CHECKPOINT_FILE,
+    "series": _FIELD_SERIES_FILE,
 }
 
 
@@ -470,6 +481,31 @@ class _CheckpointTracker(TrackerBase):
         self._last = time.monotonic()
 
 
+class _FieldSeriesTracker(TrackerBase):
+    """Appends the field to ``series.h5`` (:class:`~gsh_pypde.tools.io.FieldSeries`) at
+    its interrupts; a resumed run keeps the frames up to its start. The file is opened
+    at the first frame and closed by :meth:`close`."""
+
+    name = "gsh_field_series"
+
+    def __init__(self, out: Path, t_start: float, t_end: float, resumed: bool):
+        super().__init__(interrupts=AnchoredInterrupts(t_end / FIELD_SERIES_FRAMES))
+        self.path = out / _FIELD_SERIES_FILE
+        self.keep_until = t_start if resumed else None
+        self.series: FieldSeries | None = None
+
+    def handle(self, field: Any, t: float) -> None:
+        if not on_schedule(self, t):
+            return
+        if self.series is None:
+            self.series = FieldSeries(self.path, field, keep_until=self.keep_until)
+        self.series.append(field, t)
+
+    def close(self) -> None:
+        if self.series is not None:
+            self.series.close()
+
+
 def _build(config: RunConfig) -> tuple[GSHParameters, Any, dict, dict, list[str], list[str]]:
     """Parameters, grid, model and resolution; every warning logged once and returned."""
     num = config.settings()
@@ -615,6 +651,7 @@ def _run(config, out_dir, built, progress, monitor, trackers) -> RunResult:
     if config.local_b:
         model["terms"] = [t for t in model["terms"] if t != "b"] + ["b local (SI Eq. 33c)"]
     state, t_start, previous, ctrl, totals = _resume(config, out_dir, grid)
+    resumed = state is not None
     if state is None:
         state = random_state(grid, config.initial_noise, config.seed)
     done = _finished_summary(out_dir, t_start, config.end_time)
@@ -641,6 +678,8 @@ def _run(config, out_dir, built, progress, monitor, trackers) -> RunResult:
             every=CHECKPOINT_EVERY if config.checkpoint_every is None else config.checkpoint_every,
         )
         trackers.append(checkpoints)
+        series = _FieldSeriesTracker(out_dir, t_start, t_end, resumed=resumed)
+        trackers.append(series)
     monitor = monitor or _default_monitor(config, t_start, progress)
 
     def on_solver(new: Any) -> None:
@@ -650,7 +689,9 @@ def _run(config, out_dir, built, progress, monitor, trackers) -> RunResult:
 
     # the files are written under the monitor too: a signal while they are written
     # waits until they are complete instead of cutting summary.json away
-    with monitor:
+    with monitor, contextlib.ExitStack() as stack:
+        if out_dir is not None:
+            stack.callback(series.close)
         if t_start < t_end:
             evo = evolve(
                 eq,
