@@ -20,7 +20,8 @@ Three parts (each can be run alone):
 Run:  python benchmarks/large_sphere.py --accuracy --table 100 200 400 1000
       --transforms 345 690 1035 [--threads 2] [--extra "--dealias 2"]
 Results: stdout (``benchmarks/results/large_sphere.txt`` keeps a copy), the runs in
-``benchmarks/results/large_sphere/`` (their ``field.png`` is the figure to look at).
+``benchmarks/results/large_sphere/`` (``field.png`` the whole sphere, ``zoom.png`` a
+window of 120 h about the equator, where the wavelength of 9 h is visible).
 """
 
 from __future__ import annotations
@@ -135,6 +136,31 @@ def run_one(r_over_h: float, threads: int, extra: list[str]) -> dict:
     }
 
 
+def zoom(out: Path, size: float = 120.0) -> None:
+    """``out/zoom.png``: the final field on a window of ``size`` x ``size`` h about the
+    equator (the whole-sphere figure cannot show the wavelength of 9 h at R/h >= 200)."""
+    from matplotlib.figure import Figure
+
+    from gsh_pypde.tools.io import read_field
+
+    state, t = read_field(out / "field.h5")
+    grid = state.grid
+    theta, phi = grid.axes_coords
+    half = 0.5 * size / grid.radius
+    rows = np.abs(theta - 0.5 * np.pi) <= half
+    cols = np.abs(phi - np.pi) <= half
+    u = state.data[np.ix_(rows, cols)]
+    fig = Figure(figsize=(5, 4.4), layout="constrained")
+    ax = fig.add_subplot()
+    ext = np.array([-1, 1, -1, 1]) * 0.5 * size
+    lim = float(np.max(np.abs(u)))
+    im = ax.imshow(u, extent=ext, origin="lower", cmap="RdBu", vmin=-lim, vmax=lim)
+    ax.set(xlabel="x / h (along the equator)", ylabel="y / h",
+           title=f"R/h {grid.radius:g}, t = {t:g}: {size:g} h about the equator")  # fmt: skip
+    fig.colorbar(im, ax=ax, label="u / h (red: inward)")
+    fig.savefig(out / "zoom.png", dpi=110)
+
+
 def table(radii: list[float], threads: int, extra: list[str]) -> list[dict]:
     print(f"== default runs: python -m gsh_pypde run {' '.join(SCENE)} --R-over-h R "
           f"--threads {threads} {' '.join(extra)} ==")  # fmt: skip
@@ -146,6 +172,8 @@ def table(radii: list[float], threads: int, extra: list[str]) -> list[dict]:
     rows = []
     for r in radii:
         row = run_one(r, threads, extra)
+        (RUNS / f"R{r:g}" / "benchmark_row.json").write_text(json.dumps(row))
+        zoom(RUNS / f"R{r:g}")
         rows.append(row)
         wall = f"{int(row['wall_s'] // 60)}:{row['wall_s'] % 60:04.1f}"
         print(
@@ -188,9 +216,16 @@ def transforms(degrees: list[int], threads: int) -> list[dict]:
     return rows
 
 
+#: resident memory of a process that has imported the package (docs/benchmarks.md)
+BASE_RSS_GB = 0.205
+
+
 def extrapolate(rows: list[dict], runs: list[dict], target: float = 3000.0) -> None:
     """What R/h ``target`` needs: transforms fitted as c lmax^p, steps and memory from
-    the largest run of the table."""
+    the largest run of the table (this one's or an earlier one's row), the memory above
+    the imports' scaled as lmax^2."""
+    if not runs:
+        runs = [json.loads(p.read_text()) for p in RUNS.glob("R*/benchmark_row.json")]
     L = math.ceil(LMAX_PER_KR * K_C * target)
     lm = np.log([r["lmax"] for r in rows])
     cost = np.log([r["syn"] + r["ana"] for r in rows])
@@ -202,12 +237,14 @@ def extrapolate(rows: list[dict], runs: list[dict], target: float = 3000.0) -> N
     if runs:
         big = max(runs, key=lambda r: r["lmax"])
         scale = (L / big["lmax"]) ** p
-        mem = big["peak_rss_gb"] * (L / big["lmax"]) ** 2
+        area = (L / big["lmax"]) ** 2
+        mem = BASE_RSS_GB + (big["peak_rss_gb"] - BASE_RSS_GB) * area
         print(
             f"from R/h {big['R_over_h']:g} (lmax {big['lmax']}, {big['steps']} steps, "
             f"{big['cpu_s']:.0f} s CPU, {big['peak_rss_gb']:.2f} GB): about "
             f"{big['cpu_s'] * scale / 3600:.1f} h CPU for as many steps (x{scale:.0f}) and "
-            f"{mem:.0f} GB (memory x (lmax ratio)^2 = x{(L / big['lmax']) ** 2:.1f})"
+            f"{mem:.0f} GB ({BASE_RSS_GB} GB of imports + the rest x (lmax ratio)^2 = "
+            f"x{area:.1f})"
         )
 
 
@@ -218,7 +255,10 @@ def main() -> None:
     ap.add_argument("--transforms", type=int, nargs="*", default=[], metavar="L")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--extra", default="", help="more options of the runs, e.g. '--dealias 2'")
+    ap.add_argument("--zoom", type=Path, nargs="*", default=[], help="zoom.png of run dirs")
     args = ap.parse_args()
+    for out in args.zoom:
+        zoom(out)
     RUNS.mkdir(parents=True, exist_ok=True)
     print(f"machine: {os.cpu_count()} CPUs, load average {load()} at start, "
           f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}\n")  # fmt: skip

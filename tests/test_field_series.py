@@ -147,3 +147,21 @@ def test_large_spheres_default_to_the_three_halves_rule():
     for lmax, rule in ((LARGE_DEALIAS_LMAX - 1, "2"), (LARGE_DEALIAS_LMAX, "3/2")):
         grid = SphereSurfaceGrid(radius=400.0, lmax=lmax)
         assert SphereBasis.from_grid(grid).best_dealias() == rule
+
+
+def test_a_run_without_progress_bar_logs_its_progress_with_an_eta(caplog, monkeypatch):
+    """A long run written to a log file (no terminal, no bar) says every LOG_SECONDS how
+    far it is and its ETA; here t advances 10 per second of a faked clock, to 2000."""
+    import gsh_pypde.workflows.monitor as mon
+
+    clock = [0.0]
+    monkeypatch.setattr(mon.time, "monotonic", lambda: clock[0])
+    m = mon.RunMonitor(0.0, 2000.0)
+    with caplog.at_level("INFO", logger="gsh_pypde"), m:
+        for second in range(1, 131):
+            clock[0] = float(second)
+            assert m.check(10.0 * second) is None
+    lines = [r.getMessage() for r in caplog.records if "ETA" in r.getMessage()]
+    assert len(lines) == 130 // int(mon.LOG_SECONDS)
+    # at t = 600 after 60 s, 1400 to go at 10 per second: 140 s (2 min 20 s)
+    assert lines[0].startswith("t = 600 of 2000") and "2 min 20 s" in lines[0]

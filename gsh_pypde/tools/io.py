@@ -362,7 +362,6 @@ class FieldSeries:
         self._t.flush()
         self._sync()
         self.count, self.last_t = n + 1, float(t)
-        write_point(f"appended frame {n} to {self.path.name}")
         return True
 
     def close(self) -> None:
