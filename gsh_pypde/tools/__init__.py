@@ -13,17 +13,23 @@ Nothing here knows about the physics; every other module may import from here.
    ~io.write_text_atomic
    ~io.write_field
    ~io.read_field
+   ~io.FieldSeries
+   ~io.read_series_frame
+   ~io.read_series_times
    ~io.Journal
 """
 
 from __future__ import annotations
 
 from .io import (
+    FieldSeries,
     Journal,
     jsonable,
     prepare_output_dir,
     read_field,
     read_field_attrs,
+    read_series_frame,
+    read_series_times,
     write_csv_atomic,
     write_field,
     write_figure,
@@ -41,6 +47,7 @@ from .validation import (
 )
 
 __all__ = [
+    "FieldSeries",
     "Journal",
     "check_choice",
     "check_int",
@@ -53,6 +60,8 @@ __all__ = [
     "prepare_output_dir",
     "read_field",
     "read_field_attrs",
+    "read_series_frame",
+    "read_series_times",
     "write_csv_atomic",
     "write_field",
     "write_figure",
