@@ -165,3 +165,20 @@ def test_a_run_without_progress_bar_logs_its_progress_with_an_eta(caplog, monkey
     assert len(lines) == 130 // int(mon.LOG_SECONDS)
     # at t = 600 after 60 s, 1400 to go at 10 per second: 140 s (2 min 20 s)
     assert lines[0].startswith("t = 600 of 2000") and "2 min 20 s" in lines[0]
+
+
+def test_steps_growing_for_minutes_are_not_reported_as_too_costly(caplog, monkeypatch):
+    """Regression: R/h 1000 on a loaded machine was reported at t = 1.9 after 6 min as
+    needing 1.7 days (its first steps of 0.1 took 10 s each); the step then grew 450-fold
+    and the run took 45 min. Here t = 0.1 * 1.5**k after 10 k seconds."""
+    import gsh_pypde.workflows.monitor as mon
+
+    clock = [0.0]
+    monkeypatch.setattr(mon.time, "monotonic", lambda: clock[0])
+    m = mon.RunMonitor(0.0, 2000.0)
+    with caplog.at_level("WARNING", logger="gsh_pypde"), m:
+        for k in range(1, 30):
+            clock[0] = 10.0 * k
+            t = min(0.1 * 1.5**k, 2000.0)
+            assert m.check(t) is None
+    assert not [r for r in caplog.records if r.levelname == "WARNING"]

@@ -261,9 +261,16 @@ class RunMonitor:
         wall1, t1 = self._probe
         if elapsed - wall1 < window or t <= t1:
             return
+        previous = self.estimate_s
         self.estimate_s = (elapsed - wall1) * (self.t_end - t) / (t - t1)
         self._probe = (elapsed, t)
-        self._absurd = self._absurd + 1 if self.estimate_s > ABSURD_SECONDS else 0
+        # an estimate that fell by a fifth or more since the previous window is the pace
+        # of steps still growing, not a cost (R/h 1000 at a load of 12: "1.7 days" at
+        # t = 1.9 after 6 min; the run took 45 min); at a steady pace an estimate above
+        # an hour falls by one window, seconds to minutes
+        falling = previous is not None and self.estimate_s < 0.8 * previous
+        absurd = self.estimate_s > ABSURD_SECONDS and not falling
+        self._absurd = self._absurd + 1 if absurd else 0
         late = elapsed >= WARN_SECONDS
         if self.cost_warning and not self._warned and self._absurd >= 2 and late:
             self._warned = True
