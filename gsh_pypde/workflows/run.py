@@ -505,6 +505,12 @@ class _FieldSeriesTracker(TrackerBase):
         if self.series is not None:
             self.series.close()
 
+    def __enter__(self) -> _FieldSeriesTracker:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
 
 def _build(config: RunConfig) -> tuple[GSHParameters, Any, dict, dict, list[str], list[str]]:
     """Parameters, grid, model and resolution; every warning logged once and returned."""
@@ -678,8 +684,7 @@ def _run(config, out_dir, built, progress, monitor, trackers) -> RunResult:
             every=CHECKPOINT_EVERY if config.checkpoint_every is None else config.checkpoint_every,
         )
         trackers.append(checkpoints)
-        series = _FieldSeriesTracker(out_dir, t_start, t_end, resumed=resumed)
-        trackers.append(series)
+        trackers.append(series := _FieldSeriesTracker(out_dir, t_start, t_end, resumed))
     monitor = monitor or _default_monitor(config, t_start, progress)
 
     def on_solver(new: Any) -> None:
@@ -689,9 +694,7 @@ def _run(config, out_dir, built, progress, monitor, trackers) -> RunResult:
 
     # the files are written under the monitor too: a signal while they are written
     # waits until they are complete instead of cutting summary.json away
-    with monitor, contextlib.ExitStack() as stack:
-        if out_dir is not None:
-            stack.callback(series.close)
+    with monitor, series if out_dir is not None else contextlib.nullcontext():
         if t_start < t_end:
             evo = evolve(
                 eq,
