@@ -11,7 +11,8 @@ so a monitored run takes the same steps as an unmonitored one.
 * **Wall-time limit** (``max_wall`` seconds): the run stops with status
   ``"time limit"``, resumable like an interrupted one.
 * **Progress**: a tqdm bar of simulated time with an ETA in readable units (on a
-  terminal), or nothing.
+  terminal); without the bar, a log line (INFO) every :data:`LOG_SECONDS` of wall time
+  with the time reached and the ETA (a long run written to a log file).
 * **Cost estimate**: once the run has taken half of :data:`PROBE_SECONDS` of wall time,
   the steps left to ``t_end`` at the latest step size times the lower quartile of the
   wall times of the latest :data:`PACE_STEPS` steps give the time to ``t_end`` (the
@@ -20,7 +21,9 @@ so a monitored run takes the same steps as an unmonitored one.
   fast (the first steps from a random start). Measured on a sphere mesh of 23,042
   vertices to t = 3000 (6 minutes): 0.43 to 1.3 times the real cost from the first
   estimate on (``benchmarks/mesh_speed.py``); a run whose steps keep growing is
-  overestimated, one whose steps shrink later (a pattern forming) underestimated.
+  overestimated, one whose steps shrink later (a pattern forming) underestimated. An
+  estimate that fell by a fifth or more since the previous one is no ground for the
+  warning (steps still growing: R/h 1000 read "1.7 days" after 6 minutes and took 47).
 """
 
 from __future__ import annotations
@@ -62,6 +65,9 @@ ABSURD_SECONDS = 3600.0
 #: factorisations of each new step size) make the first seconds the slowest; a torus
 #: mesh run that took 70 s had reached t = 4.7 of 20000 after 11 s
 WARN_SECONDS = 30.0
+
+#: wall time between the progress lines of a run without a progress bar
+LOG_SECONDS = 60.0
 
 #: exit status of the commands by run status (2 is bad input, see the CLI); "cannot
 #: write": a full disk or a permission error stopped the command (the directory keeps
@@ -146,6 +152,7 @@ class RunMonitor:
         self._absurd = 0  # consecutive estimates above ABSURD_SECONDS
         self._bar: Any = None
         self._last_draw = -math.inf
+        self._last_log = 0.0
         self._previous: dict[int, Any] = {}
         self._in_setup = False
 
@@ -242,6 +249,11 @@ class RunMonitor:
             return self.reason
         self._estimate(t, elapsed)
         self._draw(t, elapsed)
+        if self._bar is None and elapsed - self._last_log >= LOG_SECONDS:
+            self._last_log = elapsed
+            eta = format_duration(self.estimate_s) if self.estimate_s is not None else "..."
+            _logger.info("t = %.5g of %g after %s, ETA %s", t, self.t_end,
+                         format_duration(elapsed), eta)  # fmt: skip
         return None
 
     def _estimate(self, t: float, elapsed: float) -> None:
@@ -276,13 +288,20 @@ class RunMonitor:
             return
         if self._growing():  # the steps to come are larger: no estimate yet
             return
+        previous = self.estimate_s
         cost = statistics.quantiles((c for c, _ in self._steps), n=4)[0]  # lower quartile
         # the largest of the latest sizes: a step shortened to land on a tracker time
         # says nothing about the steps to come
         size = max(dt for _, dt in itertools.islice(reversed(self._steps), 3))
         self.estimate_s = cost * (self.t_end - t) / size
         self._probe = (elapsed, t)
-        self._absurd = self._absurd + 1 if self.estimate_s > ABSURD_SECONDS else 0
+        # an estimate that fell by a fifth or more since the previous window is the pace
+        # of steps still growing, not a cost (R/h 1000 at a load of 12: "1.7 days" at
+        # t = 1.9 after 6 min; the run took 45 min); at a steady pace an estimate above
+        # an hour falls by one window, seconds to minutes
+        falling = previous is not None and self.estimate_s < 0.8 * previous
+        absurd = self.estimate_s > ABSURD_SECONDS and not falling
+        self._absurd = self._absurd + 1 if absurd else 0
         late = elapsed >= WARN_SECONDS
         if self.cost_warning and not self._warned and self._absurd >= 2 and late:
             self._warned = True
