@@ -251,7 +251,7 @@ class RunMonitor:
         self._draw(t, elapsed)
         if self._bar is None and elapsed - self._last_log >= LOG_SECONDS:
             self._last_log = elapsed
-            eta = format_duration(self.estimate_s) if self.estimate_s is not None else "..."
+            eta = self._eta_text(elapsed)
             _logger.info("t = %.5g of %g after %s, ETA %s", t, self.t_end,
                          format_duration(elapsed), eta)  # fmt: skip
         return None
@@ -315,6 +315,12 @@ class RunMonitor:
                 self.what_to_change,
             )
 
+    def _eta_text(self, elapsed: float) -> str:
+        """The latest estimate less the wall time since it was made, readable."""
+        if self.estimate_s is None or self._probe is None:
+            return "..."
+        return format_duration(max(self.estimate_s - (elapsed - self._probe[0]), 0.0))
+
     def _growing(self) -> bool:
         """Whether the step size more than doubled over the latest :data:`GROWTH_STEPS`
         steps (as from a random start; slow growth, as while a pattern coarsens, is
@@ -328,6 +334,6 @@ class RunMonitor:
             return
         self._last_draw = elapsed
         self._bar.n = min(t, self.t_end)
-        eta = format_duration(self.estimate_s) if self.estimate_s is not None else "..."
+        eta = self._eta_text(elapsed)
         self._bar.set_description_str(f"t = {t:.5g} of {self.t_end:g}, ETA {eta}", refresh=False)
         self._bar.refresh()
