@@ -392,21 +392,16 @@ def equivalent_sphere(calculus: Any, material: GSHParameters) -> GSHParameters:
 def material_tensors(calculus: Any, material: GSHParameters) -> dict[str, Any]:
     r"""Local :math:`\gamma_0` and a of a material scene on a surface.
 
-        Table 1 at the local curvature (:func:`~gsh_pypde.parameters.surface_coefficients`)
-        at the grid points (``local``: ``gamma0``, ``a``). The linear part keeps the
-        :func:`equivalent_sphere`'s (``linear``: ``gamma0``, ``a``; ``reference``: its
-        parameters); the rest is explicit: ``da`` (grid points) and ``dgamma0`` (the
-        gradient-term quadrature points, with ``ainv``), each None where the surface is a
-        sphere (no deviation beyond round-off). The energy term
-        :math:`	frac12\gamma_0|
-    abla u|^2` with a varying :math:`\gamma_0` gives the rate
-        :math:`
-    abla\cdot(\gamma_0
-    abla u)`, which SI Eq. 34 writes :math:`\gamma_0\Delta u`
-        (they differ by :math:`
-    abla\gamma_0\cdot
-    abla u`): the variation keeps the energy
-        a Lyapunov function.
+    Table 1 at the local curvature (:func:`~gsh_pypde.parameters.surface_coefficients`)
+    at the grid points (``local``: ``gamma0``, ``a``). The linear part keeps the
+    :func:`equivalent_sphere`'s (``linear``: ``gamma0``, ``a``; ``reference``: its
+    parameters); the rest is explicit: ``da`` (grid points) and ``dgamma0`` (the
+    gradient-term quadrature points, with ``ainv``), each None where the surface is a
+    sphere (no deviation beyond round-off). The energy term
+    :math:`\tfrac12\gamma_0|\nabla u|^2` with a varying :math:`\gamma_0` gives the rate
+    :math:`\nabla\cdot(\gamma_0\nabla u)`, which SI Eq. 34 writes
+    :math:`\gamma_0\Delta u` (they differ by :math:`\nabla\gamma_0\cdot\nabla u`): the
+    variation keeps the energy a Lyapunov function.
     """
     ref = equivalent_sphere(calculus, material)
     inv = calculus.point_invariants()
@@ -670,7 +665,7 @@ class GSHPDE(SDEBase):
         """How the coefficients follow a surface's curvature, for a summary (None without
         local coefficients): the equivalent sphere's curvature, the range and area mean
         of gamma0, a, b, the share of the area in each phase of Eq. 3 at the local
-        curvature kappa = |H| and the share where K < 0, with a note on where the theory
+        curvature kappa = ``|H|`` and the share where K < 0, with a note on where the theory
         does not define the local coefficients."""
         calc = self._general_calculus(grid)
         if calc is None or not (self.local_coefficients and self.curvature_terms):

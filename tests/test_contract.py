@@ -58,7 +58,11 @@ def _interrupt_after_checkpoint(argv, out: Path, sig: int, timeout: float = 240.
 
 @pytest.mark.parametrize(
     ("geometry", "sig", "code"),
-    [("planar", signal.SIGINT, 130), ("torus", signal.SIGTERM, 143)],
+    [
+        ("planar", signal.SIGINT, 130),
+        # 39 s (the torus's set-up and steps): with the slow tests
+        pytest.param("torus", signal.SIGTERM, 143, marks=pytest.mark.slow),
+    ],
 )
 def test_signal_stops_at_the_current_state_and_resumes(tmp_path, geometry, sig, code):
     """SIGINT (planar) / SIGTERM (torus): exit 130 / 143, summary 'interrupted' /
@@ -150,7 +154,12 @@ def test_sweep_stops_on_a_signal_and_records_only_finished_values(tmp_path):
     assert "to resume" in err
 
 
-@pytest.mark.parametrize("workers", ["0", "2"])
+@pytest.mark.parametrize(
+    "workers",
+    # worker processes (8 s) with the slow tests; the parallel scan's stop stays in the
+    # default run through test_reliability's max-wall test
+    ["0", pytest.param("2", marks=pytest.mark.slow)],
+)
 def test_scan_stops_on_a_signal(tmp_path, workers):
     """A scan (in-process, or on two worker processes, which ignore Ctrl-C and are
     stopped by the scan) interrupted after its first point: exit 130, only finished points

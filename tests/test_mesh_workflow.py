@@ -152,6 +152,7 @@ def test_mesh_file_run_with_scale(tmp_path):
     assert back.grid == res.state.grid
 
 
+@pytest.mark.slow  # 5 s; the default run keeps the mesh's Ctrl-C and resume tests
 def test_killed_mesh_run_resumes(tmp_path):
     """A mesh run killed with SIGKILL resumes from its checkpoint: the resumed run starts
     at the checkpoint time, and its series continues the killed one's."""

@@ -39,9 +39,10 @@ def _state(grid, rng, amp=0.8):
 @pytest.mark.parametrize(
     "name",
     [
-        "cart_periodic",
         "spherical",
-        # each numba compilation costs a few seconds: the other grids run with -m slow
+        # each numba compilation costs a few seconds (17 s for the periodic patch's
+        # operators): the other grids run with -m slow
+        pytest.param("cart_periodic", marks=pytest.mark.slow),
         pytest.param("cart_neumann", marks=pytest.mark.slow),
         pytest.param("polar", marks=pytest.mark.slow),
     ],

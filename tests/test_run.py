@@ -100,7 +100,11 @@ KILLED = {
 }  # fmt: skip
 
 
-@pytest.mark.parametrize("geometry", list(KILLED))
+@pytest.mark.parametrize(
+    "geometry",
+    # the torus (9 s) with the slow tests; the planar patch keeps the kill in the default run
+    ["planar", pytest.param("torus", marks=pytest.mark.slow)],
+)
 def test_killed_run_resumes(tmp_path, geometry):
     """A run killed with SIGKILL resumes from its checkpoint and loses nothing (the torus
     too: it used to have no resume at all)."""

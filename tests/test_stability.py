@@ -81,7 +81,8 @@ def run_case(tmp_path, name, **kw):
 
 # a pairwise-covering subset for the default run; the full product is marked slow
 PAIRWISE = [
-    (1e-3, 5.0, 1.0),
+    # 31 s (the stiffest case: eta 1e-3 on a small sphere): with the slow tests
+    pytest.param(1e-3, 5.0, 1.0, marks=pytest.mark.slow),
     (1e-3, 1e4, 20.0),
     (1e-3, None, -0.5),
     (0.05, 5.0, -0.5),

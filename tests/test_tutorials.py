@@ -89,6 +89,7 @@ def test_02_material_to_gsh(tmp_path):
     assert (tmp_path / "figures" / "02_fit_c1.png").is_file()
 
 
+@pytest.mark.slow  # 14 s; the docs build runs every tutorial in FAST mode as well
 def test_03_patterns_on_a_sphere(tmp_path):
     res = run_tutorial("03_patterns_on_a_sphere.py", tmp_path)
     labels = res["labels"].split(",")
@@ -97,6 +98,7 @@ def test_03_patterns_on_a_sphere(tmp_path):
     assert (tmp_path / "figures" / "03_sphere_patterns.png").is_file()
 
 
+@pytest.mark.slow  # 20 s; the docs build runs every tutorial in FAST mode as well
 def test_04_hysteresis(tmp_path):
     res = run_tutorial("04_hysteresis.py", tmp_path)
     # up branch hexagons, down branch labyrinths at the same stress in the bistable band

@@ -272,7 +272,7 @@ def rounded_cube(
     ``wavelength / vertices_per_wavelength`` long at the corners, where the projection
     stretches most). A point belongs to the faces where ``max|x_i| / a > 0.97``
     (the flat middle of each face), blended over 0.02 of that ratio; the dimples reach
-    into the flatter half of the surface by |H| (the low-|H| region of the mesh
+    into the flatter half of the surface by ``|H|`` (the low-``|H|`` region of the mesh
     analysis), so that region holds deep dimples and weak stripes side by side.
     The expected share is that of the blend's midline, measured on the mesh.
     """

@@ -60,7 +60,7 @@ _logger = logging.getLogger(__name__)
 #: the resolutions tried: ppw * (1 + k * PPW_STEP), k = 1, 2, ...
 PPW_STEP = 0.5
 #: a fold or branch point found by the local search at the base resolution this far
-#: (relative to 1 + |p|) from the continuation's is another one: not refined
+#: (relative to ``1 + |p|``) from the continuation's is another one: not refined
 BASE_MISMATCH = 1e-3
 #: the finest resolution tried by default: this times the continuation's ppw
 MAX_PPW_FACTOR = 3.0

@@ -42,9 +42,9 @@ States
 
 Order parameter (:func:`hexagon_profile`)
     A signal only the hexagons carry: parallel stripes do not depend on y, so the rms
-    of :math:`u - \langle u\rangle_y` over y; oblique stripes have no
+    of :math:`u - \bar u` over y (:math:`\bar u`: the mean over y); oblique stripes have no
     :math:`(k_c, 0)` mode, so the demodulated amplitude of that mode of
-    :math:`\langle u\rangle_y`. Averaged over one cell length along x (which removes
+    :math:`\bar u`. Averaged over one cell length along x (which removes
     the lattice's modulation exactly in the bulk) and divided by the same quantity of
     the hexagon cell, it is 1 in the hexagons and 0 in the stripes. A front is where it
     crosses one half (:func:`front_positions`, linear interpolation between grid
@@ -56,7 +56,7 @@ Velocity (:func:`front_velocity`)
     :math:`v = \dot W / 2` (two fronts) is the least-squares slope after a transient;
     :math:`v > 0`: the hexagons invade. A front that moves less than
     :data:`PIN_FRACTION` of a wavelength over the fit window is *pinned* (its velocity
-    is then below :math:`\lambda\,`PIN_FRACTION / window, the resolution of the run).
+    is then below lambda * PIN_FRACTION / window, the resolution of the run).
     Fronts in a periodic pattern advance by hops of a lattice row; near depinning the
     time between hops diverges, so a finite run sees the band slightly too wide.
 

@@ -51,7 +51,7 @@ __all__ = [
 
 #: regula-falsi steps of the refinement (each two Newton solves at most)
 MAX_REFINE = 40
-#: the refinement stops when the bracket is this narrow relative to (1 + |p|)
+#: the refinement stops when the bracket is this narrow relative to ``1 + |p|``
 REFINE_TOL = 1e-10
 
 

@@ -57,7 +57,7 @@ SEARCH_STEPS = 16
 #: regula-falsi steps of a relocated special point (more than a continuation's default
 #: 6, so that the location error is far below the changes between resolutions)
 LOCATE_STEPS = 8
-#: a refined Maxwell point stops when the secant step is below this times (1 + |p|)
+#: a refined Maxwell point stops when the secant step is below this times ``1 + |p|``
 CROSSING_TOL = 1e-10
 #: secant steps of a refined Maxwell point
 CROSSING_STEPS = 30
