@@ -478,6 +478,7 @@ def test_cli_continue_takes_raw_coefficients(tmp_path, capsys):
     assert "mu = a_c - a" in capsys.readouterr().err
 
 
+@pytest.mark.slow  # 7 s; continue on every geometry stays in the default run
 def test_cli_continue_from_a_mesh_field(tmp_path, capsys, mesh_steady_state):
     """``continue --from FIELD.h5`` on a triangle mesh (refused before): the branch from
     a run's end state, and the flat film's threshold against the largest eigenvalue of

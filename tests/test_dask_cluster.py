@@ -213,6 +213,7 @@ def _run_in_thread(spec: ScanSpec, out: Path, executor) -> tuple[threading.Threa
     return th, box
 
 
+@pytest.mark.slow  # 9 s with its cluster
 def test_the_cluster_holds_only_the_results_not_yet_yielded(cluster):
     """Regression: every future was kept until the map ended, so the workers held every
     result (a whole field per point) and a worker that died later recomputed its

@@ -108,6 +108,7 @@ def _cli(argv):
     value=st.one_of(st.floats(allow_nan=True, allow_infinity=True).map(repr),
                     st.text(alphabet="-0123456789.eanix", max_size=5)),
 )  # fmt: skip
+@pytest.mark.slow  # 4 s; the other fuzz tests stay
 def test_run_cli_fuzz(tmp_path_factory, flag, value):
     """Bad values exit 2 with one line; values that happen to be valid run a tiny scene
     (t_end 1 on an 8-point grid) and exit 0 or 1. (--t-end itself is not fuzzed: a huge

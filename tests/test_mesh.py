@@ -383,6 +383,7 @@ def test_compiled_face_loop_matches_the_numpy_path():
         assert grid.fused_gradient_terms(u, {"B": None}) is None  # no tensors: numpy path
 
 
+@pytest.mark.slow  # 11 s
 def test_adaptive_imex_error_follows_the_tolerance():
     """Adaptive IMEX steps (order-2 estimate) on an icosphere R = 20 from a smooth field
     of amplitude 0.5 growing into a saturated pattern (t = 600): the relative L2 error

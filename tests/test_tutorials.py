@@ -66,6 +66,7 @@ def test_tutorials_are_all_tested():
     assert {p.name for p in TUTORIALS.glob("[0-9]*.py")} == tested
 
 
+@pytest.mark.slow  # the docs build runs every tutorial in FAST mode as well
 def test_01_planar_wavelength(tmp_path):
     res = run_tutorial("01_planar_wavelength.py", tmp_path)
     # FAST: 8 wavelengths per side, box resolution lambda/L = 12 %; the parabola
@@ -76,6 +77,7 @@ def test_01_planar_wavelength(tmp_path):
     assert (tmp_path / "figures" / "01_wavelength.png").is_file()
 
 
+@pytest.mark.slow  # the docs build runs every tutorial in FAST mode as well
 def test_02_material_to_gsh(tmp_path):
     res = run_tutorial("02_material_to_gsh.py", tmp_path)
     # Fig. 1d-f: hexagons, bistable, labyrinths (Eq. 3 at the assumed Sigma_e = 0.4)
@@ -106,6 +108,7 @@ def test_04_hysteresis(tmp_path):
     assert (tmp_path / "figures" / "04_hysteresis.png").is_file()
 
 
+@pytest.mark.slow  # the docs build runs every tutorial in FAST mode as well
 def test_05_speed_vs_accuracy(tmp_path):
     res = run_tutorial("05_speed_vs_accuracy.py", tmp_path)
     # default settings against the converged reference over a short run: measured
@@ -116,6 +119,7 @@ def test_05_speed_vs_accuracy(tmp_path):
     assert (tmp_path / "figures" / "05_table.md").is_file()
 
 
+@pytest.mark.slow  # the docs build runs every tutorial in FAST mode as well
 def test_a_failing_cell_or_the_time_limit_fails_the_notebook(tmp_path):
     """The runner above must not count a crash or a hang as a pass."""
     bad = tmp_path / "bad.py"
