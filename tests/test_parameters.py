@@ -52,9 +52,13 @@ def test_planar_amplitude_matching(eta, nu, c1, sigma):
     normal form (2/sqrt 3) u* sqrt(1 - A) (SI Eq. 68) is the classical sqrt(Sigma_e)."""
     nf = quiet(eta=eta, nu=nu, kappa=0.0, sigma_e=sigma, c1=c1).normal_form
     assert 1.0 - nf.A == pytest.approx(0.75 * sigma / nf.u_star**2, rel=1e-9, abs=ROUNDOFF)
-    if sigma > 1e-6:  # below, the 1e-16 round-off of 1 - A dominates sqrt(1 - A)
+    if sigma > 1e-6:  # below, the round-off of 1 - A dominates sqrt(1 - A)
         amp = 2.0 / math.sqrt(3.0) * nf.u_star * math.sqrt(1.0 - nf.A)
-        assert amp == pytest.approx(theory.stripe_amplitude_planar(sigma), rel=1e-9)
+        # 1 - A is a difference of O(1) numbers: its absolute round-off (up to ROUNDOFF)
+        # becomes a relative error ROUNDOFF / (2 (1 - A)) of the square root (1.7e-9 at
+        # Sigma_e 1e-5, eta 0.83, nu 0, c1 0.001: 1 - A = 2e-6)
+        rel = 1e-9 + 0.5 * ROUNDOFF / (1.0 - nf.A)
+        assert amp == pytest.approx(theory.stripe_amplitude_planar(sigma), rel=rel)
 
 
 @given(eta=etas, nu=nus)
