@@ -76,9 +76,14 @@ class Clock:
 
 def machine() -> list[str]:
     try:
-        import sksparse  # noqa: F401
+        import sksparse.cholmod  # noqa: F401
 
-        factor = "CHOLMOD (scikit-sparse)"
+        from gsh_pypde.solvers.imex import _reference_blas
+
+        netlib = _reference_blas()
+        factor = "CHOLMOD (scikit-sparse) on " + (
+            f"the reference BLAS {netlib}" if netlib else _system_blas()
+        )
     except ImportError:
         factor = "SuperLU (scipy; no scikit-sparse)"
     return [
@@ -88,6 +93,20 @@ def machine() -> list[str]:
         f"py-pde {pde.__version__}; factorisation: {factor}; one thread",
         "settings: imex-ars222, tolerance 1e-4, icosphere radius 20 n/32, start noise 0.1",
     ]
+
+
+def _system_blas() -> str:
+    """The BLAS libraries loaded from outside the Python packages (threadpoolctl)."""
+    try:
+        from threadpoolctl import threadpool_info
+    except ImportError:
+        return "the system BLAS"
+    libs = [
+        f"{i['internal_api']} {i.get('version') or ''} ({i['filepath']})"
+        for i in threadpool_info()
+        if i["user_api"] == "blas" and "site-packages" not in i["filepath"]
+    ]
+    return ", ".join(libs) or "the system BLAS"
 
 
 def trackers(freq: int, t_end: float, cap: float) -> list[str]:

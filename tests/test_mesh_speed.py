@@ -153,3 +153,80 @@ def test_run_trackers_on_a_mesh_take_the_steps_of_a_run_without_them():
     res = run_scene(config, trackers=[frames])
     assert res.summary["steps"] == ref.summary["steps"]
     assert res.summary["status"] == "finished" and len(seen) > 0
+
+
+def test_factorisations_run_on_the_solvers_blas_threads(scene, monkeypatch):
+    """CHOLMOD's BLAS follows the solver's ``threads`` (default one, like the
+    transforms): threadpoolctl reports that many threads for every BLAS library while
+    the mesh scheme factorises and solves, whatever the library's own default."""
+    pytest.importorskip("sksparse.cholmod")
+    threadpoolctl = pytest.importorskip("threadpoolctl")
+    from gsh_pypde.solvers import imex
+
+    seen = []
+    factorize = imex.factorize
+
+    def spy(*args, **kwargs):
+        seen.append({i["num_threads"] for i in threadpoolctl.threadpool_info()
+                     if i["user_api"] == "blas"})
+        return factorize(*args, **kwargs)
+
+    monkeypatch.setattr(imex, "factorize", spy)
+    eq, u0 = scene
+    for threads in (1, 2):
+        solver = SpectralETDSolver(eq, threads=threads)
+        s = solver._setup(u0, True)
+        solver.info["rhs_evaluations"] = 0  # what a run starts with
+        with imex.blas_threads(3):  # a caller's (or the library's default) setting
+            s.scheme.step(u0.data.copy(), 0.5)
+        assert seen[-1] == {threads}, seen
+
+
+def test_the_reference_blas_is_named_once_for_large_matrices(monkeypatch, caplog):
+    """A large matrix on Debian's reference BLAS gets one warning naming the library and
+    the package to install (its factorisations are 2-7x slower); a small one, or one on
+    another BLAS, gets none."""
+    from gsh_pypde.solvers import imex
+
+    netlib = "/usr/lib/x86_64-linux-gnu/blas/libblas.so.3"
+    monkeypatch.setattr(imex, "_blas", {})
+    monkeypatch.setattr(imex, "_reference_blas", lambda: netlib)
+    with caplog.at_level("WARNING", logger=imex.__name__):
+        imex.blas_check(imex.BLAS_CHECK_SIZE - 1)
+        assert not caplog.records  # small: not worth a word (and not checked)
+        imex.blas_check(300_000)
+        imex.blas_check(300_000)
+    (record,) = caplog.records
+    assert netlib in record.getMessage() and "libopenblas0-pthread" in record.getMessage()
+    monkeypatch.setattr(imex, "_blas", {})
+    monkeypatch.setattr(imex, "_reference_blas", lambda: None)
+    caplog.clear()
+    with caplog.at_level("WARNING", logger=imex.__name__):
+        imex.blas_check(300_000)
+    assert not caplog.records
+
+
+def test_reference_blas_is_found_by_its_debian_path(monkeypatch, tmp_path):
+    """:func:`_reference_blas` reads the process' mapped libraries: a ``libblas.so.3``
+    resolving into a directory ``blas`` (Debian's netlib alternative) is the reference
+    BLAS; OpenBLAS' ``openblas-pthread/libblas.so.3`` is not."""
+    import builtins
+
+    from gsh_pypde.solvers import imex
+
+    maps = {}
+    real_open = builtins.open
+
+    def fake_open(path, *args, **kwargs):
+        if path == "/proc/self/maps":
+            return real_open(maps["file"], *args, **kwargs)
+        return real_open(path, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "open", fake_open)
+    for folder, expected in (("blas", True), ("openblas-pthread", False)):
+        lib = tmp_path / folder / "libblas.so.3"
+        lib.parent.mkdir()
+        lib.write_text("")
+        maps["file"] = tmp_path / f"maps-{folder}"
+        maps["file"].write_text(f"7f00-7f01 r-xp 00000000 08:01 42   {lib}\n")
+        assert (imex._reference_blas() == str(lib)) is expected

@@ -37,12 +37,24 @@ Factorisations (SuperLU with a symmetric ordering, or CHOLMOD when scikit-sparse
 installed, its ordering computed once for all step sizes) are cached per step size
 (the last :attr:`IMEXARS222.cache_size`); the step controller's grid of 3 sizes per
 octave keeps their number small.
+
+CHOLMOD's supernodal factorisation spends its time in the BLAS it was linked to (the
+system's ``libblas.so.3``). With Debian's reference BLAS it is 2-7 times slower than
+with OpenBLAS (``apt install libopenblas0-pthread``); measured on icospheres, one
+thread, three runs each on an idle machine (``benchmarks/mesh_speed.py``): the first
+factorisation on 299,292 vertices 43-60 s against 21.5-24.2 s (15.2 s wall on two
+threads), on 100,002 vertices 5.6-12.4 s against 1.6-2.0 s.
+:func:`blas_check` logs a warning naming the library when a large matrix meets the
+reference BLAS. The BLAS threads follow the solver's ``threads`` (default one, like
+the transforms) through threadpoolctl (:func:`blas_threads`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
+import os
 from collections import OrderedDict
 from collections.abc import Callable
 from typing import Any
@@ -53,12 +65,69 @@ import scipy.sparse.linalg as spla
 
 from .etd import ETDScheme, register_scheme
 
-__all__ = ["IMEXARS222", "analyze", "factorize"]
+__all__ = ["IMEXARS222", "analyze", "blas_check", "blas_threads", "factorize"]
 
 _logger = logging.getLogger(__name__)
 
 #: fraction of the positive-definiteness bound gamma h sigma_max < 1 that steps may use
 DT_LIMIT_FRACTION = 0.5
+
+#: matrices from this size on are worth a warning about the reference BLAS (on 40,962
+#: vertices the first factorisation takes 2.4 s with it; on 100,002, 11.9 s against 2.0)
+BLAS_CHECK_SIZE = 50_000
+
+_blas: dict[str, Any] = {}  # the threadpoolctl controller, and whether the check ran
+
+
+def blas_threads(threads: int = 1) -> contextlib.AbstractContextManager:
+    """A context in which the BLAS libraries (CHOLMOD's among them) use ``threads``
+    threads; does nothing without threadpoolctl (part of the ``mesh-fast`` extra).
+
+    The libraries are looked up once, at the first call after scikit-sparse is
+    imported (so that the system BLAS CHOLMOD loads is among them)."""
+    if "controller" not in _blas:
+        try:
+            from threadpoolctl import ThreadpoolController
+        except ImportError:
+            _blas["controller"] = None
+        else:
+            _blas["controller"] = ThreadpoolController()
+    controller = _blas["controller"]
+    if controller is None:
+        return contextlib.nullcontext()
+    return controller.limit(limits=int(threads), user_api="blas")
+
+
+def _reference_blas() -> str | None:
+    """Path of the reference (netlib) BLAS if this process has it mapped (Linux: the
+    Debian and Ubuntu layout ``.../blas/libblas.so.3``), else None."""
+    try:
+        with open("/proc/self/maps") as maps:
+            paths = {line.split()[-1] for line in maps if "libblas.so" in line}
+    except OSError:
+        return None
+    for path in sorted(paths):
+        real = os.path.realpath(path)
+        if os.path.basename(os.path.dirname(real)) == "blas":
+            return real
+    return None
+
+
+def blas_check(size: int) -> None:
+    """Warn (once, through logging) when a matrix of ``size`` rows is factorised by
+    CHOLMOD on the reference BLAS (module docstring: 2-7 times slower)."""
+    if size < BLAS_CHECK_SIZE or _blas.get("checked"):
+        return
+    _blas["checked"] = True
+    path = _reference_blas()
+    if path is not None:
+        _logger.warning(
+            "CHOLMOD uses the reference BLAS (%s): the factorisations of this %d-vertex "
+            "mesh take 2-7 times longer than with OpenBLAS (Debian/Ubuntu: apt install "
+            "libopenblas0-pthread)",
+            path,
+            size,
+        )
 
 
 def analyze(matrix: sp.spmatrix, *, many_solves: bool = False) -> Any:
@@ -82,7 +151,7 @@ def analyze(matrix: sp.spmatrix, *, many_solves: bool = False) -> Any:
 
 
 def factorize(
-    matrix: sp.spmatrix, *, many_solves: bool = False, analysis: Any = None
+    matrix: sp.spmatrix, *, many_solves: bool = False, analysis: Any = None, threads: int = 1
 ) -> Callable[[np.ndarray], np.ndarray]:
     """A solver ``solve(rhs)`` for a sparse symmetric positive definite matrix.
 
@@ -93,11 +162,15 @@ def factorize(
     solve with (same sphere, CPU time: 2.0 s and 25 ms against 3.2 s and 17 ms): with
     ``many_solves`` (one factor for a whole run of fixed steps) the simplicial one.
     ``analysis``: an :func:`analyze` of a matrix with this one's pattern (CHOLMOD then
-    only factorises numerically, with that analysis' ordering and mode).
+    only factorises numerically, with that analysis' ordering and mode). ``threads``:
+    the BLAS threads of the factorisation (:func:`blas_threads`; the solves run with
+    those of their caller).
     """
     csc = sp.csc_matrix(matrix)
     if analysis is not None:
-        return analysis.cholesky(csc)
+        blas_check(csc.shape[0])
+        with blas_threads(threads):
+            return analysis.cholesky(csc)
     try:
         from sksparse.cholmod import cholesky
     except ImportError:
@@ -108,7 +181,9 @@ def factorize(
             options={"SymmetricMode": True},
         )
         return lu.solve
-    return cholesky(csc, mode="simplicial" if many_solves else "supernodal")
+    blas_check(csc.shape[0])
+    with blas_threads(threads):
+        return cholesky(csc, mode="simplicial" if many_solves else "supernodal")
 
 
 @register_scheme
@@ -120,6 +195,7 @@ class IMEXARS222(ETDScheme):
         nonlinear: ``N(u) -> u``.
         mass: the lumped mass m (A is symmetric in the m-weighted product).
         sigma_max: the largest linear growth rate (bounds the step, module docstring).
+        threads: BLAS threads of the factorisations and solves (:func:`blas_threads`).
     """
 
     name = "imex-ars222"
@@ -140,6 +216,7 @@ class IMEXARS222(ETDScheme):
         *,
         mass: np.ndarray | None = None,
         sigma_max: float = 0.0,
+        threads: int = 1,
     ):
         if not sp.issparse(lin):
             raise ValueError("imex-ars222 needs a sparse linear part (a mesh basis)")
@@ -149,6 +226,7 @@ class IMEXARS222(ETDScheme):
         self.nonlinear = nonlinear
         self.mass = np.asarray(mass, dtype=float)
         self.sigma_max = max(float(sigma_max), 0.0)
+        self.threads = int(threads)
         self._cache: OrderedDict[float, Callable] = OrderedDict()
         #: compute the error estimate (False for fixed steps: it is not used)
         self.error_estimate = True
@@ -177,7 +255,9 @@ class IMEXARS222(ETDScheme):
         many = not self.error_estimate
         if many not in self._analyses:  # one ordering for every step size
             self._analyses[many] = analyze(mat, many_solves=many)
-        solve = factorize(mat, many_solves=many, analysis=self._analyses[many])
+        solve = factorize(
+            mat, many_solves=many, analysis=self._analyses[many], threads=self.threads
+        )
         self.factorizations += 1
         mass = self.mass
 
@@ -206,6 +286,10 @@ class IMEXARS222(ETDScheme):
         return self.nonlinear(c)
 
     def step(self, c: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray | None]:
+        with blas_threads(self.threads):
+            return self._step(c, h)
+
+    def _step(self, c: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray | None]:
         solve = self.coefficients(h)
         g, d = self.GAMMA, self.DELTA
         f1 = self._first_stage(c)

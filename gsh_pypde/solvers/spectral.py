@@ -294,7 +294,9 @@ class SpectralETDSolver(SolverBase):
         lin = self.pde.linear_rates(basis)
         if sparse:
             sigma_max = self.pde.max_growth_rate(basis)  # max of the dispersion
-            scheme = cls(lin, nonlinear, mass=basis.mass, sigma_max=sigma_max)
+            scheme = cls(
+                lin, nonlinear, mass=basis.mass, sigma_max=sigma_max, threads=self.threads
+            )
             self.info["max_growth_rate"] = sigma_max
         else:
             scheme = cls(lin, nonlinear)
