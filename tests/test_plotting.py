@@ -96,6 +96,31 @@ def test_sphere_run_figure_is_projector_ready(tmp_path):
     assert width >= 1800 and height >= 700
 
 
+def test_large_sphere_run_figure_adds_a_zoom_at_the_equator():
+    """Above 100 wavelengths around the equator (R/h 1000 has 700: its whole-sphere
+    views were a uniform grey) the run figure adds a window of 16 wavelengths about the
+    equator at longitude 180 deg, drawn from the grid's samples on the shared colour
+    scale; below it, the figure keeps its two views. A stripe pattern u = cos(2 pi x /
+    lambda) along the equator, x = R (phi - pi), shows 16 periods there."""
+    grid = SphereSurfaceGrid(radius=40.0, lmax=160)
+    theta, phi = np.meshgrid(*grid.axes_coords, indexing="ij")
+    lam = 2.0  # 2 pi 40 / 2 = 126 wavelengths around
+    state = pde.ScalarField(grid, np.cos(2 * np.pi * 40.0 * (phi - np.pi) / lam))
+    fig = plotting.plot_run(state, title="t = 1", scene={"wavelength": lam})
+    globe_ax, map_ax, zoom_ax, cbar_ax = fig.axes
+    (image,) = zoom_ax.get_images()
+    x0, x1, y0, y1 = image.get_extent()
+    assert x1 - x0 == pytest.approx(16 * lam, abs=2 * 40 * np.pi / grid.shape[1])
+    assert y1 - y0 == pytest.approx(16 * lam, abs=2 * 40 * np.pi / grid.shape[0])  # north up
+    u = np.asarray(image.get_array())
+    x = np.linspace(x0, x1, u.shape[1])
+    np.testing.assert_allclose(u[u.shape[0] // 2], np.cos(2 * np.pi * x / lam), atol=1e-9)
+    assert image.norm.vmax == pytest.approx(np.abs(state.data).max())
+    assert zoom_ax.get_xlabel() == "x / h (along the equator)"
+    small = plotting.plot_run(state, title="t = 1", scene={"wavelength": 4 * lam})  # 31 around
+    assert len(small.axes) == 3
+
+
 def test_globe_view_is_shaded_and_antialiased_without_dark_rim():
     grid = SphereSurfaceGrid(radius=40.0, lmax=8)
     view = GlobeView(grid, npix=64)

@@ -46,6 +46,7 @@ __all__ = [
     "plot_run",
     "plot_sphere_3d",
     "plot_sphere_map",
+    "plot_sphere_zoom",
     "plot_torus_3d",
     "plot_torus_map",
     "surface_label",
@@ -450,13 +451,73 @@ def _run_title(title: str | None, scene: Any, geometry: str | None) -> str | Non
     return "\n".join(t for t in (head, title) if t) or None
 
 
+#: wavelengths around the equator above which a sphere's run figure adds a zoom: the
+#: whole-sphere views then give a wavelength under 9 pixels (R/h 1000: about 1, a
+#: uniform grey)
+ZOOM_ABOVE_WAVELENGTHS = 100
+#: side of the zoom window in wavelengths
+ZOOM_WAVELENGTHS = 16
+
+
+def _scene_wavelength(scene: Any) -> float | None:
+    """The scene's wavelength (parameters or their dict), None if it has none."""
+    lam = scene.get("wavelength") if isinstance(scene, dict) else getattr(scene, "wavelength", None)
+    try:
+        lam = float(lam)
+    except (TypeError, ValueError):
+        return None
+    return lam if np.isfinite(lam) and lam > 0 else None
+
+
+def plot_sphere_zoom(field: Any, size: float, *, ax=None, norm=None, colorbar: bool = True):
+    """The field of a sphere on a window ``size`` x ``size`` (in units of h) about the
+    equator at longitude 180 deg (the centre of the map), drawn from the grid's samples:
+    what the whole-sphere views cannot show on a large sphere."""
+    grid = field.grid
+    theta, phi = grid.axes_coords
+    half = 0.5 * float(size) / grid.radius
+    rows = np.abs(theta - 0.5 * np.pi) <= half
+    cols = np.abs(phi - np.pi) <= half
+    u = np.asarray(field.data)[np.ix_(rows, cols)]
+    fig, ax = axes_or_new(ax, size=(4.6, 4.2))
+    norm = symmetric_norm(u) if norm is None else norm
+    x = grid.radius * (phi[cols] - np.pi)
+    y = grid.radius * (0.5 * np.pi - theta[rows])
+    ax.imshow(
+        u,
+        extent=(x[0], x[-1], min(y[0], y[-1]), max(y[0], y[-1])),
+        origin="upper" if y[0] > y[-1] else "lower",  # north up
+        cmap=wrinkle_cmap(),
+        norm=norm,
+        interpolation="bicubic",
+    )
+    ax.set_xlabel("x / h (along the equator)")
+    ax.set_ylabel("y / h")
+    ax.set_title(f"{size:.0f} h about the equator at longitude 180°", fontsize="medium")
+    if colorbar:
+        u_colorbar(fig, norm, ax)
+    return ax
+
+
 def _run_sphere(state: Any, scene: Any) -> tuple[Figure, str | None]:
-    fig = new_figure(10.0, 4.4)
-    gs = fig.add_gridspec(1, 2, width_ratios=(1.0, 1.9))
+    lam = _scene_wavelength(scene)
+    zoom = lam is not None and 2 * np.pi * state.grid.radius / lam > ZOOM_ABOVE_WAVELENGTHS
+    norm = symmetric_norm(state.data)
+    if zoom:
+        fig = new_figure(13.5, 4.4)
+        gs = fig.add_gridspec(1, 3, width_ratios=(1.0, 1.9, 1.05))
+    else:
+        fig = new_figure(10.0, 4.4)
+        gs = fig.add_gridspec(1, 2, width_ratios=(1.0, 1.9))
     ax1, ax2 = fig.add_subplot(gs[0]), fig.add_subplot(gs[1])
     plot_sphere_3d(state, ax=ax1, colorbar=False)
     plot_sphere_map(state, ax=ax2, colorbar=False)
-    u_colorbar(fig, symmetric_norm(state.data), ax2, shrink=0.75)
+    axes = [ax2]
+    if zoom:
+        ax3 = fig.add_subplot(gs[2])
+        plot_sphere_zoom(state, ZOOM_WAVELENGTHS * lam, ax=ax3, norm=norm, colorbar=False)
+        axes.append(ax3)
+    u_colorbar(fig, norm, axes, shrink=0.75)
     return fig, f"sphere $R/h$ = {state.grid.radius:g}" if scene is None else None
 
 
