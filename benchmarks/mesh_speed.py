@@ -9,7 +9,8 @@ Prints one table per question (machine and settings first), CPU and wall time fo
    stopped after ``--cap`` seconds of wall time): steps, sparse factorisations, time.
 2. Set-up against the number of vertices: the grid (mesh, geometry, curvature), the
    solver (basis, sparse matrices, first evaluation of the nonlinear term and the
-   energy) and the first factorisation.
+   energy) and the first step (with its factorisation below 50,000 vertices; from
+   there its solves are iterative and no factorisation is needed yet).
 3. The run monitor's cost estimate against the real run: the (wall time, t) of every
    step of a run is replayed through :class:`~gsh_pypde.workflows.monitor.RunMonitor`
    on a fake clock; the estimated total at the first estimate after 30 s (and the range
@@ -147,7 +148,8 @@ def trackers(freq: int, t_end: float, cap: float) -> list[str]:
 def setup(freqs: list[int]) -> list[str]:
     lines = [
         "2. set-up (CPU s; wall s in brackets)",
-        f"{'vertices':>9} {'grid':>14} {'solver':>14} {'1st factor':>14} {'total':>14}",
+        f"{'vertices':>9} {'grid':>14} {'solver':>14} {'1st step':>14} {'total':>14}"
+        "  1st step's solves",
     ]
     for freq in freqs:
         clock = Clock()
@@ -158,11 +160,13 @@ def setup(freqs: list[int]) -> list[str]:
         c = s.basis.forward(u0.data)
         s.with_energy(c) if s.with_energy is not None else s.energy(c)
         t_solver = clock.lap()
-        s.scheme.coefficients(solver.controller.quantize(solver.dt_default))
-        t_fact = clock.lap()
-        total = tuple(map(sum, zip(t_grid, t_solver, t_fact, strict=True)))
-        cells = " ".join(f"{c:6.1f} ({w:5.1f})" for w, c in (t_grid, t_solver, t_fact, total))
-        lines.append(f"{grid.num_vertices:9d} {cells}")
+        solver.info["rhs_evaluations"] = 0  # what a run starts with
+        s.scheme.step(c, solver.controller.quantize(solver.dt_default))
+        t_step = clock.lap()
+        total = tuple(map(sum, zip(t_grid, t_solver, t_step, strict=True)))
+        cells = " ".join(f"{c:6.1f} ({w:5.1f})" for w, c in (t_grid, t_solver, t_step, total))
+        how = "factorised" if s.scheme.factorizations else "iterative"
+        lines.append(f"{grid.num_vertices:9d} {cells}  {how}")
         del grid, eq, u0, solver, s
     return lines
 

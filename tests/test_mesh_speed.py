@@ -167,8 +167,9 @@ def test_factorisations_run_on_the_solvers_blas_threads(scene, monkeypatch):
     factorize = imex.factorize
 
     def spy(*args, **kwargs):
-        seen.append({i["num_threads"] for i in threadpoolctl.threadpool_info()
-                     if i["user_api"] == "blas"})
+        seen.append(
+            {i["num_threads"] for i in threadpoolctl.threadpool_info() if i["user_api"] == "blas"}
+        )
         return factorize(*args, **kwargs)
 
     monkeypatch.setattr(imex, "factorize", spy)
@@ -230,3 +231,110 @@ def test_reference_blas_is_found_by_its_debian_path(monkeypatch, tmp_path):
         maps["file"] = tmp_path / f"maps-{folder}"
         maps["file"].write_text(f"7f00-7f01 r-xp 00000000 08:01 42   {lib}\n")
         assert (imex._reference_blas() == str(lib)) is expected
+
+
+def test_large_meshes_rent_iterative_solves_before_buying_a_factorisation(scene, monkeypatch):
+    """From :data:`imex.ITERATIVE_FROM` vertices a step size starts with conjugate-
+    gradient solves and is factorised once they have cost the expected factorisation
+    time (rent or buy). Here the threshold is lowered to the 642-vertex test sphere.
+    The run gives the factorised run's state (CG to a relative residual of 1e-11: the
+    states agree to 1e-8 after 40 time units of steps at tolerance 1e-4; the steps are
+    the same); with no budget every size is factorised at its first solve; with an
+    endless one never; a CG that does not converge falls back to the factorisation."""
+    from gsh_pypde.solvers import imex
+
+    eq, u0 = scene
+    ref, ref_info = _solve(eq, u0, None)
+    monkeypatch.setattr(imex, "ITERATIVE_FROM", 0)
+    monkeypatch.setattr(imex, "FACTOR_TIME_PRIOR", 1.0)  # 1.6e4 s: rent forever
+    rent, info = _solve(eq, u0, None)
+    assert info["factorizations"] == 0 and info["iterative_solves"] > 2 * info["steps"]
+    assert info["steps"] == ref_info["steps"]
+    np.testing.assert_allclose(rent, ref, atol=1e-8 * np.abs(ref).max())
+
+    monkeypatch.setattr(imex._SizeSolver, "_budget", lambda self: 0.0)  # buy at once
+    buy, info = _solve(eq, u0, None)
+    assert info["factorizations"] == ref_info["factorizations"]
+    assert info["iterative_solves"] == 0
+    np.testing.assert_allclose(buy, ref, rtol=0, atol=1e-12)
+
+    monkeypatch.setattr(imex._SizeSolver, "_budget", lambda self: 1e4)
+    monkeypatch.setattr(imex, "CG_MAXITER", 1)  # never converges: always falls back
+    fallback, info = _solve(eq, u0, None)
+    assert info["factorizations"] == ref_info["factorizations"]
+    np.testing.assert_allclose(fallback, ref, rtol=0, atol=1e-12)
+
+
+def test_the_budget_follows_the_last_measured_factorisation(scene, monkeypatch):
+    """Once a factorisation has been timed, a size's iterative solves may cost that
+    much before it is factorised: one iterative solve at a budget far below a solve's
+    cost, then the factorisation."""
+    from gsh_pypde.solvers import imex
+
+    monkeypatch.setattr(imex, "ITERATIVE_FROM", 0)
+    eq, u0 = scene
+    solver = SpectralETDSolver(eq)
+    s = solver._setup(u0, True)
+    scheme = s.scheme
+    scheme.factor_time = 1e-12  # as if the last factorisation took a picosecond
+    solve = scheme.coefficients(0.5)
+    rhs = u0.data.copy()
+    x1 = solve(rhs)
+    assert (scheme.iterative_solves, scheme.factorizations) == (1, 0)
+    x2 = solve(rhs)
+    assert (scheme.iterative_solves, scheme.factorizations) == (1, 1)
+    np.testing.assert_allclose(x1, x2, rtol=0, atol=1e-9 * np.abs(x2).max())
+    assert scheme.factor_time is not None and scheme.factor_time > 1e-12  # measured
+
+
+LATE_CHOLMOD = """
+import importlib.abc, json, sys
+
+class Late(importlib.abc.MetaPathFinder):  # scikit-sparse cannot be imported until told
+    blocked = True
+
+    def find_spec(self, name, path, target=None):
+        if name.startswith("sksparse") and Late.blocked:
+            raise ImportError("not yet")
+        return None
+
+sys.meta_path.insert(0, Late())
+from threadpoolctl import threadpool_info
+from gsh_pypde.solvers import imex
+
+assert "sksparse.cholmod" not in sys.modules
+Late.blocked = False
+
+def system(info):
+    return {i["filepath"]: i["num_threads"] for i in info
+            if i["user_api"] == "blas" and "-packages" not in i["filepath"]}
+
+with imex.blas_threads(1):  # the first call: a step, before any factorisation
+    import sksparse.cholmod  # what analyze() does next
+    with imex.blas_threads(1):  # the factorisation's own limit
+        inside = system(threadpool_info())
+print(json.dumps({"inside": inside, "after": system(threadpool_info())}))
+"""
+
+
+def test_the_blas_limit_reaches_cholmods_blas_loaded_after_the_first_call():
+    """In a process where scikit-sparse is first imported by the mesh stepper (after
+    the first :func:`blas_threads` call), the limit still holds the system BLAS that
+    CHOLMOD loads (the controller was built without it, which left it at its own two
+    threads); ``OPENBLAS_NUM_THREADS=2`` is the library's setting outside."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    pytest.importorskip("sksparse.cholmod")
+    pytest.importorskip("threadpoolctl")
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="2")
+    out = subprocess.run(
+        [sys.executable, "-c", LATE_CHOLMOD], env=env, capture_output=True, text=True, check=True
+    )
+    seen = json.loads(out.stdout.strip().splitlines()[-1])
+    if not seen["after"]:
+        pytest.skip("CHOLMOD's BLAS is not one threadpoolctl knows (e.g. the reference BLAS)")
+    assert set(seen["after"].values()) == {2}, seen  # the library's own setting
+    assert set(seen["inside"].values()) == {1}, seen

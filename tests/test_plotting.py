@@ -100,25 +100,53 @@ def test_large_sphere_run_figure_adds_a_zoom_at_the_equator():
     """Above 100 wavelengths around the equator (R/h 1000 has 700: its whole-sphere
     views were a uniform grey) the run figure adds a window of 16 wavelengths about the
     equator at longitude 180 deg, drawn from the grid's samples on the shared colour
-    scale; below it, the figure keeps its two views. A stripe pattern u = cos(2 pi x /
-    lambda) along the equator, x = R (phi - pi), shows 16 periods there."""
+    scale, north up and east to the right; below it, the figure keeps its two views.
+    The field: stripes cos(2 pi x / lambda) along the equator (x = R (phi - pi)) plus a
+    bump at 4 wavelengths east and 5 north, which must land in the window's upper
+    right, at its place on the axes (within a grid spacing)."""
     grid = SphereSurfaceGrid(radius=40.0, lmax=160)
     theta, phi = np.meshgrid(*grid.axes_coords, indexing="ij")
     lam = 2.0  # 2 pi 40 / 2 = 126 wavelengths around
-    state = pde.ScalarField(grid, np.cos(2 * np.pi * 40.0 * (phi - np.pi) / lam))
+    x, y = 40.0 * (phi - np.pi), 40.0 * (0.5 * np.pi - theta)
+    bump = 5.0 * np.exp(-((x - 4 * lam) ** 2 + (y - 5 * lam) ** 2) / 2.0)
+    state = pde.ScalarField(grid, np.cos(2 * np.pi * x / lam) + bump)
     fig = plotting.plot_run(state, title="t = 1", scene={"wavelength": lam})
     globe_ax, map_ax, zoom_ax, cbar_ax = fig.axes
     (image,) = zoom_ax.get_images()
     x0, x1, y0, y1 = image.get_extent()
-    assert x1 - x0 == pytest.approx(16 * lam, abs=2 * 40 * np.pi / grid.shape[1])
-    assert y1 - y0 == pytest.approx(16 * lam, abs=2 * 40 * np.pi / grid.shape[0])  # north up
+    dx, dy = 2 * np.pi * 40 / grid.shape[1], np.pi * 40 / grid.shape[0]  # grid spacings
+    assert x1 - x0 == pytest.approx(16 * lam, abs=2 * dx)
+    assert y1 - y0 == pytest.approx(16 * lam, abs=2 * dy)  # y1 > y0: the top is north
     u = np.asarray(image.get_array())
-    x = np.linspace(x0, x1, u.shape[1])
-    np.testing.assert_allclose(u[u.shape[0] // 2], np.cos(2 * np.pi * x / lam), atol=1e-9)
+    row, col = np.unravel_index(np.argmax(u), u.shape)
+    rows, cols = u.shape
+    origin_upper = image.origin == "upper"
+    y_at = y1 - (y1 - y0) * row / (rows - 1) if origin_upper else y0 + (y1 - y0) * row / (rows - 1)
+    x_at = x0 + (x1 - x0) * col / (cols - 1)
+    assert (x_at, y_at) == (pytest.approx(4 * lam, abs=dx), pytest.approx(5 * lam, abs=dy))
+    middle = np.argmin(
+        np.abs(np.linspace(y1, y0, rows) if origin_upper else np.linspace(y0, y1, rows))
+    )
+    xs = np.linspace(x0, x1, cols)
+    stripes = np.cos(2 * np.pi * xs / lam)  # the bump is 10 lambda away: exp(-100)
+    np.testing.assert_allclose(u[middle], stripes, atol=0.05)  # the row nearest y = 0
     assert image.norm.vmax == pytest.approx(np.abs(state.data).max())
     assert zoom_ax.get_xlabel() == "x / h (along the equator)"
     small = plotting.plot_run(state, title="t = 1", scene={"wavelength": 4 * lam})  # 31 around
     assert len(small.axes) == 3
+
+
+@pytest.mark.parametrize("size", [0.5, 0.0, -5.0, float("nan"), "10", 1e4])
+def test_sphere_zoom_refuses_windows_off_the_grid(size):
+    """A window under four grid spacings, beyond half the circumference or not a number
+    is refused naming ``size`` and its range; a field off the sphere names its grid."""
+    grid = SphereSurfaceGrid(radius=40.0, lmax=32)
+    field = pde.ScalarField(grid, 1.0)
+    with pytest.raises(ValueError, match=r"size\b.*allowed: 14.78\d* <= size <= 125.66\d*"):
+        plotting.plot_sphere_zoom(field, size)
+    planar = pde.ScalarField(pde.CartesianGrid([[0, 10], [0, 10]], 8, periodic=True), 1.0)
+    with pytest.raises(ValueError, match="sphere field is needed, got one on CartesianGrid"):
+        plotting.plot_sphere_zoom(planar, 20.0)
 
 
 def test_globe_view_is_shaded_and_antialiased_without_dark_rim():

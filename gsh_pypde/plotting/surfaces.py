@@ -23,6 +23,7 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 from ..grids.surfaces import Spheroid, Torus
 from ..grids.views import grid_view
 from ..rendering import GlobeView, LatLonSampler, MollweideMap, RevolutionView, fourier_upsample
+from ..tools.validation import check_range
 from .style import (
     WRINKLE_CMAP,
     axes_or_new,
@@ -472,10 +473,16 @@ def _scene_wavelength(scene: Any) -> float | None:
 def plot_sphere_zoom(field: Any, size: float, *, ax=None, norm=None, colorbar: bool = True):
     """The field of a sphere on a window ``size`` x ``size`` (in units of h) about the
     equator at longitude 180 deg (the centre of the map), drawn from the grid's samples:
-    what the whole-sphere views cannot show on a large sphere."""
-    grid = field.grid
+    what the whole-sphere views cannot show on a large sphere. ``size`` lies between
+    four grid spacings along a meridian and half the circumference (pi R); x runs
+    along the equator, y to the north (arc lengths)."""
+    grid, _ = _sphere_source(field)
     theta, phi = grid.axes_coords
-    half = 0.5 * float(size) / grid.radius
+    spacing = np.pi * grid.radius / len(theta)
+    size = check_range(
+        "size", size, lo=4 * spacing, hi=np.pi * grid.radius, lo_open=False, hi_open=False
+    )
+    half = 0.5 * size / grid.radius
     rows = np.abs(theta - 0.5 * np.pi) <= half
     cols = np.abs(phi - np.pi) <= half
     u = np.asarray(field.data)[np.ix_(rows, cols)]
@@ -496,7 +503,7 @@ def plot_sphere_zoom(field: Any, size: float, *, ax=None, norm=None, colorbar: b
     ax.set_title(f"{size:.0f} h about the equator at longitude 180°", fontsize="medium")
     if colorbar:
         u_colorbar(fig, norm, ax)
-    return ax
+    return fig
 
 
 def _run_sphere(state: Any, scene: Any) -> tuple[Figure, str | None]:
@@ -568,7 +575,9 @@ RUN_FIGURES: dict[str, Callable[[Any, Any], tuple[Figure, str | None]]] = {
 def plot_run(state: Any, *, title: str | None = None, scene: Any = None):
     """The projector figure of a run's final field, for any geometry.
 
-    Sphere: shaded 3D view and equal-area map; surface of revolution: shaded 3D view and
+    Sphere: shaded 3D view and equal-area map, and beside them, when the scene's
+    wavelength fits over 100 times around the equator (the views then give it under 9
+    pixels), :func:`plot_sphere_zoom` of 16 wavelengths; surface of revolution: shaded 3D view and
     the unrolled surface (the torus with its saddle side marked); mesh: two opposite 3D
     views; planar patch: the image; ball: the profile u(r). ``scene`` (parameters or
     their dict) names the scene in the title's first line, ``title`` (e.g. time, U and

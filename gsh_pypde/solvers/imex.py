@@ -38,6 +38,16 @@ installed, its ordering computed once for all step sizes) are cached per step si
 (the last :attr:`IMEXARS222.cache_size`); the step controller's grid of 3 sizes per
 octave keeps their number small.
 
+On large meshes (from :data:`ITERATIVE_FROM` vertices) a step size is not factorised
+at once: its solves start as conjugate gradients with the diagonal as preconditioner
+(the matrix is symmetric positive definite and, at the small steps of a run's start,
+well conditioned: 13 iterations at dt 0.1 on 100,002 vertices, 378 at dt 128), and the
+size is factorised once its iterative solves have cost what a factorisation is
+expected to (the last one measured, or :data:`FACTOR_TIME_PRIOR` n^1.5 s before any;
+a rent-or-buy rule, at most twice the better of the two). Sizes used for a step or two
+while the step grows from noise, each a factorisation before, then cost a few cheap
+solves. Fixed steps (one size for the whole run) and small meshes factorise at once.
+
 CHOLMOD's supernodal factorisation spends its time in the BLAS it was linked to (the
 system's ``libblas.so.3``). With Debian's reference BLAS it is 2-7 times slower than
 with OpenBLAS (``apt install libopenblas0-pthread``); measured on icospheres, one
@@ -55,6 +65,7 @@ import contextlib
 import logging
 import math
 import os
+import time
 from collections import OrderedDict
 from collections.abc import Callable
 from typing import Any
@@ -63,6 +74,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from ..tools.validation import check_int
 from .etd import ETDScheme, register_scheme
 
 __all__ = ["IMEXARS222", "analyze", "blas_check", "blas_threads", "factorize"]
@@ -72,25 +84,43 @@ _logger = logging.getLogger(__name__)
 #: fraction of the positive-definiteness bound gamma h sigma_max < 1 that steps may use
 DT_LIMIT_FRACTION = 0.5
 
-#: matrices from this size on are worth a warning about the reference BLAS (on 40,962
-#: vertices the first factorisation takes 2.4 s with it; on 100,002, 11.9 s against 2.0)
+#: matrices from this size on are worth a warning about the reference BLAS (idle
+#: machine, one thread: the first factorisation on 40,962 vertices takes 1.1 s with it
+#: against 0.6 s, on 100,002 5.6-12.4 s against 1.6-2.0 s)
 BLAS_CHECK_SIZE = 50_000
 
 _blas: dict[str, Any] = {}  # the threadpoolctl controller, and whether the check ran
+
+#: vertices from which a step size starts with iterative solves (module docstring);
+#: below it a factorisation takes under a second (0.6 s at 40,962 vertices)
+ITERATIVE_FROM = 50_000
+#: expected seconds of the first numeric factorisation, times n^1.5 (measured on
+#: icospheres, one thread, OpenBLAS: 21.5 s at 299,292 vertices = 1.3e-7, 1.6 s at
+#: 100,002 = 5e-8); later ones use the last measured time
+FACTOR_TIME_PRIOR = 1e-7
+#: relative residual of the iterative solves: the error of a solution stays near
+#: round-off next to the step's error estimate (tolerances 1e-6 and above)
+CG_RTOL = 1e-11
+#: iterations after which an iterative solve gives up for the factorisation
+CG_MAXITER = 1000
 
 
 def blas_threads(threads: int = 1) -> contextlib.AbstractContextManager:
     """A context in which the BLAS libraries (CHOLMOD's among them) use ``threads``
     threads; does nothing without threadpoolctl (part of the ``mesh-fast`` extra).
 
-    The libraries are looked up once, at the first call after scikit-sparse is
-    imported (so that the system BLAS CHOLMOD loads is among them)."""
+    The libraries are looked up once, at the first call, after importing scikit-sparse
+    (so that the system BLAS CHOLMOD loads is among them). Use it in a ``with``
+    statement: the limits apply when it is called and end with the block."""
     if "controller" not in _blas:
         try:
             from threadpoolctl import ThreadpoolController
         except ImportError:
+            _logger.debug("threadpoolctl is not installed: the BLAS threads are its own")
             _blas["controller"] = None
         else:
+            with contextlib.suppress(ImportError):
+                import sksparse.cholmod  # noqa: F401  (loads the system BLAS)
             _blas["controller"] = ThreadpoolController()
     controller = _blas["controller"]
     if controller is None:
@@ -103,7 +133,8 @@ def _reference_blas() -> str | None:
     Debian and Ubuntu layout ``.../blas/libblas.so.3``), else None."""
     try:
         with open("/proc/self/maps") as maps:
-            paths = {line.split()[-1] for line in maps if "libblas.so" in line}
+            fields = (line.split(maxsplit=5) for line in maps if "libblas.so" in line)
+            paths = {f[5].strip().removesuffix(" (deleted)") for f in fields if len(f) == 6}
     except OSError:
         return None
     for path in sorted(paths):
@@ -168,7 +199,8 @@ def factorize(
     """
     csc = sp.csc_matrix(matrix)
     if analysis is not None:
-        blas_check(csc.shape[0])
+        if not many_solves:  # the simplicial factor hardly uses the BLAS
+            blas_check(csc.shape[0])
         with blas_threads(threads):
             return analysis.cholesky(csc)
     try:
@@ -181,7 +213,8 @@ def factorize(
             options={"SymmetricMode": True},
         )
         return lu.solve
-    blas_check(csc.shape[0])
+    if not many_solves:
+        blas_check(csc.shape[0])
     with blas_threads(threads):
         return cholesky(csc, mode="simplicial" if many_solves else "supernodal")
 
@@ -226,12 +259,16 @@ class IMEXARS222(ETDScheme):
         self.nonlinear = nonlinear
         self.mass = np.asarray(mass, dtype=float)
         self.sigma_max = max(float(sigma_max), 0.0)
-        self.threads = int(threads)
+        self.threads = check_int("threads", threads, minimum=1)
         self._cache: OrderedDict[float, Callable] = OrderedDict()
         #: compute the error estimate (False for fixed steps: it is not used)
         self.error_estimate = True
-        #: number of factorisations done (one per new step size)
+        #: number of factorisations done (at most one per step size)
         self.factorizations = 0
+        #: number of iterative solves (large meshes, module docstring)
+        self.iterative_solves = 0
+        #: seconds of the last factorisation (None before the first)
+        self.factor_time: float | None = None
         self._analyses: dict[bool, Any] = {}  # symbolic analyses by many_solves
         self._fsal: tuple[np.ndarray, np.ndarray] | None = None
 
@@ -251,21 +288,24 @@ class IMEXARS222(ETDScheme):
         n = self.lin.shape[0]
         m = sp.diags(self.mass)
         mat = m @ (sp.identity(n, format="csr") - (self.GAMMA * h) * self.lin)
-        mat = 0.5 * (mat + mat.T)  # symmetric up to round-off: make it exactly so
+        mat = sp.csr_matrix(0.5 * (mat + mat.T))  # symmetric up to round-off: exactly so
+        solver = _SizeSolver(self, h, mat)
+        if n < ITERATIVE_FROM or not self.error_estimate:
+            solver.factorize()
+        return solver
+
+    def _factorize(self, mat: sp.csr_matrix) -> Callable[[np.ndarray], np.ndarray]:
+        """A factorisation of ``mat`` (counted and timed)."""
         many = not self.error_estimate
         if many not in self._analyses:  # one ordering for every step size
             self._analyses[many] = analyze(mat, many_solves=many)
+        start = time.perf_counter()
         solve = factorize(
             mat, many_solves=many, analysis=self._analyses[many], threads=self.threads
         )
+        self.factor_time = time.perf_counter() - start
         self.factorizations += 1
-        mass = self.mass
-
-        def apply(rhs: np.ndarray) -> np.ndarray:
-            scaled = rhs * (mass[:, None] if rhs.ndim == 2 else mass)
-            return np.asarray(solve(scaled))
-
-        return apply
+        return solve
 
     def coefficients(self, h: float) -> Callable[[np.ndarray], np.ndarray]:
         """The solver of ``(I - gamma h A) x = rhs`` for step h (the last few kept)."""
@@ -302,3 +342,53 @@ class IMEXARS222(ETDScheme):
         f3 = self.nonlinear(new)
         self._fsal = (new, f3)
         return new, solve(h * (quad - 0.5 * (f1 + f3)))
+
+
+class _SizeSolver:
+    """``solve(rhs)`` of ``(I - gamma h A) x = rhs`` for one step size: iterative
+    solves (conjugate gradients, diagonal preconditioner) until they have cost what a
+    factorisation is expected to, then the factorisation (module docstring)."""
+
+    def __init__(self, scheme: IMEXARS222, h: float, mat: sp.csr_matrix):
+        self.scheme, self.h, self.n = scheme, h, mat.shape[0]
+        self.mat: sp.csr_matrix | None = mat  # dropped once factorised
+        self.factor: Callable[[np.ndarray], np.ndarray] | None = None
+        self.spent = 0.0  # seconds of iterative solves so far
+        self._diag = mat.diagonal()
+
+    def factorize(self) -> None:
+        self.factor = self.scheme._factorize(self.mat)
+        self.mat = self._diag = None
+
+    def _budget(self) -> float:
+        """Seconds of iterative solves a factorisation is expected to cost."""
+        if self.scheme.factor_time is not None:
+            return self.scheme.factor_time
+        return FACTOR_TIME_PRIOR * self.n**1.5
+
+    def _iterative(self, rhs: np.ndarray) -> np.ndarray | None:
+        """The conjugate-gradient solution, None if it did not converge."""
+        start = time.perf_counter()
+        n = self.n
+        pre = spla.LinearOperator((n, n), matvec=lambda v: v / self._diag, dtype=float)
+        x, info = spla.cg(self.mat, rhs, rtol=CG_RTOL, atol=0.0, maxiter=CG_MAXITER, M=pre)
+        self.spent += time.perf_counter() - start
+        if info != 0:
+            _logger.debug("dt = %g: conjugate gradients did not converge (%d)", self.h, info)
+            return None
+        self.scheme.iterative_solves += 1
+        return x
+
+    def __call__(self, rhs: np.ndarray) -> np.ndarray:
+        mass = self.scheme.mass
+        scaled = rhs * (mass[:, None] if rhs.ndim == 2 else mass)
+        if self.factor is None and rhs.ndim == 1 and self.spent < self._budget():
+            x = self._iterative(scaled)
+            if x is not None:
+                return x
+        if self.factor is None:
+            _logger.debug(
+                "dt = %g: factorised after %.3g s of iterative solves", self.h, self.spent
+            )
+            self.factorize()
+        return np.asarray(self.factor(scaled))

@@ -294,9 +294,7 @@ class SpectralETDSolver(SolverBase):
         lin = self.pde.linear_rates(basis)
         if sparse:
             sigma_max = self.pde.max_growth_rate(basis)  # max of the dispersion
-            scheme = cls(
-                lin, nonlinear, mass=basis.mass, sigma_max=sigma_max, threads=self.threads
-            )
+            scheme = cls(lin, nonlinear, mass=basis.mass, sigma_max=sigma_max, threads=self.threads)
             self.info["max_growth_rate"] = sigma_max
         else:
             scheme = cls(lin, nonlinear)
@@ -540,10 +538,12 @@ class SpectralETDSolver(SolverBase):
         return s.basis.eigenvalues is not None
 
     def _count_factorizations(self, s: _Setup) -> None:
-        """``info["factorizations"]``: sparse factorisations done so far (sparse schemes)."""
+        """``info["factorizations"]``, ``info["iterative_solves"]``: sparse factorisations
+        and iterative solves done so far (sparse schemes)."""
         count = getattr(s.scheme, "factorizations", None)
         if count is not None:
             self.info["factorizations"] = count
+            self.info["iterative_solves"] = s.scheme.iterative_solves
 
     def energy(self, state: ScalarField) -> float:
         """Spectral free energy of ``state`` consistent with this solver's dealiasing."""

@@ -257,9 +257,11 @@ def _info(solver: SpectralETDSolver, info: dict[str, Any]) -> dict[str, Any]:
     info["basis"] = sinfo.get("basis")
     info["transforms"] = sinfo.get("transforms")
     info["rhs_evaluations"] = sinfo.get("rhs_evaluations")
-    factorizations = getattr(getattr(solver, "scheme_object", None), "factorizations", None)
-    if factorizations is not None:  # sparse schemes: one per step size used
+    scheme = getattr(solver, "scheme_object", None)
+    factorizations = getattr(scheme, "factorizations", None)
+    if factorizations is not None:  # sparse schemes: at most one per step size used
         info["factorizations"] = factorizations
+        info["iterative_solves"] = scheme.iterative_solves
     return info
 
 

@@ -28,7 +28,7 @@ from ...grids.bases import SpectralBasis
 from ...parameters import CurvatureExpansionWarning, GSHParameters, StiffnessRatioWarning
 from ...pde import GSHPDE
 from ...tools.validation import check_choice
-from ..imex import factorize
+from ..imex import blas_threads, factorize
 from .coordinates import RealSpace
 from .symmetries import (
     EXACT_SYMMETRY,
@@ -232,7 +232,12 @@ class SteadyProblem:
             if self.sparse:
                 eye = sp.identity(self.dim, format="csr")
                 solve = factorize(sigma * eye - m["lam"])
-                m["preconditioner"] = lambda v: -np.asarray(solve(np.asarray(v, dtype=float)))
+
+                def inverse(v: np.ndarray) -> np.ndarray:
+                    with blas_threads(1):  # one thread, like the transforms
+                        return -np.asarray(solve(np.asarray(v, dtype=float)))
+
+                m["preconditioner"] = inverse
             else:
                 inv = 1.0 / (m["lam"] - sigma)
                 m["preconditioner"] = lambda v: (inv if np.ndim(v) == 1 else inv[:, None]) * v
