@@ -105,7 +105,7 @@ def _system_blas() -> str:
     libs = [
         f"{i['internal_api']} {i.get('version') or ''} ({i['filepath']})"
         for i in threadpool_info()
-        if i["user_api"] == "blas" and "site-packages" not in i["filepath"]
+        if i["user_api"] == "blas" and "-packages" not in i["filepath"]
     ]
     return ", ".join(libs) or "the system BLAS"
 

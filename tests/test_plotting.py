@@ -132,6 +132,11 @@ def test_large_sphere_run_figure_adds_a_zoom_at_the_equator():
     np.testing.assert_allclose(u[middle], stripes, atol=0.05)  # the row nearest y = 0
     assert image.norm.vmax == pytest.approx(np.abs(state.data).max())
     assert zoom_ax.get_xlabel() == "x / h (along the equator)"
+    (outline,) = [ln for ln in map_ax.get_lines() if ln.get_label() == "zoom window"]
+    half = 8 * lam / 40.0  # radians
+    x_edge, _ = mollweide_forward(np.array([0.0]), np.array([half]))
+    assert outline.get_xdata().max() == pytest.approx(x_edge[0], rel=1e-12)
+    assert outline.get_ydata().max() == pytest.approx(mollweide_forward(half, 0.0)[1])
     small = plotting.plot_run(state, title="t = 1", scene={"wavelength": 4 * lam})  # 31 around
     assert len(small.axes) == 3
 

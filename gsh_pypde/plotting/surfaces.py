@@ -22,7 +22,14 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from ..grids.surfaces import Spheroid, Torus
 from ..grids.views import grid_view
-from ..rendering import GlobeView, LatLonSampler, MollweideMap, RevolutionView, fourier_upsample
+from ..rendering import (
+    GlobeView,
+    LatLonSampler,
+    MollweideMap,
+    RevolutionView,
+    fourier_upsample,
+    mollweide_forward,
+)
 from ..tools.validation import check_range
 from .style import (
     WRINKLE_CMAP,
@@ -506,6 +513,17 @@ def plot_sphere_zoom(field: Any, size: float, *, ax=None, norm=None, colorbar: b
     return fig
 
 
+def _outline_window(ax: Any, half: float) -> None:
+    """The outline of the zoom window (half-width ``half`` radians about the equator at
+    the map's central longitude) on a Mollweide map."""
+    s = np.linspace(-half, half, 33)
+    ends = np.full_like(s, half)
+    lat = np.concatenate([s, ends, s[::-1], -ends])
+    lon = np.concatenate([-ends, s, ends, s[::-1]])
+    x, y = mollweide_forward(lat, lon)
+    ax.plot(x, y, color="k", lw=0.9, label="zoom window")
+
+
 def _run_sphere(state: Any, scene: Any) -> tuple[Figure, str | None]:
     lam = _scene_wavelength(scene)
     zoom = lam is not None and 2 * np.pi * state.grid.radius / lam > ZOOM_ABOVE_WAVELENGTHS
@@ -522,8 +540,10 @@ def _run_sphere(state: Any, scene: Any) -> tuple[Figure, str | None]:
     axes = [ax2]
     if zoom:
         ax3 = fig.add_subplot(gs[2])
-        plot_sphere_zoom(state, ZOOM_WAVELENGTHS * lam, ax=ax3, norm=norm, colorbar=False)
+        size = ZOOM_WAVELENGTHS * lam
+        plot_sphere_zoom(state, size, ax=ax3, norm=norm, colorbar=False)
         axes.append(ax3)
+        _outline_window(ax2, 0.5 * size / state.grid.radius)
     u_colorbar(fig, norm, axes, shrink=0.75)
     return fig, f"sphere $R/h$ = {state.grid.radius:g}" if scene is None else None
 
