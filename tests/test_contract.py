@@ -108,6 +108,10 @@ def test_time_limit_stops_cleanly_and_resumes(tmp_path, capsys):
         "--max-wall",
         "1.5",
     ]  # 1.5 s reach t ~ 6e4 here
+    # compile the kernels first: a cold numba cache (a fresh checkout) beside another
+    # test process took longer than the limit in the set-up (stopped at t = 0)
+    assert main(["run", *PLANAR, "--t-end", "5", "--no-steady", "--out", str(tmp_path / "w"),
+                 "--quiet"]) == 0  # fmt: skip
     status = main([*argv, "--out", str(out), "--quiet"])
     assert status == 3
     s = json.loads((out / "summary.json").read_text())
