@@ -135,8 +135,9 @@ def make_solver(
     if sparse:
         name = f"implicit-explicit ({scheme}) on the mesh's sparse linear part"
         why = (
-            "linear part implicit (one sparse factorisation per step size, reused): steps "
-            "are not limited by the biharmonic term"
+            "linear part implicit (at most one sparse factorisation per step size, reused; "
+            "on large meshes conjugate gradients first): steps are not limited by the "
+            "biharmonic term"
         )
     else:
         name = f"spectral ETD ({scheme})"
