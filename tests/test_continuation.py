@@ -22,6 +22,7 @@ import matplotlib.image as plt_image
 import numpy as np
 import pde
 import pytest
+import scipy.sparse as sparse
 
 from gsh_pypde import GSHParameters
 from gsh_pypde.cli import build_parser, main
@@ -791,3 +792,23 @@ def test_continuation_figure_zoom_legend_and_labels():
                 ext = text.get_window_extent()
                 assert box.x0 - 1 <= ext.x0 and ext.x1 <= box.x1 + 1
                 assert not text.get_clip_on()
+
+
+def test_mesh_shift_lies_above_the_rates_of_local_coefficients():
+    """Regression: on a mesh with local coefficients (a material scene) the linear part
+    carries the equivalent sphere's gamma0 and a, not the scene's; the preconditioner's
+    shift took the scene's dispersion maximum, fell below the largest rate on a small
+    sphere (R 8 h: 0.0256 against 0.0285), and CHOLMOD refused sigma - Lambda as not
+    positive definite (the capsule's continuation failed). The shift must lie above the
+    largest eigenvalue of the linear part (dense, 362 vertices), and the factorisation
+    work."""
+    params = GSHParameters.from_dimensionless(eta=0.328, sigma_e=1.0)  # the mesh's curvature
+    grid = gm.ellipsoid(8.0, 8.0, 8.0, frequency=6)
+    problem = SteadyProblem(basis_for_grid(grid), ParameterFamily.sigma_e(params))
+    m = problem.model(params.sigma_e)
+    top = float(np.max(np.linalg.eigvals(m["lam"].toarray()).real))
+    shift = problem._shift(params.sigma_e)
+    assert shift > top + 0.5 * params.a_c, (shift, top)  # the margin a_c, less round-off
+    v = np.random.default_rng(0).standard_normal(m["lam"].shape[0])
+    w = problem.preconditioner(params.sigma_e)(v)
+    np.testing.assert_allclose((m["lam"] - shift * sparse.identity(len(v))) @ w, v, atol=1e-8)

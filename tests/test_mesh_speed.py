@@ -338,3 +338,18 @@ def test_the_blas_limit_reaches_cholmods_blas_loaded_after_the_first_call():
         pytest.skip("CHOLMOD's BLAS is not one threadpoolctl knows (e.g. the reference BLAS)")
     assert set(seen["after"].values()) == {2}, seen  # the library's own setting
     assert set(seen["inside"].values()) == {1}, seen
+
+
+def test_a_matrix_that_is_not_positive_definite_is_named_so():
+    """CHOLMOD's refusal of an indefinite matrix reaches the caller as a ValueError that
+    names it (the continuation's shift bug surfaced as CHOLMOD's own traceback)."""
+    pytest.importorskip("sksparse.cholmod")
+    import scipy.sparse as sp
+
+    from gsh_pypde.solvers import imex
+
+    bad = sp.diags([1.0, -1.0, 2.0]).tocsc()
+    with pytest.raises(ValueError, match="3 rows to factorise is not positive definite"):
+        imex.factorize(bad)
+    with pytest.raises(ValueError, match="not positive definite"):
+        imex.factorize(bad, analysis=imex.analyze(sp.identity(3, format="csc")))

@@ -201,7 +201,7 @@ def factorize(
     if analysis is not None:
         if not many_solves:  # the simplicial factor hardly uses the BLAS
             blas_check(csc.shape[0])
-        with blas_threads(threads):
+        with blas_threads(threads), _definite(csc):
             return analysis.cholesky(csc)
     try:
         from sksparse.cholmod import cholesky
@@ -215,8 +215,24 @@ def factorize(
         return lu.solve
     if not many_solves:
         blas_check(csc.shape[0])
-    with blas_threads(threads):
+    with blas_threads(threads), _definite(csc):
         return cholesky(csc, mode="simplicial" if many_solves else "supernodal")
+
+
+@contextlib.contextmanager
+def _definite(matrix: sp.spmatrix):
+    """CHOLMOD's refusal of a matrix that is not positive definite as a ValueError that
+    says so (every caller builds one that should be: a bound was wrong)."""
+    from sksparse.cholmod import CholmodNotPositiveDefiniteError
+
+    try:
+        yield
+    except CholmodNotPositiveDefiniteError as err:
+        raise ValueError(
+            f"the sparse matrix of {matrix.shape[0]} rows to factorise is not positive "
+            f"definite ({err}): a bound on the linear part's rates was too low; "
+            "please report it with the command"
+        ) from err
 
 
 @register_scheme

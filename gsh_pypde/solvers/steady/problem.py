@@ -212,10 +212,12 @@ class SteadyProblem:
 
     def _shift(self, p: float) -> float:
         r""":math:`\sigma = \max\Lambda + a_c` (above every rate; on a mesh with the
-        maximum of the dispersion :math:`a_c - a`, an upper bound of its largest rate)."""
+        maximum of the dispersion :math:`\gamma_0^2/(4\gamma_2) - a` of the linear part's
+        own coefficients, an upper bound of its largest rate: with local coefficients
+        those of the equivalent sphere, not the scene's)."""
         m = self.model(p)
         if self.sparse:
-            top = m["params"].a_c - m["params"].a
+            top = m["eq"].max_growth_rate(self.basis)
         else:
             top = float(np.max(m["lam"]))
         return max(top, 0.0) + self.rate_scale(p)
