@@ -353,3 +353,42 @@ def test_a_matrix_that_is_not_positive_definite_is_named_so():
         imex.factorize(bad)
     with pytest.raises(ValueError, match="not positive definite"):
         imex.factorize(bad, analysis=imex.analyze(sp.identity(3, format="csc")))
+
+
+def test_an_unconverged_iterative_solve_falls_back_and_nan_costs_nothing(scene, monkeypatch):
+    """A conjugate-gradient solve that stops unconverged (here: one iteration allowed)
+    falls back to the factorisation, whose solution it returns; a right-hand side with
+    NaN (a step about to be rejected) costs neither a solve nor a factorisation."""
+    from gsh_pypde.solvers import imex
+
+    monkeypatch.setattr(imex, "ITERATIVE_FROM", 0)
+    monkeypatch.setattr(imex, "CG_MAXITER", 1)
+    eq, u0 = scene
+    solver = SpectralETDSolver(eq)
+    scheme = solver._setup(u0, True).scheme
+    calls = []
+    cg = imex.spla.cg
+
+    def spy(*args, **kwargs):
+        x, info = cg(*args, **kwargs)
+        calls.append(info)
+        return x, info
+
+    monkeypatch.setattr(imex.spla, "cg", spy)
+    rhs = u0.data.copy()
+    x = scheme.coefficients(0.5)(rhs)
+    assert calls == [1] and scheme.factorizations == 1 and scheme.iterative_solves == 0
+    mat = sp_identity_minus(scheme, 0.5)
+    np.testing.assert_allclose(mat @ x, rhs, atol=1e-10 * np.abs(rhs).max())
+    nan = rhs.copy()
+    nan[3] = np.nan
+    before = (scheme.factorizations, len(calls))
+    assert np.all(np.isnan(scheme.coefficients(0.125)(nan)))
+    assert (scheme.factorizations, len(calls)) == before
+
+
+def sp_identity_minus(scheme, h):
+    """The matrix I - gamma h A of the scheme's solves."""
+    import scipy.sparse as sp
+
+    return sp.identity(scheme.lin.shape[0]) - (scheme.GAMMA * h) * scheme.lin

@@ -44,9 +44,13 @@ at once: its solves start as conjugate gradients with the diagonal as preconditi
 well conditioned: 13 iterations at dt 0.1 on 100,002 vertices, 378 at dt 128), and the
 size is factorised once its iterative solves have cost what a factorisation is
 expected to (the last one measured, or :data:`FACTOR_TIME_PRIOR` n^1.5 s before any;
-a rent-or-buy rule, at most twice the better of the two). Sizes used for a step or two
-while the step grows from noise, each a factorisation before, then cost a few cheap
-solves. Fixed steps (one size for the whole run) and small meshes factorise at once.
+a rent-or-buy rule: a size's iterative solves cost at most that budget plus one solve,
+and one solve at the largest steps can cost more than a factorisation, 1.9 s against
+0.7-1.7 s on 100,002 vertices; capping each solve by what is left of the budget was
+measured and not taken: a 296k-vertex run took 249 s with the cap, 215 s without).
+Sizes used for a step or two while the step grows from noise, each a factorisation
+before, then cost a few cheap solves. Fixed steps (one size for the whole run) and
+small meshes factorise at once.
 
 CHOLMOD's supernodal factorisation spends its time in the BLAS it was linked to (the
 system's ``libblas.so.3``). With Debian's reference BLAS it is 2-7 times slower than
@@ -222,7 +226,9 @@ def factorize(
 @contextlib.contextmanager
 def _definite(matrix: sp.spmatrix):
     """CHOLMOD's refusal of a matrix that is not positive definite as a ValueError that
-    says so (every caller builds one that should be: a bound was wrong)."""
+    says so (every caller builds one that should be: a bound was wrong). The supernodal
+    factorisation (LL') refuses them; the simplicial one of fixed steps (LDL') does not
+    check, and there the step limit :attr:`IMEXARS222.dt_limit` is the guard."""
     from sksparse.cholmod import CholmodNotPositiveDefiniteError
 
     try:
@@ -285,6 +291,8 @@ class IMEXARS222(ETDScheme):
         self.iterative_solves = 0
         #: seconds of the last factorisation (None before the first)
         self.factor_time: float | None = None
+        #: conjugate-gradient iterations of the iterative solves
+        self.cg_iterations = 0
         self._analyses: dict[bool, Any] = {}  # symbolic analyses by many_solves
         self._fsal: tuple[np.ndarray, np.ndarray] | None = None
 
@@ -387,10 +395,19 @@ class _SizeSolver:
         start = time.perf_counter()
         n = self.n
         pre = spla.LinearOperator((n, n), matvec=lambda v: v / self._diag, dtype=float)
-        x, info = spla.cg(self.mat, rhs, rtol=CG_RTOL, atol=0.0, maxiter=CG_MAXITER, M=pre)
+        count = [0]
+
+        def counted(_: np.ndarray) -> None:
+            count[0] += 1
+
+        x, info = spla.cg(
+            self.mat, rhs, rtol=CG_RTOL, atol=0.0, maxiter=CG_MAXITER, M=pre,
+            callback=counted,
+        )  # fmt: skip
         self.spent += time.perf_counter() - start
+        self.scheme.cg_iterations += count[0]
         if info != 0:
-            _logger.debug("dt = %g: conjugate gradients did not converge (%d)", self.h, info)
+            _logger.debug("dt = %g: conjugate gradients stopped unconverged (%d)", self.h, info)
             return None
         self.scheme.iterative_solves += 1
         return x
@@ -398,6 +415,8 @@ class _SizeSolver:
     def __call__(self, rhs: np.ndarray) -> np.ndarray:
         mass = self.scheme.mass
         scaled = rhs * (mass[:, None] if rhs.ndim == 2 else mass)
+        if self.factor is None and not np.all(np.isfinite(scaled)):
+            return np.full_like(scaled, np.nan)  # a step about to be rejected: no work
         if self.factor is None and rhs.ndim == 1 and self.spent < self._budget():
             x = self._iterative(scaled)
             if x is not None:

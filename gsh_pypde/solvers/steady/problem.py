@@ -211,7 +211,8 @@ class SteadyProblem:
         return float(self.model(p)["rate_scale"])
 
     def _shift(self, p: float) -> float:
-        r""":math:`\sigma = \max\Lambda + a_c` (above every rate; on a mesh with the
+        r""":math:`\sigma = \max(\max\Lambda, 0) + a_c` (above every rate, with the
+        scene's :math:`a_c` as margin; on a mesh with the
         maximum of the dispersion :math:`\gamma_0^2/(4\gamma_2) - a` of the linear part's
         own coefficients, an upper bound of its largest rate: with local coefficients
         those of the equivalent sphere, not the scene's)."""
